@@ -1,0 +1,1057 @@
+//! The FMI 2.0 co-simulation C functions, generic over the model. [`export_fmi2!`] instantiates
+//! them under the standard's symbol names in an FMU crate.
+//!
+//! Every function: rejects a null or foreign instance pointer, checks the state machine, checks
+//! its pointer arguments, catches any panic (none may cross the C boundary), and reports a
+//! failure through the master's logger. A call that returns fmi2Error puts the instance into the
+//! Error state, as the standard says.
+//!
+//! [`export_fmi2!`]: crate::export_fmi2
+
+#![allow(non_upper_case_globals)]
+
+use crate::binding::*;
+use crate::description::guid;
+use crate::instance::{allowed, Failure, Instance, Model, Phase, Snapshot};
+use crate::logger::Logger;
+use std::ffi::{c_char, CStr};
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+const OK: fmi2Status = fmi2Status_fmi2OK;
+const ERROR: fmi2Status = fmi2Status_fmi2Error;
+
+fn status_name(s: fmi2Status) -> &'static str {
+    match s {
+        0 => "fmi2OK",
+        1 => "fmi2Warning",
+        2 => "fmi2Discard",
+        3 => "fmi2Error",
+        4 => "fmi2Fatal",
+        _ => "fmi2Pending",
+    }
+}
+
+fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        s.to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown panic".into()
+    }
+}
+
+/// Run `body` on the instance behind `c`: checks, panic guard, logging of failures.
+///
+/// # Safety
+/// `c` must be null or a pointer returned by `instantiate::<M>` and not yet freed.
+unsafe fn with_instance<M: Model>(
+    c: fmi2Component,
+    function: &'static str,
+    allowed: u16,
+    body: impl FnOnce(&mut Instance<M>) -> Result<fmi2Status, Failure>,
+) -> fmi2Status {
+    if c.is_null() {
+        return ERROR;
+    }
+    let inst = c as *mut Instance<M>;
+    // SAFETY: the master passes back the pointer we returned (checked by the magic number).
+    let valid = unsafe { (*inst).is_valid() };
+    if !valid {
+        return ERROR;
+    }
+    let result = catch_unwind(AssertUnwindSafe(|| {
+        let inst = unsafe { &mut *inst };
+        inst.logger.call(function);
+        inst.check_phase(function, allowed)?;
+        body(inst)
+    }));
+    let inst = unsafe { &mut *inst };
+    match result {
+        Ok(Ok(status)) => status,
+        Ok(Err(failure)) => {
+            let text = format!("{}: {}", status_name(failure.status), failure.message);
+            match failure.status {
+                fmi2Status_fmi2Discard => inst.logger.log(
+                    failure.status,
+                    crate::logger::Category::StatusDiscard,
+                    &text,
+                ),
+                fmi2Status_fmi2Warning => inst.logger.warning(&text),
+                _ => {
+                    inst.logger.error(&text);
+                    inst.phase = Phase::Error;
+                }
+            }
+            failure.status
+        }
+        Err(panic) => {
+            inst.logger.error(&format!(
+                "{function}: internal error (panic caught at the FMI boundary): {}; the instance is now in state Error",
+                panic_text(&*panic)
+            ));
+            inst.phase = Phase::Error;
+            ERROR
+        }
+    }
+}
+
+/// Slice from a C array, rejecting a null pointer with a message.
+unsafe fn slice<'a, T>(
+    p: *const T,
+    n: usize,
+    what: &str,
+    function: &str,
+) -> Result<&'a [T], Failure> {
+    if n == 0 {
+        return Ok(&[]);
+    }
+    if p.is_null() {
+        return Err(Failure::error(format!(
+            "{function}: {what} is a null pointer with {n} elements"
+        )));
+    }
+    Ok(unsafe { std::slice::from_raw_parts(p, n) })
+}
+
+unsafe fn slice_mut<'a, T>(
+    p: *mut T,
+    n: usize,
+    what: &str,
+    function: &str,
+) -> Result<&'a mut [T], Failure> {
+    if n == 0 {
+        return Ok(&mut []);
+    }
+    if p.is_null() {
+        return Err(Failure::error(format!(
+            "{function}: {what} is a null pointer with {n} elements"
+        )));
+    }
+    Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
+}
+
+unsafe fn string_arg(p: fmi2String) -> Option<String> {
+    if p.is_null() {
+        None
+    } else {
+        Some(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
+    }
+}
+
+pub extern "C" fn get_types_platform() -> *const c_char {
+    c"default".as_ptr()
+}
+
+pub extern "C" fn get_version() -> *const c_char {
+    c"2.0".as_ptr()
+}
+
+/// # Safety
+/// Arguments as in the FMI 2.0 standard.
+pub unsafe fn instantiate<M: Model>(
+    instance_name: fmi2String,
+    fmu_type: fmi2Type,
+    fmu_guid: fmi2String,
+    resource_location: fmi2String,
+    functions: *const fmi2CallbackFunctions,
+    _visible: fmi2Boolean,
+    logging_on: fmi2Boolean,
+) -> fmi2Component {
+    if functions.is_null() {
+        return std::ptr::null_mut();
+    }
+    let result = catch_unwind(AssertUnwindSafe(|| {
+        let f = unsafe { &*functions };
+        let name = unsafe { string_arg(instance_name) };
+        let logger = Logger::new(
+            f.logger,
+            f.componentEnvironment,
+            name.as_deref().unwrap_or("?"),
+            logging_on != 0,
+        );
+        let info = M::info();
+        let name = match name {
+            Some(n) if !n.is_empty() => n,
+            _ => {
+                logger.error("fmi2Instantiate: instanceName is null or empty");
+                return std::ptr::null_mut();
+            }
+        };
+        let _ = name;
+        if fmu_type != fmi2Type_fmi2CoSimulation {
+            logger.error(&format!(
+                "fmi2Instantiate: {} supports only fmi2CoSimulation (fmuType = {fmu_type} requested)",
+                info.model_identifier
+            ));
+            return std::ptr::null_mut();
+        }
+        let expected = guid(info);
+        match unsafe { string_arg(fmu_guid) } {
+            Some(g) if g == expected => {}
+            other => {
+                logger.error(&format!(
+                    "fmi2Instantiate: GUID {} does not match this binary's {expected}: modelDescription.xml and binary come from different builds",
+                    other.unwrap_or_else(|| "(null)".into())
+                ));
+                return std::ptr::null_mut();
+            }
+        }
+        let instance = Instance::<M>::new(logger, unsafe { string_arg(resource_location) });
+        instance.logger.call("fmi2Instantiate");
+        Box::into_raw(Box::new(instance)) as fmi2Component
+    }));
+    result.unwrap_or(std::ptr::null_mut())
+}
+
+/// # Safety
+/// `c` must be null or a live instance of `M`.
+pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
+    if c.is_null() {
+        return;
+    }
+    let inst = c as *mut Instance<M>;
+    if !unsafe { (*inst).is_valid() } {
+        return;
+    }
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        let mut boxed = unsafe { Box::from_raw(inst) };
+        boxed.logger.call("fmi2FreeInstance");
+        // Leave a dead magic behind in case the master uses the pointer again.
+        boxed.invalidate();
+        drop(boxed);
+    }));
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn set_debug_logging<M: Model>(
+    c: fmi2Component,
+    logging_on: fmi2Boolean,
+    n: usize,
+    categories: *const fmi2String,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(
+            c,
+            "fmi2SetDebugLogging",
+            allowed::SET_DEBUG_LOGGING,
+            |inst| {
+                let cats = slice(categories, n, "categories", "fmi2SetDebugLogging")?;
+                let mut names = Vec::with_capacity(n);
+                for p in cats {
+                    names.push(string_arg(*p).ok_or_else(|| {
+                        Failure::error("fmi2SetDebugLogging: a category is null")
+                    })?);
+                }
+                inst.set_debug_logging(logging_on != 0, &names)?;
+                Ok(OK)
+            },
+        )
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn setup_experiment<M: Model>(
+    c: fmi2Component,
+    tolerance_defined: fmi2Boolean,
+    tolerance: f64,
+    start: f64,
+    stop_defined: fmi2Boolean,
+    stop: f64,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(
+            c,
+            "fmi2SetupExperiment",
+            allowed::SETUP_EXPERIMENT,
+            |inst| {
+                inst.setup_experiment(
+                    (tolerance_defined != 0).then_some(tolerance),
+                    start,
+                    (stop_defined != 0).then_some(stop),
+                )?;
+                Ok(OK)
+            },
+        )
+    }
+}
+
+macro_rules! simple {
+    ($(#[$m:meta])* $fn:ident, $name:literal, $mask:expr, $method:ident) => {
+        $(#[$m])*
+        /// # Safety
+        /// `c` must be null or a live instance of `M`.
+        pub unsafe fn $fn<M: Model>(c: fmi2Component) -> fmi2Status {
+            unsafe { with_instance::<M>(c, $name, $mask, |inst| inst.$method().map(|_| OK)) }
+        }
+    };
+}
+
+simple!(
+    enter_initialization_mode,
+    "fmi2EnterInitializationMode",
+    allowed::ENTER_INITIALIZATION_MODE,
+    enter_initialization_mode
+);
+simple!(
+    exit_initialization_mode,
+    "fmi2ExitInitializationMode",
+    allowed::EXIT_INITIALIZATION_MODE,
+    exit_initialization_mode
+);
+simple!(terminate, "fmi2Terminate", allowed::TERMINATE, terminate);
+simple!(reset, "fmi2Reset", allowed::RESET, reset);
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn get_real<M: Model>(
+    c: fmi2Component,
+    vr: *const u32,
+    n: usize,
+    value: *mut f64,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2GetReal", allowed::GET_VALUES, |inst| {
+            let vrs = slice(vr, n, "vr", "fmi2GetReal")?;
+            let out = slice_mut(value, n, "value", "fmi2GetReal")?;
+            inst.get_real(vrs, out).map(|_| OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn get_integer<M: Model>(
+    c: fmi2Component,
+    vr: *const u32,
+    n: usize,
+    value: *mut i32,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2GetInteger", allowed::GET_VALUES, |inst| {
+            let vrs = slice(vr, n, "vr", "fmi2GetInteger")?;
+            let out = slice_mut(value, n, "value", "fmi2GetInteger")?;
+            inst.get_integer(vrs, out).map(|_| OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn get_boolean<M: Model>(
+    c: fmi2Component,
+    vr: *const u32,
+    n: usize,
+    value: *mut i32,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2GetBoolean", allowed::GET_VALUES, |inst| {
+            let vrs = slice(vr, n, "vr", "fmi2GetBoolean")?;
+            let out = slice_mut(value, n, "value", "fmi2GetBoolean")?;
+            inst.get_boolean(vrs, out).map(|_| OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn get_string<M: Model>(
+    c: fmi2Component,
+    vr: *const u32,
+    n: usize,
+    value: *mut fmi2String,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2GetString", allowed::GET_VALUES, |inst| {
+            let vrs = slice(vr, n, "vr", "fmi2GetString")?;
+            let out = slice_mut(value, n, "value", "fmi2GetString")?;
+            let strings = inst.get_string(vrs)?;
+            for (o, s) in out.iter_mut().zip(strings) {
+                *o = s.as_ptr();
+            }
+            Ok(OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn set_real<M: Model>(
+    c: fmi2Component,
+    vr: *const u32,
+    n: usize,
+    value: *const f64,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2SetReal", allowed::SET_VALUES, |inst| {
+            let vrs = slice(vr, n, "vr", "fmi2SetReal")?;
+            let v = slice(value, n, "value", "fmi2SetReal")?;
+            inst.set_real(vrs, v).map(|_| OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn set_integer<M: Model>(
+    c: fmi2Component,
+    vr: *const u32,
+    n: usize,
+    value: *const i32,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2SetInteger", allowed::SET_VALUES, |inst| {
+            let vrs = slice(vr, n, "vr", "fmi2SetInteger")?;
+            let v = slice(value, n, "value", "fmi2SetInteger")?;
+            inst.set_integer(vrs, v).map(|_| OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn set_boolean<M: Model>(
+    c: fmi2Component,
+    vr: *const u32,
+    n: usize,
+    value: *const i32,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2SetBoolean", allowed::SET_VALUES, |inst| {
+            let vrs = slice(vr, n, "vr", "fmi2SetBoolean")?;
+            let v = slice(value, n, "value", "fmi2SetBoolean")?;
+            inst.set_boolean(vrs, v).map(|_| OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn set_string<M: Model>(
+    c: fmi2Component,
+    vr: *const u32,
+    n: usize,
+    value: *const fmi2String,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2SetString", allowed::SET_VALUES, |inst| {
+            let vrs = slice(vr, n, "vr", "fmi2SetString")?;
+            let v = slice(value, n, "value", "fmi2SetString")?;
+            let mut strings = Vec::with_capacity(n);
+            for (i, p) in v.iter().enumerate() {
+                strings.push(string_arg(*p).ok_or_else(|| {
+                    Failure::error(format!("fmi2SetString: value[{i}] is a null pointer"))
+                })?);
+            }
+            inst.set_string(vrs, strings).map(|_| OK)
+        })
+    }
+}
+
+/// Check an FMU state pointer handed back by the master.
+unsafe fn state_ref<'a, M: Model>(
+    state: fmi2FMUstate,
+    function: &str,
+) -> Result<&'a mut Snapshot<M>, Failure> {
+    if state.is_null() {
+        return Err(Failure::error(format!(
+            "{function}: FMUstate is a null pointer"
+        )));
+    }
+    let s = unsafe { &mut *(state as *mut Snapshot<M>) };
+    if !s.is_valid() {
+        return Err(Failure::error(format!(
+            "{function}: FMUstate was not created by this FMU or was freed"
+        )));
+    }
+    Ok(s)
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2GetFMUstate", allowed::FMU_STATE, |inst| {
+            if state.is_null() {
+                return Err(Failure::error(
+                    "fmi2GetFMUstate: FMUstate* is a null pointer",
+                ));
+            }
+            let snapshot = inst.get_state();
+            if (*state).is_null() {
+                *state = Box::into_raw(Box::new(snapshot)) as fmi2FMUstate;
+            } else {
+                *state_ref::<M>(*state, "fmi2GetFMUstate")? = snapshot;
+            }
+            Ok(OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2SetFMUstate", allowed::FMU_STATE, |inst| {
+            let s = state_ref::<M>(state, "fmi2SetFMUstate")?;
+            inst.set_state(s);
+            Ok(OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2FreeFMUstate", allowed::FMU_STATE, |_| {
+            if state.is_null() || (*state).is_null() {
+                return Ok(OK);
+            }
+            state_ref::<M>(*state, "fmi2FreeFMUstate")?;
+            let mut boxed = Box::from_raw(*state as *mut Snapshot<M>);
+            boxed.invalidate();
+            drop(boxed);
+            *state = std::ptr::null_mut();
+            Ok(OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn serialized_fmu_state_size<M: Model>(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    size: *mut usize,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2SerializedFMUstateSize", allowed::FMU_STATE, |_| {
+            let s = state_ref::<M>(state, "fmi2SerializedFMUstateSize")?;
+            if size.is_null() {
+                return Err(Failure::error(
+                    "fmi2SerializedFMUstateSize: size is a null pointer",
+                ));
+            }
+            *size = Instance::<M>::serialize(s).len();
+            Ok(OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn serialize_fmu_state<M: Model>(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    out: *mut fmi2Byte,
+    size: usize,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2SerializeFMUstate", allowed::FMU_STATE, |_| {
+            let s = state_ref::<M>(state, "fmi2SerializeFMUstate")?;
+            let bytes = Instance::<M>::serialize(s);
+            if bytes.len() > size {
+                return Err(Failure::error(format!(
+                    "fmi2SerializeFMUstate: buffer of {size} bytes is too small, {} needed (see fmi2SerializedFMUstateSize)",
+                    bytes.len()
+                )));
+            }
+            let dst = slice_mut(
+                out as *mut u8,
+                bytes.len(),
+                "serializedState",
+                "fmi2SerializeFMUstate",
+            )?;
+            dst.copy_from_slice(&bytes);
+            Ok(OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn deserialize_fmu_state<M: Model>(
+    c: fmi2Component,
+    data: *const fmi2Byte,
+    size: usize,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2DeSerializeFMUstate", allowed::FMU_STATE, |_| {
+            if state.is_null() {
+                return Err(Failure::error(
+                    "fmi2DeSerializeFMUstate: FMUstate* is a null pointer",
+                ));
+            }
+            let bytes = slice(
+                data as *const u8,
+                size,
+                "serializedState",
+                "fmi2DeSerializeFMUstate",
+            )?;
+            let snapshot = Instance::<M>::deserialize(bytes).map_err(Failure::error)?;
+            if (*state).is_null() {
+                *state = Box::into_raw(Box::new(snapshot)) as fmi2FMUstate;
+            } else {
+                *state_ref::<M>(*state, "fmi2DeSerializeFMUstate")? = snapshot;
+            }
+            Ok(OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn do_step<M: Model>(
+    c: fmi2Component,
+    t: f64,
+    h: f64,
+    _no_set_prior: fmi2Boolean,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2DoStep", allowed::DO_STEP, |inst| {
+            inst.do_step(t, h).map(|_| OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn cancel_step<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsafe { with_instance::<M>(c, "fmi2CancelStep", allowed::CANCEL_STEP, |_| Ok(OK)) }
+}
+
+/// Functions for capabilities the model description declares absent.
+/// # Safety
+/// `c` must be null or a live instance of `M`.
+pub unsafe fn unsupported<M: Model>(
+    c: fmi2Component,
+    function: &'static str,
+    mask: u16,
+    why: &'static str,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, function, mask, |_| {
+            Err(Failure::error(format!(
+                "{function} is not supported: {why}"
+            )))
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn get_status<M: Model>(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut fmi2Status,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2GetStatus", allowed::GET_STATUS, |_| {
+            if value.is_null() {
+                return Err(Failure::error("fmi2GetStatus: value is a null pointer"));
+            }
+            if kind == fmi2StatusKind_fmi2DoStepStatus {
+                // fmi2DoStep is synchronous: the last step has completed.
+                *value = OK;
+                return Ok(OK);
+            }
+            Err(Failure::discard(format!(
+                "fmi2GetStatus: status kind {kind} is not provided"
+            )))
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn get_real_status<M: Model>(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut f64,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2GetRealStatus", allowed::GET_STATUS, |inst| {
+            if value.is_null() {
+                return Err(Failure::error("fmi2GetRealStatus: value is a null pointer"));
+            }
+            if kind == fmi2StatusKind_fmi2LastSuccessfulTime {
+                *value = inst.last_successful_time();
+                return Ok(OK);
+            }
+            Err(Failure::discard(format!(
+                "fmi2GetRealStatus: status kind {kind} is not provided"
+            )))
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn get_integer_status<M: Model>(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    _value: *mut i32,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2GetIntegerStatus", allowed::GET_STATUS, |_| {
+            Err(Failure::discard(format!(
+                "fmi2GetIntegerStatus: status kind {kind} is not provided"
+            )))
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn get_boolean_status<M: Model>(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2GetBooleanStatus", allowed::GET_STATUS, |inst| {
+            if value.is_null() {
+                return Err(Failure::error(
+                    "fmi2GetBooleanStatus: value is a null pointer",
+                ));
+            }
+            if kind == fmi2StatusKind_fmi2Terminated {
+                *value = inst.terminated_by_model() as fmi2Boolean;
+                return Ok(OK);
+            }
+            Err(Failure::discard(format!(
+                "fmi2GetBooleanStatus: status kind {kind} is not provided"
+            )))
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn get_string_status<M: Model>(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut fmi2String,
+) -> fmi2Status {
+    unsafe {
+        with_instance::<M>(c, "fmi2GetStringStatus", allowed::GET_STATUS, |_| {
+            if value.is_null() {
+                return Err(Failure::error(
+                    "fmi2GetStringStatus: value is a null pointer",
+                ));
+            }
+            if kind == fmi2StatusKind_fmi2PendingStatus {
+                *value = c"no asynchronous step in progress".as_ptr();
+                return Ok(OK);
+            }
+            Err(Failure::discard(format!(
+                "fmi2GetStringStatus: status kind {kind} is not provided"
+            )))
+        })
+    }
+}
+
+/// Export the FMI 2.0 co-simulation C functions for model type `$model`.
+#[macro_export]
+macro_rules! export_fmi2 {
+    ($model:ty) => {
+        mod fmi2_c_abi {
+            #![allow(non_snake_case, clippy::missing_safety_doc)]
+            use super::*;
+            use $crate::abi;
+            use $crate::binding::*;
+            use $crate::instance::allowed;
+            type M = $model;
+
+            #[no_mangle]
+            pub extern "C" fn fmi2GetTypesPlatform() -> *const ::std::ffi::c_char {
+                abi::get_types_platform()
+            }
+            #[no_mangle]
+            pub extern "C" fn fmi2GetVersion() -> *const ::std::ffi::c_char {
+                abi::get_version()
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetDebugLogging(
+                c: fmi2Component,
+                on: fmi2Boolean,
+                n: usize,
+                cats: *const fmi2String,
+            ) -> fmi2Status {
+                unsafe { abi::set_debug_logging::<M>(c, on, n, cats) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2Instantiate(
+                name: fmi2String,
+                ty: fmi2Type,
+                guid: fmi2String,
+                res: fmi2String,
+                f: *const fmi2CallbackFunctions,
+                visible: fmi2Boolean,
+                on: fmi2Boolean,
+            ) -> fmi2Component {
+                unsafe { abi::instantiate::<M>(name, ty, guid, res, f, visible, on) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2FreeInstance(c: fmi2Component) {
+                unsafe { abi::free_instance::<M>(c) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetupExperiment(
+                c: fmi2Component,
+                td: fmi2Boolean,
+                tol: fmi2Real,
+                start: fmi2Real,
+                sd: fmi2Boolean,
+                stop: fmi2Real,
+            ) -> fmi2Status {
+                unsafe { abi::setup_experiment::<M>(c, td, tol, start, sd, stop) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2EnterInitializationMode(c: fmi2Component) -> fmi2Status {
+                unsafe { abi::enter_initialization_mode::<M>(c) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2ExitInitializationMode(c: fmi2Component) -> fmi2Status {
+                unsafe { abi::exit_initialization_mode::<M>(c) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2Terminate(c: fmi2Component) -> fmi2Status {
+                unsafe { abi::terminate::<M>(c) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2Reset(c: fmi2Component) -> fmi2Status {
+                unsafe { abi::reset::<M>(c) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetReal(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *mut fmi2Real,
+            ) -> fmi2Status {
+                unsafe { abi::get_real::<M>(c, vr, n, v) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetInteger(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *mut fmi2Integer,
+            ) -> fmi2Status {
+                unsafe { abi::get_integer::<M>(c, vr, n, v) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetBoolean(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *mut fmi2Boolean,
+            ) -> fmi2Status {
+                unsafe { abi::get_boolean::<M>(c, vr, n, v) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetString(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *mut fmi2String,
+            ) -> fmi2Status {
+                unsafe { abi::get_string::<M>(c, vr, n, v) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetReal(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *const fmi2Real,
+            ) -> fmi2Status {
+                unsafe { abi::set_real::<M>(c, vr, n, v) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetInteger(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *const fmi2Integer,
+            ) -> fmi2Status {
+                unsafe { abi::set_integer::<M>(c, vr, n, v) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetBoolean(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *const fmi2Boolean,
+            ) -> fmi2Status {
+                unsafe { abi::set_boolean::<M>(c, vr, n, v) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetString(
+                c: fmi2Component,
+                vr: *const fmi2ValueReference,
+                n: usize,
+                v: *const fmi2String,
+            ) -> fmi2Status {
+                unsafe { abi::set_string::<M>(c, vr, n, v) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetFMUstate(
+                c: fmi2Component,
+                s: *mut fmi2FMUstate,
+            ) -> fmi2Status {
+                unsafe { abi::get_fmu_state::<M>(c, s) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetFMUstate(
+                c: fmi2Component,
+                s: fmi2FMUstate,
+            ) -> fmi2Status {
+                unsafe { abi::set_fmu_state::<M>(c, s) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2FreeFMUstate(
+                c: fmi2Component,
+                s: *mut fmi2FMUstate,
+            ) -> fmi2Status {
+                unsafe { abi::free_fmu_state::<M>(c, s) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SerializedFMUstateSize(
+                c: fmi2Component,
+                s: fmi2FMUstate,
+                size: *mut usize,
+            ) -> fmi2Status {
+                unsafe { abi::serialized_fmu_state_size::<M>(c, s, size) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SerializeFMUstate(
+                c: fmi2Component,
+                s: fmi2FMUstate,
+                out: *mut fmi2Byte,
+                size: usize,
+            ) -> fmi2Status {
+                unsafe { abi::serialize_fmu_state::<M>(c, s, out, size) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2DeSerializeFMUstate(
+                c: fmi2Component,
+                data: *const fmi2Byte,
+                size: usize,
+                s: *mut fmi2FMUstate,
+            ) -> fmi2Status {
+                unsafe { abi::deserialize_fmu_state::<M>(c, data, size, s) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetDirectionalDerivative(
+                c: fmi2Component,
+                _u: *const fmi2ValueReference,
+                _nu: usize,
+                _k: *const fmi2ValueReference,
+                _nk: usize,
+                _dk: *const fmi2Real,
+                _du: *mut fmi2Real,
+            ) -> fmi2Status {
+                unsafe {
+                    abi::unsupported::<M>(
+                        c,
+                        "fmi2GetDirectionalDerivative",
+                        allowed::DIRECTIONAL_DERIVATIVE,
+                        "providesDirectionalDerivative is false",
+                    )
+                }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetRealInputDerivatives(
+                c: fmi2Component,
+                _vr: *const fmi2ValueReference,
+                _n: usize,
+                _o: *const fmi2Integer,
+                _v: *const fmi2Real,
+            ) -> fmi2Status {
+                unsafe {
+                    abi::unsupported::<M>(
+                        c,
+                        "fmi2SetRealInputDerivatives",
+                        allowed::SET_INPUT_DERIVATIVES,
+                        "canInterpolateInputs is false",
+                    )
+                }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetRealOutputDerivatives(
+                c: fmi2Component,
+                _vr: *const fmi2ValueReference,
+                _n: usize,
+                _o: *const fmi2Integer,
+                _v: *mut fmi2Real,
+            ) -> fmi2Status {
+                unsafe {
+                    abi::unsupported::<M>(
+                        c,
+                        "fmi2GetRealOutputDerivatives",
+                        allowed::GET_OUTPUT_DERIVATIVES,
+                        "maxOutputDerivativeOrder is 0",
+                    )
+                }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2DoStep(
+                c: fmi2Component,
+                t: fmi2Real,
+                h: fmi2Real,
+                no_prior: fmi2Boolean,
+            ) -> fmi2Status {
+                unsafe { abi::do_step::<M>(c, t, h, no_prior) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2CancelStep(c: fmi2Component) -> fmi2Status {
+                unsafe { abi::cancel_step::<M>(c) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetStatus(
+                c: fmi2Component,
+                k: fmi2StatusKind,
+                v: *mut fmi2Status,
+            ) -> fmi2Status {
+                unsafe { abi::get_status::<M>(c, k, v) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetRealStatus(
+                c: fmi2Component,
+                k: fmi2StatusKind,
+                v: *mut fmi2Real,
+            ) -> fmi2Status {
+                unsafe { abi::get_real_status::<M>(c, k, v) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetIntegerStatus(
+                c: fmi2Component,
+                k: fmi2StatusKind,
+                v: *mut fmi2Integer,
+            ) -> fmi2Status {
+                unsafe { abi::get_integer_status::<M>(c, k, v) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetBooleanStatus(
+                c: fmi2Component,
+                k: fmi2StatusKind,
+                v: *mut fmi2Boolean,
+            ) -> fmi2Status {
+                unsafe { abi::get_boolean_status::<M>(c, k, v) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetStringStatus(
+                c: fmi2Component,
+                k: fmi2StatusKind,
+                v: *mut fmi2String,
+            ) -> fmi2Status {
+                unsafe { abi::get_string_status::<M>(c, k, v) }
+            }
+        }
+    };
+}

@@ -1,0 +1,304 @@
+//! `modelDescription.xml` and the GUID, both derived from the variable declarations.
+
+use crate::variables::*;
+use std::fmt::Write;
+
+/// Escape text for an XML attribute value.
+pub fn escape(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            '\n' => out.push_str("&#10;"),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+fn fmt_real(v: f64) -> String {
+    // Shortest representation that round-trips; valid xs:double.
+    format!("{v:?}")
+}
+
+fn causality(c: Causality) -> &'static str {
+    match c {
+        Causality::Parameter => "parameter",
+        Causality::CalculatedParameter => "calculatedParameter",
+        Causality::Input => "input",
+        Causality::Output => "output",
+        Causality::Local => "local",
+    }
+}
+
+fn variability(v: Variability) -> &'static str {
+    match v {
+        Variability::Constant => "constant",
+        Variability::Fixed => "fixed",
+        Variability::Tunable => "tunable",
+        Variability::Discrete => "discrete",
+        Variability::Continuous => "continuous",
+    }
+}
+
+fn initial(i: Initial) -> &'static str {
+    match i {
+        Initial::Exact => "exact",
+        Initial::Approx => "approx",
+        Initial::Calculated => "calculated",
+    }
+}
+
+/// Render the model description; with `guid = None` the GUID attribute is a fixed placeholder
+/// (that form is what the GUID is hashed from).
+fn render(info: &ModelInfo, guid: Option<&str>) -> String {
+    let mut x = String::new();
+    let w = &mut x;
+    let _ = writeln!(w, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
+    let _ = writeln!(
+        w,
+        r#"<fmiModelDescription fmiVersion="2.0" modelName="{}" guid="{}" description="{}" author="{}" version="{}" copyright="{}" license="{}" generationTool="ipc fmi2-export {}" variableNamingConvention="flat" numberOfEventIndicators="0">"#,
+        escape(info.model_name),
+        guid.unwrap_or("{00000000-0000-0000-0000-000000000000}"),
+        escape(info.description),
+        escape(info.author),
+        escape(info.version),
+        escape(info.copyright),
+        escape(info.license),
+        env!("CARGO_PKG_VERSION"),
+    );
+    let _ = writeln!(
+        w,
+        r#"  <CoSimulation modelIdentifier="{}" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>"#,
+        escape(info.model_identifier)
+    );
+    if !info.units.is_empty() {
+        let _ = writeln!(w, "  <UnitDefinitions>");
+        for u in info.units {
+            let _ = write!(w, r#"    <Unit name="{}"><BaseUnit"#, escape(u.name));
+            for (exp, attr) in u
+                .base
+                .iter()
+                .zip(["kg", "m", "s", "A", "K", "mol", "cd", "rad"])
+            {
+                if *exp != 0 {
+                    let _ = write!(w, r#" {attr}="{exp}""#);
+                }
+            }
+            let _ = write!(w, "/>");
+            for (name, factor) in u.display {
+                let _ = write!(
+                    w,
+                    r#"<DisplayUnit name="{}" factor="{}"/>"#,
+                    escape(name),
+                    fmt_real(*factor)
+                );
+            }
+            let _ = writeln!(w, "</Unit>");
+        }
+        let _ = writeln!(w, "  </UnitDefinitions>");
+    }
+    if !info.enumerations.is_empty() {
+        let _ = writeln!(w, "  <TypeDefinitions>");
+        for e in info.enumerations {
+            let _ = writeln!(
+                w,
+                r#"    <SimpleType name="{}" description="{}">"#,
+                escape(e.name),
+                escape(e.description)
+            );
+            let _ = writeln!(w, "      <Enumeration>");
+            for i in e.items {
+                let _ = writeln!(
+                    w,
+                    r#"        <Item name="{}" value="{}" description="{}"/>"#,
+                    escape(i.name),
+                    i.value,
+                    escape(i.description)
+                );
+            }
+            let _ = writeln!(w, "      </Enumeration>");
+            let _ = writeln!(w, "    </SimpleType>");
+        }
+        let _ = writeln!(w, "  </TypeDefinitions>");
+    }
+    let _ = writeln!(w, "  <LogCategories>");
+    for c in LOG_CATEGORIES {
+        let _ = writeln!(
+            w,
+            r#"    <Category name="{}" description="{}"/>"#,
+            c.name,
+            escape(c.description)
+        );
+    }
+    let _ = writeln!(w, "  </LogCategories>");
+    let d = info.default_experiment;
+    let _ = writeln!(
+        w,
+        r#"  <DefaultExperiment startTime="{}" stopTime="{}" tolerance="{}" stepSize="{}"/>"#,
+        fmt_real(d.start_time),
+        fmt_real(d.stop_time),
+        fmt_real(d.tolerance),
+        fmt_real(d.step_size)
+    );
+    let _ = writeln!(w, "  <ModelVariables>");
+    for (i, v) in info.variables.iter().enumerate() {
+        let _ = writeln!(w, "    <!-- index {} -->", i + 1);
+        let _ = write!(
+            w,
+            r#"    <ScalarVariable name="{}" valueReference="{}" description="{}" causality="{}" variability="{}""#,
+            escape(v.name),
+            v.vr,
+            escape(v.description),
+            causality(v.causality),
+            variability(v.variability)
+        );
+        if let Some(i) = v.initial {
+            let _ = write!(w, r#" initial="{}""#, initial(i));
+        }
+        let _ = write!(w, ">");
+        let mut attrs = String::new();
+        match v.kind {
+            Kind::Enumeration(t) => {
+                let _ = write!(attrs, r#" declaredType="{}""#, escape(t));
+            }
+            _ => {}
+        }
+        if let Some(u) = v.unit {
+            let _ = write!(attrs, r#" unit="{}""#, escape(u));
+        }
+        if let Some(u) = v.display_unit {
+            let _ = write!(attrs, r#" displayUnit="{}""#, escape(u));
+        }
+        let int_like = matches!(v.kind, Kind::Integer | Kind::Enumeration(_));
+        if let Some(m) = v.min {
+            let s = if int_like {
+                format!("{}", m as i64)
+            } else {
+                fmt_real(m)
+            };
+            let _ = write!(attrs, r#" min="{s}""#);
+        }
+        if let Some(m) = v.max {
+            let s = if int_like {
+                format!("{}", m as i64)
+            } else {
+                fmt_real(m)
+            };
+            let _ = write!(attrs, r#" max="{s}""#);
+        }
+        match v.start {
+            Some(Start::Real(s)) => {
+                let _ = write!(attrs, r#" start="{}""#, fmt_real(s));
+            }
+            Some(Start::Integer(s)) => {
+                let _ = write!(attrs, r#" start="{s}""#);
+            }
+            Some(Start::Boolean(s)) => {
+                let _ = write!(attrs, r#" start="{s}""#);
+            }
+            Some(Start::String(s)) => {
+                let _ = write!(attrs, r#" start="{}""#, escape(s));
+            }
+            None => {}
+        }
+        let tag = match v.kind {
+            Kind::Real => "Real",
+            Kind::Integer => "Integer",
+            Kind::Boolean => "Boolean",
+            Kind::String => "String",
+            Kind::Enumeration(_) => "Enumeration",
+        };
+        let _ = writeln!(w, "<{tag}{attrs}/></ScalarVariable>");
+    }
+    let _ = writeln!(w, "  </ModelVariables>");
+    let _ = writeln!(w, "  <ModelStructure>");
+    let index_of = |name: &str| {
+        info.variables
+            .iter()
+            .position(|v| v.name == name)
+            .map(|i| i + 1)
+    };
+    let outputs: Vec<(usize, &Variable)> = info
+        .variables
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| v.causality == Causality::Output)
+        .collect();
+    if !outputs.is_empty() {
+        let _ = writeln!(w, "    <Outputs>");
+        for (i, v) in &outputs {
+            let deps: Vec<String> = v
+                .depends_on
+                .iter()
+                .map(|n| {
+                    index_of(n)
+                        .unwrap_or_else(|| panic!("{} depends on unknown {}", v.name, n))
+                        .to_string()
+                })
+                .collect();
+            let _ = writeln!(
+                w,
+                r#"      <Unknown index="{}" dependencies="{}"/>"#,
+                i + 1,
+                deps.join(" ")
+            );
+        }
+        let _ = writeln!(w, "    </Outputs>");
+    }
+    let initial_unknowns: Vec<usize> = info
+        .variables
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| {
+            (v.causality == Causality::Output && v.initial != Some(Initial::Exact))
+                || v.causality == Causality::CalculatedParameter
+        })
+        .map(|(i, _)| i + 1)
+        .collect();
+    if !initial_unknowns.is_empty() {
+        let _ = writeln!(w, "    <InitialUnknowns>");
+        for i in initial_unknowns {
+            let _ = writeln!(w, r#"      <Unknown index="{i}"/>"#);
+        }
+        let _ = writeln!(w, "    </InitialUnknowns>");
+    }
+    let _ = writeln!(w, "  </ModelStructure>");
+    let _ = writeln!(w, "</fmiModelDescription>");
+    x
+}
+
+/// FNV-1a, 64 bit.
+pub fn fnv1a(bytes: &[u8], seed: u64) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64 ^ seed;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// GUID of a model: a hash of everything its model description declares, so an XML and a
+/// binary built from the same declarations always agree, and any change of interface changes it.
+pub fn guid(info: &ModelInfo) -> String {
+    let text = render(info, None);
+    let a = fnv1a(text.as_bytes(), 0);
+    let b = fnv1a(text.as_bytes(), 0x5bd1_e995);
+    format!(
+        "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
+        (a >> 32) as u32,
+        (a >> 16) as u16,
+        a as u16,
+        (b >> 48) as u16,
+        b & 0xffff_ffff_ffff
+    )
+}
+
+/// The complete `modelDescription.xml`.
+pub fn model_description(info: &ModelInfo) -> String {
+    render(info, Some(&guid(info)))
+}

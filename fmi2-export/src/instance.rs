@@ -1,0 +1,686 @@
+//! One FMU instance: the FMI 2.0 co-simulation state machine around a [`Model`], in safe Rust.
+//! The C ABI in [`crate::abi`] only converts pointers and delegates here.
+
+use crate::binding::*;
+use crate::description::{fnv1a, guid};
+use crate::logger::Logger;
+use crate::state::{StateReader, StateWriter};
+use crate::values::{Value, Values};
+use crate::variables::{Causality, Kind, ModelInfo, Variable};
+use std::ffi::CString;
+
+/// States of the FMI 2.0 co-simulation state machine (section 4.2.4). `StepInProgress` never
+/// occurs: `fmi2DoStep` completes before it returns.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    Instantiated = 1 << 0,
+    InitializationMode = 1 << 1,
+    StepComplete = 1 << 2,
+    StepFailed = 1 << 3,
+    StepCanceled = 1 << 4,
+    Terminated = 1 << 5,
+    Error = 1 << 6,
+    Fatal = 1 << 7,
+}
+
+impl Phase {
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Instantiated => "Instantiated",
+            Phase::InitializationMode => "InitializationMode",
+            Phase::StepComplete => "StepComplete",
+            Phase::StepFailed => "StepFailed",
+            Phase::StepCanceled => "StepCanceled",
+            Phase::Terminated => "Terminated",
+            Phase::Error => "Error",
+            Phase::Fatal => "Fatal",
+        }
+    }
+    fn from_bits(b: u8) -> Option<Phase> {
+        [
+            Phase::Instantiated,
+            Phase::InitializationMode,
+            Phase::StepComplete,
+            Phase::StepFailed,
+            Phase::StepCanceled,
+            Phase::Terminated,
+            Phase::Error,
+        ]
+        .into_iter()
+        .find(|p| *p as u8 == b)
+    }
+}
+
+/// Sets of states in which each FMI function may be called (the standard's table for CS).
+pub mod allowed {
+    use super::Phase::*;
+    const fn m(p: super::Phase) -> u16 {
+        p as u16
+    }
+    pub const SET_DEBUG_LOGGING: u16 = m(Instantiated)
+        | m(InitializationMode)
+        | m(StepComplete)
+        | m(StepFailed)
+        | m(StepCanceled)
+        | m(Terminated)
+        | m(Error);
+    pub const FREE_INSTANCE: u16 = SET_DEBUG_LOGGING;
+    pub const SETUP_EXPERIMENT: u16 = m(Instantiated);
+    pub const ENTER_INITIALIZATION_MODE: u16 = m(Instantiated);
+    pub const EXIT_INITIALIZATION_MODE: u16 = m(InitializationMode);
+    pub const TERMINATE: u16 = m(StepComplete) | m(StepFailed);
+    pub const RESET: u16 = SET_DEBUG_LOGGING;
+    pub const GET_VALUES: u16 = m(InitializationMode)
+        | m(StepComplete)
+        | m(StepFailed)
+        | m(StepCanceled)
+        | m(Terminated)
+        | m(Error);
+    pub const SET_VALUES: u16 = m(Instantiated) | m(InitializationMode) | m(StepComplete);
+    pub const FMU_STATE: u16 = SET_DEBUG_LOGGING;
+    pub const DIRECTIONAL_DERIVATIVE: u16 = GET_VALUES;
+    pub const SET_INPUT_DERIVATIVES: u16 =
+        m(Instantiated) | m(InitializationMode) | m(StepComplete);
+    pub const GET_OUTPUT_DERIVATIVES: u16 =
+        m(StepComplete) | m(StepFailed) | m(StepCanceled) | m(Terminated) | m(Error);
+    pub const DO_STEP: u16 = m(StepComplete);
+    pub const CANCEL_STEP: u16 = 0; // only in StepInProgress, which never occurs
+    pub const GET_STATUS: u16 = m(StepComplete) | m(StepFailed) | m(StepCanceled) | m(Terminated);
+}
+
+/// A failed call: the status to return and what to tell the master.
+#[derive(Debug)]
+pub struct Failure {
+    pub status: fmi2Status,
+    pub message: String,
+}
+
+impl Failure {
+    pub fn error(message: impl Into<String>) -> Failure {
+        Failure {
+            status: fmi2Status_fmi2Error,
+            message: message.into(),
+        }
+    }
+    pub fn discard(message: impl Into<String>) -> Failure {
+        Failure {
+            status: fmi2Status_fmi2Discard,
+            message: message.into(),
+        }
+    }
+}
+
+impl From<String> for Failure {
+    fn from(message: String) -> Failure {
+        Failure::error(message)
+    }
+}
+
+/// How a model step ended when it did not succeed.
+#[derive(Debug)]
+pub enum StepFailure {
+    /// The step could not be completed; the instance cannot continue (fmi2Error).
+    Error(String),
+    /// The model stopped early at `last_time` (fmi2Discard); outputs are valid there.
+    Discard { last_time: f64, message: String },
+}
+
+/// A model that the export layer can expose: its variables, initialisation, step and state.
+/// Implementations know nothing of pointers or of the state machine.
+pub trait Model: Clone + Send + 'static {
+    /// Static description (variables, units, enumerations, experiment).
+    fn info() -> &'static ModelInfo;
+    /// A fresh model, before initialisation.
+    fn new() -> Self;
+    /// Outputs in initialisation mode, from the current parameters and start values.
+    fn initial_outputs(&self, _values: &mut Values) {}
+    /// Leave initialisation mode: check the parameters, set up the state, compute the outputs.
+    /// An error message must name the parameter at fault.
+    fn initialize(
+        &mut self,
+        values: &mut Values,
+        start_time: f64,
+        log: &Logger,
+    ) -> Result<(), String>;
+    /// Inputs were set at a communication point: recompute outputs with direct feedthrough.
+    fn inputs_changed(&mut self, _values: &mut Values, _time: f64, _log: &Logger) {}
+    /// Advance from `time` by `h` with the inputs in `values`, then write the outputs.
+    fn do_step(
+        &mut self,
+        values: &mut Values,
+        time: f64,
+        h: f64,
+        log: &Logger,
+    ) -> Result<(), StepFailure>;
+    /// Internal state that is not in `values`, for FMU state save and restore.
+    fn save(&self, w: &mut StateWriter);
+    /// Restore what `save` wrote; `values` are the restored variable values (parameters included).
+    fn load(&mut self, r: &mut StateReader, values: &Values) -> Result<(), String>;
+}
+
+const INSTANCE_MAGIC: u64 = 0x4950_435f_464d_4932; // "IPC_FMI2"
+const STATE_MAGIC: u64 = 0x4950_435f_5354_4154; // "IPC_STAT"
+/// Leading bytes and format version of a serialized FMU state.
+const SERIAL_MAGIC: &[u8; 8] = b"IPCFMUS\0";
+const SERIAL_VERSION: u32 = 1;
+
+/// Everything that makes up an FMU state (`fmi2GetFMUstate`).
+#[derive(Clone)]
+pub struct Snapshot<M: Model> {
+    magic: u64,
+    phase: Phase,
+    values: Values,
+    model: M,
+    time: f64,
+    start_time: f64,
+    stop_time: Option<f64>,
+    last_successful_time: f64,
+    terminated: bool,
+}
+
+impl<M: Model> Snapshot<M> {
+    pub fn is_valid(&self) -> bool {
+        self.magic == STATE_MAGIC
+    }
+    pub fn invalidate(&mut self) {
+        self.magic = 0;
+    }
+}
+
+/// One instance of model `M`.
+pub struct Instance<M: Model> {
+    magic: u64,
+    pub phase: Phase,
+    pub logger: Logger,
+    snapshot: Snapshot<M>,
+    resource_location: Option<String>,
+    /// Strings returned by `fmi2GetString`, valid until the next call.
+    string_buffer: Vec<CString>,
+}
+
+impl<M: Model> Instance<M> {
+    pub fn new(logger: Logger, resource_location: Option<String>) -> Instance<M> {
+        Instance {
+            magic: INSTANCE_MAGIC,
+            phase: Phase::Instantiated,
+            logger,
+            snapshot: Self::fresh(),
+            resource_location,
+            string_buffer: Vec::new(),
+        }
+    }
+
+    fn fresh() -> Snapshot<M> {
+        Snapshot {
+            magic: STATE_MAGIC,
+            phase: Phase::Instantiated,
+            values: Values::from_start(M::info()),
+            model: M::new(),
+            time: 0.0,
+            start_time: 0.0,
+            stop_time: None,
+            last_successful_time: 0.0,
+            terminated: false,
+        }
+    }
+
+    pub fn is_valid(&self) -> bool {
+        self.magic == INSTANCE_MAGIC
+    }
+    pub fn values(&self) -> &Values {
+        &self.snapshot.values
+    }
+    pub fn time(&self) -> f64 {
+        self.snapshot.time
+    }
+    pub fn resource_location(&self) -> Option<&str> {
+        self.resource_location.as_deref()
+    }
+    /// Mark the instance unusable (after an error or a caught panic).
+    pub fn invalidate(&mut self) {
+        self.magic = 0;
+    }
+
+    /// Check that `function` may be called now.
+    pub fn check_phase(&self, function: &str, allowed: u16) -> Result<(), Failure> {
+        if self.phase as u16 & allowed != 0 {
+            return Ok(());
+        }
+        let names: Vec<&str> = [
+            Phase::Instantiated,
+            Phase::InitializationMode,
+            Phase::StepComplete,
+            Phase::StepFailed,
+            Phase::StepCanceled,
+            Phase::Terminated,
+            Phase::Error,
+        ]
+        .into_iter()
+        .filter(|p| *p as u16 & allowed != 0)
+        .map(Phase::name)
+        .collect();
+        Err(Failure::error(format!(
+            "{function} is not allowed in state {} (allowed in: {})",
+            self.phase.name(),
+            if names.is_empty() {
+                "no state of a synchronous co-simulation FMU".to_string()
+            } else {
+                names.join(", ")
+            }
+        )))
+    }
+
+    pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Result<(), Failure> {
+        self.logger
+            .set_debug_logging(on, categories)
+            .map_err(Failure::error)
+    }
+
+    pub fn setup_experiment(
+        &mut self,
+        tolerance: Option<f64>,
+        start: f64,
+        stop: Option<f64>,
+    ) -> Result<(), Failure> {
+        if !start.is_finite() {
+            return Err(Failure::error(format!(
+                "fmi2SetupExperiment: startTime {start} is not finite"
+            )));
+        }
+        if let Some(stop) = stop {
+            if !(stop.is_finite() && stop >= start) {
+                return Err(Failure::error(format!(
+                    "fmi2SetupExperiment: stopTime {stop} must be finite and >= startTime {start}"
+                )));
+            }
+        }
+        if let Some(t) = tolerance {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(Failure::error(format!(
+                    "fmi2SetupExperiment: tolerance {t} must be > 0"
+                )));
+            }
+        }
+        let s = &mut self.snapshot;
+        s.start_time = start;
+        s.time = start;
+        s.last_successful_time = start;
+        s.stop_time = stop;
+        Ok(())
+    }
+
+    pub fn enter_initialization_mode(&mut self) -> Result<(), Failure> {
+        self.phase = Phase::InitializationMode;
+        Ok(())
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> Result<(), Failure> {
+        let info = M::info();
+        // Ranges from the model description, with a message naming the variable.
+        for v in info.variables {
+            if !matches!(v.causality, Causality::Parameter | Causality::Input) {
+                continue;
+            }
+            let x = match &self.snapshot.values.slots()[v.vr as usize] {
+                Value::Real(x) => *x,
+                Value::Integer(x) => *x as f64,
+                _ => continue,
+            };
+            let unit = v.unit.map(|u| format!(" {u}")).unwrap_or_default();
+            if let Some(min) = v.min {
+                if x < min {
+                    return Err(Failure::error(format!(
+                        "{} = {x}{unit} is below its minimum {min}{unit} ({})",
+                        v.name, v.description
+                    )));
+                }
+            }
+            if let Some(max) = v.max {
+                if x > max {
+                    return Err(Failure::error(format!(
+                        "{} = {x}{unit} is above its maximum {max}{unit} ({})",
+                        v.name, v.description
+                    )));
+                }
+            }
+        }
+        let s = &mut self.snapshot;
+        s.model
+            .initialize(&mut s.values, s.start_time, &self.logger)
+            .map_err(Failure::error)?;
+        self.phase = Phase::StepComplete;
+        Ok(())
+    }
+
+    pub fn terminate(&mut self) -> Result<(), Failure> {
+        self.phase = Phase::Terminated;
+        Ok(())
+    }
+
+    pub fn reset(&mut self) -> Result<(), Failure> {
+        self.snapshot = Self::fresh();
+        self.phase = Phase::Instantiated;
+        Ok(())
+    }
+
+    fn variable(
+        &self,
+        vr: u32,
+        access: &str,
+        function: &str,
+    ) -> Result<&'static Variable, Failure> {
+        let info = M::info();
+        let v = info.variable(vr).ok_or_else(|| {
+            Failure::error(format!(
+                "{function}: unknown value reference {vr} (this FMU has value references 0 to {})",
+                info.variables.len().saturating_sub(1)
+            ))
+        })?;
+        if v.kind.access_type() != access {
+            return Err(Failure::error(format!(
+                "{function}: variable {} (value reference {vr}) is of type {}, not {access}",
+                v.name,
+                v.kind.access_type()
+            )));
+        }
+        Ok(v)
+    }
+
+    fn refresh_initial_outputs(&mut self) {
+        if self.phase == Phase::InitializationMode {
+            let s = &mut self.snapshot;
+            s.model.initial_outputs(&mut s.values);
+        }
+    }
+
+    /// Read `vrs` of C type `access` into `out` with `read`.
+    fn get<T>(
+        &mut self,
+        function: &str,
+        access: &str,
+        vrs: &[u32],
+        out: &mut [T],
+        read: impl Fn(&Value) -> T,
+    ) -> Result<(), Failure> {
+        for vr in vrs {
+            self.variable(*vr, access, function)?;
+        }
+        self.refresh_initial_outputs();
+        for (vr, o) in vrs.iter().zip(out.iter_mut()) {
+            *o = read(&self.snapshot.values.slots()[*vr as usize]);
+        }
+        Ok(())
+    }
+
+    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<(), Failure> {
+        self.get("fmi2GetReal", "Real", vrs, out, |v| {
+            if let Value::Real(x) = v {
+                *x
+            } else {
+                f64::NAN
+            }
+        })
+    }
+    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<(), Failure> {
+        self.get("fmi2GetInteger", "Integer", vrs, out, |v| {
+            if let Value::Integer(x) = v {
+                *x
+            } else {
+                0
+            }
+        })
+    }
+    pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<(), Failure> {
+        self.get("fmi2GetBoolean", "Boolean", vrs, out, |v| {
+            matches!(v, Value::Boolean(true)) as i32
+        })
+    }
+    /// Strings stay valid until the next call on this instance.
+    pub fn get_string(&mut self, vrs: &[u32]) -> Result<&[CString], Failure> {
+        let mut strings = vec![String::new(); vrs.len()];
+        self.get("fmi2GetString", "String", vrs, &mut strings, |v| {
+            if let Value::String(s) = v {
+                s.clone()
+            } else {
+                String::new()
+            }
+        })?;
+        self.string_buffer = strings.iter().map(|s| crate::logger::c_string(s)).collect();
+        Ok(&self.string_buffer)
+    }
+
+    /// Validate all values first, then store them all: a refused call changes nothing.
+    fn set(
+        &mut self,
+        function: &str,
+        access: &str,
+        vrs: &[u32],
+        values: Vec<Value>,
+    ) -> Result<(), Failure> {
+        let info = M::info();
+        for (vr, value) in vrs.iter().zip(&values) {
+            let v = self.variable(*vr, access, function)?;
+            if !v.settable_in(self.phase) {
+                return Err(Failure::error(format!(
+                    "{function}: variable {} ({:?}, {:?}) cannot be set in state {}",
+                    v.name,
+                    v.causality,
+                    v.variability,
+                    self.phase.name()
+                )));
+            }
+            match (value, v.kind) {
+                (Value::Real(x), _) if !x.is_finite() => {
+                    return Err(Failure::error(format!(
+                        "{function}: {} = {x} is not a finite number (value reference {vr})",
+                        v.name
+                    )))
+                }
+                (Value::Integer(x), Kind::Enumeration(t)) => {
+                    let e = info.enumerations.iter().find(|e| e.name == t);
+                    if let Some(e) = e {
+                        if !e.items.iter().any(|i| i.value == *x) {
+                            let items: Vec<String> = e
+                                .items
+                                .iter()
+                                .map(|i| format!("{} = {}", i.value, i.name))
+                                .collect();
+                            return Err(Failure::error(format!(
+                                "{function}: {} = {x} is not an item of {t} ({})",
+                                v.name,
+                                items.join(", ")
+                            )));
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+        let mut input_changed = false;
+        for (vr, value) in vrs.iter().zip(values) {
+            input_changed |= info.variables[*vr as usize].causality == Causality::Input;
+            *self.snapshot.values.slot_mut(*vr) = value;
+        }
+        if input_changed && self.phase == Phase::StepComplete {
+            let s = &mut self.snapshot;
+            s.model.inputs_changed(&mut s.values, s.time, &self.logger);
+        }
+        Ok(())
+    }
+
+    pub fn set_real(&mut self, vrs: &[u32], v: &[f64]) -> Result<(), Failure> {
+        self.set(
+            "fmi2SetReal",
+            "Real",
+            vrs,
+            v.iter().map(|x| Value::Real(*x)).collect(),
+        )
+    }
+    pub fn set_integer(&mut self, vrs: &[u32], v: &[i32]) -> Result<(), Failure> {
+        self.set(
+            "fmi2SetInteger",
+            "Integer",
+            vrs,
+            v.iter().map(|x| Value::Integer(*x)).collect(),
+        )
+    }
+    pub fn set_boolean(&mut self, vrs: &[u32], v: &[i32]) -> Result<(), Failure> {
+        self.set(
+            "fmi2SetBoolean",
+            "Boolean",
+            vrs,
+            v.iter().map(|x| Value::Boolean(*x != 0)).collect(),
+        )
+    }
+    pub fn set_string(&mut self, vrs: &[u32], v: Vec<String>) -> Result<(), Failure> {
+        self.set(
+            "fmi2SetString",
+            "String",
+            vrs,
+            v.into_iter().map(Value::String).collect(),
+        )
+    }
+
+    pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), Failure> {
+        let s = &mut self.snapshot;
+        if !(h.is_finite() && h > 0.0) {
+            return Err(Failure::error(format!(
+                "fmi2DoStep: communicationStepSize {h} must be finite and > 0"
+            )));
+        }
+        if !t.is_finite() || (t - s.time).abs() > 1e-9 * (1.0 + s.time.abs()) {
+            return Err(Failure::error(format!(
+                "fmi2DoStep: currentCommunicationPoint {t} s is not the FMU's current time {} s",
+                s.time
+            )));
+        }
+        if let Some(stop) = s.stop_time {
+            if t + h > stop + 1e-9 * (1.0 + stop.abs()) {
+                return Err(Failure::error(format!(
+                    "fmi2DoStep: step to {} s goes beyond the stopTime {stop} s set in fmi2SetupExperiment",
+                    t + h
+                )));
+            }
+        }
+        match s.model.do_step(&mut s.values, t, h, &self.logger) {
+            Ok(()) => {
+                s.time = t + h;
+                s.last_successful_time = s.time;
+                Ok(())
+            }
+            Err(StepFailure::Error(m)) => {
+                Err(Failure::error(format!("fmi2DoStep at t = {t} s: {m}")))
+            }
+            Err(StepFailure::Discard { last_time, message }) => {
+                s.time = last_time;
+                s.last_successful_time = last_time;
+                s.terminated = true;
+                self.phase = Phase::StepFailed;
+                Err(Failure::discard(format!(
+                    "fmi2DoStep at t = {t} s: {message}"
+                )))
+            }
+        }
+    }
+
+    pub fn last_successful_time(&self) -> f64 {
+        self.snapshot.last_successful_time
+    }
+    pub fn terminated_by_model(&self) -> bool {
+        self.snapshot.terminated
+    }
+
+    pub fn get_state(&self) -> Snapshot<M> {
+        let mut s = self.snapshot.clone();
+        s.phase = self.phase;
+        s
+    }
+
+    pub fn set_state(&mut self, state: &Snapshot<M>) {
+        self.snapshot = state.clone();
+        self.phase = state.phase;
+    }
+
+    /// Serialized form: magic, format version, GUID, payload, FNV-1a checksum.
+    pub fn serialize(state: &Snapshot<M>) -> Vec<u8> {
+        let mut payload = StateWriter::default();
+        payload.u8(state.phase as u8);
+        payload.f64(state.time);
+        payload.f64(state.start_time);
+        payload.u8(state.stop_time.is_some() as u8);
+        payload.f64(state.stop_time.unwrap_or(0.0));
+        payload.f64(state.last_successful_time);
+        payload.u8(state.terminated as u8);
+        state.values.save(&mut payload);
+        let mut model = StateWriter::default();
+        state.model.save(&mut model);
+        payload.bytes(&model.bytes);
+
+        let mut w = StateWriter::default();
+        w.bytes.extend_from_slice(SERIAL_MAGIC);
+        w.u32(SERIAL_VERSION);
+        w.str(&guid(M::info()));
+        w.bytes(&payload.bytes);
+        let checksum = fnv1a(&w.bytes, 0);
+        w.u64(checksum);
+        w.bytes
+    }
+
+    pub fn deserialize(data: &[u8]) -> Result<Snapshot<M>, String> {
+        let info = M::info();
+        if data.len() < SERIAL_MAGIC.len() + 4 + 8 || &data[..8] != SERIAL_MAGIC {
+            return Err(format!(
+                "fmi2DeSerializeFMUstate: the {} bytes given are not a serialized state of {} (no header)",
+                data.len(),
+                info.model_identifier
+            ));
+        }
+        let (body, tail) = data.split_at(data.len() - 8);
+        let mut r = StateReader::new(&data[8..]);
+        let version = r.u32()?;
+        if version != SERIAL_VERSION {
+            return Err(format!(
+                "fmi2DeSerializeFMUstate: state format version {version}, this FMU reads version {SERIAL_VERSION}"
+            ));
+        }
+        let their_guid = r.string()?;
+        let our_guid = guid(info);
+        if their_guid != our_guid {
+            return Err(format!(
+                "fmi2DeSerializeFMUstate: state was saved by an FMU with GUID {their_guid}, this is {} {our_guid}",
+                info.model_identifier
+            ));
+        }
+        let checksum = u64::from_le_bytes(tail.try_into().unwrap());
+        if fnv1a(body, 0) != checksum {
+            return Err(
+                "fmi2DeSerializeFMUstate: checksum mismatch: the buffer is truncated or corrupted"
+                    .into(),
+            );
+        }
+        let payload = r.bytes()?;
+        if r.remaining() != 8 {
+            return Err("fmi2DeSerializeFMUstate: trailing bytes after the state".into());
+        }
+        let mut p = StateReader::new(payload);
+        let mut s = Self::fresh();
+        let phase = p.u8()?;
+        s.phase = Phase::from_bits(phase)
+            .ok_or_else(|| format!("serialized state: invalid phase {phase}"))?;
+        s.time = p.f64()?;
+        s.start_time = p.f64()?;
+        let has_stop = p.u8()? != 0;
+        let stop = p.f64()?;
+        s.stop_time = has_stop.then_some(stop);
+        s.last_successful_time = p.f64()?;
+        s.terminated = p.u8()? != 0;
+        s.values.load(&mut p)?;
+        let model = p.bytes()?;
+        let mut mr = StateReader::new(model);
+        s.model.load(&mut mr, &s.values)?;
+        if mr.remaining() != 0 || p.remaining() != 0 {
+            return Err("serialized state: unexpected trailing bytes in the model state".into());
+        }
+        Ok(s)
+    }
+}

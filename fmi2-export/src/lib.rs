@@ -1,0 +1,32 @@
+//! Generic FMI 2.0 co-simulation export layer.
+//!
+//! An FMU crate declares its variables once ([`declare_variables!`]), implements [`Model`]
+//! (physics and variable handling only), and calls [`export_fmi2!`] to get every C function of
+//! the standard. This crate holds everything else, once: the state machine, argument checks,
+//! logging, FMU state save/restore and serialisation, and `modelDescription.xml`.
+
+pub mod abi;
+pub mod description;
+pub mod documentation;
+pub mod instance;
+pub mod logger;
+pub mod state;
+pub mod values;
+pub mod variables;
+
+/// The FMI 2.0 C types: bindgen of the standard's headers by `fmi-sys`, the sys crate of
+/// rust-fmi (the `fmi` crate re-exports the same module as `fmi::fmi2::binding`).
+pub use fmi_sys::fmi2 as binding;
+pub use instance::{Model, Phase, StepFailure};
+pub use logger::Logger;
+pub use state::{StateReader, StateWriter};
+pub use values::Values;
+
+/// What an FMU crate needs in scope to declare variables and its model info.
+pub mod prelude {
+    pub use crate::variables::{
+        Causality::*, DefaultExperiment, EnumItem, EnumType, Initial, Kind, ModelInfo, Start, Unit,
+        Variability::*, Variable,
+    };
+    pub use crate::{Logger, Model, StateReader, StateWriter, StepFailure, Values};
+}

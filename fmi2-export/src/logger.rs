@@ -1,0 +1,133 @@
+//! Logging through the master's `fmi2CallbackLogger`, honouring `loggingOn` and the categories.
+
+use crate::binding::*;
+use crate::variables::LOG_CATEGORIES;
+use std::ffi::CString;
+
+/// Index of a category in [`LOG_CATEGORIES`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Category {
+    Events = 0,
+    StatusWarning = 1,
+    StatusDiscard = 2,
+    StatusError = 3,
+    StatusFatal = 4,
+    All = 5,
+}
+
+impl Category {
+    fn name(self) -> &'static str {
+        LOG_CATEGORIES[self as usize].name
+    }
+}
+
+/// The master's logger and what it wants to hear.
+pub struct Logger {
+    callback: fmi2CallbackLogger,
+    environment: fmi2ComponentEnvironment,
+    instance_name: CString,
+    enabled: [bool; 6],
+}
+
+// The callback and environment pointer belong to the master, which guarantees they stay valid
+// for the lifetime of the instance.
+unsafe impl Send for Logger {}
+
+impl Logger {
+    /// Errors and fatal errors are always reported (unless the master switches those categories
+    /// off explicitly); the rest only with `loggingOn`.
+    pub fn new(
+        callback: fmi2CallbackLogger,
+        environment: fmi2ComponentEnvironment,
+        instance_name: &str,
+        logging_on: bool,
+    ) -> Logger {
+        let mut enabled = [logging_on; 6];
+        enabled[Category::StatusError as usize] = true;
+        enabled[Category::StatusFatal as usize] = true;
+        Logger {
+            callback,
+            environment,
+            instance_name: c_string(instance_name),
+            enabled,
+        }
+    }
+
+    /// `fmi2SetDebugLogging`: with no categories, applies to all of them.
+    pub fn set_debug_logging(
+        &mut self,
+        logging_on: bool,
+        categories: &[String],
+    ) -> Result<(), String> {
+        if categories.is_empty() {
+            self.enabled = [logging_on; 6];
+            return Ok(());
+        }
+        let mut indices = Vec::with_capacity(categories.len());
+        for c in categories {
+            match LOG_CATEGORIES.iter().position(|d| d.name == c.as_str()) {
+                Some(i) => indices.push(i),
+                None => {
+                    let known: Vec<&str> = LOG_CATEGORIES.iter().map(|d| d.name).collect();
+                    return Err(format!(
+                        "unknown log category \"{c}\" (known: {})",
+                        known.join(", ")
+                    ));
+                }
+            }
+        }
+        for i in indices {
+            self.enabled[i] = logging_on;
+        }
+        Ok(())
+    }
+
+    pub fn is_enabled(&self, category: Category) -> bool {
+        self.enabled[category as usize]
+            || (category != Category::All && self.enabled[Category::All as usize])
+    }
+
+    /// Send `message` in `category` with `status`, if that category is on.
+    pub fn log(&self, status: fmi2Status, category: Category, message: &str) {
+        if !self.is_enabled(category) {
+            return;
+        }
+        self.send(status, category.name(), message);
+    }
+
+    fn send(&self, status: fmi2Status, category: &str, message: &str) {
+        if let Some(cb) = self.callback {
+            let category = c_string(category);
+            let message = c_string(message);
+            // The message is passed as an argument of "%s" so that a '%' in it is not a format.
+            unsafe {
+                cb(
+                    self.environment,
+                    self.instance_name.as_ptr(),
+                    status,
+                    category.as_ptr(),
+                    c"%s".as_ptr(),
+                    message.as_ptr(),
+                );
+            }
+        }
+    }
+
+    pub fn error(&self, message: &str) {
+        self.log(fmi2Status_fmi2Error, Category::StatusError, message);
+    }
+    pub fn warning(&self, message: &str) {
+        self.log(fmi2Status_fmi2Warning, Category::StatusWarning, message);
+    }
+    pub fn event(&self, message: &str) {
+        self.log(fmi2Status_fmi2OK, Category::Events, message);
+    }
+    pub fn call(&self, message: &str) {
+        self.log(fmi2Status_fmi2OK, Category::All, message);
+    }
+}
+
+/// C string from Rust text; an interior NUL is shown as U+FFFD rather than cutting the text.
+pub fn c_string(s: &str) -> CString {
+    CString::new(s.replace('\0', "\u{FFFD}")).expect("NUL bytes were replaced")
+}

@@ -1,0 +1,273 @@
+//! Variable declarations: the one place an FMU says what it exposes.
+//!
+//! An FMU crate lists its variables once with [`declare_variables!`](crate::declare_variables);
+//! the value references, the get/set dispatch of the C ABI and `modelDescription.xml` are all
+//! derived from that list.
+
+/// FMI 2.0 causality.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Causality {
+    Parameter,
+    CalculatedParameter,
+    Input,
+    Output,
+    Local,
+}
+
+/// FMI 2.0 variability.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Variability {
+    Constant,
+    Fixed,
+    Tunable,
+    Discrete,
+    Continuous,
+}
+
+/// FMI 2.0 `initial` attribute.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Initial {
+    Exact,
+    Approx,
+    Calculated,
+}
+
+/// Base type of a variable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kind {
+    Real,
+    Integer,
+    Boolean,
+    String,
+    /// Enumeration with the name of its type (declared in [`ModelInfo::enumerations`]).
+    Enumeration(&'static str),
+}
+
+impl Kind {
+    /// The FMI C type through which the variable is accessed.
+    pub fn access_type(self) -> &'static str {
+        match self {
+            Kind::Real => "Real",
+            Kind::Integer | Kind::Enumeration(_) => "Integer",
+            Kind::Boolean => "Boolean",
+            Kind::String => "String",
+        }
+    }
+}
+
+/// Start value.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Start {
+    Real(f64),
+    Integer(i32),
+    Boolean(bool),
+    String(&'static str),
+}
+
+/// One model variable.
+#[derive(Clone, Copy, Debug)]
+pub struct Variable {
+    pub name: &'static str,
+    pub vr: u32,
+    pub kind: Kind,
+    pub causality: Causality,
+    pub variability: Variability,
+    pub initial: Option<Initial>,
+    pub description: &'static str,
+    pub unit: Option<&'static str>,
+    pub display_unit: Option<&'static str>,
+    pub start: Option<Start>,
+    pub min: Option<f64>,
+    pub max: Option<f64>,
+    /// For outputs: the inputs they depend on directly (names); empty = on no input.
+    pub depends_on: &'static [&'static str],
+}
+
+impl Variable {
+    /// Defaults for the fields a declaration leaves out.
+    pub const DEFAULT: Variable = Variable {
+        name: "",
+        vr: 0,
+        kind: Kind::Real,
+        causality: Causality::Local,
+        variability: Variability::Continuous,
+        initial: None,
+        description: "",
+        unit: None,
+        display_unit: None,
+        start: None,
+        min: None,
+        max: None,
+        depends_on: &[],
+    };
+
+    /// May this variable be set in the given phase (FMI 2.0 section 4.2.4, CS state machine)?
+    pub fn settable_in(&self, phase: crate::instance::Phase) -> bool {
+        use crate::instance::Phase;
+        let has_start = self.start.is_some();
+        match phase {
+            Phase::Instantiated => has_start && self.variability != Variability::Constant,
+            Phase::InitializationMode => {
+                self.causality == Causality::Input
+                    || (has_start
+                        && self.variability != Variability::Constant
+                        && matches!(self.initial, None | Some(Initial::Exact)))
+            }
+            Phase::StepComplete => {
+                self.causality == Causality::Input
+                    || (self.causality == Causality::Parameter
+                        && self.variability == Variability::Tunable)
+            }
+            _ => false,
+        }
+    }
+}
+
+/// Item of an enumeration type.
+#[derive(Clone, Copy, Debug)]
+pub struct EnumItem {
+    pub name: &'static str,
+    pub value: i32,
+    pub description: &'static str,
+}
+
+/// Enumeration type.
+#[derive(Clone, Copy, Debug)]
+pub struct EnumType {
+    pub name: &'static str,
+    pub description: &'static str,
+    pub items: &'static [EnumItem],
+}
+
+/// SI unit, as exponents of the base units, with optional display units.
+#[derive(Clone, Copy, Debug)]
+pub struct Unit {
+    pub name: &'static str,
+    /// Exponents of kg, m, s, A, K, mol, cd, rad.
+    pub base: [i32; 8],
+    /// `(name, factor)`: value in display unit = factor * value in this unit.
+    pub display: &'static [(&'static str, f64)],
+}
+
+/// Log category declared in the model description.
+#[derive(Clone, Copy, Debug)]
+pub struct LogCategory {
+    pub name: &'static str,
+    pub description: &'static str,
+}
+
+/// The log categories every FMU of this family declares, in this order.
+pub const LOG_CATEGORIES: &[LogCategory] = &[
+    LogCategory {
+        name: "logEvents",
+        description: "Mode changes and discrete events inside the model",
+    },
+    LogCategory {
+        name: "logStatusWarning",
+        description: "Calls that returned fmi2Warning",
+    },
+    LogCategory {
+        name: "logStatusDiscard",
+        description: "Calls that returned fmi2Discard",
+    },
+    LogCategory {
+        name: "logStatusError",
+        description: "Calls that returned fmi2Error (on by default)",
+    },
+    LogCategory {
+        name: "logStatusFatal",
+        description: "Calls that returned fmi2Fatal (on by default)",
+    },
+    LogCategory {
+        name: "logAll",
+        description: "Everything, including each FMI call",
+    },
+];
+
+/// Default experiment.
+#[derive(Clone, Copy, Debug)]
+pub struct DefaultExperiment {
+    pub start_time: f64,
+    pub stop_time: f64,
+    pub tolerance: f64,
+    pub step_size: f64,
+}
+
+/// Everything `modelDescription.xml` says about an FMU apart from its GUID.
+#[derive(Clone, Copy, Debug)]
+pub struct ModelInfo {
+    pub model_name: &'static str,
+    pub model_identifier: &'static str,
+    pub description: &'static str,
+    pub author: &'static str,
+    pub version: &'static str,
+    pub copyright: &'static str,
+    pub license: &'static str,
+    pub variables: &'static [Variable],
+    pub enumerations: &'static [EnumType],
+    pub units: &'static [Unit],
+    pub default_experiment: DefaultExperiment,
+    /// Whether the FMU uses its `resources/` folder.
+    pub needs_resources: bool,
+}
+
+impl ModelInfo {
+    /// Variable by value reference (value references are the declaration indices).
+    #[inline]
+    pub fn variable(&self, vr: u32) -> Option<&'static Variable> {
+        self.variables.get(vr as usize)
+    }
+    /// Variable by name.
+    pub fn by_name(&self, name: &str) -> Option<&'static Variable> {
+        self.variables.iter().find(|v| v.name == name)
+    }
+    /// Value of an enumeration item by type and item name, for model code.
+    pub fn enum_value(&self, type_name: &str, item: &str) -> Option<i32> {
+        self.enumerations
+            .iter()
+            .find(|e| e.name == type_name)?
+            .items
+            .iter()
+            .find(|i| i.name == item)
+            .map(|i| i.value)
+    }
+}
+
+/// Declare the model variables once. Generates a module `vr` with one value-reference constant
+/// per variable (named as the variable) and `pub static VARIABLES: &[Variable]`.
+///
+/// ```ignore
+/// declare_variables! {
+///     F: Real { causality: Input, variability: Continuous, unit: Some("N"), start: Some(Start::Real(0.0)),
+///               description: "Force on the cart" },
+/// }
+/// ```
+#[macro_export]
+macro_rules! declare_variables {
+    ( $( $name:ident : $kind:ident $( ($enum_type:literal) )? { $( $field:ident : $value:expr ),* $(,)? } ),* $(,)? ) => {
+        #[allow(non_camel_case_types, dead_code, clippy::upper_case_acronyms)]
+        #[repr(u32)]
+        #[derive(Clone, Copy)]
+        enum VariableIndex { $( $name ),* }
+
+        /// Value references of the variables, one constant per variable, as named in the model
+        /// description.
+        #[allow(non_upper_case_globals, dead_code)]
+        pub mod vr {
+            $( pub const $name: u32 = super::VariableIndex::$name as u32; )*
+        }
+
+        /// The variable declarations, indexed by value reference.
+        pub static VARIABLES: &[$crate::variables::Variable] = &[
+            $( $crate::variables::Variable {
+                name: stringify!($name),
+                vr: VariableIndex::$name as u32,
+                kind: $crate::declare_variables!(@kind $kind $( ($enum_type) )?),
+                $( $field: $value, )*
+                ..$crate::variables::Variable::DEFAULT
+            } ),*
+        ];
+    };
+    (@kind Enumeration ($t:literal)) => { $crate::variables::Kind::Enumeration($t) };
+    (@kind $k:ident) => { $crate::variables::Kind::$k };
+}

@@ -1,0 +1,329 @@
+//! `IPC_Plant`: the cart-pendulum of `ipc-physics` behind the FMI 2.0 co-simulation interface.
+//! This file is the whole FMU: its variables (declared once), and how they map onto the model.
+#![allow(non_snake_case)]
+
+use fmi2_export::prelude::*;
+use fmi2_export::variables::EnumItem;
+use ipc_physics::{EndStops, Plant, PlantParams, RailFriction, SensorModel, State};
+
+const fn real(x: f64) -> Option<Start> {
+    Some(Start::Real(x))
+}
+
+fmi2_export::declare_variables! {
+    // Input
+    F: Real { causality: Input, variability: Continuous, unit: Some("N"), start: real(0.0),
+        description: "Force applied to the cart by the drive (held constant over each communication step)" },
+    // True state
+    x: Real { causality: Output, variability: Continuous, unit: Some("m"),
+        description: "Cart position along the rail, from the rail centre" },
+    x_dot: Real { causality: Output, variability: Continuous, unit: Some("m/s"), description: "Cart velocity" },
+    theta: Real { causality: Output, variability: Continuous, unit: Some("rad"), display_unit: Some("deg"),
+        description: "Pendulum angle from the upright, positive with the bob towards +x" },
+    theta_dot: Real { causality: Output, variability: Continuous, unit: Some("rad/s"), display_unit: Some("deg/s"),
+        description: "Pendulum angular velocity" },
+    // Sensors
+    x_meas: Real { causality: Output, variability: Continuous, unit: Some("m"),
+        description: "Measured cart position: true position plus sensor noise, quantised to x_resolution" },
+    theta_meas: Real { causality: Output, variability: Continuous, unit: Some("rad"), display_unit: Some("deg"),
+        description: "Measured pendulum angle: true angle plus noise, quantised to theta_resolution" },
+    F_friction: Real { causality: Output, variability: Continuous, unit: Some("N"),
+        description: "Horizontal force of the rail on the cart (dry plus viscous friction; end-stop reaction excluded)" },
+    cart_stuck: Boolean { causality: Output, variability: Discrete,
+        description: "True while static friction (or an end stop) holds the cart at rest" },
+    // Initial state
+    x0: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(0.0),
+        description: "Initial cart position" },
+    x_dot0: Real { causality: Parameter, variability: Fixed, unit: Some("m/s"), start: real(0.0),
+        description: "Initial cart velocity" },
+    theta0: Real { causality: Parameter, variability: Fixed, unit: Some("rad"), display_unit: Some("deg"), start: real(0.0),
+        description: "Initial pendulum angle from the upright" },
+    theta_dot0: Real { causality: Parameter, variability: Fixed, unit: Some("rad/s"), display_unit: Some("deg/s"), start: real(0.0),
+        description: "Initial pendulum angular velocity" },
+    // Mechanics (paper, Table 3)
+    cart_mass: Real { causality: Parameter, variability: Fixed, unit: Some("kg"), start: real(2.1), min: Some(0.0),
+        description: "Cart mass M (must be > 0)" },
+    pendulum_mass: Real { causality: Parameter, variability: Fixed, unit: Some("kg"), start: real(0.65), min: Some(0.0),
+        description: "Pendulum point mass m (must be > 0)" },
+    pendulum_length: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(0.3729), min: Some(0.0),
+        description: "Distance L from the pivot to the pendulum mass (must be > 0)" },
+    gravity: Real { causality: Parameter, variability: Fixed, unit: Some("m/s2"), start: real(9.81), min: Some(0.0),
+        description: "Gravitational acceleration g" },
+    // Rail friction (paper, section 5, Uncertain System 1)
+    friction_model: Enumeration("FrictionModel") { causality: Parameter, variability: Fixed, start: Some(Start::Integer(0)),
+        description: "Dry rail friction: none, or the paper's position-dependent level Fs(x) = F0 + a cos(k x) + b sin(k x)" },
+    friction_F0: Real { causality: Parameter, variability: Fixed, unit: Some("N"), start: real(11.1216),
+        description: "Mean level F0 of the paper friction curve" },
+    friction_a: Real { causality: Parameter, variability: Fixed, unit: Some("N"), start: real(-2.8256),
+        description: "Cosine amplitude a of the paper friction curve" },
+    friction_b: Real { causality: Parameter, variability: Fixed, unit: Some("N"), start: real(-2.57),
+        description: "Sine amplitude b of the paper friction curve" },
+    friction_k: Real { causality: Parameter, variability: Fixed, unit: Some("rad/m"), start: real(32.34),
+        description: "Spatial frequency k of the paper friction curve" },
+    cart_coulomb_friction: Real { causality: Parameter, variability: Fixed, unit: Some("N"), start: real(0.0), min: Some(0.0),
+        description: "Constant dry friction level added to the rail friction (stick-slip like the paper curve)" },
+    cart_viscous_friction: Real { causality: Parameter, variability: Fixed, unit: Some("N.s/m"), start: real(0.0), min: Some(0.0),
+        description: "Viscous friction coefficient b between cart and rail" },
+    pivot_damping: Real { causality: Parameter, variability: Fixed, unit: Some("N.m.s/rad"), start: real(0.0), min: Some(0.0),
+        description: "Viscous damping coefficient c at the pendulum pivot" },
+    // Rail end stops
+    end_stops: Boolean { causality: Parameter, variability: Fixed, start: Some(Start::Boolean(false)),
+        description: "Model the rail end stops at +/-rail_half_length (impact with end_stop_restitution)" },
+    rail_half_length: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(1.0), min: Some(0.0),
+        description: "Half the rail length: position of the end stops (the paper's rail is 2 m)" },
+    end_stop_restitution: Real { causality: Parameter, variability: Fixed, start: real(0.0), min: Some(0.0), max: Some(1.0),
+        description: "Coefficient of restitution of an end-stop impact (0 plastic, 1 elastic)" },
+    // Sensor model
+    x_noise_amplitude: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(0.0),
+        description: "Amplitude a of the paper's position noise a (sin 30t + sin 50t + sin 70t) on x_meas (paper: 0.003)" },
+    x_noise_std: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(0.0), min: Some(0.0),
+        description: "Standard deviation of white Gaussian noise on x_meas" },
+    theta_noise_std: Real { causality: Parameter, variability: Fixed, unit: Some("rad"), start: real(0.0), min: Some(0.0),
+        description: "Standard deviation of white Gaussian noise on theta_meas" },
+    noise_seed: Integer { causality: Parameter, variability: Fixed, start: Some(Start::Integer(1)),
+        description: "Seed of the Gaussian sensor noise (the noise is a function of seed and time)" },
+    x_resolution: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(0.0), min: Some(0.0),
+        description: "Cart encoder resolution: x_meas is rounded to a multiple of it (0 = off)" },
+    theta_resolution: Real { causality: Parameter, variability: Fixed, unit: Some("rad"), start: real(0.0), min: Some(0.0),
+        description: "Pendulum encoder resolution: theta_meas is rounded to a multiple of it (0 = off)" },
+    // Numerics
+    integrator_tolerance: Real { causality: Parameter, variability: Fixed, start: real(1e-10), min: Some(1e-14), max: Some(1e-3),
+        description: "Relative and absolute tolerance of the error-controlled Dormand-Prince integrator inside fmi2DoStep" },
+}
+
+static FRICTION_MODEL: EnumType = EnumType {
+    name: "FrictionModel",
+    description: "Dry friction between rail and cart",
+    items: &[
+        EnumItem {
+            name: "none",
+            value: 0,
+            description: "No dry rail friction",
+        },
+        EnumItem {
+            name: "paper",
+            value: 1,
+            description:
+                "Fs(x) = F0 + a cos(k x) + b sin(k x) against the velocity, with stick-slip",
+        },
+    ],
+};
+
+const fn unit(name: &'static str, base: [i32; 8], display: &'static [(&'static str, f64)]) -> Unit {
+    Unit {
+        name,
+        base,
+        display,
+    }
+}
+const DEG: f64 = 180.0 / std::f64::consts::PI;
+
+//                    kg m  s  A  K mol cd rad
+static UNITS: &[Unit] = &[
+    unit("m", [0, 1, 0, 0, 0, 0, 0, 0], &[]),
+    unit("m/s", [0, 1, -1, 0, 0, 0, 0, 0], &[]),
+    unit("m/s2", [0, 1, -2, 0, 0, 0, 0, 0], &[]),
+    unit("rad", [0, 0, 0, 0, 0, 0, 0, 1], &[("deg", DEG)]),
+    unit("rad/s", [0, 0, -1, 0, 0, 0, 0, 1], &[("deg/s", DEG)]),
+    unit("rad/m", [0, -1, 0, 0, 0, 0, 0, 1], &[]),
+    unit("kg", [1, 0, 0, 0, 0, 0, 0, 0], &[]),
+    unit("N", [1, 1, -2, 0, 0, 0, 0, 0], &[]),
+    unit("N.s/m", [1, 0, -1, 0, 0, 0, 0, 0], &[]),
+    unit("N.m.s/rad", [1, 2, -1, 0, 0, 0, 0, -1], &[]),
+];
+
+pub static INFO: ModelInfo = ModelInfo {
+    model_name: "IPC_Plant",
+    model_identifier: "IPC_Plant",
+    description: "High-friction inverted pendulum on a cart: nonlinear point-mass cart-pendulum (paper eq. 3) with \
+                  position-dependent rail friction and exact stick-slip, optional viscous friction, pivot damping, \
+                  end stops, sensor noise and encoder quantisation",
+    author: "IPC reference implementation",
+    version: env!("CARGO_PKG_VERSION"),
+    copyright: "IPC reference implementation contributors",
+    license: "MIT OR Apache-2.0",
+    variables: VARIABLES,
+    enumerations: std::slice::from_ref(&FRICTION_MODEL),
+    units: UNITS,
+    default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, tolerance: 1e-6, step_size: 1e-3 },
+    needs_resources: false,
+};
+
+/// The plant FMU: physics from `ipc-physics`, set up from the parameters at initialisation.
+#[derive(Clone)]
+pub struct PlantFmu {
+    plant: Option<Plant>,
+    sensor: SensorModel,
+}
+
+/// Physics parameters, initial state and sensor model from the current variable values.
+fn configure(v: &Values) -> (PlantParams, Option<EndStops>, f64, State, SensorModel) {
+    let paper = v.integer(vr::friction_model) == 1;
+    let params = PlantParams {
+        cart_mass: v.real(vr::cart_mass),
+        pendulum_mass: v.real(vr::pendulum_mass),
+        pendulum_length: v.real(vr::pendulum_length),
+        gravity: v.real(vr::gravity),
+        cart_viscous_friction: v.real(vr::cart_viscous_friction),
+        pivot_damping: v.real(vr::pivot_damping),
+        rail_friction: RailFriction {
+            position_dependent: paper,
+            f0: v.real(vr::friction_F0),
+            a: v.real(vr::friction_a),
+            b: v.real(vr::friction_b),
+            k: v.real(vr::friction_k),
+            coulomb: v.real(vr::cart_coulomb_friction),
+        },
+    };
+    let stops = v.boolean(vr::end_stops).then(|| EndStops {
+        half_length: v.real(vr::rail_half_length),
+        restitution: v.real(vr::end_stop_restitution),
+    });
+    let initial = State {
+        x: v.real(vr::x0),
+        x_dot: v.real(vr::x_dot0),
+        theta: v.real(vr::theta0),
+        theta_dot: v.real(vr::theta_dot0),
+    };
+    let sensor = SensorModel {
+        x_noise_amplitude: v.real(vr::x_noise_amplitude),
+        x_noise_std: v.real(vr::x_noise_std),
+        theta_noise_std: v.real(vr::theta_noise_std),
+        seed: v.integer(vr::noise_seed) as u32 as u64,
+        x_resolution: v.real(vr::x_resolution),
+        theta_resolution: v.real(vr::theta_resolution),
+    };
+    (
+        params,
+        stops,
+        v.real(vr::integrator_tolerance),
+        initial,
+        sensor,
+    )
+}
+
+impl PlantFmu {
+    fn write_outputs(plant: &Plant, sensor: &SensorModel, v: &mut Values, time: f64) {
+        let s = plant.state();
+        v.set_real(vr::x, s.x);
+        v.set_real(vr::x_dot, s.x_dot);
+        v.set_real(vr::theta, s.theta);
+        v.set_real(vr::theta_dot, s.theta_dot);
+        let (xm, thm) = sensor.measure(time, s.x, s.theta);
+        v.set_real(vr::x_meas, xm);
+        v.set_real(vr::theta_meas, thm);
+        v.set_real(vr::F_friction, plant.friction_force());
+        v.set_boolean(vr::cart_stuck, plant.is_stuck());
+    }
+}
+
+impl Model for PlantFmu {
+    fn info() -> &'static ModelInfo {
+        &INFO
+    }
+
+    fn new() -> Self {
+        PlantFmu {
+            plant: None,
+            sensor: SensorModel::default(),
+        }
+    }
+
+    fn initial_outputs(&self, v: &mut Values) {
+        let (params, stops, tol, initial, sensor) = configure(v);
+        match Plant::new(params, stops, tol, initial, v.real(vr::F)) {
+            Ok(plant) => Self::write_outputs(&plant, &sensor, v, 0.0),
+            Err(_) => {
+                // Parameters not valid (yet): show the initial state as set.
+                v.set_real(vr::x, initial.x);
+                v.set_real(vr::x_dot, initial.x_dot);
+                v.set_real(vr::theta, initial.theta);
+                v.set_real(vr::theta_dot, initial.theta_dot);
+                v.set_real(vr::x_meas, initial.x);
+                v.set_real(vr::theta_meas, initial.theta);
+            }
+        }
+    }
+
+    fn initialize(&mut self, v: &mut Values, start_time: f64, log: &Logger) -> Result<(), String> {
+        let (params, stops, tol, initial, sensor) = configure(v);
+        let plant =
+            Plant::new(params, stops, tol, initial, v.real(vr::F)).map_err(|e| e.to_string())?;
+        log.event(&format!("initialised: contact mode {:?}", plant.mode()));
+        Self::write_outputs(&plant, &sensor, v, start_time);
+        self.plant = Some(plant);
+        self.sensor = sensor;
+        Ok(())
+    }
+
+    fn do_step(
+        &mut self,
+        v: &mut Values,
+        time: f64,
+        h: f64,
+        log: &Logger,
+    ) -> Result<(), StepFailure> {
+        let plant = self
+            .plant
+            .as_mut()
+            .ok_or_else(|| StepFailure::Error("plant is not initialised".into()))?;
+        let mode_before = plant.mode();
+        let stats = plant
+            .step(v.real(vr::F), h)
+            .map_err(|e| StepFailure::Error(e.to_string()))?;
+        if stats.events > 0 {
+            log.event(&format!(
+                "t = {} s: {} contact event(s), mode {:?} -> {:?}",
+                time + h,
+                stats.events,
+                mode_before,
+                plant.mode()
+            ));
+        }
+        Self::write_outputs(plant, &self.sensor, v, time + h);
+        Ok(())
+    }
+
+    fn save(&self, w: &mut StateWriter) {
+        match &self.plant {
+            None => w.u8(0),
+            Some(p) => {
+                w.u8(1);
+                let (y, code, d, h_next, last_force) = p.snapshot();
+                for x in y {
+                    w.f64(x);
+                }
+                w.u8(code);
+                w.f64(d);
+                w.f64(h_next);
+                w.f64(last_force);
+            }
+        }
+    }
+
+    /// Parameters are fixed after initialisation and are part of the saved values, so the plant
+    /// is rebuilt from them and then given the saved dynamic state.
+    fn load(&mut self, r: &mut StateReader, v: &Values) -> Result<(), String> {
+        if r.u8()? == 0 {
+            self.plant = None;
+            return Ok(());
+        }
+        let mut y = [0.0; 4];
+        for x in &mut y {
+            *x = r.f64()?;
+        }
+        let (code, d, h_next, last_force) = (r.u8()?, r.f64()?, r.f64()?, r.f64()?);
+        let (params, stops, tol, initial, sensor) = configure(v);
+        let mut plant =
+            Plant::new(params, stops, tol, initial, last_force).map_err(|e| e.to_string())?;
+        plant.restore(y, code, d, h_next, last_force)?;
+        self.plant = Some(plant);
+        self.sensor = sensor;
+        Ok(())
+    }
+}
+
+fmi2_export::export_fmi2!(PlantFmu);
+
+/// Model text for `documentation/index.html` (the variable table is generated).
+pub const DOCUMENTATION: &str = include_str!("../doc/model.html");

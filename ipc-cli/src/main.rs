@@ -1,0 +1,29 @@
+//! `ipc`: the project's command line.
+
+mod bundle;
+
+const USAGE: &str = "\
+usage: ipc <command> [options]
+
+commands:
+  bundle [--out DIR] [--no-build]   build the FMU libraries (release) and write
+                                    target/fmu/IPC_Plant.fmu
+  help                              this text
+";
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let result = match args.first().map(String::as_str) {
+        Some("bundle") => bundle::run(&args[1..]),
+        Some("help") | Some("--help") | Some("-h") => {
+            print!("{USAGE}");
+            Ok(())
+        }
+        Some(other) => Err(format!("unknown command '{other}'\n\n{USAGE}")),
+        None => Err(USAGE.to_string()),
+    };
+    if let Err(e) = result {
+        eprintln!("ipc: {e}");
+        std::process::exit(2);
+    }
+}

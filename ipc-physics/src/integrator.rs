@@ -1,0 +1,119 @@
+//! Dormand-Prince 5(4) step for the 4-state plant, with an embedded error estimate.
+//!
+//! Error control is what lets a master pick any communication step: the plant takes as many
+//! internal steps as the tolerance needs, and always ends exactly on the communication point.
+
+pub type Vec4 = [f64; 4];
+
+#[inline]
+fn axpy(y: &Vec4, terms: &[(f64, &Vec4)], h: f64) -> Vec4 {
+    let mut out = *y;
+    for (c, k) in terms {
+        for i in 0..4 {
+            out[i] += h * c * k[i];
+        }
+    }
+    out
+}
+
+/// Result of one trial step.
+pub struct Trial {
+    /// Fifth-order solution at `t + h`.
+    pub y: Vec4,
+    /// Derivative at the new point (first stage of the next step: FSAL).
+    pub dy: Vec4,
+    /// Error estimate, normalised: accept the step when `error <= 1`.
+    pub error: f64,
+}
+
+/// One Dormand-Prince step of size `h` from `y0` with derivative `k1 = f(y0)`.
+#[inline]
+pub fn dopri5_step<F: Fn(&Vec4) -> Vec4>(f: &F, y0: &Vec4, k1: &Vec4, h: f64, tol: f64) -> Trial {
+    let k2 = f(&axpy(y0, &[(1.0 / 5.0, k1)], h));
+    let k3 = f(&axpy(y0, &[(3.0 / 40.0, k1), (9.0 / 40.0, &k2)], h));
+    let k4 = f(&axpy(
+        y0,
+        &[(44.0 / 45.0, k1), (-56.0 / 15.0, &k2), (32.0 / 9.0, &k3)],
+        h,
+    ));
+    let k5 = f(&axpy(
+        y0,
+        &[
+            (19372.0 / 6561.0, k1),
+            (-25360.0 / 2187.0, &k2),
+            (64448.0 / 6561.0, &k3),
+            (-212.0 / 729.0, &k4),
+        ],
+        h,
+    ));
+    let k6 = f(&axpy(
+        y0,
+        &[
+            (9017.0 / 3168.0, k1),
+            (-355.0 / 33.0, &k2),
+            (46732.0 / 5247.0, &k3),
+            (49.0 / 176.0, &k4),
+            (-5103.0 / 18656.0, &k5),
+        ],
+        h,
+    ));
+    let y = axpy(
+        y0,
+        &[
+            (35.0 / 384.0, k1),
+            (500.0 / 1113.0, &k3),
+            (125.0 / 192.0, &k4),
+            (-2187.0 / 6784.0, &k5),
+            (11.0 / 84.0, &k6),
+        ],
+        h,
+    );
+    let k7 = f(&y);
+    // Difference between the 5th- and the embedded 4th-order solutions.
+    let (e1, e3, e4, e5, e6, e7) = (
+        71.0 / 57600.0,
+        -71.0 / 16695.0,
+        71.0 / 1920.0,
+        -17253.0 / 339200.0,
+        22.0 / 525.0,
+        -1.0 / 40.0,
+    );
+    let mut error: f64 = 0.0;
+    for i in 0..4 {
+        let e = h * (e1 * k1[i] + e3 * k3[i] + e4 * k4[i] + e5 * k5[i] + e6 * k6[i] + e7 * k7[i]);
+        let scale = tol * (1.0 + y0[i].abs().max(y[i].abs()));
+        error = error.max(e.abs() / scale);
+    }
+    Trial { y, dy: k7, error }
+}
+
+/// Step-size factor from a normalised error (safety 0.9, growth limited to [0.2, 5]).
+#[inline]
+pub fn step_factor(error: f64) -> f64 {
+    if error == 0.0 {
+        5.0
+    } else {
+        (0.9 * error.powf(-0.2)).clamp(0.2, 5.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Harmonic oscillator pair: the exact solution is known, the order must be 5.
+    #[test]
+    fn local_error_is_fifth_order() {
+        let f = |y: &Vec4| [y[1], -y[0], y[3], -4.0 * y[2]];
+        let y0 = [1.0, 0.0, 0.0, 2.0];
+        let exact = |t: f64| [t.cos(), -t.sin(), (2.0 * t).sin(), 2.0 * (2.0 * t).cos()];
+        let err = |h: f64| {
+            let t = dopri5_step(&f, &y0, &f(&y0), h, 1.0);
+            let e = exact(h);
+            (0..4).map(|i| (t.y[i] - e[i]).abs()).fold(0.0, f64::max)
+        };
+        // Local error ~ h^6: halving h divides it by ~64.
+        let ratio = err(0.1) / err(0.05);
+        assert!(ratio > 50.0 && ratio < 80.0, "ratio {ratio}");
+    }
+}

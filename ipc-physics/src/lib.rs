@@ -1,0 +1,19 @@
+//! Physics of the high-friction inverted pendulum on a cart (IPC).
+//!
+//! The model is the point-mass cart-pendulum of the reference paper (eq. 3, with the corrected
+//! eq. 2 of `shared/reference/NOTES.md`), extended by the rail friction the paper measured,
+//! true stick-slip, optional viscous cart friction, viscous pivot damping, rail end stops and a
+//! sensor model. `theta = 0` is upright; positive `theta` tilts the bob towards `+x`.
+//!
+//! Nothing here knows about FMI: the FMU crates wrap [`Plant`].
+
+pub mod dynamics;
+pub mod friction;
+pub mod integrator;
+pub mod plant;
+pub mod sensor;
+
+pub use dynamics::{PlantParams, State};
+pub use friction::RailFriction;
+pub use plant::{EndStops, Mode, ParamError, Plant, StepStats};
+pub use sensor::SensorModel;

@@ -1,0 +1,584 @@
+//! The hybrid plant: smooth motion between events, exact stick-slip and end-stop transitions.
+//!
+//! Stick-slip model: a switched (Karnopp-free, "exact") model with three modes.
+//! * `Sliding(d)`: the cart moves in direction `d` and the rail pulls with `-d Fs(x)`; for a
+//!   frictionless rail `d = 0`. The motion is smooth inside the mode, so the error-controlled
+//!   integrator keeps its order. The zero crossing of `d * x_dot` is located and ends the mode.
+//! * `Stuck`: `x_dot = 0` is held. The force `R` the rail needs to hold the cart follows from
+//!   the equations with `x'' = 0`; the cart stays while `|R| <= Fs(x)` and breaks away, in the
+//!   direction of the net applied force, when the margin `Fs(x) - |R|` crosses zero.
+//! * At an end stop the stop can push inwards without limit, so the margin is one-sided.
+//!
+//! Why this model: it is the physics the paper's friction curve describes (one level for static
+//! and kinetic friction), a cart at rest stays exactly at rest with a smooth friction output (no
+//! chattering, no `sign()` at zero velocity), and it needs no stiffness or velocity band that would
+//! bias the result or force tiny steps. Every transition is located in time to ~1e-13 s.
+
+use crate::dynamics::{PlantParams, State};
+use crate::integrator::{dopri5_step, step_factor, Vec4};
+
+/// Rail end stops: inelastic (or partially elastic) impact at `|x| = half_length`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EndStops {
+    /// Half the rail length [m]; the paper's rail is 2 m long.
+    pub half_length: f64,
+    /// Coefficient of restitution of the impact, 0 (plastic) to 1 (elastic).
+    pub restitution: f64,
+}
+
+/// Contact mode of the cart with the rail.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Mode {
+    /// Moving in direction `d` (+1, -1), or `0` on a frictionless rail.
+    Sliding(f64),
+    /// Held at rest by static friction, or against an end stop on side `+1` / `-1`.
+    Stuck { stop: Option<f64> },
+}
+
+impl Mode {
+    /// Compact code for serialisation: 0 sliding, 1 stuck, 2 stuck at +stop, 3 at -stop.
+    pub fn to_code(self) -> (u8, f64) {
+        match self {
+            Mode::Sliding(d) => (0, d),
+            Mode::Stuck { stop: None } => (1, 0.0),
+            Mode::Stuck { stop: Some(s) } => (if s > 0.0 { 2 } else { 3 }, 0.0),
+        }
+    }
+    pub fn from_code(code: u8, d: f64) -> Option<Mode> {
+        match code {
+            0 if d == 0.0 || d == 1.0 || d == -1.0 => Some(Mode::Sliding(d)),
+            1 => Some(Mode::Stuck { stop: None }),
+            2 => Some(Mode::Stuck { stop: Some(1.0) }),
+            3 => Some(Mode::Stuck { stop: Some(-1.0) }),
+            _ => None,
+        }
+    }
+}
+
+/// A parameter that makes no physical sense, with what is wrong.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamError {
+    /// Name of the offending parameter (as the FMU calls it).
+    pub parameter: &'static str,
+    pub message: String,
+}
+
+impl std::fmt::Display for ParamError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.parameter, self.message)
+    }
+}
+
+/// What happened inside one `step`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StepStats {
+    pub internal_steps: u32,
+    pub rejected_steps: u32,
+    pub events: u32,
+}
+
+/// Error of a step that could not be completed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StepError {
+    InvalidStepSize(f64),
+    InvalidForce(f64),
+    /// The integrator could not meet its tolerance (step size underflow) or hit the event limit.
+    Stalled(String),
+}
+
+impl std::fmt::Display for StepError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StepError::InvalidStepSize(h) => write!(f, "step size {h} s must be finite and > 0"),
+            StepError::InvalidForce(v) => write!(f, "force {v} N must be finite"),
+            StepError::Stalled(m) => write!(f, "integration stalled: {m}"),
+        }
+    }
+}
+
+/// Events that can end a smooth segment.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Event {
+    VelocityZero,
+    Breakaway,
+    Stop(f64),
+}
+
+const MAX_EVENTS_PER_STEP: u32 = 10_000;
+const MAX_STEPS_PER_STEP: u32 = 10_000_000;
+
+/// The cart-pendulum with its rail, advanced in time under a force held over each step.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plant {
+    params: PlantParams,
+    end_stops: Option<EndStops>,
+    tolerance: f64,
+    y: Vec4,
+    mode: Mode,
+    /// Step size proposed by the error control for the next internal step [s].
+    h_next: f64,
+    /// Force applied during the last step (friction output refers to it) [N].
+    last_force: f64,
+}
+
+impl Plant {
+    /// Check the parameters and set up the plant at `initial`, with `force` applied.
+    pub fn new(
+        params: PlantParams,
+        end_stops: Option<EndStops>,
+        tolerance: f64,
+        initial: State,
+        force: f64,
+    ) -> Result<Plant, ParamError> {
+        validate(&params, end_stops.as_ref(), tolerance, &initial)?;
+        let mut plant = Plant {
+            params,
+            end_stops,
+            tolerance,
+            y: initial.to_array(),
+            mode: Mode::Sliding(0.0),
+            h_next: 1e-3,
+            last_force: force,
+        };
+        plant.mode = plant.mode_at_rest_or_moving(force);
+        Ok(plant)
+    }
+
+    pub fn params(&self) -> &PlantParams {
+        &self.params
+    }
+    pub fn state(&self) -> State {
+        State::from_array(self.y)
+    }
+    pub fn mode(&self) -> Mode {
+        self.mode
+    }
+    pub fn is_stuck(&self) -> bool {
+        matches!(self.mode, Mode::Stuck { .. })
+    }
+    pub fn energy(&self) -> f64 {
+        self.params.energy(&self.state())
+    }
+
+    /// Horizontal force of the rail on the cart [N] (dry plus viscous friction) at the current
+    /// state, for the force applied over the last step. At an end stop only the friction part
+    /// is reported, not the stop's reaction.
+    pub fn friction_force(&self) -> f64 {
+        let [x, v, th, w] = self.y;
+        match self.mode {
+            Mode::Sliding(d) => {
+                -d * self.params.rail_friction.level(x) - self.params.cart_viscous_friction * v
+            }
+            Mode::Stuck { stop } => {
+                let (_, r) = self.params.held_cart(th, w, self.last_force);
+                match stop {
+                    Some(s) if s * r <= 0.0 => 0.0,
+                    _ => r,
+                }
+            }
+        }
+    }
+
+    /// Raw internal state for FMU state save/restore: `(y, mode code, direction, h_next, last_force)`.
+    pub fn snapshot(&self) -> ([f64; 4], u8, f64, f64, f64) {
+        let (code, d) = self.mode.to_code();
+        (self.y, code, d, self.h_next, self.last_force)
+    }
+
+    /// Restore what [`Plant::snapshot`] returned; parameters stay as they are.
+    pub fn restore(
+        &mut self,
+        y: [f64; 4],
+        code: u8,
+        d: f64,
+        h_next: f64,
+        last_force: f64,
+    ) -> Result<(), String> {
+        let mode =
+            Mode::from_code(code, d).ok_or_else(|| format!("invalid contact mode code {code}"))?;
+        if !(y.iter().all(|v| v.is_finite())
+            && h_next.is_finite()
+            && h_next > 0.0
+            && last_force.is_finite())
+        {
+            return Err("non-finite or invalid plant state".into());
+        }
+        self.y = y;
+        self.mode = mode;
+        self.h_next = h_next;
+        self.last_force = last_force;
+        Ok(())
+    }
+
+    fn friction_active(&self) -> bool {
+        self.params.rail_friction.is_active()
+    }
+
+    /// Mode for a cart whose velocity is what it is now: stuck if at rest and held, else sliding.
+    fn mode_at_rest_or_moving(&self, force: f64) -> Mode {
+        let [x, v, th, w] = self.y;
+        let stop = self.end_stops.and_then(|e| {
+            if x >= e.half_length {
+                Some(1.0)
+            } else if x <= -e.half_length {
+                Some(-1.0)
+            } else {
+                None
+            }
+        });
+        if v != 0.0 {
+            return Mode::Sliding(if self.friction_active() {
+                v.signum()
+            } else {
+                0.0
+            });
+        }
+        if !self.friction_active() && stop.is_none() {
+            return Mode::Sliding(0.0);
+        }
+        let (_, r) = self.params.held_cart(th, w, force);
+        if self.hold_margin(x, r, stop) >= 0.0 {
+            Mode::Stuck { stop }
+        } else if self.friction_active() {
+            Mode::Sliding(-r.signum())
+        } else {
+            Mode::Sliding(0.0)
+        }
+    }
+
+    /// How much more holding force the rail (and stop) could give: negative means break away.
+    #[inline]
+    fn hold_margin(&self, x: f64, holding_force: f64, stop: Option<f64>) -> f64 {
+        let level = if self.friction_active() {
+            self.params.rail_friction.level(x)
+        } else {
+            0.0
+        };
+        match stop {
+            None => level - holding_force.abs(),
+            Some(s) => level - s * holding_force,
+        }
+    }
+
+    #[inline]
+    fn derivative(&self, mode: Mode, y: &Vec4, force: f64) -> Vec4 {
+        let p = &self.params;
+        match mode {
+            Mode::Sliding(d) => {
+                let rail = -d * p.rail_friction.level(y[0]) - p.cart_viscous_friction * y[1];
+                let (xa, ta) = p.accelerations(y[2], y[3], force + rail);
+                [y[1], xa, y[3], ta]
+            }
+            Mode::Stuck { .. } => {
+                let (ta, _) = p.held_cart(y[2], y[3], force);
+                [0.0, 0.0, y[3], ta]
+            }
+        }
+    }
+
+    /// Event functions of the current mode; an event has happened when its value is `< 0`.
+    fn event_values(&self, mode: Mode, y: &Vec4, force: f64, out: &mut [(Event, f64); 3]) -> usize {
+        let mut n = 0;
+        match mode {
+            Mode::Sliding(d) => {
+                if d != 0.0 {
+                    out[n] = (Event::VelocityZero, d * y[1]);
+                    n += 1;
+                }
+                if let Some(e) = self.end_stops {
+                    out[n] = (Event::Stop(1.0), e.half_length - y[0]);
+                    out[n + 1] = (Event::Stop(-1.0), y[0] + e.half_length);
+                    n += 2;
+                }
+            }
+            Mode::Stuck { stop } => {
+                let (_, r) = self.params.held_cart(y[2], y[3], force);
+                out[n] = (Event::Breakaway, self.hold_margin(y[0], r, stop));
+                n += 1;
+            }
+        }
+        n
+    }
+
+    /// Advance by `h` seconds with the drive force `force` held constant (zero-order hold).
+    pub fn step(&mut self, force: f64, h: f64) -> Result<StepStats, StepError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(StepError::InvalidStepSize(h));
+        }
+        if !force.is_finite() {
+            return Err(StepError::InvalidForce(force));
+        }
+        let mut stats = StepStats::default();
+        self.last_force = force;
+        // A new force may break a stuck cart loose at once.
+        if let Mode::Stuck { stop } = self.mode {
+            let (_, r) = self.params.held_cart(self.y[2], self.y[3], force);
+            if self.hold_margin(self.y[0], r, stop) < 0.0 {
+                self.mode = self.after_breakaway(r);
+                stats.events += 1;
+            }
+        }
+        let mut t = 0.0;
+        let mut dy = self.derivative(self.mode, &self.y, force);
+        let mut ev0 = [(Event::Breakaway, 0.0); 3];
+        let mut ev1 = [(Event::Breakaway, 0.0); 3];
+        while t < h {
+            if stats.internal_steps + stats.rejected_steps > MAX_STEPS_PER_STEP {
+                return Err(StepError::Stalled(format!(
+                    "more than {MAX_STEPS_PER_STEP} internal steps"
+                )));
+            }
+            let remaining = h - t;
+            // Take the rest in one go rather than leaving a sliver below 1e-3 of a step.
+            let mut hs = if self.h_next * 1.001 >= remaining {
+                remaining
+            } else {
+                self.h_next
+            };
+            let mode = self.mode;
+            let f = |y: &Vec4| self.derivative(mode, y, force);
+            let trial = loop {
+                let trial = dopri5_step(&f, &self.y, &dy, hs, self.tolerance);
+                if trial.error <= 1.0 {
+                    break trial;
+                }
+                stats.rejected_steps += 1;
+                hs *= step_factor(trial.error);
+                if hs < 1e-14 * (1.0 + h) {
+                    return Err(StepError::Stalled(format!(
+                        "step size underflow at t+{t} s"
+                    )));
+                }
+            };
+            stats.internal_steps += 1;
+            let proposal = hs * step_factor(trial.error);
+            // Events: earliest sign change of any event function over this internal step.
+            let n = self.event_values(mode, &self.y, force, &mut ev0);
+            self.event_values(mode, &trial.y, force, &mut ev1);
+            let mut first: Option<(f64, Event, Vec4)> = None;
+            for i in 0..n {
+                let (event, g1) = ev1[i];
+                if g1 < 0.0 {
+                    let (te, ye) = self.locate(&f, &dy, hs, i, ev0[i].1, g1, force, mode);
+                    if first.as_ref().map_or(true, |(t0, _, _)| te < *t0) {
+                        first = Some((te, event, ye));
+                    }
+                }
+            }
+            match first {
+                None => {
+                    t += hs;
+                    self.y = trial.y;
+                    dy = trial.dy;
+                    if hs < remaining {
+                        self.h_next = proposal;
+                    } else {
+                        self.h_next = self.h_next.max(proposal.min(self.h_next * 5.0));
+                    }
+                }
+                Some((te, event, ye)) => {
+                    stats.events += 1;
+                    if stats.events > MAX_EVENTS_PER_STEP {
+                        return Err(StepError::Stalled(format!(
+                            "more than {MAX_EVENTS_PER_STEP} stick-slip/impact events in one step"
+                        )));
+                    }
+                    t += te;
+                    self.y = ye;
+                    self.apply_event(event, force);
+                    dy = self.derivative(self.mode, &self.y, force);
+                    // Restart the error control gently after a discontinuity.
+                    self.h_next = proposal.min(1e-3);
+                }
+            }
+        }
+        Ok(stats)
+    }
+
+    /// Locate the event `index` inside `(0, hs]` by the Illinois method on re-integrated states,
+    /// returning the first time at which it has happened (the right end of the final bracket).
+    #[allow(clippy::too_many_arguments)]
+    fn locate<F: Fn(&Vec4) -> Vec4>(
+        &self,
+        f: &F,
+        dy: &Vec4,
+        hs: f64,
+        index: usize,
+        g0: f64,
+        g1: f64,
+        force: f64,
+        mode: Mode,
+    ) -> (f64, Vec4) {
+        let mut buf = [(Event::Breakaway, 0.0); 3];
+        let eval = |tau: f64, buf: &mut [(Event, f64); 3]| {
+            let y = dopri5_step(f, &self.y, dy, tau, self.tolerance).y;
+            self.event_values(mode, &y, force, buf);
+            (buf[index].1, y)
+        };
+        let (mut a, mut ga) = (0.0, g0.max(0.0));
+        let (mut b, mut gb) = (hs, g1);
+        let mut yb = dopri5_step(f, &self.y, dy, hs, self.tolerance).y;
+        let mut side = 0i8;
+        for _ in 0..200 {
+            if b - a <= 1e-15 * (1.0 + hs) {
+                break;
+            }
+            let mut tau = if ga - gb != 0.0 {
+                b - gb * (b - a) / (gb - ga)
+            } else {
+                0.5 * (a + b)
+            };
+            if !(tau > a && tau < b) {
+                tau = 0.5 * (a + b);
+            }
+            let (g, y) = eval(tau, &mut buf);
+            if g < 0.0 {
+                b = tau;
+                gb = g;
+                yb = y;
+                if side == -1 {
+                    ga *= 0.5;
+                }
+                side = -1;
+            } else {
+                a = tau;
+                ga = g;
+                if side == 1 {
+                    gb *= 0.5;
+                }
+                side = 1;
+            }
+            if gb > -1e-15 && gb < 0.0 && b - a < 1e-12 * (1.0 + hs) {
+                break;
+            }
+        }
+        (b, yb)
+    }
+
+    fn after_breakaway(&self, holding_force: f64) -> Mode {
+        if self.friction_active() {
+            Mode::Sliding(-holding_force.signum())
+        } else {
+            Mode::Sliding(0.0)
+        }
+    }
+
+    fn apply_event(&mut self, event: Event, force: f64) {
+        match event {
+            Event::VelocityZero => {
+                self.y[1] = 0.0;
+                self.mode = self.mode_at_rest_or_moving(force);
+            }
+            Event::Breakaway => {
+                let (_, r) = self.params.held_cart(self.y[2], self.y[3], force);
+                self.mode = self.after_breakaway(r);
+            }
+            Event::Stop(side) => {
+                let e = self.end_stops.expect("stop event without end stops");
+                self.y[0] = side * e.half_length;
+                // Impulse on the cart only: the pendulum's momentum about the pivot is kept,
+                // which gives d(theta_dot) = -cos(theta) d(x_dot) / L.
+                let dv = -(1.0 + e.restitution) * self.y[1];
+                self.y[3] -= self.y[2].cos() * dv / self.params.pendulum_length;
+                self.y[1] += dv;
+                if self.y[1].abs() < 1e-9 {
+                    self.y[1] = 0.0;
+                }
+                self.mode = self.mode_at_rest_or_moving(force);
+            }
+        }
+    }
+}
+
+fn validate(
+    p: &PlantParams,
+    stops: Option<&EndStops>,
+    tol: f64,
+    s: &State,
+) -> Result<(), ParamError> {
+    let err = |parameter, message: String| Err(ParamError { parameter, message });
+    let positive = [
+        ("cart_mass", p.cart_mass, "kg"),
+        ("pendulum_mass", p.pendulum_mass, "kg"),
+        ("pendulum_length", p.pendulum_length, "m"),
+    ];
+    for (name, v, unit) in positive {
+        if !(v.is_finite() && v > 0.0) {
+            return err(name, format!("must be a finite value > 0 {unit}, got {v}"));
+        }
+    }
+    let non_negative = [
+        ("gravity", p.gravity),
+        ("cart_viscous_friction", p.cart_viscous_friction),
+        ("pivot_damping", p.pivot_damping),
+        ("cart_coulomb_friction", p.rail_friction.coulomb),
+    ];
+    for (name, v) in non_negative {
+        if !(v.is_finite() && v >= 0.0) {
+            return err(name, format!("must be finite and >= 0, got {v}"));
+        }
+    }
+    let f = &p.rail_friction;
+    if f.position_dependent {
+        for (name, v) in [
+            ("friction_F0", f.f0),
+            ("friction_a", f.a),
+            ("friction_b", f.b),
+            ("friction_k", f.k),
+        ] {
+            if !v.is_finite() {
+                return err(name, format!("must be finite, got {v}"));
+            }
+        }
+        if f.min_level() < -1e-12 {
+            return err(
+                "friction_F0",
+                format!(
+                    "the rail friction level F0 + a cos(kx) + b sin(kx) + cart_coulomb_friction falls to {:.6} N; \
+                     a friction level must stay >= 0 (need F0 + cart_coulomb_friction >= sqrt(a^2 + b^2))",
+                    f.min_level()
+                ),
+            );
+        }
+    }
+    if !(tol.is_finite() && (1e-14..=1e-3).contains(&tol)) {
+        return err(
+            "integrator_tolerance",
+            format!("must lie in [1e-14, 1e-3], got {tol}"),
+        );
+    }
+    for (name, v) in [
+        ("x0", s.x),
+        ("x_dot0", s.x_dot),
+        ("theta0", s.theta),
+        ("theta_dot0", s.theta_dot),
+    ] {
+        if !v.is_finite() {
+            return err(name, format!("must be finite, got {v}"));
+        }
+    }
+    if let Some(e) = stops {
+        if !(e.half_length.is_finite() && e.half_length > 0.0) {
+            return err(
+                "rail_half_length",
+                format!("must be > 0 m, got {}", e.half_length),
+            );
+        }
+        if !(0.0..=1.0).contains(&e.restitution) {
+            return err(
+                "end_stop_restitution",
+                format!("must lie in [0, 1], got {}", e.restitution),
+            );
+        }
+        if s.x.abs() > e.half_length {
+            return err(
+                "x0",
+                format!(
+                    "{} m lies beyond the end stops at +/-{} m",
+                    s.x, e.half_length
+                ),
+            );
+        }
+    }
+    Ok(())
+}
