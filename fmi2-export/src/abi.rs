@@ -759,7 +759,7 @@ pub unsafe fn get_string_status<M: Model>(
 #[macro_export]
 macro_rules! export_fmi2 {
     ($model:ty) => {
-        mod fmi2_c_abi {
+        pub mod fmi2_c_abi {
             #![allow(non_snake_case, clippy::missing_safety_doc)]
             use super::*;
             use $crate::abi;

@@ -285,6 +285,10 @@ pub fn fnv1a(bytes: &[u8], seed: u64) -> u64 {
 /// GUID of a model: a hash of everything its model description declares, so an XML and a
 /// binary built from the same declarations always agree, and any change of interface changes it.
 pub fn guid(info: &ModelInfo) -> String {
+    info.guid_cache.get_or_init(|| compute_guid(info)).clone()
+}
+
+fn compute_guid(info: &ModelInfo) -> String {
     let text = render(info, None);
     let a = fnv1a(text.as_bytes(), 0);
     let b = fnv1a(text.as_bytes(), 0x5bd1_e995);

@@ -450,15 +450,16 @@ impl<M: Model> Instance<M> {
     }
 
     /// Validate all values first, then store them all: a refused call changes nothing.
-    fn set(
+    fn set<T: Clone>(
         &mut self,
         function: &str,
         access: &str,
         vrs: &[u32],
-        values: Vec<Value>,
+        values: &[T],
+        convert: impl Fn(T) -> Value,
     ) -> Result<(), Failure> {
         let info = M::info();
-        for (vr, value) in vrs.iter().zip(&values) {
+        for (vr, value) in vrs.iter().zip(values) {
             let v = self.variable(*vr, access, function)?;
             if !v.settable_in(self.phase) {
                 return Err(Failure::error(format!(
@@ -469,7 +470,7 @@ impl<M: Model> Instance<M> {
                     self.phase.name()
                 )));
             }
-            match (value, v.kind) {
+            match (convert(value.clone()), v.kind) {
                 (Value::Real(x), _) if !x.is_finite() => {
                     return Err(Failure::error(format!(
                         "{function}: {} = {x} is not a finite number (value reference {vr})",
@@ -477,9 +478,8 @@ impl<M: Model> Instance<M> {
                     )))
                 }
                 (Value::Integer(x), Kind::Enumeration(t)) => {
-                    let e = info.enumerations.iter().find(|e| e.name == t);
-                    if let Some(e) = e {
-                        if !e.items.iter().any(|i| i.value == *x) {
+                    if let Some(e) = info.enumerations.iter().find(|e| e.name == t) {
+                        if !e.items.iter().any(|i| i.value == x) {
                             let items: Vec<String> = e
                                 .items
                                 .iter()
@@ -499,7 +499,7 @@ impl<M: Model> Instance<M> {
         let mut input_changed = false;
         for (vr, value) in vrs.iter().zip(values) {
             input_changed |= info.variables[*vr as usize].causality == Causality::Input;
-            *self.snapshot.values.slot_mut(*vr) = value;
+            *self.snapshot.values.slot_mut(*vr) = convert(value.clone());
         }
         if input_changed && self.phase == Phase::StepComplete {
             let s = &mut self.snapshot;
@@ -509,36 +509,18 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn set_real(&mut self, vrs: &[u32], v: &[f64]) -> Result<(), Failure> {
-        self.set(
-            "fmi2SetReal",
-            "Real",
-            vrs,
-            v.iter().map(|x| Value::Real(*x)).collect(),
-        )
+        self.set("fmi2SetReal", "Real", vrs, v, Value::Real)
     }
     pub fn set_integer(&mut self, vrs: &[u32], v: &[i32]) -> Result<(), Failure> {
-        self.set(
-            "fmi2SetInteger",
-            "Integer",
-            vrs,
-            v.iter().map(|x| Value::Integer(*x)).collect(),
-        )
+        self.set("fmi2SetInteger", "Integer", vrs, v, Value::Integer)
     }
     pub fn set_boolean(&mut self, vrs: &[u32], v: &[i32]) -> Result<(), Failure> {
-        self.set(
-            "fmi2SetBoolean",
-            "Boolean",
-            vrs,
-            v.iter().map(|x| Value::Boolean(*x != 0)).collect(),
-        )
+        self.set("fmi2SetBoolean", "Boolean", vrs, v, |x| {
+            Value::Boolean(x != 0)
+        })
     }
     pub fn set_string(&mut self, vrs: &[u32], v: Vec<String>) -> Result<(), Failure> {
-        self.set(
-            "fmi2SetString",
-            "String",
-            vrs,
-            v.into_iter().map(Value::String).collect(),
-        )
+        self.set("fmi2SetString", "String", vrs, &v, Value::String)
     }
 
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), Failure> {

@@ -119,6 +119,10 @@ impl Logger {
     pub fn warning(&self, message: &str) {
         self.log(fmi2Status_fmi2Warning, Category::StatusWarning, message);
     }
+    /// Whether event messages reach the master: check before formatting one on a hot path.
+    pub fn events_enabled(&self) -> bool {
+        self.is_enabled(Category::Events)
+    }
     pub fn event(&self, message: &str) {
         self.log(fmi2Status_fmi2OK, Category::Events, message);
     }

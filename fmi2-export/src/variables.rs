@@ -194,7 +194,7 @@ pub struct DefaultExperiment {
 }
 
 /// Everything `modelDescription.xml` says about an FMU apart from its GUID.
-#[derive(Clone, Copy, Debug)]
+#[derive(Debug)]
 pub struct ModelInfo {
     pub model_name: &'static str,
     pub model_identifier: &'static str,
@@ -209,6 +209,8 @@ pub struct ModelInfo {
     pub default_experiment: DefaultExperiment,
     /// Whether the FMU uses its `resources/` folder.
     pub needs_resources: bool,
+    /// Filled on first use by [`crate::description::guid`]; declare as `OnceLock::new()`.
+    pub guid_cache: std::sync::OnceLock<String>,
 }
 
 impl ModelInfo {

@@ -147,6 +147,7 @@ pub static INFO: ModelInfo = ModelInfo {
     units: UNITS,
     default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, tolerance: 1e-6, step_size: 1e-3 },
     needs_resources: false,
+    guid_cache: std::sync::OnceLock::new(),
 };
 
 /// The plant FMU: physics from `ipc-physics`, set up from the parameters at initialisation.
@@ -271,7 +272,7 @@ impl Model for PlantFmu {
         let stats = plant
             .step(v.real(vr::F), h)
             .map_err(|e| StepFailure::Error(e.to_string()))?;
-        if stats.events > 0 {
+        if stats.events > 0 && log.events_enabled() {
             log.event(&format!(
                 "t = {} s: {} contact event(s), mode {:?} -> {:?}",
                 time + h,
@@ -324,6 +325,7 @@ impl Model for PlantFmu {
 }
 
 fmi2_export::export_fmi2!(PlantFmu);
+pub use fmi2_c_abi as c_abi;
 
 /// Model text for `documentation/index.html` (the variable table is generated).
 pub const DOCUMENTATION: &str = include_str!("../doc/model.html");

@@ -301,7 +301,17 @@ impl Plant {
     }
 
     /// Advance by `h` seconds with the drive force `force` held constant (zero-order hold).
+    /// On an error the plant is left as it was before the call.
     pub fn step(&mut self, force: f64, h: f64) -> Result<StepStats, StepError> {
+        let before = (self.y, self.mode, self.h_next, self.last_force);
+        let result = self.advance(force, h);
+        if result.is_err() {
+            (self.y, self.mode, self.h_next, self.last_force) = before;
+        }
+        result
+    }
+
+    fn advance(&mut self, force: f64, h: f64) -> Result<StepStats, StepError> {
         if !(h.is_finite() && h > 0.0) {
             return Err(StepError::InvalidStepSize(h));
         }
@@ -455,6 +465,22 @@ impl Plant {
         (b, yb)
     }
 
+    /// Would the rebound off the stop on `side` rise less than 1e-12 m before the applied
+    /// forces bring the cart back?
+    fn rebound_is_negligible(&self, side: f64, force: f64) -> bool {
+        let [x, v, th, w] = self.y;
+        // Moving away from the stop, the dry friction pushes towards it.
+        let level = if self.friction_active() {
+            self.params.rail_friction.level(x)
+        } else {
+            0.0
+        };
+        let rail = side * level - self.params.cart_viscous_friction * v;
+        let (a, _) = self.params.accelerations(th, w, force + rail);
+        let towards_stop = side * a;
+        towards_stop > 0.0 && v * v / (2.0 * towards_stop) < 1e-12
+    }
+
     fn after_breakaway(&self, holding_force: f64) -> Mode {
         if self.friction_active() {
             Mode::Sliding(-holding_force.signum())
@@ -481,7 +507,10 @@ impl Plant {
                 let dv = -(1.0 + e.restitution) * self.y[1];
                 self.y[3] -= self.y[2].cos() * dv / self.params.pendulum_length;
                 self.y[1] += dv;
-                if self.y[1].abs() < 1e-9 {
+                if self.y[1] != 0.0 && self.rebound_is_negligible(side, force) {
+                    // Bounces under a steady push shrink geometrically; once a rebound would
+                    // leave the stop by less than 1e-12 m, its timing is below what f64 can
+                    // resolve at |x| = half_length. End the (Zeno) sequence as a plastic impact.
                     self.y[1] = 0.0;
                 }
                 self.mode = self.mode_at_rest_or_moving(force);

@@ -108,19 +108,6 @@ fn holding_force(m: f64, th: f64, w: f64, f: f64) -> f64 {
     m * PEND_LEN * (th.cos() * th_acc - th.sin() * w * w) - f
 }
 
-/// Append a line to a diagnostics file in Cargo's scratch directory for integration tests.
-fn diag(msg: String) {
-    use std::io::Write;
-    let path = concat!(env!("CARGO_TARGET_TMPDIR"), "/ipc_plant_diag.txt");
-    if let Ok(mut f) = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(path)
-    {
-        let _ = writeln!(f, "{msg}");
-    }
-}
-
 fn new_plant(p: PlantParams, stops: Option<EndStops>, tol: f64, s: State, f: f64) -> Plant {
     Plant::new(p, stops, tol, s, f).expect("valid parameters must be accepted")
 }
@@ -227,7 +214,6 @@ fn t1b_free_fall_matches_reference_for_any_communication_step() {
     let reference = fall_reference();
     for &hc in &[1e-4, 1e-3, 1e-2, 0.1, 0.8] {
         let e = fall_error(&reference, 1e-10, hc);
-        diag(format!("t1b hc {hc}: err {e:e}"));
         assert!(
             e < 1e-8,
             "communication step {hc}: max deviation from reference {e:e}"
@@ -243,7 +229,6 @@ fn t1c_error_decreases_with_tolerance() {
             .iter()
             .map(|&tol| fall_error(&reference, tol, hc))
             .collect();
-        diag(format!("t1c hc {hc}: errs {errs:?}"));
         for (i, &tol) in [1e-6, 1e-8, 1e-10].iter().enumerate() {
             assert!(
                 errs[i] < 100.0 * tol,
@@ -288,7 +273,6 @@ fn t2_energy_conserved_free_swinging() {
         worst = worst.max(((paper_energy(PEND_MASS, &s) - e0) / e0).abs());
         assert!((plant.energy() - paper_energy(PEND_MASS, &s)).abs() < 1e-12);
     }
-    diag(format!("t2 energy drift {worst:e}"));
     assert!(worst < 1e-8, "relative energy drift {worst:e} over 5 s");
     // The cart must have moved (the swing drives it), else energy would be trivially constant.
     assert!(plant.state().x.abs() > 1e-3 || plant.state().x_dot.abs() > 1e-3);
@@ -327,10 +311,6 @@ fn t3_damping_dissipates_energy_monotonically() {
     }
     let dissipated = simpson * h / 3.0;
     let lost = e0 - prev;
-    diag(format!(
-        "t3 lost {lost} dissipated {dissipated} rel {:e}",
-        (lost - dissipated) / lost
-    ));
     assert!(lost > 0.05, "too little dissipation to be a test: {lost}");
     assert!(
         ((lost - dissipated) / lost).abs() < 1e-7,
@@ -351,7 +331,6 @@ fn t4_horizontal_momentum_conserved() {
             step(&mut plant, 0.0, 0.01);
             worst = worst.max((momentum(PEND_MASS, &plant.state()) - p0).abs());
         }
-        diag(format!("t4 c {c}: momentum drift {worst:e}"));
         assert!(
             worst < 1e-9,
             "pivot damping {c}: momentum drift {worst:e} (P0 = {p0})"
@@ -404,9 +383,6 @@ fn t5_block_stick_slip_closed_form() {
         // Full balance with the bob included (my own energy expression).
         worst_total = worst_total.max((paper_energy(TINY, &s) - e_tot0 - work).abs());
     }
-    diag(format!(
-        "t5 worst_block {worst_block:e} worst_total {worst_total:e}"
-    ));
     assert!(
         worst_block < 1e-8,
         "block energy balance off by {worst_block:e} (relative)"
@@ -453,11 +429,6 @@ fn t5_block_stick_slip_closed_form() {
         }
     }
     let s = plant.state();
-    diag(format!(
-        "t5 x1 {x1} v1 {v1} x_stop {x_stop} plant {} diff {:e}",
-        s.x,
-        s.x - x_stop
-    ));
     assert!(
         (s.x - x_stop).abs() < 1e-8,
         "stopped at {} instead of {x_stop} (diff {:e})",
@@ -665,9 +636,6 @@ fn t7_communication_step_independence_with_stick_slip() {
         let n_stuck = fine_stuck.iter().filter(|&&b| b).count();
         let n_pos = fine.iter().filter(|s| s[1] > 0.0).count();
         let n_neg = fine.iter().filter(|s| s[1] < 0.0).count();
-        diag(format!(
-            "t7 th0 {th0}: worst {worst:e} at {at}; stuck {n_stuck} +v {n_pos} -v {n_neg}"
-        ));
         assert!(
             n_stuck > 5 && n_pos > 5 && n_neg > 5,
             "theta0 {th0}: stuck {n_stuck}, +v {n_pos}, -v {n_neg}"
@@ -745,10 +713,6 @@ fn t8a_plastic_stop_with_pendulum() {
     assert_eq!(b.x_dot, 0.0);
     let dv = b.x_dot - a.x_dot;
     let expect_dw = -a.theta.cos() * dv / PEND_LEN;
-    diag(format!(
-        "t8a a {a:?} b {b:?} dw {} expect {expect_dw}",
-        b.theta_dot - a.theta_dot
-    ));
     assert!(
         ((b.theta_dot - a.theta_dot) - expect_dw).abs() < 1e-7,
         "dw {} vs {expect_dw}",
@@ -758,7 +722,6 @@ fn t8a_plastic_stop_with_pendulum() {
     // Plastic impact of the cart alone: it loses 0.5 (M + m sin^2 th) v^2.
     let lost = paper_energy(PEND_MASS, &a) - paper_energy(PEND_MASS, &b);
     let expect = 0.5 * (CART_MASS + PEND_MASS * a.theta.sin().powi(2)) * a.x_dot * a.x_dot;
-    diag(format!("t8a lost {lost} expect {expect}"));
     assert!(
         (lost - expect).abs() < 1e-8,
         "energy lost {lost} vs {expect}"
@@ -835,7 +798,6 @@ fn t8c_elastic_stop_block() {
         step(&mut fresh, 0.0, 0.01);
     }
     let s = fresh.state();
-    diag(format!("t8c a {a:?} b {b:?} end {s:?}"));
     assert!(
         (s.x - 0.7).abs() < 1e-8 && (s.x_dot + 0.4).abs() < 1e-8,
         "at 2 s: {s:?}"

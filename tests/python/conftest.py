@@ -20,8 +20,6 @@ import ctypes
 import itertools
 import os
 import pathlib
-import shutil
-import tempfile
 from collections import defaultdict
 from dataclasses import dataclass, field
 
@@ -435,3 +433,12 @@ def assert_trajectories_identical(a: Trajectory, b: Trajectory, what=""):
                          f"{a[name][first]!r} vs {b[name][first]!r})" if first >= 0
                          else f"{name} (differs only in bit pattern, e.g. -0.0)")
     assert not diffs, f"{what}: not bit-identical: " + "; ".join(diffs)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """With IPC_TEST_LOG_FILE set, write every captured FMU log message there."""
+    target = os.environ.get("IPC_TEST_LOG_FILE")
+    if target:
+        with open(target, "w", encoding="utf-8") as f:
+            for rec in ALL_LOGS:
+                f.write(f"{rec}\n")

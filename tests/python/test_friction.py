@@ -1,6 +1,5 @@
 """Rail friction (paper model: Fs(x) = F0 + a cos(kx) + b sin(kx)) with stiction."""
 
-import math
 
 import numpy as np
 import pytest

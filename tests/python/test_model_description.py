@@ -1,7 +1,6 @@
 """Static checks of IPC_Plant.fmu: validation, interface, capabilities,
 units/descriptions, default experiment, start values as seen at run time."""
 
-import math
 
 import numpy as np
 import pytest

@@ -5,7 +5,6 @@ import ctypes
 import numpy as np
 import pytest
 
-from fmpy.fmi2 import fmi2FMUstate
 
 import reference as R
 from conftest import (
@@ -152,8 +151,8 @@ def test_deserialize_rejects_bad_buffer(new_instance, plant, kind):
     assert bad != blob
     n_logs = len(inst.logs)
     expect_fmi_error(inst.slave.deSerializeFMUstate, bad)
-    assert_error_logged(inst, ["serializ", "state", "buffer", "size", "length", "checksum",
-                               "corrupt", "truncat", "invalid"], since=n_logs,
+    assert_error_logged(inst, [r"checksum", r"truncat", r"corrupt", r"header", r"not a serialized",
+                               r"length", r"size", r"invalid", r"mismatch"], since=n_logs,
                         what=f"fmi2DeSerializeFMUstate({kind})")
     inst.free()
     assert_fresh_instance_works(plant)

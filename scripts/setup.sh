@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Install what this project needs and is missing (idempotent), then run the main job.
+#   bash scripts/setup.sh             install, bundle the FMUs, run the main job
+#   bash scripts/setup.sh --install   install only
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+as_root() { if [ "$(id -u)" = 0 ]; then "$@"; else sudo "$@"; fi; }
+
+# Debian packages: libclang for bindgen (fmi-sys), a C compiler, Python's venv module.
+missing=()
+dpkg -s libclang-dev >/dev/null 2>&1 || missing+=(libclang-dev)
+command -v cc >/dev/null 2>&1 || missing+=(build-essential)
+python3 -c 'import ensurepip, venv' >/dev/null 2>&1 || missing+=(python3-venv)
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup: installing ${missing[*]}"
+  as_root apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive as_root apt-get install -y -qq "${missing[@]}" >/dev/null
+fi
+command -v cargo >/dev/null 2>&1 || { echo "setup: cargo not found; install Rust (rustup) first" >&2; exit 1; }
+
+# Pinned Python environment inside the repository (fmpy is the FMI master of the tests).
+req=tests/python/requirements.txt
+if [ ! -x .venv/bin/python ] || ! cmp -s "$req" .venv/requirements.installed; then
+  echo "setup: creating .venv from $req"
+  rm -rf .venv
+  python3 -m venv .venv
+  .venv/bin/pip install -q --disable-pip-version-check -r "$req"
+  cp "$req" .venv/requirements.installed
+fi
+
+[ "${1:-}" = "--install" ] && exit 0
+
+# The main job.
+cargo run --release -q -p ipc-cli -- bundle
+.venv/bin/python scripts/check_fmus.py target/fmu

@@ -1,0 +1,414 @@
+"""Bad calls: each must return fmi2Error (fmpy raises FMICallException with the
+status), log an fmi2Error message through the logger callback although
+loggingOn = False, leave the process alive, and not affect a new instance."""
+
+import ctypes
+import math
+import pathlib
+import re
+import subprocess
+import sys
+import textwrap
+
+import pytest
+
+from fmpy.fmi2 import fmi2CoSimulation, fmi2ModelExchange
+
+from conftest import (
+    ALL_LOGS,
+    FMI2_ERROR,
+    FMI2_OK,
+    LOGS_BY_INSTANCE,
+    assert_error_logged,
+    assert_fresh_instance_works,
+    expect_fmi_error,
+    format_logs,
+    make_callbacks,
+)
+
+HERE = pathlib.Path(__file__).resolve().parent
+
+
+def initialized(new_instance, params=None):
+    inst = new_instance()
+    inst.initialize(params or {"theta0": 0.1})
+    return inst
+
+
+def finish(inst, plant):
+    inst.free()
+    assert_fresh_instance_works(plant)
+
+
+# ------------------------------------------------------------------ state machine
+
+def test_do_step_before_initialization(new_instance, plant):
+    inst = new_instance()
+    inst.slave.setupExperiment(startTime=0.0)
+    expect_fmi_error(inst.slave.doStep, 0.0, 0.01)
+    hits = assert_error_logged(inst, [r"dostep"], what="doStep in state Instantiated")
+    assert any(re.search(r"instantiated", r.message, re.I) for r in hits), (
+        "the message should name the current state (Instantiated):\n" + format_logs(hits))
+    finish(inst, plant)
+
+
+def test_do_step_in_initialization_mode(new_instance, plant):
+    inst = new_instance()
+    inst.slave.setupExperiment(startTime=0.0)
+    inst.slave.enterInitializationMode()
+    expect_fmi_error(inst.slave.doStep, 0.0, 0.01)
+    hits = assert_error_logged(inst, [r"dostep"], what="doStep in initialization mode")
+    assert any(re.search(r"initiali[sz]ation", r.message, re.I) for r in hits), format_logs(hits)
+    finish(inst, plant)
+
+
+def test_do_step_after_terminate(new_instance, plant):
+    inst = initialized(new_instance)
+    inst.run(0.05, 0.01)
+    inst.slave.terminate()
+    expect_fmi_error(inst.slave.doStep, inst.time, 0.01)
+    hits = assert_error_logged(inst, [r"dostep"], what="doStep after terminate")
+    assert any(re.search(r"terminated", r.message, re.I) for r in hits), format_logs(hits)
+    finish(inst, plant)
+
+
+def test_negative_step_size(new_instance, plant):
+    inst = initialized(new_instance)
+    expect_fmi_error(inst.slave.doStep, 0.0, -0.01)
+    assert_error_logged(inst, [r"step ?size", r"communicationStepSize", r"negative", r"dostep"],
+                        what="doStep with h < 0")
+    finish(inst, plant)
+
+
+# ------------------------------------------------------------------ value references
+
+def _unused_vr(plant):
+    return max(v.valueReference for v in plant.md.modelVariables) + 12345
+
+
+@pytest.mark.parametrize("op", ["getReal", "setReal", "getBoolean", "getInteger"])
+def test_unknown_value_reference(new_instance, plant, op):
+    inst = initialized(new_instance)
+    vr = _unused_vr(plant)
+    f = getattr(inst.slave, op)
+    args = ([vr], [1.0]) if op == "setReal" else ([vr],)
+    expect_fmi_error(f, *args)
+    assert_error_logged(inst, [r"value ?reference", str(vr)], what=f"{op}([{vr}])")
+    finish(inst, plant)
+
+
+def _vr_shared(plant, vr, types):
+    return [v.name for v in plant.md.modelVariables
+            if v.valueReference == vr and v.type in types]
+
+
+def test_get_real_on_boolean_variable(new_instance, plant):
+    vr = plant.vr("cart_stuck")
+    clash = _vr_shared(plant, vr, ("Real",))
+    if clash:
+        pytest.skip(f"cart_stuck shares value reference {vr} with Real {clash} "
+                    "(legal in FMI 2.0), so getReal on it is not an error")
+    inst = initialized(new_instance)
+    expect_fmi_error(inst.slave.getReal, [vr])
+    assert_error_logged(inst, [r"cart_stuck", r"boolean", r"type"], what="getReal(cart_stuck)")
+    finish(inst, plant)
+
+
+def test_get_boolean_on_real_variable(new_instance, plant):
+    vr = plant.vr("theta")
+    clash = _vr_shared(plant, vr, ("Boolean",))
+    if clash:
+        pytest.skip(f"theta shares value reference {vr} with Boolean {clash}")
+    inst = initialized(new_instance)
+    expect_fmi_error(inst.slave.getBoolean, [vr])
+    assert_error_logged(inst, [r"theta", r"real", r"type"], what="getBoolean(theta)")
+    finish(inst, plant)
+
+
+# ------------------------------------------------------------------ values
+
+@pytest.mark.parametrize("value,pattern", [(math.nan, r"nan|finite"),
+                                           (math.inf, r"inf|finite"),
+                                           (-math.inf, r"inf|finite")],
+                         ids=["NaN", "+Inf", "-Inf"])
+def test_non_finite_force_rejected(new_instance, plant, value, pattern):
+    inst = initialized(new_instance)
+    expect_fmi_error(inst.slave.setReal, [plant.vr("F")], [value])
+    assert_error_logged(inst, [pattern], what=f"setReal(F, {value})")
+    finish(inst, plant)
+
+
+def test_non_finite_force_rejected_in_initialization_mode(new_instance, plant):
+    inst = new_instance()
+    inst.slave.setupExperiment(startTime=0.0)
+    inst.slave.enterInitializationMode()
+    expect_fmi_error(inst.slave.setReal, [plant.vr("F")], [math.nan])
+    assert_error_logged(inst, [r"nan|finite"], what="setReal(F, NaN) in initialization mode")
+    finish(inst, plant)
+
+
+@pytest.mark.parametrize("name", ["x", "theta_meas", "F_friction"])
+def test_setting_an_output_rejected(new_instance, plant, name):
+    inst = initialized(new_instance)
+    expect_fmi_error(inst.slave.setReal, [plant.vr(name)], [1.0])
+    assert_error_logged(inst, [rf"\b{name}\b", r"output", r"causality"],
+                        what=f"setReal({name})")
+    finish(inst, plant)
+
+
+def test_setting_cart_stuck_rejected(new_instance, plant):
+    inst = initialized(new_instance)
+    expect_fmi_error(inst.slave.setBoolean, [plant.vr("cart_stuck")], [1])
+    assert_error_logged(inst, [r"cart_stuck", r"output"], what="setBoolean(cart_stuck)")
+    finish(inst, plant)
+
+
+@pytest.mark.parametrize("name,value", [("cart_mass", 3.0), ("theta0", 0.2),
+                                        ("friction_model", 1), ("end_stops", True),
+                                        ("noise_seed", 5)])
+def test_fixed_parameter_after_initialization(new_instance, plant, name, value):
+    inst = initialized(new_instance)
+    n_before = len(inst.logs)
+    with pytest.raises(Exception) as info:
+        inst.set({name: value})
+    assert getattr(info.value, "status", None) == FMI2_ERROR, repr(info.value)
+    assert_error_logged(inst, [rf"\b{name}\b"], since=n_before, what=f"set {name} after init")
+    finish(inst, plant)
+
+
+def test_negative_cart_mass_refused_at_exit_initialization(new_instance, plant):
+    inst = new_instance()
+    inst.slave.setupExperiment(startTime=0.0)
+    inst.slave.enterInitializationMode()
+    inst.set({"cart_mass": -1.0})  # accepted by set ...
+    expect_fmi_error(inst.slave.exitInitializationMode)  # ... refused here
+    assert_error_logged(inst, [r"cart_mass"], what="exitInitializationMode with cart_mass < 0")
+    finish(inst, plant)
+
+
+@pytest.mark.parametrize("name,value", [("pendulum_length", 0.0), ("pendulum_mass", -0.5),
+                                        ("friction_model", 7), ("integrator_tolerance", -1.0),
+                                        ("rail_half_length", -1.0)])
+def test_invalid_parameter_refused(new_instance, plant, name, value):
+    """Either the set or exitInitializationMode must fail, naming the parameter."""
+    inst = new_instance()
+    inst.slave.setupExperiment(startTime=0.0)
+    inst.slave.enterInitializationMode()
+    try:
+        inst.set({name: value})
+    except Exception as e:
+        assert getattr(e, "status", None) == FMI2_ERROR, repr(e)
+    else:
+        expect_fmi_error(inst.slave.exitInitializationMode)
+    assert_error_logged(inst, [rf"\b{name}\b"], what=f"{name} = {value}")
+    finish(inst, plant)
+
+
+# ------------------------------------------------------------------ NULL pointers (raw calls)
+
+@pytest.mark.parametrize("fname,ctype", [("fmi2GetReal", ctypes.c_double),
+                                         ("fmi2SetReal", ctypes.c_double),
+                                         ("fmi2GetBoolean", ctypes.c_int),
+                                         ("fmi2SetInteger", ctypes.c_int)])
+def test_null_value_reference_array(new_instance, plant, fname, ctype):
+    inst = initialized(new_instance)
+    buf = (ctype * 1)()
+    status = inst.raw(fname)(inst.component, None, 1, buf)
+    assert status == FMI2_ERROR, f"{fname}(vr=NULL, nvr=1) returned {status}"
+    assert_error_logged(inst, [r"null"], what=f"{fname}(vr=NULL)")
+    finish(inst, plant)
+
+
+@pytest.mark.parametrize("fname", ["fmi2GetReal", "fmi2SetReal"])
+def test_null_value_array(new_instance, plant, fname):
+    inst = initialized(new_instance)
+    vr = (ctypes.c_uint * 1)(plant.vr("x") if fname == "fmi2GetReal" else plant.vr("F"))
+    status = inst.raw(fname)(inst.component, vr, 1, None)
+    assert status == FMI2_ERROR, f"{fname}(value=NULL, nvr=1) returned {status}"
+    assert_error_logged(inst, [r"null"], what=f"{fname}(value=NULL)")
+    finish(inst, plant)
+
+
+def test_null_arrays_with_zero_count_are_fine(new_instance):
+    inst = initialized(new_instance)
+    for fname in ("fmi2GetReal", "fmi2SetReal", "fmi2GetBoolean", "fmi2GetInteger"):
+        assert inst.raw(fname)(inst.component, None, 0, None) == FMI2_OK, fname
+    inst.run(0.05, 0.01)
+
+
+# ------------------------------------------------------------------ instantiate
+
+def _raw_instantiate(plant, name, guid, fmu_type=fmi2CoSimulation):
+    slave = plant.new_slave(name)
+    cb = make_callbacks(0x77)
+    uri = pathlib.Path(plant.unzipdir, "resources").as_uri().encode()
+    comp = slave.fmi2Instantiate(name.encode(), fmu_type, guid.encode(), uri,
+                                 ctypes.byref(cb), 0, 0)
+    return slave, cb, comp
+
+
+def test_wrong_guid_returns_null(plant):
+    name = plant.next_name("badguid")
+    slave, cb, comp = _raw_instantiate(plant, name, "{00000000-0000-0000-0000-000000000000}")
+    try:
+        assert comp is None, "fmi2Instantiate with a wrong GUID must return NULL"
+        assert_error_logged(None, [r"guid"], name=name, what="fmi2Instantiate(wrong GUID)")
+    finally:
+        if comp is not None:
+            slave.fmi2FreeInstance(comp)
+        slave.freeLibrary()
+    assert_fresh_instance_works(plant)
+
+
+def test_model_exchange_type_refused(plant):
+    name = plant.next_name("me")
+    slave, cb, comp = _raw_instantiate(plant, name, plant.guid, fmi2ModelExchange)
+    try:
+        assert comp is None, "fmi2Instantiate(fmi2ModelExchange) must return NULL"
+        assert_error_logged(None, [r"model ?exchange", r"type", r"co-?simulation"], name=name,
+                            what="fmi2Instantiate(ModelExchange)")
+    finally:
+        if comp is not None:
+            slave.fmi2FreeInstance(comp)
+        slave.freeLibrary()
+
+
+def test_log_messages_are_printf_safe(plant):
+    """The FMU passes messages with a format (e.g. "%s", msg): a GUID full of
+    conversion specifiers comes back verbatim if it is echoed at all, and no
+    message contains an unexpanded conversion."""
+    name = plant.next_name("fmt")
+    guid = "{bad%d%x%%guid}"
+    slave, cb, comp = _raw_instantiate(plant, name, guid)
+    try:
+        assert comp is None
+        recs = LOGS_BY_INSTANCE[name]
+        assert recs, "no message logged for a wrong GUID"
+        for r in recs:
+            if "bad" in r.message:
+                assert guid in r.message, f"message was mangled by printf: {r.message!r}"
+    finally:
+        slave.freeLibrary()
+
+
+def test_no_unexpanded_format_specifiers(new_instance, plant):
+    inst = new_instance()
+    inst.slave.setupExperiment(startTime=0.0)
+    with pytest.raises(Exception):
+        inst.slave.doStep(0.0, 0.01)
+    inst.free()
+    inst = initialized(new_instance)
+    for call in (lambda: inst.slave.getReal([_unused_vr(plant)]),
+                 lambda: inst.slave.setReal([plant.vr("F")], [math.nan]),
+                 lambda: inst.set({"cart_mass": 1.0})):
+        with pytest.raises(Exception):
+            call()
+    msgs = [r.message for r in ALL_LOGS if r.instance and r.instance.startswith("ipc")]
+    bad = [m for m in msgs if re.search(r"%[-+#0]*\d*(\.\d+)?(l|ll|z|h)?[sdiufgexXcp]", m)]
+    assert not bad, "messages with unexpanded printf conversions:\n" + "\n".join(bad)
+
+
+def test_logger_gets_instance_name_and_component_environment(new_instance):
+    inst = new_instance()
+    inst.slave.setupExperiment(startTime=0.0)
+    with pytest.raises(Exception):
+        inst.slave.doStep(0.0, 0.01)
+    assert inst.logs, "nothing logged under the instance name"
+    for r in inst.logs:
+        assert r.env == inst.env, f"componentEnvironment {r.env!r}, expected {inst.env:#x}"
+        assert r.instance == inst.name
+
+
+# ------------------------------------------------------------------ logging switch
+
+def _stick_slip_run(inst):
+    inst.initialize({"friction_model": 1, "F": 20.0})
+    inst.run(1.0, 0.01, force=lambda t: 20.0 if t < 0.3 - 1e-9 else 0.0)
+
+
+def test_no_messages_when_logging_off(new_instance):
+    inst = new_instance(logging_on=False)
+    _stick_slip_run(inst)
+    assert not inst.logs, "messages although loggingOn = False:\n" + format_logs(inst.logs)
+
+
+def test_event_messages_when_logging_on(new_instance, plant):
+    inst = new_instance(logging_on=True)
+    _stick_slip_run(inst)
+    info = [r for r in inst.logs if r.status == FMI2_OK]
+    assert info, "loggingOn = True but no event message for the stick/slip transitions"
+    cats = {c.name for c in plant.md.logCategories}
+    if cats:
+        unknown = {r.category for r in inst.logs} - cats
+        assert not unknown, f"log categories {unknown} not declared in LogCategories {cats}"
+    # and switching it off at run time silences them
+    inst.slave.setDebugLogging(False, [])
+    n = len(inst.logs)
+    inst.run(inst.time + 1.0, 0.01, force=lambda t: 20.0 if t < 1.3 - 1e-9 else 0.0)
+    assert len(inst.logs) == n, format_logs(inst.logs[n:])
+
+
+# ------------------------------------------------------------------ crash-prone calls in a child process
+
+CHILD_PRELUDE = """
+import ctypes, pathlib, sys
+sys.path.insert(0, {here!r})
+import fmpy
+from fmpy.fmi2 import FMU2Slave
+md = fmpy.read_model_description({unzipdir!r}, validate=False)
+slave = FMU2Slave(guid=md.guid, unzipDirectory={unzipdir!r},
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName="child")
+f = slave._functions
+uri = pathlib.Path({unzipdir!r}, "resources").as_uri().encode()
+"""
+
+
+def _run_child(plant, body):
+    code = CHILD_PRELUDE.format(here=str(HERE), unzipdir=plant.unzipdir) + textwrap.dedent(body)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    return proc
+
+
+def test_null_component_is_rejected(plant):
+    proc = _run_child(plant, """
+        vr = (ctypes.c_uint * 1)(0); val = (ctypes.c_double * 1)()
+        print("getReal", f["fmi2GetReal"](None, vr, 1, val))
+        print("doStep", f["fmi2DoStep"](None, 0.0, 0.01, 1))
+        print("exit", f["fmi2ExitInitializationMode"](None))
+        f["fmi2FreeInstance"](None)
+        print("done")
+    """)
+    assert proc.returncode == 0, f"child crashed (rc {proc.returncode}):\n{proc.stderr[-2000:]}"
+    lines = dict(l.split() for l in proc.stdout.split("\n") if l.count(" ") == 1)
+    for k in ("getReal", "doStep", "exit"):
+        assert int(lines[k]) >= FMI2_ERROR, f"{k}(NULL component) returned {lines[k]}"
+    assert "done" in proc.stdout
+
+
+def test_instantiate_with_null_logger_does_not_crash(plant):
+    proc = _run_child(plant, """
+        from fmpy.fmi2 import fmi2CallbackFunctions
+        cb = fmi2CallbackFunctions()  # all NULL: no logger, no allocator
+        c = slave.fmi2Instantiate(b"child", 1, md.guid.encode(), uri, ctypes.byref(cb), 0, 0)
+        print("component", "null" if c is None else "valid")
+        if c is not None:
+            # an error without a logger must still just return fmi2Error
+            print("doStep", f["fmi2DoStep"](c, 0.0, 0.01, 1))
+            f["fmi2FreeInstance"](c)
+        c = slave.fmi2Instantiate(b"child", 1, md.guid.encode(), uri, None, 0, 0)
+        print("nullcb", "null" if c is None else "valid")
+        if c is not None:
+            f["fmi2FreeInstance"](c)
+        print("done")
+    """)
+    assert proc.returncode == 0, f"child crashed (rc {proc.returncode}):\n{proc.stderr[-2000:]}"
+    assert "done" in proc.stdout, proc.stdout
+    if "doStep" in proc.stdout:
+        st = int(proc.stdout.split("doStep")[1].split()[0])
+        assert st == FMI2_ERROR, proc.stdout
+
+
+def test_free_then_new_instance_in_same_process(plant):
+    """Many instantiate/free cycles in one process (library load/unload) keep working."""
+    for _ in range(5):
+        assert_fresh_instance_works(plant)
