@@ -71,7 +71,7 @@ fmi2_export::declare_variables! {
         description: "Model the rail end stops at +/-rail_half_length (impact with end_stop_restitution)" },
     rail_half_length: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(1.0), min: Some(0.0),
         description: "Half the rail length: position of the end stops (the paper's rail is 2 m)" },
-    end_stop_restitution: Real { causality: Parameter, variability: Fixed, start: real(0.0), min: Some(0.0), max: Some(1.0),
+    end_stop_restitution: Real { causality: Parameter, variability: Fixed, unit: Some("1"), start: real(0.0), min: Some(0.0), max: Some(1.0),
         description: "Coefficient of restitution of an end-stop impact (0 plastic, 1 elastic)" },
     // Sensor model
     x_noise_amplitude: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(0.0),
@@ -87,7 +87,7 @@ fmi2_export::declare_variables! {
     theta_resolution: Real { causality: Parameter, variability: Fixed, unit: Some("rad"), start: real(0.0), min: Some(0.0),
         description: "Pendulum encoder resolution: theta_meas is rounded to a multiple of it (0 = off)" },
     // Numerics
-    integrator_tolerance: Real { causality: Parameter, variability: Fixed, start: real(1e-10), min: Some(1e-14), max: Some(1e-3),
+    integrator_tolerance: Real { causality: Parameter, variability: Fixed, unit: Some("1"), start: real(1e-10), min: Some(1e-14), max: Some(1e-3),
         description: "Relative and absolute tolerance of the error-controlled Dormand-Prince integrator inside fmi2DoStep" },
 }
 
@@ -120,6 +120,7 @@ const DEG: f64 = 180.0 / std::f64::consts::PI;
 
 //                    kg m  s  A  K mol cd rad
 static UNITS: &[Unit] = &[
+    unit("1", [0, 0, 0, 0, 0, 0, 0, 0], &[]),
     unit("m", [0, 1, 0, 0, 0, 0, 0, 0], &[]),
     unit("m/s", [0, 1, -1, 0, 0, 0, 0, 0], &[]),
     unit("m/s2", [0, 1, -2, 0, 0, 0, 0, 0], &[]),
