@@ -72,11 +72,9 @@ unsafe fn with_instance<M: Model>(
         Ok(Err(failure)) => {
             let text = format!("{}: {}", status_name(failure.status), failure.message);
             match failure.status {
-                fmi2Status_fmi2Discard => inst.logger.log(
-                    failure.status,
-                    crate::logger::Category::StatusDiscard,
-                    &text,
-                ),
+                fmi2Status_fmi2Discard => {
+                    inst.logger.log(failure.status, crate::logger::Category::StatusDiscard, &text)
+                }
                 fmi2Status_fmi2Warning => inst.logger.warning(&text),
                 _ => {
                     inst.logger.error(&text);
@@ -97,36 +95,22 @@ unsafe fn with_instance<M: Model>(
 }
 
 /// Slice from a C array, rejecting a null pointer with a message.
-unsafe fn slice<'a, T>(
-    p: *const T,
-    n: usize,
-    what: &str,
-    function: &str,
-) -> Result<&'a [T], Failure> {
+unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str, function: &str) -> Result<&'a [T], Failure> {
     if n == 0 {
         return Ok(&[]);
     }
     if p.is_null() {
-        return Err(Failure::error(format!(
-            "{function}: {what} is a null pointer with {n} elements"
-        )));
+        return Err(Failure::error(format!("{function}: {what} is a null pointer with {n} elements")));
     }
     Ok(unsafe { std::slice::from_raw_parts(p, n) })
 }
 
-unsafe fn slice_mut<'a, T>(
-    p: *mut T,
-    n: usize,
-    what: &str,
-    function: &str,
-) -> Result<&'a mut [T], Failure> {
+unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str, function: &str) -> Result<&'a mut [T], Failure> {
     if n == 0 {
         return Ok(&mut []);
     }
     if p.is_null() {
-        return Err(Failure::error(format!(
-            "{function}: {what} is a null pointer with {n} elements"
-        )));
+        return Err(Failure::error(format!("{function}: {what} is a null pointer with {n} elements")));
     }
     Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
 }
@@ -164,12 +148,7 @@ pub unsafe fn instantiate<M: Model>(
     let result = catch_unwind(AssertUnwindSafe(|| {
         let f = unsafe { &*functions };
         let name = unsafe { string_arg(instance_name) };
-        let logger = Logger::new(
-            f.logger,
-            f.componentEnvironment,
-            name.as_deref().unwrap_or("?"),
-            logging_on != 0,
-        );
+        let logger = Logger::new(f.logger, f.componentEnvironment, name.as_deref().unwrap_or("?"), logging_on != 0);
         let info = M::info();
         let name = match name {
             Some(n) if !n.is_empty() => n,
@@ -232,22 +211,15 @@ pub unsafe fn set_debug_logging<M: Model>(
     categories: *const fmi2String,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(
-            c,
-            "fmi2SetDebugLogging",
-            allowed::SET_DEBUG_LOGGING,
-            |inst| {
-                let cats = slice(categories, n, "categories", "fmi2SetDebugLogging")?;
-                let mut names = Vec::with_capacity(n);
-                for p in cats {
-                    names.push(string_arg(*p).ok_or_else(|| {
-                        Failure::error("fmi2SetDebugLogging: a category is null")
-                    })?);
-                }
-                inst.set_debug_logging(logging_on != 0, &names)?;
-                Ok(OK)
-            },
-        )
+        with_instance::<M>(c, "fmi2SetDebugLogging", allowed::SET_DEBUG_LOGGING, |inst| {
+            let cats = slice(categories, n, "categories", "fmi2SetDebugLogging")?;
+            let mut names = Vec::with_capacity(n);
+            for p in cats {
+                names.push(string_arg(*p).ok_or_else(|| Failure::error("fmi2SetDebugLogging: a category is null"))?);
+            }
+            inst.set_debug_logging(logging_on != 0, &names)?;
+            Ok(OK)
+        })
     }
 }
 
@@ -262,19 +234,14 @@ pub unsafe fn setup_experiment<M: Model>(
     stop: f64,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(
-            c,
-            "fmi2SetupExperiment",
-            allowed::SETUP_EXPERIMENT,
-            |inst| {
-                inst.setup_experiment(
-                    (tolerance_defined != 0).then_some(tolerance),
-                    start,
-                    (stop_defined != 0).then_some(stop),
-                )?;
-                Ok(OK)
-            },
-        )
+        with_instance::<M>(c, "fmi2SetupExperiment", allowed::SETUP_EXPERIMENT, |inst| {
+            inst.setup_experiment(
+                (tolerance_defined != 0).then_some(tolerance),
+                start,
+                (stop_defined != 0).then_some(stop),
+            )?;
+            Ok(OK)
+        })
     }
 }
 
@@ -306,12 +273,7 @@ simple!(reset, "fmi2Reset", allowed::RESET, reset);
 
 /// # Safety
 /// FMI 2.0 arguments.
-pub unsafe fn get_real<M: Model>(
-    c: fmi2Component,
-    vr: *const u32,
-    n: usize,
-    value: *mut f64,
-) -> fmi2Status {
+pub unsafe fn get_real<M: Model>(c: fmi2Component, vr: *const u32, n: usize, value: *mut f64) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2GetReal", allowed::GET_VALUES, |inst| {
             let vrs = slice(vr, n, "vr", "fmi2GetReal")?;
@@ -323,12 +285,7 @@ pub unsafe fn get_real<M: Model>(
 
 /// # Safety
 /// FMI 2.0 arguments.
-pub unsafe fn get_integer<M: Model>(
-    c: fmi2Component,
-    vr: *const u32,
-    n: usize,
-    value: *mut i32,
-) -> fmi2Status {
+pub unsafe fn get_integer<M: Model>(c: fmi2Component, vr: *const u32, n: usize, value: *mut i32) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2GetInteger", allowed::GET_VALUES, |inst| {
             let vrs = slice(vr, n, "vr", "fmi2GetInteger")?;
@@ -340,12 +297,7 @@ pub unsafe fn get_integer<M: Model>(
 
 /// # Safety
 /// FMI 2.0 arguments.
-pub unsafe fn get_boolean<M: Model>(
-    c: fmi2Component,
-    vr: *const u32,
-    n: usize,
-    value: *mut i32,
-) -> fmi2Status {
+pub unsafe fn get_boolean<M: Model>(c: fmi2Component, vr: *const u32, n: usize, value: *mut i32) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2GetBoolean", allowed::GET_VALUES, |inst| {
             let vrs = slice(vr, n, "vr", "fmi2GetBoolean")?;
@@ -357,12 +309,7 @@ pub unsafe fn get_boolean<M: Model>(
 
 /// # Safety
 /// FMI 2.0 arguments.
-pub unsafe fn get_string<M: Model>(
-    c: fmi2Component,
-    vr: *const u32,
-    n: usize,
-    value: *mut fmi2String,
-) -> fmi2Status {
+pub unsafe fn get_string<M: Model>(c: fmi2Component, vr: *const u32, n: usize, value: *mut fmi2String) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2GetString", allowed::GET_VALUES, |inst| {
             let vrs = slice(vr, n, "vr", "fmi2GetString")?;
@@ -378,12 +325,7 @@ pub unsafe fn get_string<M: Model>(
 
 /// # Safety
 /// FMI 2.0 arguments.
-pub unsafe fn set_real<M: Model>(
-    c: fmi2Component,
-    vr: *const u32,
-    n: usize,
-    value: *const f64,
-) -> fmi2Status {
+pub unsafe fn set_real<M: Model>(c: fmi2Component, vr: *const u32, n: usize, value: *const f64) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2SetReal", allowed::SET_VALUES, |inst| {
             let vrs = slice(vr, n, "vr", "fmi2SetReal")?;
@@ -395,12 +337,7 @@ pub unsafe fn set_real<M: Model>(
 
 /// # Safety
 /// FMI 2.0 arguments.
-pub unsafe fn set_integer<M: Model>(
-    c: fmi2Component,
-    vr: *const u32,
-    n: usize,
-    value: *const i32,
-) -> fmi2Status {
+pub unsafe fn set_integer<M: Model>(c: fmi2Component, vr: *const u32, n: usize, value: *const i32) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2SetInteger", allowed::SET_VALUES, |inst| {
             let vrs = slice(vr, n, "vr", "fmi2SetInteger")?;
@@ -412,12 +349,7 @@ pub unsafe fn set_integer<M: Model>(
 
 /// # Safety
 /// FMI 2.0 arguments.
-pub unsafe fn set_boolean<M: Model>(
-    c: fmi2Component,
-    vr: *const u32,
-    n: usize,
-    value: *const i32,
-) -> fmi2Status {
+pub unsafe fn set_boolean<M: Model>(c: fmi2Component, vr: *const u32, n: usize, value: *const i32) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2SetBoolean", allowed::SET_VALUES, |inst| {
             let vrs = slice(vr, n, "vr", "fmi2SetBoolean")?;
@@ -429,21 +361,17 @@ pub unsafe fn set_boolean<M: Model>(
 
 /// # Safety
 /// FMI 2.0 arguments.
-pub unsafe fn set_string<M: Model>(
-    c: fmi2Component,
-    vr: *const u32,
-    n: usize,
-    value: *const fmi2String,
-) -> fmi2Status {
+pub unsafe fn set_string<M: Model>(c: fmi2Component, vr: *const u32, n: usize, value: *const fmi2String) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2SetString", allowed::SET_VALUES, |inst| {
             let vrs = slice(vr, n, "vr", "fmi2SetString")?;
             let v = slice(value, n, "value", "fmi2SetString")?;
             let mut strings = Vec::with_capacity(n);
             for (i, p) in v.iter().enumerate() {
-                strings.push(string_arg(*p).ok_or_else(|| {
-                    Failure::error(format!("fmi2SetString: value[{i}] is a null pointer"))
-                })?);
+                strings.push(
+                    string_arg(*p)
+                        .ok_or_else(|| Failure::error(format!("fmi2SetString: value[{i}] is a null pointer")))?,
+                );
             }
             inst.set_string(vrs, strings).map(|_| OK)
         })
@@ -451,20 +379,13 @@ pub unsafe fn set_string<M: Model>(
 }
 
 /// Check an FMU state pointer handed back by the master.
-unsafe fn state_ref<'a, M: Model>(
-    state: fmi2FMUstate,
-    function: &str,
-) -> Result<&'a mut Snapshot<M>, Failure> {
+unsafe fn state_ref<'a, M: Model>(state: fmi2FMUstate, function: &str) -> Result<&'a mut Snapshot<M>, Failure> {
     if state.is_null() {
-        return Err(Failure::error(format!(
-            "{function}: FMUstate is a null pointer"
-        )));
+        return Err(Failure::error(format!("{function}: FMUstate is a null pointer")));
     }
     let s = unsafe { &mut *(state as *mut Snapshot<M>) };
     if !s.is_valid() {
-        return Err(Failure::error(format!(
-            "{function}: FMUstate was not created by this FMU or was freed"
-        )));
+        return Err(Failure::error(format!("{function}: FMUstate was not created by this FMU or was freed")));
     }
     Ok(s)
 }
@@ -475,9 +396,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
     unsafe {
         with_instance::<M>(c, "fmi2GetFMUstate", allowed::FMU_STATE, |inst| {
             if state.is_null() {
-                return Err(Failure::error(
-                    "fmi2GetFMUstate: FMUstate* is a null pointer",
-                ));
+                return Err(Failure::error("fmi2GetFMUstate: FMUstate* is a null pointer"));
             }
             let snapshot = inst.get_state();
             if (*state).is_null() {
@@ -531,9 +450,7 @@ pub unsafe fn serialized_fmu_state_size<M: Model>(
         with_instance::<M>(c, "fmi2SerializedFMUstateSize", allowed::FMU_STATE, |_| {
             let s = state_ref::<M>(state, "fmi2SerializedFMUstateSize")?;
             if size.is_null() {
-                return Err(Failure::error(
-                    "fmi2SerializedFMUstateSize: size is a null pointer",
-                ));
+                return Err(Failure::error("fmi2SerializedFMUstateSize: size is a null pointer"));
             }
             *size = Instance::<M>::serialize(s).len();
             Ok(OK)
@@ -559,12 +476,7 @@ pub unsafe fn serialize_fmu_state<M: Model>(
                     bytes.len()
                 )));
             }
-            let dst = slice_mut(
-                out as *mut u8,
-                bytes.len(),
-                "serializedState",
-                "fmi2SerializeFMUstate",
-            )?;
+            let dst = slice_mut(out as *mut u8, bytes.len(), "serializedState", "fmi2SerializeFMUstate")?;
             dst.copy_from_slice(&bytes);
             Ok(OK)
         })
@@ -582,16 +494,9 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
     unsafe {
         with_instance::<M>(c, "fmi2DeSerializeFMUstate", allowed::FMU_STATE, |_| {
             if state.is_null() {
-                return Err(Failure::error(
-                    "fmi2DeSerializeFMUstate: FMUstate* is a null pointer",
-                ));
+                return Err(Failure::error("fmi2DeSerializeFMUstate: FMUstate* is a null pointer"));
             }
-            let bytes = slice(
-                data as *const u8,
-                size,
-                "serializedState",
-                "fmi2DeSerializeFMUstate",
-            )?;
+            let bytes = slice(data as *const u8, size, "serializedState", "fmi2DeSerializeFMUstate")?;
             let snapshot = Instance::<M>::deserialize(bytes).map_err(Failure::error)?;
             if (*state).is_null() {
                 *state = Box::into_raw(Box::new(snapshot)) as fmi2FMUstate;
@@ -605,17 +510,8 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
 
 /// # Safety
 /// FMI 2.0 arguments.
-pub unsafe fn do_step<M: Model>(
-    c: fmi2Component,
-    t: f64,
-    h: f64,
-    _no_set_prior: fmi2Boolean,
-) -> fmi2Status {
-    unsafe {
-        with_instance::<M>(c, "fmi2DoStep", allowed::DO_STEP, |inst| {
-            inst.do_step(t, h).map(|_| OK)
-        })
-    }
+pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_set_prior: fmi2Boolean) -> fmi2Status {
+    unsafe { with_instance::<M>(c, "fmi2DoStep", allowed::DO_STEP, |inst| inst.do_step(t, h).map(|_| OK)) }
 }
 
 /// # Safety
@@ -634,21 +530,13 @@ pub unsafe fn unsupported<M: Model>(
     why: &'static str,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, function, mask, |_| {
-            Err(Failure::error(format!(
-                "{function} is not supported: {why}"
-            )))
-        })
+        with_instance::<M>(c, function, mask, |_| Err(Failure::error(format!("{function} is not supported: {why}"))))
     }
 }
 
 /// # Safety
 /// FMI 2.0 arguments.
-pub unsafe fn get_status<M: Model>(
-    c: fmi2Component,
-    kind: fmi2StatusKind,
-    value: *mut fmi2Status,
-) -> fmi2Status {
+pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2GetStatus", allowed::GET_STATUS, |_| {
             if value.is_null() {
@@ -659,20 +547,14 @@ pub unsafe fn get_status<M: Model>(
                 *value = OK;
                 return Ok(OK);
             }
-            Err(Failure::discard(format!(
-                "fmi2GetStatus: status kind {kind} is not provided"
-            )))
+            Err(Failure::discard(format!("fmi2GetStatus: status kind {kind} is not provided")))
         })
     }
 }
 
 /// # Safety
 /// FMI 2.0 arguments.
-pub unsafe fn get_real_status<M: Model>(
-    c: fmi2Component,
-    kind: fmi2StatusKind,
-    value: *mut f64,
-) -> fmi2Status {
+pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut f64) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2GetRealStatus", allowed::GET_STATUS, |inst| {
             if value.is_null() {
@@ -682,25 +564,17 @@ pub unsafe fn get_real_status<M: Model>(
                 *value = inst.last_successful_time();
                 return Ok(OK);
             }
-            Err(Failure::discard(format!(
-                "fmi2GetRealStatus: status kind {kind} is not provided"
-            )))
+            Err(Failure::discard(format!("fmi2GetRealStatus: status kind {kind} is not provided")))
         })
     }
 }
 
 /// # Safety
 /// FMI 2.0 arguments.
-pub unsafe fn get_integer_status<M: Model>(
-    c: fmi2Component,
-    kind: fmi2StatusKind,
-    _value: *mut i32,
-) -> fmi2Status {
+pub unsafe fn get_integer_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, _value: *mut i32) -> fmi2Status {
     unsafe {
         with_instance::<M>(c, "fmi2GetIntegerStatus", allowed::GET_STATUS, |_| {
-            Err(Failure::discard(format!(
-                "fmi2GetIntegerStatus: status kind {kind} is not provided"
-            )))
+            Err(Failure::discard(format!("fmi2GetIntegerStatus: status kind {kind} is not provided")))
         })
     }
 }
@@ -715,17 +589,13 @@ pub unsafe fn get_boolean_status<M: Model>(
     unsafe {
         with_instance::<M>(c, "fmi2GetBooleanStatus", allowed::GET_STATUS, |inst| {
             if value.is_null() {
-                return Err(Failure::error(
-                    "fmi2GetBooleanStatus: value is a null pointer",
-                ));
+                return Err(Failure::error("fmi2GetBooleanStatus: value is a null pointer"));
             }
             if kind == fmi2StatusKind_fmi2Terminated {
                 *value = inst.terminated_by_model() as fmi2Boolean;
                 return Ok(OK);
             }
-            Err(Failure::discard(format!(
-                "fmi2GetBooleanStatus: status kind {kind} is not provided"
-            )))
+            Err(Failure::discard(format!("fmi2GetBooleanStatus: status kind {kind} is not provided")))
         })
     }
 }
@@ -740,17 +610,13 @@ pub unsafe fn get_string_status<M: Model>(
     unsafe {
         with_instance::<M>(c, "fmi2GetStringStatus", allowed::GET_STATUS, |_| {
             if value.is_null() {
-                return Err(Failure::error(
-                    "fmi2GetStringStatus: value is a null pointer",
-                ));
+                return Err(Failure::error("fmi2GetStringStatus: value is a null pointer"));
             }
             if kind == fmi2StatusKind_fmi2PendingStatus {
                 *value = c"no asynchronous step in progress".as_ptr();
                 return Ok(OK);
             }
-            Err(Failure::discard(format!(
-                "fmi2GetStringStatus: status kind {kind} is not provided"
-            )))
+            Err(Failure::discard(format!("fmi2GetStringStatus: status kind {kind} is not provided")))
         })
     }
 }
@@ -900,24 +766,15 @@ macro_rules! export_fmi2 {
                 unsafe { abi::set_string::<M>(c, vr, n, v) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2GetFMUstate(
-                c: fmi2Component,
-                s: *mut fmi2FMUstate,
-            ) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2GetFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
                 unsafe { abi::get_fmu_state::<M>(c, s) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2SetFMUstate(
-                c: fmi2Component,
-                s: fmi2FMUstate,
-            ) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2SetFMUstate(c: fmi2Component, s: fmi2FMUstate) -> fmi2Status {
                 unsafe { abi::set_fmu_state::<M>(c, s) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi2FreeFMUstate(
-                c: fmi2Component,
-                s: *mut fmi2FMUstate,
-            ) -> fmi2Status {
+            pub unsafe extern "C" fn fmi2FreeFMUstate(c: fmi2Component, s: *mut fmi2FMUstate) -> fmi2Status {
                 unsafe { abi::free_fmu_state::<M>(c, s) }
             }
             #[no_mangle]

@@ -80,23 +80,14 @@ fn render(info: &ModelInfo, guid: Option<&str>) -> String {
         let _ = writeln!(w, "  <UnitDefinitions>");
         for u in info.units {
             let _ = write!(w, r#"    <Unit name="{}"><BaseUnit"#, escape(u.name));
-            for (exp, attr) in u
-                .base
-                .iter()
-                .zip(["kg", "m", "s", "A", "K", "mol", "cd", "rad"])
-            {
+            for (exp, attr) in u.base.iter().zip(["kg", "m", "s", "A", "K", "mol", "cd", "rad"]) {
                 if *exp != 0 {
                     let _ = write!(w, r#" {attr}="{exp}""#);
                 }
             }
             let _ = write!(w, "/>");
             for (name, factor) in u.display {
-                let _ = write!(
-                    w,
-                    r#"<DisplayUnit name="{}" factor="{}"/>"#,
-                    escape(name),
-                    fmt_real(*factor)
-                );
+                let _ = write!(w, r#"<DisplayUnit name="{}" factor="{}"/>"#, escape(name), fmt_real(*factor));
             }
             let _ = writeln!(w, "</Unit>");
         }
@@ -105,12 +96,8 @@ fn render(info: &ModelInfo, guid: Option<&str>) -> String {
     if !info.enumerations.is_empty() {
         let _ = writeln!(w, "  <TypeDefinitions>");
         for e in info.enumerations {
-            let _ = writeln!(
-                w,
-                r#"    <SimpleType name="{}" description="{}">"#,
-                escape(e.name),
-                escape(e.description)
-            );
+            let _ =
+                writeln!(w, r#"    <SimpleType name="{}" description="{}">"#, escape(e.name), escape(e.description));
             let _ = writeln!(w, "      <Enumeration>");
             for i in e.items {
                 let _ = writeln!(
@@ -128,12 +115,7 @@ fn render(info: &ModelInfo, guid: Option<&str>) -> String {
     }
     let _ = writeln!(w, "  <LogCategories>");
     for c in LOG_CATEGORIES {
-        let _ = writeln!(
-            w,
-            r#"    <Category name="{}" description="{}"/>"#,
-            c.name,
-            escape(c.description)
-        );
+        let _ = writeln!(w, r#"    <Category name="{}" description="{}"/>"#, c.name, escape(c.description));
     }
     let _ = writeln!(w, "  </LogCategories>");
     let d = info.default_experiment;
@@ -176,19 +158,11 @@ fn render(info: &ModelInfo, guid: Option<&str>) -> String {
         }
         let int_like = matches!(v.kind, Kind::Integer | Kind::Enumeration(_));
         if let Some(m) = v.min {
-            let s = if int_like {
-                format!("{}", m as i64)
-            } else {
-                fmt_real(m)
-            };
+            let s = if int_like { format!("{}", m as i64) } else { fmt_real(m) };
             let _ = write!(attrs, r#" min="{s}""#);
         }
         if let Some(m) = v.max {
-            let s = if int_like {
-                format!("{}", m as i64)
-            } else {
-                fmt_real(m)
-            };
+            let s = if int_like { format!("{}", m as i64) } else { fmt_real(m) };
             let _ = write!(attrs, r#" max="{s}""#);
         }
         match v.start {
@@ -217,36 +191,18 @@ fn render(info: &ModelInfo, guid: Option<&str>) -> String {
     }
     let _ = writeln!(w, "  </ModelVariables>");
     let _ = writeln!(w, "  <ModelStructure>");
-    let index_of = |name: &str| {
-        info.variables
-            .iter()
-            .position(|v| v.name == name)
-            .map(|i| i + 1)
-    };
-    let outputs: Vec<(usize, &Variable)> = info
-        .variables
-        .iter()
-        .enumerate()
-        .filter(|(_, v)| v.causality == Causality::Output)
-        .collect();
+    let index_of = |name: &str| info.variables.iter().position(|v| v.name == name).map(|i| i + 1);
+    let outputs: Vec<(usize, &Variable)> =
+        info.variables.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).collect();
     if !outputs.is_empty() {
         let _ = writeln!(w, "    <Outputs>");
         for (i, v) in &outputs {
             let deps: Vec<String> = v
                 .depends_on
                 .iter()
-                .map(|n| {
-                    index_of(n)
-                        .unwrap_or_else(|| panic!("{} depends on unknown {}", v.name, n))
-                        .to_string()
-                })
+                .map(|n| index_of(n).unwrap_or_else(|| panic!("{} depends on unknown {}", v.name, n)).to_string())
                 .collect();
-            let _ = writeln!(
-                w,
-                r#"      <Unknown index="{}" dependencies="{}"/>"#,
-                i + 1,
-                deps.join(" ")
-            );
+            let _ = writeln!(w, r#"      <Unknown index="{}" dependencies="{}"/>"#, i + 1, deps.join(" "));
         }
         let _ = writeln!(w, "    </Outputs>");
     }

@@ -36,22 +36,14 @@ fn range_text(v: &Variable) -> String {
 /// Complete HTML page; `body` is the model's own description (HTML fragment).
 pub fn documentation_html(info: &ModelInfo, body: &str) -> String {
     let mut rows = String::new();
-    for (title, filter) in [
-        ("Inputs", Causality::Input),
-        ("Outputs", Causality::Output),
-        ("Parameters", Causality::Parameter),
-    ] {
-        let vars: Vec<&Variable> = info
-            .variables
-            .iter()
-            .filter(|v| v.causality == filter)
-            .collect();
+    for (title, filter) in
+        [("Inputs", Causality::Input), ("Outputs", Causality::Output), ("Parameters", Causality::Parameter)]
+    {
+        let vars: Vec<&Variable> = info.variables.iter().filter(|v| v.causality == filter).collect();
         if vars.is_empty() {
             continue;
         }
-        rows.push_str(&format!(
-            "<tr><th colspan=\"7\" class=\"group\">{title}</th></tr>\n"
-        ));
+        rows.push_str(&format!("<tr><th colspan=\"7\" class=\"group\">{title}</th></tr>\n"));
         for v in vars {
             let kind = match v.kind {
                 Kind::Enumeration(t) => format!("Enumeration {t}"),
@@ -72,11 +64,7 @@ pub fn documentation_html(info: &ModelInfo, body: &str) -> String {
     }
     let mut enums = String::new();
     for e in info.enumerations {
-        enums.push_str(&format!(
-            "<h3>{}</h3><p>{}</p><ul>",
-            escape(e.name),
-            escape(e.description)
-        ));
+        enums.push_str(&format!("<h3>{}</h3><p>{}</p><ul>", escape(e.name), escape(e.description)));
         for i in e.items {
             enums.push_str(&format!(
                 "<li><code>{}</code> = {}: {}</li>",
@@ -117,11 +105,7 @@ code, pre {{ background: #f6f6f6; }}
         guid = guid(info),
         body = body,
         rows = rows,
-        enums_heading = if info.enumerations.is_empty() {
-            ""
-        } else {
-            "<h2>Enumerations</h2>"
-        },
+        enums_heading = if info.enumerations.is_empty() { "" } else { "<h2>Enumerations</h2>" },
         enums = enums,
         start = info.default_experiment.start_time,
         stop = info.default_experiment.stop_time,

@@ -70,17 +70,12 @@ pub mod allowed {
     pub const EXIT_INITIALIZATION_MODE: u16 = m(InitializationMode);
     pub const TERMINATE: u16 = m(StepComplete) | m(StepFailed);
     pub const RESET: u16 = SET_DEBUG_LOGGING;
-    pub const GET_VALUES: u16 = m(InitializationMode)
-        | m(StepComplete)
-        | m(StepFailed)
-        | m(StepCanceled)
-        | m(Terminated)
-        | m(Error);
+    pub const GET_VALUES: u16 =
+        m(InitializationMode) | m(StepComplete) | m(StepFailed) | m(StepCanceled) | m(Terminated) | m(Error);
     pub const SET_VALUES: u16 = m(Instantiated) | m(InitializationMode) | m(StepComplete);
     pub const FMU_STATE: u16 = SET_DEBUG_LOGGING;
     pub const DIRECTIONAL_DERIVATIVE: u16 = GET_VALUES;
-    pub const SET_INPUT_DERIVATIVES: u16 =
-        m(Instantiated) | m(InitializationMode) | m(StepComplete);
+    pub const SET_INPUT_DERIVATIVES: u16 = m(Instantiated) | m(InitializationMode) | m(StepComplete);
     pub const GET_OUTPUT_DERIVATIVES: u16 =
         m(StepComplete) | m(StepFailed) | m(StepCanceled) | m(Terminated) | m(Error);
     pub const DO_STEP: u16 = m(StepComplete);
@@ -97,16 +92,10 @@ pub struct Failure {
 
 impl Failure {
     pub fn error(message: impl Into<String>) -> Failure {
-        Failure {
-            status: fmi2Status_fmi2Error,
-            message: message.into(),
-        }
+        Failure { status: fmi2Status_fmi2Error, message: message.into() }
     }
     pub fn discard(message: impl Into<String>) -> Failure {
-        Failure {
-            status: fmi2Status_fmi2Discard,
-            message: message.into(),
-        }
+        Failure { status: fmi2Status_fmi2Discard, message: message.into() }
     }
 }
 
@@ -136,22 +125,11 @@ pub trait Model: Clone + Send + 'static {
     fn initial_outputs(&self, _values: &mut Values) {}
     /// Leave initialisation mode: check the parameters, set up the state, compute the outputs.
     /// An error message must name the parameter at fault.
-    fn initialize(
-        &mut self,
-        values: &mut Values,
-        start_time: f64,
-        log: &Logger,
-    ) -> Result<(), String>;
+    fn initialize(&mut self, values: &mut Values, start_time: f64, log: &Logger) -> Result<(), String>;
     /// Inputs were set at a communication point: recompute outputs with direct feedthrough.
     fn inputs_changed(&mut self, _values: &mut Values, _time: f64, _log: &Logger) {}
     /// Advance from `time` by `h` with the inputs in `values`, then write the outputs.
-    fn do_step(
-        &mut self,
-        values: &mut Values,
-        time: f64,
-        h: f64,
-        log: &Logger,
-    ) -> Result<(), StepFailure>;
+    fn do_step(&mut self, values: &mut Values, time: f64, h: f64, log: &Logger) -> Result<(), StepFailure>;
     /// Internal state that is not in `values`, for FMU state save and restore.
     fn save(&self, w: &mut StateWriter);
     /// Restore what `save` wrote; `values` are the restored variable values (parameters included).
@@ -262,30 +240,17 @@ impl<M: Model> Instance<M> {
         Err(Failure::error(format!(
             "{function} is not allowed in state {} (allowed in: {})",
             self.phase.name(),
-            if names.is_empty() {
-                "no state of a synchronous co-simulation FMU".to_string()
-            } else {
-                names.join(", ")
-            }
+            if names.is_empty() { "no state of a synchronous co-simulation FMU".to_string() } else { names.join(", ") }
         )))
     }
 
     pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Result<(), Failure> {
-        self.logger
-            .set_debug_logging(on, categories)
-            .map_err(Failure::error)
+        self.logger.set_debug_logging(on, categories).map_err(Failure::error)
     }
 
-    pub fn setup_experiment(
-        &mut self,
-        tolerance: Option<f64>,
-        start: f64,
-        stop: Option<f64>,
-    ) -> Result<(), Failure> {
+    pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Result<(), Failure> {
         if !start.is_finite() {
-            return Err(Failure::error(format!(
-                "fmi2SetupExperiment: startTime {start} is not finite"
-            )));
+            return Err(Failure::error(format!("fmi2SetupExperiment: startTime {start} is not finite")));
         }
         if let Some(stop) = stop {
             if !(stop.is_finite() && stop >= start) {
@@ -296,9 +261,7 @@ impl<M: Model> Instance<M> {
         }
         if let Some(t) = tolerance {
             if !(t.is_finite() && t > 0.0) {
-                return Err(Failure::error(format!(
-                    "fmi2SetupExperiment: tolerance {t} must be > 0"
-                )));
+                return Err(Failure::error(format!("fmi2SetupExperiment: tolerance {t} must be > 0")));
             }
         }
         let s = &mut self.snapshot;
@@ -345,9 +308,7 @@ impl<M: Model> Instance<M> {
             }
         }
         let s = &mut self.snapshot;
-        s.model
-            .initialize(&mut s.values, s.start_time, &self.logger)
-            .map_err(Failure::error)?;
+        s.model.initialize(&mut s.values, s.start_time, &self.logger).map_err(Failure::error)?;
         self.phase = Phase::StepComplete;
         Ok(())
     }
@@ -363,12 +324,7 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
-    fn variable(
-        &self,
-        vr: u32,
-        access: &str,
-        function: &str,
-    ) -> Result<&'static Variable, Failure> {
+    fn variable(&self, vr: u32, access: &str, function: &str) -> Result<&'static Variable, Failure> {
         let info = M::info();
         let v = info.variable(vr).ok_or_else(|| {
             Failure::error(format!(
@@ -413,27 +369,13 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<(), Failure> {
-        self.get("fmi2GetReal", "Real", vrs, out, |v| {
-            if let Value::Real(x) = v {
-                *x
-            } else {
-                f64::NAN
-            }
-        })
+        self.get("fmi2GetReal", "Real", vrs, out, |v| if let Value::Real(x) = v { *x } else { f64::NAN })
     }
     pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<(), Failure> {
-        self.get("fmi2GetInteger", "Integer", vrs, out, |v| {
-            if let Value::Integer(x) = v {
-                *x
-            } else {
-                0
-            }
-        })
+        self.get("fmi2GetInteger", "Integer", vrs, out, |v| if let Value::Integer(x) = v { *x } else { 0 })
     }
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<(), Failure> {
-        self.get("fmi2GetBoolean", "Boolean", vrs, out, |v| {
-            matches!(v, Value::Boolean(true)) as i32
-        })
+        self.get("fmi2GetBoolean", "Boolean", vrs, out, |v| matches!(v, Value::Boolean(true)) as i32)
     }
     /// Strings stay valid until the next call on this instance.
     pub fn get_string(&mut self, vrs: &[u32]) -> Result<&[CString], Failure> {
@@ -480,11 +422,8 @@ impl<M: Model> Instance<M> {
                 (Value::Integer(x), Kind::Enumeration(t)) => {
                     if let Some(e) = info.enumerations.iter().find(|e| e.name == t) {
                         if !e.items.iter().any(|i| i.value == x) {
-                            let items: Vec<String> = e
-                                .items
-                                .iter()
-                                .map(|i| format!("{} = {}", i.value, i.name))
-                                .collect();
+                            let items: Vec<String> =
+                                e.items.iter().map(|i| format!("{} = {}", i.value, i.name)).collect();
                             return Err(Failure::error(format!(
                                 "{function}: {} = {x} is not an item of {t} ({})",
                                 v.name,
@@ -515,9 +454,7 @@ impl<M: Model> Instance<M> {
         self.set("fmi2SetInteger", "Integer", vrs, v, Value::Integer)
     }
     pub fn set_boolean(&mut self, vrs: &[u32], v: &[i32]) -> Result<(), Failure> {
-        self.set("fmi2SetBoolean", "Boolean", vrs, v, |x| {
-            Value::Boolean(x != 0)
-        })
+        self.set("fmi2SetBoolean", "Boolean", vrs, v, |x| Value::Boolean(x != 0))
     }
     pub fn set_string(&mut self, vrs: &[u32], v: Vec<String>) -> Result<(), Failure> {
         self.set("fmi2SetString", "String", vrs, &v, Value::String)
@@ -526,9 +463,7 @@ impl<M: Model> Instance<M> {
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), Failure> {
         let s = &mut self.snapshot;
         if !(h.is_finite() && h > 0.0) {
-            return Err(Failure::error(format!(
-                "fmi2DoStep: communicationStepSize {h} must be finite and > 0"
-            )));
+            return Err(Failure::error(format!("fmi2DoStep: communicationStepSize {h} must be finite and > 0")));
         }
         if !t.is_finite() || (t - s.time).abs() > 1e-9 * (1.0 + s.time.abs()) {
             return Err(Failure::error(format!(
@@ -550,17 +485,13 @@ impl<M: Model> Instance<M> {
                 s.last_successful_time = s.time;
                 Ok(())
             }
-            Err(StepFailure::Error(m)) => {
-                Err(Failure::error(format!("fmi2DoStep at t = {t} s: {m}")))
-            }
+            Err(StepFailure::Error(m)) => Err(Failure::error(format!("fmi2DoStep at t = {t} s: {m}"))),
             Err(StepFailure::Discard { last_time, message }) => {
                 s.time = last_time;
                 s.last_successful_time = last_time;
                 s.terminated = true;
                 self.phase = Phase::StepFailed;
-                Err(Failure::discard(format!(
-                    "fmi2DoStep at t = {t} s: {message}"
-                )))
+                Err(Failure::discard(format!("fmi2DoStep at t = {t} s: {message}")))
             }
         }
     }
@@ -635,10 +566,7 @@ impl<M: Model> Instance<M> {
         }
         let checksum = u64::from_le_bytes(tail.try_into().unwrap());
         if fnv1a(body, 0) != checksum {
-            return Err(
-                "fmi2DeSerializeFMUstate: checksum mismatch: the buffer is truncated or corrupted"
-                    .into(),
-            );
+            return Err("fmi2DeSerializeFMUstate: checksum mismatch: the buffer is truncated or corrupted".into());
         }
         let payload = r.bytes()?;
         if r.remaining() != 8 {
@@ -647,8 +575,7 @@ impl<M: Model> Instance<M> {
         let mut p = StateReader::new(payload);
         let mut s = Self::fresh();
         let phase = p.u8()?;
-        s.phase = Phase::from_bits(phase)
-            .ok_or_else(|| format!("serialized state: invalid phase {phase}"))?;
+        s.phase = Phase::from_bits(phase).ok_or_else(|| format!("serialized state: invalid phase {phase}"))?;
         s.time = p.f64()?;
         s.start_time = p.f64()?;
         let has_stop = p.u8()? != 0;

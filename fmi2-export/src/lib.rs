@@ -25,8 +25,8 @@ pub use values::Values;
 /// What an FMU crate needs in scope to declare variables and its model info.
 pub mod prelude {
     pub use crate::variables::{
-        Causality::*, DefaultExperiment, EnumItem, EnumType, Initial, Kind, ModelInfo, Start, Unit,
-        Variability::*, Variable,
+        Causality::*, DefaultExperiment, EnumItem, EnumType, Initial, Kind, ModelInfo, Start, Unit, Variability::*,
+        Variable,
     };
     pub use crate::{Logger, Model, StateReader, StateWriter, StepFailure, Values};
 }

@@ -45,20 +45,11 @@ impl Logger {
         let mut enabled = [logging_on; 6];
         enabled[Category::StatusError as usize] = true;
         enabled[Category::StatusFatal as usize] = true;
-        Logger {
-            callback,
-            environment,
-            instance_name: c_string(instance_name),
-            enabled,
-        }
+        Logger { callback, environment, instance_name: c_string(instance_name), enabled }
     }
 
     /// `fmi2SetDebugLogging`: with no categories, applies to all of them.
-    pub fn set_debug_logging(
-        &mut self,
-        logging_on: bool,
-        categories: &[String],
-    ) -> Result<(), String> {
+    pub fn set_debug_logging(&mut self, logging_on: bool, categories: &[String]) -> Result<(), String> {
         if categories.is_empty() {
             self.enabled = [logging_on; 6];
             return Ok(());
@@ -69,10 +60,7 @@ impl Logger {
                 Some(i) => indices.push(i),
                 None => {
                     let known: Vec<&str> = LOG_CATEGORIES.iter().map(|d| d.name).collect();
-                    return Err(format!(
-                        "unknown log category \"{c}\" (known: {})",
-                        known.join(", ")
-                    ));
+                    return Err(format!("unknown log category \"{c}\" (known: {})", known.join(", ")));
                 }
             }
         }
@@ -83,8 +71,7 @@ impl Logger {
     }
 
     pub fn is_enabled(&self, category: Category) -> bool {
-        self.enabled[category as usize]
-            || (category != Category::All && self.enabled[Category::All as usize])
+        self.enabled[category as usize] || (category != Category::All && self.enabled[Category::All as usize])
     }
 
     /// Send `message` in `category` with `status`, if that category is on.

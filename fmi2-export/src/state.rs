@@ -72,16 +72,12 @@ impl<'a> StateReader<'a> {
     pub fn bytes(&mut self) -> Result<&'a [u8], String> {
         let n = self.u64()?;
         if n > (self.data.len() - self.pos) as u64 {
-            return Err(format!(
-                "serialized state is truncated: a field of {n} bytes at offset {}",
-                self.pos
-            ));
+            return Err(format!("serialized state is truncated: a field of {n} bytes at offset {}", self.pos));
         }
         self.take(n as usize)
     }
     pub fn string(&mut self) -> Result<String, String> {
-        String::from_utf8(self.bytes()?.to_vec())
-            .map_err(|_| "serialized state holds invalid UTF-8".to_string())
+        String::from_utf8(self.bytes()?.to_vec()).map_err(|_| "serialized state holds invalid UTF-8".to_string())
     }
     pub fn remaining(&self) -> usize {
         self.data.len() - self.pos

@@ -118,10 +118,7 @@ impl Values {
     pub(crate) fn load(&mut self, r: &mut crate::state::StateReader) -> Result<(), String> {
         let n = r.u32()? as usize;
         if n != self.slots.len() {
-            return Err(format!(
-                "serialized state has {n} variables, this FMU has {}",
-                self.slots.len()
-            ));
+            return Err(format!("serialized state has {n} variables, this FMU has {}", self.slots.len()));
         }
         let mut slots = Vec::with_capacity(n);
         for (i, old) in self.slots.iter().enumerate() {
@@ -130,11 +127,7 @@ impl Values {
                 1 => Value::Integer(r.i32()?),
                 2 => Value::Boolean(r.u8()? != 0),
                 3 => Value::String(r.string()?),
-                t => {
-                    return Err(format!(
-                        "serialized state: unknown value tag {t} for variable {i}"
-                    ))
-                }
+                t => return Err(format!("serialized state: unknown value tag {t} for variable {i}")),
             };
             if std::mem::discriminant(&v) != std::mem::discriminant(old) {
                 return Err(format!("serialized state: variable {i} has the wrong type"));

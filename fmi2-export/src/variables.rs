@@ -115,8 +115,7 @@ impl Variable {
             }
             Phase::StepComplete => {
                 self.causality == Causality::Input
-                    || (self.causality == Causality::Parameter
-                        && self.variability == Variability::Tunable)
+                    || (self.causality == Causality::Parameter && self.variability == Variability::Tunable)
             }
             _ => false,
         }
@@ -158,30 +157,12 @@ pub struct LogCategory {
 
 /// The log categories every FMU of this family declares, in this order.
 pub const LOG_CATEGORIES: &[LogCategory] = &[
-    LogCategory {
-        name: "logEvents",
-        description: "Mode changes and discrete events inside the model",
-    },
-    LogCategory {
-        name: "logStatusWarning",
-        description: "Calls that returned fmi2Warning",
-    },
-    LogCategory {
-        name: "logStatusDiscard",
-        description: "Calls that returned fmi2Discard",
-    },
-    LogCategory {
-        name: "logStatusError",
-        description: "Calls that returned fmi2Error (on by default)",
-    },
-    LogCategory {
-        name: "logStatusFatal",
-        description: "Calls that returned fmi2Fatal (on by default)",
-    },
-    LogCategory {
-        name: "logAll",
-        description: "Everything, including each FMI call",
-    },
+    LogCategory { name: "logEvents", description: "Mode changes and discrete events inside the model" },
+    LogCategory { name: "logStatusWarning", description: "Calls that returned fmi2Warning" },
+    LogCategory { name: "logStatusDiscard", description: "Calls that returned fmi2Discard" },
+    LogCategory { name: "logStatusError", description: "Calls that returned fmi2Error (on by default)" },
+    LogCategory { name: "logStatusFatal", description: "Calls that returned fmi2Fatal (on by default)" },
+    LogCategory { name: "logAll", description: "Everything, including each FMI call" },
 ];
 
 /// Default experiment.
@@ -225,13 +206,7 @@ impl ModelInfo {
     }
     /// Value of an enumeration item by type and item name, for model code.
     pub fn enum_value(&self, type_name: &str, item: &str) -> Option<i32> {
-        self.enumerations
-            .iter()
-            .find(|e| e.name == type_name)?
-            .items
-            .iter()
-            .find(|i| i.name == item)
-            .map(|i| i.value)
+        self.enumerations.iter().find(|e| e.name == type_name)?.items.iter().find(|i| i.name == item).map(|i| i.value)
     }
 }
 

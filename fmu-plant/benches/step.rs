@@ -17,14 +17,8 @@ fn force(i: usize) -> f64 {
 }
 
 fn bare(c: &mut Criterion) {
-    let params = PlantParams {
-        rail_friction: RailFriction::PAPER,
-        ..PlantParams::PAPER
-    };
-    let initial = State {
-        theta: 3.0,
-        ..State::default()
-    };
+    let params = PlantParams { rail_friction: RailFriction::PAPER, ..PlantParams::PAPER };
+    let initial = State { theta: 3.0, ..State::default() };
     c.bench_function("plant step 1 ms, bare model", |b| {
         let mut plant = Plant::new(params, None, 1e-10, initial, 0.0).unwrap();
         let mut i = 0;
@@ -68,29 +62,26 @@ fn fmi(c: &mut Criterion) {
         inst
     };
     let outputs = [vr::x, vr::x_dot, vr::theta, vr::theta_dot];
-    c.bench_function(
-        "plant step 1 ms, through fmi2SetReal + fmi2DoStep + fmi2GetReal",
-        |b| {
-            let mut inst = new_instance();
-            let mut i = 0;
-            let mut y = [0.0; 4];
-            b.iter(|| unsafe {
-                if i == N {
-                    c_abi::fmi2FreeInstance(inst);
-                    inst = new_instance();
-                    i = 0;
-                }
-                let f = black_box(force(i));
-                c_abi::fmi2SetReal(inst, &vr::F, 1, &f);
-                let status = c_abi::fmi2DoStep(inst, i as f64 * H, H, 1);
-                debug_assert_eq!(status, fmi2Status_fmi2OK);
-                c_abi::fmi2GetReal(inst, outputs.as_ptr(), 4, y.as_mut_ptr());
-                i += 1;
-                black_box(y)
-            });
-            unsafe { c_abi::fmi2FreeInstance(inst) };
-        },
-    );
+    c.bench_function("plant step 1 ms, through fmi2SetReal + fmi2DoStep + fmi2GetReal", |b| {
+        let mut inst = new_instance();
+        let mut i = 0;
+        let mut y = [0.0; 4];
+        b.iter(|| unsafe {
+            if i == N {
+                c_abi::fmi2FreeInstance(inst);
+                inst = new_instance();
+                i = 0;
+            }
+            let f = black_box(force(i));
+            c_abi::fmi2SetReal(inst, &vr::F, 1, &f);
+            let status = c_abi::fmi2DoStep(inst, i as f64 * H, H, 1);
+            debug_assert_eq!(status, fmi2Status_fmi2OK);
+            c_abi::fmi2GetReal(inst, outputs.as_ptr(), 4, y.as_mut_ptr());
+            i += 1;
+            black_box(y)
+        });
+        unsafe { c_abi::fmi2FreeInstance(inst) };
+    });
 }
 
 criterion_group!(benches, bare, fmi);

@@ -95,26 +95,17 @@ static FRICTION_MODEL: EnumType = EnumType {
     name: "FrictionModel",
     description: "Dry friction between rail and cart",
     items: &[
-        EnumItem {
-            name: "none",
-            value: 0,
-            description: "No dry rail friction",
-        },
+        EnumItem { name: "none", value: 0, description: "No dry rail friction" },
         EnumItem {
             name: "paper",
             value: 1,
-            description:
-                "Fs(x) = F0 + a cos(k x) + b sin(k x) against the velocity, with stick-slip",
+            description: "Fs(x) = F0 + a cos(k x) + b sin(k x) against the velocity, with stick-slip",
         },
     ],
 };
 
 const fn unit(name: &'static str, base: [i32; 8], display: &'static [(&'static str, f64)]) -> Unit {
-    Unit {
-        name,
-        base,
-        display,
-    }
+    Unit { name, base, display }
 }
 const DEG: f64 = 180.0 / std::f64::consts::PI;
 
@@ -177,10 +168,9 @@ fn configure(v: &Values) -> (PlantParams, Option<EndStops>, f64, State, SensorMo
             coulomb: v.real(vr::cart_coulomb_friction),
         },
     };
-    let stops = v.boolean(vr::end_stops).then(|| EndStops {
-        half_length: v.real(vr::rail_half_length),
-        restitution: v.real(vr::end_stop_restitution),
-    });
+    let stops = v
+        .boolean(vr::end_stops)
+        .then(|| EndStops { half_length: v.real(vr::rail_half_length), restitution: v.real(vr::end_stop_restitution) });
     let initial = State {
         x: v.real(vr::x0),
         x_dot: v.real(vr::x_dot0),
@@ -195,13 +185,7 @@ fn configure(v: &Values) -> (PlantParams, Option<EndStops>, f64, State, SensorMo
         x_resolution: v.real(vr::x_resolution),
         theta_resolution: v.real(vr::theta_resolution),
     };
-    (
-        params,
-        stops,
-        v.real(vr::integrator_tolerance),
-        initial,
-        sensor,
-    )
+    (params, stops, v.real(vr::integrator_tolerance), initial, sensor)
 }
 
 impl PlantFmu {
@@ -225,10 +209,7 @@ impl Model for PlantFmu {
     }
 
     fn new() -> Self {
-        PlantFmu {
-            plant: None,
-            sensor: SensorModel::default(),
-        }
+        PlantFmu { plant: None, sensor: SensorModel::default() }
     }
 
     fn initial_outputs(&self, v: &mut Values) {
@@ -249,8 +230,7 @@ impl Model for PlantFmu {
 
     fn initialize(&mut self, v: &mut Values, start_time: f64, log: &Logger) -> Result<(), String> {
         let (params, stops, tol, initial, sensor) = configure(v);
-        let plant =
-            Plant::new(params, stops, tol, initial, v.real(vr::F)).map_err(|e| e.to_string())?;
+        let plant = Plant::new(params, stops, tol, initial, v.real(vr::F)).map_err(|e| e.to_string())?;
         log.event(&format!("initialised: contact mode {:?}", plant.mode()));
         Self::write_outputs(&plant, &sensor, v, start_time);
         self.plant = Some(plant);
@@ -258,21 +238,10 @@ impl Model for PlantFmu {
         Ok(())
     }
 
-    fn do_step(
-        &mut self,
-        v: &mut Values,
-        time: f64,
-        h: f64,
-        log: &Logger,
-    ) -> Result<(), StepFailure> {
-        let plant = self
-            .plant
-            .as_mut()
-            .ok_or_else(|| StepFailure::Error("plant is not initialised".into()))?;
+    fn do_step(&mut self, v: &mut Values, time: f64, h: f64, log: &Logger) -> Result<(), StepFailure> {
+        let plant = self.plant.as_mut().ok_or_else(|| StepFailure::Error("plant is not initialised".into()))?;
         let mode_before = plant.mode();
-        let stats = plant
-            .step(v.real(vr::F), h)
-            .map_err(|e| StepFailure::Error(e.to_string()))?;
+        let stats = plant.step(v.real(vr::F), h).map_err(|e| StepFailure::Error(e.to_string()))?;
         if stats.events > 0 && log.events_enabled() {
             log.event(&format!(
                 "t = {} s: {} contact event(s), mode {:?} -> {:?}",
@@ -316,8 +285,7 @@ impl Model for PlantFmu {
         }
         let (code, d, h_next, last_force) = (r.u8()?, r.f64()?, r.f64()?, r.f64()?);
         let (params, stops, tol, initial, sensor) = configure(v);
-        let mut plant =
-            Plant::new(params, stops, tol, initial, last_force).map_err(|e| e.to_string())?;
+        let mut plant = Plant::new(params, stops, tol, initial, last_force).map_err(|e| e.to_string())?;
         plant.restore(y, code, d, h_next, last_force)?;
         self.plant = Some(plant);
         self.sensor = sensor;

@@ -16,25 +16,28 @@ pub struct FmuSpec {
     pub documentation: &'static str,
 }
 
-pub const FMUS: &[FmuSpec] = &[FmuSpec {
-    package: "fmu-plant",
-    library: "ipc_plant",
-    info: &ipc_plant::INFO,
-    documentation: ipc_plant::DOCUMENTATION,
-}];
+pub const FMUS: &[FmuSpec] = &[
+    FmuSpec {
+        package: "fmu-plant",
+        library: "ipc_plant",
+        info: &ipc_plant::INFO,
+        documentation: ipc_plant::DOCUMENTATION,
+    },
+    FmuSpec {
+        package: "fmu-controller",
+        library: "ipc_controller",
+        info: &ipc_controller::INFO,
+        documentation: ipc_controller::DOCUMENTATION,
+    },
+];
 
 /// Workspace root: the parent of this crate's manifest directory.
 pub fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("crate lies inside the workspace")
-        .to_path_buf()
+    Path::new(env!("CARGO_MANIFEST_DIR")).parent().expect("crate lies inside the workspace").to_path_buf()
 }
 
 pub fn target_dir() -> PathBuf {
-    std::env::var_os("CARGO_TARGET_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| workspace_root().join("target"))
+    std::env::var_os("CARGO_TARGET_DIR").map(PathBuf::from).unwrap_or_else(|| workspace_root().join("target"))
 }
 
 fn platform_folder() -> Result<&'static str, String> {
@@ -49,11 +52,7 @@ fn platform_folder() -> Result<&'static str, String> {
 
 /// File cargo writes for a cdylib named `library`.
 fn cargo_library_file(library: &str) -> String {
-    format!(
-        "{}{library}{}",
-        std::env::consts::DLL_PREFIX,
-        std::env::consts::DLL_SUFFIX
-    )
+    format!("{}{library}{}", std::env::consts::DLL_PREFIX, std::env::consts::DLL_SUFFIX)
 }
 
 /// File name the standard requires inside the FMU: the model identifier, no prefix.
@@ -65,18 +64,13 @@ fn fmu_library_file(identifier: &str) -> String {
 fn build_libraries() -> Result<(), String> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = Command::new(cargo);
-    cmd.current_dir(workspace_root())
-        .args(["build", "--release", "--lib"]);
+    cmd.current_dir(workspace_root()).args(["build", "--release", "--lib"]);
     for f in FMUS {
         cmd.args(["-p", f.package]);
     }
-    let status = cmd
-        .status()
-        .map_err(|e| format!("could not run cargo: {e}"))?;
+    let status = cmd.status().map_err(|e| format!("could not run cargo: {e}"))?;
     if !status.success() {
-        return Err(format!(
-            "cargo build of the FMU libraries failed ({status})"
-        ));
+        return Err(format!("cargo build of the FMU libraries failed ({status})"));
     }
     Ok(())
 }
@@ -85,31 +79,22 @@ fn build_libraries() -> Result<(), String> {
 /// half-written archive.
 pub fn pack(spec: &FmuSpec, library: &Path, out_dir: &Path) -> Result<PathBuf, String> {
     let info = spec.info;
-    let binary =
-        std::fs::read(library).map_err(|e| format!("cannot read {}: {e}", library.display()))?;
+    let binary = std::fs::read(library).map_err(|e| format!("cannot read {}: {e}", library.display()))?;
     let xml = model_description(info);
     let html = documentation_html(info, spec.documentation);
     let platform = platform_folder()?;
-    std::fs::create_dir_all(out_dir)
-        .map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
+    std::fs::create_dir_all(out_dir).map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
     let path = out_dir.join(format!("{}.fmu", info.model_identifier));
     let tmp = out_dir.join(format!(".{}.fmu.partial", info.model_identifier));
     let result = (|| -> Result<(), Box<dyn std::error::Error>> {
         let file = std::fs::File::create(&tmp)?;
         let mut zip = zip::ZipWriter::new(file);
-        let opts = zip::write::SimpleFileOptions::default()
-            .compression_method(zip::CompressionMethod::Deflated);
+        let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
         zip.start_file("modelDescription.xml", opts)?;
         zip.write_all(xml.as_bytes())?;
         zip.add_directory("binaries/", opts)?;
         zip.add_directory(format!("binaries/{platform}/"), opts)?;
-        zip.start_file(
-            format!(
-                "binaries/{platform}/{}",
-                fmu_library_file(info.model_identifier)
-            ),
-            opts,
-        )?;
+        zip.start_file(format!("binaries/{platform}/{}", fmu_library_file(info.model_identifier)), opts)?;
         zip.write_all(&binary)?;
         zip.add_directory("documentation/", opts)?;
         zip.start_file("documentation/index.html", opts)?;
@@ -121,8 +106,7 @@ pub fn pack(spec: &FmuSpec, library: &Path, out_dir: &Path) -> Result<PathBuf, S
         let _ = std::fs::remove_file(&tmp);
         return Err(format!("cannot write {}: {e}", path.display()));
     }
-    std::fs::rename(&tmp, &path)
-        .map_err(|e| format!("cannot move {} into place: {e}", path.display()))?;
+    std::fs::rename(&tmp, &path).map_err(|e| format!("cannot move {} into place: {e}", path.display()))?;
     Ok(path)
 }
 
@@ -135,20 +119,14 @@ pub fn run(args: &[String]) -> Result<(), String> {
         match a.as_str() {
             "--out" => out_dir = PathBuf::from(it.next().ok_or("--out needs a directory")?),
             "--no-build" => skip_build = true,
-            other => {
-                return Err(format!(
-                    "ipc bundle: unknown option {other} (options: --out DIR, --no-build)"
-                ))
-            }
+            other => return Err(format!("ipc bundle: unknown option {other} (options: --out DIR, --no-build)")),
         }
     }
     if !skip_build {
         build_libraries()?;
     }
     for spec in FMUS {
-        let lib = target_dir()
-            .join("release")
-            .join(cargo_library_file(spec.library));
+        let lib = target_dir().join("release").join(cargo_library_file(spec.library));
         let path = pack(spec, &lib, &out_dir)?;
         println!("wrote {}", path.display());
     }

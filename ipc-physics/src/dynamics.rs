@@ -47,12 +47,7 @@ impl PlantParams {
 
     /// Mechanical energy [J] (kinetic + potential, zero potential at the pivot height).
     pub fn energy(&self, s: &State) -> f64 {
-        let (m, mc, l, g) = (
-            self.pendulum_mass,
-            self.cart_mass,
-            self.pendulum_length,
-            self.gravity,
-        );
+        let (m, mc, l, g) = (self.pendulum_mass, self.cart_mass, self.pendulum_length, self.gravity);
         let cos = s.theta.cos();
         0.5 * (mc + m) * s.x_dot * s.x_dot
             + m * l * cos * s.x_dot * s.theta_dot
@@ -64,12 +59,7 @@ impl PlantParams {
     /// (drive, rail friction and viscous friction already summed).
     #[inline]
     pub fn accelerations(&self, theta: f64, theta_dot: f64, cart_force: f64) -> (f64, f64) {
-        let (m, mc, l, g) = (
-            self.pendulum_mass,
-            self.cart_mass,
-            self.pendulum_length,
-            self.gravity,
-        );
+        let (m, mc, l, g) = (self.pendulum_mass, self.cart_mass, self.pendulum_length, self.gravity);
         let (sin, cos) = theta.sin_cos();
         let pivot_torque_term = self.pivot_damping * theta_dot / (m * l);
         let x_acc = (cart_force + m * l * theta_dot * theta_dot * sin - m * g * sin * cos
@@ -105,12 +95,7 @@ impl State {
         [self.x, self.x_dot, self.theta, self.theta_dot]
     }
     pub fn from_array(a: [f64; 4]) -> Self {
-        State {
-            x: a[0],
-            x_dot: a[1],
-            theta: a[2],
-            theta_dot: a[3],
-        }
+        State { x: a[0], x_dot: a[1], theta: a[2], theta_dot: a[3] }
     }
 }
 
@@ -123,26 +108,17 @@ mod tests {
         let (m, mc, l, g) = (p.pendulum_mass, p.cart_mass, p.pendulum_length, p.gravity);
         let d = mc + m * th.sin().powi(2);
         let xa = (-m * g * th.cos() * th.sin() + m * l * w * w * th.sin() + f) / d;
-        let ta = ((mc + m) * g * th.sin() - m * l * w * w * th.cos() * th.sin() - th.cos() * f)
-            / (d * l);
+        let ta = ((mc + m) * g * th.sin() - m * l * w * w * th.cos() * th.sin() - th.cos() * f) / (d * l);
         (xa, ta)
     }
 
     #[test]
     fn matches_printed_eq3_without_damping() {
         let p = PlantParams::PAPER;
-        for &(th, w, f) in &[
-            (0.1, 0.0, 0.0),
-            (1.2, -3.0, 7.5),
-            (-2.9, 10.0, -40.0),
-            (3.1, 0.3, 1.0),
-        ] {
+        for &(th, w, f) in &[(0.1, 0.0, 0.0), (1.2, -3.0, 7.5), (-2.9, 10.0, -40.0), (3.1, 0.3, 1.0)] {
             let (a1, b1) = p.accelerations(th, w, f);
             let (a2, b2) = eq3(&p, th, w, f);
-            assert!(
-                (a1 - a2).abs() < 1e-12 && (b1 - b2).abs() < 1e-12,
-                "{th} {w} {f}"
-            );
+            assert!((a1 - a2).abs() < 1e-12 && (b1 - b2).abs() < 1e-12, "{th} {w} {f}");
         }
     }
 
@@ -151,17 +127,8 @@ mod tests {
     /// of the way they were solved.
     #[test]
     fn energy_rate_equals_power_of_external_forces() {
-        let p = PlantParams {
-            pivot_damping: 0.07,
-            cart_viscous_friction: 0.0,
-            ..PlantParams::PAPER
-        };
-        let s = State {
-            x: 0.2,
-            x_dot: -0.4,
-            theta: 0.9,
-            theta_dot: 2.1,
-        };
+        let p = PlantParams { pivot_damping: 0.07, cart_viscous_friction: 0.0, ..PlantParams::PAPER };
+        let s = State { x: 0.2, x_dot: -0.4, theta: 0.9, theta_dot: 2.1 };
         let f = 3.3;
         let (xa, ta) = p.accelerations(s.theta, s.theta_dot, f);
         let e = 1e-6;
@@ -178,10 +145,7 @@ mod tests {
 
     #[test]
     fn holding_force_makes_cart_acceleration_zero() {
-        let p = PlantParams {
-            pivot_damping: 0.02,
-            ..PlantParams::PAPER
-        };
+        let p = PlantParams { pivot_damping: 0.02, ..PlantParams::PAPER };
         let (th, w, f) = (0.4, -1.3, 5.0);
         let (_, r) = p.held_cart(th, w, f);
         let (xa, _) = p.accelerations(th, w, f + r);

@@ -21,20 +21,11 @@ pub struct RailFriction {
 
 impl RailFriction {
     /// The curve fitted on the paper's rig: `11.1216 - 2.8256 cos(32.34 x) - 2.57 sin(32.34 x)` N.
-    pub const PAPER: RailFriction = RailFriction {
-        position_dependent: true,
-        f0: 11.1216,
-        a: -2.8256,
-        b: -2.57,
-        k: 32.34,
-        coulomb: 0.0,
-    };
+    pub const PAPER: RailFriction =
+        RailFriction { position_dependent: true, f0: 11.1216, a: -2.8256, b: -2.57, k: 32.34, coulomb: 0.0 };
 
     /// No rail friction at all.
-    pub const NONE: RailFriction = RailFriction {
-        position_dependent: false,
-        ..Self::PAPER
-    };
+    pub const NONE: RailFriction = RailFriction { position_dependent: false, ..Self::PAPER };
 
     /// Friction level at cart position `x` [m], in N.
     #[inline]

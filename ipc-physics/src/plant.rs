@@ -166,9 +166,7 @@ impl Plant {
     pub fn friction_force(&self) -> f64 {
         let [x, v, th, w] = self.y;
         match self.mode {
-            Mode::Sliding(d) => {
-                -d * self.params.rail_friction.level(x) - self.params.cart_viscous_friction * v
-            }
+            Mode::Sliding(d) => -d * self.params.rail_friction.level(x) - self.params.cart_viscous_friction * v,
             Mode::Stuck { stop } => {
                 let (_, r) = self.params.held_cart(th, w, self.last_force);
                 match stop {
@@ -186,21 +184,9 @@ impl Plant {
     }
 
     /// Restore what [`Plant::snapshot`] returned; parameters stay as they are.
-    pub fn restore(
-        &mut self,
-        y: [f64; 4],
-        code: u8,
-        d: f64,
-        h_next: f64,
-        last_force: f64,
-    ) -> Result<(), String> {
-        let mode =
-            Mode::from_code(code, d).ok_or_else(|| format!("invalid contact mode code {code}"))?;
-        if !(y.iter().all(|v| v.is_finite())
-            && h_next.is_finite()
-            && h_next > 0.0
-            && last_force.is_finite())
-        {
+    pub fn restore(&mut self, y: [f64; 4], code: u8, d: f64, h_next: f64, last_force: f64) -> Result<(), String> {
+        let mode = Mode::from_code(code, d).ok_or_else(|| format!("invalid contact mode code {code}"))?;
+        if !(y.iter().all(|v| v.is_finite()) && h_next.is_finite() && h_next > 0.0 && last_force.is_finite()) {
             return Err("non-finite or invalid plant state".into());
         }
         self.y = y;
@@ -227,11 +213,7 @@ impl Plant {
             }
         });
         if v != 0.0 {
-            return Mode::Sliding(if self.friction_active() {
-                v.signum()
-            } else {
-                0.0
-            });
+            return Mode::Sliding(if self.friction_active() { v.signum() } else { 0.0 });
         }
         if !self.friction_active() && stop.is_none() {
             return Mode::Sliding(0.0);
@@ -249,11 +231,7 @@ impl Plant {
     /// How much more holding force the rail (and stop) could give: negative means break away.
     #[inline]
     fn hold_margin(&self, x: f64, holding_force: f64, stop: Option<f64>) -> f64 {
-        let level = if self.friction_active() {
-            self.params.rail_friction.level(x)
-        } else {
-            0.0
-        };
+        let level = if self.friction_active() { self.params.rail_friction.level(x) } else { 0.0 };
         match stop {
             None => level - holding_force.abs(),
             Some(s) => level - s * holding_force,
@@ -334,17 +312,11 @@ impl Plant {
         let mut ev1 = [(Event::Breakaway, 0.0); 3];
         while t < h {
             if stats.internal_steps + stats.rejected_steps > MAX_STEPS_PER_STEP {
-                return Err(StepError::Stalled(format!(
-                    "more than {MAX_STEPS_PER_STEP} internal steps"
-                )));
+                return Err(StepError::Stalled(format!("more than {MAX_STEPS_PER_STEP} internal steps")));
             }
             let remaining = h - t;
             // Take the rest in one go rather than leaving a sliver below 1e-3 of a step.
-            let mut hs = if self.h_next * 1.001 >= remaining {
-                remaining
-            } else {
-                self.h_next
-            };
+            let mut hs = if self.h_next * 1.001 >= remaining { remaining } else { self.h_next };
             let mode = self.mode;
             let f = |y: &Vec4| self.derivative(mode, y, force);
             let trial = loop {
@@ -355,9 +327,7 @@ impl Plant {
                 stats.rejected_steps += 1;
                 hs *= step_factor(trial.error);
                 if hs < 1e-14 * (1.0 + h) {
-                    return Err(StepError::Stalled(format!(
-                        "step size underflow at t+{t} s"
-                    )));
+                    return Err(StepError::Stalled(format!("step size underflow at t+{t} s")));
                 }
             };
             stats.internal_steps += 1;
@@ -433,11 +403,7 @@ impl Plant {
             if b - a <= 1e-15 * (1.0 + hs) {
                 break;
             }
-            let mut tau = if ga - gb != 0.0 {
-                b - gb * (b - a) / (gb - ga)
-            } else {
-                0.5 * (a + b)
-            };
+            let mut tau = if ga - gb != 0.0 { b - gb * (b - a) / (gb - ga) } else { 0.5 * (a + b) };
             if !(tau > a && tau < b) {
                 tau = 0.5 * (a + b);
             }
@@ -470,11 +436,7 @@ impl Plant {
     fn rebound_is_negligible(&self, side: f64, force: f64) -> bool {
         let [x, v, th, w] = self.y;
         // Moving away from the stop, the dry friction pushes towards it.
-        let level = if self.friction_active() {
-            self.params.rail_friction.level(x)
-        } else {
-            0.0
-        };
+        let level = if self.friction_active() { self.params.rail_friction.level(x) } else { 0.0 };
         let rail = side * level - self.params.cart_viscous_friction * v;
         let (a, _) = self.params.accelerations(th, w, force + rail);
         let towards_stop = side * a;
@@ -519,12 +481,7 @@ impl Plant {
     }
 }
 
-fn validate(
-    p: &PlantParams,
-    stops: Option<&EndStops>,
-    tol: f64,
-    s: &State,
-) -> Result<(), ParamError> {
+fn validate(p: &PlantParams, stops: Option<&EndStops>, tol: f64, s: &State) -> Result<(), ParamError> {
     let err = |parameter, message: String| Err(ParamError { parameter, message });
     let positive = [
         ("cart_mass", p.cart_mass, "kg"),
@@ -549,12 +506,7 @@ fn validate(
     }
     let f = &p.rail_friction;
     if f.position_dependent {
-        for (name, v) in [
-            ("friction_F0", f.f0),
-            ("friction_a", f.a),
-            ("friction_b", f.b),
-            ("friction_k", f.k),
-        ] {
+        for (name, v) in [("friction_F0", f.f0), ("friction_a", f.a), ("friction_b", f.b), ("friction_k", f.k)] {
             if !v.is_finite() {
                 return err(name, format!("must be finite, got {v}"));
             }
@@ -571,42 +523,22 @@ fn validate(
         }
     }
     if !(tol.is_finite() && (1e-14..=1e-3).contains(&tol)) {
-        return err(
-            "integrator_tolerance",
-            format!("must lie in [1e-14, 1e-3], got {tol}"),
-        );
+        return err("integrator_tolerance", format!("must lie in [1e-14, 1e-3], got {tol}"));
     }
-    for (name, v) in [
-        ("x0", s.x),
-        ("x_dot0", s.x_dot),
-        ("theta0", s.theta),
-        ("theta_dot0", s.theta_dot),
-    ] {
+    for (name, v) in [("x0", s.x), ("x_dot0", s.x_dot), ("theta0", s.theta), ("theta_dot0", s.theta_dot)] {
         if !v.is_finite() {
             return err(name, format!("must be finite, got {v}"));
         }
     }
     if let Some(e) = stops {
         if !(e.half_length.is_finite() && e.half_length > 0.0) {
-            return err(
-                "rail_half_length",
-                format!("must be > 0 m, got {}", e.half_length),
-            );
+            return err("rail_half_length", format!("must be > 0 m, got {}", e.half_length));
         }
         if !(0.0..=1.0).contains(&e.restitution) {
-            return err(
-                "end_stop_restitution",
-                format!("must lie in [0, 1], got {}", e.restitution),
-            );
+            return err("end_stop_restitution", format!("must lie in [0, 1], got {}", e.restitution));
         }
         if s.x.abs() > e.half_length {
-            return err(
-                "x0",
-                format!(
-                    "{} m lies beyond the end stops at +/-{} m",
-                    s.x, e.half_length
-                ),
-            );
+            return err("x0", format!("{} m lies beyond the end stops at +/-{} m", s.x, e.half_length));
         }
     }
     Ok(())

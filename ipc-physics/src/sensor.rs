@@ -36,10 +36,7 @@ impl SensorModel {
         if self.theta_noise_std != 0.0 {
             thm += self.theta_noise_std * gaussian(self.seed, 1, t);
         }
-        (
-            quantise(xm, self.x_resolution),
-            quantise(thm, self.theta_resolution),
-        )
+        (quantise(xm, self.x_resolution), quantise(thm, self.theta_resolution))
     }
 }
 

@@ -23,25 +23,11 @@ const FR_B: f64 = -2.57;
 const FR_K: f64 = 32.34;
 
 fn no_friction() -> RailFriction {
-    RailFriction {
-        position_dependent: false,
-        f0: 0.0,
-        a: 0.0,
-        b: 0.0,
-        k: 0.0,
-        coulomb: 0.0,
-    }
+    RailFriction { position_dependent: false, f0: 0.0, a: 0.0, b: 0.0, k: 0.0, coulomb: 0.0 }
 }
 
 fn paper_friction() -> RailFriction {
-    RailFriction {
-        position_dependent: true,
-        f0: FR_F0,
-        a: FR_A,
-        b: FR_B,
-        k: FR_K,
-        coulomb: 0.0,
-    }
+    RailFriction { position_dependent: true, f0: FR_F0, a: FR_A, b: FR_B, k: FR_K, coulomb: 0.0 }
 }
 
 fn params(pendulum_mass: f64, rail_friction: RailFriction) -> PlantParams {
@@ -57,12 +43,7 @@ fn params(pendulum_mass: f64, rail_friction: RailFriction) -> PlantParams {
 }
 
 fn st(x: f64, x_dot: f64, theta: f64, theta_dot: f64) -> State {
-    State {
-        x,
-        x_dot,
-        theta,
-        theta_dot,
-    }
+    State { x, x_dot, theta, theta_dot }
 }
 
 fn arr(s: &State) -> [f64; 4] {
@@ -113,9 +94,7 @@ fn new_plant(p: PlantParams, stops: Option<EndStops>, tol: f64, s: State, f: f64
 }
 
 fn step(plant: &mut Plant, f: f64, h: f64) {
-    plant
-        .step(f, h)
-        .unwrap_or_else(|e| panic!("step({f}, {h}) failed: {e}"));
+    plant.step(f, h).unwrap_or_else(|e| panic!("step({f}, {h}) failed: {e}"));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -134,14 +113,7 @@ fn eq3(y: &[f64; 4], f: f64) -> [f64; 4] {
 
 /// Classic RK4 with step `h` for `n` steps; returns all `n + 1` states.
 fn rk4_eq3(y0: [f64; 4], f: f64, h: f64, n: usize) -> Vec<[f64; 4]> {
-    let add = |y: &[f64; 4], k: &[f64; 4], c: f64| {
-        [
-            y[0] + c * k[0],
-            y[1] + c * k[1],
-            y[2] + c * k[2],
-            y[3] + c * k[3],
-        ]
-    };
+    let add = |y: &[f64; 4], k: &[f64; 4], c: f64| [y[0] + c * k[0], y[1] + c * k[1], y[2] + c * k[2], y[3] + c * k[3]];
     let mut out = Vec::with_capacity(n + 1);
     let mut y = y0;
     out.push(y);
@@ -174,13 +146,7 @@ fn fall_error(reference: &[[f64; 4]], tol: f64, hc: f64) -> f64 {
     assert!((n as f64 * hc - FALL_T).abs() < 1e-12);
     let stride = (hc / REF_H).round() as usize;
     assert!((stride as f64 * REF_H - hc).abs() < 1e-15 * stride as f64 + 1e-18);
-    let mut plant = new_plant(
-        params(PEND_MASS, no_friction()),
-        None,
-        tol,
-        st(0.0, 0.0, FALL_TH0, 0.0),
-        0.0,
-    );
+    let mut plant = new_plant(params(PEND_MASS, no_friction()), None, tol, st(0.0, 0.0, FALL_TH0, 0.0), 0.0);
     let mut worst: f64 = 0.0;
     for k in 1..=n {
         step(&mut plant, 0.0, hc);
@@ -203,10 +169,7 @@ fn t1a_reference_rk4_is_converged() {
     assert!(worst < 1e-11, "RK4 h=1e-5 vs 2e-5 differ by {worst:e}");
     // The motion must be a real fall, not a trivially small one (so the test is demanding).
     let end = fine.last().unwrap();
-    assert!(
-        end[2].abs() > 1.5 && end[3].abs() > 5.0,
-        "end state {end:?}"
-    );
+    assert!(end[2].abs() > 1.5 && end[3].abs() > 5.0, "end state {end:?}");
 }
 
 #[test]
@@ -214,10 +177,7 @@ fn t1b_free_fall_matches_reference_for_any_communication_step() {
     let reference = fall_reference();
     for &hc in &[1e-4, 1e-3, 1e-2, 0.1, 0.8] {
         let e = fall_error(&reference, 1e-10, hc);
-        assert!(
-            e < 1e-8,
-            "communication step {hc}: max deviation from reference {e:e}"
-        );
+        assert!(e < 1e-8, "communication step {hc}: max deviation from reference {e:e}");
     }
 }
 
@@ -225,29 +185,16 @@ fn t1b_free_fall_matches_reference_for_any_communication_step() {
 fn t1c_error_decreases_with_tolerance() {
     let reference = fall_reference();
     for &hc in &[1e-2, 0.1, 0.8] {
-        let errs: Vec<f64> = [1e-6, 1e-8, 1e-10]
-            .iter()
-            .map(|&tol| fall_error(&reference, tol, hc))
-            .collect();
+        let errs: Vec<f64> = [1e-6, 1e-8, 1e-10].iter().map(|&tol| fall_error(&reference, tol, hc)).collect();
         for (i, &tol) in [1e-6, 1e-8, 1e-10].iter().enumerate() {
-            assert!(
-                errs[i] < 100.0 * tol,
-                "hc {hc}: tol {tol:e} gives error {:e} (all: {errs:?})",
-                errs[i]
-            );
+            assert!(errs[i] < 100.0 * tol, "hc {hc}: tol {tol:e} gives error {:e} (all: {errs:?})", errs[i]);
         }
         // A communication step shorter than the step the error control wants caps the internal
         // step, so the error can saturate at small hc; it must never grow with a tighter tolerance
         // and must fall strictly when the communication step does not limit the integrator.
-        assert!(
-            errs[0] >= errs[1] && errs[1] >= errs[2],
-            "hc {hc}: errors grow: {errs:?}"
-        );
+        assert!(errs[0] >= errs[1] && errs[1] >= errs[2], "hc {hc}: errors grow: {errs:?}");
         if hc >= 0.1 {
-            assert!(
-                errs[0] > 10.0 * errs[1] && errs[1] > 10.0 * errs[2],
-                "hc {hc}: errors do not decrease: {errs:?}"
-            );
+            assert!(errs[0] > 10.0 * errs[1] && errs[1] > 10.0 * errs[2], "hc {hc}: errors do not decrease: {errs:?}");
         }
     }
 }
@@ -261,11 +208,7 @@ fn t2_energy_conserved_free_swinging() {
     let s0 = st(0.0, 0.0, 2.5, 0.0);
     let mut plant = new_plant(params(PEND_MASS, no_friction()), None, 1e-10, s0, 0.0);
     let e0 = paper_energy(PEND_MASS, &s0);
-    assert!(
-        (plant.energy() - e0).abs() < 1e-14,
-        "crate energy {} vs {e0}",
-        plant.energy()
-    );
+    assert!((plant.energy() - e0).abs() < 1e-14, "crate energy {} vs {e0}", plant.energy());
     let mut worst: f64 = 0.0;
     for _ in 0..500 {
         step(&mut plant, 0.0, 0.01);
@@ -296,11 +239,7 @@ fn t3_damping_dissipates_energy_monotonically() {
         step(&mut plant, 0.0, h);
         let s = plant.state();
         let e = paper_energy(PEND_MASS, &s);
-        assert!(
-            e < prev,
-            "energy rose at t = {} s: {prev} -> {e}",
-            k as f64 * h
-        );
+        assert!(e < prev, "energy rose at t = {} s: {prev} -> {e}", k as f64 * h);
         prev = e;
         powers.push(power(&s));
     }
@@ -312,10 +251,7 @@ fn t3_damping_dissipates_energy_monotonically() {
     let dissipated = simpson * h / 3.0;
     let lost = e0 - prev;
     assert!(lost > 0.05, "too little dissipation to be a test: {lost}");
-    assert!(
-        ((lost - dissipated) / lost).abs() < 1e-7,
-        "energy lost {lost} vs dissipated {dissipated}"
-    );
+    assert!(((lost - dissipated) / lost).abs() < 1e-7, "energy lost {lost} vs dissipated {dissipated}");
 }
 
 #[test]
@@ -331,16 +267,10 @@ fn t4_horizontal_momentum_conserved() {
             step(&mut plant, 0.0, 0.01);
             worst = worst.max((momentum(PEND_MASS, &plant.state()) - p0).abs());
         }
-        assert!(
-            worst < 1e-9,
-            "pivot damping {c}: momentum drift {worst:e} (P0 = {p0})"
-        );
+        assert!(worst < 1e-9, "pivot damping {c}: momentum drift {worst:e} (P0 = {p0})");
         // The cart velocity itself must vary (else the test would be trivial).
         let v = plant.state().x_dot;
-        assert!(
-            (v - s0.x_dot).abs() > 1e-2 || c > 0.0,
-            "cart velocity did not change: {v}"
-        );
+        assert!((v - s0.x_dot).abs() > 1e-2 || c > 0.0, "cart velocity did not change: {v}");
     }
 }
 
@@ -355,27 +285,15 @@ fn t5_block_stick_slip_closed_form() {
     let push = 20.0;
     let x0 = 0.0;
     let h = 1e-3;
-    let mut plant = new_plant(
-        params(TINY, paper_friction()),
-        None,
-        1e-11,
-        st(x0, 0.0, 0.0, 0.0),
-        0.0,
-    );
-    assert!(
-        plant.is_stuck(),
-        "block at rest with no force must be stuck"
-    );
+    let mut plant = new_plant(params(TINY, paper_friction()), None, 1e-11, st(x0, 0.0, 0.0, 0.0), 0.0);
+    assert!(plant.is_stuck(), "block at rest with no force must be stuck");
     let e_tot0 = paper_energy(TINY, &plant.state());
     let mut worst_block: f64 = 0.0;
     let mut worst_total: f64 = 0.0;
     for _ in 0..300 {
         step(&mut plant, push, h);
         let s = plant.state();
-        assert!(
-            s.x_dot > 0.0,
-            "the 20 N push exceeds the highest friction level; cart must slide"
-        );
+        assert!(s.x_dot > 0.0, "the 20 N push exceeds the highest friction level; cart must slide");
         let work = push * (s.x - x0) - (g_paper(s.x) - g_paper(x0));
         let kin = 0.5 * CART_MASS * s.x_dot * s.x_dot;
         // The 1e-9 kg bob carries at most ~1e-8 J: bound for the block-only balance.
@@ -383,20 +301,11 @@ fn t5_block_stick_slip_closed_form() {
         // Full balance with the bob included (my own energy expression).
         worst_total = worst_total.max((paper_energy(TINY, &s) - e_tot0 - work).abs());
     }
-    assert!(
-        worst_block < 1e-8,
-        "block energy balance off by {worst_block:e} (relative)"
-    );
-    assert!(
-        worst_total < 1e-9,
-        "total energy balance off by {worst_total:e} J"
-    );
+    assert!(worst_block < 1e-8, "block energy balance off by {worst_block:e} (relative)");
+    assert!(worst_total < 1e-9, "total energy balance off by {worst_total:e} J");
     let s1 = plant.state();
     let (x1, v1) = (s1.x, s1.x_dot);
-    assert!(
-        x1 > 0.1 && v1 > 0.5,
-        "push too weak to test anything: {s1:?}"
-    );
+    assert!(x1 > 0.1 && v1 > 0.5, "push too weak to test anything: {s1:?}");
 
     // Where it must stop: G(x_stop) - G(x1) = 0.5 M v1^2, by bisection.
     let target = 0.5 * CART_MASS * v1 * v1;
@@ -421,20 +330,11 @@ fn t5_block_stick_slip_closed_form() {
         t += h;
         assert!(t < 5.0, "block never stopped: {:?}", plant.state());
         if !plant.is_stuck() {
-            assert!(
-                plant.state().x_dot > 0.0,
-                "block reversed without stopping: {:?}",
-                plant.state()
-            );
+            assert!(plant.state().x_dot > 0.0, "block reversed without stopping: {:?}", plant.state());
         }
     }
     let s = plant.state();
-    assert!(
-        (s.x - x_stop).abs() < 1e-8,
-        "stopped at {} instead of {x_stop} (diff {:e})",
-        s.x,
-        s.x - x_stop
-    );
+    assert!((s.x - x_stop).abs() < 1e-8, "stopped at {} instead of {x_stop} (diff {:e})", s.x, s.x - x_stop);
     assert_eq!(s.x_dot, 0.0);
     // Stays stuck for another second, without any creep.
     for _ in 0..1000 {
@@ -457,11 +357,7 @@ fn t5_block_stick_slip_closed_form() {
         let q = plant.state();
         assert!(plant.is_stuck());
         assert_eq!((q.x, q.x_dot), (s.x, 0.0));
-        assert!(
-            (plant.friction_force() + 5.0).abs() < 1e-7,
-            "friction {}",
-            plant.friction_force()
-        );
+        assert!((plant.friction_force() + 5.0).abs() < 1e-7, "friction {}", plant.friction_force());
     }
 }
 
@@ -469,13 +365,7 @@ fn t5_block_stick_slip_closed_form() {
 /// exactly upright at rest, has zero holding force with no drive and exactly -F with drive F.
 #[test]
 fn t5b_block_at_rest_friction_force_exact() {
-    let mut plant = new_plant(
-        params(TINY, paper_friction()),
-        None,
-        1e-10,
-        st(0.3, 0.0, 0.0, 0.0),
-        0.0,
-    );
+    let mut plant = new_plant(params(TINY, paper_friction()), None, 1e-10, st(0.3, 0.0, 0.0, 0.0), 0.0);
     step(&mut plant, 0.0, 0.5);
     assert!(plant.is_stuck());
     assert_eq!(plant.friction_force(), 0.0);
@@ -531,10 +421,7 @@ fn t6_pendulum_held_by_rail_friction() {
             for _ in 0..20 {
                 step(&mut plant, f, 0.1);
                 let s = plant.state();
-                assert!(
-                    s.x == x0 && s.x_dot == 0.0,
-                    "x0 {x0}, F {f}: moved to {s:?}"
-                );
+                assert!(s.x == x0 && s.x_dot == 0.0, "x0 {x0}, F {f}: moved to {s:?}");
             }
             assert_eq!(plant.state(), st(x0, 0.0, 0.0, 0.0));
         }
@@ -550,36 +437,20 @@ fn t6_pendulum_held_by_rail_friction() {
         let t = 0.01;
         step(&mut plant, f, t);
         let s = plant.state();
-        assert!(
-            !plant.is_stuck(),
-            "F {f} exceeds Fs(xmin) = {fmin}: must slide"
-        );
+        assert!(!plant.is_stuck(), "F {f} exceeds Fs(xmin) = {fmin}: must slide");
         assert!(s.x_dot * f > 0.0 && (s.x - xmin) * f > 0.0, "F {f}: {s:?}");
         // Upright bob at rest does not load the cart at first: x'' = (F - Fs)/M (cart mass only).
         let acc = (f.abs() - fmin) / CART_MASS;
         let expect = 0.5 * acc * t * t;
-        assert!(
-            ((s.x - xmin).abs() - expect).abs() < 0.01 * expect,
-            "F {f}: moved {} vs {expect}",
-            s.x - xmin
-        );
-        assert!(
-            (s.x_dot.abs() - acc * t).abs() < 0.01 * acc * t,
-            "F {f}: v {} vs {}",
-            s.x_dot,
-            acc * t
-        );
+        assert!(((s.x - xmin).abs() - expect).abs() < 0.01 * expect, "F {f}: moved {} vs {expect}", s.x - xmin);
+        assert!((s.x_dot.abs() - acc * t).abs() < 0.01 * acc * t, "F {f}: v {} vs {}", s.x_dot, acc * t);
     }
     // The threshold is sharp: 1e-6 N under the level holds, 1e-6 N over breaks away.
     let mut plant = new_plant(p, None, 1e-10, st(xmin, 0.0, 0.0, 0.0), 0.0);
     step(&mut plant, fmin - 1e-6, 0.2);
     assert!(plant.is_stuck() && plant.state() == st(xmin, 0.0, 0.0, 0.0));
     step(&mut plant, fmin + 1e-6, 0.2);
-    assert!(
-        !plant.is_stuck() && plant.state().x_dot > 0.0,
-        "{:?}",
-        plant.state()
-    );
+    assert!(!plant.is_stuck() && plant.state().x_dot > 0.0, "{:?}", plant.state());
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -587,20 +458,13 @@ fn t6_pendulum_held_by_rail_friction() {
 // ---------------------------------------------------------------------------------------------
 
 const PROFILE: [f64; 20] = [
-    5.0, 15.0, 0.0, -18.0, 6.0, 25.0, -4.0, -30.0, 2.0, 12.0, 0.0, -9.0, 20.0, -6.0, 7.0, -25.0,
-    3.0, 16.0, -1.0, 10.0,
+    5.0, 15.0, 0.0, -18.0, 6.0, 25.0, -4.0, -30.0, 2.0, 12.0, 0.0, -9.0, 20.0, -6.0, 7.0, -25.0, 3.0, 16.0, -1.0, 10.0,
 ];
 
 /// Run the profile with communication step `ms` milliseconds; return the state (and the stuck
 /// flag) at every 10 ms point.
 fn run_profile(ms: usize, s0: State) -> (Vec<[f64; 4]>, Vec<bool>) {
-    let mut plant = new_plant(
-        params(PEND_MASS, paper_friction()),
-        None,
-        1e-10,
-        s0,
-        PROFILE[0],
-    );
+    let mut plant = new_plant(params(PEND_MASS, paper_friction()), None, 1e-10, s0, PROFILE[0]);
     let h = ms as f64 * 1e-3;
     let mut states = vec![arr(&s0)];
     let mut stuck = vec![plant.is_stuck()];
@@ -636,10 +500,7 @@ fn t7_communication_step_independence_with_stick_slip() {
         let n_stuck = fine_stuck.iter().filter(|&&b| b).count();
         let n_pos = fine.iter().filter(|s| s[1] > 0.0).count();
         let n_neg = fine.iter().filter(|s| s[1] < 0.0).count();
-        assert!(
-            n_stuck > 5 && n_pos > 5 && n_neg > 5,
-            "theta0 {th0}: stuck {n_stuck}, +v {n_pos}, -v {n_neg}"
-        );
+        assert!(n_stuck > 5 && n_pos > 5 && n_neg > 5, "theta0 {th0}: stuck {n_stuck}, +v {n_pos}, -v {n_neg}");
         assert!(
             worst < 1e-8,
             "theta0 {th0}: 1 ms and 10 ms runs differ by {worst:e} at t = {} s\n 1 ms: {:?} stuck {}\n10 ms: {:?} stuck {}",
@@ -658,12 +519,7 @@ fn t7_communication_step_independence_with_stick_slip() {
 
 /// Step `plant` with `f` in `hc` steps until `hit` says the impact has happened; then bisect
 /// within that step (on clones) for the states just before and just after the impact.
-fn bracket_impact(
-    plant: &mut Plant,
-    f: f64,
-    hc: f64,
-    hit: impl Fn(&Plant) -> bool,
-) -> (State, State) {
+fn bracket_impact(plant: &mut Plant, f: f64, hc: f64, hit: impl Fn(&Plant) -> bool) -> (State, State) {
     let mut t = 0.0;
     loop {
         let before = plant.clone();
@@ -695,44 +551,25 @@ fn bracket_impact(
 
 #[test]
 fn t8a_plastic_stop_with_pendulum() {
-    let stops = Some(EndStops {
-        half_length: 1.0,
-        restitution: 0.0,
-    });
+    let stops = Some(EndStops { half_length: 1.0, restitution: 0.0 });
     let p = params(PEND_MASS, no_friction());
     let f = 10.0;
     let mut plant = new_plant(p, stops, 1e-11, st(0.9, 0.0, 2.8, 0.0), f);
-    let (a, b) = bracket_impact(&mut plant, f, 1e-3, |p| {
-        p.state().x_dot <= 0.0 || p.state().x >= 1.0
-    });
-    assert!(
-        a.x < 1.0 && a.x > 1.0 - 1e-9 && a.x_dot > 0.3,
-        "just before: {a:?}"
-    );
+    let (a, b) = bracket_impact(&mut plant, f, 1e-3, |p| p.state().x_dot <= 0.0 || p.state().x >= 1.0);
+    assert!(a.x < 1.0 && a.x > 1.0 - 1e-9 && a.x_dot > 0.3, "just before: {a:?}");
     assert_eq!(b.x, 1.0);
     assert_eq!(b.x_dot, 0.0);
     let dv = b.x_dot - a.x_dot;
     let expect_dw = -a.theta.cos() * dv / PEND_LEN;
-    assert!(
-        ((b.theta_dot - a.theta_dot) - expect_dw).abs() < 1e-7,
-        "dw {} vs {expect_dw}",
-        b.theta_dot - a.theta_dot
-    );
+    assert!(((b.theta_dot - a.theta_dot) - expect_dw).abs() < 1e-7, "dw {} vs {expect_dw}", b.theta_dot - a.theta_dot);
     assert!((b.theta - a.theta).abs() < 1e-9);
     // Plastic impact of the cart alone: it loses 0.5 (M + m sin^2 th) v^2.
     let lost = paper_energy(PEND_MASS, &a) - paper_energy(PEND_MASS, &b);
     let expect = 0.5 * (CART_MASS + PEND_MASS * a.theta.sin().powi(2)) * a.x_dot * a.x_dot;
-    assert!(
-        (lost - expect).abs() < 1e-8,
-        "energy lost {lost} vs {expect}"
-    );
+    assert!((lost - expect).abs() < 1e-8, "energy lost {lost} vs {expect}");
 
     // Stays at the stop while pushed, exactly, whatever the bob does.
-    assert!(
-        matches!(plant.mode(), Mode::Stuck { stop: Some(s) } if s > 0.0),
-        "{:?}",
-        plant.mode()
-    );
+    assert!(matches!(plant.mode(), Mode::Stuck { stop: Some(s) } if s > 0.0), "{:?}", plant.mode());
     for _ in 0..1000 {
         step(&mut plant, f, 1e-3);
         let s = plant.state();
@@ -748,10 +585,7 @@ fn t8a_plastic_stop_with_pendulum() {
 
 #[test]
 fn t8b_plastic_stop_never_overshoots() {
-    let stops = Some(EndStops {
-        half_length: 1.0,
-        restitution: 0.0,
-    });
+    let stops = Some(EndStops { half_length: 1.0, restitution: 0.0 });
     let p = params(PEND_MASS, paper_friction());
     let mut plant = new_plant(p, stops, 1e-10, st(0.0, 0.0, 0.3, 0.0), 0.0);
     for k in 0..2000 {
@@ -764,44 +598,22 @@ fn t8b_plastic_stop_never_overshoots() {
 
 #[test]
 fn t8c_elastic_stop_block() {
-    let stops = Some(EndStops {
-        half_length: 1.0,
-        restitution: 0.5,
-    });
-    let mut plant = new_plant(
-        params(TINY, no_friction()),
-        stops,
-        1e-11,
-        st(0.0, 0.8, 0.0, 0.0),
-        0.0,
-    );
+    let stops = Some(EndStops { half_length: 1.0, restitution: 0.5 });
+    let mut plant = new_plant(params(TINY, no_friction()), stops, 1e-11, st(0.0, 0.8, 0.0, 0.0), 0.0);
     let (a, b) = bracket_impact(&mut plant, 0.0, 0.01, |p| p.state().x_dot < 0.0);
     assert!((a.x_dot - 0.8).abs() < 1e-12, "before: {a:?}");
     assert!((b.x_dot + 0.5 * a.x_dot).abs() < 1e-9, "after: {b:?}");
     assert!((b.x - 1.0).abs() < 1e-9);
     let dv = b.x_dot - a.x_dot;
     let expect_dw = -a.theta.cos() * dv / PEND_LEN;
-    assert!(
-        ((b.theta_dot - a.theta_dot) - expect_dw).abs() < 1e-7,
-        "dw {} vs {expect_dw}",
-        b.theta_dot - a.theta_dot
-    );
+    assert!(((b.theta_dot - a.theta_dot) - expect_dw).abs() < 1e-7, "dw {} vs {expect_dw}", b.theta_dot - a.theta_dot);
     // Afterwards it runs back at 0.4 m/s: impact at t = 1.25 s, so x(2 s) = 1 - 0.4 * 0.75.
-    let mut fresh = new_plant(
-        params(TINY, no_friction()),
-        stops,
-        1e-11,
-        st(0.0, 0.8, 0.0, 0.0),
-        0.0,
-    );
+    let mut fresh = new_plant(params(TINY, no_friction()), stops, 1e-11, st(0.0, 0.8, 0.0, 0.0), 0.0);
     for _ in 0..200 {
         step(&mut fresh, 0.0, 0.01);
     }
     let s = fresh.state();
-    assert!(
-        (s.x - 0.7).abs() < 1e-8 && (s.x_dot + 0.4).abs() < 1e-8,
-        "at 2 s: {s:?}"
-    );
+    assert!((s.x - 0.7).abs() < 1e-8 && (s.x_dot + 0.4).abs() < 1e-8, "at 2 s: {s:?}");
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -821,31 +633,17 @@ fn t9_bad_parameters_and_steps_refused() {
     let e = Plant::new(p, None, 1e-8, s0, 0.0).expect_err("zero length accepted");
     assert_eq!(e.parameter, "pendulum_length", "{e}");
 
-    let fr = RailFriction {
-        position_dependent: true,
-        f0: 1.0,
-        a: 3.0,
-        b: 0.0,
-        k: FR_K,
-        coulomb: 0.0,
-    };
-    let e = Plant::new(params(PEND_MASS, fr), None, 1e-8, s0, 0.0)
-        .expect_err("negative friction level accepted");
+    let fr = RailFriction { position_dependent: true, f0: 1.0, a: 3.0, b: 0.0, k: FR_K, coulomb: 0.0 };
+    let e = Plant::new(params(PEND_MASS, fr), None, 1e-8, s0, 0.0).expect_err("negative friction level accepted");
     assert!(e.parameter.starts_with("friction"), "{e}");
 
     let mut plant = new_plant(params(PEND_MASS, paper_friction()), None, 1e-8, s0, 0.0);
     let before = plant.clone();
     for h in [0.0, f64::NAN, -1e-3, f64::INFINITY] {
-        assert!(
-            matches!(plant.step(0.0, h), Err(StepError::InvalidStepSize(_))),
-            "h = {h} accepted"
-        );
+        assert!(matches!(plant.step(0.0, h), Err(StepError::InvalidStepSize(_))), "h = {h} accepted");
     }
     for f in [f64::NAN, f64::INFINITY] {
-        assert!(
-            matches!(plant.step(f, 1e-3), Err(StepError::InvalidForce(_))),
-            "force {f} accepted"
-        );
+        assert!(matches!(plant.step(f, 1e-3), Err(StepError::InvalidForce(_))), "force {f} accepted");
     }
     assert_eq!(plant, before, "a refused step changed the plant");
 }

@@ -18,25 +18,11 @@ const FR_B: f64 = -2.57;
 const FR_K: f64 = 32.34;
 
 fn coulomb(level: f64) -> RailFriction {
-    RailFriction {
-        position_dependent: false,
-        f0: 0.0,
-        a: 0.0,
-        b: 0.0,
-        k: 0.0,
-        coulomb: level,
-    }
+    RailFriction { position_dependent: false, f0: 0.0, a: 0.0, b: 0.0, k: 0.0, coulomb: level }
 }
 
 fn paper_friction() -> RailFriction {
-    RailFriction {
-        position_dependent: true,
-        f0: FR_F0,
-        a: FR_A,
-        b: FR_B,
-        k: FR_K,
-        coulomb: 0.0,
-    }
+    RailFriction { position_dependent: true, f0: FR_F0, a: FR_A, b: FR_B, k: FR_K, coulomb: 0.0 }
 }
 
 fn params(pendulum_mass: f64, rail_friction: RailFriction, viscous: f64) -> PlantParams {
@@ -52,12 +38,7 @@ fn params(pendulum_mass: f64, rail_friction: RailFriction, viscous: f64) -> Plan
 }
 
 fn st(x: f64, x_dot: f64, theta: f64, theta_dot: f64) -> State {
-    State {
-        x,
-        x_dot,
-        theta,
-        theta_dot,
-    }
+    State { x, x_dot, theta, theta_dot }
 }
 
 fn fs_paper(x: f64) -> f64 {
@@ -80,9 +61,7 @@ fn new_plant(p: PlantParams, stops: Option<EndStops>, tol: f64, s: State, f: f64
 }
 
 fn step(plant: &mut Plant, f: f64, h: f64) {
-    plant
-        .step(f, h)
-        .unwrap_or_else(|e| panic!("step({f}, {h}) failed: {e}"));
+    plant.step(f, h).unwrap_or_else(|e| panic!("step({f}, {h}) failed: {e}"));
 }
 
 /// Block moving at +1 m/s against a 20 N pull on a 5 N Coulomb rail: decelerates at 25/M,
@@ -90,13 +69,7 @@ fn step(plant: &mut Plant, f: f64, h: f64) {
 #[test]
 fn coulomb_block_reverses_under_strong_pull() {
     let (fc, pull, v0) = (5.0, -20.0, 1.0);
-    let mut plant = new_plant(
-        params(TINY, coulomb(fc), 0.0),
-        None,
-        1e-11,
-        st(0.0, v0, 0.0, 0.0),
-        pull,
-    );
+    let mut plant = new_plant(params(TINY, coulomb(fc), 0.0), None, 1e-11, st(0.0, v0, 0.0, 0.0), pull);
     assert_eq!(plant.mode(), Mode::Sliding(1.0));
     let t_stop = CART_MASS * v0 / (fc - pull);
     let x_stop = 0.5 * v0 * t_stop;
@@ -113,14 +86,8 @@ fn coulomb_block_reverses_under_strong_pull() {
             (x_stop + 0.5 * a * dt * dt, a * dt)
         };
         let s = plant.state();
-        assert!(
-            (s.x - x).abs() < 1e-8 && (s.x_dot - v).abs() < 1e-8,
-            "t {t}: {s:?} vs x {x} v {v}"
-        );
-        assert!(
-            !plant.is_stuck(),
-            "t {t}: stuck although the pull beats friction"
-        );
+        assert!((s.x - x).abs() < 1e-8 && (s.x_dot - v).abs() < 1e-8, "t {t}: {s:?} vs x {x} v {v}");
+        assert!(!plant.is_stuck(), "t {t}: stuck although the pull beats friction");
     }
 }
 
@@ -128,13 +95,7 @@ fn coulomb_block_reverses_under_strong_pull() {
 #[test]
 fn coulomb_block_stops_and_sticks_under_weak_pull() {
     let (fc, pull, v0) = (5.0, -3.0, 1.0);
-    let mut plant = new_plant(
-        params(TINY, coulomb(fc), 0.0),
-        None,
-        1e-11,
-        st(0.0, v0, 0.0, 0.0),
-        pull,
-    );
+    let mut plant = new_plant(params(TINY, coulomb(fc), 0.0), None, 1e-11, st(0.0, v0, 0.0, 0.0), pull);
     let decel = (fc - pull) / CART_MASS;
     let x_stop = v0 * v0 / (2.0 * decel);
     for _ in 0..1000 {
@@ -143,16 +104,8 @@ fn coulomb_block_stops_and_sticks_under_weak_pull() {
     let s = plant.state();
     assert!(plant.is_stuck(), "{s:?}");
     assert_eq!(s.x_dot, 0.0);
-    assert!(
-        (s.x - x_stop).abs() < 1e-8,
-        "stopped at {} instead of {x_stop}",
-        s.x
-    );
-    assert!(
-        (plant.friction_force() + pull).abs() < 1e-7,
-        "friction {}",
-        plant.friction_force()
-    );
+    assert!((s.x - x_stop).abs() < 1e-8, "stopped at {} instead of {x_stop}", s.x);
+    assert!((plant.friction_force() + pull).abs() < 1e-7, "friction {}", plant.friction_force());
 }
 
 /// Viscous plus Coulomb friction, block from rest under 12 N: v = (F - Fc)/b (1 - exp(-b t / M)).
@@ -160,13 +113,7 @@ fn coulomb_block_stops_and_sticks_under_weak_pull() {
 #[test]
 fn viscous_and_coulomb_block_closed_form() {
     let (fc, b, f) = (5.0, 2.0, 12.0);
-    let mut plant = new_plant(
-        params(TINY, coulomb(fc), b),
-        None,
-        1e-11,
-        st(0.0, 0.0, 0.0, 0.0),
-        f,
-    );
+    let mut plant = new_plant(params(TINY, coulomb(fc), b), None, 1e-11, st(0.0, 0.0, 0.0, 0.0), f);
     assert!(!plant.is_stuck(), "12 N beats 5 N: must break away at once");
     let tau = CART_MASS / b;
     let vinf = (f - fc) / b;
@@ -177,10 +124,7 @@ fn viscous_and_coulomb_block_closed_form() {
         let v = vinf * (1.0 - (-t / tau).exp());
         let x = vinf * (t - tau * (1.0 - (-t / tau).exp()));
         let s = plant.state();
-        assert!(
-            (s.x - x).abs() < 1e-8 && (s.x_dot - v).abs() < 1e-8,
-            "t {t}: {s:?} vs x {x} v {v}"
-        );
+        assert!((s.x - x).abs() < 1e-8 && (s.x_dot - v).abs() < 1e-8, "t {t}: {s:?} vs x {x} v {v}");
         assert!((plant.friction_force() - (-fc - b * s.x_dot)).abs() < 1e-9);
     }
     let s1 = plant.state();
@@ -192,15 +136,9 @@ fn viscous_and_coulomb_block_closed_form() {
         t += 1e-3;
         assert!(t < 10.0);
     }
-    assert!(
-        (t - t_star).abs() <= 1e-3 + 1e-9,
-        "stopped after {t} s, expected {t_star}"
-    );
+    assert!((t - t_star).abs() <= 1e-3 + 1e-9, "stopped after {t} s, expected {t_star}");
     let s = plant.state();
-    assert!(
-        (s.x - x_star).abs() < 1e-8 && s.x_dot == 0.0,
-        "{s:?} vs x* {x_star}"
-    );
+    assert!((s.x - x_star).abs() < 1e-8 && s.x_dot == 0.0, "{s:?} vs x* {x_star}");
 }
 
 /// Cart held by the paper's rail while the pendulum falls from near upright. With the cart at
@@ -209,11 +147,7 @@ fn viscous_and_coulomb_block_closed_form() {
 /// reaches Fs(x0), towards -sign(R), with the pendulum state of that closed form.
 #[test]
 fn breakaway_when_falling_pendulum_beats_friction() {
-    for &(x0, th0, f) in &[
-        (0.0f64, 0.05f64, 0.0f64),
-        (0.2, -0.1, 3.0),
-        (-0.4, 0.3, -2.0),
-    ] {
+    for &(x0, th0, f) in &[(0.0f64, 0.05f64, 0.0f64), (0.2, -0.1, 3.0), (-0.4, 0.3, -2.0)] {
         let level = fs_paper(x0);
         let r = |th: f64| PEND_MASS * GRAV * th.sin() * (3.0 * th.cos() - 2.0 * th0.cos()) - f;
         // First angle (moving away from th0) where |R| = Fs: scan then bisect.
@@ -279,16 +213,8 @@ fn breakaway_when_falling_pendulum_beats_friction() {
         let mut q = before.clone();
         step(&mut q, f, hi);
         let s = q.state();
-        assert!(
-            (s.theta - th_b).abs() < 1e-8,
-            "case {x0} {th0} {f}: broke away at th {} instead of {th_b}",
-            s.theta
-        );
-        assert!(
-            (s.theta_dot - w_b).abs() < 1e-7,
-            "case {x0} {th0} {f}: th' {} vs {w_b}",
-            s.theta_dot
-        );
+        assert!((s.theta - th_b).abs() < 1e-8, "case {x0} {th0} {f}: broke away at th {} instead of {th_b}", s.theta);
+        assert!((s.theta_dot - w_b).abs() < 1e-7, "case {x0} {th0} {f}: th' {} vs {w_b}", s.theta_dot);
         assert!(s.x_dot.abs() < 1e-9);
         // Direction of the slide: opposite to the force the rail had to give.
         let mut q2 = q.clone();
@@ -314,10 +240,7 @@ fn friction_work_with_full_pendulum() {
     for _ in 0..400 {
         step(&mut plant, f, 1e-3);
         let s = plant.state();
-        assert!(
-            s.x_dot > 0.0,
-            "the cart must keep moving forwards for this balance: {s:?}"
-        );
+        assert!(s.x_dot > 0.0, "the cart must keep moving forwards for this balance: {s:?}");
         let work = f * (s.x - x0) - (g_paper(s.x) - g_paper(x0));
         worst = worst.max((energy(PEND_MASS, &s) - e0 - work).abs());
     }
@@ -331,23 +254,14 @@ fn friction_work_with_full_pendulum() {
 #[test]
 fn bounces_at_elastic_stop_accumulate_and_stop() {
     let e = 0.5;
-    let stops = Some(EndStops {
-        half_length: 1.0,
-        restitution: e,
-    });
+    let stops = Some(EndStops { half_length: 1.0, restitution: e });
     let f = 10.0;
     let x0 = 0.9;
     let a = f / CART_MASS; // the upright 1e-9 kg bob does not load the cart measurably
     let v1 = (2.0 * a * (1.0 - x0)).sqrt();
     let t1 = v1 / a;
     let t_rest = t1 + 2.0 * v1 * e / ((1.0 - e) * a);
-    let mut plant = new_plant(
-        params(TINY, coulomb(0.0), 0.0),
-        stops,
-        1e-11,
-        st(x0, 0.0, 0.0, 0.0),
-        f,
-    );
+    let mut plant = new_plant(params(TINY, coulomb(0.0), 0.0), stops, 1e-11, st(x0, 0.0, 0.0, 0.0), f);
     let h = 1e-3;
     let mut t_stuck = f64::NAN;
     for k in 1..=1500 {
@@ -358,14 +272,7 @@ fn bounces_at_elastic_stop_accumulate_and_stop() {
             t_stuck = k as f64 * h;
         }
     }
-    assert!(
-        matches!(plant.mode(), Mode::Stuck { stop: Some(s) } if s > 0.0),
-        "{:?}",
-        plant.mode()
-    );
+    assert!(matches!(plant.mode(), Mode::Stuck { stop: Some(s) } if s > 0.0), "{:?}", plant.mode());
     assert_eq!((plant.state().x, plant.state().x_dot), (1.0, 0.0));
-    assert!(
-        t_stuck >= t_rest - 1e-6 && t_stuck <= t_rest + h + 1e-6,
-        "at rest from {t_stuck} s, expected {t_rest} s"
-    );
+    assert!(t_stuck >= t_rest - 1e-6 && t_stuck <= t_rest + h + 1e-6, "at rest from {t_stuck} s, expected {t_rest} s");
 }
