@@ -130,5 +130,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         let path = pack(spec, &lib, &out_dir)?;
         println!("wrote {}", path.display());
     }
+    let ssp = crate::ssp::write_closed_loop(&out_dir, &out_dir)?;
+    println!("wrote {}", ssp.display());
     Ok(())
 }

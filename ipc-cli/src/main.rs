@@ -1,13 +1,18 @@
 //! `ipc`: the project's command line.
 
 mod bundle;
+mod demo;
+mod ssp;
 
 const USAGE: &str = "\
 usage: ipc <command> [options]
 
 commands:
   bundle [--out DIR] [--no-build]   build the FMU libraries (release) and write
-                                    target/fmu/IPC_Plant.fmu
+                                    target/fmu/IPC_Plant.fmu, IPC_Controller.fmu and
+                                    IPC_ClosedLoop.ssp
+  demo [--fmu-dir DIR] [--out DIR]  co-simulate the paper's cases through the FMUs and
+                                    write plots, metrics and a report to target/report/
   help                              this text
 ";
 
@@ -15,6 +20,7 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
         Some("bundle") => bundle::run(&args[1..]),
+        Some("demo") => demo::run(&args[1..]),
         Some("help") | Some("--help") | Some("-h") => {
             print!("{USAGE}");
             Ok(())

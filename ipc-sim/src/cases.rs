@@ -1,0 +1,107 @@
+//! The paper's simulation study (section 5, Table 2) and experiment scenario as data: which
+//! parameters each case sets on which FMU. The demo, the SSP parameter sets and the tests all
+//! read this one table.
+
+/// A parameter value for an FMU variable.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Value {
+    Real(f64),
+    Integer(i32),
+}
+
+/// Which FMU a parameter belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Component {
+    Plant,
+    Controller,
+}
+
+impl Component {
+    pub fn instance_name(self) -> &'static str {
+        match self {
+            Component::Plant => "plant",
+            Component::Controller => "controller",
+        }
+    }
+}
+
+/// One closed-loop scenario.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Case {
+    /// Short identifier used in file names and parameter-set names.
+    pub id: &'static str,
+    pub title: &'static str,
+    pub parameters: Vec<(Component, &'static str, Value)>,
+    pub stop_time: f64,
+    pub step: f64,
+}
+
+/// The controllers compared, as `algorithm` enumeration values of IPC_Controller.
+pub const ALGORITHMS: [(&str, i32); 2] = [("SMC", 1), ("AFSMC", 2)];
+
+/// Signal connections of the closed loop: (from component, output) -> (to component, input).
+/// The controller sees the plant's sensor outputs for the positions and the true velocities.
+pub const CONNECTIONS: [(Component, &str, Component, &str); 5] = [
+    (Component::Plant, "x_meas", Component::Controller, "x"),
+    (Component::Plant, "x_dot", Component::Controller, "x_dot"),
+    (Component::Plant, "theta_meas", Component::Controller, "theta"),
+    (Component::Plant, "theta_dot", Component::Controller, "theta_dot"),
+    (Component::Controller, "F", Component::Plant, "F"),
+];
+
+fn initial_state(x: f64, theta_deg: f64) -> Vec<(Component, &'static str, Value)> {
+    vec![(Component::Plant, "x0", Value::Real(x)), (Component::Plant, "theta0", Value::Real(theta_deg.to_radians()))]
+}
+
+/// The four simulation cases of the paper: initial state [0.7 m, 0, 8 deg, 0], 10 s, 1 ms.
+pub fn paper_cases() -> Vec<Case> {
+    let base = |id, title, extra: Vec<(Component, &'static str, Value)>| {
+        let mut parameters = initial_state(0.7, 8.0);
+        parameters.extend(extra);
+        Case { id, title, parameters, stop_time: 10.0, step: 1e-3 }
+    };
+    vec![
+        base("nominal", "Nominal system", vec![]),
+        base(
+            "noise",
+            "Nominal system with position-sensor noise 0.003 (sin 30t + sin 50t + sin 70t) m",
+            vec![(Component::Plant, "x_noise_amplitude", Value::Real(0.003))],
+        ),
+        base(
+            "friction",
+            "Uncertain system 1: paper rail friction added, not compensated",
+            vec![(Component::Plant, "friction_model", Value::Integer(1))],
+        ),
+        base(
+            "length",
+            "Uncertain system 2: pendulum length 0.5 m, controller keeps 0.3729 m",
+            vec![(Component::Plant, "pendulum_length", Value::Real(0.5))],
+        ),
+    ]
+}
+
+/// Further scenarios: the friction case with the average friction compensated, and the
+/// experiment's initial state [0, 0, 15 deg, 0] on the rail with friction.
+pub fn extra_cases() -> Vec<Case> {
+    let mut compensated = initial_state(0.7, 8.0);
+    compensated.push((Component::Plant, "friction_model", Value::Integer(1)));
+    compensated.push((Component::Controller, "friction_compensation", Value::Real(11.1216)));
+    let mut experiment = initial_state(0.0, 15.0);
+    experiment.push((Component::Plant, "friction_model", Value::Integer(1)));
+    vec![
+        Case {
+            id: "friction_compensated",
+            title: "Rail friction, average level F~s = 11.1216 N compensated in eq. 28/49",
+            parameters: compensated,
+            stop_time: 10.0,
+            step: 1e-3,
+        },
+        Case {
+            id: "experiment",
+            title: "Experiment scenario: initial state [0, 0, 15 deg, 0], paper rail friction",
+            parameters: experiment,
+            stop_time: 10.0,
+            step: 1e-3,
+        },
+    ]
+}

@@ -1,0 +1,119 @@
+//! The closed loop IPC_Plant <-> IPC_Controller through the native master.
+//!
+//! Co-simulation scheme at each communication point t_k: read the plant outputs, set them as the
+//! controller inputs, read the controller's force (direct feedthrough: it is a function of the
+//! inputs just set), set it on the plant, then step both FMUs over [t_k, t_k + h]. The plant has
+//! no direct feedthrough, so the loop has no algebraic loop and this is exact for a sampled
+//! controller with a zero-order hold.
+
+use crate::cases::{Case, Component, Value, CONNECTIONS};
+use crate::master::Fmu;
+use std::path::Path;
+
+/// Time series of one closed-loop run, one row per communication point (including t = 0).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Trace {
+    pub t: Vec<f64>,
+    pub x: Vec<f64>,
+    pub x_dot: Vec<f64>,
+    pub theta: Vec<f64>,
+    pub theta_dot: Vec<f64>,
+    pub force: Vec<f64>,
+    pub s: Vec<f64>,
+    pub psi_hat: Vec<f64>,
+    pub status: Vec<i32>,
+}
+
+/// The two FMUs, loaded once and instantiated per run.
+pub struct LoopFmus {
+    plant: Fmu,
+    controller: Fmu,
+}
+
+impl LoopFmus {
+    /// Load `IPC_Plant.fmu` and `IPC_Controller.fmu` from `dir`.
+    pub fn load(dir: &Path) -> Result<LoopFmus, String> {
+        Ok(LoopFmus {
+            plant: Fmu::load(&dir.join("IPC_Plant.fmu"))?,
+            controller: Fmu::load(&dir.join("IPC_Controller.fmu"))?,
+        })
+    }
+
+    fn fmu(&self, c: Component) -> &Fmu {
+        match c {
+            Component::Plant => &self.plant,
+            Component::Controller => &self.controller,
+        }
+    }
+
+    /// Run `case` with the controller's `algorithm` (1 = SMC, 2 = AFSMC).
+    pub fn run(&self, case: &Case, algorithm: i32) -> Result<Trace, String> {
+        let mut plant = self.plant.instantiate("plant")?;
+        let mut ctl = self.controller.instantiate("controller")?;
+        let n = (case.stop_time / case.step).round() as usize;
+        for s in [&mut plant, &mut ctl] {
+            s.setup(0.0, case.stop_time)?;
+        }
+        ctl.set(self.controller.vr("algorithm")?, Value::Integer(algorithm))?;
+        for (component, name, value) in &case.parameters {
+            let vr = self.fmu(*component).vr(name)?;
+            match component {
+                Component::Plant => plant.set(vr, *value)?,
+                Component::Controller => ctl.set(vr, *value)?,
+            }
+        }
+        for s in [&mut plant, &mut ctl] {
+            s.enter_initialization()?;
+        }
+        for s in [&mut plant, &mut ctl] {
+            s.exit_initialization()?;
+        }
+        // Wiring from CONNECTIONS: plant outputs -> controller inputs, controller F -> plant F.
+        let mut sensed_out = Vec::new();
+        let mut sensed_in = Vec::new();
+        for (from, out, to, inp) in CONNECTIONS {
+            if from == Component::Plant && to == Component::Controller {
+                sensed_out.push(self.plant.vr(out)?);
+                sensed_in.push(self.controller.vr(inp)?);
+            }
+        }
+        let force_out = self.controller.vr("F")?;
+        let force_in = self.plant.vr("F")?;
+        let state_vrs = ["x", "x_dot", "theta", "theta_dot"]
+            .map(|n| self.plant.vr(n))
+            .into_iter()
+            .collect::<Result<Vec<_>, _>>()?;
+        let ctl_vrs = [force_out, self.controller.vr("s")?, self.controller.vr("Psi_hat")?];
+        let status_vr = self.controller.vr("status")?;
+
+        let mut trace = Trace::default();
+        let mut sensed = vec![0.0; sensed_out.len()];
+        let mut state = [0.0; 4];
+        let mut cmd = [0.0; 3];
+        for k in 0..=n {
+            let t = k as f64 * case.step;
+            plant.get_reals(&sensed_out, &mut sensed)?;
+            ctl.set_reals(&sensed_in, &sensed)?;
+            ctl.get_reals(&ctl_vrs, &mut cmd)?;
+            plant.set_reals(&[force_in], &cmd[..1])?;
+            plant.get_reals(&state_vrs, &mut state)?;
+            trace.t.push(t);
+            trace.x.push(state[0]);
+            trace.x_dot.push(state[1]);
+            trace.theta.push(state[2]);
+            trace.theta_dot.push(state[3]);
+            trace.force.push(cmd[0]);
+            trace.s.push(cmd[1]);
+            trace.psi_hat.push(cmd[2]);
+            trace.status.push(ctl.get_integer(status_vr)?);
+            if k == n {
+                break;
+            }
+            plant.do_step(t, case.step)?;
+            ctl.do_step(t, case.step)?;
+        }
+        plant.terminate()?;
+        ctl.terminate()?;
+        Ok(trace)
+    }
+}

@@ -1,0 +1,11 @@
+//! Closed-loop co-simulation of the two FMUs: the paper's cases as data, a native FMI master
+//! (rust-fmi's importer), and the metrics that compare controllers.
+
+pub mod cases;
+pub mod closed_loop;
+pub mod master;
+pub mod metrics;
+
+pub use cases::{extra_cases, paper_cases, Case, ALGORITHMS};
+pub use closed_loop::{LoopFmus, Trace};
+pub use metrics::{metrics, Metrics};

@@ -1,0 +1,95 @@
+//! A native FMI 2.0 co-simulation master for the closed loop, on the `fmi` crate's importer
+//! (rust-fmi): it unpacks the .fmu files, loads their libraries and calls them through the C ABI,
+//! exactly as any other master would.
+
+use crate::cases::Value;
+use fmi::fmi2::import::Fmi2Import;
+use fmi::fmi2::instance::Instance;
+use fmi::fmi2::instance::{CoSimulation, Common};
+use fmi::traits::FmiImport;
+use fmi::CS;
+use std::path::Path;
+
+/// A loaded FMU (unpacked into a temporary directory that lives as long as this value).
+pub struct Fmu {
+    import: Fmi2Import,
+}
+
+impl Fmu {
+    pub fn load(path: &Path) -> Result<Fmu, String> {
+        let import: Fmi2Import =
+            fmi::import::from_path(path).map_err(|e| format!("cannot import {}: {e}", path.display()))?;
+        Ok(Fmu { import })
+    }
+
+    /// Value reference of a variable, by name.
+    pub fn vr(&self, name: &str) -> Result<u32, String> {
+        self.import
+            .model_description()
+            .model_variable_by_name(name)
+            .map(|v| v.value_reference)
+            .map_err(|_| format!("{} has no variable {name}", self.import.model_description().model_name))
+    }
+
+    pub fn instantiate(&self, name: &str) -> Result<Slave, String> {
+        let instance =
+            self.import.instantiate_cs(name, false, false).map_err(|e| format!("fmi2Instantiate {name}: {e}"))?;
+        Ok(Slave { instance, name: name.to_string() })
+    }
+}
+
+/// One co-simulation slave.
+pub struct Slave {
+    instance: Instance<CS>,
+    name: String,
+}
+
+fn check<T, E: std::fmt::Display>(r: Result<T, E>, what: &str, name: &str) -> Result<T, String> {
+    r.map_err(|e| format!("{name}: {what} failed: {e}"))
+}
+
+impl Slave {
+    pub fn setup(&mut self, start: f64, stop: f64) -> Result<(), String> {
+        check(self.instance.setup_experiment(None, start, Some(stop)), "fmi2SetupExperiment", &self.name)?;
+        Ok(())
+    }
+    pub fn set(&mut self, vr: u32, value: Value) -> Result<(), String> {
+        match value {
+            Value::Real(x) => check(self.instance.set_real(&[vr], &[x]), "fmi2SetReal", &self.name)?,
+            Value::Integer(i) => check(self.instance.set_integer(&[vr], &[i]), "fmi2SetInteger", &self.name)?,
+        };
+        Ok(())
+    }
+    #[inline]
+    pub fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), String> {
+        check(self.instance.set_real(vrs, values), "fmi2SetReal", &self.name)?;
+        Ok(())
+    }
+    #[inline]
+    pub fn get_reals(&mut self, vrs: &[u32], values: &mut [f64]) -> Result<(), String> {
+        check(self.instance.get_real(vrs, values), "fmi2GetReal", &self.name)?;
+        Ok(())
+    }
+    pub fn get_integer(&mut self, vr: u32) -> Result<i32, String> {
+        let mut v = [0];
+        check(self.instance.get_integer(&[vr], &mut v), "fmi2GetInteger", &self.name)?;
+        Ok(v[0])
+    }
+    pub fn enter_initialization(&mut self) -> Result<(), String> {
+        check(self.instance.enter_initialization_mode(), "fmi2EnterInitializationMode", &self.name)?;
+        Ok(())
+    }
+    pub fn exit_initialization(&mut self) -> Result<(), String> {
+        check(self.instance.exit_initialization_mode(), "fmi2ExitInitializationMode", &self.name)?;
+        Ok(())
+    }
+    #[inline]
+    pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), String> {
+        check(self.instance.do_step(t, h, true), "fmi2DoStep", &self.name)?;
+        Ok(())
+    }
+    pub fn terminate(&mut self) -> Result<(), String> {
+        check(self.instance.terminate(), "fmi2Terminate", &self.name)?;
+        Ok(())
+    }
+}
