@@ -267,3 +267,87 @@ impl Controller {
         self.adaptation.psi_hat += h * a.alpha2 * cmd.s.abs() * cmd.sign_gz;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn afsmc() -> Controller {
+        Controller::new(ControllerConfig { algorithm: Algorithm::Afsmc, ..ControllerConfig::PAPER })
+    }
+
+    #[test]
+    fn firing_strengths_are_normalised_and_survive_large_s() {
+        for s in [-1e9, -50.0, -10.0, 0.0, 3.0, 10.0, 1e9] {
+            let w = firing_strengths(s, 10.0, 1.0);
+            assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-12 && w.iter().all(|x| x.is_finite()), "{s}: {w:?}");
+        }
+        let w = firing_strengths(0.0, 10.0, 1.0);
+        assert!(w[1] > w[0] && (w[0] - w[2]).abs() < 1e-15);
+    }
+
+    #[test]
+    fn adaptation_integrates_eq_46_and_48_with_the_command_held() {
+        let mut c = afsmc();
+        let cmd = c.evaluate([0.2, 0.0, 0.05, 0.0]);
+        let (b0, p0) = (c.adaptation.b_hat, c.adaptation.psi_hat);
+        for _ in 0..100 {
+            c.adapt(&cmd, 1e-3);
+        }
+        for i in 0..3 {
+            let expected = b0[i] + 0.1 * 2.0 * cmd.s * cmd.w[i];
+            assert!((c.adaptation.b_hat[i] - expected).abs() < 1e-12);
+        }
+        assert!((c.adaptation.psi_hat - (p0 - 0.1 * 4.0 * cmd.s.abs())).abs() < 1e-12);
+    }
+
+    #[test]
+    fn saturation_and_out_of_range_never_give_nan() {
+        let c = Controller::new(ControllerConfig::PAPER);
+        let big = c.evaluate([5.0, 0.0, 0.5, 8.0]);
+        assert_eq!(big.status, Status::Saturated);
+        assert_eq!(big.force.abs(), 100.0);
+        for th in [1.4, 1.5707963267948966, -1.6, 3.0] {
+            let cmd = c.evaluate([0.0, 0.0, th, 0.0]);
+            assert_eq!((cmd.status, cmd.force), (Status::OutOfRange, 0.0), "theta {th}");
+        }
+        let nan = c.evaluate([f64::NAN, 0.0, 0.1, 0.0]);
+        assert_eq!((nan.status, nan.force), (Status::OutOfRange, 0.0));
+        let mut a = afsmc();
+        let before = a.adaptation;
+        let cmd = a.evaluate([0.0, 0.0, 1.5, 0.0]);
+        a.adapt(&cmd, 1e-3);
+        assert_eq!(a.adaptation, before, "adaptation frozen out of range");
+    }
+
+    /// Near the upright, SMC's equivalent control with a perfect model makes s decay as
+    /// ds/dt = g_z Q sgn(s) (eq. 23-24): check with a finite difference along the true
+    /// frictionless dynamics of eq. 3, which ties the whole law (eq. 22-28) together.
+    #[test]
+    fn smc_sliding_variable_decays_at_the_reaching_rate() {
+        let c = Controller::new(ControllerConfig::PAPER);
+        let m = c.config.model;
+        let x = [0.3, -0.1, 0.05, 0.2];
+        let cmd = c.evaluate(x);
+        let deriv = |x: [f64; 4]| {
+            let (mm, mc, l, g) = (m.pendulum_mass, m.cart_mass, m.pendulum_length, m.gravity);
+            let (s, co) = x[2].sin_cos();
+            let d = mc + mm * s * s;
+            let xa = (cmd.force - mm * g * co * s + mm * l * x[3] * x[3] * s) / d;
+            let ta = ((mc + mm) * g * s - mm * l * x[3] * x[3] * co * s - co * cmd.force) / (d * l);
+            [x[1], xa, x[3], ta]
+        };
+        let e = 1e-7;
+        let d = deriv(x);
+        let shifted = |k: f64| [0, 1, 2, 3].map(|i| x[i] + k * e * d[i]);
+        let s_of = |x| c.sliding_variable(&lie_terms(&m, x));
+        let ds = (s_of(shifted(1.0)) - s_of(shifted(-1.0))) / (2.0 * e);
+        let lie = lie_terms(&m, x);
+        // The only difference from the ideal rate is the term eq. 11 neglects: it enters y''' and
+        // so s through 3 lambda y''', giving 3 lambda L_g L_f^2 h v.
+        let lambda = c.config.smc.lambda;
+        let expected =
+            lie.g_z * c.config.smc.q * smooth_sign(cmd.s, c.config.gamma) + 3.0 * lambda * lie.lg_lf2_h * cmd.v;
+        assert!((ds - expected).abs() < 1e-5 * (1.0 + expected.abs()), "ds/dt {ds} vs {expected}");
+    }
+}
