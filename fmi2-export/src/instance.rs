@@ -412,7 +412,27 @@ impl<M: Model> Instance<M> {
                     self.phase.name()
                 )));
             }
-            match (convert(value.clone()), v.kind) {
+            let converted = convert(value.clone());
+            if self.phase == Phase::StepComplete && v.causality == Causality::Parameter {
+                // Tunable parameters change during the run: check their range now, as
+                // fmi2ExitInitializationMode does for the others.
+                let x = match converted {
+                    Value::Real(x) => Some(x),
+                    Value::Integer(i) => Some(i as f64),
+                    _ => None,
+                };
+                if let Some(x) = x {
+                    if v.min.is_some_and(|m| x < m) || v.max.is_some_and(|m| x > m) {
+                        return Err(Failure::error(format!(
+                            "{function}: {} = {x} is outside its range [{}, {}]",
+                            v.name,
+                            v.min.map_or("-inf".into(), |m| m.to_string()),
+                            v.max.map_or("inf".into(), |m| m.to_string())
+                        )));
+                    }
+                }
+            }
+            match (converted, v.kind) {
                 (Value::Real(x), _) if !x.is_finite() => {
                     return Err(Failure::error(format!(
                         "{function}: {} = {x} is not a finite number (value reference {vr})",

@@ -51,7 +51,11 @@ impl Logger {
     /// `fmi2SetDebugLogging`: with no categories, applies to all of them.
     pub fn set_debug_logging(&mut self, logging_on: bool, categories: &[String]) -> Result<(), String> {
         if categories.is_empty() {
+            // Same meaning as loggingOn at instantiation: switching "everything" off keeps
+            // errors and fatal errors (name those categories to silence them).
             self.enabled = [logging_on; 6];
+            self.enabled[Category::StatusError as usize] = true;
+            self.enabled[Category::StatusFatal as usize] = true;
             return Ok(());
         }
         let mut indices = Vec::with_capacity(categories.len());

@@ -4,7 +4,7 @@
 
 use fmi2_export::prelude::*;
 use fmi2_export::variables::EnumItem;
-use ipc_physics::{EndStops, Plant, PlantParams, RailFriction, SensorModel, State};
+use ipc_physics::{Actuator, ActuatorParams, EndStops, Plant, PlantParams, RailFriction, SensorModel, State};
 
 const fn real(x: f64) -> Option<Start> {
     Some(Start::Real(x))
@@ -29,6 +29,8 @@ fmi2_export::declare_variables! {
         description: "Measured pendulum angle: true angle plus noise, quantised to theta_resolution" },
     F_friction: Real { causality: Output, variability: Continuous, unit: Some("N"),
         description: "Horizontal force of the rail on the cart (dry plus viscous friction; end-stop reaction excluded)" },
+    F_drive: Real { causality: Output, variability: Continuous, unit: Some("N"),
+        description: "Force the drive applies to the cart now: F through the actuator model (gain, dead zone, delay)" },
     cart_stuck: Boolean { causality: Output, variability: Discrete,
         description: "True while static friction (or an end stop) holds the cart at rest" },
     // Initial state
@@ -66,6 +68,19 @@ fmi2_export::declare_variables! {
         description: "Viscous friction coefficient b between cart and rail" },
     pivot_damping: Real { causality: Parameter, variability: Fixed, unit: Some("N.m.s/rad"), start: real(0.0), min: Some(0.0),
         description: "Viscous damping coefficient c at the pendulum pivot" },
+    pivot_coulomb_friction: Real { causality: Parameter, variability: Fixed, unit: Some("N.m"), start: real(0.0), min: Some(0.0),
+        description: "Dry friction torque at the pivot, regularised as tau * w / sqrt(w^2 + pivot_friction_velocity^2)" },
+    pivot_friction_velocity: Real { causality: Parameter, variability: Fixed, unit: Some("rad/s"), start: real(1e-3), min: Some(0.0),
+        description: "Regularisation rate of the pivot dry friction (below it the pendulum creeps instead of sticking)" },
+    cart_fixed: Boolean { causality: Parameter, variability: Fixed, start: Some(Start::Boolean(false)),
+        description: "Clamp the cart to the rail (a pendulum on a fixed pivot; F has no effect)" },
+    // Drive
+    actuator_gain: Real { causality: Parameter, variability: Fixed, unit: Some("1"), start: real(1.0),
+        description: "Force applied per newton commanded beyond the dead zone" },
+    actuator_deadzone: Real { causality: Parameter, variability: Fixed, unit: Some("N"), start: real(0.0), min: Some(0.0),
+        description: "Commands with |F| below it produce no force; above it |F| - actuator_deadzone acts" },
+    input_delay: Real { causality: Parameter, variability: Fixed, unit: Some("s"), start: real(0.0), min: Some(0.0), max: Some(10.0),
+        description: "Transport delay from the command F to the force on the cart" },
     // Rail end stops
     end_stops: Boolean { causality: Parameter, variability: Fixed, start: Some(Start::Boolean(false)),
         description: "Model the rail end stops at +/-rail_half_length (impact with end_stop_restitution)" },
@@ -86,6 +101,8 @@ fmi2_export::declare_variables! {
         description: "Cart encoder resolution: x_meas is rounded to a multiple of it (0 = off)" },
     theta_resolution: Real { causality: Parameter, variability: Fixed, unit: Some("rad"), start: real(0.0), min: Some(0.0),
         description: "Pendulum encoder resolution: theta_meas is rounded to a multiple of it (0 = off)" },
+    theta_sensor_offset: Real { causality: Parameter, variability: Fixed, unit: Some("rad"), display_unit: Some("deg"), start: real(0.0),
+        description: "Constant offset added to theta_meas (misaligned encoder zero)" },
     // Numerics
     integrator_tolerance: Real { causality: Parameter, variability: Fixed, unit: Some("1"), start: real(1e-10), min: Some(1e-14), max: Some(1e-3),
         description: "Relative and absolute tolerance of the error-controlled Dormand-Prince integrator inside fmi2DoStep" },
@@ -118,6 +135,8 @@ static UNITS: &[Unit] = &[
     unit("rad", [0, 0, 0, 0, 0, 0, 0, 1], &[("deg", DEG)]),
     unit("rad/s", [0, 0, -1, 0, 0, 0, 0, 1], &[("deg/s", DEG)]),
     unit("rad/m", [0, -1, 0, 0, 0, 0, 0, 1], &[]),
+    unit("s", [0, 0, 1, 0, 0, 0, 0, 0], &[]),
+    unit("N.m", [1, 2, -2, 0, 0, 0, 0, 0], &[]),
     unit("kg", [1, 0, 0, 0, 0, 0, 0, 0], &[]),
     unit("N", [1, 1, -2, 0, 0, 0, 0, 0], &[]),
     unit("N.s/m", [1, 0, -1, 0, 0, 0, 0, 0], &[]),
@@ -145,12 +164,29 @@ pub static INFO: ModelInfo = ModelInfo {
 /// The plant FMU: physics from `ipc-physics`, set up from the parameters at initialisation.
 #[derive(Clone)]
 pub struct PlantFmu {
-    plant: Option<Plant>,
+    running: Option<Running>,
+}
+
+/// A plant after initialisation: physics, drive and sensors.
+#[derive(Clone)]
+struct Running {
+    plant: Plant,
+    actuator: Actuator,
     sensor: SensorModel,
 }
 
-/// Physics parameters, initial state and sensor model from the current variable values.
-fn configure(v: &Values) -> (PlantParams, Option<EndStops>, f64, State, SensorModel) {
+/// Everything the parameters determine.
+struct Setup {
+    params: PlantParams,
+    stops: Option<EndStops>,
+    tolerance: f64,
+    initial: State,
+    sensor: SensorModel,
+    actuator: ActuatorParams,
+}
+
+/// Physics, drive and sensor model from the current variable values.
+fn configure(v: &Values) -> Setup {
     let paper = v.integer(vr::friction_model) == 1;
     let params = PlantParams {
         cart_mass: v.real(vr::cart_mass),
@@ -159,6 +195,9 @@ fn configure(v: &Values) -> (PlantParams, Option<EndStops>, f64, State, SensorMo
         gravity: v.real(vr::gravity),
         cart_viscous_friction: v.real(vr::cart_viscous_friction),
         pivot_damping: v.real(vr::pivot_damping),
+        pivot_coulomb_friction: v.real(vr::pivot_coulomb_friction),
+        pivot_friction_velocity: v.real(vr::pivot_friction_velocity),
+        cart_fixed: v.boolean(vr::cart_fixed),
         rail_friction: RailFriction {
             position_dependent: paper,
             f0: v.real(vr::friction_F0),
@@ -184,22 +223,41 @@ fn configure(v: &Values) -> (PlantParams, Option<EndStops>, f64, State, SensorMo
         seed: v.integer(vr::noise_seed) as u32 as u64,
         x_resolution: v.real(vr::x_resolution),
         theta_resolution: v.real(vr::theta_resolution),
+        theta_offset: v.real(vr::theta_sensor_offset),
     };
-    (params, stops, v.real(vr::integrator_tolerance), initial, sensor)
+    let actuator = ActuatorParams {
+        gain: v.real(vr::actuator_gain),
+        deadzone: v.real(vr::actuator_deadzone),
+        delay: v.real(vr::input_delay),
+    };
+    Setup { params, stops, tolerance: v.real(vr::integrator_tolerance), initial, sensor, actuator }
 }
 
-impl PlantFmu {
-    fn write_outputs(plant: &Plant, sensor: &SensorModel, v: &mut Values, time: f64) {
-        let s = plant.state();
+impl Setup {
+    /// Check the parameters and build the running plant at `start_time`.
+    fn start(self, v: &Values, start_time: f64) -> Result<Running, String> {
+        self.actuator.validate().map_err(|(name, msg)| format!("{name}: {msg}"))?;
+        let command = v.real(vr::F);
+        let actuator = Actuator::new(self.actuator, start_time, command);
+        let plant = Plant::new(self.params, self.stops, self.tolerance, self.initial, actuator.applied_force())
+            .map_err(|e| e.to_string())?;
+        Ok(Running { plant, actuator, sensor: self.sensor })
+    }
+}
+
+impl Running {
+    fn write_outputs(&self, v: &mut Values, time: f64) {
+        let s = self.plant.state();
         v.set_real(vr::x, s.x);
         v.set_real(vr::x_dot, s.x_dot);
         v.set_real(vr::theta, s.theta);
         v.set_real(vr::theta_dot, s.theta_dot);
-        let (xm, thm) = sensor.measure(time, s.x, s.theta);
+        let (xm, thm) = self.sensor.measure(time, s.x, s.theta);
         v.set_real(vr::x_meas, xm);
         v.set_real(vr::theta_meas, thm);
-        v.set_real(vr::F_friction, plant.friction_force());
-        v.set_boolean(vr::cart_stuck, plant.is_stuck());
+        v.set_real(vr::F_friction, self.plant.friction_force());
+        v.set_real(vr::F_drive, self.actuator.applied_force());
+        v.set_boolean(vr::cart_stuck, self.plant.is_stuck());
     }
 }
 
@@ -209,58 +267,57 @@ impl Model for PlantFmu {
     }
 
     fn new() -> Self {
-        PlantFmu { plant: None, sensor: SensorModel::default() }
+        PlantFmu { running: None }
     }
 
     fn initial_outputs(&self, v: &mut Values) {
-        let (params, stops, tol, initial, sensor) = configure(v);
-        match Plant::new(params, stops, tol, initial, v.real(vr::F)) {
-            Ok(plant) => Self::write_outputs(&plant, &sensor, v, 0.0),
+        match configure(v).start(v, 0.0) {
+            Ok(running) => running.write_outputs(v, 0.0),
             Err(_) => {
                 // Parameters not valid (yet): show the initial state as set.
-                v.set_real(vr::x, initial.x);
-                v.set_real(vr::x_dot, initial.x_dot);
-                v.set_real(vr::theta, initial.theta);
-                v.set_real(vr::theta_dot, initial.theta_dot);
-                v.set_real(vr::x_meas, initial.x);
-                v.set_real(vr::theta_meas, initial.theta);
+                for (out, init) in
+                    [(vr::x, vr::x0), (vr::x_dot, vr::x_dot0), (vr::theta, vr::theta0), (vr::theta_dot, vr::theta_dot0)]
+                {
+                    v.set_real(out, v.real(init));
+                }
+                v.set_real(vr::x_meas, v.real(vr::x0));
+                v.set_real(vr::theta_meas, v.real(vr::theta0));
             }
         }
     }
 
     fn initialize(&mut self, v: &mut Values, start_time: f64, log: &Logger) -> Result<(), String> {
-        let (params, stops, tol, initial, sensor) = configure(v);
-        let plant = Plant::new(params, stops, tol, initial, v.real(vr::F)).map_err(|e| e.to_string())?;
-        log.event(&format!("initialised: contact mode {:?}", plant.mode()));
-        Self::write_outputs(&plant, &sensor, v, start_time);
-        self.plant = Some(plant);
-        self.sensor = sensor;
+        let running = configure(v).start(v, start_time)?;
+        log.event(&format!("initialised: contact mode {:?}", running.plant.mode()));
+        running.write_outputs(v, start_time);
+        self.running = Some(running);
         Ok(())
     }
 
     fn do_step(&mut self, v: &mut Values, time: f64, h: f64, log: &Logger) -> Result<(), StepFailure> {
-        let plant = self.plant.as_mut().ok_or_else(|| StepFailure::Error("plant is not initialised".into()))?;
-        let mode_before = plant.mode();
-        let stats = plant.step(v.real(vr::F), h).map_err(|e| StepFailure::Error(e.to_string()))?;
+        let r = self.running.as_mut().ok_or_else(|| StepFailure::Error("plant is not initialised".into()))?;
+        let mode_before = r.plant.mode();
+        let stats =
+            r.actuator.drive(&mut r.plant, time, h, v.real(vr::F)).map_err(|e| StepFailure::Error(e.to_string()))?;
         if stats.events > 0 && log.events_enabled() {
             log.event(&format!(
                 "t = {} s: {} contact event(s), mode {:?} -> {:?}",
                 time + h,
                 stats.events,
                 mode_before,
-                plant.mode()
+                r.plant.mode()
             ));
         }
-        Self::write_outputs(plant, &self.sensor, v, time + h);
+        r.write_outputs(v, time + h);
         Ok(())
     }
 
     fn save(&self, w: &mut StateWriter) {
-        match &self.plant {
+        match &self.running {
             None => w.u8(0),
-            Some(p) => {
+            Some(r) => {
                 w.u8(1);
-                let (y, code, d, h_next, last_force) = p.snapshot();
+                let (y, code, d, h_next, last_force) = r.plant.snapshot();
                 for x in y {
                     w.f64(x);
                 }
@@ -268,6 +325,12 @@ impl Model for PlantFmu {
                 w.f64(d);
                 w.f64(h_next);
                 w.f64(last_force);
+                let history: Vec<(f64, f64)> = r.actuator.history().collect();
+                w.u32(history.len() as u32);
+                for (t, f) in history {
+                    w.f64(t);
+                    w.f64(f);
+                }
             }
         }
     }
@@ -276,7 +339,7 @@ impl Model for PlantFmu {
     /// is rebuilt from them and then given the saved dynamic state.
     fn load(&mut self, r: &mut StateReader, v: &Values) -> Result<(), String> {
         if r.u8()? == 0 {
-            self.plant = None;
+            self.running = None;
             return Ok(());
         }
         let mut y = [0.0; 4];
@@ -284,11 +347,18 @@ impl Model for PlantFmu {
             *x = r.f64()?;
         }
         let (code, d, h_next, last_force) = (r.u8()?, r.f64()?, r.f64()?, r.f64()?);
-        let (params, stops, tol, initial, sensor) = configure(v);
-        let mut plant = Plant::new(params, stops, tol, initial, last_force).map_err(|e| e.to_string())?;
-        plant.restore(y, code, d, h_next, last_force)?;
-        self.plant = Some(plant);
-        self.sensor = sensor;
+        let n = r.u32()? as usize;
+        if n > r.remaining() / 16 {
+            return Err(format!("saved actuator history of {n} entries does not fit in the state"));
+        }
+        let mut history = Vec::with_capacity(n);
+        for _ in 0..n {
+            history.push((r.f64()?, r.f64()?));
+        }
+        let mut running = configure(v).start(v, 0.0)?;
+        running.plant.restore(y, code, d, h_next, last_force)?;
+        running.actuator.restore_history(history)?;
+        self.running = Some(running);
         Ok(())
     }
 }

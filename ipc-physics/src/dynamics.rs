@@ -8,7 +8,8 @@
 //! [ m L cos(th) m L^2       ] [th''] = [ m g L sin(th) - c th'     ]
 //! ```
 //!
-//! where `Fc` is the horizontal force on the cart (drive + rail) and `c` the pivot damping.
+//! where `Fc` is the horizontal force on the cart (drive + rail) and `c th'` stands for the
+//! pivot friction torque (viscous, optionally plus regularised Coulomb).
 //! Eliminating `th''` gives eq. 3 of the paper for `c = 0` (checked in the tests against the
 //! printed form and against finite differences of the energy).
 
@@ -29,6 +30,13 @@ pub struct PlantParams {
     pub cart_viscous_friction: f64,
     /// Viscous damping at the pivot `c` [N.m.s/rad].
     pub pivot_damping: f64,
+    /// Dry (Coulomb) friction torque at the pivot `tau_c` [N.m], regularised as
+    /// `tau_c * w / sqrt(w^2 + w_eps^2)`: the pendulum creeps instead of sticking exactly.
+    pub pivot_coulomb_friction: f64,
+    /// Regularisation rate `w_eps` of the pivot Coulomb friction [rad/s].
+    pub pivot_friction_velocity: f64,
+    /// The cart is clamped to the rail (it never moves; the rail takes any force).
+    pub cart_fixed: bool,
     /// Dry friction between cart and rail.
     pub rail_friction: RailFriction,
 }
@@ -42,8 +50,22 @@ impl PlantParams {
         gravity: 9.81,
         cart_viscous_friction: 0.0,
         pivot_damping: 0.0,
+        pivot_coulomb_friction: 0.0,
+        pivot_friction_velocity: 1e-3,
+        cart_fixed: false,
         rail_friction: RailFriction::NONE,
     };
+
+    /// Friction torque at the pivot opposing the pendulum's rotation [N.m] (viscous + dry).
+    #[inline]
+    pub fn pivot_torque(&self, theta_dot: f64) -> f64 {
+        let mut torque = self.pivot_damping * theta_dot;
+        if self.pivot_coulomb_friction != 0.0 {
+            let w = self.pivot_friction_velocity;
+            torque += self.pivot_coulomb_friction * theta_dot / (theta_dot * theta_dot + w * w).sqrt();
+        }
+        torque
+    }
 
     /// Mechanical energy [J] (kinetic + potential, zero potential at the pivot height).
     pub fn energy(&self, s: &State) -> f64 {
@@ -61,7 +83,7 @@ impl PlantParams {
     pub fn accelerations(&self, theta: f64, theta_dot: f64, cart_force: f64) -> (f64, f64) {
         let (m, mc, l, g) = (self.pendulum_mass, self.cart_mass, self.pendulum_length, self.gravity);
         let (sin, cos) = theta.sin_cos();
-        let pivot_torque_term = self.pivot_damping * theta_dot / (m * l);
+        let pivot_torque_term = self.pivot_torque(theta_dot) / (m * l);
         let x_acc = (cart_force + m * l * theta_dot * theta_dot * sin - m * g * sin * cos
             + m * cos * pivot_torque_term)
             / (mc + m * sin * sin);
@@ -75,7 +97,7 @@ impl PlantParams {
     pub fn held_cart(&self, theta: f64, theta_dot: f64, force: f64) -> (f64, f64) {
         let (m, l, g) = (self.pendulum_mass, self.pendulum_length, self.gravity);
         let (sin, cos) = theta.sin_cos();
-        let theta_acc = (g * sin - self.pivot_damping * theta_dot / (m * l)) / l;
+        let theta_acc = (g * sin - self.pivot_torque(theta_dot) / (m * l)) / l;
         let holding_force = m * l * (cos * theta_acc - theta_dot * theta_dot * sin) - force;
         (theta_acc, holding_force)
     }

@@ -7,13 +7,15 @@
 //!
 //! Nothing here knows about FMI: the FMU crates wrap [`Plant`].
 
+pub mod actuator;
 pub mod dynamics;
 pub mod friction;
 pub mod integrator;
 pub mod plant;
 pub mod sensor;
 
+pub use actuator::{Actuator, ActuatorParams};
 pub use dynamics::{PlantParams, State};
 pub use friction::RailFriction;
-pub use plant::{EndStops, Mode, ParamError, Plant, StepStats};
+pub use plant::{EndStops, Mode, ParamError, Plant, StepError, StepStats};
 pub use sensor::SensorModel;

@@ -212,6 +212,9 @@ impl Plant {
                 None
             }
         });
+        if self.params.cart_fixed {
+            return Mode::Stuck { stop: None };
+        }
         if v != 0.0 {
             return Mode::Sliding(if self.friction_active() { v.signum() } else { 0.0 });
         }
@@ -231,6 +234,9 @@ impl Plant {
     /// How much more holding force the rail (and stop) could give: negative means break away.
     #[inline]
     fn hold_margin(&self, x: f64, holding_force: f64, stop: Option<f64>) -> f64 {
+        if self.params.cart_fixed {
+            return f64::INFINITY;
+        }
         let level = if self.friction_active() { self.params.rail_friction.level(x) } else { 0.0 };
         match stop {
             None => level - holding_force.abs(),
@@ -498,11 +504,18 @@ fn validate(p: &PlantParams, stops: Option<&EndStops>, tol: f64, s: &State) -> R
         ("cart_viscous_friction", p.cart_viscous_friction),
         ("pivot_damping", p.pivot_damping),
         ("cart_coulomb_friction", p.rail_friction.coulomb),
+        ("pivot_coulomb_friction", p.pivot_coulomb_friction),
     ];
     for (name, v) in non_negative {
         if !(v.is_finite() && v >= 0.0) {
             return err(name, format!("must be finite and >= 0, got {v}"));
         }
+    }
+    if !(p.pivot_friction_velocity.is_finite() && p.pivot_friction_velocity > 0.0) {
+        return err("pivot_friction_velocity", format!("must be > 0 rad/s, got {}", p.pivot_friction_velocity));
+    }
+    if p.cart_fixed && s.x_dot != 0.0 {
+        return err("x_dot0", format!("must be 0 when cart_fixed is true, got {} m/s", s.x_dot));
     }
     let f = &p.rail_friction;
     if f.position_dependent {

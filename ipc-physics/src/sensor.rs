@@ -20,6 +20,8 @@ pub struct SensorModel {
     pub x_resolution: f64,
     /// Pendulum encoder resolution [rad] (0 = ideal sensor).
     pub theta_resolution: f64,
+    /// Constant offset of the pendulum angle sensor (a misaligned encoder zero) [rad].
+    pub theta_offset: f64,
 }
 
 impl SensorModel {
@@ -32,7 +34,7 @@ impl SensorModel {
         if self.x_noise_std != 0.0 {
             xm += self.x_noise_std * gaussian(self.seed, 0, t);
         }
-        let mut thm = theta;
+        let mut thm = theta + self.theta_offset;
         if self.theta_noise_std != 0.0 {
             thm += self.theta_noise_std * gaussian(self.seed, 1, t);
         }

@@ -39,6 +39,7 @@ fn params(pendulum_mass: f64, rail_friction: RailFriction) -> PlantParams {
         cart_viscous_friction: 0.0,
         pivot_damping: 0.0,
         rail_friction,
+        ..PlantParams::PAPER
     }
 }
 

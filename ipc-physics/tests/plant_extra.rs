@@ -34,6 +34,7 @@ fn params(pendulum_mass: f64, rail_friction: RailFriction, viscous: f64) -> Plan
         cart_viscous_friction: viscous,
         pivot_damping: 0.0,
         rail_friction,
+        ..PlantParams::PAPER
     }
 }
 

@@ -47,7 +47,7 @@ FMU_NAME = "IPC_Plant.fmu"
 FMI2_OK, FMI2_WARNING, FMI2_DISCARD, FMI2_ERROR, FMI2_FATAL = 0, 1, 2, 3, 4
 STATUS_NAMES = ["OK", "Warning", "Discard", "Error", "Fatal", "Pending"]
 
-REAL_OUTPUTS = ["x", "x_dot", "theta", "theta_dot", "x_meas", "theta_meas", "F_friction"]
+REAL_OUTPUTS = ["x", "x_dot", "theta", "theta_dot", "x_meas", "theta_meas", "F_friction", "F_drive"]
 BOOL_OUTPUTS = ["cart_stuck"]
 ALL_OUTPUTS = REAL_OUTPUTS + BOOL_OUTPUTS
 

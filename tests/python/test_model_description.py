@@ -133,8 +133,8 @@ def test_start_values_are_applied(new_instance, plant):
         got = inst.get(name)
         assert got == expected, f"{name}: get -> {got!r}, start {expected!r}"
     assert inst.get("F") == 0.0
-    (x, x_dot, theta, theta_dot, x_meas, theta_meas, F_fric), (stuck,) = inst.outputs()
-    assert (x, x_dot, theta, theta_dot, x_meas, theta_meas, F_fric) == (0, 0, 0, 0, 0, 0, 0)
+    (x, x_dot, theta, theta_dot, x_meas, theta_meas, F_fric, F_drive), (stuck,) = inst.outputs()
+    assert (x, x_dot, theta, theta_dot, x_meas, theta_meas, F_fric, F_drive) == (0, 0, 0, 0, 0, 0, 0, 0)
     assert stuck is False
 
 
