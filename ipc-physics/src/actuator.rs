@@ -63,6 +63,12 @@ impl Actuator {
         Actuator { params, history }
     }
 
+    /// Record a command set at time `t` without advancing anything: used to give a delayed
+    /// actuator the commands it received before a simulation starts.
+    pub fn record(&mut self, t: f64, command: f64) {
+        self.history.push_back((t, self.params.force(command)));
+    }
+
     /// Force on the cart now (the last one applied) [N].
     pub fn applied_force(&self) -> f64 {
         self.history.front().map_or(0.0, |e| e.1)

@@ -1,0 +1,346 @@
+//! Model discovery from measured data.
+//!
+//! 1. Cut the record into prediction windows (multiple shooting, [`shooting`]): each window is
+//!    simulated from the measured state at its start, over a short horizon.
+//! 2. Measure how badly the nominal model predicts; describe it in physical terms.
+//! 3. Fit every applicable effect of the [`model::CATALOGUE`] on the even windows, compare on
+//!    the odd (held-out) ones; name the best only when its gain is significant.
+//! 4. Greedily try a further effect on top, accepted under the same rule.
+//! 5. Report each fitted parameter with a cluster-robust 95 % confidence interval.
+
+pub mod data;
+pub mod fit;
+pub mod model;
+pub mod shooting;
+
+pub use data::{parse_csv, Dataset, ReadOptions};
+pub use model::{Effect, ModelConfig, Needs, ParamSpec, CATALOGUE};
+pub use shooting::Experiment;
+
+use fit::{levenberg_marquardt, FitResult};
+
+/// Options of the identification.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Options {
+    /// Prediction horizon [s]; `None` chooses 0.3 s near the upright, 1 s hanging down.
+    pub horizon: Option<f64>,
+    /// Effects accepted at most (the first is the cause).
+    pub max_effects: usize,
+    /// Smallest held-out RMSE ratio that counts as a gain.
+    pub min_gain: f64,
+    /// Significance level of the sign test over held-out windows.
+    pub alpha: f64,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options { horizon: None, max_effects: 2, min_gain: 1.1, alpha: 0.01 }
+    }
+}
+
+/// One candidate effect tried in one round.
+#[derive(Clone, Debug)]
+pub struct Candidate {
+    pub effect: &'static Effect,
+    pub fit: Option<FitResult>,
+    /// Held-out RMSE (normalised residuals).
+    pub rmse: f64,
+    /// Held-out RMSE of the round's base model divided by this candidate's.
+    pub gain: f64,
+    /// One-sided sign test: probability of at least this many improved held-out windows by chance.
+    pub p_value: f64,
+    /// Penalised held-out score (lower is better): n ln(mse) + k ln(n), n = held-out windows.
+    pub score: f64,
+    pub significant: bool,
+}
+
+/// An accepted effect.
+#[derive(Clone, Debug)]
+pub struct Accepted {
+    pub effect: &'static Effect,
+    pub fit: FitResult,
+    pub gain: f64,
+}
+
+/// Everything the identification found.
+#[derive(Clone, Debug)]
+pub struct Identification {
+    pub experiment: Experiment,
+    pub horizon: f64,
+    pub nominal: ModelConfig,
+    pub extended: ModelConfig,
+    pub train: Vec<usize>,
+    pub validation: Vec<usize>,
+    pub rmse_nominal: f64,
+    pub rmse_extended: f64,
+    /// Per channel, in physical units: (theta [rad], x [m]) held-out RMSE.
+    pub channel_rmse_nominal: (f64, Option<f64>),
+    pub channel_rmse_extended: (f64, Option<f64>),
+    pub rounds: Vec<Vec<Candidate>>,
+    pub accepted: Vec<Accepted>,
+    /// Effects not tried, with the reason.
+    pub skipped: Vec<(&'static str, String)>,
+    /// The disagreement of the nominal model in physical terms.
+    pub statement: String,
+}
+
+impl Identification {
+    pub fn cause(&self) -> &str {
+        self.accepted.first().map_or("none", |a| a.effect.name)
+    }
+}
+
+fn rmse(exp: &Experiment, cfg: &ModelConfig, which: &[usize]) -> Option<f64> {
+    let (r, _) = exp.residuals(cfg, which)?;
+    Some((r.iter().map(|x| x * x).sum::<f64>() / r.len().max(1) as f64).sqrt())
+}
+
+/// Held-out RMSE per channel in physical units.
+pub fn channel_rmse(exp: &Experiment, cfg: &ModelConfig, which: &[usize]) -> Option<(f64, Option<f64>)> {
+    let (r, _) = exp.residuals(cfg, which)?;
+    let per = if exp.data.x.is_some() { 2 } else { 1 };
+    let ch = |c: usize, scale: f64| {
+        let v: Vec<f64> = r.iter().skip(c).step_by(per).map(|x| x * scale).collect();
+        (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
+    };
+    Some((ch(0, exp.theta_scale), (per == 2).then(|| ch(1, exp.x_scale))))
+}
+
+/// P(Bin(n, 1/2) >= k).
+fn sign_test(k: usize, n: usize) -> f64 {
+    let ln_choose = |n: usize, k: usize| -> f64 { (1..=k).map(|i| ((n - k + i) as f64).ln() - (i as f64).ln()).sum() };
+    (k..=n).map(|j| (ln_choose(n, j) - n as f64 * std::f64::consts::LN_2).exp()).sum::<f64>().min(1.0)
+}
+
+/// Values tried before the local fit of a one-parameter effect (the cost can have several
+/// minima, e.g. a length that is wrong by a whole swing over the horizon).
+fn scan_values(spec: &ParamSpec, current: f64) -> Vec<f64> {
+    let v: Vec<f64> = match spec.start {
+        None => [0.25, 0.35, 0.5, 0.7, 0.85, 1.0, 1.2, 1.4, 2.0, 2.8, 4.0].iter().map(|f| current * f).collect(),
+        Some(s) if spec.min >= 0.0 => {
+            [0.0, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0].iter().map(|f| s + f * spec.scale).collect()
+        }
+        Some(s) => [-8.0, -4.0, -2.0, -1.0, 0.0, 1.0, 2.0, 4.0, 8.0].iter().map(|f| s + f * spec.scale).collect(),
+    };
+    v.into_iter().map(|x| x.clamp(spec.min, spec.max)).collect()
+}
+
+fn applicable(effect: &Effect, data: &Dataset) -> Result<(), String> {
+    let moving = data.x.as_ref().is_some_and(|x| x.iter().any(|v| (v - x[0]).abs() > 1e-9));
+    let forced = data.force.as_ref().is_some_and(|f| f.iter().any(|v| *v != 0.0));
+    match effect.needs {
+        Needs::Angle => Ok(()),
+        Needs::CartMotion if !moving => Err("needs a moving cart (no x column, or x constant)".into()),
+        Needs::Force if !moving || !forced => Err("needs a force input F and a moving cart".into()),
+        _ => Ok(()),
+    }
+}
+
+/// Fit `effect` on top of the accepted effects (all refitted jointly).
+fn try_effect(
+    exp: &Experiment,
+    base: &ModelConfig,
+    accepted: &[Accepted],
+    effect: &'static Effect,
+    train: &[usize],
+) -> Option<FitResult> {
+    let mut specs: Vec<ParamSpec> = accepted.iter().flat_map(|a| a.effect.params.iter().copied()).collect();
+    let mut start: Vec<f64> = specs.iter().map(|s| base.get(s.name).unwrap()).collect();
+    let mut cfg = *base;
+    model::enable_effect(&mut cfg, effect);
+    let own: Vec<ParamSpec> = effect.params.to_vec();
+    let mut own_start: Vec<f64> = own.iter().map(|s| s.start.unwrap_or_else(|| cfg.get(s.name).unwrap())).collect();
+    if own.len() == 1 {
+        // Coarse scan of the new parameter, the others held.
+        let mut best = (f64::INFINITY, own_start[0]);
+        for v in scan_values(&own[0], own_start[0]) {
+            let mut c = cfg;
+            c.set(own[0].name, v).ok()?;
+            if let Some((r, _)) = exp.residuals(&c, train) {
+                let cost: f64 = r.iter().map(|x| x * x).sum();
+                if cost < best.0 {
+                    best = (cost, v);
+                }
+            }
+        }
+        own_start[0] = best.1;
+    }
+    specs.extend(own);
+    start.extend(own_start);
+    levenberg_marquardt(exp, &cfg, &specs, &start, train)
+}
+
+/// Run the whole identification.
+pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<Identification, String> {
+    let upright = {
+        let mut a: Vec<f64> = data.theta.iter().map(|t| t.rem_euclid(std::f64::consts::TAU)).collect();
+        a.sort_by(f64::total_cmp);
+        let median = a[a.len() / 2];
+        !(std::f64::consts::FRAC_PI_2..3.0 * std::f64::consts::FRAC_PI_2).contains(&median)
+    };
+    let horizon = opts.horizon.unwrap_or(if upright { 0.3 } else { 1.0 });
+    if !(horizon > 0.0) {
+        return Err(format!("--horizon must be > 0 s, got {horizon}"));
+    }
+    let exp = Experiment::new(data, horizon)?;
+    let all: Vec<usize> = (0..exp.windows.len()).collect();
+    let train: Vec<usize> = all.iter().copied().filter(|i| i % 2 == 0).collect();
+    let validation: Vec<usize> = all.iter().copied().filter(|i| i % 2 == 1).collect();
+    let rmse_nominal = rmse(&exp, &nominal, &validation)
+        .ok_or("the nominal model cannot be simulated on this data (check the nominal parameters)")?;
+    let channel_rmse_nominal = channel_rmse(&exp, &nominal, &validation).unwrap();
+    let mut skipped = Vec::new();
+    let mut candidates: Vec<&'static Effect> = Vec::new();
+    for e in CATALOGUE {
+        match applicable(e, &exp.data) {
+            Ok(()) => candidates.push(e),
+            Err(why) => skipped.push((e.name, why)),
+        }
+    }
+    let mut accepted: Vec<Accepted> = Vec::new();
+    let mut current = nominal;
+    let mut current_mse = exp.window_mse(&nominal, &validation).unwrap();
+    let mut rounds = Vec::new();
+    let n_val = validation.len() as f64;
+    let score_of = |mse: &[f64], k: usize| {
+        let m = mse.iter().sum::<f64>() / mse.len() as f64;
+        n_val * m.max(1e-300).ln() + k as f64 * n_val.ln()
+    };
+    while accepted.len() < opts.max_effects {
+        let base_rmse = (current_mse.iter().sum::<f64>() / current_mse.len() as f64).sqrt();
+        let base_params: usize = accepted.iter().map(|a| a.effect.params.len()).sum();
+        let base_score = score_of(&current_mse, base_params);
+        let mut round = Vec::new();
+        for &effect in candidates.iter().filter(|e| !accepted.iter().any(|a| a.effect.name == e.name)) {
+            let fit = try_effect(&exp, &current, &accepted, effect, &train);
+            let (rmse_c, gain, p_value, score) = match fit.as_ref().and_then(|f| exp.window_mse(&f.config, &validation))
+            {
+                Some(mse) => {
+                    let r = (mse.iter().sum::<f64>() / mse.len() as f64).sqrt();
+                    let better = mse.iter().zip(&current_mse).filter(|(a, b)| a < b).count();
+                    let k = base_params + effect.params.len();
+                    (r, base_rmse / r, sign_test(better, mse.len()), score_of(&mse, k))
+                }
+                None => (f64::INFINITY, 0.0, 1.0, f64::INFINITY),
+            };
+            let significant = gain >= opts.min_gain && p_value < opts.alpha && score < base_score;
+            round.push(Candidate { effect, fit, rmse: rmse_c, gain, p_value, score, significant });
+        }
+        round.sort_by(|a, b| a.score.total_cmp(&b.score));
+        let best = round.iter().find(|c| c.significant).cloned();
+        rounds.push(round);
+        match best {
+            Some(c) => {
+                let fit = c.fit.unwrap();
+                current = fit.config;
+                current_mse = exp.window_mse(&current, &validation).unwrap();
+                accepted.push(Accepted { effect: c.effect, fit, gain: c.gain });
+            }
+            None => break,
+        }
+    }
+    let rmse_extended = rmse(&exp, &current, &validation).unwrap();
+    let channel_rmse_extended = channel_rmse(&exp, &current, &validation).unwrap();
+    let statement = describe(&exp, &nominal, &current, horizon, channel_rmse_nominal);
+    Ok(Identification {
+        experiment: exp,
+        horizon,
+        nominal,
+        extended: current,
+        train,
+        validation,
+        rmse_nominal,
+        rmse_extended,
+        channel_rmse_nominal,
+        channel_rmse_extended,
+        rounds,
+        accepted,
+        skipped,
+        statement,
+    })
+}
+
+/// Peaks of |theta - centre| of a swinging pendulum: (time, amplitude).
+pub fn swing_peaks(t: &[f64], theta: &[f64], centre: f64) -> Vec<(f64, f64)> {
+    let d: Vec<f64> = theta.iter().map(|v| (v - centre).abs()).collect();
+    let mut peaks = Vec::new();
+    for i in 1..d.len().saturating_sub(1) {
+        if d[i] > d[i - 1] && d[i] >= d[i + 1] && d[i] > 0.01 {
+            if peaks.last().is_some_and(|(tp, _): &(f64, f64)| t[i] - tp < 0.05) {
+                continue;
+            }
+            peaks.push((t[i], d[i]));
+        }
+    }
+    peaks
+}
+
+/// Simulate the whole record open loop from its first window's state (only meaningful for a
+/// hanging, stable pendulum): the angle at every residual sample of every window.
+pub fn long_replay(exp: &Experiment, cfg: &ModelConfig) -> Option<(Vec<f64>, Vec<f64>)> {
+    let d = &exp.data;
+    let first = &exp.windows[0];
+    let last = exp.windows.last()?;
+    let w = shooting::Window {
+        start: first.start,
+        end: last.end,
+        samples: (first.start + 10..=last.end).step_by(10).collect(),
+        state: first.state,
+    };
+    let mut r = Vec::new();
+    exp.window_residuals(cfg, &w, &mut r)?;
+    let per = if d.x.is_some() { 2 } else { 1 };
+    let t: Vec<f64> = w.samples.iter().map(|&k| d.time[k]).collect();
+    let theta: Vec<f64> =
+        w.samples.iter().enumerate().map(|(j, &k)| d.theta[k] + r[j * per] * exp.theta_scale).collect();
+    Some((t, theta))
+}
+
+fn describe(
+    exp: &Experiment,
+    nominal: &ModelConfig,
+    _extended: &ModelConfig,
+    horizon: f64,
+    rmse: (f64, Option<f64>),
+) -> String {
+    let d = &exp.data;
+    let hanging = {
+        let mean = d.theta.iter().sum::<f64>() / d.theta.len() as f64;
+        (mean.rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI).abs() < 0.5
+    };
+    let mut s = format!(
+        "Predicting {horizon} s ahead from the measured state, the nominal model's angle error is {:.3} rad RMS",
+        rmse.0
+    );
+    if let Some(x) = rmse.1 {
+        s += &format!(" and its cart position error {:.3} m RMS", x);
+    }
+    s += ".";
+    if hanging {
+        let centre = std::f64::consts::PI;
+        let measured = swing_peaks(&d.time, &d.theta, centre);
+        if let (Some((t_end, _)), Some((tm, theta_m))) = (measured.last(), long_replay(exp, nominal)) {
+            let model = swing_peaks(&tm, &theta_m, centre);
+            let span = |p: &[(f64, f64)]| -> Option<(f64, f64)> {
+                let (a, b) = (p.first()?, p.iter().rev().find(|q| q.0 <= *t_end)?);
+                let periods = (p.len() as f64 - 1.0) / 2.0;
+                Some((
+                    1.0 - b.1 / a.1,
+                    if periods > 0.0 { 2.0 * (b.0 - a.0) / (p.len() as f64 - 1.0) } else { f64::NAN },
+                ))
+            };
+            if let (Some((lm, pm)), Some((lo, po))) = (span(&measured), span(&model)) {
+                s += &format!(
+                    " The measured swing loses {:.0} % of its amplitude in {:.0} s with a mean period of {:.3} s; \
+                     the nominal model loses {:.0} % with a period of {:.3} s.",
+                    100.0 * lm,
+                    t_end - measured[0].0,
+                    pm,
+                    100.0 * lo,
+                    po
+                );
+            }
+        }
+    }
+    s
+}

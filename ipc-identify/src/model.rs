@@ -1,0 +1,230 @@
+//! The parameterised plant model and the catalogue of physical effects that can extend it.
+//! Every parameter is named as the plant FMU's variable, so a fitted model is a set of FMU
+//! start values.
+
+use ipc_physics::{ActuatorParams, PlantParams, RailFriction};
+
+/// A complete model of the rig: physics, drive and angle sensor.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ModelConfig {
+    pub plant: PlantParams,
+    pub actuator: ActuatorParams,
+    pub theta_offset: f64,
+}
+
+impl ModelConfig {
+    /// The paper's Table 3 plant, no friction, ideal drive and sensor.
+    pub fn nominal() -> ModelConfig {
+        ModelConfig { plant: PlantParams::PAPER, actuator: ActuatorParams::IDEAL, theta_offset: 0.0 }
+    }
+
+    /// Set a parameter by its plant-FMU variable name.
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), String> {
+        let p = &mut self.plant;
+        match name {
+            "cart_mass" => p.cart_mass = value,
+            "pendulum_mass" => p.pendulum_mass = value,
+            "pendulum_length" => p.pendulum_length = value,
+            "gravity" => p.gravity = value,
+            "cart_viscous_friction" => p.cart_viscous_friction = value,
+            "cart_coulomb_friction" => p.rail_friction.coulomb = value,
+            "friction_F0" => p.rail_friction.f0 = value,
+            "friction_a" => p.rail_friction.a = value,
+            "friction_b" => p.rail_friction.b = value,
+            "friction_k" => p.rail_friction.k = value,
+            "pivot_damping" => p.pivot_damping = value,
+            "pivot_coulomb_friction" => p.pivot_coulomb_friction = value,
+            "actuator_gain" => self.actuator.gain = value,
+            "actuator_deadzone" => self.actuator.deadzone = value,
+            "input_delay" => self.actuator.delay = value,
+            "theta_sensor_offset" => self.theta_offset = value,
+            other => return Err(format!("unknown model parameter '{other}'")),
+        }
+        Ok(())
+    }
+
+    pub fn get(&self, name: &str) -> Option<f64> {
+        let p = &self.plant;
+        Some(match name {
+            "cart_mass" => p.cart_mass,
+            "pendulum_mass" => p.pendulum_mass,
+            "pendulum_length" => p.pendulum_length,
+            "gravity" => p.gravity,
+            "cart_viscous_friction" => p.cart_viscous_friction,
+            "cart_coulomb_friction" => p.rail_friction.coulomb,
+            "friction_F0" => p.rail_friction.f0,
+            "friction_a" => p.rail_friction.a,
+            "friction_b" => p.rail_friction.b,
+            "friction_k" => p.rail_friction.k,
+            "pivot_damping" => p.pivot_damping,
+            "pivot_coulomb_friction" => p.pivot_coulomb_friction,
+            "actuator_gain" => self.actuator.gain,
+            "actuator_deadzone" => self.actuator.deadzone,
+            "input_delay" => self.actuator.delay,
+            "theta_sensor_offset" => self.theta_offset,
+            _ => return None,
+        })
+    }
+
+    /// Plant-FMU variables that differ from the FMU's defaults, as start values.
+    pub fn fmu_parameters(&self, cart_fixed: bool) -> Vec<(String, f64)> {
+        let mut out = Vec::new();
+        let fmu_default = ModelConfig::nominal();
+        for name in PARAMETER_NAMES {
+            let (v, d) = (self.get(name).unwrap(), fmu_default.get(name).unwrap());
+            if v != d {
+                out.push((name.to_string(), v));
+            }
+        }
+        if self.plant.rail_friction.position_dependent {
+            out.push(("friction_model".into(), 1.0));
+        }
+        if cart_fixed {
+            out.push(("cart_fixed".into(), 1.0));
+        }
+        out
+    }
+}
+
+const PARAMETER_NAMES: [&str; 16] = [
+    "cart_mass",
+    "pendulum_mass",
+    "pendulum_length",
+    "gravity",
+    "cart_viscous_friction",
+    "cart_coulomb_friction",
+    "friction_F0",
+    "friction_a",
+    "friction_b",
+    "friction_k",
+    "pivot_damping",
+    "pivot_coulomb_friction",
+    "actuator_gain",
+    "actuator_deadzone",
+    "input_delay",
+    "theta_sensor_offset",
+];
+
+/// One fitted parameter of an effect.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParamSpec {
+    /// Plant-FMU variable name.
+    pub name: &'static str,
+    /// Where the fit starts; `None` = the model's current value.
+    pub start: Option<f64>,
+    /// Typical magnitude (sets finite-difference steps and the scan range).
+    pub scale: f64,
+    pub min: f64,
+    pub max: f64,
+}
+
+/// What data an effect needs to be identifiable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Needs {
+    /// Nothing beyond the pendulum angle.
+    Angle,
+    /// A moving cart (an `x` column).
+    CartMotion,
+    /// A force input (an `F` column that is not all zero) and a moving cart.
+    Force,
+}
+
+/// A physical effect that can extend the nominal model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Effect {
+    pub name: &'static str,
+    /// What it is, in physical terms.
+    pub description: &'static str,
+    pub params: &'static [ParamSpec],
+    pub needs: Needs,
+}
+
+const fn spec(name: &'static str, start: Option<f64>, scale: f64, min: f64, max: f64) -> ParamSpec {
+    ParamSpec { name, start, scale, min, max }
+}
+
+/// The catalogue. Each effect is implemented by the plant FMU (off by default).
+pub const CATALOGUE: &[Effect] = &[
+    Effect {
+        name: "cart_viscous_friction",
+        description: "viscous friction between cart and rail (force proportional to the cart velocity)",
+        params: &[spec("cart_viscous_friction", Some(0.0), 1.0, 0.0, 1e3)],
+        needs: Needs::CartMotion,
+    },
+    Effect {
+        name: "cart_coulomb_friction",
+        description: "constant dry friction between cart and rail, with stick-slip",
+        params: &[spec("cart_coulomb_friction", Some(0.0), 2.0, 0.0, 300.0)],
+        needs: Needs::CartMotion,
+    },
+    Effect {
+        name: "cart_position_friction",
+        description:
+            "dry rail friction whose level varies along the rail, F0 + a cos(kx) + b sin(kx) (the paper's curve)",
+        params: &[
+            spec("friction_F0", Some(5.0), 5.0, 0.0, 300.0),
+            spec("friction_a", Some(0.0), 2.0, -300.0, 300.0),
+            spec("friction_b", Some(0.0), 2.0, -300.0, 300.0),
+        ],
+        needs: Needs::CartMotion,
+    },
+    Effect {
+        name: "pivot_viscous_damping",
+        description: "viscous damping at the pendulum pivot (torque proportional to the angular velocity)",
+        params: &[spec("pivot_damping", Some(0.0), 2e-3, 0.0, 10.0)],
+        needs: Needs::Angle,
+    },
+    Effect {
+        name: "pivot_coulomb_friction",
+        description: "dry friction torque at the pendulum pivot",
+        params: &[spec("pivot_coulomb_friction", Some(0.0), 2e-3, 0.0, 10.0)],
+        needs: Needs::Angle,
+    },
+    Effect {
+        name: "actuator_gain",
+        description: "the drive delivers a different force than commanded (gain error)",
+        params: &[spec("actuator_gain", None, 0.2, 0.05, 20.0)],
+        needs: Needs::Force,
+    },
+    Effect {
+        name: "actuator_deadzone",
+        description: "small force commands produce no force (drive dead zone)",
+        params: &[spec("actuator_deadzone", Some(0.0), 1.0, 0.0, 100.0)],
+        needs: Needs::Force,
+    },
+    Effect {
+        name: "input_delay",
+        description: "the force acts later than commanded (transport delay)",
+        params: &[spec("input_delay", Some(0.0), 0.005, 0.0, 0.3)],
+        needs: Needs::Force,
+    },
+    Effect {
+        name: "theta_sensor_offset",
+        description: "the angle sensor's zero is offset from the true vertical",
+        params: &[spec("theta_sensor_offset", Some(0.0), 0.01, -0.5, 0.5)],
+        needs: Needs::Angle,
+    },
+    Effect {
+        name: "pendulum_length",
+        description: "the pendulum's (equivalent) length differs from the nominal one",
+        params: &[spec("pendulum_length", None, 0.05, 0.01, 5.0)],
+        needs: Needs::Angle,
+    },
+    Effect {
+        name: "cart_mass",
+        description: "the moving mass of the cart differs from the nominal one",
+        params: &[spec("cart_mass", None, 0.3, 0.05, 100.0)],
+        needs: Needs::Force,
+    },
+];
+
+/// Rail friction of the position-dependent effect: switched on when its parameters are fitted.
+pub fn enable_effect(cfg: &mut ModelConfig, effect: &Effect) {
+    if effect.name == "cart_position_friction" {
+        cfg.plant.rail_friction = RailFriction {
+            position_dependent: true,
+            coulomb: cfg.plant.rail_friction.coulomb,
+            ..cfg.plant.rail_friction
+        };
+    }
+}
