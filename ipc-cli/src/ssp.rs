@@ -1,7 +1,544 @@
 //! `IPC_ClosedLoop.ssp`: the closed loop as an SSP 1.0 package, written by `ipc bundle`.
+//!
+//! # Contents
+//!
+//! ```text
+//! SystemStructure.ssd            the system "IPC_ClosedLoop"
+//! resources/IPC_Plant.fmu        component "plant"
+//! resources/IPC_Controller.fmu   component "controller"
+//! resources/<case>_<alg>.ssv     one parameter set per case x algorithm (e.g. nominal_SMC.ssv)
+//! ```
+//!
+//! Everything is derived from the declarations the FMUs are built from and from the case table:
+//! the connectors from the variable lists of `IPC_Plant` / `IPC_Controller` (`ModelInfo`), the
+//! connections from `ipc_sim::cases::CONNECTIONS`, the parameter sets from `paper_cases()`,
+//! `extra_cases()` and `ALGORITHMS`, the default experiment from the cases' stop time and step.
+//! A parameter set holds only what the case changes against the FMUs' start values, with
+//! hierarchical names (`plant.x0`, `controller.algorithm`), the SSP 1.0 naming for a binding on
+//! the system; Enumeration parameters are `ssv:Enumeration` with the item name (e.g. `SMC`),
+//! the enumeration types are declared in the SSD and in each .ssv.
+//!
+//! The SSD binds the default set, nominal SMC, twice with the same values:
+//! * on the system: `<ssd:ParameterBinding source="resources/nominal_SMC.ssv"/>` (the SSP way);
+//! * inline on each component, bare names, without the Enumeration parameters (their nominal SMC
+//!   values are the FMUs' start values; `write_closed_loop` checks that). This copy is for
+//!   libcosim, which reads only component bindings (see below). For a tool that applies both,
+//!   the system binding takes precedence (SSP 1.0), and the values are identical anyway.
+//!
+//! Enumeration variables (`plant.friction_model`, `controller.algorithm`) have no connector: a
+//! connector's type must be the FMU variable's type (ssc:Enumeration), which libcosim cannot
+//! parse (it aborts the process), and SSP only requires connectors for connected variables.
+//! They are parameterised by name through the bindings like every other parameter.
+//!
+//! # What the masters do with it (fmpy 0.3.32, libcosimpy 0.0.6; tests/python/test_ssp.py)
+//!
+//! **fmpy** (`fmpy.ssp.simulation.simulate_ssp`): validates the SSD and the bound .ssv against
+//! the SSP 1.0 schemas and parses the ParameterBindings, but never applies them: the only
+//! parameters it sets are those of its `parameter_set=` argument (hierarchical names, set after
+//! fmi2SetupExperiment, before fmi2EnterInitializationMode). So every case, the default one too,
+//! is selected with `parameter_set=fmpy.ssp.ssd.read_ssv(ssp, resource="resources/X.ssv")`.
+//! It passes Enumeration values through `int()`, so the item names must be replaced by their
+//! values first (`ValueError: invalid literal for int() with base 10: 'SMC'` otherwise); the
+//! item values are in the .ssv's own `ssv:Enumerations`. It ignores the DefaultExperiment
+//! (pass `stop_time=10.0, step_size=1e-3`). Its master is a Jacobi scheme with all connector
+//! values starting at 0.0: each step it sets a component's inputs, steps it, reads its outputs,
+//! and only after all components have stepped copies outputs to inputs; time is accumulated
+//! (`time += step_size`, 10001 steps to 10 s). So the force on [t_k, t_k+1] is the controller's
+//! output from the plant output at t_k-1 (one step of delay, F = 0 on the first two steps),
+//! not the zero-delay loop of `ipc_sim::closed_loop`.
+//!
+//! **libcosim** (`CosimExecution.from_ssp_file`): loads the .ssp (or its directory), reads the
+//! connections, the DefaultExperiment start time and the step size from the OSP annotation on
+//! the DefaultExperiment, and applies the first ParameterBinding of each *component* as the
+//! default parameter set; it ignores bindings on the system (so the .ssv files are never read
+//! by it) and the C API cannot select another set by name. It cannot parse `ssc:Enumeration`
+//! connectors nor `ssv:Enumeration` values (COSIM_PANIC), and it drops FMI Enumeration
+//! variables when it loads an FMU ("FMI 2.0 Enumeration variable type not supported, variable
+//! with name friction_model will be ignored"), so neither `algorithm` nor `friction_model` can
+//! be set through it: of the cases only the SMC ones without friction are reachable, and only
+//! nominal SMC from this SSP as it is. Its fixed-step master is a Jacobi scheme too, with the
+//! outputs transferred once at initialisation: the force on [t_k, t_k+1] is the controller's
+//! output from the plant output at t_k-1, and from the initial state on the first step.
 
-use std::path::Path;
+use fmi2_export::description::{escape, guid};
+use fmi2_export::variables::{Causality, EnumType, Kind, ModelInfo, Start, Unit, Variable};
+use ipc_sim::cases::{extra_cases, paper_cases, Case, Component, Value, ALGORITHMS, CONNECTIONS};
+use std::fmt::Write as _;
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
 
-pub fn write_closed_loop(_fmu_dir: &Path, _out_dir: &Path) -> Result<std::path::PathBuf, String> {
-    Err("SSP export is being written".into())
+pub const SSP_FILE: &str = "IPC_ClosedLoop.ssp";
+const SYSTEM_NAME: &str = "IPC_ClosedLoop";
+const DEFAULT_SET: (&str, &str) = ("nominal", "SMC");
+
+const NS_SSD: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
+const NS_SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
+const NS_SSV: &str = "http://ssp-standard.org/SSP1/SystemStructureParameterValues";
+/// Open Simulation Platform annotations (libcosim reads the step size from them).
+const NS_OSP: &str = "http://opensimulationplatform.com/SSP/OSPAnnotations";
+const OSP_ANNOTATION: &str = "com.opensimulationplatform";
+
+const COMPONENTS: [Component; 2] = [Component::Plant, Component::Controller];
+
+fn info(c: Component) -> &'static ModelInfo {
+    match c {
+        Component::Plant => &ipc_plant::INFO,
+        Component::Controller => &ipc_controller::INFO,
+    }
+}
+
+fn fmu_file(c: Component) -> String {
+    format!("{}.fmu", info(c).model_identifier)
+}
+
+/// Real value as a valid xs:double that reads back to the same bits.
+fn real(v: f64) -> Result<String, String> {
+    if v.is_finite() {
+        Ok(format!("{v:?}"))
+    } else {
+        Err(format!("{v} is not a finite number"))
+    }
+}
+
+fn variable(c: Component, name: &str) -> Result<&'static Variable, String> {
+    info(c).variables.iter().find(|v| v.name == name).ok_or_else(|| {
+        format!("{} has no variable '{name}' (component '{}')", info(c).model_identifier, c.instance_name())
+    })
+}
+
+fn enumeration(c: Component, type_name: &str) -> Result<&'static EnumType, String> {
+    info(c)
+        .enumerations
+        .iter()
+        .find(|e| e.name == type_name)
+        .ok_or_else(|| format!("{} declares no enumeration type '{type_name}'", info(c).model_identifier))
+}
+
+/// One parameter of a set, checked against the FMU's declaration.
+struct Param {
+    component: Component,
+    var: &'static Variable,
+    value: Value,
+}
+
+impl Param {
+    fn new(component: Component, name: &str, value: Value) -> Result<Param, String> {
+        let var = variable(component, name)?;
+        if !matches!(var.causality, Causality::Parameter | Causality::Input) {
+            return Err(format!("{}.{name} is not a parameter or input, it cannot be parameterised", component.instance_name()));
+        }
+        let ok = matches!(
+            (var.kind, value),
+            (Kind::Real, Value::Real(_)) | (Kind::Integer, Value::Integer(_)) | (Kind::Enumeration(_), Value::Integer(_))
+        );
+        if !ok {
+            return Err(format!("{}.{name} is {:?}, the case gives {value:?}", component.instance_name(), var.kind));
+        }
+        if let (Kind::Enumeration(t), Value::Integer(i)) = (var.kind, value) {
+            let e = enumeration(component, t)?;
+            if !e.items.iter().any(|item| item.value == i) {
+                return Err(format!("{}.{name} = {i} is not an item of the enumeration {t}", component.instance_name()));
+            }
+        }
+        if let Value::Real(x) = value {
+            real(x).map_err(|e| format!("{}.{name}: {e}", component.instance_name()))?;
+        }
+        Ok(Param { component, var, value })
+    }
+
+    fn is_enumeration(&self) -> bool {
+        matches!(self.var.kind, Kind::Enumeration(_))
+    }
+
+    /// `<ssv:Parameter name=...>` with `name` as given (hierarchical or bare).
+    fn write(&self, w: &mut String, name: &str, indent: &str) {
+        let body = match (self.var.kind, self.value) {
+            (Kind::Real, Value::Real(x)) => {
+                let unit = self.var.unit.map(|u| format!(r#" unit="{}""#, escape(u))).unwrap_or_default();
+                format!(r#"<ssv:Real value="{}"{unit}/>"#, real(x).expect("checked in Param::new"))
+            }
+            (Kind::Integer, Value::Integer(i)) => format!(r#"<ssv:Integer value="{i}"/>"#),
+            (Kind::Enumeration(t), Value::Integer(i)) => {
+                let e = enumeration(self.component, t).expect("checked in Param::new");
+                let item = e.items.iter().find(|it| it.value == i).expect("checked in Param::new");
+                format!(r#"<ssv:Enumeration value="{}" name="{}"/>"#, escape(item.name), escape(t))
+            }
+            _ => unreachable!("checked in Param::new"),
+        };
+        let _ = writeln!(w, r#"{indent}<ssv:Parameter name="{}">{body}</ssv:Parameter>"#, escape(name));
+    }
+}
+
+/// A case with one of the algorithms: what one .ssv file holds.
+struct ParamSet {
+    name: String,
+    description: String,
+    params: Vec<Param>,
+    stop_time: f64,
+    step: f64,
+}
+
+impl ParamSet {
+    fn new(case: &Case, algorithm: (&str, i32)) -> Result<ParamSet, String> {
+        let name = format!("{}_{}", case.id, algorithm.0);
+        let mut params = vec![Param::new(Component::Controller, "algorithm", Value::Integer(algorithm.1))
+            .map_err(|e| format!("parameter set {name}: {e}"))?];
+        for (component, var, value) in &case.parameters {
+            let p = Param::new(*component, var, *value).map_err(|e| format!("parameter set {name}: {e}"))?;
+            if params.iter().any(|q| q.component == p.component && q.var.name == p.var.name) {
+                return Err(format!("parameter set {name}: {}.{var} is set twice", component.instance_name()));
+            }
+            params.push(p);
+        }
+        Ok(ParamSet {
+            description: format!("{} -- controller {}", case.title, algorithm.0),
+            name,
+            params,
+            stop_time: case.stop_time,
+            step: case.step,
+        })
+    }
+
+    fn file(&self) -> String {
+        format!("resources/{}.ssv", self.name)
+    }
+
+    /// The .ssv file: hierarchical names, with the enumerations and units it uses.
+    fn ssv(&self) -> String {
+        let mut w = String::new();
+        w.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+        let _ = writeln!(
+            w,
+            r#"<ssv:ParameterSet xmlns:ssv="{NS_SSV}" xmlns:ssc="{NS_SSC}" version="1.0" name="{}" description="{}" generationTool="ipc bundle {}">"#,
+            escape(&self.name),
+            escape(&self.description),
+            env!("CARGO_PKG_VERSION"),
+        );
+        w.push_str("  <ssv:Parameters>\n");
+        for p in &self.params {
+            p.write(&mut w, &format!("{}.{}", p.component.instance_name(), p.var.name), "    ");
+        }
+        w.push_str("  </ssv:Parameters>\n");
+        let mut enums: Vec<&EnumType> = Vec::new();
+        let mut units: Vec<&Unit> = Vec::new();
+        for p in &self.params {
+            match (p.var.kind, p.var.unit) {
+                (Kind::Enumeration(t), _) => {
+                    let e = enumeration(p.component, t).expect("checked in Param::new");
+                    if !enums.iter().any(|x| x.name == e.name) {
+                        enums.push(e);
+                    }
+                }
+                (Kind::Real, Some(u)) => {
+                    if let Some(unit) = info(p.component).units.iter().find(|x| x.name == u) {
+                        if !units.iter().any(|x| x.name == unit.name) {
+                            units.push(unit);
+                        }
+                    }
+                }
+                _ => {}
+            }
+        }
+        if !enums.is_empty() {
+            w.push_str("  <ssv:Enumerations>\n");
+            for e in enums {
+                write_enumeration(&mut w, e, "    ");
+            }
+            w.push_str("  </ssv:Enumerations>\n");
+        }
+        if !units.is_empty() {
+            w.push_str("  <ssv:Units>\n");
+            for u in units {
+                write_unit(&mut w, u, "    ");
+            }
+            w.push_str("  </ssv:Units>\n");
+        }
+        w.push_str("</ssv:ParameterSet>\n");
+        w
+    }
+}
+
+fn write_enumeration(w: &mut String, e: &EnumType, indent: &str) {
+    let _ = writeln!(w, r#"{indent}<ssc:Enumeration name="{}" description="{}">"#, escape(e.name), escape(e.description));
+    for item in e.items {
+        let _ = writeln!(w, r#"{indent}  <ssc:Item name="{}" value="{}"/>"#, escape(item.name), item.value);
+    }
+    let _ = writeln!(w, "{indent}</ssc:Enumeration>");
+}
+
+fn write_unit(w: &mut String, u: &Unit, indent: &str) {
+    const BASE: [&str; 8] = ["kg", "m", "s", "A", "K", "mol", "cd", "rad"];
+    let mut attrs = String::new();
+    for (name, exp) in BASE.iter().zip(u.base) {
+        if exp != 0 {
+            let _ = write!(attrs, r#" {name}="{exp}""#);
+        }
+    }
+    let _ = writeln!(w, r#"{indent}<ssc:Unit name="{}"><ssc:BaseUnit{attrs}/></ssc:Unit>"#, escape(u.name));
+}
+
+/// Connector kind of an FMI 2.0 causality (None: no connector).
+fn connector_kind(c: Causality) -> Option<&'static str> {
+    match c {
+        Causality::Input => Some("input"),
+        Causality::Output => Some("output"),
+        Causality::Parameter => Some("parameter"),
+        Causality::CalculatedParameter => Some("calculatedParameter"),
+        Causality::Local => None,
+    }
+}
+
+fn write_connectors(w: &mut String, c: Component) {
+    w.push_str("        <ssd:Connectors>\n");
+    for v in info(c).variables {
+        let Some(kind) = connector_kind(v.causality) else { continue };
+        let ty = match v.kind {
+            Kind::Real => match v.unit {
+                Some(u) => format!(r#"<ssc:Real unit="{}"/>"#, escape(u)),
+                None => "<ssc:Real/>".to_string(),
+            },
+            Kind::Integer => "<ssc:Integer/>".to_string(),
+            Kind::Boolean => "<ssc:Boolean/>".to_string(),
+            Kind::String => "<ssc:String/>".to_string(),
+            // No connector: see the module comment.
+            Kind::Enumeration(_) => continue,
+        };
+        let _ = writeln!(
+            w,
+            r#"          <ssd:Connector name="{}" kind="{kind}" description="{}">{ty}</ssd:Connector>"#,
+            escape(v.name),
+            escape(v.description)
+        );
+    }
+    w.push_str("        </ssd:Connectors>\n");
+}
+
+/// Enumeration values of the default set must be the start values: the inline component
+/// bindings (read by libcosim) leave them out.
+fn check_default_enumerations(default: &ParamSet) -> Result<(), String> {
+    for p in default.params.iter().filter(|p| p.is_enumeration()) {
+        let start = match p.var.start {
+            Some(Start::Integer(i)) => Some(i),
+            _ => None,
+        };
+        if start != Some(match p.value {
+            Value::Integer(i) => i,
+            Value::Real(_) => unreachable!("checked in Param::new"),
+        }) {
+            return Err(format!(
+                "default parameter set {}: {}.{} = {:?} differs from its start value {start:?}; the inline \
+                 component bindings cannot carry Enumeration values (libcosim), so the default set must keep them \
+                 at their start values",
+                default.name,
+                p.component.instance_name(),
+                p.var.name,
+                p.value
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn ssd(sets: &[ParamSet], default: &ParamSet) -> Result<String, String> {
+    let mut w = String::new();
+    w.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    let _ = writeln!(
+        w,
+        r#"<ssd:SystemStructureDescription xmlns:ssd="{NS_SSD}" xmlns:ssc="{NS_SSC}" xmlns:ssv="{NS_SSV}" xmlns:osp="{NS_OSP}" version="1.0" name="{SYSTEM_NAME}" description="Inverted pendulum on a cart (IPC_Plant) under SMC / AFSMC (IPC_Controller), closed loop" generationTool="ipc bundle {}">"#,
+        env!("CARGO_PKG_VERSION")
+    );
+    let _ = writeln!(
+        w,
+        r#"  <ssd:System name="{SYSTEM_NAME}" description="Plant sensor outputs to controller inputs, controller force to plant">"#
+    );
+    let _ = writeln!(w, "    <ssd:ParameterBindings>");
+    let _ = writeln!(
+        w,
+        r#"      <ssd:ParameterBinding type="application/x-ssp-parameter-set" source="{}" description="Default parameter set; the other cases: {}"/>"#,
+        escape(&default.file()),
+        escape(&sets.iter().filter(|s| s.name != default.name).map(|s| s.file()).collect::<Vec<_>>().join(" "))
+    );
+    let _ = writeln!(w, "    </ssd:ParameterBindings>");
+    w.push_str("    <ssd:Elements>\n");
+    for c in COMPONENTS {
+        let _ = writeln!(
+            w,
+            r#"      <ssd:Component name="{}" type="application/x-fmu-sharedlibrary" source="resources/{}" implementation="CoSimulation" description="{}">"#,
+            c.instance_name(),
+            escape(&fmu_file(c)),
+            escape(info(c).description)
+        );
+        write_connectors(&mut w, c);
+        let own: Vec<&Param> = default.params.iter().filter(|p| p.component == c && !p.is_enumeration()).collect();
+        if !own.is_empty() {
+            w.push_str("        <ssd:ParameterBindings>\n");
+            w.push_str("          <ssd:ParameterBinding type=\"application/x-ssp-parameter-set\" description=\"The default set for masters that read only component bindings (same values as the system binding)\">\n");
+            w.push_str("            <ssd:ParameterValues>\n");
+            let _ = writeln!(w, r#"              <ssv:ParameterSet version="1.0" name="{}">"#, escape(&default.name));
+            w.push_str("                <ssv:Parameters>\n");
+            for p in own {
+                p.write(&mut w, p.var.name, "                  ");
+            }
+            w.push_str("                </ssv:Parameters>\n");
+            w.push_str("              </ssv:ParameterSet>\n");
+            w.push_str("            </ssd:ParameterValues>\n");
+            w.push_str("          </ssd:ParameterBinding>\n");
+            w.push_str("        </ssd:ParameterBindings>\n");
+        }
+        w.push_str("      </ssd:Component>\n");
+    }
+    w.push_str("    </ssd:Elements>\n");
+    w.push_str("    <ssd:Connections>\n");
+    for (from, out, to, inp) in CONNECTIONS {
+        let (vo, vi) = (variable(from, out)?, variable(to, inp)?);
+        if vo.causality != Causality::Output || vi.causality != Causality::Input || vo.kind != vi.kind {
+            return Err(format!(
+                "connection {}.{out} -> {}.{inp}: needs an output and an input of the same type",
+                from.instance_name(),
+                to.instance_name()
+            ));
+        }
+        let _ = writeln!(
+            w,
+            r#"      <ssd:Connection startElement="{}" startConnector="{}" endElement="{}" endConnector="{}"/>"#,
+            from.instance_name(),
+            escape(out),
+            to.instance_name(),
+            escape(inp)
+        );
+    }
+    w.push_str("    </ssd:Connections>\n");
+    w.push_str("  </ssd:System>\n");
+
+    // Enumeration types and units of both FMUs (same name must mean the same definition).
+    let mut enums: Vec<&EnumType> = Vec::new();
+    let mut units: Vec<&Unit> = Vec::new();
+    for c in COMPONENTS {
+        for e in info(c).enumerations {
+            match enums.iter().find(|x| x.name == e.name) {
+                None => enums.push(e),
+                Some(x) if x.items.iter().map(|i| (i.name, i.value)).eq(e.items.iter().map(|i| (i.name, i.value))) => {}
+                Some(_) => return Err(format!("the FMUs declare different enumerations named {}", e.name)),
+            }
+        }
+        for u in info(c).units {
+            match units.iter().find(|x| x.name == u.name) {
+                None => units.push(u),
+                Some(x) if x.base == u.base => {}
+                Some(_) => return Err(format!("the FMUs declare different units named {}", u.name)),
+            }
+        }
+    }
+    w.push_str("  <ssd:Enumerations>\n");
+    for e in enums {
+        write_enumeration(&mut w, e, "    ");
+    }
+    w.push_str("  </ssd:Enumerations>\n");
+    w.push_str("  <ssd:Units>\n");
+    for u in units {
+        write_unit(&mut w, u, "    ");
+    }
+    w.push_str("  </ssd:Units>\n");
+    let _ = writeln!(w, r#"  <ssd:DefaultExperiment startTime="0.0" stopTime="{}">"#, real(default.stop_time)?);
+    w.push_str("    <ssd:Annotations>\n");
+    let _ = writeln!(w, r#"      <ssc:Annotation type="{OSP_ANNOTATION}">"#);
+    let _ = writeln!(
+        w,
+        r#"        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{}"/></osp:Algorithm>"#,
+        real(default.step)?
+    );
+    w.push_str("      </ssc:Annotation>\n");
+    w.push_str("    </ssd:Annotations>\n");
+    w.push_str("  </ssd:DefaultExperiment>\n");
+    w.push_str("</ssd:SystemStructureDescription>\n");
+    Ok(w)
+}
+
+/// The FMU archive in `fmu_dir` for `c`, checked to be built from the declarations used here.
+fn read_fmu(fmu_dir: &Path, c: Component) -> Result<Vec<u8>, String> {
+    let path = fmu_dir.join(fmu_file(c));
+    let bytes = std::fs::read(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut archive = zip::ZipArchive::new(std::io::Cursor::new(&bytes))
+        .map_err(|e| format!("{} is not a zip archive: {e}", path.display()))?;
+    let mut xml = String::new();
+    archive
+        .by_name("modelDescription.xml")
+        .map_err(|e| format!("{} has no modelDescription.xml: {e}", path.display()))?
+        .read_to_string(&mut xml)
+        .map_err(|e| format!("cannot read modelDescription.xml of {}: {e}", path.display()))?;
+    let expected = format!(r#"guid="{}""#, guid(info(c)));
+    if !xml.contains(&expected) {
+        return Err(format!(
+            "{} was not built from this source (its GUID is not {}): run `ipc bundle` again",
+            path.display(),
+            guid(info(c))
+        ));
+    }
+    Ok(bytes)
+}
+
+/// All parameter sets: every case of `paper_cases()` and `extra_cases()` with every algorithm.
+fn parameter_sets() -> Result<Vec<ParamSet>, String> {
+    let mut sets = Vec::new();
+    for case in paper_cases().iter().chain(extra_cases().iter()) {
+        for alg in ALGORITHMS {
+            let set = ParamSet::new(case, alg)?;
+            if sets.iter().any(|s: &ParamSet| s.name == set.name) {
+                return Err(format!("two parameter sets are named {}", set.name));
+            }
+            sets.push(set);
+        }
+    }
+    Ok(sets)
+}
+
+/// Write `out_dir/IPC_ClosedLoop.ssp` with the FMUs from `fmu_dir`, through a temporary file so
+/// that a failure leaves no half-written archive.
+pub fn write_closed_loop(fmu_dir: &Path, out_dir: &Path) -> Result<PathBuf, String> {
+    let sets = parameter_sets()?;
+    let default = sets
+        .iter()
+        .find(|s| s.name == format!("{}_{}", DEFAULT_SET.0, DEFAULT_SET.1))
+        .ok_or_else(|| format!("no case '{}' with algorithm {} for the default set", DEFAULT_SET.0, DEFAULT_SET.1))?;
+    check_default_enumerations(default)?;
+    if let Some(s) = sets.iter().find(|s| s.stop_time != default.stop_time || s.step != default.step) {
+        return Err(format!(
+            "parameter set {} runs {} s with step {} s, the default set {} s with step {} s: an SSD has one \
+             DefaultExperiment",
+            s.name, s.stop_time, s.step, default.stop_time, default.step
+        ));
+    }
+    let ssd = ssd(&sets, default)?;
+    let fmus = COMPONENTS.map(|c| read_fmu(fmu_dir, c).map(|b| (c, b)));
+    let fmus = fmus.into_iter().collect::<Result<Vec<_>, _>>()?;
+
+    std::fs::create_dir_all(out_dir).map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
+    let path = out_dir.join(SSP_FILE);
+    let tmp = out_dir.join(format!(".{SSP_FILE}.partial"));
+    let result = (|| -> Result<(), Box<dyn std::error::Error>> {
+        let file = std::fs::File::create(&tmp)?;
+        let mut zip = zip::ZipWriter::new(file);
+        let deflated = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+        // The FMUs are compressed archives already.
+        let stored = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
+        zip.start_file("SystemStructure.ssd", deflated)?;
+        zip.write_all(ssd.as_bytes())?;
+        zip.add_directory("resources/", deflated)?;
+        for (c, bytes) in &fmus {
+            zip.start_file(format!("resources/{}", fmu_file(*c)), stored)?;
+            zip.write_all(bytes)?;
+        }
+        for s in &sets {
+            zip.start_file(s.file(), deflated)?;
+            zip.write_all(s.ssv().as_bytes())?;
+        }
+        zip.finish()?.sync_all()?;
+        Ok(())
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(format!("cannot write {}: {e}", path.display()));
+    }
+    std::fs::rename(&tmp, &path).map_err(|e| format!("cannot move {} into place: {e}", path.display()))?;
+    Ok(path)
 }

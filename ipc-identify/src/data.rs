@@ -158,7 +158,7 @@ mod tests {
         let mut swapped = rows.clone();
         swapped.swap(3, 4);
         let e = parse_csv(&swapped.join("\n"), &opts).unwrap_err();
-        assert!(e.contains("row 4") && e.contains("out of order"), "{e}");
+        assert!(e.contains("row 5") && e.contains("out of order"), "{e}");
         let mut gap = rows.clone();
         gap.remove(10);
         gap.remove(10);

@@ -442,3 +442,407 @@ def pytest_sessionfinish(session, exitstatus):
         with open(target, "w", encoding="utf-8") as f:
             for rec in ALL_LOGS:
                 f.write(f"{rec}\n")
+
+
+# ==========================================================================
+# IPC_Controller.fmu, IPC_ClosedLoop.ssp and the hand-wired closed loop
+# (added for test_controller.py, test_closed_loop.py and test_ssp.py)
+# ==========================================================================
+
+CONTROLLER_FMU_NAME = "IPC_Controller.fmu"
+SSP_NAME = "IPC_ClosedLoop.ssp"
+
+NS_SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+NS_SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+NS_SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+SSP_NS = {"ssd": NS_SSD, "ssc": NS_SSC, "ssv": NS_SSV}
+
+
+def _artifact(name: str) -> pathlib.Path:
+    path = _fmu_path().parent / name
+    if not path.is_file():
+        pytest.fail(
+            f"{name} not found at {path}. Build it with `cargo run --release -p ipc-cli -- bundle` "
+            f"(writes target/fmu/{name}) or point IPC_FMU_DIR at the directory holding it.",
+            pytrace=False,
+        )
+    return path
+
+
+@pytest.fixture(scope="session")
+def controller_fmu() -> pathlib.Path:
+    return _artifact(CONTROLLER_FMU_NAME)
+
+
+@pytest.fixture(scope="session")
+def closed_loop_ssp() -> pathlib.Path:
+    return _artifact(SSP_NAME)
+
+
+class SlaveInfo(PlantInfo):
+    """PlantInfo for any FMU: ``instance()`` makes a generic ``SlaveInstance``."""
+
+    def instance(self, name=None, logging_on=False) -> "SlaveInstance":
+        return SlaveInstance(self, name=name, logging_on=logging_on)
+
+    def enum_value(self, variable_name: str, item: str) -> int:
+        """Integer value of enumeration item ``item`` of the variable's declared type."""
+        v = self.var(variable_name)
+        items = {i.name: int(i.value) for i in v.declaredType.items}
+        assert item in items, f"{item!r} is not an item of {v.declaredType.name} ({sorted(items)})"
+        return items[item]
+
+
+def load_slave_info(fmu_path, tmp_path_factory, label) -> SlaveInfo:
+    unzipdir = str(tmp_path_factory.mktemp(label))
+    fmpy.extract(str(fmu_path), unzipdir)
+    md = fmpy.read_model_description(unzipdir, validate=False)
+    if md.coSimulation is None:
+        pytest.fail(f"{fmu_path.name} has no CoSimulation interface", pytrace=False)
+    return SlaveInfo(fmu_path, unzipdir, md, {v.name: v for v in md.modelVariables})
+
+
+@pytest.fixture(scope="session")
+def controller(controller_fmu, tmp_path_factory) -> SlaveInfo:
+    """IPC_Controller.fmu extracted once, with its model description."""
+    return load_slave_info(controller_fmu, tmp_path_factory, "ipc_controller_fmu")
+
+
+@pytest.fixture(scope="session")
+def plant_slave(plant_fmu, tmp_path_factory) -> SlaveInfo:
+    """IPC_Plant.fmu as a SlaveInfo (generic instances, for the closed loop)."""
+    return load_slave_info(plant_fmu, tmp_path_factory, "ipc_plant_slave")
+
+
+class SlaveInstance(PlantInstance):
+    """An FMU2Slave of any FMU with PlantInstance's typed set/get and log capture."""
+
+    def __init__(self, info: SlaveInfo, name=None, logging_on=False):
+        self.info = info
+        self.name = name or info.next_name("slave")
+        self.env = next(_ENV_COUNTER)
+        self.slave = info.new_slave(self.name)
+        self.callbacks = make_callbacks(self.env)
+        self.freed = False
+        self.slave.instantiate(callbacks=self.callbacks, loggingOn=logging_on)
+
+    def reals(self, names):
+        return self.slave.getReal([self.info.vr(n) for n in names])
+
+    def set_reals(self, names, values):
+        self.slave.setReal([self.info.vr(n) for n in names], [float(v) for v in values])
+
+
+@pytest.fixture
+def new_controller(controller):
+    """Factory: new_controller(name=None, logging_on=False) -> SlaveInstance of
+    IPC_Controller; every instance made is freed at the end of the test."""
+    made = []
+
+    def factory(name=None, logging_on=False):
+        inst = controller.instance(name=name, logging_on=logging_on)
+        made.append(inst)
+        return inst
+
+    yield factory
+    for inst in made:
+        inst.free()
+
+
+# --------------------------------------------------------------------------
+# Parameter sets of IPC_ClosedLoop.ssp (read with lxml, independently of fmpy.ssp)
+# --------------------------------------------------------------------------
+
+@dataclass
+class SspParameter:
+    component: str      # "plant" / "controller"
+    variable: str       # FMU variable name
+    type: str           # Real / Integer / Boolean / String / Enumeration
+    value: object       # float, int, bool, str; the item name for Enumeration
+    unit: str | None = None
+    enumeration: str | None = None
+
+
+@dataclass
+class SspParameterSet:
+    name: str
+    description: str | None
+    resource: str                     # path inside the .ssp
+    parameters: list                  # [SspParameter]
+    enumerations: dict                # type name -> {item name: value}
+
+    def get(self, component, variable):
+        for p in self.parameters:
+            if p.component == component and p.variable == variable:
+                return p
+        return None
+
+    def fmi_value(self, p: SspParameter):
+        """The value as set through FMI (Enumeration: the item's integer value)."""
+        if p.type != "Enumeration":
+            return p.value
+        if p.enumeration is not None:
+            items = self.enumerations.get(p.enumeration)
+            assert items is not None, f"{self.name}: enumeration {p.enumeration} is not declared in the .ssv"
+            assert p.value in items, f"{self.name}: {p.value!r} is not an item of {p.enumeration}"
+            return items[p.value]
+        raise AssertionError(f"{self.name}: {p.component}.{p.variable} has no enumeration type name")
+
+    def for_component(self, component):
+        """{variable: FMI value} of one component."""
+        return {p.variable: self.fmi_value(p) for p in self.parameters if p.component == component}
+
+    def fmpy_parameter_set(self):
+        """The set as an fmpy.ssp ParameterSet that fmpy's simulate_ssp can apply:
+        fmpy 0.3.32 passes an Enumeration value through int(), so the item names
+        are replaced by their values (typed Integer)."""
+        from fmpy.ssp.ssd import Parameter, ParameterSet
+
+        ps = ParameterSet(name=self.name)
+        for p in self.parameters:
+            value = self.fmi_value(p)
+            ptype = "Integer" if p.type == "Enumeration" else p.type
+            ps.parameters.append(Parameter(name=f"{p.component}.{p.variable}", type=ptype,
+                                           value=str(value), unit=p.unit))
+        return ps
+
+
+_SSV_VALUE_TYPES = {
+    "Real": float,
+    "Integer": int,
+    "Boolean": lambda s: {"true": True, "1": True, "false": False, "0": False}[s],
+    "String": str,
+    "Enumeration": str,
+}
+
+
+def parse_parameter_set(root, resource: str) -> SspParameterSet:
+    """An ssv:ParameterSet element with hierarchical names (component.variable)."""
+    assert root.tag == f"{{{NS_SSV}}}ParameterSet", f"{resource}: root is {root.tag}"
+    params = []
+    for p in root.findall("ssv:Parameters/ssv:Parameter", SSP_NS):
+        name = p.get("name")
+        component, _, variable = name.partition(".")
+        assert variable, f"{resource}: parameter name {name!r} is not hierarchical (component.variable)"
+        typed = [c for c in p if isinstance(c.tag, str) and c.tag.startswith(f"{{{NS_SSV}}}")]
+        assert len(typed) == 1, f"{resource}: parameter {name} has {len(typed)} value elements"
+        t = typed[0].tag.split("}")[1]
+        value = _SSV_VALUE_TYPES[t](typed[0].get("value"))
+        params.append(SspParameter(component, variable, t, value, typed[0].get("unit"),
+                                   typed[0].get("name") if t == "Enumeration" else None))
+    enums = {}
+    for e in root.findall("ssv:Enumerations/ssc:Enumeration", SSP_NS):
+        enums[e.get("name")] = {i.get("name"): int(i.get("value")) for i in e.findall("ssc:Item", SSP_NS)}
+    return SspParameterSet(root.get("name"), root.get("description"), resource, params, enums)
+
+
+def read_ssp_parameter_sets(ssp_path) -> dict:
+    """{set name: SspParameterSet} of every resources/*.ssv in the archive."""
+    import zipfile
+
+    from lxml import etree
+
+    sets = {}
+    with zipfile.ZipFile(ssp_path) as z:
+        for n in sorted(z.namelist()):
+            if n.startswith("resources/") and n.endswith(".ssv"):
+                ps = parse_parameter_set(etree.fromstring(z.read(n)), n)
+                assert ps.name not in sets, f"two parameter sets named {ps.name}"
+                sets[ps.name] = ps
+    return sets
+
+
+@pytest.fixture(scope="session")
+def ssp_parameter_sets(closed_loop_ssp) -> dict:
+    return read_ssp_parameter_sets(closed_loop_ssp)
+
+
+# --------------------------------------------------------------------------
+# The closed loop, hand-wired in fmpy
+# --------------------------------------------------------------------------
+
+# Plant output -> controller input, as ipc_sim::cases::CONNECTIONS wires them (the SSP's
+# connections are checked against this in test_ssp.py).
+SENSOR_WIRING = [("x_meas", "x"), ("x_dot", "x_dot"), ("theta_meas", "theta"), ("theta_dot", "theta_dot")]
+PLANT_RECORD = ["x", "x_dot", "theta", "theta_dot", "x_meas", "theta_meas"]
+CONTROLLER_RECORD = ["F", "s", "Psi_hat"]
+
+
+class LoopTrace(dict):
+    """Columns (numpy arrays) of one closed-loop run; ``t`` the times of the rows."""
+
+    def __getattr__(self, item):
+        try:
+            return self[item]
+        except KeyError:
+            raise AttributeError(item) from None
+
+
+class ClosedLoop:
+    """Plant and controller instances wired by hand, in one of three schemes:
+
+    * ``"zero_delay"`` -- ipc_sim::closed_loop: at each point t_k read the plant
+      sensors, set them on the controller, read F (direct feedthrough), set it on
+      the plant, then doStep both over [t_k, t_k + h]; rows at t_k = k h, k = 0..n.
+    * ``"fmpy_ssp"`` -- fmpy.ssp.simulation.simulate_ssp: every connector starts at
+      0.0; per step, for plant then controller: set its inputs from the connector
+      values, doStep(time, h), read its outputs; then copy outputs to inputs;
+      ``time += h`` while ``time < stop``. A row holds the values after the step,
+      labelled with the time before it.
+    * ``"libcosim"`` -- libcosim's fixed-step algorithm: outputs are copied to inputs
+      once after initialisation and after each step (both FMUs step over the same
+      interval), time is integer nanoseconds; rows after each step, at t_k+1.
+    """
+
+    def __init__(self, plant_info: SlaveInfo, controller_info: SlaveInfo):
+        self.plant_info = plant_info
+        self.controller_info = controller_info
+
+    def _instances(self, pset: SspParameterSet, stop_time):
+        plant = self.plant_info.instance(name=self.plant_info.next_name("loop_plant"))
+        ctl = self.controller_info.instance(name=self.controller_info.next_name("loop_controller"))
+        for inst, comp in ((plant, "plant"), (ctl, "controller")):
+            inst.slave.setupExperiment(startTime=0.0, stopTime=stop_time)
+            inst.set(pset.for_component(comp) if pset is not None else {})
+        for inst in (plant, ctl):
+            inst.slave.enterInitializationMode()
+        for inst in (plant, ctl):
+            inst.slave.exitInitializationMode()
+        return plant, ctl
+
+    def run(self, pset: SspParameterSet, scheme="zero_delay", stop_time=10.0, h=1e-3) -> LoopTrace:
+        known = {c for c in ("plant", "controller")}
+        if pset is not None:
+            stray = {p.component for p in pset.parameters} - known
+            assert not stray, f"{pset.name}: parameters for unknown components {stray}"
+        if scheme == "zero_delay":
+            plant, ctl = self._instances(pset, stop_time)
+        else:
+            plant, ctl = self._instances(pset, None)
+        try:
+            if scheme == "zero_delay":
+                return self._zero_delay(plant, ctl, stop_time, h)
+            if scheme == "fmpy_ssp":
+                return self._fmpy_ssp(plant, ctl, stop_time, h)
+            if scheme == "libcosim":
+                return self._libcosim(plant, ctl, stop_time, h)
+            raise ValueError(scheme)
+        finally:
+            plant.free()
+            ctl.free()
+
+    def _vrs(self):
+        p, c = self.plant_info, self.controller_info
+        return dict(
+            sensed=[p.vr(o) for o, _ in SENSOR_WIRING],
+            ctl_in=[c.vr(i) for _, i in SENSOR_WIRING],
+            plant_rec=[p.vr(n) for n in PLANT_RECORD],
+            ctl_rec=[c.vr(n) for n in CONTROLLER_RECORD],
+            status=[c.vr("status")],
+            f_in=[p.vr("F")],
+            f_out=[c.vr("F")],
+        )
+
+    @staticmethod
+    def _trace(t, plant_rows, ctl_rows, status, applied=None):
+        out = LoopTrace(t=np.asarray(t, dtype=float))
+        pr, cr = np.asarray(plant_rows, dtype=float), np.asarray(ctl_rows, dtype=float)
+        for i, n in enumerate(PLANT_RECORD):
+            out[n] = pr[:, i]
+        for i, n in enumerate(CONTROLLER_RECORD):
+            out[n] = cr[:, i]
+        out["status"] = np.asarray(status, dtype=int)
+        if applied is not None:
+            out["F_applied"] = np.asarray(applied, dtype=float)
+        return out
+
+    def _zero_delay(self, plant, ctl, stop_time, h):
+        v = self._vrs()
+        P, C = plant.slave, ctl.slave
+        n = int(round(stop_time / h))
+        t, prow, crow, st = [], [], [], []
+        for k in range(n + 1):
+            tk = k * h
+            C.setReal(v["ctl_in"], P.getReal(v["sensed"]))
+            cmd = C.getReal(v["ctl_rec"])
+            P.setReal(v["f_in"], cmd[:1])
+            t.append(tk)
+            prow.append(P.getReal(v["plant_rec"]))
+            crow.append(cmd)
+            st.append(C.getInteger(v["status"])[0])
+            if k == n:
+                break
+            P.doStep(tk, h)
+            C.doStep(tk, h)
+        return self._trace(t, prow, crow, st)
+
+    def _fmpy_ssp(self, plant, ctl, stop_time, h):
+        v = self._vrs()
+        P, C = plant.slave, ctl.slave
+        f_conn = [0.0]                      # plant.F connector
+        in_conn = [0.0, 0.0, 0.0, 0.0]      # controller input connectors
+        t, prow, crow, st, applied = [], [], [], [], []
+        time = 0.0
+        while time < stop_time:
+            P.setReal(v["f_in"], f_conn)
+            applied.append(f_conn[0])
+            P.doStep(time, h)
+            sensed = P.getReal(v["sensed"])
+            C.setReal(v["ctl_in"], in_conn)
+            C.doStep(time, h)
+            f_out = C.getReal(v["f_out"])
+            in_conn, f_conn = list(sensed), list(f_out)
+            t.append(time)
+            prow.append(P.getReal(v["plant_rec"]))
+            crow.append(C.getReal(v["ctl_rec"]))
+            st.append(C.getInteger(v["status"])[0])
+            time += h
+        return self._trace(t, prow, crow, st, applied)
+
+    def _libcosim(self, plant, ctl, stop_time, h):
+        v = self._vrs()
+        P, C = plant.slave, ctl.slave
+        h_ns = int(round(h * 1e9))
+        n = int(round(stop_time * 1e9)) // h_ns
+        C.setReal(v["ctl_in"], P.getReal(v["sensed"]))
+        f_conn = C.getReal(v["f_out"])
+        t, prow, crow, st, applied = [], [], [], [], []
+        for k in range(n):
+            # libcosim: doStep(t, h) with t = k h_ns / 1e9 and h = t_k+1 - t_k in double
+            tk = (k * h_ns) / 1e9
+            hk = ((k + 1) * h_ns) / 1e9 - tk
+            P.setReal(v["f_in"], f_conn)
+            applied.append(f_conn[0])
+            P.doStep(tk, hk)
+            C.doStep(tk, hk)
+            sensed = P.getReal(v["sensed"])
+            f_conn = C.getReal(v["f_out"])
+            t.append(((k + 1) * h_ns) / 1e9)
+            prow.append(P.getReal(v["plant_rec"]))
+            crow.append(C.getReal(v["ctl_rec"]))
+            st.append(C.getInteger(v["status"])[0])
+            C.setReal(v["ctl_in"], sensed)
+        return self._trace(t, prow, crow, st, applied)
+
+
+class LoopRuns:
+    """Memoised closed-loop runs, shared by the test modules of a session."""
+
+    def __init__(self, loop: ClosedLoop, sets: dict):
+        self.loop = loop
+        self.sets = sets
+        self._cache = {}
+
+    def __call__(self, set_name, scheme="zero_delay") -> LoopTrace:
+        key = (set_name, scheme)
+        if key not in self._cache:
+            assert set_name in self.sets, (
+                f"parameter set {set_name!r} is not in {SSP_NAME} (has: {sorted(self.sets)})")
+            self._cache[key] = self.loop.run(self.sets[set_name], scheme)
+        return self._cache[key]
+
+
+@pytest.fixture(scope="session")
+def loop_runs(plant_slave, controller, ssp_parameter_sets) -> LoopRuns:
+    """loop_runs(set_name, scheme="zero_delay") -> LoopTrace, computed once per session."""
+    return LoopRuns(ClosedLoop(plant_slave, controller), ssp_parameter_sets)
