@@ -78,7 +78,7 @@ fmi2_export::declare_variables! {
     F_max: Real { causality: Parameter, variability: Fixed, unit: Some("N"), start: real(100.0), min: Some(0.0),
         description: "Force limit: F is saturated to +/-F_max" },
     angle_limit: Real { causality: Parameter, variability: Fixed, unit: Some("rad"), display_unit: Some("deg"),
-        start: real(1.3962634015954636), min: Some(0.0), max: Some(1.5707963267948966),
+        start: real(80.0 * std::f64::consts::PI / 180.0), min: Some(0.0), max: Some(std::f64::consts::FRAC_PI_2),
         description: "Beyond |theta| = angle_limit the law (singular at 90 deg) is not evaluated: F = 0, status 2" },
     // I/O
     io_backend: String { causality: Parameter, variability: Fixed, start: Some(Start::String("fmi")),

@@ -2,6 +2,7 @@
 
 mod bundle;
 mod demo;
+mod identify;
 mod ssp;
 
 const USAGE: &str = "\
@@ -13,6 +14,9 @@ commands:
                                     IPC_ClosedLoop.ssp
   demo [--fmu-dir DIR] [--out DIR]  co-simulate the paper's cases through the FMUs and
                                     write plots, metrics and a report to target/report/
+  identify DATA.csv --out DIR       compare the plant model with measured data, name the
+                                    physical cause of the disagreement, fit and validate
+                                    an extended model (ipc identify --help for options)
   help                              this text
 ";
 
@@ -21,6 +25,7 @@ fn main() {
     let result = match args.first().map(String::as_str) {
         Some("bundle") => bundle::run(&args[1..]),
         Some("demo") => demo::run(&args[1..]),
+        Some("identify") => identify::run(&args[1..]),
         Some("help") | Some("--help") | Some("-h") => {
             print!("{USAGE}");
             Ok(())

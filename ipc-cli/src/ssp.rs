@@ -125,11 +125,16 @@ impl Param {
     fn new(component: Component, name: &str, value: Value) -> Result<Param, String> {
         let var = variable(component, name)?;
         if !matches!(var.causality, Causality::Parameter | Causality::Input) {
-            return Err(format!("{}.{name} is not a parameter or input, it cannot be parameterised", component.instance_name()));
+            return Err(format!(
+                "{}.{name} is not a parameter or input, it cannot be parameterised",
+                component.instance_name()
+            ));
         }
         let ok = matches!(
             (var.kind, value),
-            (Kind::Real, Value::Real(_)) | (Kind::Integer, Value::Integer(_)) | (Kind::Enumeration(_), Value::Integer(_))
+            (Kind::Real, Value::Real(_))
+                | (Kind::Integer, Value::Integer(_))
+                | (Kind::Enumeration(_), Value::Integer(_))
         );
         if !ok {
             return Err(format!("{}.{name} is {:?}, the case gives {value:?}", component.instance_name(), var.kind));
@@ -137,7 +142,10 @@ impl Param {
         if let (Kind::Enumeration(t), Value::Integer(i)) = (var.kind, value) {
             let e = enumeration(component, t)?;
             if !e.items.iter().any(|item| item.value == i) {
-                return Err(format!("{}.{name} = {i} is not an item of the enumeration {t}", component.instance_name()));
+                return Err(format!(
+                    "{}.{name} = {i} is not an item of the enumeration {t}",
+                    component.instance_name()
+                ));
             }
         }
         if let Value::Real(x) = value {
@@ -259,7 +267,8 @@ impl ParamSet {
 }
 
 fn write_enumeration(w: &mut String, e: &EnumType, indent: &str) {
-    let _ = writeln!(w, r#"{indent}<ssc:Enumeration name="{}" description="{}">"#, escape(e.name), escape(e.description));
+    let _ =
+        writeln!(w, r#"{indent}<ssc:Enumeration name="{}" description="{}">"#, escape(e.name), escape(e.description));
     for item in e.items {
         let _ = writeln!(w, r#"{indent}  <ssc:Item name="{}" value="{}"/>"#, escape(item.name), item.value);
     }
@@ -321,10 +330,12 @@ fn check_default_enumerations(default: &ParamSet) -> Result<(), String> {
             Some(Start::Integer(i)) => Some(i),
             _ => None,
         };
-        if start != Some(match p.value {
-            Value::Integer(i) => i,
-            Value::Real(_) => unreachable!("checked in Param::new"),
-        }) {
+        if start
+            != Some(match p.value {
+                Value::Integer(i) => i,
+                Value::Real(_) => unreachable!("checked in Param::new"),
+            })
+        {
             return Err(format!(
                 "default parameter set {}: {}.{} = {:?} differs from its start value {start:?}; the inline \
                  component bindings cannot carry Enumeration values (libcosim), so the default set must keep them \
@@ -541,4 +552,56 @@ pub fn write_closed_loop(fmu_dir: &Path, out_dir: &Path) -> Result<PathBuf, Stri
     }
     std::fs::rename(&tmp, &path).map_err(|e| format!("cannot move {} into place: {e}", path.display()))?;
     Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_parameter_set_per_case_and_algorithm() {
+        let sets = parameter_sets().unwrap();
+        let cases = paper_cases().len() + extra_cases().len();
+        assert_eq!(sets.len(), cases * ALGORITHMS.len());
+        let default = sets.iter().find(|s| s.name == "nominal_SMC").expect("default set");
+        check_default_enumerations(default).unwrap();
+        for s in &sets {
+            let alg = s.params.iter().find(|p| p.var.name == "algorithm").expect("algorithm is set");
+            assert!(s.name.ends_with(match alg.value {
+                Value::Integer(1) => "_SMC",
+                Value::Integer(2) => "_AFSMC",
+                v => panic!("{}: algorithm {v:?}", s.name),
+            }));
+            let ssv = s.ssv();
+            assert!(ssv.contains(&format!(r#"name="{}""#, s.name)), "{ssv}");
+            assert!(ssv.contains(r#"<ssv:Parameter name="controller.algorithm"><ssv:Enumeration value="#), "{ssv}");
+        }
+    }
+
+    #[test]
+    fn ssd_binds_the_default_set_and_has_no_enumeration_connector() {
+        let sets = parameter_sets().unwrap();
+        let default = sets.iter().find(|s| s.name == "nominal_SMC").unwrap();
+        let text = ssd(&sets, default).unwrap();
+        assert!(text.contains(r#"source="resources/nominal_SMC.ssv""#));
+        assert!(!text.contains("<ssc:Enumeration name=\"Algorithm\"/>") && !text.contains("<ssv:Enumeration"));
+        for (from, out, to, inp) in CONNECTIONS {
+            let c = format!(
+                r#"startElement="{}" startConnector="{out}" endElement="{}" endConnector="{inp}""#,
+                from.instance_name(),
+                to.instance_name()
+            );
+            assert!(text.contains(&c), "missing connection {c}");
+        }
+    }
+
+    #[test]
+    fn missing_fmu_is_an_error_and_leaves_nothing() {
+        let dir = std::env::temp_dir().join(format!("ipc-ssp-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let err = write_closed_loop(&dir, &dir).unwrap_err();
+        assert!(err.contains("cannot read") && err.contains("IPC_Plant.fmu"), "{err}");
+        assert!(!dir.join(SSP_FILE).exists() && !dir.join(format!(".{SSP_FILE}.partial")).exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

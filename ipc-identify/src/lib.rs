@@ -299,7 +299,7 @@ pub fn long_replay(exp: &Experiment, cfg: &ModelConfig) -> Option<(Vec<f64>, Vec
 fn describe(
     exp: &Experiment,
     nominal: &ModelConfig,
-    _extended: &ModelConfig,
+    extended: &ModelConfig,
     horizon: f64,
     rmse: (f64, Option<f64>),
 ) -> String {
@@ -339,6 +339,14 @@ fn describe(
                     100.0 * lo,
                     po
                 );
+                if extended != nominal {
+                    if let Some((te, theta_e)) = long_replay(exp, extended) {
+                        if let Some((le, pe)) = span(&swing_peaks(&te, &theta_e, centre)) {
+                            s +=
+                                &format!(" The extended model loses {:.0} % with a period of {:.3} s.", 100.0 * le, pe);
+                        }
+                    }
+                }
             }
         }
     }

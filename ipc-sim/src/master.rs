@@ -60,6 +60,10 @@ impl Slave {
         };
         Ok(())
     }
+    pub fn set_boolean(&mut self, vr: u32, value: bool) -> Result<(), String> {
+        check(self.instance.set_boolean(&[vr], &[value as i32]), "fmi2SetBoolean", &self.name)?;
+        Ok(())
+    }
     #[inline]
     pub fn set_reals(&mut self, vrs: &[u32], values: &[f64]) -> Result<(), String> {
         check(self.instance.set_real(vrs, values), "fmi2SetReal", &self.name)?;

@@ -1,0 +1,216 @@
+//! SVG figures of the demo, drawn with plotters' SVG backend: stacked time-series panels in the
+//! style of the paper's Figures 3-7 (SMC dashed, AFSMC solid).
+
+use plotters::prelude::*;
+
+/// Largest number of points kept per plotted series.
+pub const MAX_POINTS: usize = 2000;
+
+const WIDTH: u32 = 900;
+const PANEL_HEIGHT: u32 = 260;
+const TITLE_HEIGHT: u32 = 40;
+
+/// One line of a panel.
+pub struct Series {
+    pub label: String,
+    pub color: RGBColor,
+    pub dashed: bool,
+    /// (t, value), already decimated.
+    pub points: Vec<(f64, f64)>,
+}
+
+/// One panel: a y axis with its label (with unit) and the lines drawn on it.
+pub struct Panel {
+    pub y_label: String,
+    pub series: Vec<Series>,
+}
+
+pub const SMC_COLOR: RGBColor = RGBColor(200, 30, 30);
+pub const AFSMC_COLOR: RGBColor = RGBColor(20, 60, 200);
+/// Colours of the four paper cases in the Psi_hat figure.
+pub const CASE_COLORS: [RGBColor; 6] = [
+    RGBColor(20, 60, 200),
+    RGBColor(200, 30, 30),
+    RGBColor(20, 140, 40),
+    RGBColor(150, 60, 170),
+    RGBColor(220, 130, 0),
+    RGBColor(60, 60, 60),
+];
+
+/// Reduce `(t, v)` to at most about `max_points` points keeping, in each of `max_points / 2`
+/// consecutive buckets, the minimum and the maximum (in time order), so that peaks and chatter
+/// survive. The first and last points are always kept; non-finite values are skipped.
+pub fn decimate(t: &[f64], v: &[f64], max_points: usize) -> Vec<(f64, f64)> {
+    let n = t.len().min(v.len());
+    let finite = |i: usize| t[i].is_finite() && v[i].is_finite();
+    if n <= max_points {
+        return (0..n).filter(|&i| finite(i)).map(|i| (t[i], v[i])).collect();
+    }
+    let buckets = (max_points / 2).max(1);
+    let mut keep: Vec<usize> = Vec::with_capacity(max_points + 2);
+    for b in 0..buckets {
+        let (lo, hi) = (b * n / buckets, ((b + 1) * n / buckets).min(n));
+        let mut extrema: Option<(usize, usize)> = None;
+        for i in (lo..hi).filter(|&i| finite(i)) {
+            extrema = Some(match extrema {
+                None => (i, i),
+                Some((imin, imax)) => (if v[i] < v[imin] { i } else { imin }, if v[i] > v[imax] { i } else { imax }),
+            });
+        }
+        if let Some((imin, imax)) = extrema {
+            keep.push(imin.min(imax));
+            if imin != imax {
+                keep.push(imin.max(imax));
+            }
+        }
+    }
+    for end in [0, n - 1] {
+        if finite(end) && !keep.contains(&end) {
+            keep.push(end);
+        }
+    }
+    keep.sort_unstable();
+    keep.into_iter().map(|i| (t[i], v[i])).collect()
+}
+
+/// Split a series into dashes along time: "on" during the first `duty` of every `period`.
+/// Dashes are defined in time rather than along the drawn path so that a chattering signal costs
+/// a bounded number of SVG elements.
+fn dashes(points: &[(f64, f64)], period: f64, duty: f64) -> Vec<Vec<(f64, f64)>> {
+    let mut out = Vec::new();
+    let mut cur: Vec<(f64, f64)> = Vec::new();
+    for &p in points {
+        let on = (p.0 / period).rem_euclid(1.0) < duty;
+        if on {
+            cur.push(p);
+        } else if !cur.is_empty() {
+            if cur.len() == 1 {
+                cur.push(p);
+            }
+            out.push(std::mem::take(&mut cur));
+        }
+    }
+    if cur.len() > 1 {
+        out.push(cur);
+    }
+    out
+}
+
+fn y_range(series: &[Series]) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for s in series {
+        for &(_, v) in &s.points {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    if !lo.is_finite() || !hi.is_finite() {
+        return (-1.0, 1.0);
+    }
+    let span = hi - lo;
+    let pad = if span > 1e-12 { 0.06 * span } else { 0.5 * lo.abs().max(1e-3) };
+    (lo - pad, hi + pad)
+}
+
+fn err<E: std::fmt::Display>(what: &str) -> impl Fn(E) -> String + '_ {
+    move |e| format!("drawing {what}: {e}")
+}
+
+/// Render stacked panels sharing the time axis [0, t_end] into an SVG document.
+pub fn panels_svg(title: &str, t_end: f64, panels: &[Panel]) -> Result<String, String> {
+    let height = TITLE_HEIGHT + PANEL_HEIGHT * panels.len() as u32;
+    let mut buf = String::new();
+    {
+        let e = err(title);
+        let root = SVGBackend::with_string(&mut buf, (WIDTH, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(&e)?;
+        let root = root.titled(title, ("sans-serif", 22)).map_err(&e)?;
+        let areas = root.split_evenly((panels.len(), 1));
+        let period = t_end / 200.0;
+        for (area, panel) in areas.iter().zip(panels) {
+            let (y0, y1) = y_range(&panel.series);
+            let mut chart = ChartBuilder::on(area)
+                .margin_left(10)
+                .margin_right(20)
+                .margin_top(6)
+                .margin_bottom(4)
+                .x_label_area_size(34)
+                .y_label_area_size(64)
+                .build_cartesian_2d(0.0..t_end, y0..y1)
+                .map_err(&e)?;
+            chart
+                .configure_mesh()
+                .x_desc("t [s]")
+                .y_desc(panel.y_label.as_str())
+                .label_style(("sans-serif", 12))
+                .axis_desc_style(("sans-serif", 14))
+                .max_light_lines(2)
+                .light_line_style(RGBColor(238, 238, 238))
+                .bold_line_style(RGBColor(205, 205, 205))
+                .draw()
+                .map_err(&e)?;
+            for s in &panel.series {
+                let style = ShapeStyle { color: s.color.to_rgba(), filled: false, stroke_width: 1 };
+                let legend_style = ShapeStyle { stroke_width: 2, ..style };
+                if s.dashed {
+                    let pieces = dashes(&s.points, period, 0.6);
+                    chart
+                        .draw_series(pieces.into_iter().map(|d| PathElement::new(d, style)))
+                        .map_err(&e)?
+                        .label(s.label.as_str())
+                        .legend(move |(x, y)| {
+                            EmptyElement::at((x, y))
+                                + PathElement::new(vec![(0, 0), (7, 0)], legend_style)
+                                + PathElement::new(vec![(12, 0), (19, 0)], legend_style)
+                        });
+                } else {
+                    chart
+                        .draw_series(LineSeries::new(s.points.iter().copied(), style))
+                        .map_err(&e)?
+                        .label(s.label.as_str())
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 19, y)], legend_style));
+                }
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(RGBColor(120, 120, 120))
+                .label_font(("sans-serif", 13))
+                .draw()
+                .map_err(&e)?;
+        }
+        root.present().map_err(&e)?;
+    }
+    Ok(buf)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn decimation_keeps_extrema_and_ends() {
+        let n = 10_001;
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * 1e-3).collect();
+        // Alternating chatter of growing amplitude: every extreme must survive.
+        let v: Vec<f64> = (0..n).map(|i| if i % 2 == 0 { i as f64 } else { -(i as f64) }).collect();
+        let d = decimate(&t, &v, 2000);
+        assert!(d.len() <= 2002, "{}", d.len());
+        assert_eq!(d.first().unwrap().0, 0.0);
+        assert_eq!(d.last().unwrap().0, t[n - 1]);
+        let max = d.iter().map(|p| p.1).fold(f64::MIN, f64::max);
+        let min = d.iter().map(|p| p.1).fold(f64::MAX, f64::min);
+        assert_eq!(max, 10_000.0);
+        assert_eq!(min, -9_999.0);
+        assert!(d.windows(2).all(|w| w[0].0 < w[1].0));
+    }
+
+    #[test]
+    fn dashes_alternate() {
+        let p: Vec<(f64, f64)> = (0..=1000).map(|i| (i as f64 * 0.01, 0.0)).collect();
+        let d = dashes(&p, 0.1, 0.6);
+        assert_eq!(d.len(), 100);
+        assert!(d.iter().all(|s| s.len() >= 2));
+    }
+}
