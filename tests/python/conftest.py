@@ -691,7 +691,9 @@ class ClosedLoop:
       labelled with the time before it.
     * ``"libcosim"`` -- libcosim's fixed-step algorithm: outputs are copied to inputs
       once after initialisation and after each step (both FMUs step over the same
-      interval), time is integer nanoseconds; rows after each step, at t_k+1.
+      interval, the outputs read right after the step); time is integer nanoseconds,
+      doStep(t_k, t_k+1 - t_k) with t_k = k h_ns / 1e9 in double; rows after each
+      step, at t_k+1.
     """
 
     def __init__(self, plant_info: SlaveInfo, controller_info: SlaveInfo):
@@ -711,7 +713,7 @@ class ClosedLoop:
         return plant, ctl
 
     def run(self, pset: SspParameterSet, scheme="zero_delay", stop_time=10.0, h=1e-3) -> LoopTrace:
-        known = {c for c in ("plant", "controller")}
+        known = {"plant", "controller"}
         if pset is not None:
             stray = {p.component for p in pset.parameters} - known
             assert not stray, f"{pset.name}: parameters for unknown components {stray}"
