@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Install what this project needs and is missing (idempotent), then run the main job.
-#   bash scripts/setup.sh             install, bundle the FMUs, run the main job
+#   bash scripts/setup.sh             install, bundle the FMUs, run the demo (target/report/)
 #   bash scripts/setup.sh --install   install only
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -31,6 +31,7 @@ fi
 
 [ "${1:-}" = "--install" ] && exit 0
 
-# The main job.
+# The main job: build and check the FMUs, then the paper's simulation study through them.
 cargo run --release -q -p ipc-cli -- bundle
 .venv/bin/python scripts/check_fmus.py target/fmu
+cargo run --release -q -p ipc-cli -- demo
