@@ -36,18 +36,19 @@ impl Phase {
             Phase::Fatal => "Fatal",
         }
     }
+    /// The states an instance can be saved in (all but Fatal).
+    const RECOVERABLE: [Phase; 7] = [
+        Phase::Instantiated,
+        Phase::InitializationMode,
+        Phase::StepComplete,
+        Phase::StepFailed,
+        Phase::StepCanceled,
+        Phase::Terminated,
+        Phase::Error,
+    ];
+
     fn from_bits(b: u8) -> Option<Phase> {
-        [
-            Phase::Instantiated,
-            Phase::InitializationMode,
-            Phase::StepComplete,
-            Phase::StepFailed,
-            Phase::StepCanceled,
-            Phase::Terminated,
-            Phase::Error,
-        ]
-        .into_iter()
-        .find(|p| *p as u8 == b)
+        Self::RECOVERABLE.into_iter().find(|p| *p as u8 == b)
     }
 }
 
@@ -224,19 +225,8 @@ impl<M: Model> Instance<M> {
         if self.phase as u16 & allowed != 0 {
             return Ok(());
         }
-        let names: Vec<&str> = [
-            Phase::Instantiated,
-            Phase::InitializationMode,
-            Phase::StepComplete,
-            Phase::StepFailed,
-            Phase::StepCanceled,
-            Phase::Terminated,
-            Phase::Error,
-        ]
-        .into_iter()
-        .filter(|p| *p as u16 & allowed != 0)
-        .map(Phase::name)
-        .collect();
+        let names: Vec<&str> =
+            Phase::RECOVERABLE.into_iter().filter(|p| *p as u16 & allowed != 0).map(Phase::name).collect();
         Err(Failure::error(format!(
             "{function} is not allowed in state {} (allowed in: {})",
             self.phase.name(),

@@ -248,3 +248,29 @@ macro_rules! declare_variables {
     (@kind Enumeration ($t:literal)) => { $crate::variables::Kind::Enumeration($t) };
     (@kind $k:ident) => { $crate::variables::Kind::$k };
 }
+
+/// SI units used by this family of FMUs, with the display units engineers expect.
+pub mod units {
+    use super::Unit;
+
+    const fn unit(name: &'static str, base: [i32; 8], display: &'static [(&'static str, f64)]) -> Unit {
+        Unit { name, base, display }
+    }
+    /// Degrees per radian, the factor of the `deg` display unit.
+    pub const DEG_PER_RAD: f64 = 180.0 / std::f64::consts::PI;
+
+    //                                    kg m  s  A  K mol cd rad
+    pub const ONE: Unit = unit("1", [0, 0, 0, 0, 0, 0, 0, 0], &[]);
+    pub const S: Unit = unit("s", [0, 0, 1, 0, 0, 0, 0, 0], &[]);
+    pub const M: Unit = unit("m", [0, 1, 0, 0, 0, 0, 0, 0], &[]);
+    pub const M_PER_S: Unit = unit("m/s", [0, 1, -1, 0, 0, 0, 0, 0], &[]);
+    pub const M_PER_S2: Unit = unit("m/s2", [0, 1, -2, 0, 0, 0, 0, 0], &[]);
+    pub const RAD: Unit = unit("rad", [0, 0, 0, 0, 0, 0, 0, 1], &[("deg", DEG_PER_RAD)]);
+    pub const RAD_PER_S: Unit = unit("rad/s", [0, 0, -1, 0, 0, 0, 0, 1], &[("deg/s", DEG_PER_RAD)]);
+    pub const RAD_PER_M: Unit = unit("rad/m", [0, -1, 0, 0, 0, 0, 0, 1], &[]);
+    pub const KG: Unit = unit("kg", [1, 0, 0, 0, 0, 0, 0, 0], &[]);
+    pub const N: Unit = unit("N", [1, 1, -2, 0, 0, 0, 0, 0], &[]);
+    pub const N_M: Unit = unit("N.m", [1, 2, -2, 0, 0, 0, 0, 0], &[]);
+    pub const N_S_PER_M: Unit = unit("N.s/m", [1, 0, -1, 0, 0, 0, 0, 0], &[]);
+    pub const N_M_S_PER_RAD: Unit = unit("N.m.s/rad", [1, 2, -1, 0, 0, 0, 0, -1], &[]);
+}

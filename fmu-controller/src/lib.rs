@@ -98,22 +98,8 @@ static ALGORITHM: EnumType = EnumType {
     ],
 };
 
-const fn unit(name: &'static str, base: [i32; 8], display: &'static [(&'static str, f64)]) -> Unit {
-    Unit { name, base, display }
-}
-const DEG: f64 = 180.0 / std::f64::consts::PI;
-
-//                    kg m  s  A  K mol cd rad
-static UNITS: &[Unit] = &[
-    unit("1", [0, 0, 0, 0, 0, 0, 0, 0], &[]),
-    unit("m", [0, 1, 0, 0, 0, 0, 0, 0], &[]),
-    unit("m/s", [0, 1, -1, 0, 0, 0, 0, 0], &[]),
-    unit("m/s2", [0, 1, -2, 0, 0, 0, 0, 0], &[]),
-    unit("rad", [0, 0, 0, 0, 0, 0, 0, 1], &[("deg", DEG)]),
-    unit("rad/s", [0, 0, -1, 0, 0, 0, 0, 1], &[("deg/s", DEG)]),
-    unit("kg", [1, 0, 0, 0, 0, 0, 0, 0], &[]),
-    unit("N", [1, 1, -2, 0, 0, 0, 0, 0], &[]),
-];
+use fmi2_export::variables::units::*;
+static UNITS: &[Unit] = &[ONE, M, M_PER_S, M_PER_S2, RAD, RAD_PER_S, KG, N];
 
 pub static INFO: ModelInfo = ModelInfo {
     model_name: "IPC_Controller",

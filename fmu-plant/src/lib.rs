@@ -121,27 +121,9 @@ static FRICTION_MODEL: EnumType = EnumType {
     ],
 };
 
-const fn unit(name: &'static str, base: [i32; 8], display: &'static [(&'static str, f64)]) -> Unit {
-    Unit { name, base, display }
-}
-const DEG: f64 = 180.0 / std::f64::consts::PI;
-
-//                    kg m  s  A  K mol cd rad
-static UNITS: &[Unit] = &[
-    unit("1", [0, 0, 0, 0, 0, 0, 0, 0], &[]),
-    unit("m", [0, 1, 0, 0, 0, 0, 0, 0], &[]),
-    unit("m/s", [0, 1, -1, 0, 0, 0, 0, 0], &[]),
-    unit("m/s2", [0, 1, -2, 0, 0, 0, 0, 0], &[]),
-    unit("rad", [0, 0, 0, 0, 0, 0, 0, 1], &[("deg", DEG)]),
-    unit("rad/s", [0, 0, -1, 0, 0, 0, 0, 1], &[("deg/s", DEG)]),
-    unit("rad/m", [0, -1, 0, 0, 0, 0, 0, 1], &[]),
-    unit("s", [0, 0, 1, 0, 0, 0, 0, 0], &[]),
-    unit("N.m", [1, 2, -2, 0, 0, 0, 0, 0], &[]),
-    unit("kg", [1, 0, 0, 0, 0, 0, 0, 0], &[]),
-    unit("N", [1, 1, -2, 0, 0, 0, 0, 0], &[]),
-    unit("N.s/m", [1, 0, -1, 0, 0, 0, 0, 0], &[]),
-    unit("N.m.s/rad", [1, 2, -1, 0, 0, 0, 0, -1], &[]),
-];
+use fmi2_export::variables::units::*;
+static UNITS: &[Unit] =
+    &[ONE, S, M, M_PER_S, M_PER_S2, RAD, RAD_PER_S, RAD_PER_M, KG, N, N_M, N_S_PER_M, N_M_S_PER_RAD];
 
 pub static INFO: ModelInfo = ModelInfo {
     model_name: "IPC_Plant",

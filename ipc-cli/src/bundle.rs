@@ -83,12 +83,8 @@ pub fn pack(spec: &FmuSpec, library: &Path, out_dir: &Path) -> Result<PathBuf, S
     let xml = model_description(info);
     let html = documentation_html(info, spec.documentation);
     let platform = platform_folder()?;
-    std::fs::create_dir_all(out_dir).map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
     let path = out_dir.join(format!("{}.fmu", info.model_identifier));
-    let tmp = out_dir.join(format!(".{}.fmu.partial", info.model_identifier));
-    let result = (|| -> Result<(), Box<dyn std::error::Error>> {
-        let file = std::fs::File::create(&tmp)?;
-        let mut zip = zip::ZipWriter::new(file);
+    write_archive(&path, |zip| {
         let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
         zip.start_file("modelDescription.xml", opts)?;
         zip.write_all(xml.as_bytes())?;
@@ -99,6 +95,26 @@ pub fn pack(spec: &FmuSpec, library: &Path, out_dir: &Path) -> Result<PathBuf, S
         zip.add_directory("documentation/", opts)?;
         zip.start_file("documentation/index.html", opts)?;
         zip.write_all(html.as_bytes())?;
+        Ok(())
+    })?;
+    Ok(path)
+}
+
+pub type Zip = zip::ZipWriter<std::fs::File>;
+
+/// Write the zip archive `path` (creating its folder) through a temporary file renamed into
+/// place at the end, so that a failure leaves no half-written archive and the old one intact.
+pub fn write_archive(
+    path: &Path,
+    fill: impl FnOnce(&mut Zip) -> Result<(), Box<dyn std::error::Error>>,
+) -> Result<(), String> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let tmp = dir.join(format!(".{name}.partial"));
+    let result = (|| -> Result<(), Box<dyn std::error::Error>> {
+        let mut zip = zip::ZipWriter::new(std::fs::File::create(&tmp)?);
+        fill(&mut zip)?;
         zip.finish()?.sync_all()?;
         Ok(())
     })();
@@ -106,8 +122,7 @@ pub fn pack(spec: &FmuSpec, library: &Path, out_dir: &Path) -> Result<PathBuf, S
         let _ = std::fs::remove_file(&tmp);
         return Err(format!("cannot write {}: {e}", path.display()));
     }
-    std::fs::rename(&tmp, &path).map_err(|e| format!("cannot move {} into place: {e}", path.display()))?;
-    Ok(path)
+    std::fs::rename(&tmp, path).map_err(|e| format!("cannot move {} into place: {e}", path.display()))
 }
 
 /// `ipc bundle [--out DIR]`.

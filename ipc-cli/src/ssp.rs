@@ -52,13 +52,25 @@
 //! the DefaultExperiment, and applies the first ParameterBinding of each *component* as the
 //! default parameter set; it ignores bindings on the system (so the .ssv files are never read
 //! by it) and the C API cannot select another set by name. It cannot parse `ssc:Enumeration`
-//! connectors nor `ssv:Enumeration` values (COSIM_PANIC), and it drops FMI Enumeration
-//! variables when it loads an FMU ("FMI 2.0 Enumeration variable type not supported, variable
-//! with name friction_model will be ignored"), so neither `algorithm` nor `friction_model` can
-//! be set through it: of the cases only the SMC ones without friction are reachable, and only
-//! nominal SMC from this SSP as it is. Its fixed-step master is a Jacobi scheme too, with the
-//! outputs transferred once at initialisation: the force on [t_k, t_k+1] is the controller's
-//! output from the plant output at t_k-1, and from the initial state on the first step.
+//! connectors nor `ssv:Enumeration` values: the process aborts (SIGABRT) with
+//! "ssp_parser.cpp:42: Internal error: Don't know how to handle Enumeration type!" resp.
+//! "ssp_parser.cpp:69: Internal error". It drops FMI Enumeration variables when it loads an FMU
+//! ("FMI 2.0 Enumeration variable type not supported, variable with name friction_model will be
+//! ignored"), and a binding that sets one only warns ("SSP parameter set X: Invalid system
+//! structure: No such variable: plant:friction_model"). So neither `algorithm` nor
+//! `friction_model` can be set through it: of the cases only the SMC ones without friction are
+//! reachable (by editing the component bindings), and from this SSP as it is the default,
+//! nominal SMC. Its fixed-step master is a Jacobi scheme too, with the outputs transferred once
+//! at initialisation: the force on [t_k, t_k+1] is the controller's output from the plant output
+//! at t_k-1, on the first step F(x0); time is integer nanoseconds.
+//!
+//! Both schemes are wired by hand in tests/python/conftest.py (`ClosedLoop`) and reproduce the
+//! masters' runs bit for bit; against the zero-delay loop they differ by the one-step delay
+//! (max |delta theta| 2.3e-3 rad for nominal SMC at 1 ms, halving with the step).
+//!
+//! `write_closed_loop` refuses FMUs whose GUID is not the one of the declarations used here (an
+//! FMU from another build would not match the connectors). No signal dictionary (ssb) or
+//! parameter mapping (ssm) is needed, so those namespaces are not declared.
 
 use fmi2_export::description::{escape, guid};
 use fmi2_export::variables::{Causality, EnumType, Kind, ModelInfo, Start, Unit, Variable};
@@ -523,12 +535,8 @@ pub fn write_closed_loop(fmu_dir: &Path, out_dir: &Path) -> Result<PathBuf, Stri
     let fmus = COMPONENTS.map(|c| read_fmu(fmu_dir, c).map(|b| (c, b)));
     let fmus = fmus.into_iter().collect::<Result<Vec<_>, _>>()?;
 
-    std::fs::create_dir_all(out_dir).map_err(|e| format!("cannot create {}: {e}", out_dir.display()))?;
     let path = out_dir.join(SSP_FILE);
-    let tmp = out_dir.join(format!(".{SSP_FILE}.partial"));
-    let result = (|| -> Result<(), Box<dyn std::error::Error>> {
-        let file = std::fs::File::create(&tmp)?;
-        let mut zip = zip::ZipWriter::new(file);
+    crate::bundle::write_archive(&path, |zip| {
         let deflated = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
         // The FMUs are compressed archives already.
         let stored = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
@@ -543,14 +551,8 @@ pub fn write_closed_loop(fmu_dir: &Path, out_dir: &Path) -> Result<PathBuf, Stri
             zip.start_file(s.file(), deflated)?;
             zip.write_all(s.ssv().as_bytes())?;
         }
-        zip.finish()?.sync_all()?;
         Ok(())
-    })();
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(format!("cannot write {}: {e}", path.display()));
-    }
-    std::fs::rename(&tmp, &path).map_err(|e| format!("cannot move {} into place: {e}", path.display()))?;
+    })?;
     Ok(path)
 }
 

@@ -1,0 +1,1137 @@
+//! The sweep SPEC (TOML): what to vary, how to sample it, the scenario and what to record.
+//! [`Spec::parse`] checks everything against the FMUs' model descriptions before any run starts
+//! and names the offending field in every error; [`Spec::expand`] turns a valid SPEC into runs.
+//!
+//! ```toml
+//! [sweep]
+//! name = "length x friction"
+//! controllers = ["SMC", "AFSMC"]      # every point runs with each (default: both)
+//! sampling = "grid"                   # or "random" with samples = N and seed = S
+//!
+//! [scenario]                          # default: the paper's [0.7 m, 0, 8 deg, 0], 10 s, 1 ms
+//! x0 = 0.7
+//! theta0_deg = 8.0
+//! stop_time = 10.0
+//! step = 0.001
+//!
+//! [plant]                             # any parameter of IPC_Plant, plus friction_scale
+//! pendulum_length = { range = [0.2, 0.8], points = 13 }
+//! friction_scale = { range = [0.0, 2.0], points = 11 }   # multiplies F0, a, b of the paper curve
+//! x_noise_amplitude = 0.003           # a single value: held for every run
+//!
+//! [controller]                        # any parameter of IPC_Controller except algorithm
+//! smc_Q = [4.0, 8.0, 16.0]            # a list of values
+//! pendulum_length = { same_as = "plant.pendulum_length" }   # the law knows the true length
+//!
+//! [metrics]
+//! record = ["settling_time", "iae_x", "iae_theta", "peak_force", "chatter"]   # default: all
+//! x_limit = 1.0                       # runs whose |x| exceeds it are "off_rail" (default: none)
+//!
+//! [report]
+//! map = ["plant.pendulum_length", "plant.friction_scale"]   # axes of the stability maps
+//! ```
+//!
+//! Random sampling: `range = [lo, hi]` is uniform (`spacing = "log"`: log-uniform),
+//! `distribution = "normal"` with `mean`, `std` (optionally `truncate = [lo, hi]`),
+//! `distribution = "lognormal"` with `median`, `sigma`; a list of values is drawn from uniformly.
+
+use super::model::{Kind, Model, Var};
+use super::rng::Rng;
+use ipc_sim::cases::{Component, Value};
+use std::collections::BTreeSet;
+use std::fmt::Write as _;
+
+/// Every metric a run can record, in column order.
+pub const METRICS: [&str; 14] = [
+    "stayed_up",
+    "settled",
+    "settling_time",
+    "iae_x",
+    "iae_theta",
+    "peak_force",
+    "effort",
+    "chatter",
+    "max_abs_x",
+    "max_abs_theta",
+    "late_x",
+    "late_theta",
+    "saturated_points",
+    "error",
+];
+
+/// Parameters that must be strictly positive whatever their declared minimum.
+const STRICTLY_POSITIVE: [&str; 3] = ["cart_mass", "pendulum_mass", "pendulum_length"];
+
+/// Scenario keys: (key, plant variable, factor from the key's unit to the variable's, unit).
+const SCENARIO_STATE: [(&str, &str, f64, &str); 4] = [
+    ("x0", "x0", 1.0, "m"),
+    ("x_dot0", "x_dot0", 1.0, "m/s"),
+    ("theta0_deg", "theta0", std::f64::consts::PI / 180.0, "deg"),
+    ("theta_dot0_deg", "theta_dot0", std::f64::consts::PI / 180.0, "deg/s"),
+];
+/// The paper's initial state (x0, x_dot0, theta0_deg, theta_dot0_deg), duration and step.
+const PAPER_STATE: [f64; 4] = [0.7, 0.0, 8.0, 0.0];
+const PAPER_STOP: f64 = 10.0;
+const PAPER_STEP: f64 = 1e-3;
+/// Settling is judged on the last 2 s of a run (ipc_sim::metrics).
+const LATE_WINDOW: f64 = 2.0;
+const MAX_RUNS: usize = 5_000_000;
+
+/// The friction curve parameters that plant.friction_scale multiplies.
+const FRICTION_CURVE: [&str; 3] = ["friction_F0", "friction_a", "friction_b"];
+
+/// A value of a SPEC entry: a number, or an enumeration item (name, value).
+#[derive(Clone, Debug, PartialEq)]
+pub enum AxisValue {
+    Num(f64),
+    Item(String, i32),
+}
+
+impl AxisValue {
+    fn number(&self) -> f64 {
+        match self {
+            AxisValue::Num(x) => *x,
+            AxisValue::Item(_, v) => *v as f64,
+        }
+    }
+    pub fn json(&self) -> serde_json::Value {
+        match self {
+            AxisValue::Num(x) => serde_json::json!(x),
+            AxisValue::Item(name, _) => serde_json::json!(name),
+        }
+    }
+}
+
+/// How an entry's value reaches the FMUs.
+#[derive(Clone, Debug)]
+enum Target {
+    /// An FMU variable; the entry's value times `factor` is set (scenario angles are in degrees).
+    Var { component: Component, var: Var, factor: f64 },
+    /// plant.friction_scale: friction_model = paper and F0, a, b multiplied by the value.
+    FrictionScale,
+}
+
+#[derive(Clone, Debug)]
+enum Gen {
+    Values(Vec<AxisValue>),
+    Range { lo: f64, hi: f64, points: usize, log: bool },
+    Uniform { lo: f64, hi: f64, log: bool },
+    Normal { mean: f64, std: f64, truncate: Option<(f64, f64)> },
+    LogNormal { median: f64, sigma: f64 },
+    SameAs(String),
+}
+
+#[derive(Clone, Debug)]
+struct Entry {
+    field: String,
+    target: Target,
+    gen: Gen,
+    unit: Option<String>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Sampling {
+    Grid,
+    Random { samples: usize, seed: u64 },
+}
+
+/// A checked SPEC.
+pub struct Spec {
+    pub name: String,
+    pub controllers: Vec<(String, i32)>,
+    pub sampling: Sampling,
+    pub stop_time: f64,
+    pub step: f64,
+    pub steps: usize,
+    entries: Vec<Entry>,
+    pub record: Vec<&'static str>,
+    pub x_limit: Option<f64>,
+    pub map: Option<(String, String)>,
+    /// The plant's start values of the friction curve parameters (F0, a, b), or the SPEC's.
+    friction_base: [f64; 3],
+}
+
+/// One run: a point of the sweep with one controller.
+pub struct Run {
+    pub id: usize,
+    pub point: usize,
+    pub controller: String,
+    pub algorithm: i32,
+    pub assignments: Vec<(Component, String, Value)>,
+    /// Values of the varied entries, in column order.
+    pub values: Vec<AxisValue>,
+}
+
+fn component_word(c: Component) -> &'static str {
+    c.instance_name()
+}
+
+fn levenshtein(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1];
+        for (j, cb) in b.iter().enumerate() {
+            cur.push((prev[j] + (ca != *cb) as usize).min(prev[j + 1] + 1).min(cur[j] + 1));
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+/// " (did you mean X?)" for the closest of `candidates`, when close enough.
+fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> String {
+    let best = candidates.into_iter().map(|c| (levenshtein(name, c), c)).min();
+    match best {
+        Some((d, c)) if d <= 3.max(name.len() / 3) => format!(" (did you mean {c}?)"),
+        _ => String::new(),
+    }
+}
+
+fn expect_keys(table: &toml::Table, where_: &str, allowed: &[&str]) -> Result<(), String> {
+    for k in table.keys() {
+        if !allowed.contains(&k.as_str()) {
+            let prefix = if where_.is_empty() { String::new() } else { format!("{where_}.") };
+            return Err(format!(
+                "{prefix}{k}: unknown key{} (expected one of: {})",
+                suggest(k, allowed.iter().copied()),
+                allowed.join(", ")
+            ));
+        }
+    }
+    Ok(())
+}
+
+fn number(v: &toml::Value, field: &str) -> Result<f64, String> {
+    let x = match v {
+        toml::Value::Integer(i) => *i as f64,
+        toml::Value::Float(f) => *f,
+        other => return Err(format!("{field}: expected a number, found {}", other.type_str())),
+    };
+    if !x.is_finite() {
+        return Err(format!("{field}: {x} is not a finite number"));
+    }
+    Ok(x)
+}
+
+fn positive_int(v: &toml::Value, field: &str) -> Result<usize, String> {
+    match v {
+        toml::Value::Integer(i) if *i >= 1 => Ok(*i as usize),
+        toml::Value::Integer(i) => Err(format!("{field}: must be at least 1, found {i}")),
+        other => Err(format!("{field}: expected an integer, found {}", other.type_str())),
+    }
+}
+
+fn pair(v: &toml::Value, field: &str) -> Result<(f64, f64), String> {
+    match v {
+        toml::Value::Array(a) if a.len() == 2 => Ok((number(&a[0], field)?, number(&a[1], field)?)),
+        toml::Value::Array(a) => Err(format!("{field}: expected [low, high], found {} numbers", a.len())),
+        other => Err(format!("{field}: expected [low, high], found {}", other.type_str())),
+    }
+}
+
+fn string<'a>(v: &'a toml::Value, field: &str) -> Result<&'a str, String> {
+    v.as_str().ok_or_else(|| format!("{field}: expected a string, found {}", v.type_str()))
+}
+
+fn table<'a>(v: &'a toml::Value, field: &str) -> Result<&'a toml::Table, String> {
+    v.as_table().ok_or_else(|| format!("[{field}]: expected a table, found {}", v.type_str()))
+}
+
+/// The enumeration item named or numbered by `v`.
+fn item(v: &toml::Value, items: &[(String, i32)], field: &str) -> Result<AxisValue, String> {
+    let names = || items.iter().map(|(n, v)| format!("\"{n}\" ({v})")).collect::<Vec<_>>().join(", ");
+    match v {
+        toml::Value::String(s) => items
+            .iter()
+            .find(|(n, _)| n == s)
+            .map(|(n, v)| AxisValue::Item(n.clone(), *v))
+            .ok_or_else(|| format!("{field}: \"{s}\" is not an item{} (items: {})", suggest(s, items.iter().map(|(n, _)| n.as_str())), names())),
+        toml::Value::Integer(i) => items
+            .iter()
+            .find(|(_, v)| *v as i64 == *i)
+            .map(|(n, v)| AxisValue::Item(n.clone(), *v))
+            .ok_or_else(|| format!("{field}: {i} is not an item value (items: {})", names())),
+        other => Err(format!("{field}: expected an item name, found {}", other.type_str())),
+    }
+}
+
+/// A single value of an entry whose target has kind `kind`.
+fn scalar(v: &toml::Value, target: &Target, field: &str) -> Result<AxisValue, String> {
+    match target {
+        Target::FrictionScale => Ok(AxisValue::Num(number(v, field)?)),
+        Target::Var { var, .. } => match &var.kind {
+            Kind::Real => Ok(AxisValue::Num(number(v, field)?)),
+            Kind::Integer => match v {
+                toml::Value::Integer(i) if i32::try_from(*i).is_ok() => Ok(AxisValue::Num(*i as f64)),
+                other => Err(format!("{field}: expected a 32-bit integer, found {other}")),
+            },
+            Kind::Enumeration(items) => item(v, items, field),
+            Kind::Boolean | Kind::String => unreachable!("refused when the entry is made"),
+        },
+    }
+}
+
+impl Entry {
+    fn is_real(&self) -> bool {
+        match &self.target {
+            Target::FrictionScale => true,
+            Target::Var { var, .. } => var.kind == Kind::Real,
+        }
+    }
+
+    fn is_integer(&self) -> bool {
+        matches!(&self.target, Target::Var { var, .. } if var.kind == Kind::Integer)
+    }
+
+    /// Check one value the entry can take; `what` says where it comes from.
+    fn check(&self, v: &AxisValue, what: &str) -> Result<(), String> {
+        let field = &self.field;
+        let x = v.number();
+        let unit = self.unit.as_deref().map(|u| format!(" {u}")).unwrap_or_default();
+        let at = if what.is_empty() { String::new() } else { format!(" ({what})") };
+        match &self.target {
+            Target::FrictionScale => {
+                if x < 0.0 {
+                    return Err(format!("{field}: {x}{at} is negative: a friction level cannot be below 0"));
+                }
+            }
+            Target::Var { var, factor, .. } => {
+                if matches!(v, AxisValue::Num(_)) && var.kind == Kind::Integer && x.fract() != 0.0 {
+                    return Err(format!("{field}: {x}{at} is not an integer"));
+                }
+                let y = x * factor;
+                let positive = STRICTLY_POSITIVE.contains(&var.name.as_str()) || var.description.contains("must be > 0");
+                if positive && y <= 0.0 {
+                    return Err(format!("{field}: {x}{unit}{at} is not allowed: {} must be > 0", var.name));
+                }
+                if let Some(min) = var.min {
+                    if y < min {
+                        return Err(format!("{field}: {x}{unit}{at} is below the minimum {}{unit} of {}", min / factor, var.name));
+                    }
+                }
+                if let Some(max) = var.max {
+                    if y > max {
+                        return Err(format!("{field}: {x}{unit}{at} is above the maximum {}{unit} of {}", max / factor, var.name));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The values a grid visits; `None` for random-only generators.
+    fn grid_values(&self) -> Option<Vec<AxisValue>> {
+        match &self.gen {
+            Gen::Values(v) => Some(v.clone()),
+            Gen::Range { lo, hi, points, log } => Some(
+                (0..*points)
+                    .map(|i| {
+                        let f = i as f64 / (*points - 1) as f64;
+                        let x = if i == points - 1 {
+                            *hi
+                        } else if *log {
+                            (lo.ln() + f * (hi.ln() - lo.ln())).exp()
+                        } else {
+                            lo + f * (hi - lo)
+                        };
+                        AxisValue::Num(if self.is_integer() { x.round() } else { x })
+                    })
+                    .collect(),
+            ),
+            _ => None,
+        }
+    }
+
+    /// `n` samples from the entry's generator.
+    fn samples(&self, seed: u64, n: usize) -> Result<Vec<AxisValue>, String> {
+        let mut rng = Rng::new(seed, &self.field);
+        let round = |x: f64| AxisValue::Num(if self.is_integer() { x.round() } else { x });
+        let mut out = Vec::with_capacity(n);
+        for _ in 0..n {
+            out.push(match &self.gen {
+                Gen::Values(v) => v[rng.index(v.len())].clone(),
+                Gen::Uniform { lo, hi, log: false } => round(lo + rng.uniform() * (hi - lo)),
+                Gen::Uniform { lo, hi, log: true } => round((lo.ln() + rng.uniform() * (hi.ln() - lo.ln())).exp()),
+                Gen::Normal { mean, std, truncate } => {
+                    let mut tries = 0;
+                    loop {
+                        let x = mean + std * rng.normal();
+                        match truncate {
+                            Some((lo, hi)) if x < *lo || x > *hi => {
+                                tries += 1;
+                                if tries > 10_000 {
+                                    return Err(format!(
+                                        "{}: truncate = [{lo}, {hi}] keeps almost nothing of normal(mean {mean}, std {std})",
+                                        self.field
+                                    ));
+                                }
+                            }
+                            _ => break round(x),
+                        }
+                    }
+                }
+                Gen::LogNormal { median, sigma } => round(median * (sigma * rng.normal()).exp()),
+                Gen::Range { .. } | Gen::SameAs(_) => unreachable!("refused for random sampling"),
+            });
+        }
+        Ok(out)
+    }
+
+    /// The entry takes more than one value.
+    fn varies(&self) -> bool {
+        match &self.gen {
+            Gen::Values(v) => v.len() > 1,
+            Gen::SameAs(_) => false,
+            _ => true,
+        }
+    }
+}
+
+struct Models<'a> {
+    plant: &'a Model,
+    controller: &'a Model,
+}
+
+impl Models<'_> {
+    fn of(&self, c: Component) -> &Model {
+        match c {
+            Component::Plant => self.plant,
+            Component::Controller => self.controller,
+        }
+    }
+}
+
+/// Make the entry for `component.name` with the TOML value `v` (`field` as named in errors).
+fn make_entry(
+    models: &Models,
+    component: Component,
+    name: &str,
+    field: String,
+    v: &toml::Value,
+    sampling: &Sampling,
+    scenario: Option<(f64, &str)>,
+) -> Result<Entry, String> {
+    let (target, unit) = if component == Component::Plant && name == "friction_scale" && scenario.is_none() {
+        (Target::FrictionScale, None)
+    } else {
+        let model = models.of(component);
+        let var_name = name;
+        let var = model.var(var_name).ok_or_else(|| {
+            let mut names = model.parameter_names();
+            if component == Component::Plant {
+                names.push("friction_scale");
+            }
+            format!(
+                "{field}: unknown parameter: {} has no parameter {var_name}{}",
+                model.name,
+                suggest(var_name, names.iter().copied())
+            )
+        })?;
+        if var.causality != "parameter" {
+            return Err(format!("{field}: {} is an {} of {}, not a parameter", var_name, var.causality, model.name));
+        }
+        if component == Component::Controller && var_name == "algorithm" {
+            return Err(format!("{field}: the controller is chosen with [sweep] controllers = [\"SMC\", \"AFSMC\"]"));
+        }
+        match var.kind {
+            Kind::Boolean => {
+                return Err(format!("{field}: {var_name} is a Boolean parameter; the sweep sets Real, Integer and Enumeration parameters only"))
+            }
+            Kind::String => return Err(format!("{field}: {var_name} is a String parameter; the sweep cannot set it")),
+            _ => {}
+        }
+        let (factor, unit) = match scenario {
+            Some((f, u)) => (f, Some(u.to_string())),
+            None => (1.0, var.unit.clone().filter(|u| u != "1")),
+        };
+        (Target::Var { component, var: var.clone(), factor }, unit)
+    };
+    let mut entry = Entry { field: field.clone(), target, gen: Gen::Values(vec![]), unit };
+    let random = matches!(sampling, Sampling::Random { .. });
+    entry.gen = match v {
+        toml::Value::Array(list) => {
+            if list.is_empty() {
+                return Err(format!("{field}: empty list of values"));
+            }
+            let vals =
+                list.iter().enumerate().map(|(i, x)| scalar(x, &entry.target, &format!("{field}[{i}]"))).collect::<Result<Vec<_>, _>>()?;
+            Gen::Values(vals)
+        }
+        toml::Value::Table(t) => {
+            expect_keys(
+                t,
+                &field,
+                &["values", "range", "points", "spacing", "distribution", "mean", "std", "median", "sigma", "truncate", "same_as"],
+            )?;
+            let get = |k: &str| t.get(k);
+            let sub = |k: &str| format!("{field}.{k}");
+            if let Some(same) = get("same_as") {
+                if t.len() > 1 {
+                    return Err(format!("{field}: same_as takes no other keys"));
+                }
+                Gen::SameAs(string(same, &sub("same_as"))?.to_string())
+            } else if let Some(vals) = get("values") {
+                if t.len() > 1 {
+                    return Err(format!("{field}: values takes no other keys"));
+                }
+                return make_entry(models, component, name, field, vals, sampling, scenario);
+            } else {
+                if !entry.is_real() && !entry.is_integer() {
+                    return Err(format!("{field}: an enumeration takes a list of items, not a range or distribution"));
+                }
+                let spacing = match get("spacing") {
+                    None => false,
+                    Some(s) => match string(s, &sub("spacing"))? {
+                        "linear" => false,
+                        "log" => true,
+                        other => return Err(format!("{}: unknown spacing \"{other}\" (linear or log)", sub("spacing"))),
+                    },
+                };
+                let dist = get("distribution").map(|d| string(d, &sub("distribution"))).transpose()?;
+                let forbid = |keys: &[&str], why: &str| -> Result<(), String> {
+                    for k in keys {
+                        if t.contains_key(*k) {
+                            return Err(format!("{}: not used {why}", sub(k)));
+                        }
+                    }
+                    Ok(())
+                };
+                let range = || -> Result<(f64, f64), String> {
+                    let r = get("range").ok_or_else(|| format!("{field}: needs range = [low, high]"))?;
+                    let (lo, hi) = pair(r, &sub("range"))?;
+                    if !(lo < hi) {
+                        return Err(format!("{}: empty range [{lo}, {hi}]: the low bound must be below the high bound", sub("range")));
+                    }
+                    if spacing && lo <= 0.0 {
+                        return Err(format!("{}: log spacing needs a positive range, found [{lo}, {hi}]", sub("range")));
+                    }
+                    Ok((lo, hi))
+                };
+                match dist {
+                    None if !random => {
+                        forbid(&["mean", "std", "median", "sigma", "truncate"], "without a distribution")?;
+                        let (lo, hi) = range()?;
+                        let points = positive_int(
+                            get("points").ok_or_else(|| format!("{field}: a grid range needs points = N"))?,
+                            &sub("points"),
+                        )?;
+                        if points < 2 {
+                            return Err(format!("{}: a range needs at least 2 points (use a single value instead)", sub("points")));
+                        }
+                        Gen::Range { lo, hi, points, log: spacing }
+                    }
+                    Some(d) if !random => {
+                        return Err(format!("{}: distribution \"{d}\" needs [sweep] sampling = \"random\"", sub("distribution")))
+                    }
+                    None | Some("uniform") | Some("loguniform") => {
+                        forbid(&["points"], "by random sampling (give samples = N in [sweep])")?;
+                        forbid(&["mean", "std", "median", "sigma", "truncate"], "by a uniform distribution")?;
+                        let log = spacing || dist == Some("loguniform");
+                        let (lo, hi) = range()?;
+                        if log && lo <= 0.0 {
+                            return Err(format!("{}: loguniform needs a positive range, found [{lo}, {hi}]", sub("range")));
+                        }
+                        Gen::Uniform { lo, hi, log }
+                    }
+                    Some("normal") => {
+                        forbid(&["range", "points", "spacing", "median", "sigma"], "by a normal distribution")?;
+                        let mean = number(get("mean").ok_or_else(|| format!("{field}: normal needs mean"))?, &sub("mean"))?;
+                        let std = number(get("std").ok_or_else(|| format!("{field}: normal needs std"))?, &sub("std"))?;
+                        if !(std > 0.0) {
+                            return Err(format!("{}: must be > 0, found {std}", sub("std")));
+                        }
+                        let truncate = get("truncate").map(|t| pair(t, &sub("truncate"))).transpose()?;
+                        if let Some((lo, hi)) = truncate {
+                            if !(lo < hi) {
+                                return Err(format!("{}: empty range [{lo}, {hi}]", sub("truncate")));
+                            }
+                        }
+                        Gen::Normal { mean, std, truncate }
+                    }
+                    Some("lognormal") => {
+                        forbid(&["range", "points", "spacing", "mean", "std", "truncate"], "by a lognormal distribution")?;
+                        let median =
+                            number(get("median").ok_or_else(|| format!("{field}: lognormal needs median"))?, &sub("median"))?;
+                        let sigma =
+                            number(get("sigma").ok_or_else(|| format!("{field}: lognormal needs sigma"))?, &sub("sigma"))?;
+                        if !(median > 0.0) {
+                            return Err(format!("{}: must be > 0, found {median}", sub("median")));
+                        }
+                        if !(sigma > 0.0) {
+                            return Err(format!("{}: must be > 0, found {sigma}", sub("sigma")));
+                        }
+                        Gen::LogNormal { median, sigma }
+                    }
+                    Some(other) => {
+                        return Err(format!(
+                            "{}: unknown distribution \"{other}\"{} (uniform, loguniform, normal, lognormal)",
+                            sub("distribution"),
+                            suggest(other, ["uniform", "loguniform", "normal", "lognormal"])
+                        ))
+                    }
+                }
+            }
+        }
+        scalar_value => Gen::Values(vec![scalar(scalar_value, &entry.target, &field)?]),
+    };
+    // Every value a grid or a list can take is checked here; random samples after drawing.
+    match &entry.gen {
+        Gen::Values(v) => {
+            for (i, x) in v.iter().enumerate() {
+                let what = if v.len() > 1 { format!("value {} of the list", i + 1) } else { String::new() };
+                entry.check(x, &what)?;
+            }
+        }
+        Gen::Range { lo, hi, .. } | Gen::Uniform { lo, hi, .. } => {
+            entry.check(&AxisValue::Num(*lo), "low bound of the range")?;
+            entry.check(&AxisValue::Num(*hi), "high bound of the range")?;
+        }
+        Gen::Normal { truncate: Some((lo, hi)), .. } => {
+            entry.check(&AxisValue::Num(*lo), "low bound of truncate")?;
+            entry.check(&AxisValue::Num(*hi), "high bound of truncate")?;
+        }
+        _ => {}
+    }
+    Ok(entry)
+}
+
+impl Spec {
+    /// Parse and check `text` against the two model descriptions.
+    pub fn parse(text: &str, plant: &Model, controller: &Model) -> Result<Spec, String> {
+        let doc: toml::Table = text.parse().map_err(|e| format!("not valid TOML: {e}"))?;
+        expect_keys(&doc, "", &["sweep", "scenario", "plant", "controller", "metrics", "report"])?;
+        let models = Models { plant, controller };
+        let empty = toml::Table::new();
+        let section = |k: &str| -> Result<&toml::Table, String> { doc.get(k).map(|v| table(v, k)).unwrap_or(Ok(&empty)) };
+
+        // [sweep]
+        let sw = section("sweep")?;
+        expect_keys(sw, "sweep", &["name", "description", "controllers", "sampling", "samples", "seed"])?;
+        let name = sw.get("name").map(|v| string(v, "sweep.name")).transpose()?.unwrap_or("sweep").to_string();
+        let alg_items = match controller.var("algorithm").map(|v| &v.kind) {
+            Some(Kind::Enumeration(items)) => items.clone(),
+            _ => return Err(format!("{} has no enumeration parameter algorithm", controller.name)),
+        };
+        let controllers = match sw.get("controllers") {
+            None => ipc_sim::ALGORITHMS.iter().map(|(n, v)| (n.to_string(), *v)).collect::<Vec<_>>(),
+            Some(toml::Value::Array(list)) if list.is_empty() => return Err("sweep.controllers: empty list".into()),
+            Some(toml::Value::Array(list)) => {
+                let mut out = Vec::new();
+                for (i, c) in list.iter().enumerate() {
+                    match item(c, &alg_items, &format!("sweep.controllers[{i}]"))? {
+                        AxisValue::Item(n, v) => {
+                            if out.iter().any(|(m, _): &(String, i32)| *m == n) {
+                                return Err(format!("sweep.controllers[{i}]: {n} is listed twice"));
+                            }
+                            out.push((n, v))
+                        }
+                        AxisValue::Num(_) => unreachable!(),
+                    }
+                }
+                out
+            }
+            Some(other) => return Err(format!("sweep.controllers: expected a list, found {}", other.type_str())),
+        };
+        let sampling = match sw.get("sampling").map(|v| string(v, "sweep.sampling")).transpose()? {
+            None | Some("grid") => {
+                for k in ["samples", "seed"] {
+                    if sw.contains_key(k) {
+                        return Err(format!("sweep.{k}: only used with sampling = \"random\""));
+                    }
+                }
+                Sampling::Grid
+            }
+            Some("random") => {
+                let samples =
+                    positive_int(sw.get("samples").ok_or("sweep.samples: random sampling needs samples = N")?, "sweep.samples")?;
+                let seed = match sw.get("seed") {
+                    None => return Err("sweep.seed: random sampling needs a seed (an integer), so that the sweep can be repeated".into()),
+                    Some(toml::Value::Integer(s)) => *s as u64,
+                    Some(other) => return Err(format!("sweep.seed: expected an integer, found {}", other.type_str())),
+                };
+                Sampling::Random { samples, seed }
+            }
+            Some(other) => {
+                return Err(format!("sweep.sampling: unknown sampling \"{other}\"{} (grid or random)", suggest(other, ["grid", "random"])))
+            }
+        };
+
+        // [scenario]
+        let sc = section("scenario")?;
+        let mut scenario_keys: Vec<&str> = SCENARIO_STATE.iter().map(|s| s.0).collect();
+        scenario_keys.extend(["stop_time", "step"]);
+        expect_keys(sc, "scenario", &scenario_keys)?;
+        let stop_time = sc.get("stop_time").map(|v| number(v, "scenario.stop_time")).transpose()?.unwrap_or(PAPER_STOP);
+        let step = sc.get("step").map(|v| number(v, "scenario.step")).transpose()?.unwrap_or(PAPER_STEP);
+        if !(step > 0.0) {
+            return Err(format!("scenario.step: must be > 0, found {step}"));
+        }
+        if !(stop_time > LATE_WINDOW) {
+            return Err(format!(
+                "scenario.stop_time: must be longer than {LATE_WINDOW} s (settling is judged on the last {LATE_WINDOW} s), found {stop_time}"
+            ));
+        }
+        let steps_f = stop_time / step;
+        let steps = steps_f.round() as usize;
+        if (steps_f - steps as f64).abs() > 1e-6 * steps_f.max(1.0) {
+            return Err(format!("scenario.step: {step} s does not divide stop_time = {stop_time} s into whole steps"));
+        }
+        if steps > 100_000_000 {
+            return Err(format!("scenario.step: {steps} steps per run is too many"));
+        }
+
+        // Entries: scenario state, plant, controller.
+        let mut entries = Vec::new();
+        for (key, var, factor, unit) in SCENARIO_STATE {
+            if let Some(v) = sc.get(key) {
+                let e = make_entry(&models, Component::Plant, var, format!("scenario.{key}"), v, &sampling, Some((factor, unit)))?;
+                entries.push(e);
+            }
+        }
+        for (comp, key) in [(Component::Plant, "plant"), (Component::Controller, "controller")] {
+            for (name, v) in section(key)? {
+                entries.push(make_entry(&models, comp, name, format!("{key}.{name}"), v, &sampling, None)?);
+            }
+        }
+        // Two entries for one FMU variable.
+        for (i, a) in entries.iter().enumerate() {
+            for b in &entries[..i] {
+                if let (Target::Var { component: ca, var: va, .. }, Target::Var { component: cb, var: vb, .. }) = (&a.target, &b.target) {
+                    if ca == cb && va.name == vb.name {
+                        return Err(format!("{}: sets {}.{} which {} sets already", a.field, component_word(*ca), va.name, b.field));
+                    }
+                }
+            }
+        }
+        // The paper's initial state where the SPEC does not give one.
+        for (i, (key, var, factor, unit)) in SCENARIO_STATE.iter().enumerate() {
+            let given = entries.iter().any(|e| matches!(&e.target, Target::Var { component: Component::Plant, var: v, .. } if v.name == *var));
+            if !given {
+                let v = toml::Value::Float(PAPER_STATE[i]);
+                entries.push(make_entry(&models, Component::Plant, var, format!("scenario.{key}"), &v, &sampling, Some((*factor, unit)))?);
+            }
+        }
+        // same_as references.
+        for i in 0..entries.len() {
+            if let Gen::SameAs(other) = &entries[i].gen {
+                let field = &entries[i].field;
+                let (comp, name) = other
+                    .split_once('.')
+                    .and_then(|(c, n)| match c {
+                        "plant" => Some((Component::Plant, n)),
+                        "controller" => Some((Component::Controller, n)),
+                        _ => None,
+                    })
+                    .ok_or_else(|| format!("{field}.same_as: \"{other}\" is not plant.NAME or controller.NAME"))?;
+                let var = models.of(comp).var(name).filter(|v| v.causality == "parameter").ok_or_else(|| {
+                    format!("{field}.same_as: {} has no parameter {name}", models.of(comp).name)
+                })?;
+                let Target::Var { var: mine, .. } = &entries[i].target else {
+                    return Err(format!("{field}: same_as applies to FMU parameters only"));
+                };
+                if mine.kind != var.kind {
+                    return Err(format!("{field}.same_as: {other} is {}, {field} is {}", var.kind.word(), mine.kind.word()));
+                }
+                if entries[i].field == *other {
+                    return Err(format!("{field}.same_as: refers to itself"));
+                }
+                if let Some(j) = entries.iter().position(|e| e.field == *other) {
+                    if matches!(entries[j].gen, Gen::SameAs(_)) {
+                        return Err(format!("{field}.same_as: {other} is itself a same_as"));
+                    }
+                }
+            }
+        }
+        // friction_scale: the curve parameters it multiplies must be fixed.
+        let mut friction_base = [0.0; 3];
+        for (k, n) in FRICTION_CURVE.iter().enumerate() {
+            friction_base[k] = plant.var(n).and_then(|v| v.start_number()).unwrap_or(0.0);
+        }
+        if let Some(fs) = entries.iter().find(|e| matches!(e.target, Target::FrictionScale)) {
+            for e in &entries {
+                if let Target::Var { component: Component::Plant, var, .. } = &e.target {
+                    if let Some(k) = FRICTION_CURVE.iter().position(|n| *n == var.name) {
+                        match &e.gen {
+                            Gen::Values(v) if v.len() == 1 => friction_base[k] = v[0].number(),
+                            _ => {
+                                return Err(format!(
+                                    "{}: cannot vary together with {} (which multiplies it); give it a single value",
+                                    e.field, fs.field
+                                ))
+                            }
+                        }
+                    }
+                    if var.name == "friction_model" {
+                        let none = match &e.gen {
+                            Gen::Values(v) => v.iter().any(|x| x.number() == 0.0),
+                            _ => false,
+                        };
+                        if none {
+                            return Err(format!("{}: {} needs the paper friction curve; remove {} or set it to \"paper\"", e.field, fs.field, e.field));
+                        }
+                    }
+                }
+            }
+        }
+
+        // [metrics]
+        let me = section("metrics")?;
+        expect_keys(me, "metrics", &["record", "x_limit"])?;
+        let record = match me.get("record") {
+            None => METRICS.to_vec(),
+            Some(toml::Value::Array(list)) => {
+                let mut out = Vec::new();
+                for (i, m) in list.iter().enumerate() {
+                    let f = format!("metrics.record[{i}]");
+                    let s = string(m, &f)?;
+                    let known = METRICS.iter().find(|k| **k == s).ok_or_else(|| {
+                        format!("{f}: unknown metric \"{s}\"{} (known: {})", suggest(s, METRICS), METRICS.join(", "))
+                    })?;
+                    if !out.contains(known) {
+                        out.push(*known);
+                    }
+                }
+                // keep column order
+                METRICS.iter().copied().filter(|m| out.contains(m)).collect()
+            }
+            Some(other) => return Err(format!("metrics.record: expected a list of metric names, found {}", other.type_str())),
+        };
+        let x_limit = me.get("x_limit").map(|v| number(v, "metrics.x_limit")).transpose()?;
+        if let Some(x) = x_limit {
+            if !(x > 0.0) {
+                return Err(format!("metrics.x_limit: must be > 0, found {x}"));
+            }
+        }
+
+        // [report]
+        let re = section("report")?;
+        expect_keys(re, "report", &["map"])?;
+        let map = match re.get("map") {
+            None => None,
+            Some(toml::Value::Array(a)) if a.len() == 2 => {
+                let x = string(&a[0], "report.map[0]")?.to_string();
+                let y = string(&a[1], "report.map[1]")?.to_string();
+                for (i, f) in [&x, &y].into_iter().enumerate() {
+                    match entries.iter().find(|e| e.field == *f) {
+                        Some(e) if e.varies() => {}
+                        Some(_) => return Err(format!("report.map[{i}]: {f} is not varied by the sweep")),
+                        None => {
+                            return Err(format!(
+                                "report.map[{i}]: {f} is not a parameter of the sweep{}",
+                                suggest(f, entries.iter().map(|e| e.field.as_str()))
+                            ))
+                        }
+                    }
+                }
+                if x == y {
+                    return Err("report.map: the two axes are the same".into());
+                }
+                Some((x, y))
+            }
+            Some(_) => return Err("report.map: expected two parameter names, [\"plant.X\", \"plant.Y\"]".into()),
+        };
+
+        let spec = Spec { name, controllers, sampling, stop_time, step, steps, entries, record, x_limit, map, friction_base };
+        let points = spec.point_count();
+        let runs = points.saturating_mul(spec.controllers.len());
+        if runs > MAX_RUNS {
+            return Err(format!("the sweep has {runs} runs, more than the {MAX_RUNS} one sweep may hold; split it"));
+        }
+        Ok(spec)
+    }
+
+    fn varied(&self) -> impl Iterator<Item = &Entry> {
+        self.entries.iter().filter(|e| e.varies())
+    }
+
+    /// Names of the varied entries: the parameter columns of the results.
+    pub fn varied_fields(&self) -> Vec<String> {
+        self.varied().map(|e| e.field.clone()).collect()
+    }
+
+    pub fn point_count(&self) -> usize {
+        match self.sampling {
+            Sampling::Grid => self
+                .entries
+                .iter()
+                .map(|e| e.grid_values().map_or(1, |v| v.len()))
+                .fold(1usize, |a, b| a.saturating_mul(b)),
+            Sampling::Random { samples, .. } => samples,
+        }
+    }
+
+    /// Result columns, in order.
+    pub fn columns(&self) -> Vec<String> {
+        let mut c = vec!["run_id".to_string(), "point".into(), "controller".into()];
+        c.extend(self.varied_fields());
+        c.push("outcome".into());
+        c.extend(self.record.iter().map(|s| s.to_string()));
+        c
+    }
+
+    /// The value of every entry at every point (entries x points), checked.
+    fn entry_values(&self, plant: &Model, controller: &Model) -> Result<Vec<Vec<AxisValue>>, String> {
+        let n = self.point_count();
+        let mut cols: Vec<Vec<AxisValue>> = Vec::new();
+        match self.sampling {
+            Sampling::Grid => {
+                // First entry varies slowest.
+                let mut stride = n;
+                for e in &self.entries {
+                    match e.grid_values() {
+                        Some(l) => {
+                            stride /= l.len();
+                            cols.push((0..n).map(|p| l[(p / stride) % l.len()].clone()).collect());
+                        }
+                        None => cols.push(Vec::new()),
+                    }
+                }
+            }
+            Sampling::Random { samples, seed } => {
+                for e in &self.entries {
+                    match e.gen {
+                        Gen::SameAs(_) => cols.push(Vec::new()),
+                        _ => {
+                            let s = e.samples(seed, samples)?;
+                            for (p, v) in s.iter().enumerate() {
+                                e.check(v, &format!("sample of point {p}"))?;
+                            }
+                            cols.push(s);
+                        }
+                    }
+                }
+            }
+        }
+        // same_as: the referenced entry's values, or the referenced variable's start value.
+        for i in 0..self.entries.len() {
+            if let Gen::SameAs(other) = &self.entries[i].gen {
+                let vals = match self.entries.iter().position(|e| e.field == *other) {
+                    Some(j) => cols[j].clone(),
+                    None => {
+                        let (c, name) = other.split_once('.').unwrap_or(("", ""));
+                        let model = if c == "plant" { plant } else { controller };
+                        let var = model.var(name).ok_or_else(|| format!("{}.same_as: no variable {other}", self.entries[i].field))?;
+                        let x = var.start_number().unwrap_or(0.0);
+                        let v = match &var.kind {
+                            Kind::Enumeration(items) => {
+                                let name = items.iter().find(|(_, v)| *v as f64 == x).map(|(n, _)| n.clone()).unwrap_or_default();
+                                AxisValue::Item(name, x as i32)
+                            }
+                            _ => AxisValue::Num(x),
+                        };
+                        vec![v; n]
+                    }
+                };
+                for (p, v) in vals.iter().enumerate().take(if self.entries.iter().any(|e| e.field == *other) { n } else { 1 }) {
+                    self.entries[i].check(v, &format!("same as {other} at point {p}"))?;
+                }
+                cols[i] = vals;
+            }
+        }
+        Ok(cols)
+    }
+
+    /// All runs, in id order (point-major, then the controllers in SPEC order).
+    pub fn expand(&self, plant: &Model, controller: &Model) -> Result<Vec<Run>, String> {
+        let n = self.point_count();
+        let cols = self.entry_values(plant, controller)?;
+        let varied: Vec<usize> = (0..self.entries.len()).filter(|&i| self.entries[i].varies()).collect();
+        let mut runs = Vec::with_capacity(n * self.controllers.len());
+        for p in 0..n {
+            let mut assignments: Vec<(Component, String, Value)> = Vec::new();
+            let scale = self
+                .entries
+                .iter()
+                .position(|e| matches!(e.target, Target::FrictionScale))
+                .map(|i| cols[i][p].number());
+            for (i, e) in self.entries.iter().enumerate() {
+                let v = &cols[i][p];
+                match &e.target {
+                    Target::FrictionScale => {}
+                    Target::Var { component, var, factor } => {
+                        if scale.is_some() && *component == Component::Plant && FRICTION_CURVE.contains(&var.name.as_str()) {
+                            continue; // set from the scale below
+                        }
+                        let value = match (&var.kind, v) {
+                            (Kind::Real, x) => Value::Real(x.number() * factor),
+                            (_, x) => Value::Integer(x.number() as i32),
+                        };
+                        assignments.push((*component, var.name.clone(), value));
+                    }
+                }
+            }
+            if let Some(s) = scale {
+                let paper = match plant.var("friction_model").map(|v| &v.kind) {
+                    Some(Kind::Enumeration(items)) => items.iter().find(|(n, _)| n == "paper").map(|(_, v)| *v).unwrap_or(1),
+                    _ => 1,
+                };
+                assignments.retain(|(c, n, _)| !(*c == Component::Plant && n == "friction_model"));
+                assignments.push((Component::Plant, "friction_model".into(), Value::Integer(paper)));
+                for (k, name) in FRICTION_CURVE.iter().enumerate() {
+                    assignments.push((Component::Plant, name.to_string(), Value::Real(s * self.friction_base[k])));
+                }
+            }
+            let values: Vec<AxisValue> = varied.iter().map(|&i| cols[i][p].clone()).collect();
+            for (c, (cname, alg)) in self.controllers.iter().enumerate() {
+                runs.push(Run {
+                    id: p * self.controllers.len() + c,
+                    point: p,
+                    controller: cname.clone(),
+                    algorithm: *alg,
+                    assignments: assignments.clone(),
+                    values: values.clone(),
+                });
+            }
+        }
+        Ok(runs)
+    }
+
+    /// Where the paper's four cases lie on the varied axes, and what else they change.
+    pub fn paper_cases(&self, plant: &Model, controller: &Model) -> serde_json::Value {
+        let mut out = Vec::new();
+        for case in ipc_sim::paper_cases() {
+            let case_value = |c: Component, name: &str| -> Option<f64> {
+                case.parameters.iter().find(|(pc, pn, _)| *pc == c && *pn == name).map(|(_, _, v)| match v {
+                    Value::Real(x) => *x,
+                    Value::Integer(i) => *i as f64,
+                })
+            };
+            let model = |c: Component| if c == Component::Plant { plant } else { controller };
+            let mut coords = serde_json::Map::new();
+            for e in self.varied() {
+                let v = match &e.target {
+                    Target::FrictionScale => serde_json::json!(if case_value(Component::Plant, "friction_model").unwrap_or(0.0) != 0.0 {
+                        1.0
+                    } else {
+                        0.0
+                    }),
+                    Target::Var { component, var, factor } => {
+                        let x = case_value(*component, &var.name)
+                            .or_else(|| model(*component).var(&var.name).and_then(|v| v.start_number()))
+                            .unwrap_or(0.0);
+                        match &var.kind {
+                            Kind::Enumeration(items) => serde_json::json!(items
+                                .iter()
+                                .find(|(_, v)| *v as f64 == x)
+                                .map(|(n, _)| n.clone())
+                                .unwrap_or_default()),
+                            _ => serde_json::json!(x / factor),
+                        }
+                    }
+                };
+                coords.insert(e.field.clone(), v);
+            }
+            // What the case sets that the sweep holds differently.
+            let mut differs = Vec::new();
+            for (c, name, v) in &case.parameters {
+                let covered = self.varied().any(|e| match &e.target {
+                    Target::FrictionScale => *c == Component::Plant && (*name == "friction_model" || FRICTION_CURVE.contains(name)),
+                    Target::Var { component, var, .. } => component == c && var.name == *name,
+                });
+                if covered {
+                    continue;
+                }
+                let x = match v {
+                    Value::Real(x) => *x,
+                    Value::Integer(i) => *i as f64,
+                };
+                let held = self
+                    .entries
+                    .iter()
+                    .find_map(|e| match (&e.target, &e.gen) {
+                        (Target::Var { component, var, factor }, Gen::Values(vals)) if component == c && var.name == *name => {
+                            vals.first().map(|v| v.number() * factor)
+                        }
+                        _ => None,
+                    })
+                    .or_else(|| model(*c).var(name).and_then(|v| v.start_number()))
+                    .unwrap_or(0.0);
+                if (held - x).abs() > 1e-12 * x.abs().max(1.0) {
+                    differs.push(format!("{}.{name} = {x} (the sweep holds {held})", component_word(*c)));
+                }
+            }
+            out.push(serde_json::json!({"id": case.id, "title": case.title, "coords": coords, "differs": differs}));
+        }
+        serde_json::Value::Array(out)
+    }
+
+    /// Description of the varied axes for the manifest.
+    pub fn axes_json(&self) -> serde_json::Value {
+        let axes: Vec<serde_json::Value> = self
+            .varied()
+            .map(|e| {
+                let (kind, nominal, description) = match &e.target {
+                    Target::FrictionScale => ("real", serde_json::json!(1.0), "multiplies F0, a and b of the paper's rail friction curve (friction_model = paper); 0 = no rail friction, 1 = the paper's".to_string()),
+                    Target::Var { var, factor, .. } => (
+                        match var.kind {
+                            Kind::Enumeration(_) => "item",
+                            Kind::Integer => "integer",
+                            _ => "real",
+                        },
+                        var.start_number().map(|x| serde_json::json!(x / factor)).unwrap_or(serde_json::Value::Null),
+                        var.description.clone(),
+                    ),
+                };
+                serde_json::json!({
+                    "field": e.field,
+                    "kind": kind,
+                    "unit": e.unit,
+                    "nominal": nominal,
+                    "description": description,
+                    "grid": e.grid_values().map(|v| v.iter().map(AxisValue::json).collect::<Vec<_>>()),
+                })
+            })
+            .collect();
+        serde_json::Value::Array(axes)
+    }
+
+    /// Entries held at one value, for the manifest and the report.
+    pub fn fixed_json(&self) -> serde_json::Value {
+        let mut out = Vec::new();
+        for e in self.entries.iter().filter(|e| !e.varies()) {
+            let v = match &e.gen {
+                Gen::Values(v) => v[0].json(),
+                Gen::SameAs(o) => serde_json::json!(format!("same as {o}")),
+                _ => continue,
+            };
+            out.push(serde_json::json!({"field": e.field, "value": v, "unit": e.unit}));
+        }
+        serde_json::Value::Array(out)
+    }
+
+    /// A one-paragraph summary for the terminal.
+    pub fn summary(&self) -> String {
+        let mut s = String::new();
+        let points = self.point_count();
+        let _ = write!(
+            s,
+            "{} points x {} controllers ({}) = {} runs of {} s at {} s steps",
+            points,
+            self.controllers.len(),
+            self.controllers.iter().map(|c| c.0.as_str()).collect::<Vec<_>>().join(", "),
+            points * self.controllers.len(),
+            self.stop_time,
+            self.step
+        );
+        match self.sampling {
+            Sampling::Grid => s.push_str(", grid"),
+            Sampling::Random { seed, .. } => {
+                let _ = write!(s, ", random sampling with seed {seed}");
+            }
+        }
+        let varied = self.varied_fields();
+        if !varied.is_empty() {
+            let _ = write!(s, "; varied: {}", varied.join(", "));
+        }
+        s
+    }
+
+    /// Fields whose values are strings (enumeration items) rather than numbers.
+    pub fn item_fields(&self) -> BTreeSet<String> {
+        self.varied()
+            .filter(|e| matches!(&e.target, Target::Var { var, .. } if matches!(var.kind, Kind::Enumeration(_))))
+            .map(|e| e.field.clone())
+            .collect()
+    }
+}
