@@ -106,8 +106,8 @@ mod tests {
         assert_eq!(m.settling_time, Some(1.0));
         assert_eq!(m.peak_force, 1.0);
         assert!((m.effort - 0.5).abs() < 2e-3, "{}", m.effort);
-        // 500 sign changes of size 2, plus the final drop to 0.
-        assert!((m.chatter - 1001.0).abs() < 2.0, "{}", m.chatter);
+        // Points 0..=499 alternate +1/-1: 499 jumps of 2, then one of 1 back to 0.
+        assert!((m.chatter - 999.0).abs() < 1e-9, "{}", m.chatter);
         assert!(m.stayed_up);
     }
 }
