@@ -95,6 +95,10 @@ fn read_params(path: &Path) -> Result<ModelConfig, String> {
 }
 
 pub fn run(args: &[String]) -> Result<(), String> {
+    if args.iter().any(|a| a == "--help" || a == "-h") {
+        println!("usage: {USAGE}");
+        return Ok(());
+    }
     let a = parse_args(args)?;
     let text = std::fs::read_to_string(&a.data).map_err(|e| format!("cannot read {}: {e}", a.data.display()))?;
     let data = parse_csv(&text, &a.read).map_err(|e| format!("{}: {e}", a.data.display()))?;

@@ -260,16 +260,41 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
     })
 }
 
-/// Peaks of |theta - centre| of a swinging pendulum: (time, amplitude).
+/// Amplitudes of a swinging pendulum: the largest |theta - centre| between consecutive
+/// crossings of the centre, with its time. Robust to measurement noise (which makes many small
+/// local maxima) as long as the swing is larger than the noise.
 pub fn swing_peaks(t: &[f64], theta: &[f64], centre: f64) -> Vec<(f64, f64)> {
-    let d: Vec<f64> = theta.iter().map(|v| (v - centre).abs()).collect();
+    let d: Vec<f64> = theta.iter().map(|v| v - centre).collect();
+    let noise = 0.01;
     let mut peaks = Vec::new();
-    for i in 1..d.len().saturating_sub(1) {
-        if d[i] > d[i - 1] && d[i] >= d[i + 1] && d[i] > 0.01 {
-            if peaks.last().is_some_and(|(tp, _): &(f64, f64)| t[i] - tp < 0.05) {
-                continue;
+    let mut sign = 0.0;
+    let mut best: Option<(f64, f64)> = None;
+    let started_at_crossing = d.first().is_some_and(|v| v.abs() <= noise);
+    let mut first_dropped = false;
+    for (i, &v) in d.iter().enumerate() {
+        // Hysteresis: a half swing ends when the angle is clearly on the other side.
+        let s = if v > noise {
+            1.0
+        } else if v < -noise {
+            -1.0
+        } else {
+            sign
+        };
+        if s != sign && sign != 0.0 {
+            if let Some(p) = best.take() {
+                peaks.push(p);
             }
-            peaks.push((t[i], d[i]));
+        }
+        if s != sign && sign != 0.0 && !first_dropped {
+            first_dropped = true;
+            if !started_at_crossing {
+                // The record began in mid swing: that first half swing is partial.
+                peaks.clear();
+            }
+        }
+        sign = s;
+        if sign != 0.0 && best.map_or(true, |(_, a)| v.abs() > a) {
+            best = Some((t[i], v.abs()));
         }
     }
     peaks
@@ -286,6 +311,10 @@ pub fn long_replay(exp: &Experiment, cfg: &ModelConfig) -> Option<(Vec<f64>, Vec
         end: last.end,
         samples: (first.start + 10..=last.end).step_by(10).collect(),
         state: first.state,
+        theta_dot_sigma: None,
+        x_dot_sigma: None,
+        theta_sigma: None,
+        x_sigma: None,
     };
     let mut r = Vec::new();
     exp.window_residuals(cfg, &w, &mut r)?;

@@ -10,8 +10,9 @@ would log and nothing else (no true states, no velocities, no F_drive).
 Two experiments:
 
 * ``closed_loop``: the pendulum balanced upright by the SMC, with an excitation (a random-
-  phase multisine, optionally plus a PRBS) added to the controller's force. Columns
-  time, theta, x, F (F = controller force + excitation, the total command).
+  phase multisine; a PRBS is also available) added to the controller's force, while the
+  cart's set point sweeps slowly along the rail. Columns time, theta, x, F (F = controller
+  force + excitation, the total command).
 * ``free_swing``: the cart clamped (cart_fixed), the pendulum released from a hanging
   position and left to swing. Columns time, theta.
 
@@ -123,13 +124,16 @@ class Rig:
 
     # ------------------------------------------------------------------ experiments
 
-    def closed_loop(self, effect: dict, duration: float, excitation, theta0=0.03, x0=0.0,
-                    noise_seed=1, controller: dict | None = None) -> dict:
+    def closed_loop(self, effect: dict, duration: float, excitation, reference=None, theta0=0.03,
+                    x0=0.0, noise_seed=1, controller: dict | None = None) -> dict:
         """Upright pendulum balanced by the SMC, `excitation(t)` [N] added to its force.
 
         Each step k: sensors (x_meas, theta_meas and the true velocities, as the closed loop
         of the project wires them) -> controller -> F_k = F_ctl + excitation(t_k) -> plant,
         then both FMUs step over [t_k, t_k + H]. Row k holds t_k, the sensors at t_k and F_k.
+        `reference(t) -> (r, r_dot)` moves the cart's set point: the controller is given
+        x_meas - r and x_dot - r_dot (the SMC regulates its output to zero, so the cart
+        follows r), which makes the cart travel along the rail.
         """
         n = int(round(duration / H))
         plant_start = {**SENSORS, "noise_seed": noise_seed, "theta0": theta0, "x0": x0, **effect}
@@ -141,13 +145,17 @@ class Rig:
             ctl_in = [self.controller.vr(n) for n in ("x", "x_dot", "theta", "theta_dot")]
             ctl_f, ctl_status = [self.controller.vr("F")], [self.controller.vr("status")]
             plant_f = [self.plant.vr("F")]
-            truth = [self.plant.vr(n) for n in ("x", "theta")]
+            truth = [self.plant.vr(n) for n in ("x", "theta", "x_dot", "theta_dot")]
             t = np.arange(n + 1) * H
-            rows = np.empty((n + 1, 5))
+            rows = np.empty((n + 1, 7))
             worst_status = 0
             for k in range(n + 1):
                 s = P.getReal(sensed)
-                C.setReal(ctl_in, s)
+                if reference is None:
+                    C.setReal(ctl_in, s)
+                else:
+                    r, r_dot = reference(t[k])
+                    C.setReal(ctl_in, [s[0] - r, s[1] - r_dot, s[2], s[3]])
                 f = C.getReal(ctl_f)[0] + excitation(t[k])
                 worst_status = max(worst_status, C.getInteger(ctl_status)[0])
                 P.setReal(plant_f, [f])
@@ -161,8 +169,10 @@ class Rig:
             for s in (P, C):
                 s.terminate()
                 s.freeInstance()
+        # Underscored entries are the truth, for checks of the experiment; never written.
         return {"time": t, "theta": rows[:, 0], "x": rows[:, 1], "F": rows[:, 2],
-                "_x_true": rows[:, 3], "_theta_true": rows[:, 4], "_status": worst_status}
+                "_x_true": rows[:, 3], "_theta_true": rows[:, 4], "_x_dot_true": rows[:, 5],
+                "_theta_dot_true": rows[:, 6], "_status": worst_status}
 
     def free_swing(self, effect: dict, duration: float, theta0=math.pi - 0.6, theta_dot0=0.0,
                    noise_seed=1) -> dict:
@@ -172,20 +182,20 @@ class Rig:
                  "theta_dot0": theta_dot0, **effect}
         P = self._start(self.plant, start, duration)
         try:
-            meas, true = [self.plant.vr("theta_meas")], [self.plant.vr("theta")]
+            meas, true = [self.plant.vr("theta_meas")], [self.plant.vr("theta"), self.plant.vr("theta_dot")]
             t = np.arange(n + 1) * H
             theta = np.empty(n + 1)
-            theta_true = np.empty(n + 1)
+            theta_true = np.empty((n + 1, 2))
             for k in range(n + 1):
                 theta[k] = P.getReal(meas)[0]
-                theta_true[k] = P.getReal(true)[0]
+                theta_true[k] = P.getReal(true)
                 if k == n:
                     break
                 P.doStep(t[k], H)
         finally:
             P.terminate()
             P.freeInstance()
-        return {"time": t, "theta": theta, "_theta_true": theta_true}
+        return {"time": t, "theta": theta, "_theta_true": theta_true[:, 0], "_theta_dot_true": theta_true[:, 1]}
 
 
 # ---------------------------------------------------------------------- excitations
@@ -216,6 +226,18 @@ def prbs(amplitude: float, dwell: float, seed: int, duration: float = 600.0):
     return excitation
 
 
+def sweep(amplitudes, periods):
+    """Cart set point: a sum of slow sines, sum_i a_i sin(2 pi t / T_i) [m]; returns
+    reference(t) -> (r, r_dot)."""
+    a = np.asarray(amplitudes, dtype=float)
+    w = 2.0 * math.pi / np.asarray(periods, dtype=float)
+
+    def reference(t):
+        return float(np.sum(a * np.sin(w * t))), float(np.sum(a * w * np.cos(w * t)))
+
+    return reference
+
+
 def combined(*parts):
     return lambda t: sum(p(t) for p in parts)
 
@@ -233,3 +255,36 @@ def write_csv(path, record: dict, columns=("time", "theta", "x", "F")) -> pathli
         for row in data:
             w.writerow([repr(float(v)) for v in row])
     return path
+
+
+# ---------------------------------------------------------------------- the two experiments
+
+#: Closed loop, upright: 30 s; the SMC balances the pendulum while its cart set point sweeps
+#: +/-0.3 m along the rail (two slow sines) and a random-phase multisine of 10 N RMS
+#: (16 lines, 0.3-5 Hz; peaks ~25 N) is added to the controller's force. The cart travels
+#: over several periods of the paper's friction curve (2 pi / 32.34 = 0.19 m) at up to
+#: ~0.5 m/s, and the pendulum leans by several degrees, so the force, mass, drive and rail
+#: terms of the cart equation are all excited.
+CLOSED_LOOP = dict(duration=30.0, theta0=0.03, excitation_rms=10.0, excitation_band=(0.3, 5.0),
+                   excitation_lines=16, excitation_seed=3, sweep_amplitudes=(0.2, 0.1),
+                   sweep_periods=(11.0, 4.3))
+
+#: Free swing, hanging: 30 s, the cart clamped, the pendulum released at rest 1 rad (57 deg)
+#: from the bottom.
+FREE_SWING = dict(duration=30.0, amplitude=1.0)
+
+
+def record(rig: Rig, experiment: str, effect: dict, noise_seed: int) -> dict:
+    """Run one of the two standard experiments ("closed_loop" / "free_swing") with the plant
+    start values `effect` on top of the rig's sensors."""
+    if experiment == "closed_loop":
+        d = CLOSED_LOOP
+        exc = multisine(d["excitation_rms"], *d["excitation_band"], d["excitation_lines"],
+                        seed=d["excitation_seed"])
+        ref = sweep(d["sweep_amplitudes"], d["sweep_periods"])
+        return rig.closed_loop(effect, d["duration"], exc, reference=ref, theta0=d["theta0"],
+                               noise_seed=noise_seed)
+    if experiment == "free_swing":
+        d = FREE_SWING
+        return rig.free_swing(effect, d["duration"], theta0=math.pi - d["amplitude"], noise_seed=noise_seed)
+    raise ValueError(f"unknown experiment {experiment!r}")
