@@ -4,6 +4,7 @@ mod bundle;
 mod demo;
 mod identify;
 mod ssp;
+mod sweep;
 
 const USAGE: &str = "\
 usage: ipc <command> [options]
@@ -17,6 +18,11 @@ commands:
   identify DATA.csv --out DIR       compare the plant model with measured data, name the
                                     physical cause of the disagreement, fit and validate
                                     an extended model (ipc identify --help for options)
+  sweep SPEC.toml --out DIR         robustness sweep over plant and controller parameters on
+                                    Dask: results.csv and report.html with stability maps
+                                    (ipc sweep --help for options)
+  sweep-batch [--fmu-dir DIR]       worker side of a sweep: runs (JSON lines on stdin) through
+                                    the FMUs, one JSON line of metrics per run
   help                              this text
 ";
 
@@ -26,6 +32,8 @@ fn main() {
         Some("bundle") => bundle::run(&args[1..]),
         Some("demo") => demo::run(&args[1..]),
         Some("identify") => identify::run(&args[1..]),
+        Some("sweep") => sweep::run(&args[1..]),
+        Some("sweep-batch") => sweep::run_batch(&args[1..]),
         Some("help") | Some("--help") | Some("-h") => {
             print!("{USAGE}");
             Ok(())

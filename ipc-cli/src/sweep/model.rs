@@ -75,7 +75,8 @@ impl Model {
 /// Read `modelDescription.xml` from the archive `fmu`.
 pub fn read_fmu(fmu: &Path) -> Result<Model, String> {
     let file = std::fs::File::open(fmu).map_err(|e| format!("cannot open {}: {e}", fmu.display()))?;
-    let mut archive = zip::ZipArchive::new(file).map_err(|e| format!("{} is not an FMU archive: {e}", fmu.display()))?;
+    let mut archive =
+        zip::ZipArchive::new(file).map_err(|e| format!("{} is not an FMU archive: {e}", fmu.display()))?;
     let mut entry = archive
         .by_name("modelDescription.xml")
         .map_err(|e| format!("{} has no modelDescription.xml: {e}", fmu.display()))?;
@@ -264,13 +265,14 @@ pub fn parse(xml: &str) -> Result<Model, String> {
                         .map(|v| v.parse::<f64>().map_err(|_| format!("{name}: {key}={v} is not a number")))
                         .transpose()
                 };
+                let (min, max) = (num("min")?, num("max")?);
                 vars.push(Var {
                     name,
                     causality,
                     kind,
                     start: ty.attr("start").map(str::to_string),
-                    min: num("min")?,
-                    max: num("max")?,
+                    min,
+                    max,
                     unit: ty.attr("unit").map(str::to_string),
                     description,
                 });

@@ -68,16 +68,18 @@ mod tests {
 
     #[test]
     fn streams_are_reproducible_and_distinct() {
-        let a: Vec<u64> = (0..5).map({
-            let mut r = Rng::new(1, "plant.cart_mass");
-            move |_| r.next_u64()
-        })
-        .collect();
-        let b: Vec<u64> = (0..5).map({
-            let mut r = Rng::new(1, "plant.cart_mass");
-            move |_| r.next_u64()
-        })
-        .collect();
+        let a: Vec<u64> = (0..5)
+            .map({
+                let mut r = Rng::new(1, "plant.cart_mass");
+                move |_| r.next_u64()
+            })
+            .collect();
+        let b: Vec<u64> = (0..5)
+            .map({
+                let mut r = Rng::new(1, "plant.cart_mass");
+                move |_| r.next_u64()
+            })
+            .collect();
         let c = Rng::new(1, "plant.pendulum_mass").next_u64();
         assert_eq!(a, b);
         assert_ne!(a[0], c);

@@ -75,7 +75,7 @@ const PAPER_STOP: f64 = 10.0;
 const PAPER_STEP: f64 = 1e-3;
 /// Settling is judged on the last 2 s of a run (ipc_sim::metrics).
 const LATE_WINDOW: f64 = 2.0;
-const MAX_RUNS: usize = 5_000_000;
+const MAX_RUNS: usize = 2_000_000;
 
 /// The friction curve parameters that plant.friction_scale multiplies.
 const FRICTION_CURVE: [&str; 3] = ["friction_F0", "friction_a", "friction_b"];
@@ -242,11 +242,15 @@ fn table<'a>(v: &'a toml::Value, field: &str) -> Result<&'a toml::Table, String>
 fn item(v: &toml::Value, items: &[(String, i32)], field: &str) -> Result<AxisValue, String> {
     let names = || items.iter().map(|(n, v)| format!("\"{n}\" ({v})")).collect::<Vec<_>>().join(", ");
     match v {
-        toml::Value::String(s) => items
-            .iter()
-            .find(|(n, _)| n == s)
-            .map(|(n, v)| AxisValue::Item(n.clone(), *v))
-            .ok_or_else(|| format!("{field}: \"{s}\" is not an item{} (items: {})", suggest(s, items.iter().map(|(n, _)| n.as_str())), names())),
+        toml::Value::String(s) => {
+            items.iter().find(|(n, _)| n == s).map(|(n, v)| AxisValue::Item(n.clone(), *v)).ok_or_else(|| {
+                format!(
+                    "{field}: \"{s}\" is not an item{} (items: {})",
+                    suggest(s, items.iter().map(|(n, _)| n.as_str())),
+                    names()
+                )
+            })
+        }
         toml::Value::Integer(i) => items
             .iter()
             .find(|(_, v)| *v as i64 == *i)
@@ -264,7 +268,7 @@ fn scalar(v: &toml::Value, target: &Target, field: &str) -> Result<AxisValue, St
             Kind::Real => Ok(AxisValue::Num(number(v, field)?)),
             Kind::Integer => match v {
                 toml::Value::Integer(i) if i32::try_from(*i).is_ok() => Ok(AxisValue::Num(*i as f64)),
-                other => Err(format!("{field}: expected a 32-bit integer, found {other}")),
+                other => Err(format!("{field}: expected a 32-bit integer, found {other:?}")),
             },
             Kind::Enumeration(items) => item(v, items, field),
             Kind::Boolean | Kind::String => unreachable!("refused when the entry is made"),
@@ -301,18 +305,27 @@ impl Entry {
                     return Err(format!("{field}: {x}{at} is not an integer"));
                 }
                 let y = x * factor;
-                let positive = STRICTLY_POSITIVE.contains(&var.name.as_str()) || var.description.contains("must be > 0");
+                let positive =
+                    STRICTLY_POSITIVE.contains(&var.name.as_str()) || var.description.contains("must be > 0");
                 if positive && y <= 0.0 {
                     return Err(format!("{field}: {x}{unit}{at} is not allowed: {} must be > 0", var.name));
                 }
                 if let Some(min) = var.min {
                     if y < min {
-                        return Err(format!("{field}: {x}{unit}{at} is below the minimum {}{unit} of {}", min / factor, var.name));
+                        return Err(format!(
+                            "{field}: {x}{unit}{at} is below the minimum {}{unit} of {}",
+                            min / factor,
+                            var.name
+                        ));
                     }
                 }
                 if let Some(max) = var.max {
                     if y > max {
-                        return Err(format!("{field}: {x}{unit}{at} is above the maximum {}{unit} of {}", max / factor, var.name));
+                        return Err(format!(
+                            "{field}: {x}{unit}{at} is above the maximum {}{unit} of {}",
+                            max / factor,
+                            var.name
+                        ));
                     }
                 }
             }
@@ -335,6 +348,8 @@ impl Entry {
                         } else {
                             lo + f * (hi - lo)
                         };
+                        // 12 significant digits: 0.3, not 0.30000000000000004
+                        let x = if i == 0 || i == points - 1 { x } else { format!("{x:.11e}").parse().unwrap_or(x) };
                         AxisValue::Num(if self.is_integer() { x.round() } else { x })
                     })
                     .collect(),
@@ -454,15 +469,30 @@ fn make_entry(
             if list.is_empty() {
                 return Err(format!("{field}: empty list of values"));
             }
-            let vals =
-                list.iter().enumerate().map(|(i, x)| scalar(x, &entry.target, &format!("{field}[{i}]"))).collect::<Result<Vec<_>, _>>()?;
+            let vals = list
+                .iter()
+                .enumerate()
+                .map(|(i, x)| scalar(x, &entry.target, &format!("{field}[{i}]")))
+                .collect::<Result<Vec<_>, _>>()?;
             Gen::Values(vals)
         }
         toml::Value::Table(t) => {
             expect_keys(
                 t,
                 &field,
-                &["values", "range", "points", "spacing", "distribution", "mean", "std", "median", "sigma", "truncate", "same_as"],
+                &[
+                    "values",
+                    "range",
+                    "points",
+                    "spacing",
+                    "distribution",
+                    "mean",
+                    "std",
+                    "median",
+                    "sigma",
+                    "truncate",
+                    "same_as",
+                ],
             )?;
             let get = |k: &str| t.get(k);
             let sub = |k: &str| format!("{field}.{k}");
@@ -485,7 +515,9 @@ fn make_entry(
                     Some(s) => match string(s, &sub("spacing"))? {
                         "linear" => false,
                         "log" => true,
-                        other => return Err(format!("{}: unknown spacing \"{other}\" (linear or log)", sub("spacing"))),
+                        other => {
+                            return Err(format!("{}: unknown spacing \"{other}\" (linear or log)", sub("spacing")))
+                        }
                     },
                 };
                 let dist = get("distribution").map(|d| string(d, &sub("distribution"))).transpose()?;
@@ -500,11 +532,17 @@ fn make_entry(
                 let range = || -> Result<(f64, f64), String> {
                     let r = get("range").ok_or_else(|| format!("{field}: needs range = [low, high]"))?;
                     let (lo, hi) = pair(r, &sub("range"))?;
-                    if !(lo < hi) {
-                        return Err(format!("{}: empty range [{lo}, {hi}]: the low bound must be below the high bound", sub("range")));
+                    if lo >= hi {
+                        return Err(format!(
+                            "{}: empty range [{lo}, {hi}]: the low bound must be below the high bound",
+                            sub("range")
+                        ));
                     }
                     if spacing && lo <= 0.0 {
-                        return Err(format!("{}: log spacing needs a positive range, found [{lo}, {hi}]", sub("range")));
+                        return Err(format!(
+                            "{}: log spacing needs a positive range, found [{lo}, {hi}]",
+                            sub("range")
+                        ));
                     }
                     Ok((lo, hi))
                 };
@@ -517,12 +555,18 @@ fn make_entry(
                             &sub("points"),
                         )?;
                         if points < 2 {
-                            return Err(format!("{}: a range needs at least 2 points (use a single value instead)", sub("points")));
+                            return Err(format!(
+                                "{}: a range needs at least 2 points (use a single value instead)",
+                                sub("points")
+                            ));
                         }
                         Gen::Range { lo, hi, points, log: spacing }
                     }
                     Some(d) if !random => {
-                        return Err(format!("{}: distribution \"{d}\" needs [sweep] sampling = \"random\"", sub("distribution")))
+                        return Err(format!(
+                            "{}: distribution \"{d}\" needs [sweep] sampling = \"random\"",
+                            sub("distribution")
+                        ))
                     }
                     None | Some("uniform") | Some("loguniform") => {
                         forbid(&["points"], "by random sampling (give samples = N in [sweep])")?;
@@ -530,35 +574,46 @@ fn make_entry(
                         let log = spacing || dist == Some("loguniform");
                         let (lo, hi) = range()?;
                         if log && lo <= 0.0 {
-                            return Err(format!("{}: loguniform needs a positive range, found [{lo}, {hi}]", sub("range")));
+                            return Err(format!(
+                                "{}: loguniform needs a positive range, found [{lo}, {hi}]",
+                                sub("range")
+                            ));
                         }
                         Gen::Uniform { lo, hi, log }
                     }
                     Some("normal") => {
                         forbid(&["range", "points", "spacing", "median", "sigma"], "by a normal distribution")?;
-                        let mean = number(get("mean").ok_or_else(|| format!("{field}: normal needs mean"))?, &sub("mean"))?;
+                        let mean =
+                            number(get("mean").ok_or_else(|| format!("{field}: normal needs mean"))?, &sub("mean"))?;
                         let std = number(get("std").ok_or_else(|| format!("{field}: normal needs std"))?, &sub("std"))?;
-                        if !(std > 0.0) {
+                        if std <= 0.0 {
                             return Err(format!("{}: must be > 0, found {std}", sub("std")));
                         }
                         let truncate = get("truncate").map(|t| pair(t, &sub("truncate"))).transpose()?;
                         if let Some((lo, hi)) = truncate {
-                            if !(lo < hi) {
+                            if lo >= hi {
                                 return Err(format!("{}: empty range [{lo}, {hi}]", sub("truncate")));
                             }
                         }
                         Gen::Normal { mean, std, truncate }
                     }
                     Some("lognormal") => {
-                        forbid(&["range", "points", "spacing", "mean", "std", "truncate"], "by a lognormal distribution")?;
-                        let median =
-                            number(get("median").ok_or_else(|| format!("{field}: lognormal needs median"))?, &sub("median"))?;
-                        let sigma =
-                            number(get("sigma").ok_or_else(|| format!("{field}: lognormal needs sigma"))?, &sub("sigma"))?;
-                        if !(median > 0.0) {
+                        forbid(
+                            &["range", "points", "spacing", "mean", "std", "truncate"],
+                            "by a lognormal distribution",
+                        )?;
+                        let median = number(
+                            get("median").ok_or_else(|| format!("{field}: lognormal needs median"))?,
+                            &sub("median"),
+                        )?;
+                        let sigma = number(
+                            get("sigma").ok_or_else(|| format!("{field}: lognormal needs sigma"))?,
+                            &sub("sigma"),
+                        )?;
+                        if median <= 0.0 {
                             return Err(format!("{}: must be > 0, found {median}", sub("median")));
                         }
-                        if !(sigma > 0.0) {
+                        if sigma <= 0.0 {
                             return Err(format!("{}: must be > 0, found {sigma}", sub("sigma")));
                         }
                         Gen::LogNormal { median, sigma }
@@ -596,6 +651,24 @@ fn make_entry(
     Ok(entry)
 }
 
+/// Where each key of `[section]` stands in the text: the entries keep the SPEC's order (the
+/// parsed table is sorted by key), so that columns and the default map axes follow it.
+fn key_positions(text: &str, section: &str) -> std::collections::HashMap<String, usize> {
+    let mut out = std::collections::HashMap::new();
+    if let Ok(doc) = toml::de::DeTable::parse(text) {
+        for (k, v) in doc.get_ref().iter() {
+            if k.get_ref() == section {
+                if let toml::de::DeValue::Table(t) = v.get_ref() {
+                    for (kk, _) in t.iter() {
+                        out.insert(kk.get_ref().to_string(), kk.span().start);
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
 impl Spec {
     /// Parse and check `text` against the two model descriptions.
     pub fn parse(text: &str, plant: &Model, controller: &Model) -> Result<Spec, String> {
@@ -603,7 +676,8 @@ impl Spec {
         expect_keys(&doc, "", &["sweep", "scenario", "plant", "controller", "metrics", "report"])?;
         let models = Models { plant, controller };
         let empty = toml::Table::new();
-        let section = |k: &str| -> Result<&toml::Table, String> { doc.get(k).map(|v| table(v, k)).unwrap_or(Ok(&empty)) };
+        let section =
+            |k: &str| -> Result<&toml::Table, String> { doc.get(k).map(|v| table(v, k)).unwrap_or(Ok(&empty)) };
 
         // [sweep]
         let sw = section("sweep")?;
@@ -643,17 +717,27 @@ impl Spec {
                 Sampling::Grid
             }
             Some("random") => {
-                let samples =
-                    positive_int(sw.get("samples").ok_or("sweep.samples: random sampling needs samples = N")?, "sweep.samples")?;
+                let samples = positive_int(
+                    sw.get("samples").ok_or("sweep.samples: random sampling needs samples = N")?,
+                    "sweep.samples",
+                )?;
                 let seed = match sw.get("seed") {
-                    None => return Err("sweep.seed: random sampling needs a seed (an integer), so that the sweep can be repeated".into()),
+                    None => {
+                        return Err(
+                            "sweep.seed: random sampling needs a seed (an integer), so that the sweep can be repeated"
+                                .into(),
+                        )
+                    }
                     Some(toml::Value::Integer(s)) => *s as u64,
                     Some(other) => return Err(format!("sweep.seed: expected an integer, found {}", other.type_str())),
                 };
                 Sampling::Random { samples, seed }
             }
             Some(other) => {
-                return Err(format!("sweep.sampling: unknown sampling \"{other}\"{} (grid or random)", suggest(other, ["grid", "random"])))
+                return Err(format!(
+                    "sweep.sampling: unknown sampling \"{other}\"{} (grid or random)",
+                    suggest(other, ["grid", "random"])
+                ))
             }
         };
 
@@ -664,10 +748,10 @@ impl Spec {
         expect_keys(sc, "scenario", &scenario_keys)?;
         let stop_time = sc.get("stop_time").map(|v| number(v, "scenario.stop_time")).transpose()?.unwrap_or(PAPER_STOP);
         let step = sc.get("step").map(|v| number(v, "scenario.step")).transpose()?.unwrap_or(PAPER_STEP);
-        if !(step > 0.0) {
+        if step <= 0.0 {
             return Err(format!("scenario.step: must be > 0, found {step}"));
         }
-        if !(stop_time > LATE_WINDOW) {
+        if stop_time <= LATE_WINDOW {
             return Err(format!(
                 "scenario.stop_time: must be longer than {LATE_WINDOW} s (settling is judged on the last {LATE_WINDOW} s), found {stop_time}"
             ));
@@ -685,31 +769,60 @@ impl Spec {
         let mut entries = Vec::new();
         for (key, var, factor, unit) in SCENARIO_STATE {
             if let Some(v) = sc.get(key) {
-                let e = make_entry(&models, Component::Plant, var, format!("scenario.{key}"), v, &sampling, Some((factor, unit)))?;
+                let e = make_entry(
+                    &models,
+                    Component::Plant,
+                    var,
+                    format!("scenario.{key}"),
+                    v,
+                    &sampling,
+                    Some((factor, unit)),
+                )?;
                 entries.push(e);
             }
         }
         for (comp, key) in [(Component::Plant, "plant"), (Component::Controller, "controller")] {
-            for (name, v) in section(key)? {
+            let order = key_positions(text, key);
+            let mut items: Vec<(&String, &toml::Value)> = section(key)?.iter().collect();
+            items.sort_by_key(|(k, _)| order.get(k.as_str()).copied().unwrap_or(usize::MAX));
+            for (name, v) in items {
                 entries.push(make_entry(&models, comp, name, format!("{key}.{name}"), v, &sampling, None)?);
             }
         }
         // Two entries for one FMU variable.
         for (i, a) in entries.iter().enumerate() {
             for b in &entries[..i] {
-                if let (Target::Var { component: ca, var: va, .. }, Target::Var { component: cb, var: vb, .. }) = (&a.target, &b.target) {
+                if let (Target::Var { component: ca, var: va, .. }, Target::Var { component: cb, var: vb, .. }) =
+                    (&a.target, &b.target)
+                {
                     if ca == cb && va.name == vb.name {
-                        return Err(format!("{}: sets {}.{} which {} sets already", a.field, component_word(*ca), va.name, b.field));
+                        return Err(format!(
+                            "{}: sets {}.{} which {} sets already",
+                            a.field,
+                            component_word(*ca),
+                            va.name,
+                            b.field
+                        ));
                     }
                 }
             }
         }
         // The paper's initial state where the SPEC does not give one.
         for (i, (key, var, factor, unit)) in SCENARIO_STATE.iter().enumerate() {
-            let given = entries.iter().any(|e| matches!(&e.target, Target::Var { component: Component::Plant, var: v, .. } if v.name == *var));
+            let given = entries.iter().any(
+                |e| matches!(&e.target, Target::Var { component: Component::Plant, var: v, .. } if v.name == *var),
+            );
             if !given {
                 let v = toml::Value::Float(PAPER_STATE[i]);
-                entries.push(make_entry(&models, Component::Plant, var, format!("scenario.{key}"), &v, &sampling, Some((*factor, unit)))?);
+                entries.push(make_entry(
+                    &models,
+                    Component::Plant,
+                    var,
+                    format!("scenario.{key}"),
+                    &v,
+                    &sampling,
+                    Some((*factor, unit)),
+                )?);
             }
         }
         // same_as references.
@@ -724,14 +837,20 @@ impl Spec {
                         _ => None,
                     })
                     .ok_or_else(|| format!("{field}.same_as: \"{other}\" is not plant.NAME or controller.NAME"))?;
-                let var = models.of(comp).var(name).filter(|v| v.causality == "parameter").ok_or_else(|| {
-                    format!("{field}.same_as: {} has no parameter {name}", models.of(comp).name)
-                })?;
+                let var = models
+                    .of(comp)
+                    .var(name)
+                    .filter(|v| v.causality == "parameter")
+                    .ok_or_else(|| format!("{field}.same_as: {} has no parameter {name}", models.of(comp).name))?;
                 let Target::Var { var: mine, .. } = &entries[i].target else {
                     return Err(format!("{field}: same_as applies to FMU parameters only"));
                 };
                 if mine.kind != var.kind {
-                    return Err(format!("{field}.same_as: {other} is {}, {field} is {}", var.kind.word(), mine.kind.word()));
+                    return Err(format!(
+                        "{field}.same_as: {other} is {}, {field} is {}",
+                        var.kind.word(),
+                        mine.kind.word()
+                    ));
                 }
                 if entries[i].field == *other {
                     return Err(format!("{field}.same_as: refers to itself"));
@@ -768,7 +887,10 @@ impl Spec {
                             _ => false,
                         };
                         if none {
-                            return Err(format!("{}: {} needs the paper friction curve; remove {} or set it to \"paper\"", e.field, fs.field, e.field));
+                            return Err(format!(
+                                "{}: {} needs the paper friction curve; remove {} or set it to \"paper\"",
+                                e.field, fs.field, e.field
+                            ));
                         }
                     }
                 }
@@ -795,11 +917,13 @@ impl Spec {
                 // keep column order
                 METRICS.iter().copied().filter(|m| out.contains(m)).collect()
             }
-            Some(other) => return Err(format!("metrics.record: expected a list of metric names, found {}", other.type_str())),
+            Some(other) => {
+                return Err(format!("metrics.record: expected a list of metric names, found {}", other.type_str()))
+            }
         };
         let x_limit = me.get("x_limit").map(|v| number(v, "metrics.x_limit")).transpose()?;
         if let Some(x) = x_limit {
-            if !(x > 0.0) {
+            if x <= 0.0 {
                 return Err(format!("metrics.x_limit: must be > 0, found {x}"));
             }
         }
@@ -832,7 +956,8 @@ impl Spec {
             Some(_) => return Err("report.map: expected two parameter names, [\"plant.X\", \"plant.Y\"]".into()),
         };
 
-        let spec = Spec { name, controllers, sampling, stop_time, step, steps, entries, record, x_limit, map, friction_base };
+        let spec =
+            Spec { name, controllers, sampling, stop_time, step, steps, entries, record, x_limit, map, friction_base };
         let points = spec.point_count();
         let runs = points.saturating_mul(spec.controllers.len());
         if runs > MAX_RUNS {
@@ -911,11 +1036,17 @@ impl Spec {
                     None => {
                         let (c, name) = other.split_once('.').unwrap_or(("", ""));
                         let model = if c == "plant" { plant } else { controller };
-                        let var = model.var(name).ok_or_else(|| format!("{}.same_as: no variable {other}", self.entries[i].field))?;
+                        let var = model
+                            .var(name)
+                            .ok_or_else(|| format!("{}.same_as: no variable {other}", self.entries[i].field))?;
                         let x = var.start_number().unwrap_or(0.0);
                         let v = match &var.kind {
                             Kind::Enumeration(items) => {
-                                let name = items.iter().find(|(_, v)| *v as f64 == x).map(|(n, _)| n.clone()).unwrap_or_default();
+                                let name = items
+                                    .iter()
+                                    .find(|(_, v)| *v as f64 == x)
+                                    .map(|(n, _)| n.clone())
+                                    .unwrap_or_default();
                                 AxisValue::Item(name, x as i32)
                             }
                             _ => AxisValue::Num(x),
@@ -923,7 +1054,9 @@ impl Spec {
                         vec![v; n]
                     }
                 };
-                for (p, v) in vals.iter().enumerate().take(if self.entries.iter().any(|e| e.field == *other) { n } else { 1 }) {
+                for (p, v) in
+                    vals.iter().enumerate().take(if self.entries.iter().any(|e| e.field == *other) { n } else { 1 })
+                {
                     self.entries[i].check(v, &format!("same as {other} at point {p}"))?;
                 }
                 cols[i] = vals;
@@ -933,6 +1066,7 @@ impl Spec {
     }
 
     /// All runs, in id order (point-major, then the controllers in SPEC order).
+    #[allow(clippy::needless_range_loop)] // cols[entry][point]
     pub fn expand(&self, plant: &Model, controller: &Model) -> Result<Vec<Run>, String> {
         let n = self.point_count();
         let cols = self.entry_values(plant, controller)?;
@@ -950,7 +1084,10 @@ impl Spec {
                 match &e.target {
                     Target::FrictionScale => {}
                     Target::Var { component, var, factor } => {
-                        if scale.is_some() && *component == Component::Plant && FRICTION_CURVE.contains(&var.name.as_str()) {
+                        if scale.is_some()
+                            && *component == Component::Plant
+                            && FRICTION_CURVE.contains(&var.name.as_str())
+                        {
                             continue; // set from the scale below
                         }
                         let value = match (&var.kind, v) {
@@ -963,7 +1100,9 @@ impl Spec {
             }
             if let Some(s) = scale {
                 let paper = match plant.var("friction_model").map(|v| &v.kind) {
-                    Some(Kind::Enumeration(items)) => items.iter().find(|(n, _)| n == "paper").map(|(_, v)| *v).unwrap_or(1),
+                    Some(Kind::Enumeration(items)) => {
+                        items.iter().find(|(n, _)| n == "paper").map(|(_, v)| *v).unwrap_or(1)
+                    }
                     _ => 1,
                 };
                 assignments.retain(|(c, n, _)| !(*c == Component::Plant && n == "friction_model"));
@@ -1001,11 +1140,13 @@ impl Spec {
             let mut coords = serde_json::Map::new();
             for e in self.varied() {
                 let v = match &e.target {
-                    Target::FrictionScale => serde_json::json!(if case_value(Component::Plant, "friction_model").unwrap_or(0.0) != 0.0 {
-                        1.0
-                    } else {
-                        0.0
-                    }),
+                    Target::FrictionScale => {
+                        serde_json::json!(if case_value(Component::Plant, "friction_model").unwrap_or(0.0) != 0.0 {
+                            1.0
+                        } else {
+                            0.0
+                        })
+                    }
                     Target::Var { component, var, factor } => {
                         let x = case_value(*component, &var.name)
                             .or_else(|| model(*component).var(&var.name).and_then(|v| v.start_number()))
@@ -1026,7 +1167,9 @@ impl Spec {
             let mut differs = Vec::new();
             for (c, name, v) in &case.parameters {
                 let covered = self.varied().any(|e| match &e.target {
-                    Target::FrictionScale => *c == Component::Plant && (*name == "friction_model" || FRICTION_CURVE.contains(name)),
+                    Target::FrictionScale => {
+                        *c == Component::Plant && (*name == "friction_model" || FRICTION_CURVE.contains(name))
+                    }
                     Target::Var { component, var, .. } => component == c && var.name == *name,
                 });
                 if covered {
@@ -1040,7 +1183,9 @@ impl Spec {
                     .entries
                     .iter()
                     .find_map(|e| match (&e.target, &e.gen) {
-                        (Target::Var { component, var, factor }, Gen::Values(vals)) if component == c && var.name == *name => {
+                        (Target::Var { component, var, factor }, Gen::Values(vals))
+                            if component == c && var.name == *name =>
+                        {
                             vals.first().map(|v| v.number() * factor)
                         }
                         _ => None,
@@ -1062,7 +1207,7 @@ impl Spec {
             .varied()
             .map(|e| {
                 let (kind, nominal, description) = match &e.target {
-                    Target::FrictionScale => ("real", serde_json::json!(1.0), "multiplies F0, a and b of the paper's rail friction curve (friction_model = paper); 0 = no rail friction, 1 = the paper's".to_string()),
+                    Target::FrictionScale => ("real", serde_json::json!(0.0), "multiplies F0, a and b of the paper's rail friction curve (friction_model = paper); 0 = no rail friction, 1 = the paper's".to_string()),
                     Target::Var { var, factor, .. } => (
                         match var.kind {
                             Kind::Enumeration(_) => "item",
@@ -1080,6 +1225,15 @@ impl Spec {
                     "nominal": nominal,
                     "description": description,
                     "grid": e.grid_values().map(|v| v.iter().map(AxisValue::json).collect::<Vec<_>>()),
+                    "scale": match e.gen {
+                        Gen::Range { log: true, .. } | Gen::Uniform { log: true, .. } | Gen::LogNormal { .. } => "log",
+                        _ => "linear",
+                    },
+                    "range": match e.gen {
+                        Gen::Range { lo, hi, .. } | Gen::Uniform { lo, hi, .. } => Some(vec![lo, hi]),
+                        Gen::Normal { truncate: Some((lo, hi)), .. } => Some(vec![lo, hi]),
+                        _ => None,
+                    },
                 })
             })
             .collect();

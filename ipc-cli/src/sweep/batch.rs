@@ -1,0 +1,220 @@
+//! `ipc sweep-batch`: the worker side of a sweep. Reads runs as JSON lines (the lines of a sweep's
+//! runs.jsonl), runs each closed loop through IPC_Plant.fmu and IPC_Controller.fmu with
+//! `ipc_sim::LoopFmus` (the FMUs are loaded once per batch, instantiated per run), and writes one
+//! JSON line of metrics per run, in input order.
+//!
+//! Input line: `{"id": 7, "algorithm": 1, "stop_time": 10.0, "step": 0.001, "x_limit": null,
+//! "set": [["plant", "pendulum_length", "real", 0.5], ["plant", "friction_model", "integer", 1]]}`
+//! (other keys are ignored). A run that the FMUs reject, or whose state stops being finite, is
+//! reported with outcome "error" and the message; the batch goes on.
+
+use ipc_sim::cases::{Case, Component, Value};
+use ipc_sim::{metrics, LoopFmus, Trace};
+use serde_json::{json, Value as Json};
+use std::collections::HashMap;
+use std::io::{BufRead, Write};
+use std::path::PathBuf;
+
+/// One parsed input line.
+pub struct BatchRun {
+    pub id: u64,
+    pub algorithm: i32,
+    pub stop_time: f64,
+    pub step: f64,
+    pub x_limit: Option<f64>,
+    pub parameters: Vec<(Component, &'static str, Value)>,
+}
+
+/// Variable names live as long as the process (ipc_sim's Case holds `&'static str`); there are
+/// only as many as the two FMUs declare.
+#[derive(Default)]
+pub struct Names(HashMap<String, &'static str>);
+
+impl Names {
+    fn get(&mut self, s: &str) -> &'static str {
+        if let Some(n) = self.0.get(s) {
+            return n;
+        }
+        let leaked: &'static str = Box::leak(s.to_string().into_boxed_str());
+        self.0.insert(s.to_string(), leaked);
+        leaked
+    }
+}
+
+pub fn parse_line(line: &str, names: &mut Names) -> Result<BatchRun, String> {
+    let v: Json = serde_json::from_str(line).map_err(|e| format!("not a JSON object: {e}"))?;
+    let num = |k: &str| v.get(k).and_then(Json::as_f64).ok_or_else(|| format!("missing number {k}"));
+    let id = v.get("id").and_then(Json::as_u64).ok_or("missing run id")?;
+    let algorithm = v.get("algorithm").and_then(Json::as_i64).ok_or("missing algorithm")? as i32;
+    let x_limit = v.get("x_limit").and_then(Json::as_f64);
+    let mut parameters = Vec::new();
+    for a in v.get("set").and_then(Json::as_array).ok_or("missing set")? {
+        let a = a.as_array().filter(|a| a.len() == 4).ok_or("set: expected [component, name, type, value]")?;
+        let component = match a[0].as_str() {
+            Some("plant") => Component::Plant,
+            Some("controller") => Component::Controller,
+            _ => return Err(format!("set: unknown component {}", a[0])),
+        };
+        let name = names.get(a[1].as_str().ok_or("set: name is not a string")?);
+        let value = match a[2].as_str() {
+            Some("real") => Value::Real(a[3].as_f64().ok_or("set: real value is not a number")?),
+            Some("integer") => Value::Integer(a[3].as_i64().ok_or("set: integer value is not an integer")? as i32),
+            _ => return Err(format!("set: unknown type {}", a[2])),
+        };
+        parameters.push((component, name, value));
+    }
+    Ok(BatchRun { id, algorithm, stop_time: num("stop_time")?, step: num("step")?, x_limit, parameters })
+}
+
+fn finite_or_null(x: f64) -> Json {
+    if x.is_finite() {
+        json!(x)
+    } else {
+        Json::Null
+    }
+}
+
+fn max_abs(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m, x| if x.abs() > m { x.abs() } else { m })
+}
+
+/// The result line of a run.
+pub fn result(run: &BatchRun, trace: Result<Trace, String>) -> Json {
+    let trace =
+        trace.and_then(|t| match t.x.iter().zip(&t.theta).position(|(x, th)| !x.is_finite() || !th.is_finite()) {
+            Some(k) => Err(format!("the state is not finite from t = {} s on", t.t[k])),
+            None => Ok(t),
+        });
+    match trace {
+        Err(e) => json!({
+            "id": run.id, "outcome": "error", "stayed_up": Json::Null, "settled": Json::Null,
+            "settling_time": Json::Null, "iae_x": Json::Null, "iae_theta": Json::Null, "peak_force": Json::Null,
+            "effort": Json::Null, "chatter": Json::Null, "max_abs_x": Json::Null, "max_abs_theta": Json::Null,
+            "late_x": Json::Null, "late_theta": Json::Null, "saturated_points": Json::Null, "error": e,
+        }),
+        Ok(t) => {
+            let m = metrics(&t);
+            let max_x = max_abs(&t.x);
+            let settled = m.settling_time.is_some();
+            let outcome = if !m.stayed_up {
+                "fell"
+            } else if run.x_limit.is_some_and(|l| max_x > l) {
+                "off_rail"
+            } else if settled {
+                "settled"
+            } else {
+                "up"
+            };
+            json!({
+                "id": run.id, "outcome": outcome, "stayed_up": m.stayed_up, "settled": settled,
+                "settling_time": m.settling_time.map_or(Json::Null, finite_or_null),
+                "iae_x": finite_or_null(m.iae_x), "iae_theta": finite_or_null(m.iae_theta),
+                "peak_force": finite_or_null(m.peak_force), "effort": finite_or_null(m.effort),
+                "chatter": finite_or_null(m.chatter), "max_abs_x": finite_or_null(max_x),
+                "max_abs_theta": finite_or_null(max_abs(&t.theta)), "late_x": finite_or_null(m.late_x),
+                "late_theta": finite_or_null(m.late_theta), "saturated_points": m.saturated_points,
+                "error": Json::Null,
+            })
+        }
+    }
+}
+
+pub fn simulate(fmus: &LoopFmus, run: &BatchRun) -> Result<Trace, String> {
+    let case = Case {
+        id: "sweep",
+        title: "sweep run",
+        parameters: run.parameters.clone(),
+        stop_time: run.stop_time,
+        step: run.step,
+    };
+    fmus.run(&case, run.algorithm)
+}
+
+const USAGE: &str = "usage: ipc sweep-batch [--fmu-dir DIR] [--input FILE]   (runs as JSON lines on stdin or in FILE)";
+
+/// `ipc sweep-batch [--fmu-dir DIR] [--input FILE]`.
+pub fn run(args: &[String]) -> Result<(), String> {
+    let mut fmu_dir = crate::bundle::target_dir().join("fmu");
+    let mut input: Option<PathBuf> = None;
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--fmu-dir" => fmu_dir = PathBuf::from(it.next().ok_or("ipc sweep-batch: --fmu-dir needs a directory")?),
+            "--input" => input = Some(PathBuf::from(it.next().ok_or("ipc sweep-batch: --input needs a file")?)),
+            "-h" | "--help" => {
+                println!("{USAGE}");
+                return Ok(());
+            }
+            other => return Err(format!("ipc sweep-batch: unknown option {other}\n{USAGE}")),
+        }
+    }
+    let reader: Box<dyn BufRead> = match &input {
+        Some(p) => Box::new(std::io::BufReader::new(
+            std::fs::File::open(p).map_err(|e| format!("ipc sweep-batch: cannot open {}: {e}", p.display()))?,
+        )),
+        None => Box::new(std::io::stdin().lock()),
+    };
+    let fmus = LoopFmus::load(&fmu_dir)
+        .map_err(|e| format!("ipc sweep-batch: cannot load the FMUs from {}: {e}", fmu_dir.display()))?;
+    let mut names = Names::default();
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::new(stdout.lock());
+    for (n, line) in reader.lines().enumerate() {
+        let line = line.map_err(|e| format!("ipc sweep-batch: reading the input: {e}"))?;
+        if line.trim().is_empty() {
+            continue;
+        }
+        let run = parse_line(&line, &mut names).map_err(|e| format!("ipc sweep-batch: input line {}: {e}", n + 1))?;
+        let r = result(&run, simulate(&fmus, &run));
+        // A closed pipe (the driver or worker went away) ends the batch quietly.
+        if writeln!(out, "{r}").is_err() {
+            std::process::exit(3);
+        }
+    }
+    if out.flush().is_err() {
+        std::process::exit(3);
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_a_run_line() {
+        let mut names = Names::default();
+        let r = parse_line(
+            r#"{"id":7,"point":3,"algorithm":2,"stop_time":10.0,"step":0.001,"x_limit":null,
+               "set":[["plant","pendulum_length","real",0.5],["plant","friction_model","integer",1]]}"#,
+            &mut names,
+        )
+        .unwrap();
+        assert_eq!((r.id, r.algorithm, r.stop_time, r.step, r.x_limit), (7, 2, 10.0, 0.001, None));
+        assert_eq!(r.parameters[0], (Component::Plant, "pendulum_length", Value::Real(0.5)));
+        assert_eq!(r.parameters[1], (Component::Plant, "friction_model", Value::Integer(1)));
+        assert!(parse_line(r#"{"id":1}"#, &mut names).is_err());
+    }
+
+    #[test]
+    fn errors_and_non_finite_states_are_error_outcomes() {
+        let run = BatchRun { id: 1, algorithm: 1, stop_time: 1.0, step: 0.5, x_limit: None, parameters: vec![] };
+        let r = result(&run, Err("fmi2SetReal failed".into()));
+        assert_eq!(r["outcome"], "error");
+        assert_eq!(r["error"], "fmi2SetReal failed");
+        let t = Trace {
+            t: vec![0.0, 0.5, 1.0],
+            x: vec![0.0, f64::NAN, 0.0],
+            x_dot: vec![0.0; 3],
+            theta: vec![0.0; 3],
+            theta_dot: vec![0.0; 3],
+            force: vec![0.0; 3],
+            s: vec![0.0; 3],
+            psi_hat: vec![0.0; 3],
+            status: vec![0; 3],
+        };
+        let r = result(&run, Ok(t));
+        assert_eq!(r["outcome"], "error");
+        assert!(r["error"].as_str().unwrap().contains("t = 0.5"));
+    }
+}
