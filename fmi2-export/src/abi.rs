@@ -398,6 +398,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
             if state.is_null() {
                 return Err(Failure::error("fmi2GetFMUstate: FMUstate* is a null pointer"));
             }
+            inst.check_state_access("fmi2GetFMUstate")?;
             let snapshot = inst.get_state();
             if (*state).is_null() {
                 *state = Box::into_raw(Box::new(snapshot)) as fmi2FMUstate;

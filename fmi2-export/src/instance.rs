@@ -135,6 +135,14 @@ pub trait Model: Clone + Send + 'static {
     fn save(&self, w: &mut StateWriter);
     /// Restore what `save` wrote; `values` are the restored variable values (parameters included).
     fn load(&mut self, r: &mut StateReader, values: &Values) -> Result<(), String>;
+    /// May the current state be taken (`fmi2GetFMUstate`)? A model coupled to the world
+    /// outside the process (hardware I/O) cannot be rewound to it and refuses, saying why.
+    fn check_state_access(&self, _values: &Values) -> Result<(), String> {
+        Ok(())
+    }
+    /// `fmi2Terminate`: release what the model holds outside the process (connections,
+    /// devices). Dropping the model (`fmi2Reset`, `fmi2FreeInstance`) must release them too.
+    fn terminate(&mut self, _values: &mut Values, _log: &Logger) {}
 }
 
 const INSTANCE_MAGIC: u64 = 0x4950_435f_464d_4932; // "IPC_FMI2"
@@ -304,6 +312,8 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn terminate(&mut self) -> Result<(), Failure> {
+        let s = &mut self.snapshot;
+        s.model.terminate(&mut s.values, &self.logger);
         self.phase = Phase::Terminated;
         Ok(())
     }
@@ -511,6 +521,14 @@ impl<M: Model> Instance<M> {
     }
     pub fn terminated_by_model(&self) -> bool {
         self.snapshot.terminated
+    }
+
+    /// Whether the model lets its current state be taken (see [`Model::check_state_access`]).
+    pub fn check_state_access(&self, function: &str) -> Result<(), Failure> {
+        self.snapshot
+            .model
+            .check_state_access(&self.snapshot.values)
+            .map_err(|m| Failure::error(format!("{function}: {m}")))
     }
 
     pub fn get_state(&self) -> Snapshot<M> {

@@ -273,4 +273,7 @@ pub mod units {
     pub const N_M: Unit = unit("N.m", [1, 2, -2, 0, 0, 0, 0, 0], &[]);
     pub const N_S_PER_M: Unit = unit("N.s/m", [1, 0, -1, 0, 0, 0, 0, 0], &[]);
     pub const N_M_S_PER_RAD: Unit = unit("N.m.s/rad", [1, 2, -1, 0, 0, 0, 0, -1], &[]);
+    pub const A: Unit = unit("A", [0, 0, 0, 1, 0, 0, 0, 0], &[]);
+    pub const HZ: Unit = unit("Hz", [0, 0, -1, 0, 0, 0, 0, 0], &[]);
+    pub const N_M_PER_A: Unit = unit("N.m/A", [1, 2, -2, -1, 0, 0, 0, 0], &[]);
 }

@@ -1,11 +1,21 @@
 //! `IPC_Controller`: the SMC and AFSMC laws of `ipc-control` behind the FMI 2.0 co-simulation
 //! interface. `F` is a direct function of the inputs set at a communication point (recomputed
 //! whenever they change); `fmi2DoStep(t, h)` advances the adaptation laws over `[t, t+h]`.
+//!
+//! With a hardware back-end (`io_backend = udp://...` or `serial://...`, issue 5) the inputs
+//! `x..theta_dot` are ignored: `fmi2ExitInitializationMode` opens the rig link (`ipc-rig`) and
+//! takes the first sample, and each `fmi2DoStep(t, h)` sends the current of `F` for `[t, t+h]`
+//! and receives the encoders at `t + h`, from which the law computes the next `F`. This file
+//! only glues the law (`ipc-control`) to the I/O (`ipc-rig`); protocol, pacing, fault
+//! detection and the safety latch live there.
 #![allow(non_snake_case)]
 
 use fmi2_export::prelude::*;
 use fmi2_export::variables::EnumItem;
 use ipc_control::{Algorithm, Command, Controller, ControllerConfig, PlantModel, Status};
+use ipc_rig::protocol::status;
+use ipc_rig::safety::conditions;
+use ipc_rig::{fault, Limits, Note, RigConfig, RigLink, Supervisor, VelocityEstimator};
 
 const fn real(x: f64) -> Option<Start> {
     Some(Start::Real(x))
@@ -37,7 +47,7 @@ fmi2_export::declare_variables! {
     B_hat_3: Real { causality: Output, variability: Continuous, unit: Some("1"),
         description: "AFSMC fuzzy singleton output of the set centred at +1 (eq. 46), m/s2" },
     status: Integer { causality: Output, variability: Discrete, depends_on: FEEDTHROUGH,
-        description: "0 = law applied, 1 = force saturated at F_max, 2 = out of range (|theta| >= angle_limit or non-finite input): F = 0, adaptation frozen" },
+        description: "0 = law applied, 1 = force saturated at F_max (or, hardware, at the current limit), 2 = out of range (|theta| >= angle_limit or non-finite input): F = 0, adaptation frozen, 3 = hardware safe state after a fault (see fault_code): F = 0, adaptation frozen" },
     // Design
     algorithm: Enumeration("Algorithm") { causality: Parameter, variability: Fixed, start: Some(Start::Integer(1)),
         description: "Control law: SMC (eq. 24) or direct adaptive fuzzy SMC (section 4)" },
@@ -82,7 +92,77 @@ fmi2_export::declare_variables! {
         description: "Beyond |theta| = angle_limit the law (singular at 90 deg) is not evaluated: F = 0, status 2" },
     // I/O
     io_backend: String { causality: Parameter, variability: Fixed, start: Some(Start::String("fmi")),
-        description: "Where signals flow: \"fmi\" = through the FMI variables (the only back-end of this release)" },
+        description: "Where signals flow: \"fmi\" = through the FMI variables; \"udp://HOST:PORT\" or \"serial:///dev/ttyXXX?baud=N\" = a rig speaking docs/protocol.md (the inputs x..theta_dot are then ignored, the measurements come from the rig)" },
+    // ---- Hardware back-ends (issue 5). Declared after the original variables so that their value references stay.
+    io_realtime: Boolean { causality: Parameter, variability: Fixed, start: Some(Start::Boolean(false)),
+        description: "Hardware: pace fmi2DoStep to the wall clock (a faster master is held back, a slower one is reported in deadline_misses); false = lockstep, one frame per step as fast as the rig answers" },
+    io_timeout: Real { causality: Parameter, variability: Fixed, unit: Some("s"), start: real(0.1), min: Some(0.0),
+        description: "Hardware: longest wait for the rig's sensor frame beyond its requested sampling time (and for the first frame at initialisation); must be > 0" },
+    io_lateness_tolerance: Real { causality: Parameter, variability: Fixed, unit: Some("s"), start: real(5e-4), min: Some(0.0),
+        description: "Real time: a step whose sample arrives later than this after its deadline is a deadline miss (the schedule then slips by the lateness)" },
+    io_discard_after: Real { causality: Parameter, variability: Fixed, unit: Some("s"), start: real(0.0), min: Some(0.0),
+        description: "Hardware: once the rig has been silent this long, fmi2DoStep returns fmi2Discard (the run cannot go on); 0 = never: keep stepping in the safe state, so that a restarted rig can be re-armed" },
+    x_counts_per_rev: Real { causality: Parameter, variability: Fixed, unit: Some("1"), start: real(20000.0), min: Some(0.0),
+        description: "Cart encoder counts per revolution of the belt pulley: x = counts * 2 pi pulley_radius / x_counts_per_rev (a motor-shaft encoder: its counts per motor revolution times gear_ratio)" },
+    theta_counts_per_rev: Real { causality: Parameter, variability: Fixed, unit: Some("1"), start: real(4096.0), min: Some(0.0),
+        description: "Pendulum encoder counts per revolution: theta = counts * 2 pi / theta_counts_per_rev (zero at the upright)" },
+    pulley_radius: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(0.03184), min: Some(0.0),
+        description: "Belt pulley radius R_p (paper Table 3)" },
+    torque_constant: Real { causality: Parameter, variability: Fixed, unit: Some("N.m/A"), start: real(0.49), min: Some(0.0),
+        description: "Motor torque constant K_t (paper Table 3)" },
+    gear_ratio: Real { causality: Parameter, variability: Fixed, unit: Some("1"), start: real(5.0), min: Some(0.0),
+        description: "Gear ratio K_g between motor and pulley (paper Table 3): F = K_t K_g I / R_p" },
+    current_max: Real { causality: Parameter, variability: Fixed, unit: Some("A"), start: real(2.0), min: Some(0.0),
+        description: "Hardware: motor current limit; the force sent is clipped to +/- K_t K_g current_max / R_p (status 1)" },
+    velocity_estimator: Enumeration("VelocityEstimator") { causality: Parameter, variability: Fixed, start: Some(Start::Integer(0)),
+        description: "Velocities the law uses: the inputs x_dot, theta_dot (none; fmi back-end only), or estimated from the positions x, theta (filtered_derivative; required by the hardware back-ends, which measure no velocities; in fmi mode the inputs x_dot, theta_dot are then ignored)" },
+    estimator_cutoff: Real { causality: Parameter, variability: Fixed, unit: Some("Hz"), start: real(20.0), min: Some(0.0),
+        description: "Cut-off frequency f_c of the filtered derivative; the estimate lags the true velocity by about 1/(2 pi f_c) (8 ms at 20 Hz)" },
+    x_limit: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(1.0), min: Some(0.0),
+        description: "Hardware: |x| beyond it (or a limit switch of the rig) is a rail-limit fault: safe state" },
+    theta_limit: Real { causality: Parameter, variability: Fixed, unit: Some("rad"), display_unit: Some("deg"),
+        start: real(30.0 * std::f64::consts::PI / 180.0), min: Some(0.0), max: Some(std::f64::consts::PI),
+        description: "Hardware: |theta| beyond this safety angle is a fault: safe state (the pendulum is falling)" },
+    rearm: Boolean { causality: Input, variability: Discrete, start: Some(Start::Boolean(false)),
+        description: "Hardware: set false -> true to re-arm after a fault; takes effect at the end of the next fmi2DoStep if the fault has cleared (else refused and logged). Recovery is never automatic" },
+    x_used: Real { causality: Output, variability: Continuous, unit: Some("m"), depends_on: FEEDTHROUGH,
+        description: "Cart position the law used (the input x, or the rig's encoder)" },
+    x_dot_used: Real { causality: Output, variability: Continuous, unit: Some("m/s"), depends_on: FEEDTHROUGH,
+        description: "Cart velocity the law used (the input x_dot, or the estimate)" },
+    theta_used: Real { causality: Output, variability: Continuous, unit: Some("rad"), display_unit: Some("deg"), depends_on: FEEDTHROUGH,
+        description: "Pendulum angle the law used (the input theta, or the rig's encoder)" },
+    theta_dot_used: Real { causality: Output, variability: Continuous, unit: Some("rad/s"), display_unit: Some("deg/s"), depends_on: FEEDTHROUGH,
+        description: "Pendulum angular velocity the law used (the input theta_dot, or the estimate)" },
+    current: Real { causality: Output, variability: Continuous, unit: Some("A"), depends_on: FEEDTHROUGH,
+        description: "Motor current of the force command F = K_t K_g current / R_p (hardware: the current the next command frame carries)" },
+    armed: Boolean { causality: Output, variability: Discrete,
+        description: "Hardware: the law's command reaches the drive; false = safe state after a fault (F = 0, drive disabled) until re-armed. Always true with io_backend = fmi" },
+    fault_code: Integer { causality: Output, variability: Discrete,
+        description: "Hardware: faults of the current episode, OR of 1 timeout, 2 corrupt frame, 4 sequence gap/duplicate, 8 rig restart, 16 rail limit, 32 angle limit, 64 drive fault/e-stop/watchdog, 128 link lost; 0 = none" },
+    io_exchanges: Integer { causality: Output, variability: Discrete,
+        description: "Hardware: steps that received their sensor frame" },
+    io_timeouts: Integer { causality: Output, variability: Discrete,
+        description: "Hardware: steps without a sensor frame within io_timeout" },
+    io_corrupt_frames: Integer { causality: Output, variability: Discrete,
+        description: "Hardware: frames with a bad CRC, wrong length, wrong version or broken framing" },
+    io_sequence_gaps: Integer { causality: Output, variability: Discrete,
+        description: "Hardware: gaps in the rig's sequence numbers (sensor frames missing)" },
+    io_duplicate_frames: Integer { causality: Output, variability: Discrete,
+        description: "Hardware: duplicate or out-of-order sensor frames" },
+    io_rig_restarts: Integer { causality: Output, variability: Discrete,
+        description: "Hardware: restarts of the rig detected (new session id)" },
+    limit_violations: Integer { causality: Output, variability: Discrete,
+        description: "Hardware: onsets of rail-limit and safety-angle violations" },
+    drive_faults: Integer { causality: Output, variability: Discrete,
+        description: "Hardware: onsets of drive faults, emergency stops and rig watchdog trips" },
+    deadline_misses: Integer { causality: Output, variability: Discrete,
+        description: "Real time: steps whose sample arrived later than io_lateness_tolerance after the deadline" },
+    io_lateness: Real { causality: Output, variability: Discrete, unit: Some("s"),
+        description: "Real time: lateness of the last step's sample behind its deadline (0 if on time)" },
+    io_lateness_max: Real { causality: Output, variability: Discrete, unit: Some("s"),
+        description: "Real time: worst lateness so far" },
+    io_round_trip: Real { causality: Output, variability: Discrete, unit: Some("s"),
+        description: "Hardware: time from sending the last command to its sensor frame (real time: includes the requested sampling delay)" },
 }
 
 static ALGORITHM: EnumType = EnumType {
@@ -98,19 +178,36 @@ static ALGORITHM: EnumType = EnumType {
     ],
 };
 
+static VELOCITY_ESTIMATOR: EnumType = EnumType {
+    name: "VelocityEstimator",
+    description: "Where the law's velocities come from",
+    items: &[
+        EnumItem { name: "none", value: 0, description: "The inputs x_dot and theta_dot (fmi back-end only)" },
+        EnumItem {
+            name: "filtered_derivative",
+            value: 1,
+            description:
+                "Backward difference of the positions through a first-order low-pass of cut-off estimator_cutoff",
+        },
+    ],
+};
+
+static ENUMERATIONS: [EnumType; 2] = [ALGORITHM, VELOCITY_ESTIMATOR];
+
 use fmi2_export::variables::units::*;
-static UNITS: &[Unit] = &[ONE, M, M_PER_S, M_PER_S2, RAD, RAD_PER_S, KG, N];
+static UNITS: &[Unit] = &[ONE, S, M, M_PER_S, M_PER_S2, RAD, RAD_PER_S, KG, N, A, HZ, N_M_PER_A];
 
 pub static INFO: ModelInfo = ModelInfo {
     model_name: "IPC_Controller",
     model_identifier: "IPC_Controller",
-    description: "SMC and direct adaptive fuzzy SMC (AFSMC) for the high-friction inverted pendulum on a cart",
+    description: "SMC and direct adaptive fuzzy SMC (AFSMC) for the high-friction inverted pendulum on a cart, \
+                  driving the FMI variables or a real rig over UDP or a serial line",
     author: "IPC reference implementation",
     version: env!("CARGO_PKG_VERSION"),
     copyright: "IPC reference implementation contributors",
     license: "MIT OR Apache-2.0",
     variables: VARIABLES,
-    enumerations: std::slice::from_ref(&ALGORITHM),
+    enumerations: &ENUMERATIONS,
     units: UNITS,
     default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, tolerance: 1e-6, step_size: 1e-3 },
     needs_resources: false,
@@ -120,8 +217,8 @@ pub static INFO: ModelInfo = ModelInfo {
 /// Model text for `documentation/index.html` (the variable table is generated).
 pub const DOCUMENTATION: &str = include_str!("../doc/model.html");
 
-/// The back-ends this build can drive.
-const BACKENDS: &[&str] = &["fmi"];
+/// `status` output in the hardware safe state.
+const STATUS_SAFE_STATE: i32 = 3;
 
 fn configure(v: &Values) -> ControllerConfig {
     ControllerConfig {
@@ -150,36 +247,133 @@ fn configure(v: &Values) -> ControllerConfig {
     }
 }
 
+/// Link settings and unit conversions from the parameters.
+fn rig_config(v: &Values) -> RigConfig {
+    RigConfig {
+        realtime: v.boolean(vr::io_realtime),
+        timeout: v.real(vr::io_timeout),
+        lateness_tolerance: v.real(vr::io_lateness_tolerance),
+        x_counts_per_rev: v.real(vr::x_counts_per_rev),
+        theta_counts_per_rev: v.real(vr::theta_counts_per_rev),
+        pulley_radius: v.real(vr::pulley_radius),
+        torque_constant: v.real(vr::torque_constant),
+        gear_ratio: v.real(vr::gear_ratio),
+        current_max: v.real(vr::current_max),
+    }
+}
+
+fn estimator_on(v: &Values) -> bool {
+    v.integer(vr::velocity_estimator) == 1
+}
+
 fn measured(v: &Values) -> [f64; 4] {
     [v.real(vr::x), v.real(vr::x_dot), v.real(vr::theta), v.real(vr::theta_dot)]
+}
+
+fn is_fmi(v: &Values) -> bool {
+    v.string(vr::io_backend) == "fmi"
+}
+
+/// The rig link, not duplicated by `Clone`: an FMU state never owns the connection (and is
+/// refused while one is open, see `check_state_access`), so a copy is detached.
+struct Link(Option<RigLink>);
+
+impl Clone for Link {
+    fn clone(&self) -> Self {
+        Link(None)
+    }
+}
+
+/// Everything a hardware back-end adds.
+#[derive(Clone)]
+struct Hardware {
+    link: Link,
+    rig: RigConfig,
+    limits: Limits,
+    supervisor: Supervisor,
+    discard_after: f64,
+    /// State the law uses: encoder positions of the last sample, estimated velocities.
+    state: [f64; 4],
+    /// Current the next command frame carries (0 in the safe state).
+    current: f64,
 }
 
 /// The controller FMU.
 #[derive(Clone)]
 pub struct ControllerFmu {
     controller: Option<Controller>,
-    /// Command for the inputs currently set (what the outputs show).
+    /// Command for the state currently used (what the outputs show).
     command: Option<Command>,
     /// Status last reported in the log, so a saturation episode is logged once.
     logged_status: Status,
+    /// The velocity estimator, with `velocity_estimator = filtered_derivative`.
+    estimator: Option<VelocityEstimator>,
+    /// fmi back-end with the estimator: time from the committed sample to the inputs now.
+    estimator_dt: f64,
+    /// Hardware back-end (io_backend other than "fmi"), after initialisation.
+    hw: Option<Hardware>,
+    /// `rearm` at the previous fmi2DoStep (re-arming is on its false -> true edge).
+    rearm_before: bool,
 }
 
 impl ControllerFmu {
+    /// The state `[x, x_dot, theta, theta_dot]` the law uses now.
+    fn used_state(&self, v: &Values) -> [f64; 4] {
+        if let Some(hw) = &self.hw {
+            return hw.state;
+        }
+        let [x, x_dot, theta, theta_dot] = measured(v);
+        match &self.estimator {
+            Some(e) => {
+                let (xd, td) = e.estimate(x, theta, self.estimator_dt);
+                [x, xd, theta, td]
+            }
+            None => [x, x_dot, theta, theta_dot],
+        }
+    }
+
     fn update(&mut self, v: &mut Values, time: f64, log: &Logger) {
         let Some(ctl) = &self.controller else { return };
-        let cmd = ctl.evaluate(measured(v));
-        write_outputs(ctl, &cmd, v);
+        let state = self.used_state(v);
+        let mut cmd = ctl.evaluate(state);
+        let rig = rig_config(v);
+        let mut current = cmd.force / rig.newton_per_amp();
+        if let Some(hw) = &mut self.hw {
+            let (i, clipped) = hw.rig.current_for(cmd.force);
+            current = i;
+            if clipped {
+                cmd.force = hw.rig.force_for(i);
+                if cmd.status == Status::Ok {
+                    cmd.status = Status::Saturated;
+                }
+            } else {
+                // What the drive makes of the current sent.
+                cmd.force = hw.rig.force_for(i);
+            }
+            if !hw.supervisor.armed {
+                current = 0.0;
+                cmd.force = 0.0;
+            }
+            hw.current = current;
+        }
+        let safe_state = self.hw.as_ref().is_some_and(|hw| !hw.supervisor.armed);
+        write_outputs(ctl, &cmd, state, current, safe_state, v);
+        if let Some(hw) = &self.hw {
+            write_io_outputs(hw, v);
+        }
         if cmd.status != self.logged_status {
             match cmd.status {
                 Status::Saturated => log.warning(&format!(
-                    "t = {time} s: force saturated: the law asks {:.3} N, limited to F_max = {} N",
-                    cmd.force_unsaturated, ctl.config.force_max
+                    "t = {time} s: force saturated: the law asks {:.3} N, limited to {:.3} N (F_max = {} N{})",
+                    cmd.force_unsaturated,
+                    cmd.force.abs(),
+                    ctl.config.force_max,
+                    if self.hw.is_some() { format!(", current_max = {} A", rig.current_max) } else { String::new() }
                 )),
                 Status::OutOfRange => log.warning(&format!(
                     "t = {time} s: theta = {} rad is beyond angle_limit = {} rad (or an input is not finite): \
                      the law is not evaluated, F = 0, adaptation frozen",
-                    v.real(vr::theta),
-                    ctl.config.angle_limit
+                    state[2], ctl.config.angle_limit
                 )),
                 Status::Ok => log.event(&format!("t = {time} s: law applied normally again")),
             }
@@ -187,16 +381,192 @@ impl ControllerFmu {
         }
         self.command = Some(cmd);
     }
+
+    /// Open the back-end named by `io_backend` and take the first sample.
+    fn open_hardware(&mut self, v: &Values, start_time: f64, log: &Logger) -> Result<(), String> {
+        let url = v.string(vr::io_backend).to_string();
+        if !estimator_on(v) {
+            return Err(format!(
+                "io_backend = \"{url}\" with velocity_estimator = none: a rig measures no velocities; set \
+                 velocity_estimator = filtered_derivative (1)"
+            ));
+        }
+        let rig = rig_config(v);
+        rig.validate().map_err(|(name, msg)| format!("{name}: {msg}"))?;
+        let limits = Limits { x_max: v.real(vr::x_limit), theta_max: v.real(vr::theta_limit) };
+        for (name, x) in [("x_limit", limits.x_max), ("theta_limit", limits.theta_max)] {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(format!("{name}: must be a finite value > 0, got {x}"));
+            }
+        }
+        if rig.realtime {
+            // Wake-ups to within microseconds instead of the default 50 us timer slack.
+            ipc_rig::transport::set_precise_timers();
+        }
+        let mut link = RigLink::open(&url, rig)
+            .map_err(|e| format!("io_backend = \"{url}\": cannot open the back-end ({}): {}", e.kind(), e.message()))?;
+        let sample = link.sync(start_time).map_err(|e| {
+            format!(
+                "io_backend = \"{url}\": the rig does not answer ({}): {}. Check the rig bridge (or start the \
+                 emulator: ipc rig --listen udp://HOST:PORT, ipc rig --serial), the URL, and io_timeout = {} s",
+                e.kind(),
+                e.message(),
+                rig.timeout
+            )
+        })?;
+        let mut supervisor = Supervisor::new();
+        let notes = supervisor.observe(0, &[], Some(conditions(&sample, &limits)));
+        let flags = sample.frame.flags;
+        log.event(&format!(
+            "io_backend = \"{url}\": rig answers (session {:#010x}{}{}), {}; first sample x = {:.5} m, theta = {:.3} deg",
+            sample.frame.session,
+            if flags & status::EMULATED != 0 { ", emulated" } else { "" },
+            if flags & status::LOCKSTEP != 0 { ", lockstep" } else { "" },
+            if rig.realtime { "real-time pacing" } else { "lockstep (no pacing)" },
+            sample.x,
+            sample.theta.to_degrees()
+        ));
+        let mut est = VelocityEstimator::new(v.real(vr::estimator_cutoff));
+        est.commit(sample.x, sample.theta, 0.0, 0.0);
+        self.estimator = Some(est);
+        self.hw = Some(Hardware {
+            link: Link(Some(link)),
+            rig,
+            limits,
+            supervisor,
+            discard_after: v.real(vr::io_discard_after),
+            state: [sample.x, 0.0, sample.theta, 0.0],
+            current: 0.0,
+        });
+        log_notes(&notes, start_time, log);
+        Ok(())
+    }
+
+    /// One hardware step: send the command, receive the sample at `time + h`, supervise.
+    fn hardware_step(&mut self, v: &mut Values, time: f64, h: f64, log: &Logger) -> Result<(), StepFailure> {
+        let url = v.string(vr::io_backend).to_string();
+        let ctl = self.controller.as_mut().ok_or_else(|| StepFailure::Error("controller is not initialised".into()))?;
+        let hw = self.hw.as_mut().ok_or_else(|| {
+            StepFailure::Error(format!(
+                "io_backend = \"{url}\": no rig link (the instance was restored from an FMU state or terminated); \
+                 a rig cannot be rewound: reset and initialise the instance again"
+            ))
+        })?;
+        let Some(link) = hw.link.0.as_mut() else {
+            return Err(StepFailure::Error(format!(
+                "io_backend = \"{url}\": no rig link (the instance was restored from an FMU state or terminated); \
+                 a rig cannot be rewound: reset and initialise the instance again"
+            )));
+        };
+        let armed = hw.supervisor.armed;
+        let ex = link.exchange(hw.current, armed, time, h);
+        if armed {
+            if let Some(cmd) = &self.command {
+                ctl.adapt(cmd, h);
+            }
+        }
+        let est = self.estimator.get_or_insert_with(|| VelocityEstimator::new(v.real(vr::estimator_cutoff)));
+        let conds = ex.sample.as_ref().map(|s| {
+            if s.restarted {
+                est.reset();
+            }
+            let (xd, td) = est.estimate(s.x, s.theta, s.dt);
+            est.commit(s.x, s.theta, xd, td);
+            hw.state = [s.x, xd, s.theta, td];
+            conditions(s, &hw.limits)
+        });
+        let notes = hw.supervisor.observe(ex.events, &ex.messages, conds);
+        log_notes(&notes, time + h, log);
+        let rearm = v.boolean(vr::rearm);
+        if rearm && !self.rearm_before {
+            if let Some(note) = hw.supervisor.rearm() {
+                log_notes(&[note], time + h, log);
+            }
+        }
+        self.rearm_before = rearm;
+        let silent = link.silent_for().as_secs_f64();
+        let discard_after = hw.discard_after;
+        let lost = discard_after > 0.0 && silent > discard_after;
+        if lost {
+            hw.supervisor.armed = false;
+            hw.supervisor.latched |= fault::LINK_LOST;
+        }
+        self.update(v, time + h, log);
+        if lost {
+            return Err(StepFailure::Discard {
+                last_time: time,
+                message: format!(
+                    "io_backend = \"{url}\": the rig has been silent for {silent:.3} s > io_discard_after = \
+                     {discard_after} s: the run cannot go on (safe state; fault_code = {})",
+                    v.integer(vr::fault_code)
+                ),
+            });
+        }
+        Ok(())
+    }
 }
 
-fn write_outputs(ctl: &Controller, cmd: &Command, v: &mut Values) {
+fn log_notes(notes: &[Note], time: f64, log: &Logger) {
+    for n in notes {
+        match n {
+            Note::Fault { message, first: true, .. } => log.warning(&format!(
+                "t = {time} s: fault: {message}. Safe state: F = 0, drive disabled, adaptation frozen; it stays so \
+                 until rearm is set (false -> true) after the fault has cleared"
+            )),
+            Note::Fault { message, first: false, .. } => {
+                log.warning(&format!("t = {time} s: further fault in this episode: {message}"))
+            }
+            Note::Cleared => {
+                log.event(&format!("t = {time} s: the fault has cleared; still in the safe state: set rearm to resume"))
+            }
+            Note::Rearmed { was } => log.event(&format!(
+                "t = {time} s: re-armed (faults of the episode: {}): the law drives the rig again",
+                fault::describe(*was)
+            )),
+            Note::RearmRefused(what) => log.warning(&format!(
+                "t = {time} s: re-arm refused: {what} persists; set rearm to false and true again once it has cleared"
+            )),
+        }
+    }
+}
+
+fn sat_i32(x: u64) -> i32 {
+    x.min(i32::MAX as u64) as i32
+}
+
+fn write_outputs(ctl: &Controller, cmd: &Command, state: [f64; 4], current: f64, safe_state: bool, v: &mut Values) {
     v.set_real(vr::F, cmd.force);
     v.set_real(vr::s, cmd.s);
     v.set_real(vr::Psi_hat, ctl.adaptation.psi_hat);
     v.set_real(vr::B_hat_1, ctl.adaptation.b_hat[0]);
     v.set_real(vr::B_hat_2, ctl.adaptation.b_hat[1]);
     v.set_real(vr::B_hat_3, ctl.adaptation.b_hat[2]);
-    v.set_integer(vr::status, cmd.status as i32);
+    v.set_integer(vr::status, if safe_state { STATUS_SAFE_STATE } else { cmd.status as i32 });
+    v.set_real(vr::x_used, state[0]);
+    v.set_real(vr::x_dot_used, state[1]);
+    v.set_real(vr::theta_used, state[2]);
+    v.set_real(vr::theta_dot_used, state[3]);
+    v.set_real(vr::current, current);
+    v.set_boolean(vr::armed, !safe_state);
+}
+
+fn write_io_outputs(hw: &Hardware, v: &mut Values) {
+    v.set_integer(vr::fault_code, hw.supervisor.latched as i32);
+    v.set_integer(vr::limit_violations, sat_i32(hw.supervisor.limit_violations));
+    v.set_integer(vr::drive_faults, sat_i32(hw.supervisor.drive_faults));
+    if let Some(link) = &hw.link.0 {
+        let c = link.counters;
+        v.set_integer(vr::io_exchanges, sat_i32(c.exchanges));
+        v.set_integer(vr::io_timeouts, sat_i32(c.timeouts));
+        v.set_integer(vr::io_corrupt_frames, sat_i32(c.corrupt_frames));
+        v.set_integer(vr::io_sequence_gaps, sat_i32(c.sequence_gaps));
+        v.set_integer(vr::io_duplicate_frames, sat_i32(c.duplicate_frames));
+        v.set_integer(vr::io_rig_restarts, sat_i32(c.rig_restarts));
+        v.set_integer(vr::deadline_misses, sat_i32(c.deadline_misses));
+        v.set_real(vr::io_lateness, c.lateness_last);
+        v.set_real(vr::io_lateness_max, c.lateness_max);
+        v.set_real(vr::io_round_trip, c.round_trip_last);
+    }
 }
 
 impl Model for ControllerFmu {
@@ -205,28 +575,51 @@ impl Model for ControllerFmu {
     }
 
     fn new() -> Self {
-        ControllerFmu { controller: None, command: None, logged_status: Status::Ok }
+        ControllerFmu {
+            controller: None,
+            command: None,
+            logged_status: Status::Ok,
+            estimator: None,
+            estimator_dt: 0.0,
+            hw: None,
+            rearm_before: false,
+        }
     }
 
     fn initial_outputs(&self, v: &mut Values) {
         let ctl = Controller::new(configure(v));
-        let cmd = ctl.evaluate(measured(v));
-        write_outputs(&ctl, &cmd, v);
+        let state = measured(v);
+        let state = if estimator_on(v) { [state[0], 0.0, state[2], 0.0] } else { state };
+        let cmd = ctl.evaluate(state);
+        let current = cmd.force / rig_config(v).newton_per_amp();
+        write_outputs(&ctl, &cmd, state, current, false, v);
     }
 
     fn initialize(&mut self, v: &mut Values, start_time: f64, log: &Logger) -> Result<(), String> {
-        let backend = v.string(vr::io_backend);
-        if !BACKENDS.contains(&backend) {
-            return Err(format!(
-                "io_backend = \"{backend}\" is not a back-end of this build; supported: {} (signals through the FMI \
-                 variables). Hardware back-ends (udp://HOST:PORT, serial:///dev/ttyXXX?baud=N) are not part of this release",
-                BACKENDS.iter().map(|b| format!("\"{b}\"")).collect::<Vec<_>>().join(", ")
-            ));
-        }
         let config = configure(v);
         config.validate().map_err(|(name, msg)| format!("{name}: {msg}"))?;
+        if estimator_on(v) {
+            let fc = v.real(vr::estimator_cutoff);
+            if !(fc.is_finite() && fc > 0.0) {
+                return Err(format!("estimator_cutoff: must be a finite frequency > 0 Hz, got {fc}"));
+            }
+        }
+        let rig = rig_config(v);
+        if !(rig.newton_per_amp().is_finite() && rig.newton_per_amp() > 0.0) {
+            rig.validate().map_err(|(name, msg)| format!("{name}: {msg}"))?;
+        }
         self.controller = Some(Controller::new(config));
         self.logged_status = Status::Ok;
+        self.estimator = estimator_on(v).then(|| VelocityEstimator::new(v.real(vr::estimator_cutoff)));
+        self.estimator_dt = 0.0;
+        self.hw = None;
+        self.rearm_before = v.boolean(vr::rearm);
+        if !is_fmi(v) {
+            if let Err(e) = self.open_hardware(v, start_time, log) {
+                self.controller = None;
+                return Err(e);
+            }
+        }
         self.update(v, start_time, log);
         Ok(())
     }
@@ -236,15 +629,50 @@ impl Model for ControllerFmu {
     }
 
     fn do_step(&mut self, v: &mut Values, time: f64, h: f64, log: &Logger) -> Result<(), StepFailure> {
+        if !is_fmi(v) {
+            return self.hardware_step(v, time, h, log);
+        }
+        let state = self.used_state(v);
         let ctl = self.controller.as_mut().ok_or_else(|| StepFailure::Error("controller is not initialised".into()))?;
         let cmd = match self.command {
             Some(c) => c,
-            None => ctl.evaluate(measured(v)),
+            None => ctl.evaluate(state),
         };
         ctl.adapt(&cmd, h);
+        if let Some(e) = &mut self.estimator {
+            // The sample at `time` becomes the one the next estimate starts from.
+            e.commit(state[0], state[2], state[1], state[3]);
+            self.estimator_dt = h;
+        }
+        self.rearm_before = v.boolean(vr::rearm);
         // Outputs at t + h: same inputs until the master sets new ones, adapted parameters.
         self.update(v, time + h, log);
         Ok(())
+    }
+
+    fn check_state_access(&self, v: &Values) -> Result<(), String> {
+        match &self.hw {
+            Some(hw) if hw.link.0.is_some() => Err(format!(
+                "io_backend = \"{}\": the FMU state cannot be saved while a rig is attached: a real rig cannot be \
+                 rewound to it. Save and restore work with io_backend = \"fmi\" (and after fmi2Terminate)",
+                v.string(vr::io_backend)
+            )),
+            _ => Ok(()),
+        }
+    }
+
+    fn terminate(&mut self, v: &mut Values, log: &Logger) {
+        if let Some(hw) = &mut self.hw {
+            if let Some(mut link) = hw.link.0.take() {
+                link.close();
+                log.event(&format!(
+                    "io_backend = \"{}\": rig link closed (drive disabled); {} exchanges, fault_code {}",
+                    v.string(vr::io_backend),
+                    link.counters.exchanges,
+                    hw.supervisor.latched
+                ));
+            }
+        }
     }
 
     fn save(&self, w: &mut StateWriter) {
@@ -257,6 +685,17 @@ impl Model for ControllerFmu {
                 }
                 w.f64(c.adaptation.psi_hat);
                 w.u8(self.logged_status as u8);
+                match &self.estimator {
+                    None => w.u8(0),
+                    Some(e) => {
+                        w.u8(1);
+                        for x in e.to_array() {
+                            w.f64(x);
+                        }
+                    }
+                }
+                w.f64(self.estimator_dt);
+                w.u8(self.rearm_before as u8);
             }
         }
     }
@@ -277,8 +716,23 @@ impl Model for ControllerFmu {
             2 => Status::OutOfRange,
             s => return Err(format!("invalid controller status {s} in the saved state")),
         };
-        self.command = Some(ctl.evaluate(measured(v)));
+        self.estimator = match r.u8()? {
+            0 => None,
+            1 => {
+                let mut a = [0.0; 6];
+                for x in &mut a {
+                    *x = r.f64()?;
+                }
+                Some(VelocityEstimator::from_array(v.real(vr::estimator_cutoff), a))
+            }
+            e => return Err(format!("invalid estimator flag {e} in the saved state")),
+        };
+        self.estimator_dt = r.f64()?;
+        self.rearm_before = r.u8()? != 0;
+        // A saved hardware instance comes back without its rig link (do_step then says why).
+        self.hw = None;
         self.controller = Some(ctl);
+        self.command = Some(self.controller.as_ref().unwrap().evaluate(self.used_state(v)));
         Ok(())
     }
 }

@@ -3,6 +3,7 @@
 mod bundle;
 mod demo;
 mod identify;
+mod rig;
 mod ssp;
 mod sweep;
 
@@ -23,6 +24,8 @@ commands:
                                     (ipc sweep --help for options)
   sweep-batch [--fmu-dir DIR]       worker side of a sweep: runs (JSON lines on stdin) through
                                     the FMUs, one JSON line of metrics per run
+  rig --listen udp://IP:PORT|--serial  the rig emulator for the controller FMU's hardware
+                                    back-ends (ipc rig --help for options)
   help                              this text
 ";
 
@@ -32,6 +35,7 @@ fn main() {
         Some("bundle") => bundle::run(&args[1..]),
         Some("demo") => demo::run(&args[1..]),
         Some("identify") => identify::run(&args[1..]),
+        Some("rig") => rig::run(&args[1..]),
         Some("sweep") => sweep::run(&args[1..]),
         Some("sweep-batch") => sweep::run_batch(&args[1..]),
         Some("help") | Some("--help") | Some("-h") => {

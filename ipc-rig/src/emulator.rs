@@ -1,0 +1,738 @@
+//! The rig emulator: the plant physics of `ipc-physics`, driven exactly as the plant FMU drives
+//! it, behind the rig protocol, with encoders, the drive's current-to-force conversion, a
+//! transport delay, a command watchdog, and fault injection.
+//!
+//! **Lockstep** (default): each command `(current, t, h)` is applied over exactly
+//! `[t, t + h]` with `Actuator::drive(plant, t, h, F)` -- the call `IPC_Plant`'s `fmi2DoStep`
+//! makes -- and the answer carries the encoders at `t + h`, quantised with the sensor model
+//! `IPC_Plant` uses (`SensorModel::measure`, resolution `2 pi R_p / x_counts_per_rev` and
+//! `2 pi / theta_counts_per_rev`). So a controller in lockstep with the emulator sees the
+//! measurements a controller wired to `IPC_Plant` sees (docs/protocol.md, "Lockstep").
+//!
+//! **Real time**: the plant runs on the emulator's wall clock; a command takes effect when it
+//! arrives (plus the transport delay) and the answer is sent `sample_after` later with the
+//! encoders latched then. Without commands for `watchdog` seconds the drive is disabled.
+
+use crate::backend::RigConfig;
+use crate::protocol::{command, encode_raw_with_crc, status, CommandFrame, SensorFrame};
+use crate::transport::{sleep_until, Transport};
+use ipc_physics::{Actuator, ActuatorParams, EndStops, Plant, PlantParams, RailFriction, SensorModel, State};
+use std::io::Write;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::Receiver;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// A fault the emulator can inject.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FaultKind {
+    /// Do not answer (the controller times out).
+    Timeout,
+    /// Send a copy with a damaged byte (bad CRC) before the answer.
+    Crc,
+    /// Send a well-formed frame one byte too long before the answer.
+    Length,
+    /// Send a well-formed frame of protocol version 2 before the answer.
+    Version,
+    /// Send line noise before the answer.
+    Garbage,
+    /// Skip a sensor sequence number.
+    Gap,
+    /// Send the answer twice.
+    Duplicate,
+    /// Behave as if the rig firmware had rebooted: new session id, sequence from 0.
+    Restart,
+    /// Report the cart encoder beyond the rail (x = +/-1.25 m).
+    Rail,
+    /// Report the pendulum encoder beyond any safety angle (60 deg).
+    Angle,
+    /// Report the limit switch at the positive end pressed.
+    LimitSwitch,
+    /// Report a drive fault (and apply no force while it lasts).
+    Drive,
+    /// Report the emergency stop pressed (and apply no force).
+    Estop,
+    /// Freeze for this many seconds before answering.
+    Stall(f64),
+    /// Exit the emulator (a crash) instead of answering.
+    Exit,
+}
+
+impl FaultKind {
+    pub const NAMES: &'static str =
+        "timeout, crc, length, version, garbage, gap, duplicate, restart, rail, angle, limit, drive, estop, stall, exit";
+
+    fn parse(name: &str, arg: Option<&str>) -> Result<FaultKind, String> {
+        Ok(match name {
+            "timeout" => FaultKind::Timeout,
+            "crc" => FaultKind::Crc,
+            "length" => FaultKind::Length,
+            "version" => FaultKind::Version,
+            "garbage" => FaultKind::Garbage,
+            "gap" => FaultKind::Gap,
+            "duplicate" => FaultKind::Duplicate,
+            "restart" => FaultKind::Restart,
+            "rail" => FaultKind::Rail,
+            "angle" => FaultKind::Angle,
+            "limit" => FaultKind::LimitSwitch,
+            "drive" => FaultKind::Drive,
+            "estop" => FaultKind::Estop,
+            "stall" => FaultKind::Stall(match arg {
+                None => 0.2,
+                Some(a) => a.parse().map_err(|_| format!("stall duration \"{a}\" is not a number of seconds"))?,
+            }),
+            "exit" => FaultKind::Exit,
+            other => return Err(format!("unknown fault \"{other}\" (known: {})", Self::NAMES)),
+        })
+    }
+}
+
+/// A fault on `count` consecutive answers from answer number `at` (0 = the SYNC answer).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FaultPlan {
+    pub kind: FaultKind,
+    pub at: u64,
+    pub count: u64,
+}
+
+impl FaultPlan {
+    /// `KIND:AT[:COUNT]` (for `stall`, `stall:AT[:SECONDS]`).
+    pub fn parse(text: &str) -> Result<FaultPlan, String> {
+        let mut parts = text.split(':');
+        let name = parts.next().unwrap_or("");
+        let at = parts
+            .next()
+            .ok_or_else(|| format!("--fault {text}: write KIND:AT[:COUNT], e.g. crc:500 or timeout:500:3"))?;
+        let at: u64 = at.parse().map_err(|_| format!("--fault {text}: AT = \"{at}\" is not an answer number"))?;
+        let third = parts.next();
+        if parts.next().is_some() {
+            return Err(format!("--fault {text}: too many fields (KIND:AT[:COUNT])"));
+        }
+        let kind = FaultKind::parse(name, third)?;
+        let count = match (kind, third) {
+            (FaultKind::Stall(_), _) | (_, None) => 1,
+            (_, Some(c)) => c.parse().map_err(|_| format!("--fault {text}: COUNT = \"{c}\" is not a number"))?,
+        };
+        Ok(FaultPlan { kind, at, count })
+    }
+}
+
+/// Run-time control of a running emulator (from its standard input).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Control {
+    /// Inject a fault on the next `count` answers.
+    Inject(FaultKind, u64),
+    Quit,
+}
+
+impl Control {
+    /// `fault KIND [COUNT|SECONDS]` or `quit`.
+    pub fn parse(line: &str) -> Result<Control, String> {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        match words.as_slice() {
+            ["quit"] | ["exit"] => Ok(Control::Quit),
+            ["fault", kind, rest @ ..] if rest.len() <= 1 => {
+                let k = FaultKind::parse(kind, rest.first().copied())?;
+                let count = match (k, rest.first()) {
+                    (FaultKind::Stall(_), _) | (_, None) => 1,
+                    (_, Some(c)) => c.parse().map_err(|_| format!("\"{c}\" is not a count"))?,
+                };
+                Ok(Control::Inject(k, count))
+            }
+            _ => Err(format!("unknown command \"{line}\" (fault KIND [COUNT], quit; faults: {})", FaultKind::NAMES)),
+        }
+    }
+}
+
+/// Everything the emulator is set up with. Plant parameters are named as the plant FMU's
+/// variables ([`EmulatorConfig::set`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EmulatorConfig {
+    pub plant: PlantParams,
+    pub end_stops: bool,
+    pub rail_half_length: f64,
+    pub end_stop_restitution: f64,
+    pub tolerance: f64,
+    pub initial: State,
+    /// Sensor noise and offset (the resolutions come from the encoders).
+    pub sensor: SensorModel,
+    pub actuator: ActuatorParams,
+    /// Encoders and drive (only the conversion fields are used).
+    pub drive: RigConfig,
+    pub realtime: bool,
+    /// Real time: disable the drive after this long without a command, s (0 = never).
+    pub watchdog: f64,
+    pub faults: Vec<FaultPlan>,
+}
+
+impl Default for EmulatorConfig {
+    fn default() -> Self {
+        EmulatorConfig {
+            plant: PlantParams { rail_friction: RailFriction::PAPER, ..PlantParams::PAPER },
+            end_stops: false,
+            rail_half_length: 1.0,
+            end_stop_restitution: 0.0,
+            tolerance: 1e-10,
+            initial: State::default(),
+            sensor: SensorModel { seed: 1, ..SensorModel::default() },
+            actuator: ActuatorParams::IDEAL,
+            drive: RigConfig::PAPER,
+            realtime: false,
+            watchdog: 0.05,
+            faults: Vec::new(),
+        }
+    }
+}
+
+impl EmulatorConfig {
+    /// Names accepted by [`EmulatorConfig::set`].
+    pub const NAMES: &'static str = "x0, x_dot0, theta0, theta_dot0, cart_mass, pendulum_mass, pendulum_length, \
+        gravity, friction_model, friction_F0, friction_a, friction_b, friction_k, cart_coulomb_friction, \
+        cart_viscous_friction, pivot_damping, pivot_coulomb_friction, pivot_friction_velocity, cart_fixed, \
+        actuator_gain, actuator_deadzone, input_delay, end_stops, rail_half_length, end_stop_restitution, \
+        x_noise_amplitude, x_noise_std, theta_noise_std, noise_seed, theta_sensor_offset, integrator_tolerance, \
+        x_counts_per_rev, theta_counts_per_rev, pulley_radius, torque_constant, gear_ratio, current_max, watchdog";
+
+    /// Set a parameter by the plant FMU's variable name (or a rig name), SI units.
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), String> {
+        let p = &mut self.plant;
+        match name {
+            "x0" => self.initial.x = value,
+            "x_dot0" => self.initial.x_dot = value,
+            "theta0" => self.initial.theta = value,
+            "theta_dot0" => self.initial.theta_dot = value,
+            "cart_mass" => p.cart_mass = value,
+            "pendulum_mass" => p.pendulum_mass = value,
+            "pendulum_length" => p.pendulum_length = value,
+            "gravity" => p.gravity = value,
+            "friction_model" => p.rail_friction.position_dependent = value != 0.0,
+            "friction_F0" => p.rail_friction.f0 = value,
+            "friction_a" => p.rail_friction.a = value,
+            "friction_b" => p.rail_friction.b = value,
+            "friction_k" => p.rail_friction.k = value,
+            "cart_coulomb_friction" => p.rail_friction.coulomb = value,
+            "cart_viscous_friction" => p.cart_viscous_friction = value,
+            "pivot_damping" => p.pivot_damping = value,
+            "pivot_coulomb_friction" => p.pivot_coulomb_friction = value,
+            "pivot_friction_velocity" => p.pivot_friction_velocity = value,
+            "cart_fixed" => p.cart_fixed = value != 0.0,
+            "actuator_gain" => self.actuator.gain = value,
+            "actuator_deadzone" => self.actuator.deadzone = value,
+            "input_delay" => self.actuator.delay = value,
+            "end_stops" => self.end_stops = value != 0.0,
+            "rail_half_length" => self.rail_half_length = value,
+            "end_stop_restitution" => self.end_stop_restitution = value,
+            "x_noise_amplitude" => self.sensor.x_noise_amplitude = value,
+            "x_noise_std" => self.sensor.x_noise_std = value,
+            "theta_noise_std" => self.sensor.theta_noise_std = value,
+            "noise_seed" => self.sensor.seed = value as i32 as u32 as u64,
+            "theta_sensor_offset" => self.sensor.theta_offset = value,
+            "integrator_tolerance" => self.tolerance = value,
+            "x_counts_per_rev" => self.drive.x_counts_per_rev = value,
+            "theta_counts_per_rev" => self.drive.theta_counts_per_rev = value,
+            "pulley_radius" => self.drive.pulley_radius = value,
+            "torque_constant" => self.drive.torque_constant = value,
+            "gear_ratio" => self.drive.gear_ratio = value,
+            "current_max" => self.drive.current_max = value,
+            "watchdog" => self.watchdog = value,
+            other => return Err(format!("unknown parameter \"{other}\" (known: {})", Self::NAMES)),
+        }
+        Ok(())
+    }
+
+    fn sensor_model(&self) -> SensorModel {
+        SensorModel {
+            x_resolution: self.drive.x_resolution(),
+            theta_resolution: self.drive.theta_resolution(),
+            ..self.sensor
+        }
+    }
+
+    /// Check that a plant can be built and the conversions make sense.
+    pub fn validate(&self) -> Result<(), String> {
+        self.drive.validate().map_err(|(n, m)| format!("{n}: {m}"))?;
+        self.actuator.validate().map_err(|(n, m)| format!("{n}: {m}"))?;
+        self.start(0.0).map(|_| ())
+    }
+
+    fn start(&self, t: f64) -> Result<Running, String> {
+        let actuator = Actuator::new(self.actuator, t, 0.0);
+        let stops = self
+            .end_stops
+            .then_some(EndStops { half_length: self.rail_half_length, restitution: self.end_stop_restitution });
+        let plant = Plant::new(self.plant, stops, self.tolerance, self.initial, actuator.applied_force())
+            .map_err(|e| e.to_string())?;
+        Ok(Running { plant, actuator, time: t, force: 0.0 })
+    }
+}
+
+/// The plant between answers.
+struct Running {
+    plant: Plant,
+    actuator: Actuator,
+    /// Time of the plant state (simulated time in lockstep, rig clock in real time), s.
+    time: f64,
+    /// Force command in effect since `time`, N.
+    force: f64,
+}
+
+impl Running {
+    /// Advance to `t` with the force in effect.
+    fn advance_to(&mut self, t: f64) -> Result<(), String> {
+        let dt = t - self.time;
+        if dt > 0.0 {
+            self.actuator.drive(&mut self.plant, self.time, dt, self.force).map_err(|e| e.to_string())?;
+            self.time = t;
+        }
+        Ok(())
+    }
+}
+
+/// An answer due in real time.
+struct Pending {
+    due: Instant,
+    echo: u32,
+    faults: Vec<FaultKind>,
+}
+
+/// Why [`Emulator::run`] returned.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RunEnd {
+    Stopped,
+    TimeLimit,
+    Quit,
+    /// An injected `exit` fault.
+    Crashed,
+}
+
+/// The emulator on a transport.
+pub struct Emulator {
+    pub config: EmulatorConfig,
+    transport: Transport,
+    running: Option<Running>,
+    session: u32,
+    seq: u32,
+    /// Answers produced (or suppressed by a fault), the index of fault plans.
+    answers: u64,
+    injected: Vec<(FaultKind, u64)>,
+    enabled: bool,
+    watchdog_tripped: bool,
+    last_command: Instant,
+    origin: Instant,
+    pending: Option<Pending>,
+    record: Option<std::io::BufWriter<std::fs::File>>,
+    pub verbose: bool,
+    /// Command frames that could not be decoded.
+    pub bad_commands: u64,
+}
+
+/// A session id from the clock and the process id (never 0).
+pub fn new_session() -> u32 {
+    let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+    let mut z = (nanos as u64) ^ ((std::process::id() as u64) << 32);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    ((z ^ (z >> 31)) as u32).max(1)
+}
+
+impl Emulator {
+    pub fn new(config: EmulatorConfig, transport: Transport) -> Result<Emulator, String> {
+        config.validate()?;
+        let now = Instant::now();
+        Ok(Emulator {
+            config,
+            transport,
+            running: None,
+            session: new_session(),
+            seq: 0,
+            answers: 0,
+            injected: Vec::new(),
+            enabled: false,
+            watchdog_tripped: false,
+            last_command: now,
+            origin: now,
+            pending: None,
+            record: None,
+            verbose: false,
+            bad_commands: 0,
+        })
+    }
+
+    pub fn session(&self) -> u32 {
+        self.session
+    }
+
+    /// Write one CSV line per answer: the true state at the sampling time.
+    pub fn record_to(&mut self, path: &std::path::Path) -> std::io::Result<()> {
+        let mut w = std::io::BufWriter::new(std::fs::File::create(path)?);
+        writeln!(w, "t,x,x_dot,theta,theta_dot,force,cart_counts,pendulum_counts,seq")?;
+        w.flush()?;
+        self.record = Some(w);
+        Ok(())
+    }
+
+    fn rig_time(&self) -> f64 {
+        self.origin.elapsed().as_secs_f64()
+    }
+
+    fn say(&self, text: &str) {
+        if self.verbose {
+            eprintln!("ipc rig: {text}");
+        }
+    }
+
+    /// Faults acting on the answer about to be produced.
+    fn faults_now(&mut self) -> Vec<FaultKind> {
+        let n = self.answers;
+        let mut active: Vec<FaultKind> =
+            self.config.faults.iter().filter(|f| n >= f.at && n < f.at + f.count).map(|f| f.kind).collect();
+        for (kind, left) in &mut self.injected {
+            if *left > 0 {
+                active.push(*kind);
+                *left -= 1;
+            }
+        }
+        self.injected.retain(|(_, left)| *left > 0);
+        active
+    }
+
+    /// Force of a command (zero with the drive disabled or faulted).
+    fn force_of(&self, cmd: &CommandFrame, faults: &[FaultKind]) -> f64 {
+        if cmd.flags & command::ENABLE == 0 || faults.iter().any(|f| matches!(f, FaultKind::Drive | FaultKind::Estop)) {
+            return 0.0;
+        }
+        let i = cmd.current.clamp(-self.config.drive.current_max, self.config.drive.current_max);
+        if i.is_finite() {
+            self.config.drive.force_for(i)
+        } else {
+            0.0
+        }
+    }
+
+    fn restart_plant(&mut self, t: f64) {
+        match self.config.start(t) {
+            Ok(r) => self.running = Some(r),
+            Err(e) => eprintln!("ipc rig: cannot start the plant: {e}"),
+        }
+    }
+
+    /// Handle one command frame. Returns false for an injected crash.
+    fn on_command(&mut self, cmd: CommandFrame) -> bool {
+        self.last_command = Instant::now();
+        if cmd.flags & command::BYE != 0 {
+            if !self.config.realtime {
+                // nothing moves until the next command
+            } else if let Some(r) = &mut self.running {
+                let _ = r.advance_to(self.origin.elapsed().as_secs_f64());
+                r.force = 0.0;
+            }
+            self.enabled = false;
+            self.pending = None;
+            self.say(&format!("controller left (command {})", cmd.seq));
+            return true;
+        }
+        let faults = self.faults_now();
+        if self.config.realtime {
+            let now = self.rig_time();
+            if cmd.flags & command::SYNC != 0 || self.running.is_none() {
+                self.restart_plant(now);
+                if cmd.flags & command::SYNC != 0 {
+                    self.say(&format!("new controller session (sync at rig time {now:.6} s)"));
+                }
+            }
+            let force = self.force_of(&cmd, &faults);
+            if let Some(r) = &mut self.running {
+                if let Err(e) = r.advance_to(now) {
+                    eprintln!("ipc rig: plant integration failed: {e}");
+                }
+                r.force = force;
+            }
+            self.enabled = cmd.flags & command::ENABLE != 0;
+            let hold = if cmd.flags & command::SYNC != 0 { 0 } else { cmd.sample_after_us };
+            self.pending =
+                Some(Pending { due: Instant::now() + Duration::from_micros(hold as u64), echo: cmd.seq, faults });
+            true
+        } else {
+            if cmd.flags & command::SYNC != 0 {
+                self.restart_plant(cmd.t);
+                self.say(&format!("new controller session (sync at t = {} s)", cmd.t));
+            } else {
+                let restart = match &self.running {
+                    None => true,
+                    Some(r) => cmd.t < r.time - 1e-9 * (1.0 + r.time.abs()),
+                };
+                if restart {
+                    self.restart_plant(cmd.t);
+                }
+                let force = self.force_of(&cmd, &faults);
+                if let Some(r) = &mut self.running {
+                    // A lost command leaves a hole in time: fill it with the force held.
+                    if cmd.t > r.time + 1e-9 * (1.0 + r.time.abs()) {
+                        if let Err(e) = r.advance_to(cmd.t) {
+                            eprintln!("ipc rig: plant integration failed: {e}");
+                        }
+                    }
+                    // Exactly what IPC_Plant's fmi2DoStep(t, h) does with F = force.
+                    if cmd.h > 0.0 {
+                        match r.actuator.drive(&mut r.plant, cmd.t, cmd.h, force) {
+                            Ok(_) => r.time = cmd.t + cmd.h,
+                            Err(e) => eprintln!("ipc rig: plant integration failed: {e}"),
+                        }
+                    }
+                    r.force = force;
+                }
+                self.enabled = cmd.flags & command::ENABLE != 0;
+            }
+            self.answer(cmd.seq, &faults)
+        }
+    }
+
+    /// Latch the encoders and send the answer to command `echo`, with the faults. Returns false
+    /// for an injected crash.
+    fn answer(&mut self, echo: u32, faults: &[FaultKind]) -> bool {
+        self.answers += 1;
+        if faults.contains(&FaultKind::Exit) {
+            self.say("injected fault: exit");
+            return false;
+        }
+        for f in faults {
+            if let FaultKind::Stall(s) = f {
+                self.say(&format!("injected fault: stall {s} s"));
+                sleep_until(Instant::now() + Duration::from_secs_f64(s.max(0.0)));
+            }
+        }
+        if self.config.realtime {
+            let now = self.rig_time();
+            if let Some(r) = &mut self.running {
+                if let Err(e) = r.advance_to(now) {
+                    eprintln!("ipc rig: plant integration failed: {e}");
+                }
+            }
+        }
+        if faults.contains(&FaultKind::Timeout) {
+            return true;
+        }
+        if faults.contains(&FaultKind::Restart) {
+            self.session = new_session();
+            self.seq = 0;
+            self.say("injected fault: restart (new session)");
+        }
+        if faults.contains(&FaultKind::Gap) {
+            self.seq = self.seq.wrapping_add(1);
+        }
+        let (time, state, force) = match &self.running {
+            Some(r) => (r.time, r.plant.state(), r.force),
+            None => (0.0, self.config.initial, 0.0),
+        };
+        let sensor = self.config.sensor_model();
+        let (xm, thm) = sensor.measure(time, state.x, state.theta);
+        let mut cart_counts = (xm / sensor.x_resolution).round() as i32;
+        let mut pendulum_counts = (thm / sensor.theta_resolution).round() as i32;
+        let mut flags = status::EMULATED;
+        if !self.config.realtime {
+            flags |= status::LOCKSTEP;
+        }
+        if self.enabled {
+            flags |= status::DRIVE_ENABLED;
+        }
+        if self.watchdog_tripped {
+            flags |= status::WATCHDOG;
+            self.watchdog_tripped = false;
+        }
+        for f in faults {
+            match f {
+                FaultKind::Rail => {
+                    cart_counts = (1.25f64.copysign(state.x) / sensor.x_resolution).round() as i32;
+                }
+                FaultKind::Angle => {
+                    pendulum_counts =
+                        (60f64.to_radians().copysign(state.theta) / sensor.theta_resolution).round() as i32;
+                }
+                FaultKind::LimitSwitch => flags |= status::LIMIT_POS,
+                FaultKind::Drive => flags |= status::DRIVE_FAULT,
+                FaultKind::Estop => flags |= status::ESTOP,
+                _ => {}
+            }
+        }
+        let frame = SensorFrame {
+            flags,
+            seq: self.seq,
+            echo,
+            session: self.session,
+            timestamp_us: (time * 1e6).round().max(0.0) as u64,
+            cart_counts,
+            pendulum_counts,
+        };
+        let mut wires: Vec<Vec<u8>> = Vec::new();
+        let body = frame.body();
+        for f in faults {
+            let mut w = Vec::new();
+            match f {
+                FaultKind::Crc => {
+                    frame.encode(&mut w);
+                    // damage one payload byte after encoding (the CRC no longer matches);
+                    // keep it non-zero so that the framing stays intact
+                    let i = 20.min(w.len() - 2);
+                    w[i] = if w[i] == 0x5A { 0x3C } else { 0x5A };
+                }
+                FaultKind::Length => {
+                    let mut long = body.clone();
+                    long.push(0xA5);
+                    encode_raw_with_crc(&long, &mut w);
+                }
+                FaultKind::Version => {
+                    let mut v2 = body.clone();
+                    v2[0] = crate::protocol::VERSION + 1;
+                    encode_raw_with_crc(&v2, &mut w);
+                }
+                FaultKind::Garbage => w.extend_from_slice(&[0x13, 0x37, 0xC0, 0xFF, 0xEE, 0x00]),
+                _ => continue,
+            }
+            wires.push(w);
+        }
+        let mut good = Vec::new();
+        frame.encode(&mut good);
+        wires.push(good.clone());
+        if faults.contains(&FaultKind::Duplicate) {
+            wires.push(good);
+        }
+        for w in &wires {
+            if let Err(e) = self.transport.send(w) {
+                self.say(&format!("cannot send: {e}"));
+            }
+        }
+        self.seq = self.seq.wrapping_add(1);
+        if let Some(rec) = &mut self.record {
+            let _ = writeln!(
+                rec,
+                "{:?},{:?},{:?},{:?},{:?},{:?},{},{},{}",
+                time,
+                state.x,
+                state.x_dot,
+                state.theta,
+                state.theta_dot,
+                force,
+                cart_counts,
+                pendulum_counts,
+                frame.seq
+            );
+            let _ = rec.flush();
+        }
+        true
+    }
+
+    /// Serve until stopped, `max_runtime` passes, a `quit` control, or an injected crash.
+    pub fn run(
+        &mut self,
+        max_runtime: Option<Duration>,
+        control: Option<&Receiver<Control>>,
+        stop: Option<Arc<AtomicBool>>,
+    ) -> std::io::Result<RunEnd> {
+        let end = max_runtime.map(|d| Instant::now() + d);
+        loop {
+            if stop.as_ref().is_some_and(|s| s.load(Ordering::Relaxed)) {
+                return Ok(RunEnd::Stopped);
+            }
+            if end.is_some_and(|e| Instant::now() >= e) {
+                return Ok(RunEnd::TimeLimit);
+            }
+            if let Some(rx) = control {
+                while let Ok(c) = rx.try_recv() {
+                    match c {
+                        Control::Quit => return Ok(RunEnd::Quit),
+                        Control::Inject(kind, count) => {
+                            self.say(&format!("fault {kind:?} on the next {count} answer(s)"));
+                            self.injected.push((kind, count));
+                        }
+                    }
+                }
+            }
+            // Wake for the next due answer, the watchdog, or to look at the controls.
+            let mut wake = Instant::now() + Duration::from_millis(20);
+            if let Some(p) = &self.pending {
+                wake = wake.min(p.due);
+            }
+            if self.config.realtime && self.enabled && self.config.watchdog > 0.0 {
+                wake = wake.min(self.last_command + Duration::from_secs_f64(self.config.watchdog));
+            }
+            match self.transport.recv(Some(wake)) {
+                Ok(Some(Ok(raw))) => match CommandFrame::decode(&raw) {
+                    Ok(cmd) => {
+                        if !self.on_command(cmd) {
+                            return Ok(RunEnd::Crashed);
+                        }
+                    }
+                    Err(e) => {
+                        self.bad_commands += 1;
+                        self.say(&format!("bad command frame: {e}"));
+                    }
+                },
+                Ok(Some(Err(e))) => {
+                    self.bad_commands += 1;
+                    self.say(&format!("bad command frame: {e}"));
+                }
+                Ok(None) => {}
+                Err(e) => {
+                    self.say(&format!("receive error: {e}"));
+                    std::thread::sleep(Duration::from_millis(10));
+                }
+            }
+            if self.config.realtime {
+                let now = Instant::now();
+                if self.pending.as_ref().is_some_and(|p| p.due <= now) {
+                    let p = self.pending.take().unwrap();
+                    sleep_until(p.due);
+                    if !self.answer(p.echo, &p.faults) {
+                        return Ok(RunEnd::Crashed);
+                    }
+                }
+                if self.enabled
+                    && self.config.watchdog > 0.0
+                    && now >= self.last_command + Duration::from_secs_f64(self.config.watchdog)
+                {
+                    let trip = self.last_command.duration_since(self.origin).as_secs_f64() + self.config.watchdog;
+                    if let Some(r) = &mut self.running {
+                        let _ = r.advance_to(trip);
+                        r.force = 0.0;
+                    }
+                    self.enabled = false;
+                    self.watchdog_tripped = true;
+                    self.say("watchdog: no command for too long, drive disabled");
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fault_plans_parse() {
+        assert_eq!(FaultPlan::parse("crc:500").unwrap(), FaultPlan { kind: FaultKind::Crc, at: 500, count: 1 });
+        assert_eq!(FaultPlan::parse("timeout:10:3").unwrap(), FaultPlan { kind: FaultKind::Timeout, at: 10, count: 3 });
+        assert_eq!(
+            FaultPlan::parse("stall:7:0.5").unwrap(),
+            FaultPlan { kind: FaultKind::Stall(0.5), at: 7, count: 1 }
+        );
+        assert!(FaultPlan::parse("bogus:1").is_err());
+        assert!(FaultPlan::parse("crc").is_err());
+        assert_eq!(Control::parse("fault drive 20").unwrap(), Control::Inject(FaultKind::Drive, 20));
+        assert_eq!(Control::parse("quit").unwrap(), Control::Quit);
+    }
+
+    #[test]
+    fn set_by_plant_fmu_names() {
+        let mut c = EmulatorConfig::default();
+        c.set("theta0", 0.1).unwrap();
+        c.set("friction_model", 0.0).unwrap();
+        c.set("input_delay", 0.01).unwrap();
+        assert_eq!(c.initial.theta, 0.1);
+        assert!(!c.plant.rail_friction.position_dependent);
+        assert_eq!(c.actuator.delay, 0.01);
+        assert!(c.set("nonsense", 1.0).is_err());
+        c.set("pendulum_length", -1.0).unwrap();
+        assert!(c.validate().is_err());
+    }
+}

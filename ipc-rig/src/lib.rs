@@ -1,0 +1,23 @@
+//! Hardware I/O for the IPC controller FMU: everything between the control law and a real rig.
+//!
+//! * [`protocol`]: the versioned frame format (docs/protocol.md): COBS framing, CRC-32.
+//! * [`transport`]: UDP and serial (raw termios) transports, pseudo-terminal pairs.
+//! * [`backend`]: the controller's side of the link: open from a URL, one exchange per step,
+//!   real-time pacing, link fault detection and counters.
+//! * [`safety`]: the supervisor that latches faults into the safe state and re-arms on request.
+//! * [`estimator`]: velocity estimation from encoder positions.
+//! * [`emulator`]: a rig made of the plant physics, for testing without hardware.
+//!
+//! Nothing here knows about FMI; `fmu-controller` glues it to the control law.
+
+pub mod backend;
+pub mod emulator;
+pub mod estimator;
+pub mod protocol;
+pub mod safety;
+pub mod transport;
+
+pub use backend::{fault, Counters, Exchange, RigConfig, RigLink, Sample};
+pub use estimator::VelocityEstimator;
+pub use safety::{Limits, Note, Supervisor};
+pub use transport::{Endpoint, OpenError};
