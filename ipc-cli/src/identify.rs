@@ -220,7 +220,8 @@ fn resimulate_with_fmu(path: &Path, id: &Identification) -> Result<FmuCheck, Str
                 s.set(vr, Value::Real(*v))?;
             }
         }
-        let st = w.state;
+        // The same start state the identification's own model uses (refined for this model).
+        let st = exp.refined_state(&id.extended, w).unwrap_or(w.state);
         let x_dot = if exp.cart_fixed { 0.0 } else { st.x_dot };
         for (name, v) in [("x0", st.x), ("x_dot0", x_dot), ("theta0", st.theta - offset), ("theta_dot0", st.theta_dot)]
         {

@@ -164,21 +164,24 @@ impl Experiment {
         self.refined_state(cfg, w).and_then(|s0| self.simulate(cfg, w, s0, out))
     }
 
-    /// The window's start state with its estimated velocities refined for this model: one
-    /// regularised Gauss-Newton step on the window's residuals, the prior being the local-fit
-    /// estimate and its standard deviation. An estimated velocity is as uncertain as the noise
-    /// makes it; treating it as exact would put a noise floor under every model's error and bias
-    /// the fitted parameters.
+    /// The window's start state refined for this model: its smoothed positions and estimated
+    /// velocities (not those taken from measured velocity columns) corrected by one regularised
+    /// Gauss-Newton step on the window's residuals, the prior being each local-fit estimate and
+    /// its standard deviation. A start state estimated from noisy samples is that uncertain;
+    /// treating it as exact puts a noise floor under every model's error and biases the fitted
+    /// parameters (errors in variables).
     pub fn refined_state(&self, cfg: &ModelConfig, w: &Window) -> Option<State> {
         let mut s0 = w.state;
         let fixed = self.cart_fixed;
-        // Only the velocities: they are estimated from a handful of noisy samples. Refining the
-        // positions as well was tried and made the fits worse (short windows then absorb the
-        // effects being identified).
-        let free: Vec<(usize, f64)> = [(0usize, w.theta_dot_sigma), (1, if fixed { None } else { w.x_dot_sigma })]
-            .into_iter()
-            .filter_map(|(i, sd)| sd.filter(|v| v.is_finite() && *v > 0.0).map(|v| (i, v)))
-            .collect();
+        let free: Vec<(usize, f64)> = [
+            (0usize, w.theta_dot_sigma),
+            (1, if fixed { None } else { w.x_dot_sigma }),
+            (2, w.theta_sigma),
+            (3, if fixed { None } else { w.x_sigma }),
+        ]
+        .into_iter()
+        .filter_map(|(i, sd)| sd.filter(|v| v.is_finite() && *v > 0.0).map(|v| (i, v)))
+        .collect();
         if free.is_empty() {
             return Some(s0);
         }

@@ -169,16 +169,13 @@ def check_result_shape(res: dict):
 
 # --------------------------------------------------------------------------------- tests
 
-# Known limitation of `ipc identify` (issue 4 stays open for it): the start state of every
-# prediction window comes from a local fit of noisy samples. Its velocities are refined per window
-# (MAP, one Gauss-Newton step), its positions are not; the remaining errors-in-variables bias the
-# two cart-friction fits below by more than their (cluster-robust) intervals admit. Measured:
-# cart_viscous_friction 4.969 [4.946, 4.991] for 5.0 (named, gain 24.6); cart_position_friction
-# F0 4.17 [4.03, 4.30] for 4.0 and b 0.83 [0.65, 1.01] for 1.2 (named, gain 27). strict: a fix
-# that makes them pass must remove the mark.
+# Known limitation of `ipc identify` (issue 4 stays open for it): with the start state of every
+# prediction window refined per window (MAP, one Gauss-Newton step on positions and velocities),
+# the position-dependent rail friction is still fitted with a bias beyond its (cluster-robust)
+# interval. Measured: F0 4.149 [4.123, 4.175] for 4.0 and b 0.751 [0.722, 0.780] for 1.2 (the
+# effect is named, gain 27). strict: a fix that makes it pass must remove the mark.
 KNOWN_BIASED = {
-    "cart_viscous_friction": "start-state errors bias the fit 0.6 % beyond its 95 % interval",
-    "cart_position_friction": "start-state errors bias F0 and b beyond their 95 % intervals",
+    "cart_position_friction": "F0 and b are fitted with a bias beyond their 95 % intervals",
 }
 
 
