@@ -20,50 +20,20 @@ impl ModelConfig {
 
     /// Set a parameter by its plant-FMU variable name.
     pub fn set(&mut self, name: &str, value: f64) -> Result<(), String> {
-        let p = &mut self.plant;
-        match name {
-            "cart_mass" => p.cart_mass = value,
-            "pendulum_mass" => p.pendulum_mass = value,
-            "pendulum_length" => p.pendulum_length = value,
-            "gravity" => p.gravity = value,
-            "cart_viscous_friction" => p.cart_viscous_friction = value,
-            "cart_coulomb_friction" => p.rail_friction.coulomb = value,
-            "friction_F0" => p.rail_friction.f0 = value,
-            "friction_a" => p.rail_friction.a = value,
-            "friction_b" => p.rail_friction.b = value,
-            "friction_k" => p.rail_friction.k = value,
-            "pivot_damping" => p.pivot_damping = value,
-            "pivot_coulomb_friction" => p.pivot_coulomb_friction = value,
-            "actuator_gain" => self.actuator.gain = value,
-            "actuator_deadzone" => self.actuator.deadzone = value,
-            "input_delay" => self.actuator.delay = value,
-            "theta_sensor_offset" => self.theta_offset = value,
-            other => return Err(format!("unknown model parameter '{other}'")),
-        }
+        let field = match name {
+            "theta_sensor_offset" => Some(&mut self.theta_offset),
+            _ => self.plant.field_mut(name).or_else(|| self.actuator.field_mut(name)),
+        };
+        *field.ok_or_else(|| format!("unknown model parameter '{name}'"))? = value;
         Ok(())
     }
 
     pub fn get(&self, name: &str) -> Option<f64> {
-        let p = &self.plant;
-        Some(match name {
-            "cart_mass" => p.cart_mass,
-            "pendulum_mass" => p.pendulum_mass,
-            "pendulum_length" => p.pendulum_length,
-            "gravity" => p.gravity,
-            "cart_viscous_friction" => p.cart_viscous_friction,
-            "cart_coulomb_friction" => p.rail_friction.coulomb,
-            "friction_F0" => p.rail_friction.f0,
-            "friction_a" => p.rail_friction.a,
-            "friction_b" => p.rail_friction.b,
-            "friction_k" => p.rail_friction.k,
-            "pivot_damping" => p.pivot_damping,
-            "pivot_coulomb_friction" => p.pivot_coulomb_friction,
-            "actuator_gain" => self.actuator.gain,
-            "actuator_deadzone" => self.actuator.deadzone,
-            "input_delay" => self.actuator.delay,
-            "theta_sensor_offset" => self.theta_offset,
-            _ => return None,
-        })
+        if name == "theta_sensor_offset" {
+            return Some(self.theta_offset);
+        }
+        let mut copy = *self;
+        copy.plant.field_mut(name).or_else(|| copy.actuator.field_mut(name)).map(|v| *v)
     }
 
     /// Plant-FMU variables that differ from the FMU's defaults, as start values.

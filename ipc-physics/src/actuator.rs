@@ -32,6 +32,16 @@ impl ActuatorParams {
         }
     }
 
+    /// The parameter called `name` (as the plant FMU names its variable), `None` if unknown.
+    pub fn field_mut(&mut self, name: &str) -> Option<&mut f64> {
+        Some(match name {
+            "actuator_gain" => &mut self.gain,
+            "actuator_deadzone" => &mut self.deadzone,
+            "input_delay" => &mut self.delay,
+            _ => return None,
+        })
+    }
+
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         if !self.gain.is_finite() {
             return Err(("actuator_gain", format!("must be finite, got {}", self.gain)));

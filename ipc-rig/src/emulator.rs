@@ -201,24 +201,8 @@ impl EmulatorConfig {
             "x_dot0" => self.initial.x_dot = value,
             "theta0" => self.initial.theta = value,
             "theta_dot0" => self.initial.theta_dot = value,
-            "cart_mass" => p.cart_mass = value,
-            "pendulum_mass" => p.pendulum_mass = value,
-            "pendulum_length" => p.pendulum_length = value,
-            "gravity" => p.gravity = value,
             "friction_model" => p.rail_friction.position_dependent = value != 0.0,
-            "friction_F0" => p.rail_friction.f0 = value,
-            "friction_a" => p.rail_friction.a = value,
-            "friction_b" => p.rail_friction.b = value,
-            "friction_k" => p.rail_friction.k = value,
-            "cart_coulomb_friction" => p.rail_friction.coulomb = value,
-            "cart_viscous_friction" => p.cart_viscous_friction = value,
-            "pivot_damping" => p.pivot_damping = value,
-            "pivot_coulomb_friction" => p.pivot_coulomb_friction = value,
-            "pivot_friction_velocity" => p.pivot_friction_velocity = value,
             "cart_fixed" => p.cart_fixed = value != 0.0,
-            "actuator_gain" => self.actuator.gain = value,
-            "actuator_deadzone" => self.actuator.deadzone = value,
-            "input_delay" => self.actuator.delay = value,
             "end_stops" => self.end_stops = value != 0.0,
             "rail_half_length" => self.rail_half_length = value,
             "end_stop_restitution" => self.end_stop_restitution = value,
@@ -235,7 +219,11 @@ impl EmulatorConfig {
             "gear_ratio" => self.drive.gear_ratio = value,
             "current_max" => self.drive.current_max = value,
             "watchdog" => self.watchdog = value,
-            other => return Err(format!("unknown parameter \"{other}\" (known: {})", Self::NAMES)),
+            other => {
+                // The physics and drive parameters, by the plant FMU's names.
+                let field = p.field_mut(other).or_else(|| self.actuator.field_mut(other));
+                *field.ok_or_else(|| format!("unknown parameter \"{other}\" (known: {})", Self::NAMES))? = value;
+            }
         }
         Ok(())
     }
