@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 
 const USAGE: &str = "ipc identify DATA.csv --out DIR [--column SIGNAL=NAME]... [--scale SIGNAL=FACTOR]...
     [--theta-offset RAD] [--theta-sign -1] [--params FILE.toml] [--horizon S] [--max-effects N]
-    [--fmu IPC_Plant.fmu]
+    [--threads N] [--fmu IPC_Plant.fmu]
   SIGNAL is one of time, theta, x, F, x_dot, theta_dot. theta must be from the upright (use
   --theta-offset 3.14159 for a log whose zero hangs down). FILE.toml holds nominal parameters
   as plant-FMU variable names, e.g.  pendulum_length = 0.3  cart_mass = 2.4";
@@ -57,6 +57,13 @@ fn parse_args(args: &[String]) -> Result<Args, String> {
             "--params" => params = Some(PathBuf::from(it.next().ok_or("--params needs a file")?)),
             "--horizon" => options.horizon = Some(number(it.next(), "--horizon")?),
             "--max-effects" => options.max_effects = number(it.next(), "--max-effects")? as usize,
+            "--threads" => {
+                let n = number(it.next(), "--threads")?;
+                if !(n >= 1.0 && n.fract() == 0.0) {
+                    return Err(format!("--threads must be a whole number >= 1, got {n}"));
+                }
+                options.threads = Some(n as usize);
+            }
             "--fmu" => fmu = Some(PathBuf::from(it.next().ok_or("--fmu needs a path")?)),
             s if s.starts_with("--") => return Err(format!("unknown option {s}\nusage: {USAGE}")),
             s => {
@@ -299,7 +306,7 @@ fn result_json(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) -> ser
             "rmse_theta_extended_rad": id.channel_rmse_extended.0,
             "rmse_x_nominal_m": id.channel_rmse_nominal.1,
             "rmse_x_extended_m": id.channel_rmse_extended.1,
-            "measure": format!("RMSE of the residuals of {} s predictions from the measured state (multiple shooting), each channel divided by its standard deviation; held-out windows: every second one ({} of {})", id.horizon, id.validation.len(), id.experiment.windows.len()),
+            "measure": format!("RMSE of the residuals of {} s predictions (multiple shooting, each window's start state estimated for the model from its own samples), each channel in units of its measurement noise (theta {:.3e} rad{}); held-out windows: every second one ({} of {})", id.horizon, id.experiment.theta_scale, if id.experiment.data.x.is_some() { format!(", x {:.3e} m", id.experiment.x_scale) } else { String::new() }, id.validation.len(), id.experiment.windows.len()),
             "fmu_rmse_theta_rad": fmu.map(|f| f.rmse_theta),
         },
         "fmu_parameters": start_values(id),
@@ -421,14 +428,19 @@ fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) -> Str
     let _ = write!(
         h,
         "<p>Error measure: multiple shooting. The record ({} samples, {:.1} s) is cut into {} windows of {} s; \
-         each is simulated from the measured state at its start (positions smoothed and velocities estimated by a \
-         local quadratic fit, or taken from the velocity columns) with the measured force held between samples. \
-         Residuals are divided by the standard deviation of each measured channel. Effects are fitted on the even \
-         windows and judged on the odd, held-out ones.{}</p>",
+         each is simulated from its start state with the measured force held between samples. The start state is \
+         estimated for each model from the window's own samples (positions and velocities first taken from a local \
+         quadratic fit, or velocities from the velocity columns; then fitted with the model, at most 5 standard \
+         deviations of the local fit away from it), jointly with the parameters on the training windows. Residuals \
+         are in units of each channel's measurement noise (estimated from the data: theta {:.3e} rad, x {}). \
+         Effects are fitted on the even windows and judged on the odd, held-out ones; intervals are 95 % (the larger \
+         of the classical and the window-jackknife variance, Student's t).{}</p>",
         exp.data.time.len(),
         exp.data.time.last().unwrap() - exp.data.time[0],
         exp.windows.len(),
         id.horizon,
+        exp.theta_scale,
+        if exp.data.x.is_some() { format!("{:.3e} m", exp.x_scale) } else { "not measured".to_string() },
         if exp.cart_fixed { " No x column: the cart is taken as fixed." } else { "" }
     );
     // Plot 1: a few held-out windows, measured vs nominal vs extended.

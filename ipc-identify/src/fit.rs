@@ -1,7 +1,13 @@
 //! Levenberg-Marquardt least squares with bounds, and cluster-robust confidence intervals.
 
 use crate::model::{ModelConfig, ParamSpec};
-use crate::shooting::Experiment;
+use crate::shooting::{dot, par_map, Experiment, MAX_OFFSET};
+
+/// Levenberg-Marquardt iterations at most.
+const MAX_ITERATIONS: usize = 40;
+/// Relative decrease of the cost below which the fit has converged (a change of 1e-6 of the
+/// cost is far below what the noise lets one tell apart).
+const MIN_IMPROVEMENT: f64 = 1e-6;
 
 /// Solve `a x = b` (Gaussian elimination with partial pivoting); `None` if singular.
 pub fn solve(a: &[Vec<f64>], b: &[f64]) -> Option<Vec<f64>> {
@@ -25,16 +31,6 @@ pub fn solve(a: &[Vec<f64>], b: &[f64]) -> Option<Vec<f64>> {
     Some((0..n).map(|i| m[i][n] / m[i][i]).collect())
 }
 
-fn invert(a: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
-    let n = a.len();
-    let mut cols = Vec::with_capacity(n);
-    for j in 0..n {
-        let e: Vec<f64> = (0..n).map(|i| (i == j) as u8 as f64).collect();
-        cols.push(solve(a, &e)?);
-    }
-    Some((0..n).map(|i| (0..n).map(|j| cols[j][i]).collect()).collect())
-}
-
 /// A fitted parameter vector.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FitResult {
@@ -43,7 +39,7 @@ pub struct FitResult {
     pub values: Vec<f64>,
     /// 95 % confidence interval of each value.
     pub ci95: Vec<(f64, f64)>,
-    /// Training cost (sum of squared normalised residuals).
+    /// Training cost: sum of squared normalised residuals plus the start-state prior.
     pub cost: f64,
     pub iterations: usize,
 }
@@ -56,11 +52,52 @@ fn configured(base: &ModelConfig, specs: &[ParamSpec], values: &[f64]) -> ModelC
     c
 }
 
-fn cost_of(r: &[f64]) -> f64 {
-    r.iter().map(|x| x * x).sum()
+/// One training window linearised at the current parameters and start-state offsets.
+struct Linearised {
+    /// Residuals.
+    r: Vec<f64>,
+    /// Derivatives with respect to each parameter (one column each).
+    jp: Vec<Vec<f64>>,
+    /// Derivatives with respect to each start-state offset of the window.
+    ju: Vec<Vec<f64>>,
 }
 
-/// Fit `specs` on the windows `train`, starting from `start`.
+fn gram(a: &[Vec<f64>], b: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    a.iter().map(|x| b.iter().map(|y| dot(x, y)).collect()).collect()
+}
+
+/// A window's terms for eliminating its start-state offsets from the normal equations.
+struct Elimination {
+    /// `B = Jp'Ju`, one row per parameter.
+    b: Vec<Vec<f64>>,
+    /// `D^-1 B'`, one column (stored as a row) per parameter.
+    d_inv_bt: Vec<Vec<f64>>,
+    /// `D^-1 gu`.
+    d_inv_gu: Vec<f64>,
+}
+
+/// The window's elimination terms with `D = Ju'Ju + prior I` (damped by `lambda` on its
+/// diagonal) and `gu = Ju'r + prior u`; `None` if D is singular.
+fn eliminate(lin: &Linearised, u: &[f64], prior: f64, lambda: f64) -> Option<Elimination> {
+    let m = lin.ju.len();
+    let b = gram(&lin.jp, &lin.ju);
+    let mut d = gram(&lin.ju, &lin.ju);
+    for (k, row) in d.iter_mut().enumerate() {
+        row[k] = (row[k] + prior) * (1.0 + lambda);
+    }
+    let gu: Vec<f64> = (0..m).map(|k| dot(&lin.ju[k], &lin.r) + prior * u[k]).collect();
+    let d_inv_gu = if m > 0 { solve(&d, &gu)? } else { Vec::new() };
+    // D^-1 B': one column per parameter.
+    let d_inv_bt: Vec<Vec<f64>> =
+        b.iter().map(|row| if m > 0 { solve(&d, row) } else { Some(Vec::new()) }).collect::<Option<_>>()?;
+    Some(Elimination { b, d_inv_bt, d_inv_gu })
+}
+
+/// Fit `specs` on the windows `train`, starting from `start`, jointly with the start-state
+/// offsets of every training window (multiple shooting with the window states as unknowns,
+/// their local-fit estimates as prior). The window unknowns are eliminated in each step (Schur
+/// complement), so a step costs one simulation per parameter and per state offset of each
+/// window, and the fit converges to the joint optimum rather than a one-step approximation.
 pub fn levenberg_marquardt(
     exp: &Experiment,
     base: &ModelConfig,
@@ -70,49 +107,119 @@ pub fn levenberg_marquardt(
 ) -> Option<FitResult> {
     let n = specs.len();
     let clamp = |i: usize, v: f64| v.clamp(specs[i].min, specs[i].max);
+    let prior = exp.prior_weight();
+    let windows: Vec<usize> = (0..train.len()).collect();
+    let window = |k: usize| &exp.windows[train[k]];
     let mut p: Vec<f64> = start.iter().enumerate().map(|(i, v)| clamp(i, *v)).collect();
-    let (mut r, mut blocks) = exp.residuals(&configured(base, specs, &p), train)?;
-    let mut cost = cost_of(&r);
+    let cfg0 = configured(base, specs, &p);
+    let mut u: Vec<Vec<f64>> =
+        par_map(exp.threads, &windows, |k| exp.refined_offsets(&cfg0, window(k))).into_iter().collect::<Option<_>>()?;
+    let simulate_all = |cfg: &ModelConfig, u: &[Vec<f64>]| -> Option<Vec<Vec<f64>>> {
+        par_map(exp.threads, &windows, |k| {
+            let mut r = Vec::new();
+            exp.simulate_offsets(cfg, window(k), &u[k], &mut r).map(|_| r)
+        })
+        .into_iter()
+        .collect()
+    };
+    let total = |r: &[Vec<f64>], u: &[Vec<f64>]| -> f64 {
+        r.iter().map(|x| dot(x, x)).sum::<f64>() + prior * u.iter().map(|x| dot(x, x)).sum::<f64>()
+    };
+    let mut r = simulate_all(&cfg0, &u)?;
+    let mut cost = total(&r, &u);
+    let linearise_all = |p: &[f64], u: &[Vec<f64>], r: &[Vec<f64>]| -> Option<Vec<Linearised>> {
+        let cfg = configured(base, specs, p);
+        // Forward-difference steps, inwards at an upper bound.
+        let steps: Vec<(ModelConfig, f64)> = (0..n)
+            .map(|i| {
+                let h = 1e-4 * specs[i].scale.max(p[i].abs() * 1e-2);
+                let h = if p[i] + h > specs[i].max { -h } else { h };
+                let mut q = p.to_vec();
+                q[i] += h;
+                (configured(base, specs, &q), h)
+            })
+            .collect();
+        par_map(exp.threads, &windows, |k| {
+            let w = window(k);
+            let mut jp = Vec::with_capacity(n);
+            for (c, h) in &steps {
+                let mut rq = Vec::new();
+                exp.simulate_offsets(c, w, &u[k], &mut rq)?;
+                jp.push(rq.iter().zip(&r[k]).map(|(a, b)| (a - b) / h).collect());
+            }
+            let ju = exp.offset_jacobian(&cfg, w, &u[k], &r[k])?;
+            Some(Linearised { r: r[k].clone(), jp, ju })
+        })
+        .into_iter()
+        .collect()
+    };
     let mut lambda = 1e-3;
     let mut iterations = 0;
-    let mut jac: Vec<Vec<f64>> = Vec::new();
-    for it in 0..40 {
+    for it in 0..MAX_ITERATIONS {
         iterations = it + 1;
-        // Forward-difference Jacobian, one column per parameter.
-        jac.clear();
-        for i in 0..n {
-            let h = 1e-4 * specs[i].scale.max(p[i].abs() * 1e-2);
-            let mut q = p.clone();
-            // Step inwards at an upper bound.
-            let h = if q[i] + h > specs[i].max { -h } else { h };
-            q[i] += h;
-            let (rq, _) = exp.residuals(&configured(base, specs, &q), train)?;
-            jac.push(rq.iter().zip(&r).map(|(a, b)| (a - b) / h).collect());
+        let lins = linearise_all(&p, &u, &r)?;
+        let mut a = vec![vec![0.0; n]; n];
+        let mut gp = vec![0.0; n];
+        for lin in &lins {
+            let jtj = gram(&lin.jp, &lin.jp);
+            for i in 0..n {
+                for j in 0..n {
+                    a[i][j] += jtj[i][j];
+                }
+                gp[i] += dot(&lin.jp[i], &lin.r);
+            }
         }
-        let jtj: Vec<Vec<f64>> =
-            (0..n).map(|a| (0..n).map(|b| jac[a].iter().zip(&jac[b]).map(|(x, y)| x * y).sum()).collect()).collect();
-        let jtr: Vec<f64> = (0..n).map(|a| jac[a].iter().zip(&r).map(|(x, y)| x * y).sum()).collect();
         let mut improved = false;
         for _ in 0..12 {
-            let mut m = jtj.clone();
-            for (i, row) in m.iter_mut().enumerate() {
-                row[i] += lambda * (jtj[i][i].max(1e-12 * (1.0 + jtj[i][i])));
+            // Reduced system for the parameter step: (A - sum B D^-1 B') dp = -gp + sum B D^-1 gu.
+            let mut s = a.clone();
+            for (i, row) in s.iter_mut().enumerate() {
+                row[i] += lambda * a[i][i].max(1e-12 * (1.0 + a[i][i]));
             }
-            let Some(delta) = solve(&m, &jtr.iter().map(|g| -g).collect::<Vec<_>>()) else {
+            let mut rhs: Vec<f64> = gp.iter().map(|g| -g).collect();
+            let mut elims = Vec::with_capacity(lins.len());
+            let mut singular = false;
+            for (lin, uk) in lins.iter().zip(&u) {
+                let Some(Elimination { b, d_inv_bt, d_inv_gu }) = eliminate(lin, uk, prior, lambda) else {
+                    singular = true;
+                    break;
+                };
+                for i in 0..n {
+                    for j in 0..n {
+                        s[i][j] -= dot(&b[i], &d_inv_bt[j]);
+                    }
+                    rhs[i] += dot(&b[i], &d_inv_gu);
+                }
+                elims.push((d_inv_bt, d_inv_gu));
+            }
+            let dp = if singular { None } else { solve(&s, &rhs) };
+            let Some(dp) = dp else {
                 lambda *= 10.0;
                 continue;
             };
-            let q: Vec<f64> = p.iter().zip(&delta).enumerate().map(|(i, (a, d))| clamp(i, a + d)).collect();
-            match exp.residuals(&configured(base, specs, &q), train) {
-                Some((rq, bq)) if cost_of(&rq) < cost => {
-                    let new_cost = cost_of(&rq);
-                    let rel = (cost - new_cost) / cost.max(1e-300);
+            // Back substitution: du = -D^-1 gu - D^-1 B' dp.
+            let q: Vec<f64> = p.iter().zip(&dp).enumerate().map(|(i, (a, d))| clamp(i, a + d)).collect();
+            let uq: Vec<Vec<f64>> = elims
+                .iter()
+                .zip(&u)
+                .map(|((d_inv_bt, d_inv_gu), uk)| {
+                    (0..uk.len())
+                        .map(|k| {
+                            let du = -d_inv_gu[k] - (0..n).map(|i| d_inv_bt[i][k] * dp[i]).sum::<f64>();
+                            (uk[k] + du).clamp(-MAX_OFFSET, MAX_OFFSET)
+                        })
+                        .collect()
+                })
+                .collect();
+            match simulate_all(&configured(base, specs, &q), &uq) {
+                Some(rq) if total(&rq, &uq) < cost => {
+                    let new_cost = total(&rq, &uq);
+                    improved = (cost - new_cost) / cost.max(1e-300) > MIN_IMPROVEMENT;
                     p = q;
+                    u = uq;
                     r = rq;
-                    blocks = bq;
                     cost = new_cost;
                     lambda = (lambda * 0.3).max(1e-9);
-                    improved = rel > 1e-9;
                     break;
                 }
                 _ => lambda *= 10.0,
@@ -122,34 +229,7 @@ pub fn levenberg_marquardt(
             break;
         }
     }
-    // Cluster-robust (sandwich) covariance with the windows as clusters: residuals inside a
-    // window are correlated, windows are nearly independent.
-    let jtj: Vec<Vec<f64>> =
-        (0..n).map(|a| (0..n).map(|b| jac[a].iter().zip(&jac[b]).map(|(x, y)| x * y).sum()).collect()).collect();
-    let mut meat = vec![vec![0.0; n]; n];
-    let mut pos = 0;
-    for b in &blocks {
-        let g: Vec<f64> =
-            (0..n).map(|a| jac[a][pos..pos + b].iter().zip(&r[pos..pos + b]).map(|(x, y)| x * y).sum()).collect();
-        for a in 0..n {
-            for c in 0..n {
-                meat[a][c] += g[a] * g[c];
-            }
-        }
-        pos += b;
-    }
-    let clusters = blocks.len() as f64;
-    let correction = clusters / (clusters - n as f64).max(1.0);
-    let ci95 = match invert(&jtj) {
-        Some(inv) => (0..n)
-            .map(|a| {
-                let var: f64 = (0..n).map(|b| (0..n).map(|c| inv[a][b] * meat[b][c] * inv[c][a]).sum::<f64>()).sum();
-                let half = 1.96 * (var.max(0.0) * correction).sqrt();
-                (p[a] - half, p[a] + half)
-            })
-            .collect(),
-        None => p.iter().map(|_| (f64::NEG_INFINITY, f64::INFINITY)).collect(),
-    };
+    let ci95 = confidence_intervals(&linearise_all(&p, &u, &r)?, &u, &p, prior);
     Some(FitResult {
         config: configured(base, specs, &p),
         names: specs.iter().map(|s| s.name).collect(),
@@ -158,6 +238,77 @@ pub fn levenberg_marquardt(
         cost,
         iterations,
     })
+}
+
+/// 95 % intervals of the parameters, the window start states profiled out, with Student's t
+/// quantile for `windows - parameters` degrees of freedom. The variance is the larger of two
+/// estimates:
+/// - the cluster jackknife (CR3), robust to a model that does not fit (correlated residuals
+///   inside a window): leaving window `w` out moves the linearised optimum by
+///   `(H - H_w)^-1 s_w` (H the reduced (Schur) information matrix, `H_w` and `s_w` the window's
+///   share of it and its reduced score), and the spread of these moves is the covariance;
+/// - the classical `s^2 H^-1`, right for a model that fits (white residuals) and stable from
+///   record to record, where the jackknife with some 30 to 50 windows scatters by a factor of 2.
+///
+/// The jackknife alone gave intervals too narrow for some records in the coverage study
+/// (tests/calibration.rs: viscous friction covered 18 of 20, one z of 3.2; with the larger of
+/// the two, 19 of 20, z sd 1.04); the classical one alone assumes the model fits.
+fn confidence_intervals(lins: &[Linearised], u: &[Vec<f64>], p: &[f64], prior: f64) -> Vec<(f64, f64)> {
+    let n = p.len();
+    let unbounded = || p.iter().map(|_| (f64::NEG_INFINITY, f64::INFINITY)).collect();
+    let mut h = vec![vec![0.0; n]; n];
+    let mut shares = Vec::with_capacity(lins.len());
+    for (lin, uk) in lins.iter().zip(u) {
+        let Some(Elimination { b, d_inv_bt, d_inv_gu }) = eliminate(lin, uk, prior, 0.0) else { return unbounded() };
+        let jtj = gram(&lin.jp, &lin.jp);
+        let hw: Vec<Vec<f64>> =
+            (0..n).map(|i| (0..n).map(|j| jtj[i][j] - dot(&b[i], &d_inv_bt[j])).collect()).collect();
+        let score: Vec<f64> = (0..n).map(|i| dot(&lin.jp[i], &lin.r) - dot(&b[i], &d_inv_gu)).collect();
+        for i in 0..n {
+            for j in 0..n {
+                h[i][j] += hw[i][j];
+            }
+        }
+        shares.push((hw, score));
+    }
+    let g = shares.len();
+    if g <= n + 1 {
+        return unbounded();
+    }
+    let mut moves = Vec::with_capacity(g);
+    for (hw, score) in &shares {
+        let rest: Vec<Vec<f64>> = (0..n).map(|i| (0..n).map(|j| h[i][j] - hw[i][j]).collect()).collect();
+        let Some(d) = solve(&rest, score) else { return unbounded() };
+        moves.push(d);
+    }
+    let mean: Vec<f64> = (0..n).map(|i| moves.iter().map(|d| d[i]).sum::<f64>() / g as f64).collect();
+    // Classical covariance s^2 H^-1 (residuals in noise units, white once the start states are
+    // estimated): stable from record to record where the jackknife is noisy with few windows.
+    let residuals: usize = lins.iter().map(|l| l.r.len()).sum();
+    let unknowns = n + u.iter().map(Vec::len).sum::<usize>();
+    let sse: f64 = lins.iter().map(|l| dot(&l.r, &l.r)).sum();
+    let s2 = sse / (residuals.saturating_sub(unknowns)).max(1) as f64;
+    let t = student_t_975((g - n) as f64);
+    (0..n)
+        .map(|i| {
+            let jackknife = (g as f64 - 1.0) / g as f64 * moves.iter().map(|d| (d[i] - mean[i]).powi(2)).sum::<f64>();
+            let mut e = vec![0.0; n];
+            e[i] = 1.0;
+            let classical = solve(&h, &e).map_or(f64::INFINITY, |c| s2 * c[i]);
+            let half = t * jackknife.max(classical).sqrt();
+            (p[i] - half, p[i] + half)
+        })
+        .collect()
+}
+
+/// The 97.5 % quantile of Student's t with `dof` degrees of freedom (Cornish-Fisher expansion
+/// around the normal quantile; within 3e-3 of the exact value for dof >= 5).
+pub fn student_t_975(dof: f64) -> f64 {
+    let z: f64 = 1.959_963_984_540_054;
+    let (z3, z5, z7) = (z.powi(3), z.powi(5), z.powi(7));
+    z + (z3 + z) / (4.0 * dof)
+        + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * dof * dof)
+        + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * dof.powi(3))
 }
 
 #[cfg(test)]
@@ -169,7 +320,13 @@ mod tests {
         let a = vec![vec![2.0, 1.0], vec![1.0, 3.0]];
         let x = solve(&a, &[3.0, 5.0]).unwrap();
         assert!((x[0] - 0.8).abs() < 1e-12 && (x[1] - 1.4).abs() < 1e-12);
-        let inv = invert(&a).unwrap();
-        assert!((inv[0][0] - 0.6).abs() < 1e-12 && (inv[0][1] + 0.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn t_quantiles_match_the_tables() {
+        // Published two-sided 95 % critical values.
+        for (dof, t) in [(5.0, 2.570582), (10.0, 2.228139), (30.0, 2.042272), (100.0, 1.983972)] {
+            assert!((student_t_975(dof) - t).abs() < 3e-3, "dof {dof}: {} vs {t}", student_t_975(dof));
+        }
     }
 }

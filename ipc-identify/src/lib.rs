@@ -30,11 +30,14 @@ pub struct Options {
     pub min_gain: f64,
     /// Significance level of the sign test over held-out windows.
     pub alpha: f64,
+    /// Threads that simulate prediction windows in parallel; `None`: one per core. The results
+    /// do not depend on it.
+    pub threads: Option<usize>,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options { horizon: None, max_effects: 2, min_gain: 1.1, alpha: 0.01 }
+        Options { horizon: None, max_effects: 2, min_gain: 1.1, alpha: 0.01, threads: None }
     }
 }
 
@@ -151,13 +154,14 @@ fn try_effect(
     let own: Vec<ParamSpec> = effect.params.to_vec();
     let mut own_start: Vec<f64> = own.iter().map(|s| s.start.unwrap_or_else(|| cfg.get(s.name).unwrap())).collect();
     if own.len() == 1 {
-        // Coarse scan of the new parameter, the others held.
+        // Coarse scan of the new parameter, the others held, the window start states held at
+        // those refined for the base model (cheap: one simulation per window and value).
+        let offsets = exp.refined_offsets_of(base, train)?;
         let mut best = (f64::INFINITY, own_start[0]);
         for v in scan_values(&own[0], own_start[0]) {
             let mut c = cfg;
             c.set(own[0].name, v).ok()?;
-            if let Some((r, _)) = exp.residuals(&c, train) {
-                let cost: f64 = r.iter().map(|x| x * x).sum();
+            if let Some(cost) = exp.cost_at_offsets(&c, train, &offsets) {
                 if cost < best.0 {
                     best = (cost, v);
                 }
@@ -182,7 +186,10 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
     if !(horizon > 0.0) {
         return Err(format!("--horizon must be > 0 s, got {horizon}"));
     }
-    let exp = Experiment::new(data, horizon)?;
+    let mut exp = Experiment::new(data, horizon)?;
+    if let Some(n) = opts.threads {
+        exp.threads = n.max(1);
+    }
     let all: Vec<usize> = (0..exp.windows.len()).collect();
     let train: Vec<usize> = all.iter().copied().filter(|i| i % 2 == 0).collect();
     let validation: Vec<usize> = all.iter().copied().filter(|i| i % 2 == 1).collect();

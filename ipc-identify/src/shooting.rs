@@ -10,8 +10,24 @@ use ipc_physics::{Actuator, Plant, State};
 const FIT_HALF_WIDTH: usize = 12;
 /// Residual samples per window (the rest are skipped to keep the cost down).
 const SAMPLES_PER_WINDOW: usize = 100;
-/// Weight of the local-fit estimate of a start velocity against the window's own residuals.
-const PRIOR_WEIGHT: f64 = 1.0;
+/// Weight of the local-fit estimate of a start state against the window's own residuals, as a
+/// fraction of one residual sample. Weak on purpose: the force on a rig's cart changes every
+/// sample (the controller passes the sensor noise on), so the motion over the fit's 25 ms is not
+/// quadratic and the fit's own standard deviation understates its error; trusted as a full
+/// prior it biases the friction estimates and makes their intervals too narrow (measured over 12
+/// noise realisations of the closed-loop experiment: viscous friction outside its 95 % interval
+/// 3 times in 12 with weight 1, never with 0.01). The window's own samples determine its state.
+const PRIOR_WEIGHT: f64 = 0.01;
+/// Largest refinement of a start-state component, in standard deviations of its estimate.
+pub const MAX_OFFSET: f64 = 5.0;
+/// Gauss-Newton iterations of the start-state refinement at most.
+const REFINE_ITERATIONS: usize = 8;
+/// Finite-difference step of the start-state derivatives, in standard deviations.
+pub const OFFSET_STEP: f64 = 0.1;
+
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
 
 /// One prediction window: samples `start..=end` of the data.
 #[derive(Clone, Debug, PartialEq)]
@@ -37,25 +53,50 @@ pub struct Experiment {
     pub data: Dataset,
     pub cart_fixed: bool,
     pub windows: Vec<Window>,
-    /// Normalisation of the residual channels (typical variation of theta and x).
+    /// Normalisation of the residual channels: the measurement noise (standard deviation) of
+    /// theta [rad] and x [m], estimated from the data.
     pub theta_scale: f64,
     pub x_scale: f64,
     /// Integrator tolerance used while fitting.
     pub tolerance: f64,
-    /// Typical measurement noise of a residual sample, in normalised units.
-    pub residual_noise: f64,
+    /// Threads that simulate windows in parallel (windows are independent; the results do not
+    /// depend on the number).
+    pub threads: usize,
 }
 
-/// Value, slope and the slope's standard deviation at sample `i`, from a least-squares quadratic
+/// `f` over `items`, in order, on up to `threads` threads (contiguous chunks).
+pub fn par_map<T: Send>(threads: usize, items: &[usize], f: impl Fn(usize) -> T + Sync) -> Vec<T> {
+    let threads = threads.clamp(1, items.len().max(1));
+    if threads == 1 {
+        return items.iter().map(|&i| f(i)).collect();
+    }
+    let chunk = items.len().div_ceil(threads);
+    std::thread::scope(|scope| {
+        let f = &f;
+        let handles: Vec<_> =
+            items.chunks(chunk).map(|c| scope.spawn(move || c.iter().map(|&i| f(i)).collect::<Vec<T>>())).collect();
+        handles.into_iter().flat_map(|h| h.join().expect("a window simulation panicked")).collect()
+    })
+}
+
+/// Threads to use by default: the machine's available parallelism.
+pub fn default_threads() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
+/// A least-squares quadratic through the samples around one sample.
+struct LocalFit {
+    value: f64,
+    slope: f64,
+    value_sd: f64,
+    slope_sd: f64,
+    /// Standard deviation of the samples around the quadratic (the measurement noise).
+    noise_sd: f64,
+}
+
+/// Value and slope at sample `i`, with their standard deviations, from a least-squares quadratic
 /// through `i-k ..= i+k` (the noise level is estimated from the fit's own residuals).
-fn local_fit(t: &[f64], y: &[f64], i: usize, k: usize) -> (f64, f64, f64) {
-    let (v, slope, _, slope_sd) = local_fit_sd(t, y, i, k);
-    (v, slope, slope_sd)
-}
-
-/// As [`local_fit`], also returning the standard deviation of the value:
-/// `(value, slope, value_sd, slope_sd)`.
-fn local_fit_sd(t: &[f64], y: &[f64], i: usize, k: usize) -> (f64, f64, f64, f64) {
+fn local_fit(t: &[f64], y: &[f64], i: usize, k: usize) -> LocalFit {
     let (lo, hi) = (i.saturating_sub(k), (i + k).min(t.len() - 1));
     // Fit y = c0 + c1 u + c2 u^2 with u = t - t_i (normal equations, 3x3).
     let mut s = [0.0f64; 5];
@@ -72,7 +113,10 @@ fn local_fit_sd(t: &[f64], y: &[f64], i: usize, k: usize) -> (f64, f64, f64, f64
         }
     }
     let a: Vec<Vec<f64>> = vec![vec![s[0], s[1], s[2]], vec![s[1], s[2], s[3]], vec![s[2], s[3], s[4]]];
-    let Some(c) = crate::fit::solve(&a, &b) else { return (y[i], 0.0, f64::INFINITY, f64::INFINITY) };
+    let Some(c) = crate::fit::solve(&a, &b) else {
+        let inf = f64::INFINITY;
+        return LocalFit { value: y[i], slope: 0.0, value_sd: inf, slope_sd: inf, noise_sd: inf };
+    };
     let n = (hi - lo + 1) as f64;
     let sse: f64 = (lo..=hi)
         .map(|j| {
@@ -81,10 +125,16 @@ fn local_fit_sd(t: &[f64], y: &[f64], i: usize, k: usize) -> (f64, f64, f64, f64
         })
         .sum();
     let noise_var = sse / (n - 3.0).max(1.0);
-    // Variance of the slope: noise variance times the (1,1) element of the inverse normal matrix.
+    // Variances: noise variance times the diagonal of the inverse normal matrix.
     let e0 = crate::fit::solve(&a, &[1.0, 0.0, 0.0]).map_or(f64::INFINITY, |col| col[0]);
     let e1 = crate::fit::solve(&a, &[0.0, 1.0, 0.0]).map_or(f64::INFINITY, |col| col[1]);
-    (c[0], c[1], (noise_var * e0).max(0.0).sqrt(), (noise_var * e1).max(0.0).sqrt())
+    LocalFit {
+        value: c[0],
+        slope: c[1],
+        value_sd: (noise_var * e0).max(0.0).sqrt(),
+        slope_sd: (noise_var * e1).max(0.0).sqrt(),
+        noise_sd: noise_var.sqrt(),
+    }
 }
 
 fn std_dev(v: &[f64]) -> f64 {
@@ -104,22 +154,23 @@ impl Experiment {
         let mut start = FIT_HALF_WIDTH;
         while start + per_window < n {
             let end = start + per_window;
-            let (theta, theta_dot_fit, theta_sd, theta_dot_sd) =
-                local_fit_sd(&data.time, &data.theta, start, FIT_HALF_WIDTH);
+            let th = local_fit(&data.time, &data.theta, start, FIT_HALF_WIDTH);
             let (theta_dot, theta_dot_sigma) = match &data.theta_dot {
                 Some(w) => (w[start], None),
-                None => (theta_dot_fit, Some(theta_dot_sd)),
+                None => (th.slope, Some(th.slope_sd)),
             };
             let (x, x_dot, x_sigma, x_dot_sigma) = match &data.x {
                 None => (0.0, 0.0, None, None),
                 Some(xs) => {
-                    let (x, v, x_sd, sd) = local_fit_sd(&data.time, xs, start, FIT_HALF_WIDTH);
+                    let f = local_fit(&data.time, xs, start, FIT_HALF_WIDTH);
                     match &data.x_dot {
-                        Some(w) => (x, w[start], Some(x_sd), None),
-                        None => (x, v, Some(x_sd), Some(sd)),
+                        Some(w) => (f.value, w[start], Some(f.value_sd), None),
+                        None => (f.value, f.slope, Some(f.value_sd), Some(f.slope_sd)),
                     }
                 }
             };
+            let theta = th.value;
+            let theta_sd = th.value_sd;
             let samples = (start + stride..=end).step_by(stride).collect();
             windows.push(Window {
                 start,
@@ -139,41 +190,40 @@ impl Experiment {
                 windows.len()
             ));
         }
-        let theta_scale = std_dev(&data.theta).max(1e-6);
-        let x_scale = data.x.as_ref().map_or(1.0, |x| std_dev(x).max(1e-6));
-        // Noise of the angle samples around a local quadratic (median over the windows).
-        let mut noise: Vec<f64> = windows
-            .iter()
-            .map(|w| {
-                let (_, _, sd) = local_fit(&data.time, &data.theta, w.start, FIT_HALF_WIDTH);
-                let n = (2 * FIT_HALF_WIDTH + 1) as f64;
-                // Slope sd back to the sample noise: sd_slope = sigma sqrt(12 / (n^3 - n)) / dt.
-                sd * dt / (12.0 / (n * n * n - n)).sqrt()
-            })
-            .filter(|v| v.is_finite())
-            .collect();
-        noise.sort_by(f64::total_cmp);
-        let residual_noise = noise.get(noise.len() / 2).copied().unwrap_or(1e-3) / theta_scale;
-        Ok(Experiment { data, cart_fixed, windows, theta_scale, x_scale, tolerance: 1e-9, residual_noise })
+        // Residuals are measured in units of each channel's measurement noise: the median over
+        // the windows of the samples' scatter around the local quadratic (floored for noise-free
+        // data at 1e-6 of the signal's variation).
+        let noise_of = |y: &[f64]| {
+            let mut v: Vec<f64> = windows
+                .iter()
+                .map(|w| local_fit(&data.time, y, w.start, FIT_HALF_WIDTH).noise_sd)
+                .filter(|v| v.is_finite())
+                .collect();
+            v.sort_by(f64::total_cmp);
+            let median = v.get(v.len() / 2).copied().unwrap_or(0.0);
+            median.max(1e-6 * std_dev(y)).max(1e-300)
+        };
+        let theta_scale = noise_of(&data.theta);
+        let x_scale = data.x.as_ref().map_or(1.0, |x| noise_of(x));
+        Ok(Experiment { data, cart_fixed, windows, theta_scale, x_scale, tolerance: 1e-9, threads: default_threads() })
     }
 
     /// Normalised residuals of one window: `(theta_model - theta_meas)/theta_scale` and, with a
-    /// moving cart, `(x_model - x_meas)/x_scale` at each residual sample. `None` when the model
-    /// cannot be simulated (invalid parameters or a failed step).
+    /// moving cart, `(x_model - x_meas)/x_scale` at each residual sample, simulated from the
+    /// window's start state refined for this model ([`Experiment::refined_offsets`]). `None` when
+    /// the model cannot be simulated (invalid parameters or a failed step).
     pub fn window_residuals(&self, cfg: &ModelConfig, w: &Window, out: &mut Vec<f64>) -> Option<()> {
-        self.refined_state(cfg, w).and_then(|s0| self.simulate(cfg, w, s0, out))
+        let u = self.refined_offsets(cfg, w)?;
+        self.simulate_offsets(cfg, w, &u, out)
     }
 
-    /// The window's start state refined for this model: its smoothed positions and estimated
-    /// velocities (not those taken from measured velocity columns) corrected by one regularised
-    /// Gauss-Newton step on the window's residuals, the prior being each local-fit estimate and
-    /// its standard deviation. A start state estimated from noisy samples is that uncertain;
-    /// treating it as exact puts a noise floor under every model's error and biases the fitted
-    /// parameters (errors in variables).
-    pub fn refined_state(&self, cfg: &ModelConfig, w: &Window) -> Option<State> {
-        let mut s0 = w.state;
+    /// The start-state components of a window that are estimated (and so refined), with the
+    /// standard deviation of their estimate: `(component, sd)`, components numbered
+    /// 0 = theta_dot, 1 = x_dot, 2 = theta, 3 = x. Velocities taken from measured columns, and
+    /// the cart's state when it is fixed, are not free.
+    pub fn free_states(&self, w: &Window) -> Vec<(usize, f64)> {
         let fixed = self.cart_fixed;
-        let free: Vec<(usize, f64)> = [
+        [
             (0usize, w.theta_dot_sigma),
             (1, if fixed { None } else { w.x_dot_sigma }),
             (2, w.theta_sigma),
@@ -181,53 +231,114 @@ impl Experiment {
         ]
         .into_iter()
         .filter_map(|(i, sd)| sd.filter(|v| v.is_finite() && *v > 0.0).map(|v| (i, v)))
-        .collect();
-        if free.is_empty() {
-            return Some(s0);
+        .collect()
+    }
+
+    /// The window's start state moved by `offsets` (one per [`Experiment::free_states`], in
+    /// standard deviations of the estimate).
+    pub fn offset_state(&self, w: &Window, offsets: &[f64]) -> State {
+        let mut s = w.state;
+        for (&(i, sd), u) in self.free_states(w).iter().zip(offsets) {
+            let v = match i {
+                0 => &mut s.theta_dot,
+                1 => &mut s.x_dot,
+                2 => &mut s.theta,
+                _ => &mut s.x,
+            };
+            *v += u * sd;
         }
-        fn get(s: &State, i: usize) -> f64 {
-            [s.theta_dot, s.x_dot, s.theta, s.x][i]
+        s
+    }
+
+    /// Weight of the prior on the start-state offsets: an offset `u` (in standard deviations)
+    /// costs `prior_weight() * u^2` (residuals are in units of the measurement noise, so a
+    /// weight of 1 would make the cost a negative log posterior; see [`PRIOR_WEIGHT`]).
+    pub fn prior_weight(&self) -> f64 {
+        PRIOR_WEIGHT
+    }
+
+    /// Residuals of window `w` simulated from its start state moved by `offsets`.
+    pub fn simulate_offsets(&self, cfg: &ModelConfig, w: &Window, offsets: &[f64], out: &mut Vec<f64>) -> Option<()> {
+        self.simulate(cfg, w, self.offset_state(w, offsets), out)
+    }
+
+    /// The window's start state refined for this model (see [`Experiment::refined_offsets`]).
+    pub fn refined_state(&self, cfg: &ModelConfig, w: &Window) -> Option<State> {
+        Some(self.offset_state(w, &self.refined_offsets(cfg, w)?))
+    }
+
+    /// The offsets of the window's estimated start positions and velocities that minimise its
+    /// residuals plus the prior (MAP, the prior being each local-fit estimate with its standard
+    /// deviation), by damped Gauss-Newton to convergence. A start state estimated from noisy
+    /// samples is that uncertain; treating it as exact puts a noise floor under every model's
+    /// error and biases the fitted parameters (errors in variables). Offsets are kept within
+    /// [`MAX_OFFSET`] standard deviations, so a wrong model cannot hide behind a start state the
+    /// measurement rules out.
+    pub fn refined_offsets(&self, cfg: &ModelConfig, w: &Window) -> Option<Vec<f64>> {
+        let m = self.free_states(w).len();
+        let mut u = vec![0.0; m];
+        if m == 0 {
+            return Some(u);
         }
-        fn set(s: &mut State, i: usize, v: f64) {
-            match i {
-                0 => s.theta_dot = v,
-                1 => s.x_dot = v,
-                2 => s.theta = v,
-                _ => s.x = v,
+        let prior = self.prior_weight();
+        let mut r = Vec::new();
+        self.simulate_offsets(cfg, w, &u, &mut r)?;
+        let mut cost = r.iter().map(|x| x * x).sum::<f64>();
+        let mut lambda = 1e-6;
+        for _ in 0..REFINE_ITERATIONS {
+            let jac = self.offset_jacobian(cfg, w, &u, &r)?;
+            let mut a = vec![vec![0.0; m]; m];
+            let mut g = vec![0.0; m];
+            for p in 0..m {
+                for q in 0..m {
+                    a[p][q] = dot(&jac[p], &jac[q]);
+                }
+                a[p][p] += prior;
+                g[p] = -dot(&jac[p], &r) - prior * u[p];
+            }
+            let mut improved = false;
+            for _ in 0..8 {
+                let mut damped = a.clone();
+                for (p, row) in damped.iter_mut().enumerate() {
+                    row[p] *= 1.0 + lambda;
+                }
+                let Some(step) = crate::fit::solve(&damped, &g) else { break };
+                let trial: Vec<f64> =
+                    u.iter().zip(&step).map(|(a, d)| (a + d).clamp(-MAX_OFFSET, MAX_OFFSET)).collect();
+                let mut rt = Vec::new();
+                if self.simulate_offsets(cfg, w, &trial, &mut rt).is_some() {
+                    let c = rt.iter().map(|x| x * x).sum::<f64>() + prior * dot(&trial, &trial);
+                    let before = cost + prior * dot(&u, &u);
+                    if c < before {
+                        improved = (before - c) > 1e-6 * before;
+                        u = trial;
+                        r = rt;
+                        cost = r.iter().map(|x| x * x).sum();
+                        lambda = (lambda * 0.1).max(1e-9);
+                        break;
+                    }
+                }
+                lambda *= 100.0;
+            }
+            if !improved {
+                break;
             }
         }
-        let mut r0 = Vec::new();
-        self.simulate(cfg, w, s0, &mut r0)?;
-        let mut jac = Vec::with_capacity(free.len());
-        for &(i, sd) in &free {
-            let mut s = s0;
-            set(&mut s, i, get(&s0, i) + sd);
-            let mut r = Vec::new();
-            self.simulate(cfg, w, s, &mut r)?;
-            // Derivative with respect to the state in units of its standard deviation.
-            jac.push(r.iter().zip(&r0).map(|(a, b)| a - b).collect::<Vec<f64>>());
+        Some(u)
+    }
+
+    /// Forward-difference derivatives of the window's residuals `r` (at `offsets`) with respect
+    /// to each start-state offset: one column per free component.
+    pub fn offset_jacobian(&self, cfg: &ModelConfig, w: &Window, offsets: &[f64], r: &[f64]) -> Option<Vec<Vec<f64>>> {
+        let mut cols = Vec::with_capacity(offsets.len());
+        for k in 0..offsets.len() {
+            let mut q = offsets.to_vec();
+            q[k] += OFFSET_STEP;
+            let mut rq = Vec::with_capacity(r.len());
+            self.simulate_offsets(cfg, w, &q, &mut rq)?;
+            cols.push(rq.iter().zip(r).map(|(a, b)| (a - b) / OFFSET_STEP).collect());
         }
-        // Residual noise in normalised units: the weight of the prior N(0, 1) on each correction.
-        let noise = self.residual_noise;
-        let n = free.len();
-        let a: Vec<Vec<f64>> = (0..n)
-            .map(|p| {
-                (0..n)
-                    .map(|q| {
-                        let jtj: f64 = jac[p].iter().zip(&jac[q]).map(|(x, y)| x * y).sum();
-                        jtj + if p == q { PRIOR_WEIGHT * noise * noise } else { 0.0 }
-                    })
-                    .collect()
-            })
-            .collect();
-        let g: Vec<f64> = (0..n).map(|p| -jac[p].iter().zip(&r0).map(|(x, y)| x * y).sum::<f64>()).collect();
-        // MAP step u (in standard deviations): (J'J + noise^2 I) u = -J'r.
-        let step = crate::fit::solve(&a, &g)?;
-        for (k, &(i, sd)) in free.iter().enumerate() {
-            // At most 5 standard deviations from the measured estimate.
-            set(&mut s0, i, get(&w.state, i) + step[k].clamp(-5.0, 5.0) * sd);
-        }
-        Some(s0)
+        Some(cols)
     }
 
     fn simulate(&self, cfg: &ModelConfig, w: &Window, start: State, out: &mut Vec<f64>) -> Option<()> {
@@ -280,14 +391,38 @@ impl Experiment {
 
     /// Residuals of the windows `which`, concatenated, with the block length of each window.
     pub fn residuals(&self, cfg: &ModelConfig, which: &[usize]) -> Option<(Vec<f64>, Vec<usize>)> {
+        let per: Vec<Option<Vec<f64>>> = par_map(self.threads, which, |wi| {
+            let mut r = Vec::new();
+            self.window_residuals(cfg, &self.windows[wi], &mut r).map(|_| r)
+        });
         let mut r = Vec::new();
         let mut blocks = Vec::with_capacity(which.len());
-        for &wi in which {
-            let before = r.len();
-            self.window_residuals(cfg, &self.windows[wi], &mut r)?;
-            blocks.push(r.len() - before);
+        for block in per {
+            let block = block?;
+            blocks.push(block.len());
+            r.extend(block);
         }
         Some((r, blocks))
+    }
+
+    /// The refined start-state offsets of the windows `which` (see [`Experiment::refined_offsets`]).
+    pub fn refined_offsets_of(&self, cfg: &ModelConfig, which: &[usize]) -> Option<Vec<Vec<f64>>> {
+        par_map(self.threads, which, |wi| self.refined_offsets(cfg, &self.windows[wi])).into_iter().collect()
+    }
+
+    /// Sum of squared residuals of the windows `which` simulated from given start-state offsets
+    /// (one vector per window), plus their prior: a cheap cost for comparing parameter values
+    /// near a model whose offsets were refined.
+    pub fn cost_at_offsets(&self, cfg: &ModelConfig, which: &[usize], offsets: &[Vec<f64>]) -> Option<f64> {
+        let idx: Vec<usize> = (0..which.len()).collect();
+        let prior = self.prior_weight();
+        par_map(self.threads, &idx, |k| {
+            let mut r = Vec::new();
+            self.simulate_offsets(cfg, &self.windows[which[k]], &offsets[k], &mut r)?;
+            Some(dot(&r, &r) + prior * dot(&offsets[k], &offsets[k]))
+        })
+        .into_iter()
+        .sum()
     }
 
     /// Mean squared residual of each window in `which`.

@@ -169,23 +169,7 @@ def check_result_shape(res: dict):
 
 # --------------------------------------------------------------------------------- tests
 
-# Known limitation of `ipc identify` (issue 4 stays open for it): with the start state of every
-# prediction window refined per window (MAP, one Gauss-Newton step on positions and velocities),
-# the position-dependent rail friction is still fitted with a bias beyond its (cluster-robust)
-# interval. Measured: F0 4.149 [4.123, 4.175] for 4.0 and b 0.751 [0.722, 0.780] for 1.2 (the
-# effect is named, gain 27). strict: a fix that makes it pass must remove the mark.
-KNOWN_BIASED = {
-    "cart_position_friction": "F0 and b are fitted with a bias beyond their 95 % intervals",
-}
-
-
-@pytest.mark.parametrize(
-    "effect",
-    [
-        pytest.param(e, marks=pytest.mark.xfail(strict=True, reason=KNOWN_BIASED[e])) if e in KNOWN_BIASED else e
-        for e in HIDDEN
-    ],
-)
+@pytest.mark.parametrize("effect", list(HIDDEN))
 def test_hidden_effect_is_named_and_recovered(identified, effect):
     experiment, start_values, hidden = HIDDEN[effect]
     res = identified.result(effect, experiment, start_values)
