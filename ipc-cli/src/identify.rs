@@ -430,8 +430,8 @@ fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) -> Str
         "<p>Error measure: multiple shooting. The record ({} samples, {:.1} s) is cut into {} windows of {} s; \
          each is simulated from its start state with the measured force held between samples. The start state is \
          estimated for each model from the window's own samples (positions and velocities first taken from a local \
-         quadratic fit, or velocities from the velocity columns; then fitted with the model, at most 5 standard \
-         deviations of the local fit away from it), jointly with the parameters on the training windows. Residuals \
+         quadratic fit over 12 ms, or velocities from the velocity columns; then fitted with the model, within 5 \
+         standard deviations of the local fit), jointly with the parameters on the training windows. Residuals \
          are in units of each channel's measurement noise (estimated from the data: theta {:.3e} rad, x {}). \
          Effects are fitted on the even windows and judged on the odd, held-out ones; intervals are 95 % (the larger \
          of the classical and the window-jackknife variance, Student's t).{}</p>",

@@ -2,18 +2,20 @@
 //!
 //! 1. Cut the record into prediction windows (multiple shooting, [`shooting`]): each window is
 //!    simulated from the measured state at its start, over a short horizon.
-//! 2. Measure how badly the nominal model predicts; describe it in physical terms.
+//! 2. Measure how badly the nominal model predicts; describe it in physical terms ([`describe`]).
 //! 3. Fit every applicable effect of the [`model::CATALOGUE`] on the even windows, compare on
 //!    the odd (held-out) ones; name the best only when its gain is significant.
 //! 4. Greedily try a further effect on top, accepted under the same rule.
-//! 5. Report each fitted parameter with a cluster-robust 95 % confidence interval.
+//! 5. Report each fitted parameter with a 95 % confidence interval.
 
 pub mod data;
+pub mod describe;
 pub mod fit;
 pub mod model;
 pub mod shooting;
 
 pub use data::{parse_csv, Dataset, ReadOptions};
+pub use describe::{long_replay, swing_peaks};
 pub use model::{Effect, ModelConfig, Needs, ParamSpec, CATALOGUE};
 pub use shooting::Experiment;
 
@@ -248,7 +250,7 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
     }
     let rmse_extended = rmse(&exp, &current, &validation).unwrap();
     let channel_rmse_extended = channel_rmse(&exp, &current, &validation).unwrap();
-    let statement = describe(&exp, &nominal, &current, horizon, channel_rmse_nominal);
+    let statement = describe::describe(&exp, &nominal, &current, horizon, channel_rmse_nominal);
     Ok(Identification {
         experiment: exp,
         horizon,
@@ -265,126 +267,4 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
         skipped,
         statement,
     })
-}
-
-/// Amplitudes of a swinging pendulum: the largest |theta - centre| between consecutive
-/// crossings of the centre, with its time. Robust to measurement noise (which makes many small
-/// local maxima) as long as the swing is larger than the noise.
-pub fn swing_peaks(t: &[f64], theta: &[f64], centre: f64) -> Vec<(f64, f64)> {
-    let d: Vec<f64> = theta.iter().map(|v| v - centre).collect();
-    let noise = 0.01;
-    let mut peaks = Vec::new();
-    let mut sign = 0.0;
-    let mut best: Option<(f64, f64)> = None;
-    let started_at_crossing = d.first().is_some_and(|v| v.abs() <= noise);
-    let mut first_dropped = false;
-    for (i, &v) in d.iter().enumerate() {
-        // Hysteresis: a half swing ends when the angle is clearly on the other side.
-        let s = if v > noise {
-            1.0
-        } else if v < -noise {
-            -1.0
-        } else {
-            sign
-        };
-        if s != sign && sign != 0.0 {
-            if let Some(p) = best.take() {
-                peaks.push(p);
-            }
-        }
-        if s != sign && sign != 0.0 && !first_dropped {
-            first_dropped = true;
-            if !started_at_crossing {
-                // The record began in mid swing: that first half swing is partial.
-                peaks.clear();
-            }
-        }
-        sign = s;
-        if sign != 0.0 && best.map_or(true, |(_, a)| v.abs() > a) {
-            best = Some((t[i], v.abs()));
-        }
-    }
-    peaks
-}
-
-/// Simulate the whole record open loop from its first window's state (only meaningful for a
-/// hanging, stable pendulum): the angle at every residual sample of every window.
-pub fn long_replay(exp: &Experiment, cfg: &ModelConfig) -> Option<(Vec<f64>, Vec<f64>)> {
-    let d = &exp.data;
-    let first = &exp.windows[0];
-    let last = exp.windows.last()?;
-    let w = shooting::Window {
-        start: first.start,
-        end: last.end,
-        samples: (first.start + 10..=last.end).step_by(10).collect(),
-        state: first.state,
-        theta_dot_sigma: None,
-        x_dot_sigma: None,
-        theta_sigma: None,
-        x_sigma: None,
-    };
-    let mut r = Vec::new();
-    exp.window_residuals(cfg, &w, &mut r)?;
-    let per = if d.x.is_some() { 2 } else { 1 };
-    let t: Vec<f64> = w.samples.iter().map(|&k| d.time[k]).collect();
-    let theta: Vec<f64> =
-        w.samples.iter().enumerate().map(|(j, &k)| d.theta[k] + r[j * per] * exp.theta_scale).collect();
-    Some((t, theta))
-}
-
-fn describe(
-    exp: &Experiment,
-    nominal: &ModelConfig,
-    extended: &ModelConfig,
-    horizon: f64,
-    rmse: (f64, Option<f64>),
-) -> String {
-    let d = &exp.data;
-    let hanging = {
-        let mean = d.theta.iter().sum::<f64>() / d.theta.len() as f64;
-        (mean.rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI).abs() < 0.5
-    };
-    let mut s = format!(
-        "Predicting {horizon} s ahead from the measured state, the nominal model's angle error is {:.3} rad RMS",
-        rmse.0
-    );
-    if let Some(x) = rmse.1 {
-        s += &format!(" and its cart position error {:.3} m RMS", x);
-    }
-    s += ".";
-    if hanging {
-        let centre = std::f64::consts::PI;
-        let measured = swing_peaks(&d.time, &d.theta, centre);
-        if let (Some((t_end, _)), Some((tm, theta_m))) = (measured.last(), long_replay(exp, nominal)) {
-            let model = swing_peaks(&tm, &theta_m, centre);
-            let span = |p: &[(f64, f64)]| -> Option<(f64, f64)> {
-                let (a, b) = (p.first()?, p.iter().rev().find(|q| q.0 <= *t_end)?);
-                let periods = (p.len() as f64 - 1.0) / 2.0;
-                Some((
-                    1.0 - b.1 / a.1,
-                    if periods > 0.0 { 2.0 * (b.0 - a.0) / (p.len() as f64 - 1.0) } else { f64::NAN },
-                ))
-            };
-            if let (Some((lm, pm)), Some((lo, po))) = (span(&measured), span(&model)) {
-                s += &format!(
-                    " The measured swing loses {:.0} % of its amplitude in {:.0} s with a mean period of {:.3} s; \
-                     the nominal model loses {:.0} % with a period of {:.3} s.",
-                    100.0 * lm,
-                    t_end - measured[0].0,
-                    pm,
-                    100.0 * lo,
-                    po
-                );
-                if extended != nominal {
-                    if let Some((te, theta_e)) = long_replay(exp, extended) {
-                        if let Some((le, pe)) = span(&swing_peaks(&te, &theta_e, centre)) {
-                            s +=
-                                &format!(" The extended model loses {:.0} % with a period of {:.3} s.", 100.0 * le, pe);
-                        }
-                    }
-                }
-            }
-        }
-    }
-    s
 }

@@ -6,8 +6,10 @@ use crate::data::Dataset;
 use crate::model::ModelConfig;
 use ipc_physics::{Actuator, Plant, State};
 
-/// Half-width (samples) of the local quadratic fit that estimates the state at a window start.
-const FIT_HALF_WIDTH: usize = 12;
+/// Half-width [s] of the local quadratic fit that estimates the state at a window start, and
+/// its largest value in samples.
+const FIT_HALF_WIDTH_S: f64 = 0.012;
+const MAX_FIT_HALF_WIDTH: usize = 12;
 /// Residual samples per window (the rest are skipped to keep the cost down).
 const SAMPLES_PER_WINDOW: usize = 100;
 /// Weight of the local-fit estimate of a start state against the window's own residuals, as a
@@ -18,14 +20,16 @@ const SAMPLES_PER_WINDOW: usize = 100;
 /// noise realisations of the closed-loop experiment: viscous friction outside its 95 % interval
 /// 3 times in 12 with weight 1, never with 0.01). The window's own samples determine its state.
 const PRIOR_WEIGHT: f64 = 0.01;
-/// Largest refinement of a start-state component, in standard deviations of its estimate.
+/// Largest refinement of a start-state component, in standard deviations of its local-fit
+/// estimate: a model is judged by predictions from the measured state, so it may not choose a
+/// start state the measurement rules out (a wrong model would hide its error behind it).
 pub const MAX_OFFSET: f64 = 5.0;
 /// Gauss-Newton iterations of the start-state refinement at most.
 const REFINE_ITERATIONS: usize = 8;
 /// Finite-difference step of the start-state derivatives, in standard deviations.
 pub const OFFSET_STEP: f64 = 0.1;
 
-pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
@@ -85,18 +89,18 @@ pub fn default_threads() -> usize {
 }
 
 /// A least-squares quadratic through the samples around one sample.
-struct LocalFit {
-    value: f64,
-    slope: f64,
-    value_sd: f64,
-    slope_sd: f64,
-    /// Standard deviation of the samples around the quadratic (the measurement noise).
-    noise_sd: f64,
+pub(crate) struct LocalFit {
+    pub value: f64,
+    pub slope: f64,
+    /// Second derivative.
+    pub curvature: f64,
+    pub value_sd: f64,
+    pub slope_sd: f64,
 }
 
-/// Value and slope at sample `i`, with their standard deviations, from a least-squares quadratic
-/// through `i-k ..= i+k` (the noise level is estimated from the fit's own residuals).
-fn local_fit(t: &[f64], y: &[f64], i: usize, k: usize) -> LocalFit {
+/// Value and slope at sample `i`, with their standard deviations for samples with white noise
+/// of standard deviation `noise`, from a least-squares quadratic through `i-k ..= i+k`.
+pub(crate) fn local_fit(t: &[f64], y: &[f64], i: usize, k: usize, noise: f64) -> LocalFit {
     let (lo, hi) = (i.saturating_sub(k), (i + k).min(t.len() - 1));
     // Fit y = c0 + c1 u + c2 u^2 with u = t - t_i (normal equations, 3x3).
     let mut s = [0.0f64; 5];
@@ -115,26 +119,39 @@ fn local_fit(t: &[f64], y: &[f64], i: usize, k: usize) -> LocalFit {
     let a: Vec<Vec<f64>> = vec![vec![s[0], s[1], s[2]], vec![s[1], s[2], s[3]], vec![s[2], s[3], s[4]]];
     let Some(c) = crate::fit::solve(&a, &b) else {
         let inf = f64::INFINITY;
-        return LocalFit { value: y[i], slope: 0.0, value_sd: inf, slope_sd: inf, noise_sd: inf };
+        return LocalFit { value: y[i], slope: 0.0, curvature: 0.0, value_sd: inf, slope_sd: inf };
     };
-    let n = (hi - lo + 1) as f64;
-    let sse: f64 = (lo..=hi)
-        .map(|j| {
-            let u = t[j] - t[i];
-            (y[j] - (c[0] + c[1] * u + c[2] * u * u)).powi(2)
-        })
-        .sum();
-    let noise_var = sse / (n - 3.0).max(1.0);
     // Variances: noise variance times the diagonal of the inverse normal matrix.
     let e0 = crate::fit::solve(&a, &[1.0, 0.0, 0.0]).map_or(f64::INFINITY, |col| col[0]);
     let e1 = crate::fit::solve(&a, &[0.0, 1.0, 0.0]).map_or(f64::INFINITY, |col| col[1]);
     LocalFit {
         value: c[0],
         slope: c[1],
-        value_sd: (noise_var * e0).max(0.0).sqrt(),
-        slope_sd: (noise_var * e1).max(0.0).sqrt(),
-        noise_sd: noise_var.sqrt(),
+        curvature: 2.0 * c[2],
+        value_sd: noise * e0.max(0.0).sqrt(),
+        slope_sd: noise * e1.max(0.0).sqrt(),
     }
+}
+
+/// Measurement noise (standard deviation) of the samples `y`: the median over the ranges of
+/// the RMS of the fourth differences, / sqrt(70) (a fourth difference of white noise has
+/// variance 70 sigma^2; a smooth motion adds h^4 y^(4), negligible down to some 100 Hz, where a
+/// local polynomial fit no longer separates motion from noise). Floored for noise-free data at
+/// 1e-6 of the signal's variation.
+fn noise_level(y: &[f64], ranges: &[(usize, usize)]) -> f64 {
+    let mut v: Vec<f64> = ranges
+        .iter()
+        .filter_map(|&(lo, hi)| {
+            let d4: Vec<f64> = (lo..hi.saturating_sub(3))
+                .map(|i| y[i + 4] - 4.0 * y[i + 3] + 6.0 * y[i + 2] - 4.0 * y[i + 1] + y[i])
+                .collect();
+            (!d4.is_empty()).then(|| (d4.iter().map(|d| d * d).sum::<f64>() / d4.len() as f64 / 70.0).sqrt())
+        })
+        .filter(|v| v.is_finite())
+        .collect();
+    v.sort_by(f64::total_cmp);
+    let median = v.get(v.len() / 2).copied().unwrap_or(0.0);
+    median.max(1e-6 * std_dev(y)).max(1e-300)
 }
 
 fn std_dev(v: &[f64]) -> f64 {
@@ -150,11 +167,27 @@ impl Experiment {
         let per_window = ((horizon / dt).round() as usize).max(4);
         let stride = (per_window / SAMPLES_PER_WINDOW).max(1);
         let cart_fixed = data.x.is_none();
-        let mut windows = Vec::new();
-        let mut start = FIT_HALF_WIDTH;
+        // Half-width of the local fits: 12 ms, between 2 and 12 samples (a quadratic over a
+        // longer span is biased by the motion's third derivative at low sampling rates).
+        let half_width = ((FIT_HALF_WIDTH_S / dt).round() as usize).clamp(2, MAX_FIT_HALF_WIDTH);
+        let mut ranges = Vec::new();
+        let mut start = half_width;
         while start + per_window < n {
-            let end = start + per_window;
-            let th = local_fit(&data.time, &data.theta, start, FIT_HALF_WIDTH);
+            ranges.push((start, start + per_window));
+            start += per_window;
+        }
+        if ranges.len() < 4 {
+            return Err(format!(
+                "the record gives only {} prediction windows of {horizon} s; at least 4 are needed (a longer record or a shorter --horizon)",
+                ranges.len()
+            ));
+        }
+        // Residuals are measured in units of each channel's measurement noise.
+        let theta_scale = noise_level(&data.theta, &ranges);
+        let x_scale = data.x.as_ref().map_or(1.0, |x| noise_level(x, &ranges));
+        let mut windows = Vec::with_capacity(ranges.len());
+        for &(start, end) in &ranges {
+            let th = local_fit(&data.time, &data.theta, start, half_width, theta_scale);
             let (theta_dot, theta_dot_sigma) = match &data.theta_dot {
                 Some(w) => (w[start], None),
                 None => (th.slope, Some(th.slope_sd)),
@@ -162,49 +195,24 @@ impl Experiment {
             let (x, x_dot, x_sigma, x_dot_sigma) = match &data.x {
                 None => (0.0, 0.0, None, None),
                 Some(xs) => {
-                    let f = local_fit(&data.time, xs, start, FIT_HALF_WIDTH);
+                    let f = local_fit(&data.time, xs, start, half_width, x_scale);
                     match &data.x_dot {
                         Some(w) => (f.value, w[start], Some(f.value_sd), None),
                         None => (f.value, f.slope, Some(f.value_sd), Some(f.slope_sd)),
                     }
                 }
             };
-            let theta = th.value;
-            let theta_sd = th.value_sd;
-            let samples = (start + stride..=end).step_by(stride).collect();
             windows.push(Window {
                 start,
                 end,
-                samples,
-                state: State { x, x_dot, theta, theta_dot },
+                samples: (start + stride..=end).step_by(stride).collect(),
+                state: State { x, x_dot, theta: th.value, theta_dot },
                 theta_dot_sigma,
                 x_dot_sigma,
-                theta_sigma: Some(theta_sd),
+                theta_sigma: Some(th.value_sd),
                 x_sigma,
             });
-            start = end;
         }
-        if windows.len() < 4 {
-            return Err(format!(
-                "the record gives only {} prediction windows of {horizon} s; at least 4 are needed (a longer record or a shorter --horizon)",
-                windows.len()
-            ));
-        }
-        // Residuals are measured in units of each channel's measurement noise: the median over
-        // the windows of the samples' scatter around the local quadratic (floored for noise-free
-        // data at 1e-6 of the signal's variation).
-        let noise_of = |y: &[f64]| {
-            let mut v: Vec<f64> = windows
-                .iter()
-                .map(|w| local_fit(&data.time, y, w.start, FIT_HALF_WIDTH).noise_sd)
-                .filter(|v| v.is_finite())
-                .collect();
-            v.sort_by(f64::total_cmp);
-            let median = v.get(v.len() / 2).copied().unwrap_or(0.0);
-            median.max(1e-6 * std_dev(y)).max(1e-300)
-        };
-        let theta_scale = noise_of(&data.theta);
-        let x_scale = data.x.as_ref().map_or(1.0, |x| noise_of(x));
         Ok(Experiment { data, cart_fixed, windows, theta_scale, x_scale, tolerance: 1e-9, threads: default_threads() })
     }
 
@@ -269,11 +277,10 @@ impl Experiment {
 
     /// The offsets of the window's estimated start positions and velocities that minimise its
     /// residuals plus the prior (MAP, the prior being each local-fit estimate with its standard
-    /// deviation), by damped Gauss-Newton to convergence. A start state estimated from noisy
-    /// samples is that uncertain; treating it as exact puts a noise floor under every model's
-    /// error and biases the fitted parameters (errors in variables). Offsets are kept within
-    /// [`MAX_OFFSET`] standard deviations, so a wrong model cannot hide behind a start state the
-    /// measurement rules out.
+    /// deviation), by damped Gauss-Newton to convergence, within [`MAX_OFFSET`] standard
+    /// deviations. A start state estimated from noisy samples is that uncertain; treating it as
+    /// exact puts a noise floor under every model's error and biases the fitted parameters
+    /// (errors in variables).
     pub fn refined_offsets(&self, cfg: &ModelConfig, w: &Window) -> Option<Vec<f64>> {
         let m = self.free_states(w).len();
         let mut u = vec![0.0; m];

@@ -9,58 +9,14 @@
 //! measured at 1 kHz with white noise and encoder quantisation. The true
 //! parameters are known to this test only; the fit sees the measured samples and the force.
 
+mod common;
+
+use common::record;
 use ipc_identify::fit::levenberg_marquardt;
 use ipc_identify::model::enable_effect;
-use ipc_identify::{Dataset, Experiment, ModelConfig, CATALOGUE};
-use ipc_physics::{Plant, SensorModel, State};
+use ipc_identify::{Experiment, ModelConfig, CATALOGUE};
 
 const RUNS: u64 = 20;
-const DT: f64 = 1e-3;
-const DURATION: f64 = 20.0;
-
-/// Feed-forward force [N]: five sines of `amplitude` N each, 0.3 to 2.1 Hz.
-fn multisine(t: f64, amplitude: f64) -> f64 {
-    let lines = [(0.31, 0.3), (0.67, 1.9), (1.13, 4.1), (1.57, 2.6), (2.09, 5.3)];
-    lines.iter().map(|(f, phase)| amplitude * (std::f64::consts::TAU * f * t + phase).sin()).sum()
-}
-
-/// One measured record of the true model `truth`. The force is the multisine plus a PD
-/// feedback on the *measured* cart position and angle, as a controller would apply: it keeps
-/// the cart near the middle and passes the sensor noise on to the force, so the force and the
-/// noise of the samples before it are correlated, as in a closed-loop rig log.
-fn record(truth: &ModelConfig, amplitude: f64, seed: u64) -> Dataset {
-    let sensor = SensorModel {
-        x_noise_amplitude: 0.0,
-        x_noise_std: 2e-4,
-        theta_noise_std: 5e-4,
-        seed,
-        x_resolution: 1e-4,
-        theta_resolution: std::f64::consts::TAU / 4096.0,
-        theta_offset: 0.0,
-    };
-    let start = State { x: 0.0, x_dot: 0.0, theta: std::f64::consts::PI, theta_dot: 0.0 };
-    let mut plant = Plant::new(truth.plant, None, 1e-10, start, 0.0).unwrap();
-    let n = (DURATION / DT).round() as usize;
-    let (mut time, mut theta, mut x, mut f) = (vec![], vec![], vec![], vec![]);
-    let mut previous = (0.0, std::f64::consts::PI);
-    for i in 0..=n {
-        let t = i as f64 * DT;
-        let s = plant.state();
-        let (xm, thm) = sensor.measure(t, s.x, s.theta);
-        let (x_rate, theta_rate) = ((xm - previous.0) / DT, (thm - previous.1) / DT);
-        previous = (xm, thm);
-        let u =
-            multisine(t, amplitude) - 30.0 * xm - 5.0 * x_rate + 10.0 * (thm - std::f64::consts::PI) + 0.5 * theta_rate;
-        time.push(t);
-        theta.push(thm);
-        x.push(xm);
-        f.push(u);
-        if i < n {
-            plant.step(u, DT).unwrap();
-        }
-    }
-    Dataset { time, theta, x: Some(x), force: Some(f), x_dot: None, theta_dot: None }
-}
 
 /// z-scores (estimate - truth) / (half-width / 1.96) of every parameter over the runs, and how
 /// many intervals covered the truth.

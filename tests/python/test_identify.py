@@ -13,6 +13,11 @@ force), runs the CLI on that file alone and reads DIR/result.json. The tool must
 and, on data without a hidden effect, report `none`. The tool is never told what was hidden:
 the hidden values live only in this file and in the FMU start values of the generator.
 
+The noise realisation of each data set is fixed (noise_seed). An honest 95 % interval misses
+the truth for one realisation in twenty, so with other seeds a parameter check can fail by
+chance; whether the intervals are honest is measured over many realisations in
+ipc-identify/tests/calibration.rs.
+
 Bad CSV files (missing theta column, NaN, rows out of order) must fail with a non-zero exit
 status and a message naming the row or column, and leave the output directory untouched.
 

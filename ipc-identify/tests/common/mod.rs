@@ -1,0 +1,59 @@
+//! A forced cart experiment for the identification tests: the cart of a hanging pendulum driven
+//! by a multisine force plus a feedback on the measured signals, measured at 1 kHz with white
+//! noise and encoder quantisation.
+
+use ipc_identify::{Dataset, ModelConfig};
+use ipc_physics::{Actuator, Plant, SensorModel, State};
+
+pub const DT: f64 = 1e-3;
+pub const DURATION: f64 = 20.0;
+
+/// Feed-forward force [N]: five sines of `amplitude` N each, 0.3 to 2.1 Hz.
+pub fn multisine(t: f64, amplitude: f64) -> f64 {
+    let lines = [(0.31, 0.3), (0.67, 1.9), (1.13, 4.1), (1.57, 2.6), (2.09, 5.3)];
+    lines.iter().map(|(f, phase)| amplitude * (std::f64::consts::TAU * f * t + phase).sin()).sum()
+}
+
+/// One measured record of the true model `truth`. The force is the multisine plus a PD
+/// feedback on the *measured* cart position and angle, as a controller would apply: it keeps
+/// the cart near the middle and passes the sensor noise on to the force, so the force and the
+/// noise of the samples before it are correlated, as in a closed-loop rig log.
+pub fn record(truth: &ModelConfig, amplitude: f64, seed: u64) -> Dataset {
+    let sensor = SensorModel {
+        x_noise_amplitude: 0.0,
+        x_noise_std: 2e-4,
+        theta_noise_std: 5e-4,
+        seed,
+        x_resolution: 1e-4,
+        theta_resolution: std::f64::consts::TAU / 4096.0,
+        theta_offset: 0.0,
+    };
+    let start = State { x: 0.0, x_dot: 0.0, theta: std::f64::consts::PI, theta_dot: 0.0 };
+    let mut plant = Plant::new(truth.plant, None, 1e-10, start, 0.0).unwrap();
+    // The drive between the logged command and the cart (ideal unless `truth` says otherwise).
+    let mut drive = Actuator::new(truth.actuator, 0.0, 0.0);
+    let n = (DURATION / DT).round() as usize;
+    let (mut time, mut theta, mut x, mut f) = (vec![], vec![], vec![], vec![]);
+    // Rates for the feedback from differences over 10 samples (a lab's filtered derivative).
+    let mut past = std::collections::VecDeque::from(vec![(0.0, std::f64::consts::PI); 10]);
+    for i in 0..=n {
+        let t = i as f64 * DT;
+        let s = plant.state();
+        let (xm, thm) = sensor.measure(t, s.x, s.theta);
+        let (x_old, theta_old) = past.pop_front().unwrap();
+        past.push_back((xm, thm));
+        let (x_rate, theta_rate) = ((xm - x_old) / (10.0 * DT), (thm - theta_old) / (10.0 * DT));
+        // Stiff enough to keep the cart within some 0.5 m of the middle, as a rail would.
+        let u = multisine(t, amplitude) - 150.0 * xm - 25.0 * x_rate
+            + 10.0 * (thm - std::f64::consts::PI)
+            + 0.5 * theta_rate;
+        time.push(t);
+        theta.push(thm);
+        x.push(xm);
+        f.push(u);
+        if i < n {
+            drive.drive(&mut plant, t, DT, u).unwrap();
+        }
+    }
+    Dataset { time, theta, x: Some(x), force: Some(f), x_dot: None, theta_dot: None }
+}
