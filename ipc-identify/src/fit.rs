@@ -3,6 +3,8 @@
 use crate::model::{ModelConfig, ParamSpec};
 use crate::shooting::{dot, par_map, Experiment, MAX_OFFSET};
 
+/// Damping of the first Levenberg-Marquardt step (relative to the diagonal).
+const INITIAL_DAMPING: f64 = 1e-3;
 /// Levenberg-Marquardt iterations at most.
 const MAX_ITERATIONS: usize = 40;
 /// Relative decrease of the cost below which the fit has converged (a change of 1e-6 of the
@@ -93,6 +95,22 @@ fn eliminate(lin: &Linearised, u: &[f64], prior: f64, lambda: f64) -> Option<Eli
     Some(Elimination { b, d_inv_bt, d_inv_gu })
 }
 
+/// The window's linearisation without the start-state offsets that sit at their bound with the
+/// descent direction pointing further out (held there for this step; a step that ignored them
+/// would be cut by the bound every time and the fit would creep), the free offsets, and their
+/// indices.
+fn without_held(lin: &Linearised, u: &[f64], prior: f64) -> (Linearised, Vec<f64>, Vec<usize>) {
+    let free: Vec<usize> = (0..u.len())
+        .filter(|&c| {
+            let gradient = dot(&lin.ju[c], &lin.r) + prior * u[c];
+            !(u[c].abs() >= MAX_OFFSET * (1.0 - 1e-12) && u[c] * gradient < 0.0)
+        })
+        .collect();
+    let reduced =
+        Linearised { r: lin.r.clone(), jp: lin.jp.clone(), ju: free.iter().map(|&c| lin.ju[c].clone()).collect() };
+    (reduced, free.iter().map(|&c| u[c]).collect(), free)
+}
+
 /// Fit `specs` on the windows `train`, starting from `start`, jointly with the start-state
 /// offsets of every training window (multiple shooting with the window states as unknowns,
 /// their local-fit estimates as prior). The window unknowns are eliminated in each step (Schur
@@ -153,14 +171,16 @@ pub fn levenberg_marquardt(
         .into_iter()
         .collect()
     };
-    let mut lambda = 1e-3;
+    let mut lambda = INITIAL_DAMPING;
+    let mut restarted = false;
     let mut iterations = 0;
     for it in 0..MAX_ITERATIONS {
         iterations = it + 1;
-        let lins = linearise_all(&p, &u, &r)?;
+        let lins: Vec<(Linearised, Vec<f64>, Vec<usize>)> =
+            linearise_all(&p, &u, &r)?.iter().zip(&u).map(|(lin, uk)| without_held(lin, uk, prior)).collect();
         let mut a = vec![vec![0.0; n]; n];
         let mut gp = vec![0.0; n];
-        for lin in &lins {
+        for (lin, _, _) in &lins {
             let jtj = gram(&lin.jp, &lin.jp);
             for i in 0..n {
                 for j in 0..n {
@@ -179,7 +199,7 @@ pub fn levenberg_marquardt(
             let mut rhs: Vec<f64> = gp.iter().map(|g| -g).collect();
             let mut elims = Vec::with_capacity(lins.len());
             let mut singular = false;
-            for (lin, uk) in lins.iter().zip(&u) {
+            for (lin, uk, _) in &lins {
                 let Some(Elimination { b, d_inv_bt, d_inv_gu }) = eliminate(lin, uk, prior, lambda) else {
                     singular = true;
                     break;
@@ -201,14 +221,15 @@ pub fn levenberg_marquardt(
             let q: Vec<f64> = p.iter().zip(&dp).enumerate().map(|(i, (a, d))| clamp(i, a + d)).collect();
             let uq: Vec<Vec<f64>> = elims
                 .iter()
+                .zip(&lins)
                 .zip(&u)
-                .map(|((d_inv_bt, d_inv_gu), uk)| {
-                    (0..uk.len())
-                        .map(|k| {
-                            let du = -d_inv_gu[k] - (0..n).map(|i| d_inv_bt[i][k] * dp[i]).sum::<f64>();
-                            (uk[k] + du).clamp(-MAX_OFFSET, MAX_OFFSET)
-                        })
-                        .collect()
+                .map(|(((d_inv_bt, d_inv_gu), (_, _, free)), uk)| {
+                    let mut next = uk.clone();
+                    for (k, &c) in free.iter().enumerate() {
+                        let du = -d_inv_gu[k] - (0..n).map(|i| d_inv_bt[i][k] * dp[i]).sum::<f64>();
+                        next[c] = (uk[c] + du).clamp(-MAX_OFFSET, MAX_OFFSET);
+                    }
+                    next
                 })
                 .collect();
             match simulate_all(&configured(base, specs, &q), &uq) {
@@ -226,10 +247,27 @@ pub fn levenberg_marquardt(
             }
         }
         if !improved {
+            // Stalled with a large damping (short steps along the gradient on a rough cost):
+            // one more try (once) from the initial damping before calling it converged. From the
+            // default start the paper's rail friction otherwise stops at a cost 0.7 % above
+            // the optimum, a fifth of an interval off in F0 and 1.3 intervals in a.
+            if !restarted && lambda > INITIAL_DAMPING {
+                restarted = true;
+                lambda = INITIAL_DAMPING;
+                continue;
+            }
             break;
         }
     }
-    let ci95 = confidence_intervals(&linearise_all(&p, &u, &r)?, &u, &p, prior);
+    let (lins, free_u): (Vec<Linearised>, Vec<Vec<f64>>) = linearise_all(&p, &u, &r)?
+        .iter()
+        .zip(&u)
+        .map(|(lin, uk)| {
+            let (l, f, _) = without_held(lin, uk, prior);
+            (l, f)
+        })
+        .unzip();
+    let ci95 = confidence_intervals(&lins, &free_u, &p, prior);
     Some(FitResult {
         config: configured(base, specs, &p),
         names: specs.iter().map(|s| s.name).collect(),
@@ -251,8 +289,8 @@ pub fn levenberg_marquardt(
 ///   record to record, where the jackknife with some 30 to 50 windows scatters by a factor of 2.
 ///
 /// The jackknife alone gave intervals too narrow for some records in the coverage study
-/// (tests/calibration.rs: viscous friction covered 18 of 20, one z of 3.2; with the larger of
-/// the two, 19 of 20, z sd 1.04); the classical one alone assumes the model fits.
+/// (tests/calibration.rs: one z of 3.2 in 20 for viscous friction); the classical one alone
+/// assumes the model fits.
 fn confidence_intervals(lins: &[Linearised], u: &[Vec<f64>], p: &[f64], prior: f64) -> Vec<(f64, f64)> {
     let n = p.len();
     let unbounded = || p.iter().map(|_| (f64::NEG_INFINITY, f64::INFINITY)).collect();
