@@ -7,11 +7,9 @@
 //! The emulator runs in a thread of this process. Numbers depend on the machine's load: run it
 //! on the machine (and with the load) the rig will see.
 
-use ipc_rig::emulator::{Emulator, EmulatorConfig};
-use ipc_rig::transport::{open_pty, set_precise_timers, sleep_until, Transport};
+use ipc_rig::emulator::{EmulatorConfig, LocalLink, LocalRig};
+use ipc_rig::transport::{set_precise_timers, sleep_until};
 use ipc_rig::{RigConfig, RigLink};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 fn percentiles(mut v: Vec<f64>) -> String {
@@ -29,42 +27,11 @@ fn percentiles(mut v: Vec<f64>) -> String {
     )
 }
 
-struct Rig {
-    url: String,
-    stop: Arc<AtomicBool>,
-    handle: Option<std::thread::JoinHandle<()>>,
-}
-
-impl Drop for Rig {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(h) = self.handle.take() {
-            let _ = h.join();
-        }
-    }
-}
-
-fn rig(realtime: bool, serial: bool) -> Rig {
+fn rig(realtime: bool, serial: bool) -> LocalRig {
     let mut cfg = EmulatorConfig { realtime, ..Default::default() };
     cfg.set("theta0", 0.0).unwrap();
-    let (transport, url, keep) = if serial {
-        let pty = open_pty().unwrap();
-        let url = format!("serial://{}?baud=115200", pty.path);
-        (Transport::stream(pty.master, "pty"), url, Some(pty.slave))
-    } else {
-        let t = Transport::udp_server("127.0.0.1:0".parse().unwrap()).unwrap();
-        let url = format!("udp://{}", t.local_addr().unwrap());
-        (t, url, None)
-    };
-    let mut emu = Emulator::new(cfg, transport).unwrap();
-    let stop = Arc::new(AtomicBool::new(false));
-    let s = stop.clone();
-    let handle = std::thread::spawn(move || {
-        let _keep = keep;
-        set_precise_timers();
-        let _ = emu.run(Some(Duration::from_secs(120)), None, Some(s));
-    });
-    Rig { url, stop, handle: Some(handle) }
+    let link = if serial { LocalLink::Pty } else { LocalLink::Udp };
+    LocalRig::spawn(cfg, link, Duration::from_secs(120), true).unwrap()
 }
 
 fn timer_lateness(n: usize, h: f64) -> Vec<f64> {

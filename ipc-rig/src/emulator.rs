@@ -724,3 +724,65 @@ mod tests {
         assert!(c.validate().is_err());
     }
 }
+
+/// Link to a [`LocalRig`]: UDP on the loopback interface or a pseudo-terminal pair.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LocalLink {
+    Udp,
+    Pty,
+}
+
+/// An emulator serving in a thread of this process (tests, benchmarks, a bench-top check of a
+/// controller without a rig). Stopped and joined when dropped.
+pub struct LocalRig {
+    /// What to pass as the controller's `io_url`.
+    pub url: String,
+    stop: Arc<AtomicBool>,
+    handle: Option<std::thread::JoinHandle<()>>,
+}
+
+impl LocalRig {
+    /// Start `config` behind `link`, serving for at most `max_runtime`; `precise_timers` asks
+    /// the serving thread for the least timer slack (for real-time runs).
+    pub fn spawn(
+        config: EmulatorConfig,
+        link: LocalLink,
+        max_runtime: Duration,
+        precise_timers: bool,
+    ) -> Result<LocalRig, String> {
+        let (transport, url, keep) = match link {
+            LocalLink::Pty => {
+                let pty = crate::transport::open_pty().map_err(|e| format!("cannot open a pty pair: {e}"))?;
+                let url = format!("serial://{}?baud=115200", pty.path);
+                (Transport::stream(pty.master, "pty"), url, Some(pty.slave))
+            }
+            LocalLink::Udp => {
+                let t = Transport::udp_server("127.0.0.1:0".parse().expect("a literal address"))
+                    .map_err(|e| format!("cannot bind a UDP port on the loopback: {e}"))?;
+                let url = format!("udp://{}", t.local_addr().ok_or("the UDP transport has no local address")?);
+                (t, url, None)
+            }
+        };
+        let mut emulator = Emulator::new(config, transport)?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let s = stop.clone();
+        let handle = std::thread::spawn(move || {
+            // The pty's slave side stays open as long as the emulator serves.
+            let _keep = keep;
+            if precise_timers {
+                crate::transport::set_precise_timers();
+            }
+            let _ = emulator.run(Some(max_runtime), None, Some(s));
+        });
+        Ok(LocalRig { url, stop, handle: Some(handle) })
+    }
+}
+
+impl Drop for LocalRig {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}

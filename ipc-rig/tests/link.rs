@@ -3,47 +3,14 @@
 //! Every loop is bounded in steps, and every emulator thread in run time.
 
 use ipc_physics::{Actuator, Plant, SensorModel};
-use ipc_rig::emulator::{Emulator, EmulatorConfig, FaultPlan};
-use ipc_rig::transport::{open_pty, Transport};
+use ipc_rig::emulator::{EmulatorConfig, FaultPlan, LocalLink, LocalRig};
+use ipc_rig::transport::open_pty;
 use ipc_rig::{fault, OpenError, RigConfig, RigLink};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-struct Rig {
-    url: String,
-    stop: Arc<AtomicBool>,
-    handle: Option<JoinHandle<()>>,
-}
-
-impl Drop for Rig {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(h) = self.handle.take() {
-            let _ = h.join();
-        }
-    }
-}
-
-fn spawn(config: EmulatorConfig, serial: bool) -> Rig {
-    let stop = Arc::new(AtomicBool::new(false));
-    let (transport, url, keep) = if serial {
-        let pty = open_pty().unwrap();
-        let url = format!("serial://{}?baud=115200", pty.path);
-        (Transport::stream(pty.master, "pty"), url, Some(pty.slave))
-    } else {
-        let t = Transport::udp_server("127.0.0.1:0".parse().unwrap()).unwrap();
-        let url = format!("udp://{}", t.local_addr().unwrap());
-        (t, url, None)
-    };
-    let mut emu = Emulator::new(config, transport).unwrap();
-    let s = stop.clone();
-    let handle = std::thread::spawn(move || {
-        let _keep = keep;
-        let _ = emu.run(Some(Duration::from_secs(60)), None, Some(s));
-    });
-    Rig { url, stop, handle: Some(handle) }
+fn spawn(config: EmulatorConfig, serial: bool) -> LocalRig {
+    let link = if serial { LocalLink::Pty } else { LocalLink::Udp };
+    LocalRig::spawn(config, link, Duration::from_secs(60), false).unwrap()
 }
 
 fn paper_start() -> EmulatorConfig {
@@ -111,7 +78,7 @@ fn lockstep_with_transport_delay_is_exact() {
 }
 
 /// Run `steps` exchanges against a rig with `plan`; the event bits per step.
-fn run_with(plan: &str, steps: usize, serial: bool) -> (Vec<u32>, RigLink, Rig) {
+fn run_with(plan: &str, steps: usize, serial: bool) -> (Vec<u32>, RigLink, LocalRig) {
     let mut cfg = paper_start();
     cfg.faults.push(FaultPlan::parse(plan).unwrap());
     let rig = spawn(cfg, serial);
