@@ -57,10 +57,7 @@ pub fn long_replay(exp: &Experiment, cfg: &ModelConfig) -> Option<(Vec<f64>, Vec
         end: last.end,
         samples: (first.start + 10..=last.end).step_by(10).collect(),
         state: first.state,
-        theta_dot_sigma: None,
-        x_dot_sigma: None,
-        theta_sigma: None,
-        x_sigma: None,
+        free: Vec::new(),
     };
     let mut r = Vec::new();
     exp.window_residuals(cfg, &w, &mut r)?;

@@ -42,13 +42,29 @@ pub struct Window {
     pub samples: Vec<usize>,
     /// Measured state at the start (smoothed).
     pub state: State,
-    /// Standard deviation of the estimated `theta_dot` and `x_dot` at the start; `None` where the
-    /// velocity came from a measured column (then it is not refined).
-    pub theta_dot_sigma: Option<f64>,
-    pub x_dot_sigma: Option<f64>,
-    /// Standard deviation of the smoothed start positions (always estimated).
-    pub theta_sigma: Option<f64>,
-    pub x_sigma: Option<f64>,
+    /// The start-state components estimated from the samples (and so refined for each model),
+    /// with the standard deviation of their estimate: `(component, sd)`, components numbered
+    /// 0 = theta_dot, 1 = x_dot, 2 = theta, 3 = x. Velocities taken from measured columns, and
+    /// the cart's state when it is fixed, are not free.
+    pub free: Vec<(usize, f64)>,
+}
+
+impl Window {
+    /// The window's start state moved by `offsets` (one per [`Window::free`] component, in
+    /// standard deviations of the estimate).
+    pub fn offset_state(&self, offsets: &[f64]) -> State {
+        let mut s = self.state;
+        for (&(i, sd), u) in self.free.iter().zip(offsets) {
+            let v = match i {
+                0 => &mut s.theta_dot,
+                1 => &mut s.x_dot,
+                2 => &mut s.theta,
+                _ => &mut s.x,
+            };
+            *v += u * sd;
+        }
+        s
+    }
 }
 
 /// The experiment as the model sees it.
@@ -202,15 +218,21 @@ impl Experiment {
                     }
                 }
             };
+            let free = [
+                (0usize, theta_dot_sigma),
+                (1, if cart_fixed { None } else { x_dot_sigma }),
+                (2, Some(th.value_sd)),
+                (3, if cart_fixed { None } else { x_sigma }),
+            ]
+            .into_iter()
+            .filter_map(|(i, sd)| sd.filter(|v| v.is_finite() && *v > 0.0).map(|v| (i, v)))
+            .collect();
             windows.push(Window {
                 start,
                 end,
                 samples: (start + stride..=end).step_by(stride).collect(),
                 state: State { x, x_dot, theta: th.value, theta_dot },
-                theta_dot_sigma,
-                x_dot_sigma,
-                theta_sigma: Some(th.value_sd),
-                x_sigma,
+                free,
             });
         }
         Ok(Experiment { data, cart_fixed, windows, theta_scale, x_scale, tolerance: 1e-9, threads: default_threads() })
@@ -225,39 +247,6 @@ impl Experiment {
         self.simulate_offsets(cfg, w, &u, out)
     }
 
-    /// The start-state components of a window that are estimated (and so refined), with the
-    /// standard deviation of their estimate: `(component, sd)`, components numbered
-    /// 0 = theta_dot, 1 = x_dot, 2 = theta, 3 = x. Velocities taken from measured columns, and
-    /// the cart's state when it is fixed, are not free.
-    pub fn free_states(&self, w: &Window) -> Vec<(usize, f64)> {
-        let fixed = self.cart_fixed;
-        [
-            (0usize, w.theta_dot_sigma),
-            (1, if fixed { None } else { w.x_dot_sigma }),
-            (2, w.theta_sigma),
-            (3, if fixed { None } else { w.x_sigma }),
-        ]
-        .into_iter()
-        .filter_map(|(i, sd)| sd.filter(|v| v.is_finite() && *v > 0.0).map(|v| (i, v)))
-        .collect()
-    }
-
-    /// The window's start state moved by `offsets` (one per [`Experiment::free_states`], in
-    /// standard deviations of the estimate).
-    pub fn offset_state(&self, w: &Window, offsets: &[f64]) -> State {
-        let mut s = w.state;
-        for (&(i, sd), u) in self.free_states(w).iter().zip(offsets) {
-            let v = match i {
-                0 => &mut s.theta_dot,
-                1 => &mut s.x_dot,
-                2 => &mut s.theta,
-                _ => &mut s.x,
-            };
-            *v += u * sd;
-        }
-        s
-    }
-
     /// Weight of the prior on the start-state offsets: an offset `u` (in standard deviations)
     /// costs `prior_weight() * u^2` (residuals are in units of the measurement noise, so a
     /// weight of 1 would make the cost a negative log posterior; see [`PRIOR_WEIGHT`]).
@@ -267,12 +256,12 @@ impl Experiment {
 
     /// Residuals of window `w` simulated from its start state moved by `offsets`.
     pub fn simulate_offsets(&self, cfg: &ModelConfig, w: &Window, offsets: &[f64], out: &mut Vec<f64>) -> Option<()> {
-        self.simulate(cfg, w, self.offset_state(w, offsets), out)
+        self.simulate(cfg, w, w.offset_state(offsets), out)
     }
 
     /// The window's start state refined for this model (see [`Experiment::refined_offsets`]).
     pub fn refined_state(&self, cfg: &ModelConfig, w: &Window) -> Option<State> {
-        Some(self.offset_state(w, &self.refined_offsets(cfg, w)?))
+        Some(w.offset_state(&self.refined_offsets(cfg, w)?))
     }
 
     /// The offsets of the window's estimated start positions and velocities that minimise its
@@ -282,7 +271,7 @@ impl Experiment {
     /// exact puts a noise floor under every model's error and biases the fitted parameters
     /// (errors in variables).
     pub fn refined_offsets(&self, cfg: &ModelConfig, w: &Window) -> Option<Vec<f64>> {
-        let m = self.free_states(w).len();
+        let m = w.free.len();
         let mut u = vec![0.0; m];
         if m == 0 {
             return Some(u);
