@@ -1,52 +1,78 @@
-//! `ipc`: the project's command line.
+//! `ipc`: the project's command line. Each subcommand is one file that reads its arguments and
+//! calls the crate that does the work; errors are reported once, here.
 
 mod bundle;
 mod demo;
 mod identify;
+mod paths;
 mod rig;
-mod ssp;
 mod sweep;
 
-const USAGE: &str = "\
-usage: ipc <command> [options]
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
 
-commands:
-  bundle [--out DIR] [--no-build]   build the FMU libraries (release) and write
-                                    target/fmu/IPC_Plant.fmu, IPC_Controller.fmu and
-                                    IPC_ClosedLoop.ssp
-  demo [--fmu-dir DIR] [--out DIR]  co-simulate the paper's cases through the FMUs and
-                                    write plots, metrics and a report to target/report/
-  identify DATA.csv --out DIR       compare the plant model with measured data, name the
-                                    physical cause of the disagreement, fit and validate
-                                    an extended model (ipc identify --help for options)
-  sweep SPEC.toml --out DIR         robustness sweep over plant and controller parameters on
-                                    Dask: results.csv and report.html with stability maps
-                                    (ipc sweep --help for options)
-  sweep-batch [--fmu-dir DIR]       worker side of a sweep: runs (JSON lines on stdin) through
-                                    the FMUs, one JSON line of metrics per run
-  rig --listen udp://IP:PORT|--serial  the rig emulator for the controller FMU's hardware
-                                    back-ends (ipc rig --help for options)
-  help                              this text
-";
+const EXAMPLES: &str = "\
+Examples:
+  ipc bundle                                    build target/fmu/IPC_Plant.fmu, IPC_Controller.fmu, IPC_ClosedLoop.ssp
+  ipc demo                                      the paper's study through the FMUs: target/report/index.html
+  ipc identify swing.csv --out id/              what the model gets wrong, and the fitted extension
+  ipc sweep scripts/sweep/specs/length_friction.toml --out sweep/
+  ipc rig --listen udp://127.0.0.1:5005         a rig emulator for the controller FMU's io_backend";
 
-fn main() {
-    let args: Vec<String> = std::env::args().skip(1).collect();
-    let result = match args.first().map(String::as_str) {
-        Some("bundle") => bundle::run(&args[1..]),
-        Some("demo") => demo::run(&args[1..]),
-        Some("identify") => identify::run(&args[1..]),
-        Some("rig") => rig::run(&args[1..]),
-        Some("sweep") => sweep::run(&args[1..]),
-        Some("sweep-batch") => sweep::run_batch(&args[1..]),
-        Some("help") | Some("--help") | Some("-h") => {
-            print!("{USAGE}");
-            Ok(())
-        }
-        Some(other) => Err(format!("unknown command '{other}'\n\n{USAGE}")),
-        None => Err(USAGE.to_string()),
+/// The high-friction inverted pendulum on a cart as FMI 2.0 FMUs: build them, run the paper's
+/// study, identify a rig's model from measured data, sweep parameters, emulate a rig.
+#[derive(Parser)]
+#[command(name = "ipc", version, after_help = EXAMPLES)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Build the FMU libraries (release) and write IPC_Plant.fmu, IPC_Controller.fmu and IPC_ClosedLoop.ssp.
+    Bundle(bundle::Args),
+    /// Co-simulate the paper's cases through the FMUs: plots, metrics, verdicts on the paper's claims.
+    Demo(demo::Args),
+    /// Compare the plant model with measured data, name the physical cause, fit and validate an extended model.
+    Identify(identify::Args),
+    /// Robustness sweep over plant and controller parameters on Dask (`ipc sweep --help`).
+    #[command(disable_help_flag = true)]
+    Sweep(sweep::SweepArgs),
+    /// Worker side of a sweep: runs (JSON lines on stdin) through the FMUs, one JSON line of metrics per run.
+    #[command(hide = true, disable_help_flag = true)]
+    SweepBatch(sweep::BatchArgs),
+    /// The rig emulator for the controller FMU's hardware back-ends (protocol of docs/protocol.md).
+    Rig(rig::Args),
+}
+
+fn main() -> ExitCode {
+    // Usage errors are clap's: a message naming the argument, exit status 2.
+    let cli = Cli::parse();
+    let (name, result) = match cli.command {
+        Command::Bundle(a) => ("bundle", bundle::run(a)),
+        Command::Demo(a) => ("demo", demo::run(a)),
+        Command::Identify(a) => ("identify", identify::run(a)),
+        Command::Sweep(a) => ("sweep", sweep::run(a)),
+        Command::SweepBatch(a) => ("sweep-batch", sweep::run_batch(a)),
+        Command::Rig(a) => ("rig", rig::run(a)),
     };
-    if let Err(e) = result {
-        eprintln!("ipc: {e}");
-        std::process::exit(2);
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("ipc {name}: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_command_line_is_consistent() {
+        use clap::CommandFactory;
+        Cli::command().debug_assert();
     }
 }

@@ -1,129 +1,122 @@
-//! `ipc rig`: the rig emulator, so that the controller FMU's hardware path runs without a rig.
+//! `ipc rig`: the rig emulator (`ipc_rig::emulator`), so that the controller FMU's hardware path
+//! runs without a rig.
 
+use anyhow::{anyhow, Result};
 use ipc_rig::emulator::{Control, Emulator, EmulatorConfig, FaultPlan, RunEnd};
 use ipc_rig::transport::{open_pty, set_precise_timers, Transport};
 use std::io::{BufRead, Write};
 use std::net::SocketAddr;
+use std::path::PathBuf;
 use std::time::Duration;
 
-const HELP: &str = "\
-usage: ipc rig (--listen udp://IP:PORT | --serial [--baud N]) [options]
-
+const ABOUT: &str = "\
 Emulates the pendulum rig behind the protocol of docs/protocol.md: the plant physics of the
 plant FMU (paper rail friction on), encoders, the drive (F = K_t K_g I / R_p), a transport
 delay, a command watchdog, and fault injection. Point the controller FMU at it with
-io_backend = the URL printed on the first line of standard output (\"LISTEN <url>\").
+io_backend = the URL printed on the first line of standard output (\"LISTEN <url>\").";
 
-  --listen udp://IP:PORT   answer on this UDP address (PORT 0: any free port)
-  --serial                 create a pseudo-terminal pair; the controller opens the printed
-                           serial:///dev/pts/N URL
-  --baud N                 baud rate written into the printed serial URL (default 115200)
-  --realtime               run the plant on the wall clock (default: lockstep, exactly h per
-                           command, as the plant FMU steps)
-  --delay S                transport delay from command to force, s (the plant FMU's input_delay)
-  --set NAME=VALUE         a parameter, named as the plant FMU's variable (x0, theta0,
-                           friction_model, pendulum_length, ...) or a rig one
-                           (x_counts_per_rev, theta_counts_per_rev, pulley_radius,
-                           torque_constant, gear_ratio, current_max, watchdog); SI units,
-                           or degrees with a 'deg' suffix (theta0=8deg)
-  --fault KIND:AT[:COUNT]  inject a fault on COUNT answers from answer number AT (0 is the
-                           answer to the controller's first contact, n the answer to its
-                           n-th step); repeatable. KIND: timeout, crc, length, version,
-                           garbage, gap, duplicate, restart, rail, angle, limit, drive, estop,
-                           stall (COUNT = seconds), exit
-  --record FILE            write the true plant state at every answer (CSV)
-  --max-runtime S          exit after S seconds
-  --quiet                  no progress messages on standard error
+const AFTER: &str = "\
+Faults: --fault KIND:AT[:COUNT] injects a fault on COUNT answers from answer number AT (0 is the
+answer to the controller's first contact, n the answer to its n-th step); repeatable. KIND:
+timeout, crc, length, version, garbage, gap, duplicate, restart, rail, angle, limit, drive,
+estop, stall (COUNT = seconds), exit.
 
 While it runs, standard input takes `fault KIND [COUNT]` (from the next answer) and `quit`.
-";
 
-fn parse_value(text: &str) -> Result<f64, String> {
+Examples:
+  ipc rig --listen udp://127.0.0.1:0 --set theta0=8deg --set x0=0.7
+  ipc rig --serial --baud 1000000 --realtime --fault crc:500:3";
+
+#[derive(clap::Args)]
+#[command(about = ABOUT, after_help = AFTER)]
+#[command(group = clap::ArgGroup::new("link").required(true).args(["listen", "serial"]))]
+pub struct Args {
+    /// Answer on this UDP address, udp://IP:PORT (PORT 0: any free port)
+    #[arg(long, value_name = "udp://IP:PORT")]
+    listen: Option<String>,
+    /// Create a pseudo-terminal pair; the controller opens the printed serial:///dev/pts/N URL
+    #[arg(long)]
+    serial: bool,
+    /// Baud rate written into the printed serial URL
+    #[arg(long, value_name = "N", default_value_t = 115200)]
+    baud: u32,
+    /// Run the plant on the wall clock (default: lockstep, exactly h per command, as the plant FMU steps)
+    #[arg(long)]
+    realtime: bool,
+    /// Transport delay from command to force [s] (the plant FMU's input_delay)
+    #[arg(long, value_name = "S")]
+    delay: Option<String>,
+    /// A parameter, named as the plant FMU's variable (x0, theta0, friction_model, pendulum_length, ...) or a
+    /// rig one (x_counts_per_rev, theta_counts_per_rev, pulley_radius, torque_constant, gear_ratio,
+    /// current_max, watchdog); SI units, or degrees with a 'deg' suffix (theta0=8deg)
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    sets: Vec<String>,
+    /// Inject a fault (see below); repeatable
+    #[arg(long = "fault", value_name = "KIND:AT[:COUNT]")]
+    faults: Vec<String>,
+    /// Write the true plant state at every answer (CSV)
+    #[arg(long, value_name = "FILE")]
+    record: Option<PathBuf>,
+    /// Exit after S seconds
+    #[arg(long, value_name = "S")]
+    max_runtime: Option<f64>,
+    /// No progress messages on standard error
+    #[arg(long)]
+    quiet: bool,
+}
+
+fn parse_value(text: &str) -> Result<f64> {
     let (num, deg) = match text.strip_suffix("deg") {
         Some(n) => (n, true),
         None => (text, false),
     };
-    let v: f64 = num.trim().parse().map_err(|_| format!("\"{text}\" is not a number"))?;
+    let v: f64 = num.trim().parse().map_err(|_| anyhow!("\"{text}\" is not a number"))?;
     Ok(if deg { v.to_radians() } else { v })
 }
 
-pub fn run(args: &[String]) -> Result<(), String> {
-    let mut listen: Option<String> = None;
-    let mut serial = false;
-    let mut baud = 115200u32;
-    let mut config = EmulatorConfig::default();
-    let mut record = None;
-    let mut max_runtime = None;
-    let mut verbose = true;
-    let mut it = args.iter();
-    let need = |it: &mut std::slice::Iter<String>, opt: &str| -> Result<String, String> {
-        it.next().cloned().ok_or_else(|| format!("ipc rig: {opt} needs a value (ipc rig --help)"))
-    };
-    while let Some(a) = it.next() {
-        match a.as_str() {
-            "--help" | "-h" => {
-                print!("{HELP}");
-                return Ok(());
-            }
-            "--listen" => listen = Some(need(&mut it, "--listen")?),
-            "--serial" => serial = true,
-            "--baud" => {
-                let v = need(&mut it, "--baud")?;
-                baud = v.parse().map_err(|_| format!("ipc rig: --baud {v} is not a number"))?;
-            }
-            "--realtime" => config.realtime = true,
-            "--delay" => {
-                let v = need(&mut it, "--delay")?;
-                config.set("input_delay", parse_value(&v).map_err(|e| format!("ipc rig: --delay: {e}"))?)?;
-            }
-            "--set" => {
-                let v = need(&mut it, "--set")?;
-                let (name, value) = v.split_once('=').ok_or_else(|| format!("ipc rig: --set {v}: write NAME=VALUE"))?;
-                let value = parse_value(value).map_err(|e| format!("ipc rig: --set {name}: {e}"))?;
-                config.set(name, value).map_err(|e| format!("ipc rig: --set: {e}"))?;
-            }
-            "--fault" => {
-                let v = need(&mut it, "--fault")?;
-                config.faults.push(FaultPlan::parse(&v).map_err(|e| format!("ipc rig: {e}"))?);
-            }
-            "--record" => record = Some(std::path::PathBuf::from(need(&mut it, "--record")?)),
-            "--max-runtime" => {
-                let v = need(&mut it, "--max-runtime")?;
-                let s: f64 = v
-                    .parse()
-                    .ok()
-                    .filter(|s: &f64| *s > 0.0)
-                    .ok_or_else(|| format!("ipc rig: --max-runtime {v} is not a positive number of seconds"))?;
-                max_runtime = Some(Duration::from_secs_f64(s));
-            }
-            "--quiet" => verbose = false,
-            other => return Err(format!("ipc rig: unknown option {other}\n\n{HELP}")),
-        }
+pub fn run(a: Args) -> Result<()> {
+    let mut config = EmulatorConfig { realtime: a.realtime, ..EmulatorConfig::default() };
+    if let Some(d) = &a.delay {
+        let v = parse_value(d).map_err(|e| anyhow!("--delay: {e}"))?;
+        config.set("input_delay", v).map_err(|e| anyhow!("--delay: {e}"))?;
     }
-    let (transport, url, _slave) = match (listen, serial) {
-        (Some(_), true) => return Err("ipc rig: give either --listen or --serial, not both".into()),
-        (None, false) => return Err(format!("ipc rig: give --listen udp://IP:PORT or --serial\n\n{HELP}")),
-        (Some(l), false) => {
+    for s in &a.sets {
+        let (name, value) = s.split_once('=').ok_or_else(|| anyhow!("--set {s}: write NAME=VALUE"))?;
+        let value = parse_value(value).map_err(|e| anyhow!("--set {name}: {e}"))?;
+        config.set(name, value).map_err(|e| anyhow!("--set: {e}"))?;
+    }
+    for f in &a.faults {
+        config.faults.push(FaultPlan::parse(f).map_err(anyhow::Error::msg)?);
+    }
+    let max_runtime = match a.max_runtime {
+        Some(s) if s > 0.0 && s.is_finite() => Some(Duration::from_secs_f64(s)),
+        Some(s) => return Err(anyhow!("--max-runtime {s} is not a positive number of seconds")),
+        None => None,
+    };
+    let verbose = !a.quiet;
+    let record = a.record;
+    let (transport, url, _slave) = match a.listen {
+        Some(l) => {
             let addr = l
                 .strip_prefix("udp://")
-                .ok_or_else(|| format!("ipc rig: --listen {l}: only udp://IP:PORT is supported (serial: --serial)"))?;
+                .ok_or_else(|| anyhow!("--listen {l}: only udp://IP:PORT is supported (serial: --serial)"))?;
             let addr: SocketAddr =
-                addr.parse().map_err(|_| format!("ipc rig: --listen {l}: \"{addr}\" is not IP:PORT"))?;
-            let t = Transport::udp_server(addr).map_err(|e| format!("ipc rig: cannot listen on {addr}: {e}"))?;
+                addr.parse().map_err(|_| anyhow!("--listen {l}: \"{addr}\" is not IP:PORT"))?;
+            let t = Transport::udp_server(addr).map_err(|e| anyhow!("cannot listen on {addr}: {e}"))?;
             let local = t.local_addr().expect("UDP transport has an address");
             (t, format!("udp://{local}"), None)
         }
-        (None, true) => {
-            let pty = open_pty().map_err(|e| format!("ipc rig: cannot create a pseudo-terminal pair: {e}"))?;
-            let url = format!("serial://{}?baud={baud}", pty.path);
+        None => {
+            let pty = open_pty().map_err(|e| anyhow!("cannot create a pseudo-terminal pair: {e}"))?;
+            let url = format!("serial://{}?baud={}", pty.path, a.baud);
             (Transport::stream(pty.master, &format!("pty {}", pty.path)), url, Some(pty.slave))
         }
     };
     let realtime = config.realtime;
-    let mut emu = Emulator::new(config, transport).map_err(|e| format!("ipc rig: {e}"))?;
+    let mut emu = Emulator::new(config, transport).map_err(|e| anyhow!("{e}"))?;
     emu.verbose = verbose;
     if let Some(path) = &record {
-        emu.record_to(path).map_err(|e| format!("ipc rig: cannot write {}: {e}", path.display()))?;
+        emu.record_to(path).map_err(|e| anyhow!("cannot write {}: {e}", path.display()))?;
     }
     if realtime {
         set_precise_timers();
@@ -132,7 +125,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     let _ = std::io::stdout().flush();
     if verbose {
         eprintln!(
-            "ipc rig: {} emulator at {url} (session {:#010x}); stdin: fault KIND [COUNT], quit",
+            "{} emulator at {url} (session {:#010x}); stdin: fault KIND [COUNT], quit",
             if realtime { "real-time" } else { "lockstep" },
             emu.session()
         );
@@ -155,14 +148,14 @@ pub fn run(args: &[String]) -> Result<(), String> {
             }
         }
     });
-    match emu.run(max_runtime, Some(&rx), None).map_err(|e| format!("ipc rig: {e}"))? {
+    match emu.run(max_runtime, Some(&rx), None).map_err(|e| anyhow!("{e}"))? {
         RunEnd::Crashed => {
-            eprintln!("ipc rig: exiting as injected (fault exit)");
+            eprintln!("exiting as injected (fault exit)");
             std::process::exit(3);
         }
         end => {
             if verbose {
-                eprintln!("ipc rig: stopped ({end:?}); {} bad command frame(s)", emu.bad_commands);
+                eprintln!("stopped ({end:?}); {} bad command frame(s)", emu.bad_commands);
             }
             Ok(())
         }

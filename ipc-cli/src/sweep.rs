@@ -10,14 +10,32 @@
 //! DIR/results.csv (or results.parquet/), `--resume` skips the runs already there, and the
 //! driver writes DIR/report.html at the end.
 
-pub mod batch;
-pub mod model;
-pub mod rng;
-pub mod spec;
-
-use model::Model;
-use spec::{Spec, METRICS};
+use ipc_sweep::model::{self, Model};
+use ipc_sweep::spec::{self, Spec, METRICS};
+use ipc_sweep::{batch, rng};
 use std::path::{Path, PathBuf};
+
+/// The sweep's options, parsed by [`parse_args`] (its own usage text: `ipc sweep --help`).
+#[derive(clap::Args)]
+pub struct SweepArgs {
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true, value_name = "SPEC.toml --out DIR [OPTIONS]")]
+    args: Vec<String>,
+}
+
+/// `ipc sweep-batch [--fmu-dir DIR] [--input FILE]`.
+#[derive(clap::Args)]
+pub struct BatchArgs {
+    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+    args: Vec<String>,
+}
+
+pub fn run(a: SweepArgs) -> anyhow::Result<()> {
+    run_sweep(&a.args).map_err(anyhow::Error::msg)
+}
+
+pub fn run_batch(a: BatchArgs) -> anyhow::Result<()> {
+    batch::run(&a.args, crate::paths::fmu_dir()).map_err(anyhow::Error::msg)
+}
 
 const USAGE: &str = "\
 usage: ipc sweep SPEC.toml --out DIR [options]
@@ -60,7 +78,7 @@ fn parse_args(args: &[String]) -> Result<Args, String> {
     let mut spec = None;
     let mut out = None;
     let mut resume = false;
-    let mut fmu_dir = crate::bundle::target_dir().join("fmu");
+    let mut fmu_dir = crate::paths::fmu_dir();
     let mut python = None;
     let mut dry_run = false;
     let mut prepare = false;
@@ -186,7 +204,7 @@ pub fn load_spec(path: &Path, plant: &Model, controller: &Model) -> Result<(Stri
 }
 
 /// `ipc sweep SPEC --out DIR [options]`.
-pub fn run(args: &[String]) -> Result<(), String> {
+fn run_sweep(args: &[String]) -> Result<(), String> {
     if args.iter().any(|a| a == "-h" || a == "--help") {
         print!("{USAGE}");
         return Ok(());
@@ -209,7 +227,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
     }
 
     // The driver's Python, checked before anything is written.
-    let root = crate::bundle::workspace_root();
+    let root = crate::paths::workspace_root();
     let python = a
         .python
         .clone()
@@ -344,9 +362,6 @@ pub fn run(args: &[String]) -> Result<(), String> {
     }
 }
 
-pub fn run_batch(args: &[String]) -> Result<(), String> {
-    batch::run(args)
-}
 
 #[cfg(test)]
 mod tests {
@@ -356,7 +371,7 @@ mod tests {
     /// target/fmu needed).
     fn models() -> (Model, Model) {
         let get = |package: &str| {
-            let spec = crate::bundle::FMUS.iter().find(|f| f.package == package).unwrap();
+            let spec = ipc_package::FMUS.iter().find(|f| f.package == package).unwrap();
             model::parse(&fmi2_export::description::model_description(spec.info)).unwrap()
         };
         let (p, c) = (get("fmu-plant"), get("fmu-controller"));

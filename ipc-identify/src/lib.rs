@@ -12,6 +12,7 @@ pub mod data;
 pub mod describe;
 pub mod fit;
 pub mod model;
+pub mod report;
 pub mod shooting;
 
 pub use data::{parse_csv, Dataset, ReadOptions};

@@ -1,10 +1,12 @@
 //! Closed-loop co-simulation of the two FMUs: the paper's cases as data, a native FMI master
-//! (rust-fmi's importer), and the metrics that compare controllers.
+//! (rust-fmi's importer), the metrics that compare controllers, and the paper's simulation study
+//! with its verdicts on the paper's claims ([`study`]).
 
 pub mod cases;
 pub mod closed_loop;
 pub mod master;
 pub mod metrics;
+pub mod study;
 
 pub use cases::{extra_cases, paper_cases, Case, ALGORITHMS};
 pub use closed_loop::{LoopFmus, Trace};

@@ -79,6 +79,8 @@ use std::fmt::Write as _;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
+use crate::PackageError;
+
 pub const SSP_FILE: &str = "IPC_ClosedLoop.ssp";
 const SYSTEM_NAME: &str = "IPC_ClosedLoop";
 const DEFAULT_SET: (&str, &str) = ("nominal", "SMC");
@@ -517,7 +519,11 @@ fn parameter_sets() -> Result<Vec<ParamSet>, String> {
 
 /// Write `out_dir/IPC_ClosedLoop.ssp` with the FMUs from `fmu_dir`, through a temporary file so
 /// that a failure leaves no half-written archive.
-pub fn write_closed_loop(fmu_dir: &Path, out_dir: &Path) -> Result<PathBuf, String> {
+pub fn write_closed_loop(fmu_dir: &Path, out_dir: &Path) -> Result<PathBuf, PackageError> {
+    write_closed_loop_checked(fmu_dir, out_dir).map_err(PackageError::Ssp)
+}
+
+fn write_closed_loop_checked(fmu_dir: &Path, out_dir: &Path) -> Result<PathBuf, String> {
     let sets = parameter_sets()?;
     let default = sets
         .iter()
@@ -536,7 +542,7 @@ pub fn write_closed_loop(fmu_dir: &Path, out_dir: &Path) -> Result<PathBuf, Stri
     let fmus = fmus.into_iter().collect::<Result<Vec<_>, _>>()?;
 
     let path = out_dir.join(SSP_FILE);
-    crate::bundle::write_archive(&path, |zip| {
+    crate::write_archive(&path, |zip| {
         let deflated = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
         // The FMUs are compressed archives already.
         let stored = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
@@ -552,7 +558,8 @@ pub fn write_closed_loop(fmu_dir: &Path, out_dir: &Path) -> Result<PathBuf, Stri
             zip.write_all(s.ssv().as_bytes())?;
         }
         Ok(())
-    })?;
+    })
+    .map_err(|e| e.to_string())?;
     Ok(path)
 }
 
@@ -601,7 +608,7 @@ mod tests {
     fn missing_fmu_is_an_error_and_leaves_nothing() {
         let dir = std::env::temp_dir().join(format!("ipc-ssp-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let err = write_closed_loop(&dir, &dir).unwrap_err();
+        let err = write_closed_loop(&dir, &dir).unwrap_err().to_string();
         assert!(err.contains("cannot read") && err.contains("IPC_Plant.fmu"), "{err}");
         assert!(!dir.join(SSP_FILE).exists() && !dir.join(format!(".{SSP_FILE}.partial")).exists());
         std::fs::remove_dir_all(&dir).unwrap();

@@ -1,7 +1,10 @@
-//! SVG figures of the demo, drawn with plotters' SVG backend: stacked time-series panels in the
-//! style of the paper's Figures 3-7 (SMC dashed, AFSMC solid).
+//! SVG figures drawn with plotters' SVG backend: stacked time-series panels in the style of the
+//! paper's Figures 3-7 (the demo: SMC dashed, AFSMC solid), and the single line and scatter plots
+//! of the identification report.
 
 use plotters::prelude::*;
+/// Colours for callers, so that they need not depend on plotters themselves.
+pub use plotters::style::{RGBColor, BLACK, BLUE, RED};
 
 /// Largest number of points kept per plotted series.
 pub const MAX_POINTS: usize = 2000;
@@ -112,12 +115,20 @@ fn y_range(series: &[Series]) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-fn err<E: std::fmt::Display>(what: &str) -> impl Fn(E) -> String + '_ {
-    move |e| format!("drawing {what}: {e}")
+/// A figure plotters could not draw.
+#[derive(Debug, thiserror::Error)]
+#[error("drawing {figure}: {message}")]
+pub struct PlotError {
+    pub figure: String,
+    pub message: String,
+}
+
+fn err<E: std::fmt::Display>(figure: &str) -> impl Fn(E) -> PlotError + '_ {
+    move |e| PlotError { figure: figure.to_string(), message: e.to_string() }
 }
 
 /// Render stacked panels sharing the time axis [0, t_end] into an SVG document.
-pub fn panels_svg(title: &str, t_end: f64, panels: &[Panel]) -> Result<String, String> {
+pub fn panels_svg(title: &str, t_end: f64, panels: &[Panel]) -> Result<String, PlotError> {
     let height = TITLE_HEIGHT + PANEL_HEIGHT * panels.len() as u32;
     let mut buf = String::new();
     {
@@ -183,6 +194,90 @@ pub fn panels_svg(title: &str, t_end: f64, panels: &[Panel]) -> Result<String, S
         root.present().map_err(&e)?;
     }
     Ok(buf)
+}
+
+/// One line of a [`line_svg`] plot: label, colour, points. A non-finite point breaks the line, so
+/// separate stretches (prediction windows) are not joined.
+pub type Line<'a> = (&'a str, RGBColor, Vec<(f64, f64)>);
+
+/// A line plot as an SVG string (empty when there is nothing finite to draw).
+pub fn line_svg(title: &str, x_label: &str, y_label: &str, lines: &[Line]) -> String {
+    let mut buf = String::new();
+    {
+        let root = SVGBackend::with_string(&mut buf, (900, 320)).into_drawing_area();
+        let _ = root.fill(&WHITE);
+        let pts = lines.iter().flat_map(|s| s.2.iter());
+        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        for (x, y) in pts {
+            if x.is_finite() && y.is_finite() {
+                x0 = x0.min(*x);
+                x1 = x1.max(*x);
+                y0 = y0.min(*y);
+                y1 = y1.max(*y);
+            }
+        }
+        if !x0.is_finite() || !y0.is_finite() {
+            return String::new();
+        }
+        if !(x0 < x1) {
+            x1 = x0 + 1.0;
+        }
+        let pad = 0.05 * (y1 - y0).max(1e-9);
+        let Ok(mut chart) = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 16))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
+        else {
+            return String::new();
+        };
+        let _ = chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw();
+        for (name, color, pts) in lines {
+            let color = *color;
+            let style = color.stroke_width(2);
+            let mut labelled = false;
+            for stretch in pts.split(|p| !(p.0.is_finite() && p.1.is_finite())).filter(|s| !s.is_empty()) {
+                if let Ok(s) = chart.draw_series(LineSeries::new(stretch.iter().copied(), style)) {
+                    if !labelled {
+                        s.label(*name).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                        labelled = true;
+                    }
+                }
+            }
+        }
+        let _ = chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw();
+        let _ = root.present();
+    }
+    buf
+}
+
+/// A scatter plot as an SVG string (empty when the points span no area).
+pub fn scatter_svg(title: &str, x_label: &str, y_label: &str, pts: &[(f64, f64)]) -> String {
+    let mut buf = String::new();
+    {
+        let root = SVGBackend::with_string(&mut buf, (600, 320)).into_drawing_area();
+        let _ = root.fill(&WHITE);
+        let fin = pts.iter().filter(|(a, b)| a.is_finite() && b.is_finite());
+        let (x0, x1) = fin.clone().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
+        let (y0, y1) = fin.clone().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        if !(x0 < x1 && y0 < y1) {
+            return String::new();
+        }
+        let Ok(mut chart) = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 16))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0..x1, y0..y1)
+        else {
+            return String::new();
+        };
+        let _ = chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw();
+        let _ = chart.draw_series(fin.map(|p| Circle::new(*p, 1, BLUE.mix(0.4).filled())));
+        let _ = root.present();
+    }
+    buf
 }
 
 #[cfg(test)]

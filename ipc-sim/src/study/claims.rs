@@ -1,9 +1,10 @@
 //! The paper's claims checked against the numbers of this run: every verdict below is computed
 //! from the metrics, with the figures that decide it; nothing here is a fixed conclusion.
 
-use super::doc::Doc;
-use super::{deg, mm, ratio, sig, Run, SensRun};
-use ipc_sim::Metrics;
+use super::{Run, SensRun};
+use crate::Metrics;
+use ipc_report::format::{deg, mm, ratio, sig};
+use ipc_report::Doc;
 
 /// Two values closer than this fraction of the larger one (or the indicator's absolute
 /// tolerance) count as a tie.
@@ -523,10 +524,10 @@ pub fn claims_section(doc: &mut Doc, runs: &[Run], long_runs: &[Run], paper_ids:
         doc.h(3, "Experiment scenario (simulated: [0, 0, 15°, 0] on the rail with friction)");
         let (sx, st) = max_after(s, 3.0);
         let (ax, at) = max_after(a, 3.0);
-        let near = sx < ipc_sim::metrics::SETTLED_X && ax < ipc_sim::metrics::SETTLED_X;
+        let near = sx < crate::metrics::SETTLED_X && ax < crate::metrics::SETTLED_X;
         let near_v = if near {
             Verdict::Supported
-        } else if sx < ipc_sim::metrics::SETTLED_X || ax < ipc_sim::metrics::SETTLED_X {
+        } else if sx < crate::metrics::SETTLED_X || ax < crate::metrics::SETTLED_X {
             Verdict::Mixed
         } else {
             Verdict::NotSupported
@@ -558,7 +559,7 @@ pub fn claims_section(doc: &mut Doc, runs: &[Run], long_runs: &[Run], paper_ids:
                 near_v.word(),
                 mm(sx),
                 mm(ax),
-                mm(ipc_sim::metrics::SETTLED_X),
+                mm(crate::metrics::SETTLED_X),
                 deg(st),
                 deg(at)
             ),

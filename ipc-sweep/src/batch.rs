@@ -133,8 +133,8 @@ pub fn simulate(fmus: &LoopFmus, run: &BatchRun) -> Result<Trace, String> {
 const USAGE: &str = "usage: ipc sweep-batch [--fmu-dir DIR] [--input FILE]   (runs as JSON lines on stdin or in FILE)";
 
 /// `ipc sweep-batch [--fmu-dir DIR] [--input FILE]`.
-pub fn run(args: &[String]) -> Result<(), String> {
-    let mut fmu_dir = crate::bundle::target_dir().join("fmu");
+pub fn run(args: &[String], default_fmu_dir: PathBuf) -> Result<(), String> {
+    let mut fmu_dir = default_fmu_dir;
     let mut input: Option<PathBuf> = None;
     let mut it = args.iter();
     while let Some(a) = it.next() {

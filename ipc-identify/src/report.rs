@@ -1,0 +1,323 @@
+//! What `ipc identify` writes: result.json (the contract fields and every candidate), the plant
+//! FMU's start values (start_values.json, parameters.ssv), and report.html with its plots.
+
+use crate::{long_replay, Identification};
+use ipc_report::plot::{line_svg, scatter_svg, BLACK, BLUE, RED};
+use serde_json::json;
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+/// Extended model's parameters as plant-FMU start values.
+pub fn fmu_values(id: &Identification) -> Vec<(String, f64)> {
+    id.extended.fmu_parameters(id.experiment.cart_fixed)
+}
+
+pub fn is_boolean(name: &str) -> bool {
+    name == "cart_fixed"
+}
+
+pub fn start_values(id: &Identification) -> serde_json::Value {
+    let mut m = serde_json::Map::new();
+    for (k, v) in fmu_values(id) {
+        let value = if is_boolean(&k) {
+            json!(v != 0.0)
+        } else if k == "friction_model" {
+            json!(v as i64)
+        } else {
+            json!(v)
+        };
+        m.insert(k, value);
+    }
+    serde_json::Value::Object(m)
+}
+
+pub fn ssv(id: &Identification) -> String {
+    let mut s = String::from(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<ssv:ParameterSet xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\" version=\"1.0\" name=\"identified\">\n  <ssv:Parameters>\n",
+    );
+    for (k, v) in fmu_values(id) {
+        let value = if is_boolean(&k) {
+            format!("<ssv:Boolean value=\"{}\"/>", v != 0.0)
+        } else if k == "friction_model" {
+            "<ssv:Enumeration value=\"paper\"/>".to_string()
+        } else {
+            format!("<ssv:Real value=\"{v:?}\"/>")
+        };
+        let _ = writeln!(s, "    <ssv:Parameter name=\"{k}\">{value}</ssv:Parameter>");
+    }
+    s.push_str("  </ssv:Parameters>\n</ssv:ParameterSet>\n");
+    s
+}
+
+/// What the plant FMU itself predicts with the extended parameters on the held-out windows.
+pub struct FmuCheck {
+    pub path: PathBuf,
+    pub rmse_theta: f64,
+    pub rmse_theta_internal: f64,
+    pub windows: usize,
+}
+
+pub fn result_json(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) -> serde_json::Value {
+    // Values and intervals from the final joint fit (every accepted effect refitted together).
+    let last = id.accepted.last().map(|a| &a.fit);
+    let effects: Vec<serde_json::Value> = id
+        .accepted
+        .iter()
+        .map(|a| {
+            let f = last.unwrap();
+            let own: Vec<usize> =
+                (0..f.names.len()).filter(|&i| a.effect.params.iter().any(|p| p.name == f.names[i])).collect();
+            let params: serde_json::Map<String, serde_json::Value> =
+                own.iter().map(|&i| (f.names[i].to_string(), json!(f.values[i]))).collect();
+            let ci: serde_json::Map<String, serde_json::Value> =
+                own.iter().map(|&i| (f.names[i].to_string(), json!([f.ci95[i].0, f.ci95[i].1]))).collect();
+            json!({ "name": a.effect.name, "description": a.effect.description, "parameters": params, "ci95": ci, "gain": a.gain })
+        })
+        .collect();
+    let candidates: Vec<serde_json::Value> = id
+        .rounds
+        .iter()
+        .enumerate()
+        .flat_map(|(r, round)| {
+            round.iter().map(move |c| {
+                json!({ "round": r + 1, "name": c.effect.name, "gain": finite(c.gain), "p_value": c.p_value,
+                        "score": finite(c.score), "significant": c.significant })
+            })
+        })
+        .collect();
+    json!({
+        "cause": id.cause(),
+        "effects": effects,
+        "validation": {
+            "rmse_nominal": id.rmse_nominal,
+            "rmse_extended": id.rmse_extended,
+            "gain": id.rmse_nominal / id.rmse_extended,
+            "rmse_theta_nominal_rad": id.channel_rmse_nominal.0,
+            "rmse_theta_extended_rad": id.channel_rmse_extended.0,
+            "rmse_x_nominal_m": id.channel_rmse_nominal.1,
+            "rmse_x_extended_m": id.channel_rmse_extended.1,
+            "measure": format!("RMSE of the residuals of {} s predictions (multiple shooting, each window's start state estimated for the model from its own samples), each channel in units of its measurement noise (theta {:.3e} rad{}); held-out windows: every second one ({} of {})", id.horizon, id.experiment.theta_scale, if id.experiment.data.x.is_some() { format!(", x {:.3e} m", id.experiment.x_scale) } else { String::new() }, id.validation.len(), id.experiment.windows.len()),
+            "fmu_rmse_theta_rad": fmu.map(|f| f.rmse_theta),
+        },
+        "fmu_parameters": start_values(id),
+        "statement": id.statement,
+        "candidates": candidates,
+        "skipped": id.skipped.iter().map(|(n, why)| json!({"name": n, "reason": why})).collect::<Vec<_>>(),
+        "seconds": elapsed,
+    })
+}
+
+fn finite(x: f64) -> serde_json::Value {
+    if x.is_finite() {
+        json!(x)
+    } else {
+        serde_json::Value::Null
+    }
+}
+
+pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) -> String {
+    let exp = &id.experiment;
+    let mut h = String::new();
+    let _ = write!(
+        h,
+        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>ipc identify</title>\
+         <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto;line-height:1.4}}\
+         table{{border-collapse:collapse}}td,th{{border:1px solid #bbb;padding:.2em .5em;text-align:right}}\
+         th{{background:#eee}} td:first-child{{text-align:left}}</style></head><body>"
+    );
+    let _ = write!(h, "<h1>Model identification</h1>");
+    let _ = write!(
+        h,
+        "<p><b>Cause: {}</b>. Held-out prediction RMSE {:.4} (nominal) &rarr; {:.4} (extended): gain {:.2}. \
+         Angle: {:.4} &rarr; {:.4} rad RMS{}.</p>",
+        id.cause(),
+        id.rmse_nominal,
+        id.rmse_extended,
+        id.rmse_nominal / id.rmse_extended,
+        id.channel_rmse_nominal.0,
+        id.channel_rmse_extended.0,
+        match (id.channel_rmse_nominal.1, id.channel_rmse_extended.1) {
+            (Some(a), Some(b)) => format!("; cart position {a:.4} &rarr; {b:.4} m RMS"),
+            _ => String::new(),
+        }
+    );
+    let _ = write!(h, "<h2>What the nominal model gets wrong</h2><p>{}</p>", id.statement);
+    let _ = write!(
+        h,
+        "<p>Error measure: multiple shooting. The record ({} samples, {:.1} s) is cut into {} windows of {} s; \
+         each is simulated from its start state with the measured force held between samples. The start state is \
+         estimated for each model from the window's own samples (positions and velocities first taken from a local \
+         quadratic fit over 12 ms, or velocities from the velocity columns; then fitted with the model, within 5 \
+         standard deviations of the local fit), jointly with the parameters on the training windows. Residuals \
+         are in units of each channel's measurement noise (estimated from the data: theta {:.3e} rad, x {}). \
+         Effects are fitted on the even windows and judged on the odd, held-out ones; intervals are 95 % (the larger \
+         of the classical and the window-jackknife variance, Student's t).{}</p>",
+        exp.data.time.len(),
+        exp.data.time.last().unwrap() - exp.data.time[0],
+        exp.windows.len(),
+        id.horizon,
+        exp.theta_scale,
+        if exp.data.x.is_some() { format!("{:.3e} m", exp.x_scale) } else { "not measured".to_string() },
+        if exp.cart_fixed { " No x column: the cart is taken as fixed." } else { "" }
+    );
+    // Plot 1: a few held-out windows, measured vs nominal vs extended.
+    let mut measured = Vec::new();
+    let mut nominal = Vec::new();
+    let mut extended = Vec::new();
+    for &wi in id.validation.iter().take(3) {
+        if let (Some(a), Some(b)) = (exp.window_trace(&id.nominal, wi), exp.window_trace(&id.extended, wi)) {
+            measured.extend(a.iter().map(|p| (p.0, p.2)));
+            nominal.extend(a.iter().map(|p| (p.0, p.1)));
+            extended.extend(b.iter().map(|p| (p.0, p.1)));
+            // Break the lines between windows.
+            for v in [&mut measured, &mut nominal, &mut extended] {
+                v.push((f64::NAN, f64::NAN));
+            }
+        }
+    }
+    let _ = write!(
+        h,
+        "<h2>Measured and simulated</h2>{}",
+        line_svg(
+            "theta over the first held-out windows",
+            "t [s]",
+            "theta [rad]",
+            &[
+                ("measured", BLACK, measured),
+                ("nominal", RED, nominal),
+                ("extended", BLUE, extended)
+            ]
+        )
+    );
+    if exp.cart_fixed || !exp.data.theta.iter().any(|t| t.cos() > 0.0) {
+        if let (Some((t, a)), Some((_, b))) = (long_replay(exp, &id.nominal), long_replay(exp, &id.extended)) {
+            let m: Vec<(f64, f64)> =
+                exp.data.time.iter().zip(&exp.data.theta).step_by(10).map(|(a, b)| (*a, *b)).collect();
+            let _ = write!(
+                h,
+                "{}",
+                line_svg(
+                    "whole record replayed from its first state (stable hanging pendulum)",
+                    "t [s]",
+                    "theta [rad]",
+                    &[
+                        ("measured", BLACK, m),
+                        ("nominal", RED, t.iter().copied().zip(a).collect()),
+                        ("extended", BLUE, t.iter().copied().zip(b).collect())
+                    ]
+                )
+            );
+        }
+    }
+    // Plot 2: residual RMS per window over time.
+    let per_window = |cfg| exp.window_mse(cfg, &(0..exp.windows.len()).collect::<Vec<_>>());
+    if let (Some(a), Some(b)) = (per_window(&id.nominal), per_window(&id.extended)) {
+        let t: Vec<f64> = exp.windows.iter().map(|w| exp.data.time[w.start]).collect();
+        let _ = write!(
+            h,
+            "<h2>Residuals over time</h2>{}",
+            line_svg(
+                "RMS normalised residual per window",
+                "window start [s]",
+                "RMS residual",
+                &[
+                    ("nominal", RED, t.iter().copied().zip(a.iter().map(|m| m.sqrt())).collect()),
+                    ("extended", BLUE, t.iter().copied().zip(b.iter().map(|m| m.sqrt())).collect())
+                ]
+            )
+        );
+    }
+    // Plot 3: residual against the states (nominal model).
+    let mut vs_rate = Vec::new();
+    let mut vs_angle = Vec::new();
+    for &wi in &id.validation {
+        if let Some(tr) = exp.window_trace(&id.nominal, wi) {
+            let w = &exp.windows[wi];
+            for ((_, sim, meas), &k) in tr.iter().zip(&w.samples) {
+                let rate = exp.data.theta_dot.as_ref().map(|v| v[k]).unwrap_or_else(|| {
+                    let (a, b) = (k.saturating_sub(1), (k + 1).min(exp.data.time.len() - 1));
+                    (exp.data.theta[b] - exp.data.theta[a]) / (exp.data.time[b] - exp.data.time[a])
+                });
+                vs_rate.push((rate, sim - meas));
+                vs_angle.push((*meas, sim - meas));
+            }
+        }
+    }
+    let _ = write!(
+        h,
+        "<h2>Residuals against the state (nominal model, held-out windows)</h2>{}{}",
+        scatter_svg("angle residual vs measured angular rate", "theta_dot [rad/s]", "residual [rad]", &vs_rate),
+        scatter_svg("angle residual vs measured angle", "theta [rad]", "residual [rad]", &vs_angle)
+    );
+    // Tables.
+    for (r, round) in id.rounds.iter().enumerate() {
+        let _ = write!(
+            h,
+            "<h2>Round {}: candidates {}</h2><table><tr><th>effect</th><th>gain</th><th>sign-test p</th>\
+             <th>penalised score</th><th>significant</th><th>fitted parameters (95 % CI)</th></tr>",
+            r + 1,
+            if r == 0 {
+                "against the nominal model".to_string()
+            } else {
+                format!("on top of {}", id.accepted[r - 1].effect.name)
+            }
+        );
+        for c in round {
+            let params = c
+                .fit
+                .as_ref()
+                .map(|f| {
+                    (0..f.names.len())
+                        .map(|i| {
+                            format!("{} = {:.5e} [{:.5e}, {:.5e}]", f.names[i], f.values[i], f.ci95[i].0, f.ci95[i].1)
+                        })
+                        .collect::<Vec<_>>()
+                        .join("<br>")
+                })
+                .unwrap_or_else(|| "fit failed".into());
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td>{:.3}</td><td>{:.1e}</td><td>{:.1}</td><td>{}</td><td style=\"text-align:left\">{}</td></tr>",
+                c.effect.name,
+                c.gain,
+                c.p_value,
+                c.score,
+                if c.significant { "yes" } else { "no" },
+                params
+            );
+        }
+        h.push_str("</table>");
+    }
+    if !id.skipped.is_empty() {
+        h.push_str("<h2>Not tried</h2><ul>");
+        for (n, why) in &id.skipped {
+            let _ = write!(h, "<li><code>{n}</code>: {why}</li>");
+        }
+        h.push_str("</ul>");
+    }
+    let _ = write!(
+        h,
+        "<h2>Extended model</h2><p>Plant FMU start values (also in <code>start_values.json</code> and the SSP \
+         parameter set <code>parameters.ssv</code>):</p><pre>{}</pre>",
+        serde_json::to_string_pretty(&start_values(id)).unwrap()
+    );
+    if let Some(f) = fmu {
+        let _ = write!(
+            h,
+            "<p>Re-simulated with the plant FMU itself (<code>{}</code>) on the {} held-out windows: angle RMSE \
+             {:.5} rad (the identification's own model: {:.5} rad).</p>",
+            f.path.display(),
+            f.windows,
+            f.rmse_theta,
+            f.rmse_theta_internal
+        );
+    }
+    let _ = write!(
+        h,
+        "<p>Selection rule: an effect is named only if its held-out RMSE gain is at least 1.1, it improves \
+         significantly many held-out windows (one-sided sign test, p &lt; 0.01) and it lowers the penalised score \
+         n ln(MSE) + k ln(n) over the n held-out windows. Confidence intervals: cluster-robust (sandwich) \
+         covariance with the windows as clusters. Identification took {elapsed:.2} s.</p></body></html>"
+    );
+    h
+}

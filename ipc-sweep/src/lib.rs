@@ -1,0 +1,16 @@
+//! Robustness sweeps over plant and controller parameters, each run a closed-loop co-simulation
+//! through IPC_Plant.fmu and IPC_Controller.fmu.
+//!
+//! * [`model`]: what the FMUs declare (read from their model descriptions); a SPEC is checked
+//!   against it before any run.
+//! * [`spec`]: the SPEC language (TOML): grids, seeded random sampling, `same_as`, scenario and
+//!   metrics; expanded into runs.
+//! * [`rng`]: the value-stable random generator of the sampling.
+//! * [`batch`]: what a worker does with a batch of runs (`ipc sweep-batch`).
+//!
+//! The distribution on Dask is the Python package's job; `ipc sweep` writes the runs and starts it.
+
+pub mod batch;
+pub mod model;
+pub mod rng;
+pub mod spec;
