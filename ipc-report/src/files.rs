@@ -52,7 +52,7 @@ mod tests {
         write_files(&dir, &[("a.txt".into(), "1".into()), ("b.txt".into(), "2".into())]).unwrap();
         assert_eq!(std::fs::read_to_string(dir.join("b.txt")).unwrap(), "2");
         // A name that cannot be written (a directory of that name exists): nothing replaced.
-        std::fs::create_dir_all(dir.join(".c.partial")).unwrap();
+        std::fs::create_dir_all(dir.join(".c.txt.partial")).unwrap();
         let e = write_files(&dir, &[("a.txt".into(), "new".into()), ("c.txt".into(), "3".into())]).unwrap_err();
         assert!(e.to_string().contains("c.txt"), "{e}");
         assert_eq!(std::fs::read_to_string(dir.join("a.txt")).unwrap(), "1");
