@@ -32,27 +32,10 @@ impl ActuatorParams {
         }
     }
 
-    /// The parameter called `name` (as the plant FMU names its variable), `None` if unknown.
-    pub fn field_mut(&mut self, name: &str) -> Option<&mut f64> {
-        Some(match name {
-            "actuator_gain" => &mut self.gain,
-            "actuator_deadzone" => &mut self.deadzone,
-            "input_delay" => &mut self.delay,
-            _ => return None,
-        })
-    }
-
+    /// [`ActuatorParams::check`] with the error as a `(parameter, message)` pair: kept until
+    /// the plant FMU and identification call `check`.
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        if !self.gain.is_finite() {
-            return Err(("actuator_gain", format!("must be finite, got {}", self.gain)));
-        }
-        if !(self.deadzone.is_finite() && self.deadzone >= 0.0) {
-            return Err(("actuator_deadzone", format!("must be >= 0 N, got {}", self.deadzone)));
-        }
-        if !(self.delay.is_finite() && (0.0..=10.0).contains(&self.delay)) {
-            return Err(("input_delay", format!("must lie in [0, 10] s, got {}", self.delay)));
-        }
-        Ok(())
+        self.check().map_err(|e| (e.parameter, e.message))
     }
 }
 

@@ -56,34 +56,6 @@ impl PlantParams {
         rail_friction: RailFriction::NONE,
     };
 
-    /// The numeric parameter called `name` (as the plant FMU names its variable), for tools that
-    /// set parameters by name (identification, the rig emulator). `None` for an unknown name.
-    pub fn field_mut(&mut self, name: &str) -> Option<&mut f64> {
-        let f = &mut self.rail_friction;
-        Some(match name {
-            "cart_mass" => &mut self.cart_mass,
-            "pendulum_mass" => &mut self.pendulum_mass,
-            "pendulum_length" => &mut self.pendulum_length,
-            "gravity" => &mut self.gravity,
-            "cart_viscous_friction" => &mut self.cart_viscous_friction,
-            "pivot_damping" => &mut self.pivot_damping,
-            "pivot_coulomb_friction" => &mut self.pivot_coulomb_friction,
-            "pivot_friction_velocity" => &mut self.pivot_friction_velocity,
-            "cart_coulomb_friction" => &mut f.coulomb,
-            "friction_F0" => &mut f.f0,
-            "friction_a" => &mut f.a,
-            "friction_b" => &mut f.b,
-            "friction_k" => &mut f.k,
-            _ => return None,
-        })
-    }
-
-    /// Value of the numeric parameter called `name` (see [`PlantParams::field_mut`]).
-    pub fn field(&self, name: &str) -> Option<f64> {
-        let mut copy = *self;
-        copy.field_mut(name).map(|v| *v)
-    }
-
     /// Friction torque at the pivot opposing the pendulum's rotation [N.m] (viscous + dry).
     #[inline]
     pub fn pivot_torque(&self, theta_dot: f64) -> f64 {

@@ -11,11 +11,13 @@ pub mod actuator;
 pub mod dynamics;
 pub mod friction;
 pub mod integrator;
+pub mod parameters;
 pub mod plant;
 pub mod sensor;
 
 pub use actuator::{Actuator, ActuatorParams};
 pub use dynamics::{PlantParams, State};
 pub use friction::RailFriction;
+pub use parameters::{check_range, ParameterError, PhysicalParams, PARAMETERS};
 pub use plant::{EndStops, Mode, ParamError, Plant, StepError, StepStats};
 pub use sensor::SensorModel;
