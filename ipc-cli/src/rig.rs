@@ -1,6 +1,6 @@
 //! `ipc rig`: the rig emulator, so that the controller FMU's hardware path runs without a rig.
 
-use ipc_rig::emulator::{Control, Emulator, EmulatorConfig, FaultPlan, RunEnd};
+use ipc_rig_emulator::{Control, Emulator, EmulatorConfig, FaultPlan, RunEnd};
 use ipc_rig::transport::{open_pty, set_precise_timers, Transport};
 use std::io::{BufRead, Write};
 use std::net::SocketAddr;

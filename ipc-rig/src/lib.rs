@@ -6,12 +6,13 @@
 //!   real-time pacing, link fault detection and counters.
 //! * [`safety`]: the supervisor that latches faults into the safe state and re-arms on request.
 //! * [`estimator`]: velocity estimation from encoder positions.
-//! * [`emulator`]: a rig made of the plant physics, for testing without hardware.
+//!
+//! The rig emulator (a rig made of the plant physics, for testing without hardware) is the crate
+//! `ipc-rig-emulator`, so that the controller FMU does not link the plant physics.
 //!
 //! Nothing here knows about FMI; `fmu-controller` glues it to the control law.
 
 pub mod backend;
-pub mod emulator;
 pub mod estimator;
 pub mod protocol;
 pub mod safety;

@@ -1,4 +1,4 @@
-//! Timing benchmark of the hardware path (`cargo bench -p ipc-rig --bench jitter`):
+//! Timing benchmark of the hardware path (`cargo bench -p ipc-rig-emulator --bench jitter`):
 //!
 //! 1. timer: how late a thread wakes for a 1 ms periodic deadline (the pacing's floor);
 //! 2. lockstep round trip controller -> emulator -> controller, UDP loopback and pty;
@@ -7,9 +7,9 @@
 //! The emulator runs in a thread of this process. Numbers depend on the machine's load: run it
 //! on the machine (and with the load) the rig will see.
 
-use ipc_rig::emulator::{EmulatorConfig, LocalLink, LocalRig};
 use ipc_rig::transport::{set_precise_timers, sleep_until};
 use ipc_rig::{RigConfig, RigLink};
+use ipc_rig_emulator::{EmulatorConfig, LocalLink, LocalRig};
 use std::time::{Duration, Instant};
 
 fn percentiles(mut v: Vec<f64>) -> String {

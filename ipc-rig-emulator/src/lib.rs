@@ -13,10 +13,10 @@
 //! arrives (plus the transport delay) and the answer is sent `sample_after` later with the
 //! encoders latched then. Without commands for `watchdog` seconds the drive is disabled.
 
-use crate::backend::RigConfig;
-use crate::protocol::{command, encode_raw_with_crc, status, CommandFrame, SensorFrame};
-use crate::transport::{sleep_until, Transport};
 use ipc_physics::{Actuator, ActuatorParams, EndStops, Plant, PlantParams, RailFriction, SensorModel, State};
+use ipc_rig::backend::RigConfig;
+use ipc_rig::protocol::{command, encode_raw_with_crc, status, CommandFrame, SensorFrame};
+use ipc_rig::transport::{sleep_until, Transport};
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Receiver;
@@ -570,7 +570,7 @@ impl Emulator {
                 }
                 FaultKind::Version => {
                     let mut v2 = body.clone();
-                    v2[0] = crate::protocol::VERSION + 1;
+                    v2[0] = ipc_rig::protocol::VERSION + 1;
                     encode_raw_with_crc(&v2, &mut w);
                 }
                 FaultKind::Garbage => w.extend_from_slice(&[0x13, 0x37, 0xC0, 0xFF, 0xEE, 0x00]),
@@ -752,7 +752,7 @@ impl LocalRig {
     ) -> Result<LocalRig, String> {
         let (transport, url, keep) = match link {
             LocalLink::Pty => {
-                let pty = crate::transport::open_pty().map_err(|e| format!("cannot open a pty pair: {e}"))?;
+                let pty = ipc_rig::transport::open_pty().map_err(|e| format!("cannot open a pty pair: {e}"))?;
                 let url = format!("serial://{}?baud=115200", pty.path);
                 (Transport::stream(pty.master, "pty"), url, Some(pty.slave))
             }
@@ -770,7 +770,7 @@ impl LocalRig {
             // The pty's slave side stays open as long as the emulator serves.
             let _keep = keep;
             if precise_timers {
-                crate::transport::set_precise_timers();
+                ipc_rig::transport::set_precise_timers();
             }
             let _ = emulator.run(Some(max_runtime), None, Some(s));
         });

@@ -3,9 +3,9 @@
 //! Every loop is bounded in steps, and every emulator thread in run time.
 
 use ipc_physics::{Actuator, Plant, SensorModel};
-use ipc_rig::emulator::{EmulatorConfig, FaultPlan, LocalLink, LocalRig};
 use ipc_rig::transport::open_pty;
 use ipc_rig::{fault, OpenError, RigConfig, RigLink};
+use ipc_rig_emulator::{EmulatorConfig, FaultPlan, LocalLink, LocalRig};
 use std::time::{Duration, Instant};
 
 fn spawn(config: EmulatorConfig, serial: bool) -> LocalRig {
