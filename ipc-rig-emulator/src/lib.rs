@@ -184,47 +184,53 @@ impl Default for EmulatorConfig {
     }
 }
 
+/// Sets one of the emulator's own (non-physical) parameters.
+type Setter = fn(&mut EmulatorConfig, f64);
+
+/// The parameters that are not in `ipc_physics::PARAMETERS`: start state, switches, end stops,
+/// sensor, numerics (named as the plant FMU's variables), the rig's encoders and drive (named as
+/// the controller FMU's), and the watchdog. Names and setting both come from this one list.
+const OWN_PARAMETERS: &[(&str, Setter)] = &[
+    ("x0", |c, v| c.initial.x = v),
+    ("x_dot0", |c, v| c.initial.x_dot = v),
+    ("theta0", |c, v| c.initial.theta = v),
+    ("theta_dot0", |c, v| c.initial.theta_dot = v),
+    ("friction_model", |c, v| c.plant.rail_friction.position_dependent = v != 0.0),
+    ("cart_fixed", |c, v| c.plant.cart_fixed = v != 0.0),
+    ("end_stops", |c, v| c.end_stops = v != 0.0),
+    ("rail_half_length", |c, v| c.rail_half_length = v),
+    ("end_stop_restitution", |c, v| c.end_stop_restitution = v),
+    ("x_noise_amplitude", |c, v| c.sensor.x_noise_amplitude = v),
+    ("x_noise_std", |c, v| c.sensor.x_noise_std = v),
+    ("theta_noise_std", |c, v| c.sensor.theta_noise_std = v),
+    ("noise_seed", |c, v| c.sensor.seed = v as i32 as u32 as u64),
+    ("theta_sensor_offset", |c, v| c.sensor.theta_offset = v),
+    ("integrator_tolerance", |c, v| c.tolerance = v),
+    ("x_counts_per_rev", |c, v| c.drive.x_counts_per_rev = v),
+    ("theta_counts_per_rev", |c, v| c.drive.theta_counts_per_rev = v),
+    ("pulley_radius", |c, v| c.drive.pulley_radius = v),
+    ("torque_constant", |c, v| c.drive.torque_constant = v),
+    ("gear_ratio", |c, v| c.drive.gear_ratio = v),
+    ("current_max", |c, v| c.drive.current_max = v),
+    ("watchdog", |c, v| c.watchdog = v),
+];
+
 impl EmulatorConfig {
-    /// Names accepted by [`EmulatorConfig::set`].
-    pub const NAMES: &'static str = "x0, x_dot0, theta0, theta_dot0, cart_mass, pendulum_mass, pendulum_length, \
-        gravity, friction_model, friction_F0, friction_a, friction_b, friction_k, cart_coulomb_friction, \
-        cart_viscous_friction, pivot_damping, pivot_coulomb_friction, pivot_friction_velocity, cart_fixed, \
-        actuator_gain, actuator_deadzone, input_delay, end_stops, rail_half_length, end_stop_restitution, \
-        x_noise_amplitude, x_noise_std, theta_noise_std, noise_seed, theta_sensor_offset, integrator_tolerance, \
-        x_counts_per_rev, theta_counts_per_rev, pulley_radius, torque_constant, gear_ratio, current_max, watchdog";
+    /// Names accepted by [`EmulatorConfig::set`]: its own, then the physical parameters of
+    /// `ipc_physics::PARAMETERS`.
+    pub fn names() -> Vec<&'static str> {
+        OWN_PARAMETERS.iter().map(|(n, _)| *n).chain(ipc_physics::parameters::names()).collect()
+    }
 
     /// Set a parameter by the plant FMU's variable name (or a rig name), SI units.
     pub fn set(&mut self, name: &str, value: f64) -> Result<(), String> {
-        let p = &mut self.plant;
-        match name {
-            "x0" => self.initial.x = value,
-            "x_dot0" => self.initial.x_dot = value,
-            "theta0" => self.initial.theta = value,
-            "theta_dot0" => self.initial.theta_dot = value,
-            "friction_model" => p.rail_friction.position_dependent = value != 0.0,
-            "cart_fixed" => p.cart_fixed = value != 0.0,
-            "end_stops" => self.end_stops = value != 0.0,
-            "rail_half_length" => self.rail_half_length = value,
-            "end_stop_restitution" => self.end_stop_restitution = value,
-            "x_noise_amplitude" => self.sensor.x_noise_amplitude = value,
-            "x_noise_std" => self.sensor.x_noise_std = value,
-            "theta_noise_std" => self.sensor.theta_noise_std = value,
-            "noise_seed" => self.sensor.seed = value as i32 as u32 as u64,
-            "theta_sensor_offset" => self.sensor.theta_offset = value,
-            "integrator_tolerance" => self.tolerance = value,
-            "x_counts_per_rev" => self.drive.x_counts_per_rev = value,
-            "theta_counts_per_rev" => self.drive.theta_counts_per_rev = value,
-            "pulley_radius" => self.drive.pulley_radius = value,
-            "torque_constant" => self.drive.torque_constant = value,
-            "gear_ratio" => self.drive.gear_ratio = value,
-            "current_max" => self.drive.current_max = value,
-            "watchdog" => self.watchdog = value,
-            other => {
-                // The physics and drive parameters, by the plant FMU's names.
-                let field = p.field_mut(other).or_else(|| self.actuator.field_mut(other));
-                *field.ok_or_else(|| format!("unknown parameter \"{other}\" (known: {})", Self::NAMES))? = value;
-            }
+        if let Some((_, set)) = OWN_PARAMETERS.iter().find(|(n, _)| *n == name) {
+            set(self, value);
+            return Ok(());
         }
+        // The physics and drive parameters, by the plant FMU's names.
+        let field = self.plant.field_mut(name).or_else(|| self.actuator.field_mut(name));
+        *field.ok_or_else(|| format!("unknown parameter \"{name}\" (known: {})", Self::names().join(", ")))? = value;
         Ok(())
     }
 
@@ -239,7 +245,7 @@ impl EmulatorConfig {
     /// Check that a plant can be built and the conversions make sense.
     pub fn validate(&self) -> Result<(), String> {
         self.drive.validate().map_err(|(n, m)| format!("{n}: {m}"))?;
-        self.actuator.validate().map_err(|(n, m)| format!("{n}: {m}"))?;
+        self.actuator.check().map_err(|e| e.to_string())?;
         self.start(0.0).map(|_| ())
     }
 
@@ -722,6 +728,29 @@ mod tests {
         assert!(c.set("nonsense", 1.0).is_err());
         c.set("pendulum_length", -1.0).unwrap();
         assert!(c.validate().is_err());
+    }
+
+    /// Every listed name is settable and reaches a distinct part of the configuration.
+    #[test]
+    fn every_name_sets_its_own_value() {
+        let names = EmulatorConfig::names();
+        for (i, a) in names.iter().enumerate() {
+            assert!(!names[i + 1..].contains(a), "{a} listed twice");
+        }
+        assert!(ipc_physics::parameters::names().all(|n| names.contains(&n)));
+        let base = EmulatorConfig::default();
+        let mut changed: Vec<EmulatorConfig> = Vec::new();
+        for name in &names {
+            let mut c = base.clone();
+            // 3 survives the integer and boolean conversions; a switch on by default is set off.
+            c.set(name, 3.0).unwrap_or_else(|e| panic!("{name}: {e}"));
+            if c == base {
+                c.set(name, 0.0).unwrap();
+            }
+            assert_ne!(c, base, "{name} changes nothing");
+            assert!(!changed.contains(&c), "{name} sets the same value as another name");
+            changed.push(c);
+        }
     }
 }
 
