@@ -4,44 +4,97 @@
 //! frictionless model written with the virtual input `v` (the cart acceleration, eq. 4-5):
 //! `y'''' = f_z + g_z v` (eq. 12-14) once the small term `-2 th' tan(th) v` of `y'''` is
 //! neglected (eq. 11). The sliding variable is `s = (d/dt + lambda)^3 y` (eq. 22).
-//! * SMC (eq. 24): `v = -(f_z + 3 lambda y''' + 3 lambda^2 y'' + lambda^3 y')/g_z + Q sgn(s)`.
-//! * AFSMC (section 4): `v = B^T w(s) + Psi sgn(s) sign(g_z)` with `B' = alpha1 s w` (eq. 46)
-//!   and `Psi' = alpha2 |s| sign(g_z)` (eq. 48); `w` are the normalised firing strengths of three
-//!   Gaussian sets on the normalised sliding variable.
+//! * SMC ([`smc`], eq. 24): `v = -(f_z + 3 lambda y''' + 3 lambda^2 y'' + lambda^3 y')/g_z + Q sgn(s)`.
+//! * AFSMC ([`afsmc`], section 4): `v = B^T w(s) + Psi sgn(s) sign(g_z)` with `B' = alpha1 s w`
+//!   (eq. 46) and `Psi' = alpha2 |s| sign(g_z)` (eq. 48); `w` are the normalised firing strengths
+//!   of three Gaussian sets on the normalised sliding variable.
 //!
 //! `sgn` is the smooth sign `s / sqrt(s^2 + gamma)` (eq. 25). The force follows from eq. 28/49:
 //! `F = (M + m sin^2 th) v + m g cos th sin th - m L th'^2 sin th` plus friction compensation.
+//!
+//! Every law implements [`ControlLaw`]; [`ALGORITHMS`] lists them once, with the name and value
+//! of the controller FMU's `algorithm` enumeration item. A new law is a module with a
+//! [`ControlLaw`], an [`Algorithm`] variant (the compiler then asks for its arms in
+//! [`Controller`]) and an [`ALGORITHMS`] row.
 
+pub mod afsmc;
+pub mod law;
 pub mod lie;
+pub mod smc;
 
+pub use afsmc::{firing_strengths, Adaptation, Afsmc, AfsmcGains};
+pub use law::{smooth_sign, Command, ControlLaw, Status};
 pub use lie::{lie_terms, LieTerms, PlantModel};
+pub use smc::{Smc, SmcGains};
 
-/// Which control law.
+/// Which control law; the value is the controller FMU's `algorithm` enumeration value.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Algorithm {
     Smc = 1,
     Afsmc = 2,
 }
 
-/// SMC design parameters (paper: lambda = 6, Q = 8).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SmcGains {
-    pub lambda: f64,
-    pub q: f64,
+impl Algorithm {
+    /// The algorithm with the enumeration value `value`, `None` if there is none.
+    pub fn from_value(value: i32) -> Option<Algorithm> {
+        ALGORITHMS.iter().find(|a| a.value() == value).map(|a| a.algorithm)
+    }
+
+    /// Its row of [`ALGORITHMS`].
+    pub fn info(self) -> &'static AlgorithmInfo {
+        ALGORITHMS.iter().find(|a| a.algorithm == self).expect("every algorithm has a row in ALGORITHMS (tested)")
+    }
 }
 
-/// AFSMC design parameters (paper: lambda = 4, alpha1 = 2, alpha2 = 4, B(0) = [-1, 0, 1],
-/// Psi(0) = -0.1). The paper leaves the normalisation of `s` and the set widths open: `s_scale`
-/// divides `s` before the fuzzy sets (centres -1, 0, 1), `width` is their Gaussian width.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct AfsmcGains {
-    pub lambda: f64,
-    pub alpha1: f64,
-    pub alpha2: f64,
-    pub s_scale: f64,
-    pub width: f64,
-    pub b0: [f64; 3],
-    pub psi0: f64,
+/// One control law as the controller FMU offers it.
+#[derive(Clone, Copy)]
+pub struct AlgorithmInfo {
+    pub algorithm: Algorithm,
+    /// Name of the FMU enumeration item.
+    pub name: &'static str,
+    /// Description of the FMU enumeration item.
+    pub description: &'static str,
+    /// The law, set up from a configuration.
+    pub build: fn(&ControllerConfig) -> Box<dyn ControlLaw>,
+}
+
+impl AlgorithmInfo {
+    /// Value of the FMU enumeration item.
+    pub const fn value(&self) -> i32 {
+        self.algorithm as i32
+    }
+}
+
+impl std::fmt::Debug for AlgorithmInfo {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("AlgorithmInfo").field("name", &self.name).field("value", &self.value()).finish_non_exhaustive()
+    }
+}
+
+/// The control laws, in the order the FMU enumeration, the cases and the demo list them.
+pub const ALGORITHMS: &[AlgorithmInfo] = &[
+    AlgorithmInfo {
+        algorithm: Algorithm::Smc,
+        name: "SMC",
+        description: "Sliding mode control with approximate feedback linearisation (eq. 24, 28)",
+        build: |c| Box::new(Smc::new(*c)),
+    },
+    AlgorithmInfo {
+        algorithm: Algorithm::Afsmc,
+        name: "AFSMC",
+        description: "Direct adaptive fuzzy sliding mode control (eq. 41-49)",
+        build: |c| Box::new(Afsmc::new(*c)),
+    },
+];
+
+/// A configuration value that makes no sense, with what is wrong (mirrors
+/// `ipc_physics::ParameterError`; this crate does not depend on the plant physics).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{parameter}: {message}")]
+pub struct ParameterError {
+    /// Name of the offending parameter (as the controller FMU calls it).
+    pub parameter: &'static str,
+    pub message: String,
 }
 
 /// Everything the controller is configured with.
@@ -87,7 +140,8 @@ impl ControllerConfig {
     };
 
     /// Check the configuration; the error names the parameter (as the FMU calls it).
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    pub fn check(&self) -> Result<(), ParameterError> {
+        let err = |parameter, message| Err(ParameterError { parameter, message });
         let positive = [
             ("smc_lambda", self.smc.lambda),
             ("smc_Q", self.smc.q),
@@ -106,86 +160,38 @@ impl ControllerConfig {
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err((name, format!("must be a finite value > 0, got {v}")));
+                return err(name, format!("must be a finite value > 0, got {v}"));
             }
         }
         if !(self.friction_compensation.is_finite() && self.friction_compensation >= 0.0) {
-            return Err(("friction_compensation", format!("must be >= 0 N, got {}", self.friction_compensation)));
+            return err("friction_compensation", format!("must be >= 0 N, got {}", self.friction_compensation));
         }
         if !(self.angle_limit > 0.0 && self.angle_limit < std::f64::consts::FRAC_PI_2) {
-            return Err(("angle_limit", format!("must lie in (0, pi/2) rad, got {}", self.angle_limit)));
+            return err("angle_limit", format!("must lie in (0, pi/2) rad, got {}", self.angle_limit));
         }
         Ok(())
     }
+
+    /// [`ControllerConfig::check`] with the error as a `(parameter, message)` pair: kept until
+    /// the controller FMU calls `check`.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        self.check().map_err(|e| (e.parameter, e.message))
+    }
 }
 
-/// Why the force is what it is.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Status {
-    /// The law was applied as it is.
-    Ok = 0,
-    /// The law asked for more than `force_max`; the force is clipped.
-    Saturated = 1,
-    /// The pendulum is beyond `angle_limit` (near +/-90 deg the law is undefined) or the inputs
-    /// are not finite: force 0, adaptation frozen.
-    OutOfRange = 2,
-}
-
-/// One evaluation of the law at a measured state.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Command {
-    /// Force on the cart after saturation [N].
-    pub force: f64,
-    /// Force the law asked for before saturation [N] (0 when out of range).
-    pub force_unsaturated: f64,
-    /// Virtual input `v` [m/s2].
-    pub v: f64,
-    /// Sliding variable `s`.
-    pub s: f64,
-    /// Fuzzy firing strengths `w` (AFSMC; zero for SMC).
-    pub w: [f64; 3],
-    /// Sign of `g_z` (-1 near the upright).
-    pub sign_gz: f64,
-    pub status: Status,
-}
-
-/// Adaptive state of the AFSMC (unused by SMC).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Adaptation {
-    pub b_hat: [f64; 3],
-    pub psi_hat: f64,
-}
-
-/// The controller: configuration plus adaptive state.
+/// The controller: configuration plus adaptive state, running the law `config.algorithm`.
+///
+/// It keeps the AFSMC estimates in `adaptation` whatever the algorithm (SMC leaves them at
+/// `B(0)`, `Psi(0)`), so that the FMU's outputs and saved states are the same for every law.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Controller {
     pub config: ControllerConfig,
     pub adaptation: Adaptation,
 }
 
-const CENTRES: [f64; 3] = [-1.0, 0.0, 1.0];
-
-/// Smooth sign of eq. 25.
-#[inline]
-pub fn smooth_sign(s: f64, gamma: f64) -> f64 {
-    s / (s * s + gamma).sqrt()
-}
-
-/// Normalised firing strengths of the three Gaussian sets (eq. 32, 34) on `s / s_scale`.
-#[inline]
-pub fn firing_strengths(s: f64, s_scale: f64, width: f64) -> [f64; 3] {
-    let sn = s / s_scale;
-    // Subtract the largest exponent before exp() so that a large |s| cannot underflow all three.
-    let e = CENTRES.map(|c| -((sn - c) / width).powi(2));
-    let top = e[0].max(e[1]).max(e[2]);
-    let mu = e.map(|x| (x - top).exp());
-    let sum = mu[0] + mu[1] + mu[2];
-    mu.map(|m| m / sum)
-}
-
 impl Controller {
     pub fn new(config: ControllerConfig) -> Controller {
-        Controller { config, adaptation: Adaptation { b_hat: config.afsmc.b0, psi_hat: config.afsmc.psi0 } }
+        Controller { config, adaptation: Adaptation::initial(&config.afsmc) }
     }
 
     fn lambda(&self) -> f64 {
@@ -195,76 +201,45 @@ impl Controller {
         }
     }
 
-    /// Sliding variable of eq. 22 at a state `[x, x_dot, theta, theta_dot]`.
+    /// Sliding variable of eq. 22 for the lie terms of a state.
     pub fn sliding_variable(&self, lie: &LieTerms) -> f64 {
-        let l = self.lambda();
-        lie.y3 + 3.0 * l * lie.y2 + 3.0 * l * l * lie.y1 + l * l * l * lie.y
+        smc::sliding_variable(self.lambda(), lie)
     }
 
-    /// Evaluate the law at the measured state (no side effects).
+    /// Evaluate the law at the measured state (no side effects). Never panics, whatever the
+    /// configuration: one that `check` refuses may give nonsense, or no force.
     pub fn evaluate(&self, state: [f64; 4]) -> Command {
-        let c = &self.config;
-        let out_of_range = Command {
-            force: 0.0,
-            force_unsaturated: 0.0,
-            v: 0.0,
-            s: 0.0,
-            w: [0.0; 3],
-            sign_gz: 0.0,
-            status: Status::OutOfRange,
-        };
-        if !state.iter().all(|v| v.is_finite()) || state[2].abs() >= c.angle_limit {
-            return out_of_range;
-        }
-        let lie = lie_terms(&c.model, state);
-        let s = self.sliding_variable(&lie);
-        let l = self.lambda();
-        let sgn = smooth_sign(s, c.gamma);
-        let sign_gz = if lie.g_z < 0.0 { -1.0 } else { 1.0 };
-        let (v, w) = match c.algorithm {
-            Algorithm::Smc => {
-                let v_eq = -(lie.f_z + 3.0 * l * lie.y3 + 3.0 * l * l * lie.y2 + l * l * l * lie.y1) / lie.g_z;
-                (v_eq + c.smc.q * sgn, [0.0; 3])
-            }
-            Algorithm::Afsmc => {
-                let w = firing_strengths(s, c.afsmc.s_scale, c.afsmc.width);
-                let b = &self.adaptation.b_hat;
-                let v_fuz = b[0] * w[0] + b[1] * w[1] + b[2] * w[2];
-                (v_fuz + self.adaptation.psi_hat * sgn * sign_gz, w)
-            }
-        };
-        let m = &c.model;
-        let (sin, cos) = state[2].sin_cos();
-        let compensation = c.friction_compensation * smooth_sign(state[1], c.friction_compensation_velocity.powi(2));
-        let force = (m.cart_mass + m.pendulum_mass * sin * sin) * v + m.pendulum_mass * m.gravity * cos * sin
-            - m.pendulum_mass * m.pendulum_length * state[3] * state[3] * sin
-            + compensation;
-        if !force.is_finite() {
-            return out_of_range;
-        }
-        let clipped = force.clamp(-c.force_max, c.force_max);
-        Command {
-            force: clipped,
-            force_unsaturated: force,
-            v,
-            s,
-            w,
-            sign_gz,
-            status: if clipped != force { Status::Saturated } else { Status::Ok },
+        match self.config.algorithm {
+            Algorithm::Smc => smc::evaluate(&self.config, state),
+            Algorithm::Afsmc => afsmc::evaluate(&self.config, &self.adaptation, state),
         }
     }
 
     /// Advance the adaptation laws (eq. 46, 48) over `h` seconds with the command held, as the
     /// inputs are held over a communication step. Frozen when the law is out of range.
     pub fn adapt(&mut self, cmd: &Command, h: f64) {
-        if self.config.algorithm != Algorithm::Afsmc || cmd.status == Status::OutOfRange {
-            return;
+        match self.config.algorithm {
+            Algorithm::Smc => {}
+            Algorithm::Afsmc => afsmc::adapt(&self.config.afsmc, &mut self.adaptation, cmd, h),
         }
-        let a = &self.config.afsmc;
-        for (b, w) in self.adaptation.b_hat.iter_mut().zip(cmd.w) {
-            *b += h * a.alpha1 * cmd.s * w;
-        }
-        self.adaptation.psi_hat += h * a.alpha2 * cmd.s.abs() * cmd.sign_gz;
+    }
+}
+
+impl ControlLaw for Controller {
+    fn evaluate(&self, state: [f64; 4]) -> Command {
+        Controller::evaluate(self, state)
+    }
+    fn advance(&mut self, cmd: &Command, h: f64) {
+        self.adapt(cmd, h);
+    }
+    fn reset(&mut self) {
+        self.adaptation = Adaptation::initial(&self.config.afsmc);
+    }
+    fn adaptation(&self) -> Option<&Adaptation> {
+        (self.config.algorithm == Algorithm::Afsmc).then_some(&self.adaptation)
+    }
+    fn adaptation_mut(&mut self) -> Option<&mut Adaptation> {
+        (self.config.algorithm == Algorithm::Afsmc).then_some(&mut self.adaptation)
     }
 }
 
@@ -349,5 +324,104 @@ mod tests {
         let expected =
             lie.g_z * c.config.smc.q * smooth_sign(cmd.s, c.config.gamma) + 3.0 * lambda * lie.lg_lf2_h * cmd.v;
         assert!((ds - expected).abs() < 1e-5 * (1.0 + expected.abs()), "ds/dt {ds} vs {expected}");
+    }
+
+    /// Every algorithm, listed by hand: a new variant fails to compile here until it is added.
+    fn every_algorithm() -> Vec<Algorithm> {
+        let all = vec![Algorithm::Smc, Algorithm::Afsmc];
+        for a in &all {
+            match a {
+                Algorithm::Smc | Algorithm::Afsmc => {}
+            }
+        }
+        all
+    }
+
+    #[test]
+    fn algorithms_are_listed_once_with_distinct_names_and_values() {
+        for a in every_algorithm() {
+            let rows: Vec<_> = ALGORITHMS.iter().filter(|r| r.algorithm == a).collect();
+            assert_eq!(rows.len(), 1, "{a:?} has {} rows in ALGORITHMS", rows.len());
+            assert_eq!(Algorithm::from_value(a as i32), Some(a));
+            assert_eq!(a.info().value(), a as i32);
+        }
+        for (i, r) in ALGORITHMS.iter().enumerate() {
+            assert!(ALGORITHMS[i + 1..].iter().all(|o| o.name != r.name && o.value() != r.value()), "{r:?}");
+            assert!(!r.description.is_empty());
+        }
+        assert_eq!(Algorithm::from_value(0), None);
+        assert_eq!(Algorithm::from_value(99), None);
+    }
+
+    /// The law each row builds is the one `Controller` runs, bit for bit, along a trajectory
+    /// that saturates and leaves the angle range, and `reset` returns it to its start.
+    #[test]
+    fn built_laws_run_as_the_controller_does() {
+        for row in ALGORITHMS {
+            let config = ControllerConfig { algorithm: row.algorithm, force_max: 30.0, ..ControllerConfig::PAPER };
+            let mut law = (row.build)(&config);
+            let mut ctl = Controller::new(config);
+            let start = law.adaptation().copied();
+            let mut statuses = Vec::new();
+            for i in 0..3000 {
+                let a = i as f64 * 0.002;
+                let state = [0.8 * a.cos(), 0.4 * (1.3 * a).sin(), 1.5 * (0.7 * a).sin(), 2.0 * (2.1 * a).cos()];
+                let (c1, c2) = (law.evaluate(state), ctl.evaluate(state));
+                assert_eq!(c1, c2, "{} at {state:?}", row.name);
+                statuses.push(c1.status);
+                law.advance(&c1, 1e-3);
+                ctl.adapt(&c2, 1e-3);
+                assert_eq!(law.adaptation(), ControlLaw::adaptation(&ctl), "{}", row.name);
+            }
+            for s in [Status::Ok, Status::Saturated, Status::OutOfRange] {
+                assert!(statuses.contains(&s), "{}: the trajectory never gives {s:?}", row.name);
+            }
+            match row.algorithm {
+                Algorithm::Afsmc => assert_ne!(law.adaptation().copied(), start, "AFSMC adapted nothing"),
+                Algorithm::Smc => assert!(law.adaptation().is_none()),
+            }
+            law.reset();
+            assert_eq!(law.adaptation().copied(), start);
+        }
+    }
+
+    /// No configuration makes `evaluate` panic (`f64::clamp` did for F_max < 0); a force limit
+    /// that is not a number >= 0 gives no force.
+    #[test]
+    fn evaluate_never_panics_and_a_bad_force_limit_gives_no_force() {
+        let state = [0.3, -0.2, 0.1, 0.5];
+        for alg in every_algorithm() {
+            for force_max in [-1.0, -1e-300, f64::NAN, f64::NEG_INFINITY] {
+                let c = Controller::new(ControllerConfig { algorithm: alg, force_max, ..ControllerConfig::PAPER });
+                let cmd = c.evaluate(state);
+                assert_eq!((cmd.force, cmd.status), (0.0, Status::OutOfRange), "{alg:?} F_max {force_max}");
+                assert!(c.config.check().is_err());
+            }
+            let zero = Controller::new(ControllerConfig { algorithm: alg, force_max: 0.0, ..ControllerConfig::PAPER });
+            assert_eq!(zero.evaluate(state).force, 0.0);
+            let odd = [f64::NAN, -1.0, 0.0, f64::INFINITY];
+            for x in odd {
+                let mut cfg = ControllerConfig { algorithm: alg, ..ControllerConfig::PAPER };
+                cfg.gamma = x;
+                cfg.angle_limit = x;
+                cfg.afsmc.width = x;
+                cfg.afsmc.s_scale = x;
+                cfg.model.pendulum_length = x;
+                cfg.friction_compensation_velocity = x;
+                let mut c = Controller::new(cfg);
+                let cmd = c.evaluate(state);
+                c.adapt(&cmd, 1e-3);
+                assert!(cmd.force.abs() <= cfg.force_max, "{alg:?} {x}: {cmd:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn check_names_the_parameter() {
+        assert!(ControllerConfig::PAPER.check().is_ok());
+        let e = ControllerConfig { force_max: -1.0, ..ControllerConfig::PAPER }.check().unwrap_err();
+        assert_eq!(e.to_string(), "F_max: must be a finite value > 0, got -1");
+        let e = ControllerConfig { angle_limit: 2.0, ..ControllerConfig::PAPER }.validate().unwrap_err();
+        assert_eq!(e.0, "angle_limit");
     }
 }

@@ -1,0 +1,124 @@
+//! What every control law gives and what the sliding-mode laws of the paper share.
+//!
+//! A law maps a measured state `[x, x_dot, theta, theta_dot]` to a [`Command`] without side
+//! effects ([`ControlLaw::evaluate`]) and, over a communication step with the command held,
+//! advances whatever state it carries ([`ControlLaw::advance`]). The angle limit, the force
+//! limit and the mapping of the virtual input `v` to the force (eq. 28/49) are shared by the
+//! laws built on the flat-like output; [`command_for_virtual_input`] does that part.
+
+use crate::afsmc::Adaptation;
+use crate::ControllerConfig;
+
+/// Why the force is what it is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Status {
+    /// The law was applied as it is.
+    Ok = 0,
+    /// The law asked for more than `force_max`; the force is clipped.
+    Saturated = 1,
+    /// The pendulum is beyond `angle_limit` (near +/-90 deg the law is undefined), the inputs
+    /// are not finite, or the force limit is not a number >= 0: force 0, adaptation frozen.
+    OutOfRange = 2,
+}
+
+/// One evaluation of the law at a measured state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Command {
+    /// Force on the cart after saturation [N].
+    pub force: f64,
+    /// Force the law asked for before saturation [N] (0 when out of range).
+    pub force_unsaturated: f64,
+    /// Virtual input `v` [m/s2].
+    pub v: f64,
+    /// Sliding variable `s`.
+    pub s: f64,
+    /// Fuzzy firing strengths `w` (AFSMC; zero for SMC).
+    pub w: [f64; 3],
+    /// Sign of `g_z` (-1 near the upright).
+    pub sign_gz: f64,
+    pub status: Status,
+}
+
+impl Command {
+    /// No force, nothing to adapt: the law is not evaluated.
+    pub const OUT_OF_RANGE: Command = Command {
+        force: 0.0,
+        force_unsaturated: 0.0,
+        v: 0.0,
+        s: 0.0,
+        w: [0.0; 3],
+        sign_gz: 0.0,
+        status: Status::OutOfRange,
+    };
+}
+
+/// A control law of the cart-pendulum.
+pub trait ControlLaw: Send {
+    /// The command at the measured state `[x, x_dot, theta, theta_dot]` (no side effects).
+    fn evaluate(&self, state: [f64; 4]) -> Command;
+
+    /// Advance the law's own state over `h` seconds with `cmd` held (as the inputs are held
+    /// over a communication step). Laws without state do nothing.
+    fn advance(&mut self, _cmd: &Command, _h: f64) {}
+
+    /// Back to the state the configuration starts from.
+    fn reset(&mut self) {}
+
+    /// The adaptive estimates (`B_hat`, `Psi_hat`) of an adaptive law, `None` otherwise.
+    fn adaptation(&self) -> Option<&Adaptation> {
+        None
+    }
+
+    /// The adaptive estimates for restoring a saved state, `None` for a law without them.
+    fn adaptation_mut(&mut self) -> Option<&mut Adaptation> {
+        None
+    }
+}
+
+/// Smooth sign of eq. 25.
+#[inline]
+pub fn smooth_sign(s: f64, gamma: f64) -> f64 {
+    s / (s * s + gamma).sqrt()
+}
+
+/// Whether the law may be evaluated at `state`: finite inputs, `|theta| < angle_limit`.
+#[inline]
+pub fn in_range(config: &ControllerConfig, state: [f64; 4]) -> bool {
+    // Written as "not beyond" so that a NaN limit lets the law run, as it always has.
+    state.iter().all(|v| v.is_finite()) && !(state[2].abs() >= config.angle_limit)
+}
+
+/// The force for the virtual input `v` (eq. 28/49 with the friction compensation), saturated
+/// to `force_max`, as a command carrying the law's internals `s`, `w`, `sign_gz`.
+#[inline]
+pub fn command_for_virtual_input(
+    config: &ControllerConfig,
+    state: [f64; 4],
+    v: f64,
+    s: f64,
+    w: [f64; 3],
+    sign_gz: f64,
+) -> Command {
+    let c = config;
+    let m = &c.model;
+    let (sin, cos) = state[2].sin_cos();
+    let compensation = c.friction_compensation * smooth_sign(state[1], c.friction_compensation_velocity.powi(2));
+    let force = (m.cart_mass + m.pendulum_mass * sin * sin) * v + m.pendulum_mass * m.gravity * cos * sin
+        - m.pendulum_mass * m.pendulum_length * state[3] * state[3] * sin
+        + compensation;
+    // A limit that is not a number >= 0 (a configuration `check` refuses) gives no force
+    // rather than a panic (`f64::clamp`) or a force of the wrong sign.
+    if !force.is_finite() || !(c.force_max >= 0.0) {
+        return Command::OUT_OF_RANGE;
+    }
+    let clipped = force.max(-c.force_max).min(c.force_max);
+    Command {
+        force: clipped,
+        force_unsaturated: force,
+        v,
+        s,
+        w,
+        sign_gz,
+        status: if clipped != force { Status::Saturated } else { Status::Ok },
+    }
+}
