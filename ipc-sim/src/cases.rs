@@ -36,8 +36,18 @@ pub struct Case {
     pub step: f64,
 }
 
-/// The controllers compared, as `algorithm` enumeration values of IPC_Controller.
-pub const ALGORITHMS: [(&str, i32); 2] = [("SMC", 1), ("AFSMC", 2)];
+/// The controllers compared, as (name, value) of IPC_Controller's `algorithm` enumeration items:
+/// every law of `ipc_control::ALGORITHMS`, in its order.
+pub const ALGORITHMS: [(&str, i32); ipc_control::ALGORITHMS.len()] = {
+    let laws = ipc_control::ALGORITHMS;
+    let mut out = [("", 0); ipc_control::ALGORITHMS.len()];
+    let mut i = 0;
+    while i < out.len() {
+        out[i] = (laws[i].name, laws[i].value());
+        i += 1;
+    }
+    out
+};
 
 /// Signal connections of the closed loop: (from component, output) -> (to component, input).
 /// The controller sees the plant's sensor outputs for the positions and the true velocities.
@@ -104,4 +114,18 @@ pub fn extra_cases() -> Vec<Case> {
             step: 1e-3,
         },
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn algorithms_are_the_control_crates_list() {
+        // The paper compares these two; the list has every law of ipc-control.
+        let names: Vec<_> = super::ALGORITHMS.iter().map(|(n, _)| *n).collect();
+        assert!(names.contains(&"SMC") && names.contains(&"AFSMC"), "{names:?}");
+        assert_eq!(names.len(), ipc_control::ALGORITHMS.len());
+        for (name, value) in super::ALGORITHMS {
+            assert_eq!(ipc_control::Algorithm::from_value(value).map(|a| a.info().name), Some(name));
+        }
+    }
 }
