@@ -2,9 +2,7 @@
 //! `B' = alpha1 s w` (eq. 46) and `Psi' = alpha2 |s| sign(g_z)` (eq. 48); `w` are the normalised
 //! firing strengths of three Gaussian sets on the normalised sliding variable.
 
-use crate::law::{command_for_virtual_input, in_range, smooth_sign, Command, ControlLaw, Status};
-use crate::lie::lie_terms;
-use crate::smc::sliding_variable;
+use crate::law::{command_for_virtual_input, in_range, sliding_terms, Command, ControlLaw, SlidingTerms, Status};
 use crate::ControllerConfig;
 
 /// AFSMC design parameters (paper: lambda = 4, alpha1 = 2, alpha2 = 4, B(0) = [-1, 0, 1],
@@ -49,21 +47,24 @@ pub fn firing_strengths(s: f64, s_scale: f64, width: f64) -> [f64; 3] {
     mu.map(|m| m / sum)
 }
 
+/// The AFSMC virtual input `B^T w(s) + Psi sgn(s) sign(g_z)` and the firing strengths `w`.
+#[inline]
+pub fn virtual_input(config: &ControllerConfig, adaptation: &Adaptation, t: &SlidingTerms) -> (f64, [f64; 3]) {
+    let w = firing_strengths(t.s, config.afsmc.s_scale, config.afsmc.width);
+    let b = &adaptation.b_hat;
+    let v_fuz = b[0] * w[0] + b[1] * w[1] + b[2] * w[2];
+    (v_fuz + adaptation.psi_hat * t.sgn * t.sign_gz, w)
+}
+
 /// The AFSMC command at `state` with the gains `config.afsmc` and the estimates `adaptation`.
 #[inline]
 pub fn evaluate(config: &ControllerConfig, adaptation: &Adaptation, state: [f64; 4]) -> Command {
     if !in_range(config, state) {
         return Command::OUT_OF_RANGE;
     }
-    let c = config;
-    let lie = lie_terms(&c.model, state);
-    let s = sliding_variable(c.afsmc.lambda, &lie);
-    let sgn = smooth_sign(s, c.gamma);
-    let sign_gz = if lie.g_z < 0.0 { -1.0 } else { 1.0 };
-    let w = firing_strengths(s, c.afsmc.s_scale, c.afsmc.width);
-    let b = &adaptation.b_hat;
-    let v_fuz = b[0] * w[0] + b[1] * w[1] + b[2] * w[2];
-    command_for_virtual_input(c, state, v_fuz + adaptation.psi_hat * sgn * sign_gz, s, w, sign_gz)
+    let t = sliding_terms(config, config.afsmc.lambda, state);
+    let (v, w) = virtual_input(config, adaptation, &t);
+    command_for_virtual_input(config, state, v, t.s, w, t.sign_gz)
 }
 
 /// Advance the adaptation laws (eq. 46, 48) over `h` seconds with `cmd` held. Frozen when the

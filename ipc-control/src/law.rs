@@ -7,6 +7,7 @@
 //! laws built on the flat-like output; [`command_for_virtual_input`] does that part.
 
 use crate::afsmc::Adaptation;
+use crate::lie::{lie_terms, LieTerms};
 use crate::ControllerConfig;
 
 /// Why the force is what it is.
@@ -88,6 +89,35 @@ pub fn in_range(config: &ControllerConfig, state: [f64; 4]) -> bool {
     state.iter().all(|v| v.is_finite()) && !(state[2].abs() >= config.angle_limit)
 }
 
+/// What the laws on the sliding variable of eq. 22 have in common at a state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SlidingTerms {
+    pub lie: LieTerms,
+    /// Sliding variable `s = (d/dt + lambda)^3 y`.
+    pub s: f64,
+    /// Smooth sign of `s` (eq. 25).
+    pub sgn: f64,
+    /// Sign of `g_z` (-1 near the upright).
+    pub sign_gz: f64,
+}
+
+/// The sliding variable of eq. 22 for the lie terms of a state.
+#[inline]
+pub fn sliding_variable(lambda: f64, lie: &LieTerms) -> f64 {
+    let l = lambda;
+    lie.y3 + 3.0 * l * lie.y2 + 3.0 * l * l * lie.y1 + l * l * l * lie.y
+}
+
+/// The sliding variable and what follows from it at `state`, for the pole `lambda`.
+#[inline]
+pub fn sliding_terms(config: &ControllerConfig, lambda: f64, state: [f64; 4]) -> SlidingTerms {
+    let lie = lie_terms(&config.model, state);
+    let s = sliding_variable(lambda, &lie);
+    let sgn = smooth_sign(s, config.gamma);
+    let sign_gz = if lie.g_z < 0.0 { -1.0 } else { 1.0 };
+    SlidingTerms { lie, s, sgn, sign_gz }
+}
+
 /// The force for the virtual input `v` (eq. 28/49 with the friction compensation), saturated
 /// to `force_max`, as a command carrying the law's internals `s`, `w`, `sign_gz`.
 #[inline]
@@ -111,7 +141,14 @@ pub fn command_for_virtual_input(
     if !force.is_finite() || !(c.force_max >= 0.0) {
         return Command::OUT_OF_RANGE;
     }
-    let clipped = force.max(-c.force_max).min(c.force_max);
+    let limit = c.force_max;
+    let clipped = if force > limit {
+        limit
+    } else if force < -limit {
+        -limit
+    } else {
+        force
+    };
     Command {
         force: clipped,
         force_unsaturated: force,

@@ -203,16 +203,23 @@ impl Controller {
 
     /// Sliding variable of eq. 22 for the lie terms of a state.
     pub fn sliding_variable(&self, lie: &LieTerms) -> f64 {
-        smc::sliding_variable(self.lambda(), lie)
+        law::sliding_variable(self.lambda(), lie)
     }
 
     /// Evaluate the law at the measured state (no side effects). Never panics, whatever the
     /// configuration: one that `check` refuses may give nonsense, or no force.
     pub fn evaluate(&self, state: [f64; 4]) -> Command {
-        match self.config.algorithm {
-            Algorithm::Smc => smc::evaluate(&self.config, state),
-            Algorithm::Afsmc => afsmc::evaluate(&self.config, &self.adaptation, state),
+        // The shared terms once, then the law's own part (as fast as one law alone).
+        let c = &self.config;
+        if !law::in_range(c, state) {
+            return Command::OUT_OF_RANGE;
         }
+        let t = law::sliding_terms(c, self.lambda(), state);
+        let (v, w) = match c.algorithm {
+            Algorithm::Smc => smc::virtual_input(c, &t),
+            Algorithm::Afsmc => afsmc::virtual_input(c, &self.adaptation, &t),
+        };
+        law::command_for_virtual_input(c, state, v, t.s, w, t.sign_gz)
     }
 
     /// Advance the adaptation laws (eq. 46, 48) over `h` seconds with the command held, as the

@@ -1,7 +1,7 @@
 //! SMC (eq. 24): `v = -(f_z + 3 lambda y''' + 3 lambda^2 y'' + lambda^3 y')/g_z + Q sgn(s)`.
 
-use crate::law::{command_for_virtual_input, in_range, smooth_sign, Command, ControlLaw};
-use crate::lie::{lie_terms, LieTerms};
+pub use crate::law::sliding_variable;
+use crate::law::{command_for_virtual_input, in_range, sliding_terms, Command, ControlLaw, SlidingTerms};
 use crate::ControllerConfig;
 
 /// SMC design parameters (paper: lambda = 6, Q = 8).
@@ -11,11 +11,12 @@ pub struct SmcGains {
     pub q: f64,
 }
 
-/// Sliding variable of eq. 22, `s = (d/dt + lambda)^3 y`.
+/// The SMC virtual input of eq. 24 (no fuzzy part: `w = 0`).
 #[inline]
-pub fn sliding_variable(lambda: f64, lie: &LieTerms) -> f64 {
-    let l = lambda;
-    lie.y3 + 3.0 * l * lie.y2 + 3.0 * l * l * lie.y1 + l * l * l * lie.y
+pub fn virtual_input(config: &ControllerConfig, t: &SlidingTerms) -> (f64, [f64; 3]) {
+    let (lie, l) = (&t.lie, config.smc.lambda);
+    let v_eq = -(lie.f_z + 3.0 * l * lie.y3 + 3.0 * l * l * lie.y2 + l * l * l * lie.y1) / lie.g_z;
+    (v_eq + config.smc.q * t.sgn, [0.0; 3])
 }
 
 /// The SMC command at `state` with the gains `config.smc`.
@@ -24,14 +25,9 @@ pub fn evaluate(config: &ControllerConfig, state: [f64; 4]) -> Command {
     if !in_range(config, state) {
         return Command::OUT_OF_RANGE;
     }
-    let c = config;
-    let lie = lie_terms(&c.model, state);
-    let l = c.smc.lambda;
-    let s = sliding_variable(l, &lie);
-    let sgn = smooth_sign(s, c.gamma);
-    let sign_gz = if lie.g_z < 0.0 { -1.0 } else { 1.0 };
-    let v_eq = -(lie.f_z + 3.0 * l * lie.y3 + 3.0 * l * l * lie.y2 + l * l * l * lie.y1) / lie.g_z;
-    command_for_virtual_input(c, state, v_eq + c.smc.q * sgn, s, [0.0; 3], sign_gz)
+    let t = sliding_terms(config, config.smc.lambda, state);
+    let (v, w) = virtual_input(config, &t);
+    command_for_virtual_input(config, state, v, t.s, w, t.sign_gz)
 }
 
 /// The SMC law: no state of its own.
