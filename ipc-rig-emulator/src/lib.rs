@@ -244,7 +244,7 @@ impl EmulatorConfig {
 
     /// Check that a plant can be built and the conversions make sense.
     pub fn validate(&self) -> Result<(), String> {
-        self.drive.validate().map_err(|(n, m)| format!("{n}: {m}"))?;
+        self.drive.check().map_err(|e| e.to_string())?;
         self.actuator.check().map_err(|e| e.to_string())?;
         self.start(0.0).map(|_| ())
     }

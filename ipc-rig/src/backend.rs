@@ -123,7 +123,8 @@ impl RigConfig {
     }
 
     /// Check the settings; the error names the FMU parameter at fault.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    pub fn check(&self) -> Result<(), ParameterError> {
+        let err = |parameter, message| Err(ParameterError { parameter, message });
         let positive = [
             ("io_timeout", self.timeout),
             ("x_counts_per_rev", self.x_counts_per_rev),
@@ -135,14 +136,30 @@ impl RigConfig {
         ];
         for (name, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err((name, format!("must be a finite value > 0, got {v}")));
+                return err(name, format!("must be a finite value > 0, got {v}"));
             }
         }
         if !(self.lateness_tolerance.is_finite() && self.lateness_tolerance >= 0.0) {
-            return Err(("io_lateness_tolerance", format!("must be >= 0 s, got {}", self.lateness_tolerance)));
+            return err("io_lateness_tolerance", format!("must be >= 0 s, got {}", self.lateness_tolerance));
         }
         Ok(())
     }
+
+    /// [`RigConfig::check`] with the error as a `(parameter, message)` pair: kept until the
+    /// controller FMU calls `check`.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        self.check().map_err(|e| (e.parameter, e.message))
+    }
+}
+
+/// A link setting that makes no sense, with what is wrong (the shape of
+/// `ipc_physics::ParameterError`; this crate does not depend on the plant physics).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{parameter}: {message}")]
+pub struct ParameterError {
+    /// Name of the offending parameter (as the controller FMU calls it).
+    pub parameter: &'static str,
+    pub message: String,
 }
 
 /// A sensor frame accepted as the measurement of a step.
@@ -545,5 +562,26 @@ impl RigLink {
 impl Drop for RigLink {
     fn drop(&mut self) {
         self.close();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn check_names_the_parameter_and_errors_are_std_errors() {
+        assert!(RigConfig::PAPER.check().is_ok());
+        let e = RigConfig { pulley_radius: 0.0, ..RigConfig::PAPER }.check().unwrap_err();
+        assert_eq!(e.to_string(), "pulley_radius: must be a finite value > 0, got 0");
+        let e = RigConfig { lateness_tolerance: f64::NAN, ..RigConfig::PAPER }.validate().unwrap_err();
+        assert_eq!(e.0, "io_lateness_tolerance");
+        // The link's errors work with `?` into `Box<dyn Error>` and keep their messages.
+        let errors: Vec<Box<dyn std::error::Error>> = vec![
+            Box::new(FrameError::Length { got: 3, expected: 40 }),
+            Box::new(OpenError::Busy("port in use".into())),
+        ];
+        let text: Vec<String> = errors.iter().map(|e| e.to_string()).collect();
+        assert_eq!(text, ["wrong length: 3 bytes, expected 40", "port busy: port in use"]);
     }
 }

@@ -18,7 +18,7 @@ pub mod protocol;
 pub mod safety;
 pub mod transport;
 
-pub use backend::{fault, Counters, Exchange, RigConfig, RigLink, Sample};
+pub use backend::{fault, Counters, Exchange, ParameterError, RigConfig, RigLink, Sample};
 pub use estimator::VelocityEstimator;
 pub use safety::{Limits, Note, Supervisor};
 pub use transport::{Endpoint, OpenError};

@@ -101,35 +101,26 @@ pub struct CommandFrame {
 }
 
 /// Why bytes received are not a valid frame.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum FrameError {
     /// Not valid COBS (a code byte points past the end, or a zero inside the frame).
+    #[error("invalid COBS framing")]
     Framing,
     /// Longer than any frame of this protocol (no delimiter in time).
+    #[error("over-long frame ({0} bytes without a delimiter)")]
     Overlong(usize),
     /// CRC mismatch: the bytes were damaged.
+    #[error("bad CRC (frame says {received:#010x}, bytes give {computed:#010x})")]
     Crc { received: u32, computed: u32 },
     /// A valid frame of another protocol version.
+    #[error("protocol version {0}, this side speaks version {VERSION}")]
     Version(u8),
     /// A valid frame of a type this side does not expect.
+    #[error("unexpected frame type {0:#04x}")]
     Type(u8),
     /// Too short to be a frame, or the wrong size for its type.
+    #[error("wrong length: {got} bytes, expected {expected}")]
     Length { got: usize, expected: usize },
-}
-
-impl std::fmt::Display for FrameError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            FrameError::Framing => write!(f, "invalid COBS framing"),
-            FrameError::Overlong(n) => write!(f, "over-long frame ({n} bytes without a delimiter)"),
-            FrameError::Crc { received, computed } => {
-                write!(f, "bad CRC (frame says {received:#010x}, bytes give {computed:#010x})")
-            }
-            FrameError::Version(v) => write!(f, "protocol version {v}, this side speaks version {VERSION}"),
-            FrameError::Type(t) => write!(f, "unexpected frame type {t:#04x}"),
-            FrameError::Length { got, expected } => write!(f, "wrong length: {got} bytes, expected {expected}"),
-        }
-    }
 }
 
 // ------------------------------------------------------------------------------------------

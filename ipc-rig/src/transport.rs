@@ -22,7 +22,8 @@ pub enum Endpoint {
 }
 
 /// Why a back-end could not be opened, with what to do about it.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{}: {}", self.kind(), self.message())]
 pub enum OpenError {
     BadUrl(String),
     UnknownScheme(String),
@@ -57,12 +58,6 @@ impl OpenError {
             OpenError::NoAnswer(_) => "no answer from the rig",
             OpenError::Io(_) => "I/O error",
         }
-    }
-}
-
-impl std::fmt::Display for OpenError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}: {}", self.kind(), self.message())
     }
 }
 
