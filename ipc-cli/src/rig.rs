@@ -1,8 +1,8 @@
-//! `ipc rig`: the rig emulator (`ipc_rig::emulator`), so that the controller FMU's hardware path
+//! `ipc rig`: the rig emulator (`ipc_rig_emulator`), so that the controller FMU's hardware path
 //! runs without a rig.
 
 use anyhow::{anyhow, Result};
-use ipc_rig::emulator::{Control, Emulator, EmulatorConfig, FaultPlan, RunEnd};
+use ipc_rig_emulator::{Control, Emulator, EmulatorConfig, FaultPlan, RunEnd};
 use ipc_rig::transport::{open_pty, set_precise_timers, Transport};
 use std::io::{BufRead, Write};
 use std::net::SocketAddr;
