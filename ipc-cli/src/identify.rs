@@ -114,7 +114,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         None => ModelConfig::nominal(),
     };
     let started = std::time::Instant::now();
-    let id = identify(data, nominal, &a.options)?;
+    let id = identify(data, nominal, &a.options).map_err(|e| e.to_string())?;
     let elapsed = started.elapsed().as_secs_f64();
     let fmu_path = a.fmu.clone().or_else(|| {
         let p = crate::bundle::target_dir().join("fmu/IPC_Plant.fmu");

@@ -5,6 +5,7 @@
 
 use crate::model::ModelConfig;
 use crate::shooting::{self, Experiment};
+use nalgebra::{DMatrix, DVector};
 
 /// Amplitudes of a swinging pendulum: the largest |theta - centre| between consecutive
 /// crossings of the centre, with its time. Robust to measurement noise (which makes many small
@@ -150,23 +151,19 @@ pub struct CartForceAnalysis {
     pub points: Vec<CartPoint>,
 }
 
-/// Least squares `y ~ X c`: coefficients and their standard errors (`None` if singular).
+/// Least squares `y ~ X c`, `X` given by its columns: coefficients and their standard errors
+/// (`None` if the columns are linearly dependent).
 fn regress(columns: &[Vec<f64>], y: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
     let n = columns.len();
-    let a: Vec<Vec<f64>> = columns.iter().map(|p| columns.iter().map(|q| shooting::dot(p, q)).collect()).collect();
-    let b: Vec<f64> = columns.iter().map(|c| shooting::dot(c, y)).collect();
-    let coef = crate::fit::solve(&a, &b)?;
-    let fitted: Vec<f64> = (0..y.len()).map(|i| (0..n).map(|j| coef[j] * columns[j][i]).sum()).collect();
+    let x = DMatrix::from_fn(y.len(), n, |i, j| columns[j][i]);
+    let y = DVector::from_column_slice(y);
+    let normal = x.tr_mul(&x).cholesky()?;
+    let coef = normal.solve(&x.tr_mul(&y));
     let dof = y.len().saturating_sub(n).max(1) as f64;
-    let s2 = y.iter().zip(&fitted).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / dof;
-    let se = (0..n)
-        .map(|j| {
-            let mut e = vec![0.0; n];
-            e[j] = 1.0;
-            crate::fit::solve(&a, &e).map_or(f64::INFINITY, |c| (s2 * c[j]).max(0.0).sqrt())
-        })
-        .collect();
-    Some((coef, se))
+    let s2 = (&y - &x * &coef).norm_squared() / dof;
+    let inverse = normal.inverse();
+    let se = (0..n).map(|j| (s2 * inverse[(j, j)]).max(0.0).sqrt()).collect();
+    Some((coef.as_slice().to_vec(), se))
 }
 
 fn rms(v: &[f64]) -> f64 {

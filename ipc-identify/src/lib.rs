@@ -10,11 +10,15 @@
 
 pub mod data;
 pub mod describe;
+pub mod error;
 pub mod fit;
+pub mod lsq;
 pub mod model;
 pub mod shooting;
+pub mod stats;
 
 pub use data::{parse_csv, Dataset, ReadOptions};
+pub use error::{IdentifyError, ReadError, UnknownParameter};
 pub use describe::{long_replay, swing_peaks};
 pub use model::{Effect, ModelConfig, Needs, ParamSpec, CATALOGUE};
 pub use shooting::Experiment;
@@ -177,7 +181,8 @@ fn try_effect(
 }
 
 /// Run the whole identification.
-pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<Identification, String> {
+pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<Identification, IdentifyError> {
+    data.check()?;
     let upright = {
         let mut a: Vec<f64> = data.theta.iter().map(|t| t.rem_euclid(std::f64::consts::TAU)).collect();
         a.sort_by(f64::total_cmp);
@@ -186,7 +191,7 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
     };
     let horizon = opts.horizon.unwrap_or(if upright { 0.3 } else { 1.0 });
     if !(horizon > 0.0) {
-        return Err(format!("--horizon must be > 0 s, got {horizon}"));
+        return Err(IdentifyError::Horizon { horizon });
     }
     let mut exp = Experiment::new(data, horizon)?;
     if let Some(n) = opts.threads {
@@ -196,7 +201,7 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
     let train: Vec<usize> = all.iter().copied().filter(|i| i % 2 == 0).collect();
     let validation: Vec<usize> = all.iter().copied().filter(|i| i % 2 == 1).collect();
     let rmse_nominal = rmse(&exp, &nominal, &validation)
-        .ok_or("the nominal model cannot be simulated on this data (check the nominal parameters)")?;
+        .ok_or(IdentifyError::NominalNotSimulable)?;
     let channel_rmse_nominal = channel_rmse(&exp, &nominal, &validation).unwrap();
     let mut skipped = Vec::new();
     let mut candidates: Vec<&'static Effect> = Vec::new();

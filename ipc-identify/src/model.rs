@@ -2,6 +2,7 @@
 //! Every parameter is named as the plant FMU's variable, so a fitted model is a set of FMU
 //! start values.
 
+use crate::error::UnknownParameter;
 use ipc_physics::{ActuatorParams, PlantParams, RailFriction};
 
 /// A complete model of the rig: physics, drive and angle sensor.
@@ -19,12 +20,12 @@ impl ModelConfig {
     }
 
     /// Set a parameter by its plant-FMU variable name.
-    pub fn set(&mut self, name: &str, value: f64) -> Result<(), String> {
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), UnknownParameter> {
         let field = match name {
             "theta_sensor_offset" => Some(&mut self.theta_offset),
             _ => self.plant.field_mut(name).or_else(|| self.actuator.field_mut(name)),
         };
-        *field.ok_or_else(|| format!("unknown model parameter '{name}'"))? = value;
+        *field.ok_or_else(|| UnknownParameter { name: name.to_string() })? = value;
         Ok(())
     }
 
@@ -56,7 +57,8 @@ impl ModelConfig {
     }
 }
 
-const PARAMETER_NAMES: [&str; 16] = [
+/// The parameters a fitted model is reported in (plant-FMU variable names).
+pub const PARAMETER_NAMES: [&str; 16] = [
     "cart_mass",
     "pendulum_mass",
     "pendulum_length",

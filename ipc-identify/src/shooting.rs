@@ -3,8 +3,11 @@
 //! horizon, and stays meaningful for an unstable pendulum that no model can replay open loop.
 
 use crate::data::Dataset;
+use crate::error::IdentifyError;
+use crate::lsq::{damped_step, Block};
 use crate::model::ModelConfig;
 use ipc_physics::{Actuator, Plant, State};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 /// Half-width [s] of the local quadratic fit that estimates the state at a window start, and
 /// its largest value in samples.
@@ -29,8 +32,9 @@ const REFINE_ITERATIONS: usize = 8;
 /// Finite-difference step of the start-state derivatives, in standard deviations.
 pub const OFFSET_STEP: f64 = 0.1;
 
-pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+/// The sum of the squares of `v` (a window's cost from its residuals, or its offsets' prior).
+pub fn sum_of_squares(v: &[f64]) -> f64 {
+    v.iter().map(|x| x * x).sum()
 }
 
 /// One prediction window: samples `start..=end` of the data.
@@ -132,14 +136,15 @@ pub(crate) fn local_fit(t: &[f64], y: &[f64], i: usize, k: usize, noise: f64) ->
             p *= u;
         }
     }
-    let a: Vec<Vec<f64>> = vec![vec![s[0], s[1], s[2]], vec![s[1], s[2], s[3]], vec![s[2], s[3], s[4]]];
-    let Some(c) = crate::fit::solve(&a, &b) else {
+    let normal = Matrix3::new(s[0], s[1], s[2], s[1], s[2], s[3], s[2], s[3], s[4]);
+    let Some(normal) = normal.cholesky() else {
         let inf = f64::INFINITY;
         return LocalFit { value: y[i], slope: 0.0, curvature: 0.0, value_sd: inf, slope_sd: inf };
     };
+    let c = normal.solve(&Vector3::from(b));
     // Variances: noise variance times the diagonal of the inverse normal matrix.
-    let e0 = crate::fit::solve(&a, &[1.0, 0.0, 0.0]).map_or(f64::INFINITY, |col| col[0]);
-    let e1 = crate::fit::solve(&a, &[0.0, 1.0, 0.0]).map_or(f64::INFINITY, |col| col[1]);
+    let inverse = normal.inverse();
+    let (e0, e1) = (inverse[(0, 0)], inverse[(1, 1)]);
     LocalFit {
         value: c[0],
         slope: c[1],
@@ -177,7 +182,11 @@ fn std_dev(v: &[f64]) -> f64 {
 
 impl Experiment {
     /// Cut `data` into windows of `horizon` seconds.
-    pub fn new(data: Dataset, horizon: f64) -> Result<Experiment, String> {
+    pub fn new(data: Dataset, horizon: f64) -> Result<Experiment, IdentifyError> {
+        data.check()?;
+        if !(horizon > 0.0) {
+            return Err(IdentifyError::Horizon { horizon });
+        }
         let n = data.time.len();
         let dt = (data.time[n - 1] - data.time[0]) / (n - 1) as f64;
         let per_window = ((horizon / dt).round() as usize).max(4);
@@ -193,10 +202,7 @@ impl Experiment {
             start += per_window;
         }
         if ranges.len() < 4 {
-            return Err(format!(
-                "the record gives only {} prediction windows of {horizon} s; at least 4 are needed (a longer record or a shorter --horizon)",
-                ranges.len()
-            ));
+            return Err(IdentifyError::TooFewWindows { windows: ranges.len(), horizon });
         }
         // Residuals are measured in units of each channel's measurement noise.
         let theta_scale = noise_level(&data.theta, &ranges);
@@ -279,37 +285,30 @@ impl Experiment {
         let prior = self.prior_weight();
         let mut r = Vec::new();
         self.simulate_offsets(cfg, w, &u, &mut r)?;
-        let mut cost = r.iter().map(|x| x * x).sum::<f64>();
+        let mut cost = sum_of_squares(&r);
         let mut lambda = 1e-6;
         for _ in 0..REFINE_ITERATIONS {
-            let jac = self.offset_jacobian(cfg, w, &u, &r)?;
-            let mut a = vec![vec![0.0; m]; m];
-            let mut g = vec![0.0; m];
-            for p in 0..m {
-                for q in 0..m {
-                    a[p][q] = dot(&jac[p], &jac[q]);
-                }
-                a[p][p] += prior;
-                g[p] = -dot(&jac[p], &r) - prior * u[p];
-            }
+            // The window alone as a damped least-squares problem (no common parameters).
+            let block = Block {
+                ju: self.offset_jacobian(cfg, w, &u, &r)?,
+                jp: DMatrix::zeros(r.len(), 0),
+                r: DVector::from_column_slice(&r),
+                u: DVector::from_column_slice(&u),
+            };
             let mut improved = false;
             for _ in 0..8 {
-                let mut damped = a.clone();
-                for (p, row) in damped.iter_mut().enumerate() {
-                    row[p] *= 1.0 + lambda;
-                }
-                let Some(step) = crate::fit::solve(&damped, &g) else { break };
+                let Some((_, du)) = damped_step(std::slice::from_ref(&block), 0, prior, lambda) else { break };
                 let trial: Vec<f64> =
-                    u.iter().zip(&step).map(|(a, d)| (a + d).clamp(-MAX_OFFSET, MAX_OFFSET)).collect();
+                    u.iter().zip(du[0].iter()).map(|(a, d)| (a + d).clamp(-MAX_OFFSET, MAX_OFFSET)).collect();
                 let mut rt = Vec::new();
                 if self.simulate_offsets(cfg, w, &trial, &mut rt).is_some() {
-                    let c = rt.iter().map(|x| x * x).sum::<f64>() + prior * dot(&trial, &trial);
-                    let before = cost + prior * dot(&u, &u);
+                    let c = sum_of_squares(&rt) + prior * sum_of_squares(&trial);
+                    let before = cost + prior * sum_of_squares(&u);
                     if c < before {
                         improved = (before - c) > 1e-6 * before;
                         u = trial;
                         r = rt;
-                        cost = r.iter().map(|x| x * x).sum();
+                        cost = sum_of_squares(&r);
                         lambda = (lambda * 0.1).max(1e-9);
                         break;
                     }
@@ -325,16 +324,18 @@ impl Experiment {
 
     /// Forward-difference derivatives of the window's residuals `r` (at `offsets`) with respect
     /// to each start-state offset: one column per free component.
-    pub fn offset_jacobian(&self, cfg: &ModelConfig, w: &Window, offsets: &[f64], r: &[f64]) -> Option<Vec<Vec<f64>>> {
-        let mut cols = Vec::with_capacity(offsets.len());
+    pub fn offset_jacobian(&self, cfg: &ModelConfig, w: &Window, offsets: &[f64], r: &[f64]) -> Option<DMatrix<f64>> {
+        let mut jacobian = DMatrix::zeros(r.len(), offsets.len());
         for k in 0..offsets.len() {
             let mut q = offsets.to_vec();
             q[k] += OFFSET_STEP;
             let mut rq = Vec::with_capacity(r.len());
             self.simulate_offsets(cfg, w, &q, &mut rq)?;
-            cols.push(rq.iter().zip(r).map(|(a, b)| (a - b) / OFFSET_STEP).collect());
+            for (j, (a, b)) in rq.iter().zip(r).enumerate() {
+                jacobian[(j, k)] = (a - b) / OFFSET_STEP;
+            }
         }
-        Some(cols)
+        Some(jacobian)
     }
 
     fn simulate(&self, cfg: &ModelConfig, w: &Window, start: State, out: &mut Vec<f64>) -> Option<()> {
@@ -415,7 +416,7 @@ impl Experiment {
         par_map(self.threads, &idx, |k| {
             let mut r = Vec::new();
             self.simulate_offsets(cfg, &self.windows[which[k]], &offsets[k], &mut r)?;
-            Some(dot(&r, &r) + prior * dot(&offsets[k], &offsets[k]))
+            Some(sum_of_squares(&r) + prior * sum_of_squares(&offsets[k]))
         })
         .into_iter()
         .sum()

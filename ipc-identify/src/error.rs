@@ -1,0 +1,82 @@
+//! The errors of the identification. Each names what was wrong (row, column, signal,
+//! parameter) and, where there is one, the fix.
+
+use thiserror::Error;
+
+/// A measured-data file that cannot be used. Rows are the file's line numbers (1-based, the
+/// header and any comment lines counted), as an editor or a spreadsheet shows them.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum ReadError {
+    #[error("unknown signal '{signal}' in a column option (known: {})", crate::data::SIGNALS.join(", "))]
+    UnknownSignal { signal: String },
+    #[error("the CSV file is empty: no header line")]
+    Empty,
+    #[error(
+        "required column '{column}' (for {signal}) is missing; the header has: {}; name the column that holds \
+         it (--column {signal}=NAME)",
+        .header.join(", ")
+    )]
+    MissingColumn { signal: &'static str, column: String, header: Vec<String> },
+    #[error("column '{column}' given for {signal} is not in the header ({})", .header.join(", "))]
+    ColumnNotInHeader { signal: &'static str, column: String, header: Vec<String> },
+    #[error(
+        "column '{column}' (for {signal}) appears more than once in the header (columns {first} and {second}); \
+         rename one of them"
+    )]
+    DuplicateColumn { signal: &'static str, column: String, first: usize, second: usize },
+    #[error("row {row}: {found} fields, the header has {expected}")]
+    FieldCount { row: u64, found: usize, expected: usize },
+    #[error("row {row}, column '{column}': no value (an empty field); fill it in or remove the row")]
+    EmptyField { row: u64, column: String },
+    #[error("row {row}, column '{column}': '{value}' is not a number{}", decimal_comma_hint(.value))]
+    NotANumber { row: u64, column: String, value: String },
+    #[error("row {row}, column '{column}': value {value} is not finite")]
+    NotFinite { row: u64, column: String, value: f64 },
+    #[error("only {rows} data rows: at least 10 are needed")]
+    TooFewRows { rows: usize },
+    #[error(
+        "row {row}: time {time} is not after the previous row's {previous} (rows out of order or duplicated); \
+         sort the rows by time and remove duplicates"
+    )]
+    OutOfOrder { row: u64, time: f64, previous: f64 },
+    #[error(
+        "row {row}: gap of {gap} s in time (the median sample interval is {median} s); split the file at the gap"
+    )]
+    Gap { row: u64, gap: f64, median: f64 },
+    #[error("row {row}: malformed CSV: {message}")]
+    Malformed { row: u64, message: String },
+}
+
+/// " (a decimal comma? ...)" when `value` is a number written with a decimal comma.
+fn decimal_comma_hint(value: &str) -> &'static str {
+    if value.contains(',') && value.replacen(',', ".", 1).parse::<f64>().is_ok() {
+        " (a decimal comma? write the number with a point, e.g. 0.5, not 0,5)"
+    } else {
+        ""
+    }
+}
+
+/// A model parameter name that is not one of the plant FMU's parameters.
+#[derive(Clone, Debug, Error, PartialEq, Eq)]
+#[error("unknown model parameter '{name}' (the model's parameters: {})", crate::model::PARAMETER_NAMES.join(", "))]
+pub struct UnknownParameter {
+    pub name: String,
+}
+
+/// Why an identification cannot run on the data it was given.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum IdentifyError {
+    #[error("--horizon must be > 0 s, got {horizon}")]
+    Horizon { horizon: f64 },
+    #[error("the record has {samples} samples: at least 10 are needed")]
+    TooFewSamples { samples: usize },
+    #[error("signal {signal} has {len} samples, time has {expected}: every signal needs one value per time")]
+    SignalLength { signal: &'static str, len: usize, expected: usize },
+    #[error(
+        "the record gives only {windows} prediction windows of {horizon} s; at least 4 are needed (a longer \
+         record or a shorter --horizon)"
+    )]
+    TooFewWindows { windows: usize, horizon: f64 },
+    #[error("the nominal model cannot be simulated on this data (check the nominal parameters)")]
+    NominalNotSimulable,
+}
