@@ -151,19 +151,17 @@ pub struct CartForceAnalysis {
     pub points: Vec<CartPoint>,
 }
 
-/// Least squares `y ~ X c`, `X` given by its columns: coefficients and their standard errors
-/// (`None` if the columns are linearly dependent).
-fn regress(columns: &[Vec<f64>], y: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
-    let n = columns.len();
-    let x = DMatrix::from_fn(y.len(), n, |i, j| columns[j][i]);
-    let y = DVector::from_column_slice(y);
-    let normal = x.tr_mul(&x).cholesky()?;
-    let coef = normal.solve(&x.tr_mul(&y));
+/// Least squares `y ~ X c`: coefficients, their standard errors and the residuals (`None` if
+/// the columns of `X` are linearly dependent).
+fn regress(x: &DMatrix<f64>, y: &DVector<f64>) -> Option<(DVector<f64>, DVector<f64>, DVector<f64>)> {
+    let n = x.ncols();
+    let normal = x.tr_mul(x).cholesky()?;
+    let coef = normal.solve(&x.tr_mul(y));
+    let left = y - x * &coef;
     let dof = y.len().saturating_sub(n).max(1) as f64;
-    let s2 = (&y - &x * &coef).norm_squared() / dof;
-    let inverse = normal.inverse();
-    let se = (0..n).map(|j| (s2 * inverse[(j, j)]).max(0.0).sqrt()).collect();
-    Some((coef.as_slice().to_vec(), se))
+    let s2 = left.norm_squared() / dof;
+    let se = normal.inverse().diagonal().map(|v| (s2 * v).max(0.0).sqrt());
+    Some((coef, se, left))
 }
 
 fn rms(v: &[f64]) -> f64 {
@@ -239,24 +237,21 @@ impl CartForceAnalysis {
             // No acceleration term: with the drive it is nearly collinear (F = m a), and the two
             // then trade off into spurious opposite terms.
             let names = ["direction", "velocity", "drive"];
-            let features: Vec<Vec<f64>> = vec![
-                moving.iter().map(|p| p.velocity.signum()).collect(),
-                moving.iter().map(|p| p.velocity).collect(),
-                moving.iter().map(|p| p.drive).collect(),
-            ];
-            let mut columns = vec![vec![1.0; moving.len()]];
-            columns.extend(features.iter().cloned());
+            // Design matrix: a constant, then one column per named term.
+            let x = DMatrix::from_fn(moving.len(), 1 + names.len(), |i, j| match j {
+                0 => 1.0,
+                1 => moving[i].velocity.signum(),
+                2 => moving[i].velocity,
+                _ => moving[i].drive,
+            });
             let total = rms(&extra);
             let mut terms = Vec::new();
-            if let Some((coef, se)) = regress(&columns, &extra) {
+            if let Some((coef, se, left)) = regress(&x, &DVector::from_column_slice(&extra)) {
                 // What the terms leave: the scatter of the estimate itself.
-                let left: Vec<f64> = (0..extra.len())
-                    .map(|i| extra[i] - (0..columns.len()).map(|j| coef[j] * columns[j][i]).sum::<f64>())
-                    .collect();
-                scatter = rms(&left);
+                scatter = rms(left.as_slice());
                 for j in 0..names.len() {
                     let (c, e) = (coef[j + 1], se[j + 1]);
-                    let share = (c * rms(&features[j])).abs();
+                    let share = (c * x.column(j + 1).norm() / (moving.len() as f64).sqrt()).abs();
                     // Clearly nonzero, and a visible part of the extra force.
                     if (c / e).abs() > 5.0 && share > 0.1 * total {
                         terms.push((share, names[j], c, e));

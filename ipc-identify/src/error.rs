@@ -24,13 +24,13 @@ pub enum ReadError {
          rename one of them"
     )]
     DuplicateColumn { signal: &'static str, column: String, first: usize, second: usize },
-    #[error("row {row}: {found} fields, the header has {expected}")]
+    #[error("row {row}: {found} fields, the header has {expected} (a delimiter missing or extra in this row?)")]
     FieldCount { row: u64, found: usize, expected: usize },
     #[error("row {row}, column '{column}': no value (an empty field); fill it in or remove the row")]
     EmptyField { row: u64, column: String },
     #[error("row {row}, column '{column}': '{value}' is not a number{}", decimal_comma_hint(.value))]
     NotANumber { row: u64, column: String, value: String },
-    #[error("row {row}, column '{column}': value {value} is not finite")]
+    #[error("row {row}, column '{column}': value {value} is not finite; a lost sample must be filled in or its row removed")]
     NotFinite { row: u64, column: String, value: f64 },
     #[error("only {rows} data rows: at least 10 are needed")]
     TooFewRows { rows: usize },
