@@ -30,7 +30,9 @@ pub enum ReadError {
     EmptyField { row: u64, column: String },
     #[error("row {row}, column '{column}': '{value}' is not a number{}", decimal_comma_hint(.value))]
     NotANumber { row: u64, column: String, value: String },
-    #[error("row {row}, column '{column}': value {value} is not finite; a lost sample must be filled in or its row removed")]
+    #[error(
+        "row {row}, column '{column}': value {value} is not finite; a lost sample must be filled in or its row removed"
+    )]
     NotFinite { row: u64, column: String, value: f64 },
     #[error("only {rows} data rows: at least 10 are needed")]
     TooFewRows { rows: usize },
@@ -39,9 +41,7 @@ pub enum ReadError {
          sort the rows by time and remove duplicates"
     )]
     OutOfOrder { row: u64, time: f64, previous: f64 },
-    #[error(
-        "row {row}: gap of {gap} s in time (the median sample interval is {median} s); split the file at the gap"
-    )]
+    #[error("row {row}: gap of {gap} s in time (the median sample interval is {median} s); split the file at the gap")]
     Gap { row: u64, gap: f64, median: f64 },
     #[error("row {row}: malformed CSV: {message}")]
     Malformed { row: u64, message: String },

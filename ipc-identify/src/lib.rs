@@ -18,8 +18,8 @@ pub mod shooting;
 pub mod stats;
 
 pub use data::{parse_csv, Dataset, ReadOptions};
-pub use error::{IdentifyError, ReadError, UnknownParameter};
 pub use describe::{long_replay, swing_peaks};
+pub use error::{IdentifyError, ReadError, UnknownParameter};
 pub use model::{Effect, ModelConfig, Needs, ParamSpec, CATALOGUE};
 pub use shooting::Experiment;
 
@@ -200,8 +200,7 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
     let all: Vec<usize> = (0..exp.windows.len()).collect();
     let train: Vec<usize> = all.iter().copied().filter(|i| i % 2 == 0).collect();
     let validation: Vec<usize> = all.iter().copied().filter(|i| i % 2 == 1).collect();
-    let rmse_nominal = rmse(&exp, &nominal, &validation)
-        .ok_or(IdentifyError::NominalNotSimulable)?;
+    let rmse_nominal = rmse(&exp, &nominal, &validation).ok_or(IdentifyError::NominalNotSimulable)?;
     let channel_rmse_nominal = channel_rmse(&exp, &nominal, &validation).unwrap();
     let mut skipped = Vec::new();
     let mut candidates: Vec<&'static Effect> = Vec::new();

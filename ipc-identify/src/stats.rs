@@ -86,7 +86,9 @@ pub fn student_t_tail(t: f64, dof: f64) -> f64 {
 
 /// Density of Student's t.
 fn student_t_density(t: f64, dof: f64) -> f64 {
-    (ln_gamma(0.5 * (dof + 1.0)) - ln_gamma(0.5 * dof) - 0.5 * (dof * PI).ln()
+    (ln_gamma(0.5 * (dof + 1.0))
+        - ln_gamma(0.5 * dof)
+        - 0.5 * (dof * PI).ln()
         - 0.5 * (dof + 1.0) * (t * t / dof).ln_1p())
     .exp()
 }
