@@ -103,7 +103,7 @@ pub fn run(a: Args) -> Result<()> {
         None => ModelConfig::nominal(),
     };
     let started = std::time::Instant::now();
-    let id = identify(data, nominal, &options).map_err(anyhow::Error::msg)?;
+    let id = identify(data, nominal, &options)?;
     let elapsed = started.elapsed().as_secs_f64();
     let fmu_path = a.fmu.clone().or_else(|| {
         let p = fmu_dir().join("IPC_Plant.fmu");
