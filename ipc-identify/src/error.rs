@@ -58,7 +58,7 @@ fn decimal_comma_hint(value: &str) -> &'static str {
 
 /// A model parameter name that is not one of the plant FMU's parameters.
 #[derive(Clone, Debug, Error, PartialEq, Eq)]
-#[error("unknown model parameter '{name}' (the model's parameters: {})", crate::model::PARAMETER_NAMES.join(", "))]
+#[error("unknown model parameter '{name}' (the model's parameters: {})", crate::model::parameter_names().collect::<Vec<_>>().join(", "))]
 pub struct UnknownParameter {
     pub name: String,
 }

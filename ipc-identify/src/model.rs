@@ -41,7 +41,7 @@ impl ModelConfig {
     pub fn fmu_parameters(&self, cart_fixed: bool) -> Vec<(String, f64)> {
         let mut out = Vec::new();
         let fmu_default = ModelConfig::nominal();
-        for name in PARAMETER_NAMES {
+        for name in parameter_names() {
             let (v, d) = (self.get(name).unwrap(), fmu_default.get(name).unwrap());
             if v != d {
                 out.push((name.to_string(), v));
@@ -57,25 +57,11 @@ impl ModelConfig {
     }
 }
 
-/// The parameters a fitted model is reported in (plant-FMU variable names).
-pub const PARAMETER_NAMES: [&str; 16] = [
-    "cart_mass",
-    "pendulum_mass",
-    "pendulum_length",
-    "gravity",
-    "cart_viscous_friction",
-    "cart_coulomb_friction",
-    "friction_F0",
-    "friction_a",
-    "friction_b",
-    "friction_k",
-    "pivot_damping",
-    "pivot_coulomb_friction",
-    "actuator_gain",
-    "actuator_deadzone",
-    "input_delay",
-    "theta_sensor_offset",
-];
+/// The parameters a fitted model is reported in (plant-FMU variable names): the physical
+/// parameters of `ipc_physics::parameters`, and the angle sensor's offset.
+pub fn parameter_names() -> impl Iterator<Item = &'static str> {
+    ipc_physics::parameters::names().chain(["theta_sensor_offset"])
+}
 
 /// One fitted parameter of an effect.
 #[derive(Clone, Copy, Debug, PartialEq)]
