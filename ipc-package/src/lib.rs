@@ -37,14 +37,14 @@ pub const FMUS: &[FmuSpec] = &[
     FmuSpec {
         package: "fmu-plant",
         library: "ipc_plant",
-        info: &ipc_plant::INFO,
-        documentation: ipc_plant::DOCUMENTATION,
+        info: &ipc_plant_fmu::INFO,
+        documentation: ipc_plant_fmu::DOCUMENTATION,
     },
     FmuSpec {
         package: "fmu-controller",
         library: "ipc_controller",
-        info: &ipc_controller::INFO,
-        documentation: ipc_controller::DOCUMENTATION,
+        info: &ipc_controller_fmu::INFO,
+        documentation: ipc_controller_fmu::DOCUMENTATION,
     },
 ];
 

@@ -96,8 +96,8 @@ const COMPONENTS: [Component; 2] = [Component::Plant, Component::Controller];
 
 fn info(c: Component) -> &'static ModelInfo {
     match c {
-        Component::Plant => &ipc_plant::INFO,
-        Component::Controller => &ipc_controller::INFO,
+        Component::Plant => &ipc_plant_fmu::INFO,
+        Component::Controller => &ipc_controller_fmu::INFO,
     }
 }
 

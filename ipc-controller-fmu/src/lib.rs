@@ -737,5 +737,3 @@ impl Model for ControllerFmu {
     }
 }
 
-fmi2_export::export_fmi2!(ControllerFmu);
-pub use fmi2_c_abi as c_abi;

@@ -4,7 +4,7 @@
 
 use fmi2_export::prelude::*;
 use fmi2_export::variables::EnumItem;
-use ipc_physics::{Actuator, ActuatorParams, EndStops, Plant, PlantParams, RailFriction, SensorModel, State};
+use ipc_physics::{Actuator, ActuatorParams, EndStops, PhysicalParams, Plant, PlantParams, SensorModel, State, PARAMETERS};
 
 const fn real(x: f64) -> Option<Start> {
     Some(Start::Real(x))
@@ -167,28 +167,24 @@ struct Setup {
     actuator: ActuatorParams,
 }
 
+/// The physical parameters from their FMU variables, row by row of `ipc_physics::PARAMETERS`
+/// (the tests check that every row is a Real parameter of this FMU with the table's unit and
+/// range, and that every other Real parameter is accounted for).
+pub fn physical_parameters(v: &Values) -> PhysicalParams {
+    let mut p = PhysicalParams { plant: PlantParams::PAPER, actuator: ActuatorParams::IDEAL };
+    for row in PARAMETERS {
+        if let Some(var) = VARIABLES.iter().find(|var| var.name == row.name) {
+            *p.field_of(row) = v.real(var.vr);
+        }
+    }
+    p
+}
+
 /// Physics, drive and sensor model from the current variable values.
 fn configure(v: &Values) -> Setup {
-    let paper = v.integer(vr::friction_model) == 1;
-    let params = PlantParams {
-        cart_mass: v.real(vr::cart_mass),
-        pendulum_mass: v.real(vr::pendulum_mass),
-        pendulum_length: v.real(vr::pendulum_length),
-        gravity: v.real(vr::gravity),
-        cart_viscous_friction: v.real(vr::cart_viscous_friction),
-        pivot_damping: v.real(vr::pivot_damping),
-        pivot_coulomb_friction: v.real(vr::pivot_coulomb_friction),
-        pivot_friction_velocity: v.real(vr::pivot_friction_velocity),
-        cart_fixed: v.boolean(vr::cart_fixed),
-        rail_friction: RailFriction {
-            position_dependent: paper,
-            f0: v.real(vr::friction_F0),
-            a: v.real(vr::friction_a),
-            b: v.real(vr::friction_b),
-            k: v.real(vr::friction_k),
-            coulomb: v.real(vr::cart_coulomb_friction),
-        },
-    };
+    let PhysicalParams { plant: mut params, actuator } = physical_parameters(v);
+    params.cart_fixed = v.boolean(vr::cart_fixed);
+    params.rail_friction.position_dependent = v.integer(vr::friction_model) == 1;
     let stops = v
         .boolean(vr::end_stops)
         .then(|| EndStops { half_length: v.real(vr::rail_half_length), restitution: v.real(vr::end_stop_restitution) });
@@ -206,11 +202,6 @@ fn configure(v: &Values) -> Setup {
         x_resolution: v.real(vr::x_resolution),
         theta_resolution: v.real(vr::theta_resolution),
         theta_offset: v.real(vr::theta_sensor_offset),
-    };
-    let actuator = ActuatorParams {
-        gain: v.real(vr::actuator_gain),
-        deadzone: v.real(vr::actuator_deadzone),
-        delay: v.real(vr::input_delay),
     };
     Setup { params, stops, tolerance: v.real(vr::integrator_tolerance), initial, sensor, actuator }
 }
@@ -345,8 +336,6 @@ impl Model for PlantFmu {
     }
 }
 
-fmi2_export::export_fmi2!(PlantFmu);
-pub use fmi2_c_abi as c_abi;
 
 /// Model text for `documentation/index.html` (the variable table is generated).
 pub const DOCUMENTATION: &str = include_str!("../doc/model.html");
