@@ -14,3 +14,21 @@ fn the_binary_defines_no_fmi2_function() {
     let fmi: Vec<&str> = text.lines().filter(|l| l.split_whitespace().last().is_some_and(|s| s.starts_with("fmi2"))).collect();
     assert!(fmi.is_empty(), "the ipc binary defines FMI functions: {fmi:?}");
 }
+
+/// The linker may drop unreferenced exports, so the symbol check alone would not see a linked FMU
+/// library crate: the dependency graph must not contain one either.
+#[test]
+fn the_binary_does_not_depend_on_an_fmu_library_crate() {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let out = std::process::Command::new(cargo)
+        .args(["tree", "--offline", "-p", "ipc-cli", "-e", "normal", "--prefix", "none", "--format", "{p}"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("cargo tree runs");
+    assert!(out.status.success(), "cargo tree failed: {}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("ipc-plant-fmu"), "the tree should hold the plant model: {text}");
+    for lib in ["fmu-plant ", "fmu-controller "] {
+        assert!(!text.lines().any(|l| l.starts_with(lib)), "ipc-cli depends on {lib}:\n{text}");
+    }
+}
