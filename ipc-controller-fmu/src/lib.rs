@@ -165,18 +165,21 @@ fmi2_export::declare_variables! {
         description: "Hardware: time from sending the last command to its sensor frame (real time: includes the requested sampling delay)" },
 }
 
-static ALGORITHM: EnumType = EnumType {
-    name: "Algorithm",
-    description: "Control law",
-    items: &[
-        EnumItem {
-            name: "SMC",
-            value: 1,
-            description: "Sliding mode control with approximate feedback linearisation (eq. 24, 28)",
-        },
-        EnumItem { name: "AFSMC", value: 2, description: "Direct adaptive fuzzy sliding mode control (eq. 41-49)" },
-    ],
+/// The items of the `algorithm` enumeration: ipc-control's list of control laws, so a new law
+/// needs no edit here.
+const ALGORITHM_ITEMS: [EnumItem; ipc_control::ALGORITHMS.len()] = {
+    const NONE: EnumItem = EnumItem { name: "", value: 0, description: "" };
+    let mut items = [NONE; ipc_control::ALGORITHMS.len()];
+    let mut i = 0;
+    while i < items.len() {
+        let law = &ipc_control::ALGORITHMS[i];
+        items[i] = EnumItem { name: law.name, value: law.value(), description: law.description };
+        i += 1;
+    }
+    items
 };
+
+static ALGORITHM: EnumType = EnumType { name: "Algorithm", description: "Control law", items: &ALGORITHM_ITEMS };
 
 static VELOCITY_ESTIMATOR: EnumType = EnumType {
     name: "VelocityEstimator",
@@ -222,7 +225,8 @@ const STATUS_SAFE_STATE: i32 = 3;
 
 fn configure(v: &Values) -> ControllerConfig {
     ControllerConfig {
-        algorithm: if v.integer(vr::algorithm) == 2 { Algorithm::Afsmc } else { Algorithm::Smc },
+        // The master can only set items of the enumeration (checked by the export layer).
+        algorithm: Algorithm::from_value(v.integer(vr::algorithm)).unwrap_or(Algorithm::Smc),
         smc: ipc_control::SmcGains { lambda: v.real(vr::smc_lambda), q: v.real(vr::smc_Q) },
         afsmc: ipc_control::AfsmcGains {
             lambda: v.real(vr::afsmc_lambda),
