@@ -272,3 +272,35 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
         statement,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn swing(samples: usize) -> Dataset {
+        let time: Vec<f64> = (0..samples).map(|i| i as f64 * 1e-3).collect();
+        let theta = time.iter().map(|t| std::f64::consts::PI - 0.3 * (5.0 * t).cos()).collect();
+        Dataset { time, theta, ..Default::default() }
+    }
+
+    #[test]
+    fn data_that_cannot_be_identified_is_refused_with_the_reason() {
+        let opts = Options::default();
+        let run = |data: Dataset, opts: &Options| identify(data, ModelConfig::nominal(), opts).map(|_| ()).unwrap_err();
+        assert_eq!(run(swing(5), &opts), IdentifyError::TooFewSamples { samples: 5 });
+        let e = run(swing(2000), &opts);
+        assert_eq!(e, IdentifyError::TooFewWindows { windows: 1, horizon: 1.0 });
+        assert!(e.to_string().contains("shorter --horizon"), "{e}");
+        let negative = Options { horizon: Some(-0.1), ..Options::default() };
+        assert_eq!(run(swing(2000), &negative), IdentifyError::Horizon { horizon: -0.1 });
+        let ragged = Dataset { theta_dot: Some(vec![0.0; 1999]), ..swing(2000) };
+        assert!(matches!(run(ragged, &opts), IdentifyError::SignalLength { signal: "theta_dot", .. }));
+    }
+
+    #[test]
+    fn an_unknown_parameter_is_named_with_the_known_ones() {
+        let e = ModelConfig::nominal().set("pendulum_lenght", 0.3).unwrap_err();
+        assert_eq!(e.name, "pendulum_lenght");
+        assert!(e.to_string().contains("'pendulum_lenght'") && e.to_string().contains("pendulum_length"), "{e}");
+    }
+}
