@@ -19,14 +19,18 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 command -v cargo >/dev/null 2>&1 || { echo "setup: cargo not found; install Rust (rustup) first" >&2; exit 1; }
 
-# Pinned Python environment inside the repository (fmpy is the FMI master of the tests).
+# Pinned Python environment inside the repository (fmpy is the FMI master of the tests), and the
+# sweep package python/ipc_sweep installed editable into it (its pins are the cluster's).
 req=tests/python/requirements.txt
-if [ ! -x .venv/bin/python ] || ! cmp -s "$req" .venv/requirements.installed; then
-  echo "setup: creating .venv from $req"
+pins() { cat "$req" python/cluster-requirements.txt python/pyproject.toml; }
+if [ ! -x .venv/bin/python ] || ! pins | cmp -s - .venv/requirements.installed; then
+  echo "setup: creating .venv from $req and python/"
   rm -rf .venv
   python3 -m venv .venv
   .venv/bin/pip install -q --disable-pip-version-check -r "$req"
-  cp "$req" .venv/requirements.installed
+  .venv/bin/pip install -q --disable-pip-version-check --no-deps -e ./python
+  .venv/bin/pip check -q >/dev/null || { .venv/bin/pip check >&2; exit 1; }
+  pins > .venv/requirements.installed
 fi
 
 [ "${1:-}" = "--install" ] && exit 0

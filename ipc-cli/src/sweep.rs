@@ -4,7 +4,7 @@
 //! This side checks the SPEC against the FMUs' model descriptions (nothing is written when it is
 //! refused), expands it into runs and writes DIR/sweep.json (the manifest), DIR/runs.jsonl (one
 //! line per run: id, controller, the FMU parameter assignments) and DIR/spec.toml. It then hands
-//! over to the Python driver (`scripts/sweep`, run with the project's .venv), which distributes
+//! over to the Python driver (the `ipc_sweep` package in python/, run with the project's .venv), which distributes
 //! batches of runs on Dask (a local cluster by default, `--scheduler` for an existing one); each
 //! batch runs through `ipc sweep-batch` (see [`batch`]) on a worker. Results stream into
 //! DIR/results.csv (or results.parquet/), `--resume` skips the runs already there, and the
@@ -38,7 +38,7 @@ options:
   --python PATH         Python of the driver (default: .venv/bin/python, or $IPC_PYTHON)
   --dry-run             check and expand SPEC, print the summary, write nothing
   --prepare             write DIR/sweep.json and DIR/runs.jsonl but start no run (the driver can
-                        then be started by hand: python -m scripts.sweep run DIR --ipc PATH)
+                        then be started by hand: python -m ipc_sweep run DIR --ipc PATH)
   --no-report           do not write DIR/report.html
   --no-progress         no progress bar
 ";
@@ -318,13 +318,15 @@ pub fn run(args: &[String]) -> Result<(), String> {
     }
 
     let exe = std::env::current_exe().map_err(|e| format!("sweep: cannot locate the ipc binary: {e}"))?;
-    let mut pythonpath = std::ffi::OsString::from(root.as_os_str());
+    // The checkout's ipc_sweep goes first (the driver matches this binary); a Python with
+    // ipc_sweep installed (`pip install ./python`) works without it.
+    let mut pythonpath = std::ffi::OsString::from(root.join("python").as_os_str());
     if let Some(old) = std::env::var_os("PYTHONPATH") {
         pythonpath.push(":");
         pythonpath.push(old);
     }
     let mut cmd = std::process::Command::new(&python);
-    cmd.args(["-m", "scripts.sweep", "run"])
+    cmd.args(["-m", "ipc_sweep", "run"])
         .arg(&out)
         .arg("--ipc")
         .arg(&exe)

@@ -7,7 +7,7 @@ import sys
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m scripts.sweep")
+    p = argparse.ArgumentParser(prog="python -m ipc_sweep")
     sub = p.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("run", help="run (or resume) the sweep prepared in DIR by `ipc sweep`")

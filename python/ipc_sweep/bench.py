@@ -1,7 +1,7 @@
 """Benchmark: closed-loop runs per second per core for the 10 s, 1 kHz scenario, and the
 scaling from 1 to 2 local Dask workers.
 
-    .venv/bin/python -m scripts.sweep bench [--runs 2000] [--workers 1,2] [--repeat 1]
+    .venv/bin/python -m ipc_sweep bench [--runs 2000] [--workers 1,2] [--repeat 1]
 
 1. native: ``ipc sweep-batch`` alone on one core (the FMUs loaded once, every run instantiated,
    initialised and stepped 10 000 times through the FMI C API, metrics computed);

@@ -8,7 +8,9 @@ batch's rows to the results as soon as it arrives.
 
 Distribution: a ``LocalCluster`` on 127.0.0.1 with one single-threaded worker process per core
 (nothing to start by hand), or an existing cluster with ``--scheduler tcp://HOST:PORT`` (the ipc
-binary and the FMUs are then shipped to the workers). A worker that dies loses only the batches
+binary and the FMUs are then shipped to the workers, and the task code travels by value, so the
+cluster needs only the pinned dask and distributed of python/cluster-requirements.txt; the driver
+checks those versions on the scheduler and every worker before a run). A worker that dies loses only the batches
 it held: the scheduler gives them to another worker (up to
 ``distributed.scheduler.allowed-failures`` deaths per batch; beyond that the driver resubmits the
 batch itself, twice). ``--in-process`` runs the same batches one after the other without Dask.
@@ -127,6 +129,55 @@ def _threads(client) -> tuple[int, dict]:
     return sum(w.get("nthreads", 1) for w in workers.values()), workers
 
 
+# What must be equal on the driver, the scheduler and every worker: the task code is pickled by
+# value (bytecode: same Python minor version), dask and distributed speak their own protocol.
+MATCHED_PACKAGES = ("python", "dask", "distributed", "cloudpickle", "msgpack")
+
+
+def _comparable(package: str, version) -> str | None:
+    if version is None:
+        return None
+    if package == "python":  # "3.11.7.final.0": bytecode changes with the minor version
+        return ".".join(str(version).split(".")[:2])
+    return str(version)
+
+
+def version_mismatches(versions: dict, only_workers=None) -> list[str]:
+    """What on the cluster differs from this driver, as sentences (empty: all match).
+    ``versions`` is ``Client.get_versions()``; ``only_workers`` limits the check to those."""
+    mine = versions["client"]["packages"]
+    hosts = [] if only_workers is not None else [("the scheduler", versions["scheduler"])]
+    for addr, v in sorted((versions.get("workers") or {}).items()):
+        if only_workers is None or addr in only_workers:
+            hosts.append((f"worker {addr}", v))
+    out = []
+    for who, v in hosts:
+        if not isinstance(v, dict) or "packages" not in v:
+            out.append(f"{who} did not report its versions ({v!r:.200})")
+            continue
+        theirs = v["packages"]
+        diffs = []
+        for pkg in MATCHED_PACKAGES:
+            a, b = _comparable(pkg, mine.get(pkg)), _comparable(pkg, theirs.get(pkg))
+            if a != b:
+                diffs.append(f"{pkg} {b or 'missing'} (driver: {a or 'missing'})")
+        if diffs:
+            out.append(f"{who} has " + ", ".join(diffs))
+    return out
+
+
+def check_cluster_versions(client, only_workers=None):
+    """Stops the sweep, naming every difference, when the cluster's dask/distributed/Python do not
+    match this driver's; nothing has run yet (or, for workers joining later, nothing on them)."""
+    problems = version_mismatches(client.get_versions(), only_workers)
+    if problems:
+        raise SystemExit(
+            "sweep: the Dask cluster does not match this driver (" + sys.executable + "):\n  "
+            + "\n  ".join(problems)
+            + "\ninstall python/cluster-requirements.txt of this checkout (the same pins) with the driver's "
+              "Python version on the scheduler and worker hosts (README, 'Sweeps on a cluster')")
+
+
 def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | None = None,
         in_process: bool = False, batch_seconds: float = 1.0, report: bool = True,
         progress: bool = True) -> int:
@@ -208,10 +259,20 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
                 raise SystemExit(f"sweep: {e.name} is missing in {sys.executable}: run `bash scripts/setup.sh --install` "
                                  f"(tests/python/requirements.txt pins dask and distributed), or use --in-process")
 
-            # Ship the worker code by value: a worker needs distributed, not this repository.
+            # Ship the worker code by value: the scheduler and the workers need dask and
+            # distributed, not ipc_sweep nor this repository (worker.ByValue).
             cloudpickle.register_pickle_by_value(worker_mod)
+            task = worker_mod.ByValue(worker_mod.run_batch)
             if scheduler:
-                client = Client(scheduler, timeout="30s")
+                try:
+                    client = Client(scheduler, timeout="30s")
+                except OSError as e:
+                    raise SystemExit(f"sweep: cannot reach the Dask scheduler at {scheduler}: {e}") from None
+                try:
+                    client.wait_for_workers(1, timeout=120)
+                except Exception:
+                    raise SystemExit(f"sweep: no Dask worker joined {client.scheduler.address} within 120 s")
+                check_cluster_versions(client)
                 key, files = _ship(ipc, fmu_dir)
                 client.register_plugin(worker_mod.ShipTools(key, files), name=f"ipc-sweep-tools-{key}")
                 tools = {"shipped": key, "timeout": timeout}
@@ -236,6 +297,7 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
                 raise SystemExit(f"sweep: no Dask worker joined {client.scheduler.address} within 120 s")
             cluster_seconds = time.monotonic() - t_start
             n_threads, known = _threads(client)
+            checked = set(known)
             try:
                 pids = client.run(os.getpid)
             except Exception:
@@ -256,7 +318,7 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
             last_check = time.monotonic()
 
             def submit(batch, attempt=0):
-                fut = client.submit(worker_mod.run_batch, [r.line for r in batch], tools,
+                fut = client.submit(task, [r.line for r in batch], tools,
                                     key=f"ipc-sweep-batch-{batch[0].id}-{uuid.uuid4().hex[:8]}",
                                     retries=2, pure=False)
                 inflight[fut.key] = (batch, fut)
@@ -290,6 +352,10 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
                         bar.note = f"{stats['workers_lost']} worker(s) lost, their batches retried"
                         print(f"\nsweep: worker {', '.join(sorted(lost))} left; its batches go to other workers",
                               file=sys.stderr)
+                    joined = set(current) - checked
+                    if joined and scheduler:
+                        check_cluster_versions(client, only_workers=joined)
+                        checked |= joined
                     known = current
                     bar.workers = len(current)
     except KeyboardInterrupt:

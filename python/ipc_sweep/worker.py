@@ -6,9 +6,9 @@ and returns the parsed result lines. The simulation runs in a child process, so 
 crashes takes down only that child: the batch is then re-run one run at a time, and a run that
 crashes on its own is reported with outcome ``error`` instead of stopping the sweep.
 
-This module is shipped to the workers by value (cloudpickle), so a worker needs distributed
-but not this repository. With ``--scheduler`` the ipc binary and the FMUs travel too
-(``ShipTools``): a worker on another machine needs neither.
+This module is shipped to the scheduler and the workers by value (``ByValue``, cloudpickle), so
+they need dask and distributed but not ipc_sweep nor this repository. With ``--scheduler`` the
+ipc binary and the FMUs travel too (``ShipTools``): a worker on another machine needs neither.
 """
 
 from __future__ import annotations
@@ -17,11 +17,14 @@ import json
 import os
 import socket
 import subprocess
+import threading
 import time
 
-try:  # only the Dask side needs it; --in-process runs without distributed
+try:  # only the Dask side needs them; --in-process runs without distributed
+    import cloudpickle
     from distributed.diagnostics.plugin import WorkerPlugin
 except Exception:  # pragma: no cover
+    cloudpickle = None
     WorkerPlugin = object
 
 SHIP_PREFIX = "ipc-sweep-tools-"
@@ -29,6 +32,40 @@ SHIP_PREFIX = "ipc-sweep-tools-"
 
 class BatchError(RuntimeError):
     """``ipc sweep-batch`` could not run at all (missing binary, unreadable FMUs, bad input)."""
+
+
+# Threads inside ByValue's own cloudpickle.dumps (there the object pickles as a plain instance).
+_PICKLING: set = set()
+
+
+class ByValue:
+    """A callable that travels by value at every hop, driver -> scheduler -> worker.
+
+    distributed pickles a task graph with plain pickle first, which names a function by its module
+    (``ipc_sweep.worker.run_batch``); the scheduler, which unpickles the graph, and the workers
+    would then have to import ipc_sweep. This object instead reduces to ``cloudpickle.loads(b)``,
+    where ``b`` holds the object, its class and the function with the module code they use, by
+    value (the driver calls ``cloudpickle.register_pickle_by_value`` on this module; on a host
+    without ipc_sweep cloudpickle pickles the rebuilt code by value by itself). The unpickled
+    object is a ByValue again, so the scheduler's re-pickling for a worker keeps it by value.
+    """
+
+    def __init__(self, fn):
+        self.fn = fn
+
+    def __call__(self, *args, **kwargs):
+        return self.fn(*args, **kwargs)
+
+    def __reduce_ex__(self, protocol):
+        me = threading.get_ident()
+        if me in _PICKLING:
+            return object.__reduce_ex__(self, protocol)
+        _PICKLING.add(me)
+        try:
+            blob = cloudpickle.dumps(self, protocol=protocol)
+        finally:
+            _PICKLING.discard(me)
+        return cloudpickle.loads, (blob,)
 
 
 class ShipTools(WorkerPlugin):

@@ -455,9 +455,9 @@ def test_random_sampling_is_reproducible(ipc_bin, tmp_path):
 
 
 def test_parquet_results_equal_csv_and_resume(ipc_bin, small_in_process, tmp_path):
-    """--format parquet (needs pyarrow, which the pinned environment leaves out): a directory of
-    part files with the CSV's values; a lost part is redone on --resume, nothing twice."""
-    pq = pytest.importorskip("pyarrow.parquet")
+    """--format parquet (pyarrow, pinned in requirements.txt): a directory of part files with the
+    CSV's values; a lost part is redone on --resume, nothing twice."""
+    import pyarrow.parquet as pq
     spec, ref = small_in_process
     out = tmp_path / "pq"
     p = run_sweep(ipc_bin, spec, out, "--in-process", "--format", "parquet", "--batch-seconds", "0.05", "--no-report")
