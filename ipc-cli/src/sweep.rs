@@ -134,6 +134,7 @@ fn run_lines(spec: &Spec, runs: &[spec::Run]) -> String {
                 ipc_sim::cases::Value::Real(x) => serde_json::json!([c.instance_name(), n, "real", x]),
                 ipc_sim::cases::Value::Integer(i) => serde_json::json!([c.instance_name(), n, "integer", i]),
             })
+            .chain(r.flags.iter().map(|(c, n, b)| serde_json::json!([c.instance_name(), n, "boolean", b])))
             .collect();
         let line = serde_json::json!({
             "id": r.id,
@@ -326,12 +327,7 @@ pub fn run(args: &[String]) -> Result<(), String> {
         pythonpath.push(old);
     }
     let mut cmd = std::process::Command::new(&python);
-    cmd.args(["-m", "ipc_sweep", "run"])
-        .arg(&out)
-        .arg("--ipc")
-        .arg(&exe)
-        .args(&a.driver)
-        .env("PYTHONPATH", pythonpath);
+    cmd.args(["-m", "ipc_sweep", "run"]).arg(&out).arg("--ipc").arg(&exe).args(&a.driver).env("PYTHONPATH", pythonpath);
     #[cfg(unix)]
     {
         use std::os::unix::process::CommandExt;
@@ -390,7 +386,8 @@ mod tests {
             ("[sweep]\nsampling = \"random\"\nsamples = 5\nseed = 1\n[plant]\ncart_mass = { distribution = \"gamma\", mean = 1 }\n", "unknown distribution"),
             ("[sweep]\nsampling = \"random\"\nsamples = 500\nseed = 1\n[plant]\ncart_mass = { distribution = \"normal\", mean = 0.5, std = 1.0 }\n", "plant.cart_mass"),
             ("[plant]\nfriction_model = \"sticky\"\n", "plant.friction_model"),
-            ("[plant]\nend_stops = true\n", "Boolean"),
+            ("[plant]\nend_stops = { range = [0, 1], points = 2 }\n", "a Boolean takes true, false"),
+            ("[plant]\nend_stops = [false, 1]\n", "plant.end_stops[1]: expected true or false"),
             ("[scenario]\nstop_time = 1.0\n", "scenario.stop_time"),
             ("[motor]\nx = 1\n", "motor"),
             ("[plant]\npendulum_length = []\n", "empty list"),
@@ -404,6 +401,36 @@ mod tests {
                 Err(e) => assert!(e.contains(want), "{text}: error {e:?} does not name {want:?}"),
             }
         }
+    }
+
+    #[test]
+    fn boolean_parameters_are_axes_of_two_items() {
+        let (p, c) = models();
+        let s = parse("[plant]\nend_stops = [false, true]\ncart_fixed = false\nrail_half_length = 0.8\n").unwrap();
+        let runs = s.expand(&p, &c).unwrap();
+        assert_eq!(runs.len(), 4);
+        assert_eq!(s.varied_fields(), vec!["plant.end_stops"]);
+        assert!(s.item_fields().contains("plant.end_stops"));
+        fn flags(r: &spec::Run) -> Vec<(&'static str, &str, bool)> {
+            r.flags.iter().map(|(c, n, b)| (c.instance_name(), n.as_str(), *b)).collect()
+        }
+        assert_eq!(flags(&runs[0]), vec![("plant", "end_stops", false), ("plant", "cart_fixed", false)]);
+        assert_eq!(flags(&runs[3]), vec![("plant", "end_stops", true), ("plant", "cart_fixed", false)]);
+        assert_eq!(runs[3].values, vec![spec::AxisValue::Item("true".into(), 1)]);
+        assert!(!runs[3].assignments.iter().any(|(_, n, _)| n == "end_stops"));
+        let lines = run_lines(&s, &runs);
+        let last: serde_json::Value = serde_json::from_str(lines.lines().last().unwrap()).unwrap();
+        assert_eq!(last["values"], serde_json::json!(["true"]));
+        let set = last["set"].as_array().unwrap();
+        assert!(set.contains(&serde_json::json!(["plant", "end_stops", "boolean", true])), "{set:?}");
+        assert!(set.contains(&serde_json::json!(["plant", "cart_fixed", "boolean", false])), "{set:?}");
+        // a Boolean drawn at random: one of its two values
+        let r = parse("[sweep]\nsampling = \"random\"\nsamples = 20\nseed = 5\n[plant]\nend_stops = [false, true]\n")
+            .unwrap()
+            .expand(&p, &c)
+            .unwrap();
+        let seen: std::collections::BTreeSet<bool> = r.iter().map(|r| r.flags[0].2).collect();
+        assert_eq!(seen.len(), 2);
     }
 
     #[test]

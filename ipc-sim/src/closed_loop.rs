@@ -48,6 +48,17 @@ impl LoopFmus {
 
     /// Run `case` with the controller's `algorithm` (1 = SMC, 2 = AFSMC).
     pub fn run(&self, case: &Case, algorithm: i32) -> Result<Trace, String> {
+        self.run_with_flags(case, algorithm, &[])
+    }
+
+    /// [`run`](Self::run), with Boolean parameters (`fmi2SetBoolean`) set after the case's
+    /// parameters; the paper's cases set none, a sweep may (plant.end_stops, plant.cart_fixed).
+    pub fn run_with_flags(
+        &self,
+        case: &Case,
+        algorithm: i32,
+        flags: &[(Component, &str, bool)],
+    ) -> Result<Trace, String> {
         let mut plant = self.plant.instantiate("plant")?;
         let mut ctl = self.controller.instantiate("controller")?;
         let n = (case.stop_time / case.step).round() as usize;
@@ -60,6 +71,13 @@ impl LoopFmus {
             match component {
                 Component::Plant => plant.set(vr, *value)?,
                 Component::Controller => ctl.set(vr, *value)?,
+            }
+        }
+        for (component, name, value) in flags {
+            let vr = self.fmu(*component).vr(name)?;
+            match component {
+                Component::Plant => plant.set_boolean(vr, *value)?,
+                Component::Controller => ctl.set_boolean(vr, *value)?,
             }
         }
         for s in [&mut plant, &mut ctl] {

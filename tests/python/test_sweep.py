@@ -493,3 +493,62 @@ def test_parquet_results_equal_csv_and_resume(ipc_bin, small_in_process, tmp_pat
     assert f"{30 - lost} of 30 runs done" in p.stderr, p.stderr
     ids = [r["run_id"] for r in table()]
     assert sorted(ids) == list(range(30))
+
+
+# --------------------------------------------------------------------------
+# Boolean parameters
+# --------------------------------------------------------------------------
+
+BOOLEAN_SPEC = """
+[sweep]
+name = "booleans"
+controllers = ["SMC"]
+
+[plant]
+cart_fixed = [false, true]
+end_stops = [false, true]
+rail_half_length = 0.75
+"""  # 4 points x 1 controller
+
+
+def test_boolean_parameters_are_swept_and_reach_the_fmu(ipc_bin, tmp_path, plant_slave, controller):
+    """end_stops and cart_fixed as axes: the CSV holds true/false, and every run equals the same
+    run hand-wired in fmpy with fmi2SetBoolean, metric by metric."""
+    spec = write_spec(tmp_path, BOOLEAN_SPEC)
+    out = tmp_path / "out"
+    p = run_sweep(ipc_bin, spec, out, "--in-process")
+    assert p.returncode == 0, p.stderr
+    rows = read_rows(out)
+    header = rows[0]
+    assert header[3:5] == ["plant.cart_fixed", "plant.end_stops"], header
+    table = {k: dict(zip(header, r)) for k, r in by_id(rows).items()}
+    assert sorted((r["plant.cart_fixed"], r["plant.end_stops"]) for r in table.values()) == [
+        ("false", "false"), ("false", "true"), ("true", "false"), ("true", "true")]
+    at = {(r["plant.cart_fixed"], r["plant.end_stops"]): r for r in table.values()}
+    # a free cart on an open rail settles; a clamped one cannot balance the pendulum; from
+    # x0 = 0.7 m the cart reaches the end stop at 0.75 m and the impact changes the run
+    assert at["false", "false"]["outcome"] == "settled", at
+    assert at["true", "false"]["outcome"] == at["true", "true"]["outcome"] == "fell", at
+    assert at["false", "true"]["effort"] != at["false", "false"]["effort"], at
+    runs = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    loop = ClosedLoop(plant_slave, controller)
+    kinds = {"real": "Real", "integer": "Integer", "boolean": "Boolean"}
+    for run in runs:
+        params = [SspParameter("controller", "algorithm", "Integer", run["algorithm"])]
+        for comp, name, kind, value in run["set"]:
+            params.append(SspParameter(comp, name, kinds[kind], value))
+        assert any(p.type == "Boolean" for p in params)
+        pset = SspParameterSet(f"sweep run {run['id']}", None, "", params, {})
+        want = rust_metrics(loop.run(pset, "zero_delay", stop_time=run["stop_time"], h=run["step"]))
+        row = table[run["id"]]
+        for k, v in want.items():
+            got = row[k]
+            if isinstance(v, bool):
+                assert got == ("true" if v else "false"), (run["id"], k, got, v)
+            elif v is None:
+                assert got == "", (run["id"], k, got)
+            elif isinstance(v, int):
+                assert int(got) == v, (run["id"], k, got, v)
+            else:
+                assert float(got) == v, f"run {run['id']} {k}: sweep {got}, fmpy {v!r}"
+    assert (out / "report.html").exists()

@@ -4,7 +4,8 @@
 //! JSON line of metrics per run, in input order.
 //!
 //! Input line: `{"id": 7, "algorithm": 1, "stop_time": 10.0, "step": 0.001, "x_limit": null,
-//! "set": [["plant", "pendulum_length", "real", 0.5], ["plant", "friction_model", "integer", 1]]}`
+//! "set": [["plant", "pendulum_length", "real", 0.5], ["plant", "friction_model", "integer", 1],
+//! ["plant", "end_stops", "boolean", true]]}`
 //! (other keys are ignored). A run that the FMUs reject, or whose state stops being finite, is
 //! reported with outcome "error" and the message; the batch goes on.
 
@@ -23,6 +24,8 @@ pub struct BatchRun {
     pub step: f64,
     pub x_limit: Option<f64>,
     pub parameters: Vec<(Component, &'static str, Value)>,
+    /// Boolean parameters (type "boolean" in the input line).
+    pub flags: Vec<(Component, &'static str, bool)>,
 }
 
 /// Variable names live as long as the process (ipc_sim's Case holds `&'static str`); there are
@@ -48,6 +51,7 @@ pub fn parse_line(line: &str, names: &mut Names) -> Result<BatchRun, String> {
     let algorithm = v.get("algorithm").and_then(Json::as_i64).ok_or("missing algorithm")? as i32;
     let x_limit = v.get("x_limit").and_then(Json::as_f64);
     let mut parameters = Vec::new();
+    let mut flags = Vec::new();
     for a in v.get("set").and_then(Json::as_array).ok_or("missing set")? {
         let a = a.as_array().filter(|a| a.len() == 4).ok_or("set: expected [component, name, type, value]")?;
         let component = match a[0].as_str() {
@@ -56,6 +60,10 @@ pub fn parse_line(line: &str, names: &mut Names) -> Result<BatchRun, String> {
             _ => return Err(format!("set: unknown component {}", a[0])),
         };
         let name = names.get(a[1].as_str().ok_or("set: name is not a string")?);
+        if a[2].as_str() == Some("boolean") {
+            flags.push((component, name, a[3].as_bool().ok_or("set: boolean value is not true or false")?));
+            continue;
+        }
         let value = match a[2].as_str() {
             Some("real") => Value::Real(a[3].as_f64().ok_or("set: real value is not a number")?),
             Some("integer") => Value::Integer(a[3].as_i64().ok_or("set: integer value is not an integer")? as i32),
@@ -63,7 +71,7 @@ pub fn parse_line(line: &str, names: &mut Names) -> Result<BatchRun, String> {
         };
         parameters.push((component, name, value));
     }
-    Ok(BatchRun { id, algorithm, stop_time: num("stop_time")?, step: num("step")?, x_limit, parameters })
+    Ok(BatchRun { id, algorithm, stop_time: num("stop_time")?, step: num("step")?, x_limit, parameters, flags })
 }
 
 fn finite_or_null(x: f64) -> Json {
@@ -127,7 +135,7 @@ pub fn simulate(fmus: &LoopFmus, run: &BatchRun) -> Result<Trace, String> {
         stop_time: run.stop_time,
         step: run.step,
     };
-    fmus.run(&case, run.algorithm)
+    fmus.run_with_flags(&case, run.algorithm, &run.flags)
 }
 
 const USAGE: &str = "usage: ipc sweep-batch [--fmu-dir DIR] [--input FILE]   (runs as JSON lines on stdin or in FILE)";
@@ -186,19 +194,31 @@ mod tests {
         let mut names = Names::default();
         let r = parse_line(
             r#"{"id":7,"point":3,"algorithm":2,"stop_time":10.0,"step":0.001,"x_limit":null,
-               "set":[["plant","pendulum_length","real",0.5],["plant","friction_model","integer",1]]}"#,
+               "set":[["plant","pendulum_length","real",0.5],["plant","friction_model","integer",1],
+                      ["plant","end_stops","boolean",true]]}"#,
             &mut names,
         )
         .unwrap();
         assert_eq!((r.id, r.algorithm, r.stop_time, r.step, r.x_limit), (7, 2, 10.0, 0.001, None));
         assert_eq!(r.parameters[0], (Component::Plant, "pendulum_length", Value::Real(0.5)));
         assert_eq!(r.parameters[1], (Component::Plant, "friction_model", Value::Integer(1)));
+        assert_eq!(r.flags, vec![(Component::Plant, "end_stops", true)]);
         assert!(parse_line(r#"{"id":1}"#, &mut names).is_err());
+        let bad = r#"{"id":1,"algorithm":1,"stop_time":1.0,"step":0.5,"set":[["plant","end_stops","boolean",1]]}"#;
+        assert!(parse_line(bad, &mut names).err().unwrap().contains("not true or false"));
     }
 
     #[test]
     fn errors_and_non_finite_states_are_error_outcomes() {
-        let run = BatchRun { id: 1, algorithm: 1, stop_time: 1.0, step: 0.5, x_limit: None, parameters: vec![] };
+        let run = BatchRun {
+            id: 1,
+            algorithm: 1,
+            stop_time: 1.0,
+            step: 0.5,
+            x_limit: None,
+            parameters: vec![],
+            flags: vec![],
+        };
         let r = result(&run, Err("fmi2SetReal failed".into()));
         assert_eq!(r["outcome"], "error");
         assert_eq!(r["error"], "fmi2SetReal failed");

@@ -158,6 +158,8 @@ pub struct Run {
     pub controller: String,
     pub algorithm: i32,
     pub assignments: Vec<(Component, String, Value)>,
+    /// Boolean parameters (fmi2SetBoolean), apart because ipc_sim's Value holds Real and Integer.
+    pub flags: Vec<(Component, String, bool)>,
     /// Values of the varied entries, in column order.
     pub values: Vec<AxisValue>,
 }
@@ -260,6 +262,10 @@ fn item(v: &toml::Value, items: &[(String, i32)], field: &str) -> Result<AxisVal
     }
 }
 
+fn boolean_item(b: bool) -> AxisValue {
+    AxisValue::Item(if b { "true" } else { "false" }.to_string(), b as i32)
+}
+
 /// A single value of an entry whose target has kind `kind`.
 fn scalar(v: &toml::Value, target: &Target, field: &str) -> Result<AxisValue, String> {
     match target {
@@ -271,7 +277,12 @@ fn scalar(v: &toml::Value, target: &Target, field: &str) -> Result<AxisValue, St
                 other => Err(format!("{field}: expected a 32-bit integer, found {other:?}")),
             },
             Kind::Enumeration(items) => item(v, items, field),
-            Kind::Boolean | Kind::String => unreachable!("refused when the entry is made"),
+            // A Boolean is an axis of two items, "false" (0) and "true" (1).
+            Kind::Boolean => match v {
+                toml::Value::Boolean(b) => Ok(boolean_item(*b)),
+                other => Err(format!("{field}: expected true or false, found {}", other.type_str())),
+            },
+            Kind::String => unreachable!("refused when the entry is made"),
         },
     }
 }
@@ -449,12 +460,8 @@ fn make_entry(
         if component == Component::Controller && var_name == "algorithm" {
             return Err(format!("{field}: the controller is chosen with [sweep] controllers = [\"SMC\", \"AFSMC\"]"));
         }
-        match var.kind {
-            Kind::Boolean => {
-                return Err(format!("{field}: {var_name} is a Boolean parameter; the sweep sets Real, Integer and Enumeration parameters only"))
-            }
-            Kind::String => return Err(format!("{field}: {var_name} is a String parameter; the sweep cannot set it")),
-            _ => {}
+        if var.kind == Kind::String {
+            return Err(format!("{field}: {var_name} is a String parameter; the sweep cannot set it"));
         }
         let (factor, unit) = match scenario {
             Some((f, u)) => (f, Some(u.to_string())),
@@ -508,6 +515,11 @@ fn make_entry(
                 return make_entry(models, component, name, field, vals, sampling, scenario);
             } else {
                 if !entry.is_real() && !entry.is_integer() {
+                    if matches!(&entry.target, Target::Var { var, .. } if var.kind == Kind::Boolean) {
+                        return Err(format!(
+                            "{field}: a Boolean takes true, false or [false, true], not a range or distribution"
+                        ));
+                    }
                     return Err(format!("{field}: an enumeration takes a list of items, not a range or distribution"));
                 }
                 let spacing = match get("spacing") {
@@ -1041,6 +1053,7 @@ impl Spec {
                             .ok_or_else(|| format!("{}.same_as: no variable {other}", self.entries[i].field))?;
                         let x = var.start_number().unwrap_or(0.0);
                         let v = match &var.kind {
+                            Kind::Boolean => boolean_item(x != 0.0),
                             Kind::Enumeration(items) => {
                                 let name = items
                                     .iter()
@@ -1074,6 +1087,7 @@ impl Spec {
         let mut runs = Vec::with_capacity(n * self.controllers.len());
         for p in 0..n {
             let mut assignments: Vec<(Component, String, Value)> = Vec::new();
+            let mut flags: Vec<(Component, String, bool)> = Vec::new();
             let scale = self
                 .entries
                 .iter()
@@ -1089,6 +1103,10 @@ impl Spec {
                             && FRICTION_CURVE.contains(&var.name.as_str())
                         {
                             continue; // set from the scale below
+                        }
+                        if var.kind == Kind::Boolean {
+                            flags.push((*component, var.name.clone(), v.number() != 0.0));
+                            continue;
                         }
                         let value = match (&var.kind, v) {
                             (Kind::Real, x) => Value::Real(x.number() * factor),
@@ -1119,6 +1137,7 @@ impl Spec {
                     controller: cname.clone(),
                     algorithm: *alg,
                     assignments: assignments.clone(),
+                    flags: flags.clone(),
                     values: values.clone(),
                 });
             }
@@ -1210,11 +1229,15 @@ impl Spec {
                     Target::FrictionScale => ("real", serde_json::json!(0.0), "multiplies F0, a and b of the paper's rail friction curve (friction_model = paper); 0 = no rail friction, 1 = the paper's".to_string()),
                     Target::Var { var, factor, .. } => (
                         match var.kind {
-                            Kind::Enumeration(_) => "item",
+                            Kind::Enumeration(_) | Kind::Boolean => "item",
                             Kind::Integer => "integer",
                             _ => "real",
                         },
-                        var.start_number().map(|x| serde_json::json!(x / factor)).unwrap_or(serde_json::Value::Null),
+                        match var.kind {
+                            Kind::Boolean => var.start_number().map(|x| boolean_item(x != 0.0).json()),
+                            _ => var.start_number().map(|x| serde_json::json!(x / factor)),
+                        }
+                        .unwrap_or(serde_json::Value::Null),
                         var.description.clone(),
                     ),
                 };
@@ -1284,7 +1307,9 @@ impl Spec {
     /// Fields whose values are strings (enumeration items) rather than numbers.
     pub fn item_fields(&self) -> BTreeSet<String> {
         self.varied()
-            .filter(|e| matches!(&e.target, Target::Var { var, .. } if matches!(var.kind, Kind::Enumeration(_))))
+            .filter(|e| {
+                matches!(&e.target, Target::Var { var, .. } if matches!(var.kind, Kind::Enumeration(_) | Kind::Boolean))
+            })
             .map(|e| e.field.clone())
             .collect()
     }
