@@ -24,6 +24,24 @@ pub struct Trace {
     pub status: Vec<i32>,
 }
 
+impl Trace {
+    /// An empty trace with room for `n` rows (a 10 s run at 1 kHz: 9 x 10 001 values, allocated
+    /// once instead of grown row by row).
+    pub fn with_capacity(n: usize) -> Trace {
+        Trace {
+            t: Vec::with_capacity(n),
+            x: Vec::with_capacity(n),
+            x_dot: Vec::with_capacity(n),
+            theta: Vec::with_capacity(n),
+            theta_dot: Vec::with_capacity(n),
+            force: Vec::with_capacity(n),
+            s: Vec::with_capacity(n),
+            psi_hat: Vec::with_capacity(n),
+            status: Vec::with_capacity(n),
+        }
+    }
+}
+
 /// The two FMUs, loaded once and instantiated per run.
 pub struct LoopFmus {
     plant: Fmu,
@@ -104,17 +122,20 @@ impl LoopFmus {
         let ctl_vrs = [force_out, self.controller.vr("s")?, self.controller.vr("Psi_hat")?];
         let status_vr = self.controller.vr("status")?;
 
-        let mut trace = Trace::default();
-        let mut sensed = vec![0.0; sensed_out.len()];
-        let mut state = [0.0; 4];
+        let mut trace = Trace::with_capacity(n + 1);
+        // One fmi2GetReal for the sensed outputs and the state: the plant has no direct
+        // feedthrough, so its outputs do not change when F is set below.
+        let plant_vrs: Vec<u32> = sensed_out.iter().chain(&state_vrs).copied().collect();
+        let mut plant_out = vec![0.0; plant_vrs.len()];
+        let ns = sensed_out.len();
         let mut cmd = [0.0; 3];
         for k in 0..=n {
             let t = k as f64 * case.step;
-            plant.get_reals(&sensed_out, &mut sensed)?;
-            ctl.set_reals(&sensed_in, &sensed)?;
+            plant.get_reals(&plant_vrs, &mut plant_out)?;
+            let (sensed, state) = plant_out.split_at(ns);
+            ctl.set_reals(&sensed_in, sensed)?;
             ctl.get_reals(&ctl_vrs, &mut cmd)?;
             plant.set_reals(&[force_in], &cmd[..1])?;
-            plant.get_reals(&state_vrs, &mut state)?;
             trace.t.push(t);
             trace.x.push(state[0]);
             trace.x_dot.push(state[1]);
