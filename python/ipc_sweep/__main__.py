@@ -23,8 +23,10 @@ def main(argv=None) -> int:
     rep = sub.add_parser("report", help="(re)write DIR/report.html from the results so far")
     rep.add_argument("dir")
 
-    b = sub.add_parser("bench", help="runs per second per core, and the scaling from 1 to 2 workers")
-    b.add_argument("--ipc", default=None)
+    b = sub.add_parser("bench", help="runs per second per core: native, in process, on 1 and 2 local workers")
+    b.add_argument("--ipc", default=None, help="the ipc binary (default: target/release/ipc of the checkout, $IPC_BIN)")
+    b.add_argument("--spec", choices=["mix", "lengths"], default="mix",
+                   help="mix: lengths 0.25-0.5 m x cart masses 1.2-3.6 kg (default); lengths: 0.30-0.45 m")
     b.add_argument("--runs", type=int, default=2000, help="runs per measurement (default 2000)")
     b.add_argument("--out", default=None, help="scratch directory (default: a temporary one)")
     b.add_argument("--workers", default="1,2", help="local worker counts to measure (default 1,2)")

@@ -1,19 +1,29 @@
-"""Benchmark: closed-loop runs per second per core for the 10 s, 1 kHz scenario, and the
-scaling from 1 to 2 local Dask workers.
+"""Benchmark: closed-loop runs per second per core for the 10 s, 1 kHz scenario, in one process
+and on the local Dask cluster.
 
-    .venv/bin/python -m ipc_sweep bench [--runs 2000] [--workers 1,2] [--repeat 1]
+    .venv/bin/python -m ipc_sweep bench [--spec mix|lengths] [--runs 2000] [--workers 1,2] [--repeat 1]
+
+SPECs: ``mix`` (specs/bench_mix.toml, issue 14: pendulum lengths 0.25-0.5 m x cart masses
+1.2-3.6 kg, SMC and AFSMC) and ``lengths`` (specs/bench.toml: lengths 0.30-0.45 m).
 
 1. native: ``ipc sweep-batch`` alone on one core (the FMUs loaded once, every run instantiated,
    initialised and stepped 10 000 times through the FMI C API, metrics computed);
-2. the whole sweep path, ``ipc sweep specs/bench.toml --workers N``: Dask local cluster, batches,
-   results streamed to CSV. Rate = runs / (first submission .. last result); the cluster start is
-   reported apart.
+2. ``ipc sweep SPEC --in-process``: the driver, batches through ``ipc sweep-batch`` one after the
+   other, results streamed to CSV;
+3. ``ipc sweep SPEC --workers N``: the Dask local cluster, N single-threaded workers.
+
+Each line gives the wall-clock rate (runs / (first submission .. last result); the cluster start
+is reported apart) and the rate per CPU second (runs / the CPU time of every process of the
+measurement: driver, scheduler, workers, ipc). On a machine shared with other work the wall rate
+falls with the load while the CPU rate stays: both are printed, with the load average.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
+import resource
 import shutil
 import subprocess
 import sys
@@ -21,65 +31,95 @@ import tempfile
 import time
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(os.path.dirname(HERE))
+SPECS = {"mix": "bench_mix.toml", "lengths": "bench.toml"}
+
+
+def _default_ipc() -> str:
+    env = os.environ.get("IPC_BIN")
+    if env:
+        return env
+    checkout = os.path.join(os.path.dirname(os.path.dirname(HERE)), "target", "release", "ipc")
+    if os.path.exists(checkout):
+        return checkout
+    found = shutil.which("ipc")
+    if not found:
+        raise SystemExit("bench: no ipc binary: give --ipc PATH (or $IPC_BIN)")
+    return found
+
+
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _limited_spec(name: str, runs: int, directory: str) -> str:
+    """The bench SPEC cut to about ``runs`` runs (fewer points on its first axis)."""
+    text = open(os.path.join(HERE, "specs", SPECS[name])).read()
+    m = re.search(r"points = (\d+)", text)
+    others = 2  # controllers
+    for n in re.findall(r"points = (\d+)", text)[1:]:
+        others *= int(n)
+    points = max(2, runs // others)
+    text = text[: m.start()] + f"points = {points}" + text[m.end():]
+    path = os.path.join(directory, "spec.toml")
+    with open(path, "w") as f:
+        f.write(text)
+    return path
+
+
+def _line(what: str, runs: int, wall: float, cpu: float, cores: int, extra: str = "") -> str:
+    rate = runs / wall if wall > 0 else float("nan")
+    return (f"{what}: {runs} runs in {wall:.2f} s = {rate:.1f} runs/s, {rate / cores:.1f} runs/s per core; "
+            f"{runs / cpu:.1f} runs per CPU second{extra}")
 
 
 def main(a) -> int:
-    ipc = a.ipc or os.path.join(ROOT, "target", "release", "ipc")
-    spec = os.path.join(HERE, "specs", "bench.toml")
+    ipc = a.ipc or _default_ipc()
     scratch = a.out or tempfile.mkdtemp(prefix="ipc-sweep-bench-")
     os.makedirs(scratch, exist_ok=True)
-    counts = [int(x) for x in a.workers.split(",")]
-    print(f"bench: {spec}, {a.runs} runs per measurement, cores: {os.cpu_count()}, "
-          f"load average now: {os.getloadavg()[0]:.2f}")
+    counts = [int(x) for x in a.workers.split(",") if x]
+    spec = _limited_spec(a.spec, a.runs, scratch)
+    print(f"bench: {SPECS[a.spec]} cut to {spec}, cores: {os.cpu_count()}, load average now: "
+          f"{os.getloadavg()[0]:.2f}")
 
-    # Prepare the run lines once (dry expansion into a scratch sweep).
     prep = os.path.join(scratch, "prep")
     shutil.rmtree(prep, ignore_errors=True)
     subprocess.run([ipc, "sweep", spec, "--out", prep, "--prepare"], check=True, capture_output=True)
-    lines = open(os.path.join(prep, "runs.jsonl")).read().splitlines(True)[: a.runs]
+    lines = open(os.path.join(prep, "runs.jsonl")).read().splitlines(True)
+    fmu_dir = json.load(open(os.path.join(prep, "sweep.json")))["fmu_dir"]
 
     # 1. native, one process
-    best_native = 0.0
+    best = None
     for _ in range(a.repeat):
-        t0 = time.perf_counter()
-        p = subprocess.run([ipc, "sweep-batch"], input="".join(lines).encode(), capture_output=True, check=True)
-        dt = time.perf_counter() - t0
-        n = len(p.stdout.splitlines())
-        assert n == len(lines), (n, len(lines))
-        best_native = max(best_native, n / dt)
-    print(f"native master, 1 process: {best_native:.1f} runs/s ({1e3 / best_native:.2f} ms per 10 s run)")
+        c0, t0 = _children_cpu(), time.perf_counter()
+        p = subprocess.run([ipc, "sweep-batch", "--fmu-dir", fmu_dir], input="".join(lines).encode(),
+                           capture_output=True, check=True)
+        wall, cpu = time.perf_counter() - t0, _children_cpu() - c0
+        assert len(p.stdout.splitlines()) == len(lines)
+        if best is None or wall < best[0]:
+            best = (wall, cpu)
+    print(_line("native ipc sweep-batch, 1 process", len(lines), best[0], best[1], 1,
+                f" ({1e3 * best[0] / len(lines):.2f} ms per 10 s run)"))
 
-    # 2. the sweep with N local workers
-    rates = {}
-    for w in counts:
+    # 2. and 3. the sweep, in process and on N local workers
+    modes = [("in-process", ["--in-process"], 1)] + [(f"--workers {w}", ["--workers", str(w)], w) for w in counts]
+    for label, args, cores in modes:
         best = None
         for r in range(a.repeat):
-            d = os.path.join(scratch, f"w{w}-{r}")
-            shutil.rmtree(d, ignore_errors=True)
-            sub = os.path.join(d, "spec.toml")
-            os.makedirs(d)
-            # a SPEC limited to the requested number of runs
-            text = open(spec).read().replace("points = 1000", f"points = {max(1, a.runs // 2)}")
-            with open(sub, "w") as f:
-                f.write(text)
-            out = os.path.join(d, "out")
-            t0 = time.perf_counter()
-            subprocess.run([ipc, "sweep", sub, "--out", out, "--python", sys.executable, "--workers", str(w),
+            out = os.path.join(scratch, f"{label.strip('-').replace(' ', '')}-{r}")
+            shutil.rmtree(out, ignore_errors=True)
+            c0, t0 = _children_cpu(), time.perf_counter()
+            subprocess.run([ipc, "sweep", spec, "--out", out, "--python", sys.executable, *args,
                             "--no-report", "--no-progress"], check=True, capture_output=True)
-            total = time.perf_counter() - t0
+            total, cpu = time.perf_counter() - t0, _children_cpu() - c0
             t = json.load(open(os.path.join(out, "timing.json")))
-            t["total_seconds"] = total
+            t.update(total_seconds=total, cpu_seconds=cpu)
             if best is None or t["runs_per_second"] > best["runs_per_second"]:
                 best = t
-        rates[w] = best
-        print(f"ipc sweep --workers {w}: {best['runs']} runs in {best['wall_seconds']:.2f} s = "
-              f"{best['runs_per_second']:.1f} runs/s, {best['runs_per_second'] / w:.1f} runs/s per worker "
-              f"(cluster start {best['cluster_start_seconds']:.1f} s, whole command {best['total_seconds']:.1f} s, "
-              f"{best['batches']} batches)")
-    if 1 in rates and 2 in rates:
-        s = rates[2]["runs_per_second"] / rates[1]["runs_per_second"]
-        print(f"scaling 1 -> 2 workers: x{s:.2f} (linear: x2; {2 / s:.2f}x from linear)")
+        print(_line(f"ipc sweep {label}", best["runs"], best["wall_seconds"], best["cpu_seconds"], cores,
+                    f" (cluster start {best['cluster_start_seconds']:.1f} s, whole command "
+                    f"{best['total_seconds']:.1f} s, {best['batches']} batches)"))
+    print(f"bench: load average at the end: {os.getloadavg()[0]:.2f}")
     if not a.out:
         shutil.rmtree(scratch, ignore_errors=True)
     return 0
