@@ -7,8 +7,9 @@
 //! controller with a zero-order hold.
 
 use crate::cases::{Case, Component, Value, CONNECTIONS};
-use crate::master::Fmu;
+use crate::master::{Fmu, Slave};
 use std::path::Path;
+use std::sync::Mutex;
 
 /// Time series of one closed-loop run, one row per communication point (including t = 0).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -42,10 +43,13 @@ impl Trace {
     }
 }
 
-/// The two FMUs, loaded once and instantiated per run.
+/// The two FMUs, loaded once. A run takes a pair of instances left by an earlier run, reset with
+/// fmi2Reset, or instantiates a new pair; a pair goes back only after a run that ended without an
+/// error (fmi2Terminate included), so a failed instance is freed, never reused.
 pub struct LoopFmus {
     plant: Fmu,
     controller: Fmu,
+    spare: Mutex<Vec<(Slave, Slave)>>,
 }
 
 impl LoopFmus {
@@ -54,6 +58,7 @@ impl LoopFmus {
         Ok(LoopFmus {
             plant: Fmu::load(&dir.join("IPC_Plant.fmu"))?,
             controller: Fmu::load(&dir.join("IPC_Controller.fmu"))?,
+            spare: Mutex::new(Vec::new()),
         })
     }
 
@@ -77,10 +82,32 @@ impl LoopFmus {
         algorithm: i32,
         flags: &[(Component, &str, bool)],
     ) -> Result<Trace, String> {
-        let mut plant = self.plant.instantiate("plant")?;
-        let mut ctl = self.controller.instantiate("controller")?;
+        let spare = self.spare.lock().map(|mut v| v.pop()).unwrap_or(None);
+        let (mut plant, mut ctl) = match spare {
+            Some((mut p, mut c)) => {
+                p.reset()?;
+                c.reset()?;
+                (p, c)
+            }
+            None => (self.plant.instantiate("plant")?, self.controller.instantiate("controller")?),
+        };
+        let trace = self.run_on(&mut plant, &mut ctl, case, algorithm, flags)?;
+        if let Ok(mut v) = self.spare.lock() {
+            v.push((plant, ctl));
+        }
+        Ok(trace)
+    }
+
+    fn run_on(
+        &self,
+        plant: &mut Slave,
+        ctl: &mut Slave,
+        case: &Case,
+        algorithm: i32,
+        flags: &[(Component, &str, bool)],
+    ) -> Result<Trace, String> {
         let n = (case.stop_time / case.step).round() as usize;
-        for s in [&mut plant, &mut ctl] {
+        for s in [&mut *plant, &mut *ctl] {
             s.setup(0.0, case.stop_time)?;
         }
         ctl.set(self.controller.vr("algorithm")?, Value::Integer(algorithm))?;
@@ -98,10 +125,10 @@ impl LoopFmus {
                 Component::Controller => ctl.set_boolean(vr, *value)?,
             }
         }
-        for s in [&mut plant, &mut ctl] {
+        for s in [&mut *plant, &mut *ctl] {
             s.enter_initialization()?;
         }
-        for s in [&mut plant, &mut ctl] {
+        for s in [&mut *plant, &mut *ctl] {
             s.exit_initialization()?;
         }
         // Wiring from CONNECTIONS: plant outputs -> controller inputs, controller F -> plant F.

@@ -92,6 +92,11 @@ impl Slave {
         check(self.instance.do_step(t, h, true), "fmi2DoStep", &self.name)?;
         Ok(())
     }
+    /// fmi2Reset: back to the state right after fmi2Instantiate, for the next run.
+    pub fn reset(&mut self) -> Result<(), String> {
+        check(self.instance.reset(), "fmi2Reset", &self.name)?;
+        Ok(())
+    }
     pub fn terminate(&mut self) -> Result<(), String> {
         check(self.instance.terminate(), "fmi2Terminate", &self.name)?;
         Ok(())
