@@ -13,8 +13,8 @@ SPECs: ``mix`` (specs/bench_mix.toml, issue 14: pendulum lengths 0.25-0.5 m x ca
 3. ``ipc sweep SPEC --workers N``: the Dask local cluster, N single-threaded workers.
 
 Each line gives the wall-clock rate (runs / (first submission .. last result); the cluster start
-is reported apart) and the rate per CPU second (runs / the CPU time of every process of the
-measurement: driver, scheduler, workers, ipc). On a machine shared with other work the wall rate
+is reported apart) and the rate per CPU second (runs / the CPU time that every process of the
+measurement used in that window: driver, scheduler, workers, ipc). On a machine shared with other work the wall rate
 falls with the load while the CPU rate stays: both are printed, with the load average.
 """
 
@@ -113,10 +113,12 @@ def main(a) -> int:
                             "--no-report", "--no-progress"], check=True, capture_output=True)
             total, cpu = time.perf_counter() - t0, _children_cpu() - c0
             t = json.load(open(os.path.join(out, "timing.json")))
-            t.update(total_seconds=total, cpu_seconds=cpu)
+            # CPU of the driver's process tree from the first submission to the last result
+            # (timing.json), else of the whole command
+            t.update(total_seconds=total, cpu_seconds_sweep=t.get("cpu_seconds") or cpu)
             if best is None or t["runs_per_second"] > best["runs_per_second"]:
                 best = t
-        print(_line(f"ipc sweep {label}", best["runs"], best["wall_seconds"], best["cpu_seconds"], cores,
+        print(_line(f"ipc sweep {label}", best["runs"], best["wall_seconds"], best["cpu_seconds_sweep"], cores,
                     f" (cluster start {best['cluster_start_seconds']:.1f} s, whole command "
                     f"{best['total_seconds']:.1f} s, {best['batches']} batches)"))
     print(f"bench: load average at the end: {os.getloadavg()[0]:.2f}")

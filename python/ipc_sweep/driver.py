@@ -178,6 +178,24 @@ def check_cluster_versions(client, only_workers=None):
               "Python version on the scheduler and worker hosts (README, 'Sweeps on a cluster')")
 
 
+def _tree_cpu_seconds() -> float | None:
+    """CPU time used so far by this process and everything it started (local workers, ipc
+    sweep-batch), finished children included; None without psutil."""
+    try:
+        import psutil
+    except ImportError:
+        return None
+    total = 0.0
+    me = psutil.Process()
+    for p in [me, *me.children(recursive=True)]:
+        try:
+            t = p.cpu_times()
+        except psutil.Error:  # ended meanwhile: its time is in its parent's children_* now
+            continue
+        total += t.user + t.system + t.children_user + t.children_system
+    return total
+
+
 def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | None = None,
         in_process: bool = False, batch_seconds: float = 1.0, report: bool = True,
         progress: bool = True) -> int:
@@ -208,6 +226,10 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
     timeout = max(600.0, 50 * batch_seconds)
     stats = {"batches": 0, "batch_seconds": 0.0, "isolated_batches": 0, "workers_lost": 0, "resubmitted": 0}
     session_runs = 0
+    # CPU time of the driver's process tree between the first submission and the last result:
+    # on a local cluster or in process every process of the sweep is in that tree.
+    local_cpu = not scheduler
+    cpu_marks = [None, None]
     t_first = None
     t_last = None
 
@@ -230,6 +252,7 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
         stats["isolated_batches"] += bool(res.get("isolated"))
         batcher.learn(len(batch), res["seconds"])
         t_last = time.monotonic()
+        cpu_marks[1] = _tree_cpu_seconds() if local_cpu else None
         bar.update(len(rows))
 
     old_term = signal.signal(signal.SIGTERM, _on_sigterm)
@@ -247,6 +270,7 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
             bar.workers = 1
             bar.start()
             t_first = time.monotonic()
+            cpu_marks[0] = _tree_cpu_seconds() if local_cpu else None
             while batcher:
                 batch = batcher.take(1)
                 accept(batch, worker_mod.run_batch([r.line for r in batch], tools))
@@ -312,6 +336,7 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
             bar.workers = len(known)
             bar.start()
             t_first = time.monotonic()
+            cpu_marks[0] = _tree_cpu_seconds() if local_cpu else None
             ac = as_completed()
             inflight = {}
             tries = {}
@@ -383,6 +408,7 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
     if pending:
         bar.finish()
     wall = (t_last - t_first) if (t_first and t_last) else 0.0
+    cpu_seconds = (cpu_marks[1] - cpu_marks[0]) if None not in cpu_marks else None
     timing = {
         "mode": mode,
         "workers": bar.workers,
@@ -392,6 +418,8 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
         "runs_per_second": session_runs / wall if wall > 0 else None,
         "cluster_start_seconds": cluster_seconds,
         "steps_per_run": m["steps"],
+        "cpu_seconds": cpu_seconds,
+        "runs_per_cpu_second": session_runs / cpu_seconds if cpu_seconds else None,
         **stats,
     }
     if session_runs:

@@ -214,3 +214,56 @@ def test_a_worker_with_another_dask_is_named_before_any_run(ipc_bin, outside):
     assert "worker tcp://127.0.0.1:" in p.stderr and "dask 2026.7.0 (driver: 2026.8.0)" in p.stderr, p.stderr
     assert "cluster-requirements.txt" in p.stderr, p.stderr
     assert count_rows(out) == 0, "runs were made on the mismatched cluster"
+
+
+def test_version_differences_are_named_per_host():
+    """The comparison itself: Python by minor version, the packages exactly, every host named."""
+    sys.path.insert(0, str(REPO_ROOT / "python"))
+    from ipc_sweep.driver import version_mismatches
+
+    def host(python, dask="2026.8.0", distributed="2026.8.0"):
+        return {"packages": {"python": python, "dask": dask, "distributed": distributed,
+                             "cloudpickle": "3.1.3", "msgpack": "1.2.4"}}
+
+    versions = {"client": host("3.11.7.final.0"), "scheduler": host("3.11.2.final.0"),
+                "workers": {"tcp://a:1": host("3.11.7.final.0"), "tcp://b:2": host("3.12.1.final.0", distributed="2026.7.1"),
+                            "tcp://c:3": "UNKNOWN"}}
+    problems = version_mismatches(versions)
+    assert problems == ["worker tcp://b:2 has python 3.12 (driver: 3.11), distributed 2026.7.1 (driver: 2026.8.0)",
+                        "worker tcp://c:3 did not report its versions ('UNKNOWN')"], problems
+    assert version_mismatches(versions, only_workers={"tcp://a:1"}) == []
+    versions["scheduler"]["packages"]["dask"] = None
+    assert version_mismatches(versions, only_workers=set()) == []
+    assert "the scheduler has dask missing (driver: 2026.8.0)" in version_mismatches(versions)
+
+
+def test_the_package_builds_as_a_wheel_with_its_specs(tmp_path):
+    """`pip install ./python` works from the sources alone: the wheel holds the modules and the
+    SPECs, and names the pinned dependencies."""
+    p = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--disable-pip-version-check", "--no-deps",
+                        "-w", str(tmp_path), str(REPO_ROOT / "python")], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    import zipfile
+
+    (wheel,) = tmp_path.glob("ipc_sweep-*.whl")
+    names = zipfile.ZipFile(wheel).namelist()
+    for n in ("ipc_sweep/__main__.py", "ipc_sweep/driver.py", "ipc_sweep/worker.py", "ipc_sweep/specs/bench_mix.toml"):
+        assert n in names, names
+    meta = next(n for n in names if n.endswith("METADATA"))
+    text = zipfile.ZipFile(wheel).read(meta).decode()
+    for pin in ("dask==2026.8.0", "distributed==2026.8.0", "cloudpickle==3.1.3"):
+        assert f"Requires-Dist: {pin}" in text, text
+
+
+def test_the_package_pins_are_the_cluster_pins():
+    """pyproject.toml and cluster-requirements.txt cannot drift apart: a driver installed with
+    `pip install ./python` and a cluster built from cluster-requirements.txt match."""
+    import tomllib
+
+    deps = tomllib.loads((REPO_ROOT / "python" / "pyproject.toml").read_text())["project"]["dependencies"]
+    cluster = {line.split("==")[0].lower(): line.strip() for line in CLUSTER_REQUIREMENTS.read_text().splitlines()
+               if line.strip() and not line.startswith("#")}
+    for d in deps:
+        name, _, version = d.partition("==")
+        assert version, f"{d}: not an exact pin"
+        assert cluster.get(name.lower()) == d, f"pyproject {d}, cluster-requirements {cluster.get(name.lower())}"
