@@ -4,7 +4,7 @@
 //! This side checks the SPEC against the FMUs' model descriptions (nothing is written when it is
 //! refused), expands it into runs and writes DIR/sweep.json (the manifest), DIR/runs.jsonl (one
 //! line per run: id, controller, the FMU parameter assignments) and DIR/spec.toml. It then hands
-//! over to the Python driver (`scripts/sweep`, run with the project's .venv), which distributes
+//! over to the Python driver (the `ipc_sweep` package in python/, run with the project's .venv), which distributes
 //! batches of runs on Dask (a local cluster by default, `--scheduler` for an existing one); each
 //! batch runs through `ipc sweep-batch` (see [`batch`]) on a worker. Results stream into
 //! DIR/results.csv (or results.parquet/), `--resume` skips the runs already there, and the
@@ -56,7 +56,7 @@ options:
   --python PATH         Python of the driver (default: .venv/bin/python, or $IPC_PYTHON)
   --dry-run             check and expand SPEC, print the summary, write nothing
   --prepare             write DIR/sweep.json and DIR/runs.jsonl but start no run (the driver can
-                        then be started by hand: python -m scripts.sweep run DIR --ipc PATH)
+                        then be started by hand: python -m ipc_sweep run DIR --ipc PATH)
   --no-report           do not write DIR/report.html
   --no-progress         no progress bar
 ";
@@ -152,6 +152,7 @@ fn run_lines(spec: &Spec, runs: &[spec::Run]) -> String {
                 ipc_sim::cases::Value::Real(x) => serde_json::json!([c.instance_name(), n, "real", x]),
                 ipc_sim::cases::Value::Integer(i) => serde_json::json!([c.instance_name(), n, "integer", i]),
             })
+            .chain(r.flags.iter().map(|(c, n, b)| serde_json::json!([c.instance_name(), n, "boolean", b])))
             .collect();
         let line = serde_json::json!({
             "id": r.id,
@@ -336,18 +337,15 @@ fn run_sweep(args: &[String]) -> Result<(), String> {
     }
 
     let exe = std::env::current_exe().map_err(|e| format!("sweep: cannot locate the ipc binary: {e}"))?;
-    let mut pythonpath = std::ffi::OsString::from(root.as_os_str());
+    // The checkout's ipc_sweep goes first (the driver matches this binary); a Python with
+    // ipc_sweep installed (`pip install ./python`) works without it.
+    let mut pythonpath = std::ffi::OsString::from(root.join("python").as_os_str());
     if let Some(old) = std::env::var_os("PYTHONPATH") {
         pythonpath.push(":");
         pythonpath.push(old);
     }
     let mut cmd = std::process::Command::new(&python);
-    cmd.args(["-m", "scripts.sweep", "run"])
-        .arg(&out)
-        .arg("--ipc")
-        .arg(&exe)
-        .args(&a.driver)
-        .env("PYTHONPATH", pythonpath);
+    cmd.args(["-m", "ipc_sweep", "run"]).arg(&out).arg("--ipc").arg(&exe).args(&a.driver).env("PYTHONPATH", pythonpath);
     #[cfg(unix)]
     {
         use std::os::unix::process::CommandExt;
@@ -403,7 +401,8 @@ mod tests {
             ("[sweep]\nsampling = \"random\"\nsamples = 5\nseed = 1\n[plant]\ncart_mass = { distribution = \"gamma\", mean = 1 }\n", "unknown distribution"),
             ("[sweep]\nsampling = \"random\"\nsamples = 500\nseed = 1\n[plant]\ncart_mass = { distribution = \"normal\", mean = 0.5, std = 1.0 }\n", "plant.cart_mass"),
             ("[plant]\nfriction_model = \"sticky\"\n", "plant.friction_model"),
-            ("[plant]\nend_stops = true\n", "Boolean"),
+            ("[plant]\nend_stops = { range = [0, 1], points = 2 }\n", "a Boolean takes true, false"),
+            ("[plant]\nend_stops = [false, 1]\n", "plant.end_stops[1]: expected true or false"),
             ("[scenario]\nstop_time = 1.0\n", "scenario.stop_time"),
             ("[motor]\nx = 1\n", "motor"),
             ("[plant]\npendulum_length = []\n", "empty list"),
@@ -417,6 +416,36 @@ mod tests {
                 Err(e) => assert!(e.contains(want), "{text}: error {e:?} does not name {want:?}"),
             }
         }
+    }
+
+    #[test]
+    fn boolean_parameters_are_axes_of_two_items() {
+        let (p, c) = models();
+        let s = parse("[plant]\nend_stops = [false, true]\ncart_fixed = false\nrail_half_length = 0.8\n").unwrap();
+        let runs = s.expand(&p, &c).unwrap();
+        assert_eq!(runs.len(), 4);
+        assert_eq!(s.varied_fields(), vec!["plant.end_stops"]);
+        assert!(s.item_fields().contains("plant.end_stops"));
+        fn flags(r: &spec::Run) -> Vec<(&'static str, &str, bool)> {
+            r.flags.iter().map(|(c, n, b)| (c.instance_name(), n.as_str(), *b)).collect()
+        }
+        assert_eq!(flags(&runs[0]), vec![("plant", "end_stops", false), ("plant", "cart_fixed", false)]);
+        assert_eq!(flags(&runs[3]), vec![("plant", "end_stops", true), ("plant", "cart_fixed", false)]);
+        assert_eq!(runs[3].values, vec![spec::AxisValue::Item("true".into(), 1)]);
+        assert!(!runs[3].assignments.iter().any(|(_, n, _)| n == "end_stops"));
+        let lines = run_lines(&s, &runs);
+        let last: serde_json::Value = serde_json::from_str(lines.lines().last().unwrap()).unwrap();
+        assert_eq!(last["values"], serde_json::json!(["true"]));
+        let set = last["set"].as_array().unwrap();
+        assert!(set.contains(&serde_json::json!(["plant", "end_stops", "boolean", true])), "{set:?}");
+        assert!(set.contains(&serde_json::json!(["plant", "cart_fixed", "boolean", false])), "{set:?}");
+        // a Boolean drawn at random: one of its two values
+        let r = parse("[sweep]\nsampling = \"random\"\nsamples = 20\nseed = 5\n[plant]\nend_stops = [false, true]\n")
+            .unwrap()
+            .expand(&p, &c)
+            .unwrap();
+        let seen: std::collections::BTreeSet<bool> = r.iter().map(|r| r.flags[0].2).collect();
+        assert_eq!(seen.len(), 2);
     }
 
     #[test]

@@ -7,8 +7,9 @@
 //! controller with a zero-order hold.
 
 use crate::cases::{Case, Component, Value, CONNECTIONS};
-use crate::master::Fmu;
+use crate::master::{Fmu, Slave};
 use std::path::Path;
+use std::sync::Mutex;
 
 /// Time series of one closed-loop run, one row per communication point (including t = 0).
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -24,10 +25,31 @@ pub struct Trace {
     pub status: Vec<i32>,
 }
 
-/// The two FMUs, loaded once and instantiated per run.
+impl Trace {
+    /// An empty trace with room for `n` rows (a 10 s run at 1 kHz: 9 x 10 001 values, allocated
+    /// once instead of grown row by row).
+    pub fn with_capacity(n: usize) -> Trace {
+        Trace {
+            t: Vec::with_capacity(n),
+            x: Vec::with_capacity(n),
+            x_dot: Vec::with_capacity(n),
+            theta: Vec::with_capacity(n),
+            theta_dot: Vec::with_capacity(n),
+            force: Vec::with_capacity(n),
+            s: Vec::with_capacity(n),
+            psi_hat: Vec::with_capacity(n),
+            status: Vec::with_capacity(n),
+        }
+    }
+}
+
+/// The two FMUs, loaded once. A run takes a pair of instances left by an earlier run, reset with
+/// fmi2Reset, or instantiates a new pair; a pair goes back only after a run that ended without an
+/// error (fmi2Terminate included), so a failed instance is freed, never reused.
 pub struct LoopFmus {
     plant: Fmu,
     controller: Fmu,
+    spare: Mutex<Vec<(Slave, Slave)>>,
 }
 
 impl LoopFmus {
@@ -36,6 +58,7 @@ impl LoopFmus {
         Ok(LoopFmus {
             plant: Fmu::load(&dir.join("IPC_Plant.fmu"))?,
             controller: Fmu::load(&dir.join("IPC_Controller.fmu"))?,
+            spare: Mutex::new(Vec::new()),
         })
     }
 
@@ -48,10 +71,43 @@ impl LoopFmus {
 
     /// Run `case` with the controller's `algorithm` (1 = SMC, 2 = AFSMC).
     pub fn run(&self, case: &Case, algorithm: i32) -> Result<Trace, String> {
-        let mut plant = self.plant.instantiate("plant")?;
-        let mut ctl = self.controller.instantiate("controller")?;
+        self.run_with_flags(case, algorithm, &[])
+    }
+
+    /// [`run`](Self::run), with Boolean parameters (`fmi2SetBoolean`) set after the case's
+    /// parameters; the paper's cases set none, a sweep may (plant.end_stops, plant.cart_fixed).
+    pub fn run_with_flags(
+        &self,
+        case: &Case,
+        algorithm: i32,
+        flags: &[(Component, &str, bool)],
+    ) -> Result<Trace, String> {
+        let spare = self.spare.lock().map(|mut v| v.pop()).unwrap_or(None);
+        let (mut plant, mut ctl) = match spare {
+            Some((mut p, mut c)) => {
+                p.reset()?;
+                c.reset()?;
+                (p, c)
+            }
+            None => (self.plant.instantiate("plant")?, self.controller.instantiate("controller")?),
+        };
+        let trace = self.run_on(&mut plant, &mut ctl, case, algorithm, flags)?;
+        if let Ok(mut v) = self.spare.lock() {
+            v.push((plant, ctl));
+        }
+        Ok(trace)
+    }
+
+    fn run_on(
+        &self,
+        plant: &mut Slave,
+        ctl: &mut Slave,
+        case: &Case,
+        algorithm: i32,
+        flags: &[(Component, &str, bool)],
+    ) -> Result<Trace, String> {
         let n = (case.stop_time / case.step).round() as usize;
-        for s in [&mut plant, &mut ctl] {
+        for s in [&mut *plant, &mut *ctl] {
             s.setup(0.0, case.stop_time)?;
         }
         ctl.set(self.controller.vr("algorithm")?, Value::Integer(algorithm))?;
@@ -62,10 +118,17 @@ impl LoopFmus {
                 Component::Controller => ctl.set(vr, *value)?,
             }
         }
-        for s in [&mut plant, &mut ctl] {
+        for (component, name, value) in flags {
+            let vr = self.fmu(*component).vr(name)?;
+            match component {
+                Component::Plant => plant.set_boolean(vr, *value)?,
+                Component::Controller => ctl.set_boolean(vr, *value)?,
+            }
+        }
+        for s in [&mut *plant, &mut *ctl] {
             s.enter_initialization()?;
         }
-        for s in [&mut plant, &mut ctl] {
+        for s in [&mut *plant, &mut *ctl] {
             s.exit_initialization()?;
         }
         // Wiring from CONNECTIONS: plant outputs -> controller inputs, controller F -> plant F.
@@ -86,17 +149,20 @@ impl LoopFmus {
         let ctl_vrs = [force_out, self.controller.vr("s")?, self.controller.vr("Psi_hat")?];
         let status_vr = self.controller.vr("status")?;
 
-        let mut trace = Trace::default();
-        let mut sensed = vec![0.0; sensed_out.len()];
-        let mut state = [0.0; 4];
+        let mut trace = Trace::with_capacity(n + 1);
+        // One fmi2GetReal for the sensed outputs and the state: the plant has no direct
+        // feedthrough, so its outputs do not change when F is set below.
+        let plant_vrs: Vec<u32> = sensed_out.iter().chain(&state_vrs).copied().collect();
+        let mut plant_out = vec![0.0; plant_vrs.len()];
+        let ns = sensed_out.len();
         let mut cmd = [0.0; 3];
         for k in 0..=n {
             let t = k as f64 * case.step;
-            plant.get_reals(&sensed_out, &mut sensed)?;
-            ctl.set_reals(&sensed_in, &sensed)?;
+            plant.get_reals(&plant_vrs, &mut plant_out)?;
+            let (sensed, state) = plant_out.split_at(ns);
+            ctl.set_reals(&sensed_in, sensed)?;
             ctl.get_reals(&ctl_vrs, &mut cmd)?;
             plant.set_reals(&[force_in], &cmd[..1])?;
-            plant.get_reals(&state_vrs, &mut state)?;
             trace.t.push(t);
             trace.x.push(state[0]);
             trace.x_dot.push(state[1]);

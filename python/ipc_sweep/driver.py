@@ -8,7 +8,9 @@ batch's rows to the results as soon as it arrives.
 
 Distribution: a ``LocalCluster`` on 127.0.0.1 with one single-threaded worker process per core
 (nothing to start by hand), or an existing cluster with ``--scheduler tcp://HOST:PORT`` (the ipc
-binary and the FMUs are then shipped to the workers). A worker that dies loses only the batches
+binary and the FMUs are then shipped to the workers, and the task code travels by value, so the
+cluster needs only the pinned dask and distributed of python/cluster-requirements.txt; the driver
+checks those versions on the scheduler and every worker before a run). A worker that dies loses only the batches
 it held: the scheduler gives them to another worker (up to
 ``distributed.scheduler.allowed-failures`` deaths per batch; beyond that the driver resubmits the
 batch itself, twice). ``--in-process`` runs the same batches one after the other without Dask.
@@ -127,6 +129,73 @@ def _threads(client) -> tuple[int, dict]:
     return sum(w.get("nthreads", 1) for w in workers.values()), workers
 
 
+# What must be equal on the driver, the scheduler and every worker: the task code is pickled by
+# value (bytecode: same Python minor version), dask and distributed speak their own protocol.
+MATCHED_PACKAGES = ("python", "dask", "distributed", "cloudpickle", "msgpack")
+
+
+def _comparable(package: str, version) -> str | None:
+    if version is None:
+        return None
+    if package == "python":  # "3.11.7.final.0": bytecode changes with the minor version
+        return ".".join(str(version).split(".")[:2])
+    return str(version)
+
+
+def version_mismatches(versions: dict, only_workers=None) -> list[str]:
+    """What on the cluster differs from this driver, as sentences (empty: all match).
+    ``versions`` is ``Client.get_versions()``; ``only_workers`` limits the check to those."""
+    mine = versions["client"]["packages"]
+    hosts = [] if only_workers is not None else [("the scheduler", versions["scheduler"])]
+    for addr, v in sorted((versions.get("workers") or {}).items()):
+        if only_workers is None or addr in only_workers:
+            hosts.append((f"worker {addr}", v))
+    out = []
+    for who, v in hosts:
+        if not isinstance(v, dict) or "packages" not in v:
+            out.append(f"{who} did not report its versions ({v!r:.200})")
+            continue
+        theirs = v["packages"]
+        diffs = []
+        for pkg in MATCHED_PACKAGES:
+            a, b = _comparable(pkg, mine.get(pkg)), _comparable(pkg, theirs.get(pkg))
+            if a != b:
+                diffs.append(f"{pkg} {b or 'missing'} (driver: {a or 'missing'})")
+        if diffs:
+            out.append(f"{who} has " + ", ".join(diffs))
+    return out
+
+
+def check_cluster_versions(client, only_workers=None):
+    """Stops the sweep, naming every difference, when the cluster's dask/distributed/Python do not
+    match this driver's; nothing has run yet (or, for workers joining later, nothing on them)."""
+    problems = version_mismatches(client.get_versions(), only_workers)
+    if problems:
+        raise SystemExit(
+            "sweep: the Dask cluster does not match this driver (" + sys.executable + "):\n  "
+            + "\n  ".join(problems)
+            + "\ninstall python/cluster-requirements.txt of this checkout (the same pins) with the driver's "
+              "Python version on the scheduler and worker hosts (README, 'Sweeps on a cluster')")
+
+
+def _tree_cpu_seconds() -> float | None:
+    """CPU time used so far by this process and everything it started (local workers, ipc
+    sweep-batch), finished children included; None without psutil."""
+    try:
+        import psutil
+    except ImportError:
+        return None
+    total = 0.0
+    me = psutil.Process()
+    for p in [me, *me.children(recursive=True)]:
+        try:
+            t = p.cpu_times()
+        except psutil.Error:  # ended meanwhile: its time is in its parent's children_* now
+            continue
+        total += t.user + t.system + t.children_user + t.children_system
+    return total
+
+
 def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | None = None,
         in_process: bool = False, batch_seconds: float = 1.0, report: bool = True,
         progress: bool = True) -> int:
@@ -157,6 +226,10 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
     timeout = max(600.0, 50 * batch_seconds)
     stats = {"batches": 0, "batch_seconds": 0.0, "isolated_batches": 0, "workers_lost": 0, "resubmitted": 0}
     session_runs = 0
+    # CPU time of the driver's process tree between the first submission and the last result:
+    # on a local cluster or in process every process of the sweep is in that tree.
+    local_cpu = not scheduler
+    cpu_marks = [None, None]
     t_first = None
     t_last = None
 
@@ -179,6 +252,7 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
         stats["isolated_batches"] += bool(res.get("isolated"))
         batcher.learn(len(batch), res["seconds"])
         t_last = time.monotonic()
+        cpu_marks[1] = _tree_cpu_seconds() if local_cpu else None
         bar.update(len(rows))
 
     old_term = signal.signal(signal.SIGTERM, _on_sigterm)
@@ -196,6 +270,7 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
             bar.workers = 1
             bar.start()
             t_first = time.monotonic()
+            cpu_marks[0] = _tree_cpu_seconds() if local_cpu else None
             while batcher:
                 batch = batcher.take(1)
                 accept(batch, worker_mod.run_batch([r.line for r in batch], tools))
@@ -208,10 +283,20 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
                 raise SystemExit(f"sweep: {e.name} is missing in {sys.executable}: run `bash scripts/setup.sh --install` "
                                  f"(tests/python/requirements.txt pins dask and distributed), or use --in-process")
 
-            # Ship the worker code by value: a worker needs distributed, not this repository.
+            # Ship the worker code by value: the scheduler and the workers need dask and
+            # distributed, not ipc_sweep nor this repository (worker.ByValue).
             cloudpickle.register_pickle_by_value(worker_mod)
+            task = worker_mod.ByValue(worker_mod.run_batch)
             if scheduler:
-                client = Client(scheduler, timeout="30s")
+                try:
+                    client = Client(scheduler, timeout="30s")
+                except OSError as e:
+                    raise SystemExit(f"sweep: cannot reach the Dask scheduler at {scheduler}: {e}") from None
+                try:
+                    client.wait_for_workers(1, timeout=120)
+                except Exception:
+                    raise SystemExit(f"sweep: no Dask worker joined {client.scheduler.address} within 120 s")
+                check_cluster_versions(client)
                 key, files = _ship(ipc, fmu_dir)
                 client.register_plugin(worker_mod.ShipTools(key, files), name=f"ipc-sweep-tools-{key}")
                 tools = {"shipped": key, "timeout": timeout}
@@ -236,6 +321,7 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
                 raise SystemExit(f"sweep: no Dask worker joined {client.scheduler.address} within 120 s")
             cluster_seconds = time.monotonic() - t_start
             n_threads, known = _threads(client)
+            checked = set(known)
             try:
                 pids = client.run(os.getpid)
             except Exception:
@@ -250,13 +336,14 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
             bar.workers = len(known)
             bar.start()
             t_first = time.monotonic()
+            cpu_marks[0] = _tree_cpu_seconds() if local_cpu else None
             ac = as_completed()
             inflight = {}
             tries = {}
             last_check = time.monotonic()
 
             def submit(batch, attempt=0):
-                fut = client.submit(worker_mod.run_batch, [r.line for r in batch], tools,
+                fut = client.submit(task, [r.line for r in batch], tools,
                                     key=f"ipc-sweep-batch-{batch[0].id}-{uuid.uuid4().hex[:8]}",
                                     retries=2, pure=False)
                 inflight[fut.key] = (batch, fut)
@@ -290,6 +377,10 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
                         bar.note = f"{stats['workers_lost']} worker(s) lost, their batches retried"
                         print(f"\nsweep: worker {', '.join(sorted(lost))} left; its batches go to other workers",
                               file=sys.stderr)
+                    joined = set(current) - checked
+                    if joined and scheduler:
+                        check_cluster_versions(client, only_workers=joined)
+                        checked |= joined
                     known = current
                     bar.workers = len(current)
     except KeyboardInterrupt:
@@ -317,6 +408,7 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
     if pending:
         bar.finish()
     wall = (t_last - t_first) if (t_first and t_last) else 0.0
+    cpu_seconds = (cpu_marks[1] - cpu_marks[0]) if None not in cpu_marks else None
     timing = {
         "mode": mode,
         "workers": bar.workers,
@@ -326,6 +418,8 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
         "runs_per_second": session_runs / wall if wall > 0 else None,
         "cluster_start_seconds": cluster_seconds,
         "steps_per_run": m["steps"],
+        "cpu_seconds": cpu_seconds,
+        "runs_per_cpu_second": session_runs / cpu_seconds if cpu_seconds else None,
         **stats,
     }
     if session_runs:
