@@ -16,7 +16,7 @@ Examples:
   ipc bundle                                    build target/fmu/IPC_Plant.fmu, IPC_Controller.fmu, IPC_ClosedLoop.ssp
   ipc demo                                      the paper's study through the FMUs: target/report/index.html
   ipc identify swing.csv --out id/              what the model gets wrong, and the fitted extension
-  ipc sweep scripts/sweep/specs/length_friction.toml --out sweep/
+  ipc sweep python/ipc_sweep/specs/length_friction.toml --out sweep/
   ipc rig --listen udp://127.0.0.1:5005         a rig emulator for the controller FMU's io_backend";
 
 /// The high-friction inverted pendulum on a cart as FMI 2.0 FMUs: build them, run the paper's
@@ -36,11 +36,10 @@ enum Command {
     Demo(demo::Args),
     /// Compare the plant model with measured data, name the physical cause, fit and validate an extended model.
     Identify(identify::Args),
-    /// Robustness sweep over plant and controller parameters on Dask (`ipc sweep --help`).
-    #[command(disable_help_flag = true)]
+    /// Robustness sweep over plant and controller parameters on Dask: results and stability maps.
     Sweep(sweep::SweepArgs),
     /// Worker side of a sweep: runs (JSON lines on stdin) through the FMUs, one JSON line of metrics per run.
-    #[command(hide = true, disable_help_flag = true)]
+    #[command(hide = true)]
     SweepBatch(sweep::BatchArgs),
     /// The rig emulator for the controller FMU's hardware back-ends (protocol of docs/protocol.md).
     Rig(rig::Args),

@@ -14,7 +14,7 @@ use ipc_sim::{metrics, LoopFmus, Trace};
 use serde_json::{json, Value as Json};
 use std::collections::HashMap;
 use std::io::{BufRead, Write};
-use std::path::PathBuf;
+use std::path::Path;
 
 /// One parsed input line.
 pub struct BatchRun {
@@ -138,41 +138,26 @@ pub fn simulate(fmus: &LoopFmus, run: &BatchRun) -> Result<Trace, String> {
     fmus.run_with_flags(&case, run.algorithm, &run.flags)
 }
 
-const USAGE: &str = "usage: ipc sweep-batch [--fmu-dir DIR] [--input FILE]   (runs as JSON lines on stdin or in FILE)";
-
-/// `ipc sweep-batch [--fmu-dir DIR] [--input FILE]`.
-pub fn run(args: &[String], default_fmu_dir: PathBuf) -> Result<(), String> {
-    let mut fmu_dir = default_fmu_dir;
-    let mut input: Option<PathBuf> = None;
-    let mut it = args.iter();
-    while let Some(a) = it.next() {
-        match a.as_str() {
-            "--fmu-dir" => fmu_dir = PathBuf::from(it.next().ok_or("ipc sweep-batch: --fmu-dir needs a directory")?),
-            "--input" => input = Some(PathBuf::from(it.next().ok_or("ipc sweep-batch: --input needs a file")?)),
-            "-h" | "--help" => {
-                println!("{USAGE}");
-                return Ok(());
-            }
-            other => return Err(format!("ipc sweep-batch: unknown option {other}\n{USAGE}")),
-        }
-    }
-    let reader: Box<dyn BufRead> = match &input {
+/// Run the batch of runs in `input` (JSON lines; standard input when `None`) through the FMUs in
+/// `fmu_dir`, writing one JSON line of metrics per run to standard output.
+pub fn run(fmu_dir: &Path, input: Option<&Path>) -> Result<(), String> {
+    let reader: Box<dyn BufRead> = match input {
         Some(p) => Box::new(std::io::BufReader::new(
-            std::fs::File::open(p).map_err(|e| format!("ipc sweep-batch: cannot open {}: {e}", p.display()))?,
+            std::fs::File::open(p).map_err(|e| format!("cannot open {}: {e}", p.display()))?,
         )),
         None => Box::new(std::io::stdin().lock()),
     };
     let fmus = LoopFmus::load(&fmu_dir)
-        .map_err(|e| format!("ipc sweep-batch: cannot load the FMUs from {}: {e}", fmu_dir.display()))?;
+        .map_err(|e| format!("cannot load the FMUs from {}: {e}", fmu_dir.display()))?;
     let mut names = Names::default();
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
     for (n, line) in reader.lines().enumerate() {
-        let line = line.map_err(|e| format!("ipc sweep-batch: reading the input: {e}"))?;
+        let line = line.map_err(|e| format!("reading the input: {e}"))?;
         if line.trim().is_empty() {
             continue;
         }
-        let run = parse_line(&line, &mut names).map_err(|e| format!("ipc sweep-batch: input line {}: {e}", n + 1))?;
+        let run = parse_line(&line, &mut names).map_err(|e| format!("input line {}: {e}", n + 1))?;
         let r = result(&run, simulate(&fmus, &run));
         // A closed pipe (the driver or worker went away) ends the batch quietly.
         if writeln!(out, "{r}").is_err() {

@@ -6,11 +6,13 @@
 //! * [`spec`]: the SPEC language (TOML): grids, seeded random sampling, `same_as`, scenario and
 //!   metrics; expanded into runs.
 //! * [`rng`]: the value-stable random generator of the sampling.
+//! * [`plan`]: the sweep folder (manifest, runs, SPEC), written once the SPEC is accepted.
 //! * [`batch`]: what a worker does with a batch of runs (`ipc sweep-batch`).
 //!
 //! The distribution on Dask is the Python package's job; `ipc sweep` writes the runs and starts it.
 
 pub mod batch;
 pub mod model;
+pub mod plan;
 pub mod rng;
 pub mod spec;

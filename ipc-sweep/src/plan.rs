@@ -1,0 +1,204 @@
+//! Preparing a sweep: the SPEC checked against the FMUs' model descriptions (nothing is written
+//! when it is refused), expanded into runs, and written into the sweep folder as DIR/sweep.json
+//! (the manifest), DIR/runs.jsonl (one line per run: id, controller, the FMU parameter
+//! assignments) and DIR/spec.toml. `--resume` checks that the folder holds the same sweep, made
+//! with the same FMUs. The Python driver then distributes DIR's runs.
+
+use crate::model::{self, Model};
+use crate::rng;
+use crate::spec::{self, Spec, METRICS};
+use std::path::{Path, PathBuf};
+
+/// What to prepare.
+pub struct Request {
+    pub spec: PathBuf,
+    pub out: PathBuf,
+    pub fmu_dir: PathBuf,
+    pub resume: bool,
+    /// Results format, "csv" or "parquet"; `None` keeps the sweep's own (csv for a new one).
+    pub format: Option<String>,
+    /// Check and expand only; write nothing.
+    pub dry_run: bool,
+}
+
+/// The outcome of [`prepare`].
+pub enum Prepared {
+    /// `dry_run`: what the sweep would be.
+    DryRun { summary: String, runs: usize, columns: Vec<String> },
+    /// The sweep folder holds a complete sweep definition.
+    Ready { summary: String, dir: PathBuf, manifest: PathBuf },
+}
+
+/// Check the SPEC and write the sweep folder (or check it on `resume`). Errors name the file,
+/// the field and the fix; on error nothing is written.
+pub fn prepare(req: &Request) -> Result<Prepared, String> {
+    let plant_fmu = req.fmu_dir.join("IPC_Plant.fmu");
+    let controller_fmu = req.fmu_dir.join("IPC_Controller.fmu");
+    let hint = "(build the FMUs with `ipc bundle`, or give --fmu-dir)";
+    let plant = model::read_fmu(&plant_fmu).map_err(|e| format!("{e} {hint}"))?;
+    let controller = model::read_fmu(&controller_fmu).map_err(|e| format!("{e} {hint}"))?;
+    let (text, spec) = load_spec(&req.spec, &plant, &controller).map_err(|e| format!("{e}"))?;
+    let runs = spec.expand(&plant, &controller).map_err(|e| format!("SPEC {}: {e}", req.spec.display()))?;
+    let columns = spec.columns();
+    let lines = run_lines(&spec, &runs);
+    let hash = format!("{:016x}", rng::fnv1a(format!("{}\n{lines}", columns.join(",")).as_bytes()));
+    let summary = spec.summary();
+    if req.dry_run {
+        return Ok(Prepared::DryRun { summary, runs: runs.len(), columns });
+    }
+
+    let out = absolute(&req.out)?;
+    let manifest_path = out.join("sweep.json");
+    let fmu_hashes = [fmu_hash(&plant_fmu)?, fmu_hash(&controller_fmu)?];
+    let format = req.format.clone().unwrap_or_else(|| "csv".into());
+    if manifest_path.exists() {
+        let old: serde_json::Value = std::fs::read_to_string(&manifest_path)
+            .ok()
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .ok_or_else(|| format!("{} is not readable; choose another --out", manifest_path.display()))?;
+        if !req.resume {
+            return Err(format!(
+                "{} holds a sweep already ({} runs); pass --resume to continue it, or choose another --out",
+                out.display(),
+                old["runs"]
+            ));
+        }
+        if old["hash"].as_str() != Some(hash.as_str()) {
+            return Err(format!(
+                "the runs of {} differ from those of the sweep in {} (the SPEC changed); \
+                 --resume continues the same sweep only: choose another --out",
+                req.spec.display(),
+                out.display()
+            ));
+        }
+        let old_fmus: Vec<&str> =
+            old["fmu_hashes"].as_array().map(|v| v.iter().filter_map(|x| x.as_str()).collect()).unwrap_or_default();
+        if old_fmus != fmu_hashes.iter().map(String::as_str).collect::<Vec<_>>() {
+            return Err(format!(
+                "the FMUs in {} differ from those the sweep in {} started with; the results would mix two models: \
+                 choose another --out (or restore the FMUs)",
+                req.fmu_dir.display(),
+                out.display()
+            ));
+        }
+        let old_format = old["format"].as_str().unwrap_or("csv").to_string();
+        if req.format.as_ref().is_some_and(|f| *f != old_format) {
+            return Err(format!(
+                "the sweep in {} writes {old_format}; --format cannot change on --resume",
+                out.display()
+            ));
+        }
+    } else {
+        for f in ["results.csv", "results.parquet"] {
+            if out.join(f).exists() {
+                return Err(format!(
+                    "{} exists but has no sweep.json; choose another --out",
+                    out.join(f).display()
+                ));
+            }
+        }
+        std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+        let item_fields = spec.item_fields();
+        let manifest = serde_json::json!({
+            "format_version": 1,
+            "name": spec.name,
+            "spec_file": absolute(&req.spec)?,
+            "runs": runs.len(),
+            "points": spec.point_count(),
+            "controllers": spec.controllers.iter().map(|c| &c.0).collect::<Vec<_>>(),
+            "sampling": match spec.sampling { spec::Sampling::Grid => "grid", spec::Sampling::Random { .. } => "random" },
+            "seed": match spec.sampling { spec::Sampling::Grid => None, spec::Sampling::Random { seed, .. } => Some(seed) },
+            "stop_time": spec.stop_time,
+            "step": spec.step,
+            "steps": spec.steps,
+            "columns": columns,
+            "item_columns": item_fields,
+            "metrics": spec.record,
+            "all_metrics": METRICS,
+            "axes": spec.axes_json(),
+            "fixed": spec.fixed_json(),
+            "map": spec.map.as_ref().map(|(x, y)| vec![x, y]),
+            "paper_cases": spec.paper_cases(&plant, &controller),
+            "thresholds": {
+                "settled_theta": ipc_sim::metrics::SETTLED_THETA,
+                "settled_x": ipc_sim::metrics::SETTLED_X,
+                "late_window": 2.0,
+                "x_limit": spec.x_limit,
+            },
+            "summary": spec.summary(),
+            "format": format,
+            "hash": hash,
+            "fmu_dir": absolute(&req.fmu_dir)?,
+            "fmu_hashes": fmu_hashes,
+        });
+        std::fs::write(out.join("spec.toml"), &text).map_err(|e| format!("cannot write spec.toml: {e}"))?;
+        write_atomic(&out.join("runs.jsonl"), &lines)?;
+        // The manifest last: a directory with sweep.json is a complete sweep definition.
+        write_atomic(&manifest_path, &format!("{:#}\n", manifest))?;
+    }
+    Ok(Prepared::Ready { summary, dir: out, manifest: manifest_path })
+}
+
+/// The run lines of runs.jsonl.
+pub fn run_lines(spec: &Spec, runs: &[spec::Run]) -> String {
+    let mut s = String::with_capacity(runs.len() * 300);
+    for r in runs {
+        let set: Vec<serde_json::Value> = r
+            .assignments
+            .iter()
+            .map(|(c, n, v)| match v {
+                ipc_sim::cases::Value::Real(x) => serde_json::json!([c.instance_name(), n, "real", x]),
+                ipc_sim::cases::Value::Integer(i) => serde_json::json!([c.instance_name(), n, "integer", i]),
+            })
+            .chain(r.flags.iter().map(|(c, n, b)| serde_json::json!([c.instance_name(), n, "boolean", b])))
+            .collect();
+        let line = serde_json::json!({
+            "id": r.id,
+            "point": r.point,
+            "controller": r.controller,
+            "algorithm": r.algorithm,
+            "stop_time": spec.stop_time,
+            "step": spec.step,
+            "x_limit": spec.x_limit,
+            "values": r.values.iter().map(spec::AxisValue::json).collect::<Vec<_>>(),
+            "set": set,
+        });
+        s.push_str(&line.to_string());
+        s.push('\n');
+    }
+    s
+}
+
+/// Content hash of an FMU archive: its entries' names and uncompressed bytes.
+pub fn fmu_hash(path: &Path) -> Result<String, String> {
+    use std::io::Read;
+    let file = std::fs::File::open(path).map_err(|e| format!("cannot open {}: {e}", path.display()))?;
+    let mut z = zip::ZipArchive::new(file).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut names: Vec<String> = z.file_names().map(str::to_string).collect();
+    names.sort();
+    let mut all = Vec::new();
+    for n in names {
+        let mut e = z.by_name(&n).map_err(|e| format!("{}: {e}", path.display()))?;
+        all.extend_from_slice(n.as_bytes());
+        e.read_to_end(&mut all).map_err(|e| format!("{}: {n}: {e}", path.display()))?;
+    }
+    Ok(format!("{:016x}", rng::fnv1a(&all)))
+}
+
+fn write_atomic(path: &Path, text: &str) -> Result<(), String> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, text).map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
+    std::fs::rename(&tmp, path).map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+fn absolute(p: &Path) -> Result<PathBuf, String> {
+    std::path::absolute(p).map_err(|e| format!("{}: {e}", p.display()))
+}
+
+/// Load and check a SPEC file; the error names the file and the field.
+pub fn load_spec(path: &Path, plant: &Model, controller: &Model) -> Result<(String, Spec), String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read SPEC {}: {e}", path.display()))?;
+    let spec = Spec::parse(&text, plant, controller).map_err(|e| format!("SPEC {}: {e}", path.display()))?;
+    Ok((text, spec))
+}
+
