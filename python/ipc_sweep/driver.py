@@ -306,7 +306,14 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
                 # nanny restarts, through IgnoreSigint): Ctrl-C is the driver's to handle.
                 old_int = signal.signal(signal.SIGINT, signal.SIG_IGN)
                 try:
-                    with dask.config.set({"distributed.scheduler.allowed-failures": 3}):
+                    # Less housekeeping on the local workers, whose thread only waits for ipc:
+                    # no statistical profiler (a stack sample every 10 ms), memory and system
+                    # monitors at 1-2 s instead of 0.1-0.5 s (idle 2-worker cluster: about 11 -> 8 %
+                    # of a core).
+                    with dask.config.set({"distributed.scheduler.allowed-failures": 3,
+                                          "distributed.worker.profile.enabled": False,
+                                          "distributed.worker.memory.monitor-interval": "1s",
+                                          "distributed.admin.system-monitor.interval": "2s"}):
                         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                                host="127.0.0.1", scheduler_port=0, dashboard_address=None,
                                                protocol="tcp", silence_logs=logging.ERROR)
