@@ -10,8 +10,8 @@ Distribution: a ``LocalCluster`` on 127.0.0.1 with one single-threaded worker pr
 (nothing to start by hand), or an existing cluster with ``--scheduler tcp://HOST:PORT`` (the ipc
 binary and the FMUs are then shipped to the workers, and the task code travels by value, so the
 cluster needs only the pinned dask and distributed of python/cluster-requirements.txt; the driver
-checks those versions on the scheduler and every worker before a run). A worker that dies loses only the batches
-it held: the scheduler gives them to another worker (up to
+checks those versions on the scheduler and every worker before a run). A worker that dies loses
+only the batches it held: the scheduler gives them to another worker (up to
 ``distributed.scheduler.allowed-failures`` deaths per batch; beyond that the driver resubmits the
 batch itself, twice). ``--in-process`` runs the same batches one after the other without Dask.
 """
