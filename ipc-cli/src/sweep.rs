@@ -29,7 +29,8 @@ options:
   --out DIR             output directory (required)
   --resume              continue the sweep in DIR: runs already in its results are not redone
   --scheduler ADDR      use an existing Dask cluster (tcp://HOST:PORT) instead of a local one;
-                        the ipc binary and the FMUs are shipped to its workers
+                        the ipc binary, the FMUs and the task code are shipped to its workers,
+                        whose hosts need only python/cluster-requirements.txt (README)
   --workers N           worker processes of the local cluster (default: one per core)
   --in-process          no Dask: run the batches one after the other in the driver
   --format csv|parquet  results file format (default csv; parquet needs pyarrow)
