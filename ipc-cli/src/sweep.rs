@@ -33,7 +33,8 @@ pub struct SweepArgs {
     /// Continue the sweep in DIR: runs already in its results are not redone
     #[arg(long)]
     resume: bool,
-    /// Use an existing Dask cluster instead of a local one; the ipc binary and the FMUs are shipped to its workers
+    /// Use an existing Dask cluster instead of a local one; the ipc binary, the FMUs and the task code are shipped
+    /// to its workers, whose hosts need only python/cluster-requirements.txt (README)
     #[arg(long, value_name = "tcp://HOST:PORT", conflicts_with = "in_process")]
     scheduler: Option<String>,
     /// Worker processes of the local cluster [default: one per core]
