@@ -4,7 +4,7 @@
 
 use crate::paths::fmu_dir;
 use anyhow::{bail, Context, Result};
-use ipc_identify::report::{fmu_values, is_boolean, report_html, result_json, ssv, start_values, FmuCheck};
+use ipc_identify::report::{fmu_values, is_boolean, report_html, result_json, start_values, FmuCheck};
 use ipc_identify::{identify, parse_csv, Identification, ModelConfig, Options, ReadOptions};
 use std::path::{Path, PathBuf};
 
@@ -121,7 +121,15 @@ pub fn run(a: Args) -> Result<()> {
     let result = result_json(&id, fmu_check.as_ref(), elapsed);
     let files = [
         ("result.json".to_string(), serde_json::to_string_pretty(&result)?),
-        ("parameters.ssv".to_string(), ssv(&id)),
+        (
+            "parameters.ssv".to_string(),
+            ipc_package::ssv::fmu_parameter_set(
+                &ipc_plant_fmu::INFO,
+                "identified",
+                format!("ipc identify {}", env!("CARGO_PKG_VERSION")),
+                &fmu_values(&id),
+            )?,
+        ),
         ("start_values.json".to_string(), serde_json::to_string_pretty(&start_values(&id))?),
         ("report.html".to_string(), report_html(&id, fmu_check.as_ref(), elapsed)),
     ];

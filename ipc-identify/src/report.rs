@@ -31,23 +31,6 @@ pub fn start_values(id: &Identification) -> serde_json::Value {
     serde_json::Value::Object(m)
 }
 
-pub fn ssv(id: &Identification) -> String {
-    let mut s = String::from(
-        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<ssv:ParameterSet xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\" version=\"1.0\" name=\"identified\">\n  <ssv:Parameters>\n",
-    );
-    for (k, v) in fmu_values(id) {
-        let value = if is_boolean(&k) {
-            format!("<ssv:Boolean value=\"{}\"/>", v != 0.0)
-        } else if k == "friction_model" {
-            "<ssv:Enumeration value=\"paper\"/>".to_string()
-        } else {
-            format!("<ssv:Real value=\"{v:?}\"/>")
-        };
-        let _ = writeln!(s, "    <ssv:Parameter name=\"{k}\">{value}</ssv:Parameter>");
-    }
-    s.push_str("  </ssv:Parameters>\n</ssv:ParameterSet>\n");
-    s
-}
 
 /// What the plant FMU itself predicts with the extended parameters on the held-out windows.
 pub struct FmuCheck {

@@ -3,6 +3,7 @@
 //! is written through a temporary file and renamed into place, so a failure leaves the old one.
 
 pub mod ssp;
+pub mod ssv;
 
 /// Why an archive could not be written; the old archive, if any, is left as it was.
 #[derive(Debug, thiserror::Error)]

@@ -79,15 +79,15 @@ use std::fmt::Write as _;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
-use crate::PackageError;
+use crate::{ssv, PackageError};
 
 pub const SSP_FILE: &str = "IPC_ClosedLoop.ssp";
 const SYSTEM_NAME: &str = "IPC_ClosedLoop";
 const DEFAULT_SET: (&str, &str) = ("nominal", "SMC");
 
 const NS_SSD: &str = "http://ssp-standard.org/SSP1/SystemStructureDescription";
-const NS_SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
-const NS_SSV: &str = "http://ssp-standard.org/SSP1/SystemStructureParameterValues";
+pub(crate) const NS_SSC: &str = "http://ssp-standard.org/SSP1/SystemStructureCommon";
+pub(crate) const NS_SSV: &str = "http://ssp-standard.org/SSP1/SystemStructureParameterValues";
 /// Open Simulation Platform annotations (libcosim reads the step size from them).
 const NS_OSP: &str = "http://opensimulationplatform.com/SSP/OSPAnnotations";
 const OSP_ANNOTATION: &str = "com.opensimulationplatform";
@@ -172,22 +172,19 @@ impl Param {
         matches!(self.var.kind, Kind::Enumeration(_))
     }
 
-    /// `<ssv:Parameter name=...>` with `name` as given (hierarchical or bare).
-    fn write(&self, w: &mut String, name: &str, indent: &str) {
-        let body = match (self.var.kind, self.value) {
-            (Kind::Real, Value::Real(x)) => {
-                let unit = self.var.unit.map(|u| format!(r#" unit="{}""#, escape(u))).unwrap_or_default();
-                format!(r#"<ssv:Real value="{}"{unit}/>"#, real(x).expect("checked in Param::new"))
-            }
-            (Kind::Integer, Value::Integer(i)) => format!(r#"<ssv:Integer value="{i}"/>"#),
+    /// The parameter under `name` (hierarchical or bare), typed by the FMU's declaration.
+    fn ssv(&self, name: String) -> ssv::Parameter<'static> {
+        let value = match (self.var.kind, self.value) {
+            (Kind::Real, Value::Real(x)) => ssv::Value::Real { value: x, unit: self.var.unit },
+            (Kind::Integer, Value::Integer(i)) => ssv::Value::Integer(i),
             (Kind::Enumeration(t), Value::Integer(i)) => {
                 let e = enumeration(self.component, t).expect("checked in Param::new");
                 let item = e.items.iter().find(|it| it.value == i).expect("checked in Param::new");
-                format!(r#"<ssv:Enumeration value="{}" name="{}"/>"#, escape(item.name), escape(t))
+                ssv::Value::Enumeration { item: item.name, type_name: t }
             }
             _ => unreachable!("checked in Param::new"),
         };
-        let _ = writeln!(w, r#"{indent}<ssv:Parameter name="{}">{body}</ssv:Parameter>"#, escape(name));
+        ssv::Parameter { name, value }
     }
 }
 
@@ -227,60 +224,16 @@ impl ParamSet {
 
     /// The .ssv file: hierarchical names, with the enumerations and units it uses.
     fn ssv(&self) -> String {
-        let mut w = String::new();
-        w.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-        let _ = writeln!(
-            w,
-            r#"<ssv:ParameterSet xmlns:ssv="{NS_SSV}" xmlns:ssc="{NS_SSC}" version="1.0" name="{}" description="{}" generationTool="ipc bundle {}">"#,
-            escape(&self.name),
-            escape(&self.description),
-            env!("CARGO_PKG_VERSION"),
-        );
-        w.push_str("  <ssv:Parameters>\n");
+        let mut set = ssv::Set::new(&self.name, format!("ipc bundle {}", env!("CARGO_PKG_VERSION")));
+        set.description = Some(self.description.clone());
         for p in &self.params {
-            p.write(&mut w, &format!("{}.{}", p.component.instance_name(), p.var.name), "    ");
+            set.push(p.ssv(format!("{}.{}", p.component.instance_name(), p.var.name)), info(p.component));
         }
-        w.push_str("  </ssv:Parameters>\n");
-        let mut enums: Vec<&EnumType> = Vec::new();
-        let mut units: Vec<&Unit> = Vec::new();
-        for p in &self.params {
-            match (p.var.kind, p.var.unit) {
-                (Kind::Enumeration(t), _) => {
-                    let e = enumeration(p.component, t).expect("checked in Param::new");
-                    if !enums.iter().any(|x| x.name == e.name) {
-                        enums.push(e);
-                    }
-                }
-                (Kind::Real, Some(u)) => {
-                    if let Some(unit) = info(p.component).units.iter().find(|x| x.name == u) {
-                        if !units.iter().any(|x| x.name == unit.name) {
-                            units.push(unit);
-                        }
-                    }
-                }
-                _ => {}
-            }
-        }
-        if !enums.is_empty() {
-            w.push_str("  <ssv:Enumerations>\n");
-            for e in enums {
-                write_enumeration(&mut w, e, "    ");
-            }
-            w.push_str("  </ssv:Enumerations>\n");
-        }
-        if !units.is_empty() {
-            w.push_str("  <ssv:Units>\n");
-            for u in units {
-                write_unit(&mut w, u, "    ");
-            }
-            w.push_str("  </ssv:Units>\n");
-        }
-        w.push_str("</ssv:ParameterSet>\n");
-        w
+        set.render()
     }
 }
 
-fn write_enumeration(w: &mut String, e: &EnumType, indent: &str) {
+pub(crate) fn write_enumeration(w: &mut String, e: &EnumType, indent: &str) {
     let _ =
         writeln!(w, r#"{indent}<ssc:Enumeration name="{}" description="{}">"#, escape(e.name), escape(e.description));
     for item in e.items {
@@ -289,7 +242,7 @@ fn write_enumeration(w: &mut String, e: &EnumType, indent: &str) {
     let _ = writeln!(w, "{indent}</ssc:Enumeration>");
 }
 
-fn write_unit(w: &mut String, u: &Unit, indent: &str) {
+pub(crate) fn write_unit(w: &mut String, u: &Unit, indent: &str) {
     const BASE: [&str; 8] = ["kg", "m", "s", "A", "K", "mol", "cd", "rad"];
     let mut attrs = String::new();
     for (name, exp) in BASE.iter().zip(u.base) {
@@ -402,7 +355,7 @@ fn ssd(sets: &[ParamSet], default: &ParamSet) -> Result<String, String> {
             let _ = writeln!(w, r#"              <ssv:ParameterSet version="1.0" name="{}">"#, escape(&default.name));
             w.push_str("                <ssv:Parameters>\n");
             for p in own {
-                p.write(&mut w, p.var.name, "                  ");
+                ssv::write_parameter(&mut w, &p.ssv(p.var.name.to_string()), "                  ");
             }
             w.push_str("                </ssv:Parameters>\n");
             w.push_str("              </ssv:ParameterSet>\n");
