@@ -61,16 +61,26 @@ pub fn dopri5_step<F: Fn(&Vec4) -> Vec4>(f: &F, y0: &Vec4, k1: &Vec4, h: f64, to
     for i in 0..4 {
         let e = h * (e1 * k1[i] + e3 * k3[i] + e4 * k4[i] + e5 * k5[i] + e6 * k6[i] + e7 * k7[i]);
         let scale = tol * (1.0 + y0[i].abs().max(y[i].abs()));
-        error = error.max(e.abs() / scale);
+        let ratio = e.abs() / scale;
+        // `f64::max` drops a NaN operand: a NaN or infinite solution, derivative or error must
+        // reject the step instead of passing as error 0.
+        if !(ratio.is_finite() && y[i].is_finite() && k7[i].is_finite()) {
+            error = f64::INFINITY;
+            break;
+        }
+        error = error.max(ratio);
     }
     Trial { y, dy: k7, error }
 }
 
-/// Step-size factor from a normalised error (safety 0.9, growth limited to [0.2, 5]).
+/// Step-size factor from a normalised error (safety 0.9, growth limited to [0.2, 5]). A
+/// non-finite error (a rejected, non-finite trial) gives the strongest reduction, 0.2.
 #[inline]
 pub fn step_factor(error: f64) -> f64 {
     if error == 0.0 {
         5.0
+    } else if !(error < f64::INFINITY) {
+        0.2
     } else {
         (0.9 * error.powf(-0.2)).clamp(0.2, 5.0)
     }
@@ -94,5 +104,23 @@ mod tests {
         // Local error ~ h^6: halving h divides it by ~64.
         let ratio = err(0.1) / err(0.05);
         assert!(ratio > 50.0 && ratio < 80.0, "ratio {ratio}");
+    }
+
+    /// A derivative that turns NaN or infinite must reject the step (error = inf, strongest
+    /// step reduction), never pass as a zero error.
+    #[test]
+    fn non_finite_trials_are_rejected() {
+        let y0 = [1.0, 0.0, 0.0, 0.0];
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let f = move |y: &Vec4| if y[0] != 1.0 { [bad, 0.0, 0.0, 0.0] } else { [1.0, 0.0, 0.0, 0.0] };
+            let t = dopri5_step(&f, &y0, &f(&y0), 1e-3, 1e-10);
+            assert_eq!(t.error, f64::INFINITY, "derivative {bad}");
+            assert_eq!(step_factor(t.error), 0.2);
+        }
+        assert_eq!(step_factor(f64::NAN), 0.2);
+        // A finite but overflowing solution (|y| = inf from finite derivatives) as well.
+        let f = |_: &Vec4| [f64::MAX, 0.0, 0.0, 0.0];
+        let t = dopri5_step(&f, &y0, &f(&y0), 1e10, 1e-10);
+        assert_eq!(t.error, f64::INFINITY);
     }
 }

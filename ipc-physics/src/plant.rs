@@ -84,6 +84,9 @@ pub enum StepError {
     InvalidForce(f64),
     /// The integrator could not meet its tolerance (step size underflow) or hit the event limit.
     Stalled(String),
+    /// The step would need more internal steps than its work bound ([`work_bound`]): a shorter
+    /// step would be accepted. Nothing was changed.
+    WorkLimit { h: f64, projected: f64, bound: u32 },
 }
 
 impl std::fmt::Display for StepError {
@@ -92,6 +95,12 @@ impl std::fmt::Display for StepError {
             StepError::InvalidStepSize(h) => write!(f, "step size {h} s must be finite and > 0"),
             StepError::InvalidForce(v) => write!(f, "force {v} N must be finite"),
             StepError::Stalled(m) => write!(f, "integration stalled: {m}"),
+            StepError::WorkLimit { h, projected, bound } => write!(
+                f,
+                "a step of {h} s needs about {projected:.3e} internal integration steps, more than its work bound \
+                 of {bound} ({WORK_BASE_STEPS} + {WORK_STEPS_PER_SECOND:e}/s * h, at most {WORK_MAX_STEPS}): \
+                 take a shorter step"
+            ),
         }
     }
 }
@@ -105,7 +114,29 @@ enum Event {
 }
 
 const MAX_EVENTS_PER_STEP: u32 = 10_000;
-const MAX_STEPS_PER_STEP: u32 = 10_000_000;
+
+/// Internal steps (accepted and rejected) any step may take, however short.
+pub const WORK_BASE_STEPS: u32 = 20_000;
+/// Further internal steps per second of `h`: a mean internal step of 1 us, far below what the
+/// cart-pendulum needs (events are located separately and do not count here).
+pub const WORK_STEPS_PER_SECOND: f64 = 1e6;
+/// Upper limit of the work bound, whatever `h` (about 1 s of computing at ~1 us per internal
+/// step), so that an absurd `h` answers within about a second.
+pub const WORK_MAX_STEPS: u32 = 1_000_000;
+/// The work bound is checked against a projection every so many internal steps: the steps taken
+/// so far scaled to the whole step (with a margin of 2 for a start slower than the rest).
+const WORK_CHECK_EVERY: u32 = 1024;
+
+/// Work bound of one [`Plant::step`] of `h` seconds: the most internal steps it may take,
+/// `WORK_BASE_STEPS + WORK_STEPS_PER_SECOND * h`, at most `WORK_MAX_STEPS`.
+pub fn work_bound(h: f64) -> u32 {
+    let b = WORK_BASE_STEPS as f64 + WORK_STEPS_PER_SECOND * h;
+    if b < WORK_MAX_STEPS as f64 {
+        b as u32
+    } else {
+        WORK_MAX_STEPS
+    }
+}
 
 /// The cart-pendulum with its rail, advanced in time under a force held over each step.
 #[derive(Clone, Debug, PartialEq)]
@@ -316,9 +347,18 @@ impl Plant {
         let mut dy = self.derivative(self.mode, &self.y, force);
         let mut ev0 = [(Event::Breakaway, 0.0); 3];
         let mut ev1 = [(Event::Breakaway, 0.0); 3];
+        let bound = work_bound(h);
+        let mut next_check = WORK_CHECK_EVERY;
         while t < h {
-            if stats.internal_steps + stats.rejected_steps > MAX_STEPS_PER_STEP {
-                return Err(StepError::Stalled(format!("more than {MAX_STEPS_PER_STEP} internal steps")));
+            let work = stats.internal_steps + stats.rejected_steps;
+            if work >= next_check {
+                next_check = work + WORK_CHECK_EVERY;
+                // Steps so far scaled to the whole step: a step that cannot finish within its
+                // bound answers after a small part of it, not at the bound.
+                let projected = if t > 0.0 { work as f64 * h / t } else { f64::INFINITY };
+                if work > bound || projected > 2.0 * bound as f64 {
+                    return Err(StepError::WorkLimit { h, projected: projected.max(work as f64), bound });
+                }
             }
             let remaining = h - t;
             // Take the rest in one go rather than leaving a sliver below 1e-3 of a step.
@@ -333,6 +373,13 @@ impl Plant {
                 stats.rejected_steps += 1;
                 hs *= step_factor(trial.error);
                 if hs < 1e-14 * (1.0 + h) {
+                    if !trial.error.is_finite() {
+                        return Err(StepError::Stalled(format!(
+                            "the solution turns NaN or infinite at t+{t} s (force {force} N, state {:?}): the \
+                             force or the state is beyond what f64 arithmetic of the model can represent",
+                            self.y
+                        )));
+                    }
                     return Err(StepError::Stalled(format!("step size underflow at t+{t} s")));
                 }
             };
@@ -555,4 +602,75 @@ fn validate(p: &PlantParams, stops: Option<&EndStops>, tol: f64, s: &State) -> R
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plant_with(rail_friction: crate::RailFriction) -> Plant {
+        let p = PlantParams { rail_friction, ..PlantParams::PAPER };
+        Plant::new(p, None, 1e-10, State { theta: 0.1, ..State::default() }, 0.0).unwrap()
+    }
+    fn paper_plant() -> Plant {
+        plant_with(crate::RailFriction::PAPER)
+    }
+
+    /// The fuzzer's finite but absurd forces (issue 13): the step fails, naming the cause,
+    /// and the plant keeps the state it had; it never returns Ok with a non-finite state.
+    #[test]
+    fn absurd_finite_forces_fail_and_keep_the_state() {
+        for force in [1e94, -1e94, f64::MAX, -f64::MAX, 1e200] {
+            let mut plant = paper_plant();
+            let before = plant.clone();
+            match plant.step(force, 1e-3) {
+                Ok(_) => assert!(
+                    plant.state().to_array().iter().all(|x| x.is_finite()),
+                    "force {force}: Ok with state {:?}",
+                    plant.state()
+                ),
+                Err(e) => {
+                    assert!(matches!(e, StepError::Stalled(_) | StepError::WorkLimit { .. }), "force {force}: {e}");
+                    assert_eq!(plant, before, "force {force}: a failed step changed the plant");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn work_bound_scales_with_h_up_to_its_limit() {
+        assert_eq!(work_bound(0.0), WORK_BASE_STEPS);
+        assert_eq!(work_bound(1e-3), WORK_BASE_STEPS + 1000);
+        assert_eq!(work_bound(0.5), WORK_BASE_STEPS + 500_000);
+        assert_eq!(work_bound(1e3), WORK_MAX_STEPS);
+        assert_eq!(work_bound(f64::MAX), WORK_MAX_STEPS);
+    }
+
+    /// Huge steps (issue 13: 1e3 to 1e6 s ran for up to 12 s before a 10-million-step guard):
+    /// refused by the projection of the work bound, with the plant unchanged. A long but
+    /// feasible step still completes.
+    #[test]
+    fn steps_beyond_the_work_bound_are_refused_and_change_nothing() {
+        let mut plant = plant_with(crate::RailFriction::NONE);
+        let before = plant.clone();
+        // So long that internal steps vanish against it (relative step-size underflow).
+        assert!(plant.step(0.0, f64::MAX).is_err());
+        assert_eq!(plant, before, "h = DBL_MAX");
+        for h in [1e4, 1e6, 1e9] {
+            let mut plant = plant_with(crate::RailFriction::NONE);
+            let before = plant.clone();
+            match plant.step(0.0, h) {
+                Err(StepError::WorkLimit { h: eh, projected, bound }) => {
+                    assert_eq!((eh, bound), (h, WORK_MAX_STEPS));
+                    assert!(projected > bound as f64, "h {h}: projected {projected}");
+                }
+                other => panic!("h = {h}: {other:?}"),
+            }
+            assert_eq!(plant, before, "h = {h}");
+        }
+        let mut plant = plant_with(crate::RailFriction::NONE);
+        let stats = plant.step(0.0, 20.0).expect("a 20 s step of a falling pendulum is feasible");
+        assert!(stats.internal_steps + stats.rejected_steps <= work_bound(20.0));
+        assert!(plant.state().to_array().iter().all(|x| x.is_finite()));
+    }
 }
