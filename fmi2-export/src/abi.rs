@@ -14,8 +14,10 @@ use crate::binding::*;
 use crate::description::guid;
 use crate::instance::{allowed, Failure, Instance, Model, Phase, Snapshot};
 use crate::logger::Logger;
+use std::cell::{Cell, RefCell};
 use std::ffi::{c_char, CStr};
 use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::Once;
 
 const OK: fmi2Status = fmi2Status_fmi2OK;
 const ERROR: fmi2Status = fmi2Status_fmi2Error;
@@ -41,6 +43,43 @@ fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
     }
 }
 
+thread_local! {
+    /// Depth of FMI calls on this thread (a model may call back into the master, which may call
+    /// another instance).
+    static IN_FMI_CALL: Cell<u32> = const { Cell::new(0) };
+    /// What the panic hook saw of the last panic inside an FMI call: message and location.
+    static PANIC_REPORT: RefCell<Option<String>> = const { RefCell::new(None) };
+}
+
+/// Install, once per process (or per copy of this library), a panic hook that keeps panics
+/// inside FMI calls off the host's stderr: it records message and location, which the call
+/// then reports through the master's logger. Panics elsewhere (a Rust host linking this crate)
+/// go to the hook that was installed before.
+fn install_panic_hook() {
+    static ONCE: Once = Once::new();
+    ONCE.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if IN_FMI_CALL.with(|d| d.get()) > 0 {
+                let location = info.location().map(|l| format!(" at {}:{}", l.file(), l.line())).unwrap_or_default();
+                let report = format!("{}{location}", panic_text(info.payload()));
+                PANIC_REPORT.with(|r| *r.borrow_mut() = Some(report));
+            } else {
+                previous(info)
+            }
+        }));
+    });
+}
+
+/// Run `body` as an FMI call: panics caught, their report (from the hook) returned.
+fn guarded<T>(body: impl FnOnce() -> T) -> Result<T, String> {
+    install_panic_hook();
+    IN_FMI_CALL.with(|d| d.set(d.get() + 1));
+    let result = catch_unwind(AssertUnwindSafe(body));
+    IN_FMI_CALL.with(|d| d.set(d.get() - 1));
+    result.map_err(|payload| PANIC_REPORT.with(|r| r.borrow_mut().take()).unwrap_or_else(|| panic_text(&*payload)))
+}
+
 /// Run `body` on the instance behind `c`: checks, panic guard, logging of failures.
 ///
 /// # Safety
@@ -60,14 +99,17 @@ unsafe fn with_instance<M: Model>(
     if !valid {
         return ERROR;
     }
-    let result = catch_unwind(AssertUnwindSafe(|| {
+    let result = guarded(|| {
         let inst = unsafe { &mut *inst };
+        inst.logger.begin_call();
         inst.logger.call(function);
         inst.check_phase(function, allowed)?;
         body(inst)
-    }));
+    });
     let inst = unsafe { &mut *inst };
     match result {
+        // A warning logged during the call makes it return fmi2Warning (see Logger::warning).
+        Ok(Ok(status)) if status == OK && inst.logger.warned() => fmi2Status_fmi2Warning,
         Ok(Ok(status)) => status,
         Ok(Err(failure)) => {
             let text = format!("{}: {}", status_name(failure.status), failure.message);
@@ -85,8 +127,7 @@ unsafe fn with_instance<M: Model>(
         }
         Err(panic) => {
             inst.logger.error(&format!(
-                "{function}: internal error (panic caught at the FMI boundary): {}; the instance is now in state Error",
-                panic_text(&*panic)
+                "{function}: internal error (panic caught at the FMI boundary): {panic}; the instance is now in state Error"
             ));
             inst.phase = Phase::Error;
             ERROR
@@ -145,7 +186,7 @@ pub unsafe fn instantiate<M: Model>(
     if functions.is_null() {
         return std::ptr::null_mut();
     }
-    let result = catch_unwind(AssertUnwindSafe(|| {
+    let result = guarded(|| {
         let f = unsafe { &*functions };
         let name = unsafe { string_arg(instance_name) };
         let logger = Logger::new(f.logger, f.componentEnvironment, name.as_deref().unwrap_or("?"), logging_on != 0);
@@ -179,7 +220,7 @@ pub unsafe fn instantiate<M: Model>(
         let instance = Instance::<M>::new(logger, unsafe { string_arg(resource_location) });
         instance.logger.call("fmi2Instantiate");
         Box::into_raw(Box::new(instance)) as fmi2Component
-    }));
+    });
     result.unwrap_or(std::ptr::null_mut())
 }
 
@@ -193,13 +234,13 @@ pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
     if !unsafe { (*inst).is_valid() } {
         return;
     }
-    let _ = catch_unwind(AssertUnwindSafe(|| {
+    let _ = guarded(|| {
         let mut boxed = unsafe { Box::from_raw(inst) };
         boxed.logger.call("fmi2FreeInstance");
         // Leave a dead magic behind in case the master uses the pointer again.
         boxed.invalidate();
         drop(boxed);
-    }));
+    });
 }
 
 /// # Safety
@@ -314,11 +355,7 @@ pub unsafe fn get_string<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v
         with_instance::<M>(c, "fmi2GetString", allowed::GET_VALUES, |inst| {
             let vrs = slice(vr, n, "vr", "fmi2GetString")?;
             let out = slice_mut(value, n, "value", "fmi2GetString")?;
-            let strings = inst.get_string(vrs)?;
-            for (o, s) in out.iter_mut().zip(strings) {
-                *o = s.as_ptr();
-            }
-            Ok(OK)
+            inst.get_string(vrs, out).map(|_| OK)
         })
     }
 }

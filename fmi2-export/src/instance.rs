@@ -7,7 +7,7 @@ use crate::logger::Logger;
 use crate::state::{StateReader, StateWriter};
 use crate::values::{Value, Values};
 use crate::variables::{Causality, Kind, ModelInfo, Variable};
-use std::ffi::CString;
+use std::ffi::c_char;
 
 /// States of the FMI 2.0 co-simulation state machine (section 4.2.4). `StepInProgress` never
 /// occurs: `fmi2DoStep` completes before it returns.
@@ -111,8 +111,13 @@ impl From<String> for Failure {
 pub enum StepFailure {
     /// The step could not be completed; the instance cannot continue (fmi2Error).
     Error(String),
-    /// The model stopped early at `last_time` (fmi2Discard); outputs are valid there.
+    /// The model stopped early at `last_time` (fmi2Discard) and cannot go on (fmi2Terminated
+    /// is then true); outputs are valid there.
     Discard { last_time: f64, message: String },
+    /// The step was not taken, a shorter one would be (fmi2Discard): the state stays at the
+    /// start of the step, which is the last successful time; the master may restore a saved
+    /// FMU state and retry with a smaller communication step.
+    Retry(String),
 }
 
 /// A model that the export layer can expose: its variables, initialisation, step and state.
@@ -122,14 +127,31 @@ pub trait Model: Clone + Send + 'static {
     fn info() -> &'static ModelInfo;
     /// A fresh model, before initialisation.
     fn new() -> Self;
-    /// Outputs in initialisation mode, from the current parameters and start values.
+    /// Check the parameters and start values beyond their declared ranges (which the export
+    /// layer checks first); the message names the parameter at fault. No side effects: it runs
+    /// before any output is computed in Initialization Mode, and in
+    /// `fmi2ExitInitializationMode` before [`Model::initialize`].
+    fn check_parameters(&self, _values: &Values) -> Result<(), String> {
+        Ok(())
+    }
+    /// Outputs in initialisation mode, from the current parameters and start values. Called only
+    /// with parameters that passed the checks; an output that comes out non-finite is replaced
+    /// as for an invalid set-up ([`Model::outputs_as_set`]).
     fn initial_outputs(&self, _values: &mut Values) {}
-    /// Leave initialisation mode: check the parameters, set up the state, compute the outputs.
-    /// An error message must name the parameter at fault.
+    /// Outputs in initialisation mode while the set-up is invalid (it will be refused at
+    /// `fmi2ExitInitializationMode`): show the values as set, e.g. the initial state as the
+    /// state. The export layer has put every output back to its start value (0, false or ""
+    /// without one) before the call.
+    fn outputs_as_set(&self, _values: &mut Values) {}
+    /// Leave initialisation mode: set up the state, compute the outputs (the parameters have
+    /// passed [`Model::check_parameters`]). An error message must name the parameter at fault.
     fn initialize(&mut self, values: &mut Values, start_time: f64, log: &Logger) -> Result<(), String>;
     /// Inputs were set at a communication point: recompute outputs with direct feedthrough.
     fn inputs_changed(&mut self, _values: &mut Values, _time: f64, _log: &Logger) {}
-    /// Advance from `time` by `h` with the inputs in `values`, then write the outputs.
+    /// Advance from `time` by `h` with the inputs in `values`, then write the outputs. The
+    /// export layer checks afterwards that every Real output is finite; otherwise, and on any
+    /// failure, it puts model and values back to where they were before the step (when
+    /// [`Model::check_state_access`] allows a copy of the state).
     fn do_step(&mut self, values: &mut Values, time: f64, h: f64, log: &Logger) -> Result<(), StepFailure>;
     /// Internal state that is not in `values`, for FMU state save and restore.
     fn save(&self, w: &mut StateWriter);
@@ -181,8 +203,6 @@ pub struct Instance<M: Model> {
     pub logger: Logger,
     snapshot: Snapshot<M>,
     resource_location: Option<String>,
-    /// Strings returned by `fmi2GetString`, valid until the next call.
-    string_buffer: Vec<CString>,
 }
 
 impl<M: Model> Instance<M> {
@@ -193,7 +213,6 @@ impl<M: Model> Instance<M> {
             logger,
             snapshot: Self::fresh(),
             resource_location,
-            string_buffer: Vec::new(),
         }
     }
 
@@ -275,10 +294,9 @@ impl<M: Model> Instance<M> {
         Ok(())
     }
 
-    pub fn exit_initialization_mode(&mut self) -> Result<(), Failure> {
-        let info = M::info();
-        // Ranges from the model description, with a message naming the variable.
-        for v in info.variables {
+    /// Declared ranges of parameters and inputs, with a message naming the variable.
+    fn check_ranges(&self) -> Result<(), String> {
+        for v in M::info().variables {
             if !matches!(v.causality, Causality::Parameter | Causality::Input) {
                 continue;
             }
@@ -290,23 +308,35 @@ impl<M: Model> Instance<M> {
             let unit = v.unit.map(|u| format!(" {u}")).unwrap_or_default();
             if let Some(min) = v.min {
                 if x < min {
-                    return Err(Failure::error(format!(
-                        "{} = {x}{unit} is below its minimum {min}{unit} ({})",
-                        v.name, v.description
-                    )));
+                    return Err(format!("{} = {x}{unit} is below its minimum {min}{unit} ({})", v.name, v.description));
                 }
             }
             if let Some(max) = v.max {
                 if x > max {
-                    return Err(Failure::error(format!(
-                        "{} = {x}{unit} is above its maximum {max}{unit} ({})",
-                        v.name, v.description
-                    )));
+                    return Err(format!("{} = {x}{unit} is above its maximum {max}{unit} ({})", v.name, v.description));
                 }
             }
         }
+        Ok(())
+    }
+
+    /// The whole set-up check: declared ranges, then the model's own parameter checks.
+    fn check_setup(&self) -> Result<(), String> {
+        self.check_ranges()?;
+        self.snapshot.model.check_parameters(&self.snapshot.values)
+    }
+
+    pub fn exit_initialization_mode(&mut self) -> Result<(), Failure> {
+        self.check_setup().map_err(Failure::error)?;
         let s = &mut self.snapshot;
         s.model.initialize(&mut s.values, s.start_time, &self.logger).map_err(Failure::error)?;
+        if let Some((v, x)) = non_finite_output(M::info(), &s.values) {
+            return Err(Failure::error(format!(
+                "fmi2ExitInitializationMode: output {} = {x} is not finite at the start time {} s: the parameters \
+                 give no valid initial state",
+                v.name, s.start_time
+            )));
+        }
         self.phase = Phase::StepComplete;
         Ok(())
     }
@@ -342,10 +372,23 @@ impl<M: Model> Instance<M> {
         Ok(v)
     }
 
+    /// Outputs in Initialization Mode: computed only from a set-up that passes its checks, and
+    /// never non-finite; otherwise the values as set ([`Model::outputs_as_set`]).
     fn refresh_initial_outputs(&mut self) {
-        if self.phase == Phase::InitializationMode {
-            let s = &mut self.snapshot;
+        if self.phase != Phase::InitializationMode {
+            return;
+        }
+        let valid = self.check_setup().is_ok();
+        let s = &mut self.snapshot;
+        if valid {
             s.model.initial_outputs(&mut s.values);
+        }
+        if !valid || non_finite_output(M::info(), &s.values).is_some() {
+            reset_outputs(M::info(), &mut s.values);
+            s.model.outputs_as_set(&mut s.values);
+            if non_finite_output(M::info(), &s.values).is_some() {
+                reset_outputs(M::info(), &mut s.values);
+            }
         }
     }
 
@@ -377,18 +420,17 @@ impl<M: Model> Instance<M> {
     pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<(), Failure> {
         self.get("fmi2GetBoolean", "Boolean", vrs, out, |v| matches!(v, Value::Boolean(true)) as i32)
     }
-    /// Strings stay valid until the next call on this instance.
-    pub fn get_string(&mut self, vrs: &[u32]) -> Result<&[CString], Failure> {
-        let mut strings = vec![String::new(); vrs.len()];
-        self.get("fmi2GetString", "String", vrs, &mut strings, |v| {
-            if let Value::String(s) = v {
-                s.clone()
-            } else {
-                String::new()
-            }
-        })?;
-        self.string_buffer = strings.iter().map(|s| crate::logger::c_string(s)).collect();
-        Ok(&self.string_buffer)
+    /// Pointers into the instance's own value storage, no copy: they stay valid until the
+    /// variable changes or the instance is freed, longer than the standard asks (until the next
+    /// call on the instance).
+    pub fn get_string(&mut self, vrs: &[u32], out: &mut [*const c_char]) -> Result<(), Failure> {
+        self.get(
+            "fmi2GetString",
+            "String",
+            vrs,
+            out,
+            |v| if let Value::String(s) = v { s.as_ptr() } else { c"".as_ptr() },
+        )
     }
 
     /// Validate all values first, then store them all: a refused call changes nothing.
@@ -455,14 +497,31 @@ impl<M: Model> Instance<M> {
                 _ => {}
             }
         }
-        let mut input_changed = false;
+        let input_changed = self.phase == Phase::StepComplete
+            && vrs.iter().any(|vr| info.variables[*vr as usize].causality == Causality::Input);
+        // Outputs with direct feedthrough are recomputed: keep what was there in case they
+        // come out non-finite (a finite but absurd input).
+        let s = &mut self.snapshot;
+        let before = (input_changed && s.model.check_state_access(&s.values).is_ok())
+            .then(|| (s.values.clone(), s.model.clone()));
         for (vr, value) in vrs.iter().zip(values) {
-            input_changed |= info.variables[*vr as usize].causality == Causality::Input;
-            *self.snapshot.values.slot_mut(*vr) = convert(value.clone());
+            *s.values.slot_mut(*vr) = convert(value.clone());
         }
-        if input_changed && self.phase == Phase::StepComplete {
-            let s = &mut self.snapshot;
+        if input_changed {
             s.model.inputs_changed(&mut s.values, s.time, &self.logger);
+            if let Some((v, x)) = non_finite_output(info, &s.values) {
+                let kept = match before {
+                    Some((values, model)) => {
+                        (s.values, s.model) = (values, model);
+                        "the inputs and outputs are left as they were"
+                    }
+                    None => "the model cannot be rewound",
+                };
+                return Err(Failure::error(format!(
+                    "{function}: with these inputs output {} = {x} is not finite; the call is refused and {kept}",
+                    v.name
+                )));
+            }
         }
         Ok(())
     }
@@ -477,7 +536,7 @@ impl<M: Model> Instance<M> {
         self.set("fmi2SetBoolean", "Boolean", vrs, v, |x| Value::Boolean(x != 0))
     }
     pub fn set_string(&mut self, vrs: &[u32], v: Vec<String>) -> Result<(), Failure> {
-        self.set("fmi2SetString", "String", vrs, &v, Value::String)
+        self.set("fmi2SetString", "String", vrs, &v, |s: String| Value::string(&s))
     }
 
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), Failure> {
@@ -491,6 +550,11 @@ impl<M: Model> Instance<M> {
                 s.time
             )));
         }
+        if !(t + h).is_finite() {
+            return Err(Failure::error(format!(
+                "fmi2DoStep: the step from {t} s by {h} s ends beyond the largest time"
+            )));
+        }
         if let Some(stop) = s.stop_time {
             if t + h > stop + 1e-9 * (1.0 + stop.abs()) {
                 return Err(Failure::error(format!(
@@ -499,13 +563,43 @@ impl<M: Model> Instance<M> {
                 )));
             }
         }
+        // The state before the step, to keep when the step fails. A model coupled to the world
+        // outside (a rig) cannot be copied; it cannot be rewound either.
+        let before = s.model.check_state_access(&s.values).is_ok().then(|| (s.values.clone(), s.model.clone()));
+        let kept = |s: &mut Snapshot<M>, before: Option<(Values, M)>| match before {
+            Some((values, model)) => {
+                (s.values, s.model) = (values, model);
+                format!("the state at t = {t} s is kept")
+            }
+            None => "the model cannot be rewound to t (its state cannot be copied)".to_string(),
+        };
         match s.model.do_step(&mut s.values, t, h, &self.logger) {
             Ok(()) => {
+                if let Some((v, x)) = non_finite_output(M::info(), &s.values) {
+                    let kept = kept(s, before);
+                    return Err(Failure::error(format!(
+                        "fmi2DoStep at t = {t} s: output {} = {x} is not finite at t = {} s; the step is refused and {kept}",
+                        v.name,
+                        t + h
+                    )));
+                }
                 s.time = t + h;
                 s.last_successful_time = s.time;
                 Ok(())
             }
-            Err(StepFailure::Error(m)) => Err(Failure::error(format!("fmi2DoStep at t = {t} s: {m}"))),
+            Err(StepFailure::Error(m)) => {
+                let kept = kept(s, before);
+                Err(Failure::error(format!("fmi2DoStep at t = {t} s: {m}; {kept}")))
+            }
+            Err(StepFailure::Retry(m)) => {
+                let kept = kept(s, before);
+                s.last_successful_time = t;
+                self.phase = Phase::StepFailed;
+                Err(Failure::discard(format!(
+                    "fmi2DoStep at t = {t} s with h = {h} s: {m}; {kept} (fmi2LastSuccessfulTime): restore a saved \
+                     FMU state and retry with a smaller communication step"
+                )))
+            }
             Err(StepFailure::Discard { last_time, message }) => {
                 s.time = last_time;
                 s.last_successful_time = last_time;
@@ -619,5 +713,24 @@ impl<M: Model> Instance<M> {
             return Err("serialized state: unexpected trailing bytes in the model state".into());
         }
         Ok(s)
+    }
+}
+
+/// The first Real output (or local) that is not finite. Parameters and inputs need no check:
+/// the setters refuse non-finite values.
+fn non_finite_output(info: &'static ModelInfo, values: &Values) -> Option<(&'static Variable, f64)> {
+    info.variables.iter().find_map(|v| match values.slots()[v.vr as usize] {
+        Value::Real(x) if !x.is_finite() && matches!(v.causality, Causality::Output | Causality::Local) => Some((v, x)),
+        _ => None,
+    })
+}
+
+/// Every output (and local) back to its start value (0, false or "" without one).
+fn reset_outputs(info: &'static ModelInfo, values: &mut Values) {
+    let start = Values::from_start(info);
+    for v in info.variables {
+        if matches!(v.causality, Causality::Output | Causality::Local) {
+            *values.slot_mut(v.vr) = start.slots()[v.vr as usize].clone();
+        }
     }
 }

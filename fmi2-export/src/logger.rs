@@ -2,6 +2,7 @@
 
 use crate::binding::*;
 use crate::variables::LOG_CATEGORIES;
+use std::cell::Cell;
 use std::ffi::CString;
 
 /// Index of a category in [`LOG_CATEGORIES`].
@@ -27,6 +28,9 @@ pub struct Logger {
     environment: fmi2ComponentEnvironment,
     instance_name: CString,
     enabled: [bool; 6],
+    /// A warning was raised during the current FMI call: the call returns fmi2Warning (see
+    /// [`Logger::warning`]), whether or not logStatusWarning reaches the master.
+    warned: Cell<bool>,
 }
 
 // The callback and environment pointer belong to the master, which guarantees they stay valid
@@ -45,7 +49,7 @@ impl Logger {
         let mut enabled = [logging_on; 6];
         enabled[Category::StatusError as usize] = true;
         enabled[Category::StatusFatal as usize] = true;
-        Logger { callback, environment, instance_name: c_string(instance_name), enabled }
+        Logger { callback, environment, instance_name: c_string(instance_name), enabled, warned: Cell::new(false) }
     }
 
     /// `fmi2SetDebugLogging`: with no categories, applies to all of them.
@@ -107,8 +111,28 @@ impl Logger {
     pub fn error(&self, message: &str) {
         self.log(fmi2Status_fmi2Error, Category::StatusError, message);
     }
+    /// Something is not quite right but the computation goes on: logged under
+    /// logStatusWarning, and the FMI call in progress returns fmi2Warning (the category's
+    /// meaning: "calls that returned fmi2Warning"). Expected behaviour of the model (a force
+    /// limit reached, a contact event) is not a warning: log it with [`Logger::event`].
     pub fn warning(&self, message: &str) {
+        self.warned.set(true);
         self.log(fmi2Status_fmi2Warning, Category::StatusWarning, message);
+    }
+    /// An event inside the model that the user should notice but that the model has handled
+    /// as specified (a hardware fault answered by the safe state): category logEvents, sent
+    /// with status fmi2Warning so that masters show it prominently; the call returns fmi2OK,
+    /// as its result is what the model promises.
+    pub fn notice(&self, message: &str) {
+        self.log(fmi2Status_fmi2Warning, Category::Events, message);
+    }
+    /// Start of an FMI call: no warning yet.
+    pub(crate) fn begin_call(&self) {
+        self.warned.set(false);
+    }
+    /// Whether [`Logger::warning`] was called since [`Logger::begin_call`].
+    pub(crate) fn warned(&self) -> bool {
+        self.warned.get()
     }
     /// Whether event messages reach the master: check before formatting one on a hot path.
     pub fn events_enabled(&self) -> bool {

@@ -1,14 +1,29 @@
 //! Current values of all variables, indexed by value reference.
 
+use crate::logger::c_string;
 use crate::variables::{Kind, ModelInfo, Start};
+use std::ffi::CString;
 
-/// A variable's value.
+/// A variable's value. Strings are kept NUL-terminated (valid UTF-8, no interior NUL), so that
+/// `fmi2GetString` hands out pointers into this storage instead of copying on every call.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Value {
     Real(f64),
     Integer(i32),
     Boolean(bool),
-    String(String),
+    String(CString),
+}
+
+impl Value {
+    /// A String value from Rust text (an interior NUL is shown as U+FFFD).
+    pub fn string(s: &str) -> Value {
+        Value::String(c_string(s))
+    }
+}
+
+/// The text of a stored string: always valid UTF-8, as every stored string came from `&str`.
+fn text(s: &CString) -> &str {
+    s.to_str().unwrap_or_default()
 }
 
 /// The value store of one instance: what the master sets and reads. Model code reads its inputs
@@ -28,11 +43,11 @@ impl Values {
                 (_, Some(Start::Real(x))) => Value::Real(x),
                 (_, Some(Start::Integer(x))) => Value::Integer(x),
                 (_, Some(Start::Boolean(x))) => Value::Boolean(x),
-                (_, Some(Start::String(x))) => Value::String(x.to_string()),
+                (_, Some(Start::String(x))) => Value::string(x),
                 (Kind::Real, None) => Value::Real(0.0),
                 (Kind::Integer | Kind::Enumeration(_), None) => Value::Integer(0),
                 (Kind::Boolean, None) => Value::Boolean(false),
-                (Kind::String, None) => Value::String(String::new()),
+                (Kind::String, None) => Value::string(""),
             })
             .collect();
         Values { slots }
@@ -83,12 +98,12 @@ impl Values {
     }
     pub fn string(&self, vr: u32) -> &str {
         match &self.slots[vr as usize] {
-            Value::String(x) => x,
+            Value::String(x) => text(x),
             other => panic!("variable {vr} is not String: {other:?}"),
         }
     }
     pub fn set_string(&mut self, vr: u32, x: &str) {
-        self.slots[vr as usize] = Value::String(x.to_string());
+        self.slots[vr as usize] = Value::string(x);
     }
 
     pub(crate) fn save(&self, w: &mut crate::state::StateWriter) {
@@ -109,7 +124,7 @@ impl Values {
                 }
                 Value::String(x) => {
                     w.u8(3);
-                    w.str(x)
+                    w.str(text(x))
                 }
             }
         }
@@ -126,7 +141,7 @@ impl Values {
                 0 => Value::Real(r.f64()?),
                 1 => Value::Integer(r.i32()?),
                 2 => Value::Boolean(r.u8()? != 0),
-                3 => Value::String(r.string()?),
+                3 => Value::string(&r.string()?),
                 t => return Err(format!("serialized state: unknown value tag {t} for variable {i}")),
             };
             if std::mem::discriminant(&v) != std::mem::discriminant(old) {

@@ -157,7 +157,11 @@ pub struct LogCategory {
 
 /// The log categories every FMU of this family declares, in this order.
 pub const LOG_CATEGORIES: &[LogCategory] = &[
-    LogCategory { name: "logEvents", description: "Mode changes and discrete events inside the model" },
+    LogCategory {
+        name: "logEvents",
+        description: "Mode changes and discrete events inside the model (those to notice, such as a fault the model \
+                      has handled, are sent with status fmi2Warning; the call still returns fmi2OK)",
+    },
     LogCategory { name: "logStatusWarning", description: "Calls that returned fmi2Warning" },
     LogCategory { name: "logStatusDiscard", description: "Calls that returned fmi2Discard" },
     LogCategory { name: "logStatusError", description: "Calls that returned fmi2Error (on by default)" },

@@ -624,7 +624,8 @@ fn set_debug_logging_rejects_unknown_categories_naming_the_known_ones() {
 fn noisy_run(f: &Fmu) {
     f.init();
     assert_eq!(f.set_real(&[vr::u], &[2.0 * WARN_U]), OK);
-    assert_eq!(f.step(0.0, 0.1), OK, "{}", f.log_text());
+    // A logged warning makes the call return fmi2Warning, whether or not the master hears it.
+    assert_eq!(f.step(0.0, 0.1), WARNING, "{}", f.log_text());
     assert_eq!(f.set_real(&[vr::u], &[DISCARD_U]), OK);
     assert_eq!(f.step(0.1, 0.1), DISCARD);
     assert_eq!(f.set_real(&[vr::u], &[1.0]), ERROR, "setting an input in stepFailed");

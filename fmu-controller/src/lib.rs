@@ -86,7 +86,7 @@ fmi2_export::declare_variables! {
         description: "Velocity scale of the smooth sign x_dot / sqrt(x_dot^2 + v^2) used by the friction compensation" },
     // Safety
     F_max: Real { causality: Parameter, variability: Fixed, unit: Some("N"), start: real(100.0), min: Some(0.0),
-        description: "Force limit: F is saturated to +/-F_max" },
+        description: "Force limit: F is saturated to +/-F_max (must be > 0)" },
     angle_limit: Real { causality: Parameter, variability: Fixed, unit: Some("rad"), display_unit: Some("deg"),
         start: real(80.0 * std::f64::consts::PI / 180.0), min: Some(0.0), max: Some(std::f64::consts::FRAC_PI_2),
         description: "Beyond |theta| = angle_limit the law (singular at 90 deg) is not evaluated: F = 0, status 2" },
@@ -363,14 +363,16 @@ impl ControllerFmu {
         }
         if cmd.status != self.logged_status {
             match cmd.status {
-                Status::Saturated => log.warning(&format!(
+                // The law's limits are designed behaviour, reported in `status`: events, not
+                // warnings (see Logger::warning).
+                Status::Saturated => log.event(&format!(
                     "t = {time} s: force saturated: the law asks {:.3} N, limited to {:.3} N (F_max = {} N{})",
                     cmd.force_unsaturated,
                     cmd.force.abs(),
                     ctl.config.force_max,
                     if self.hw.is_some() { format!(", current_max = {} A", rig.current_max) } else { String::new() }
                 )),
-                Status::OutOfRange => log.warning(&format!(
+                Status::OutOfRange => log.event(&format!(
                     "t = {time} s: theta = {} rad is beyond angle_limit = {} rad (or an input is not finite): \
                      the law is not evaluated, F = 0, adaptation frozen",
                     state[2], ctl.config.angle_limit
@@ -509,12 +511,15 @@ impl ControllerFmu {
 fn log_notes(notes: &[Note], time: f64, log: &Logger) {
     for n in notes {
         match n {
-            Note::Fault { message, first: true, .. } => log.warning(&format!(
+            // Faults are handled (safe state) and the step completes as specified: notices,
+            // which reach the master with status fmi2Warning under logEvents; the call returns
+            // fmi2OK so that a master keeps stepping in the safe state until io_discard_after.
+            Note::Fault { message, first: true, .. } => log.notice(&format!(
                 "t = {time} s: fault: {message}. Safe state: F = 0, drive disabled, adaptation frozen; it stays so \
                  until rearm is set (false -> true) after the fault has cleared"
             )),
             Note::Fault { message, first: false, .. } => {
-                log.warning(&format!("t = {time} s: further fault in this episode: {message}"))
+                log.notice(&format!("t = {time} s: further fault in this episode: {message}"))
             }
             Note::Cleared => {
                 log.event(&format!("t = {time} s: the fault has cleared; still in the safe state: set rearm to resume"))
@@ -523,7 +528,7 @@ fn log_notes(notes: &[Note], time: f64, log: &Logger) {
                 "t = {time} s: re-armed (faults of the episode: {}): the law drives the rig again",
                 fault::describe(*was)
             )),
-            Note::RearmRefused(what) => log.warning(&format!(
+            Note::RearmRefused(what) => log.notice(&format!(
                 "t = {time} s: re-arm refused: {what} persists; set rearm to false and true again once it has cleared"
             )),
         }
@@ -586,6 +591,43 @@ impl Model for ControllerFmu {
         }
     }
 
+    fn check_parameters(&self, v: &Values) -> Result<(), String> {
+        let config = configure(v);
+        config.validate().map_err(|(name, msg)| format!("{name}: {msg}"))?;
+        if estimator_on(v) {
+            let fc = v.real(vr::estimator_cutoff);
+            if !(fc.is_finite() && fc > 0.0) {
+                return Err(format!("estimator_cutoff: must be a finite frequency > 0 Hz, got {fc}"));
+            }
+        }
+        let rig = rig_config(v);
+        // The current output needs newtons per ampere (K_t K_g / R_p) even without a rig;
+        // -0 passes the declared minimum 0 but gives 0/0.
+        if !(rig.newton_per_amp().is_finite() && rig.newton_per_amp() > 0.0) {
+            rig.validate().map_err(|(name, msg)| format!("{name}: {msg}"))?;
+            return Err(format!(
+                "torque_constant, gear_ratio, pulley_radius: K_t K_g / R_p = {} N/A must be finite and > 0",
+                rig.newton_per_amp()
+            ));
+        }
+        Ok(())
+    }
+
+    /// Parameters not valid (yet): no law is evaluated (F = 0); the adaptive parameters show
+    /// their initial values and the used state the inputs.
+    fn outputs_as_set(&self, v: &mut Values) {
+        v.set_real(vr::Psi_hat, v.real(vr::afsmc_Psi0));
+        v.set_real(vr::B_hat_1, v.real(vr::afsmc_B0_1));
+        v.set_real(vr::B_hat_2, v.real(vr::afsmc_B0_2));
+        v.set_real(vr::B_hat_3, v.real(vr::afsmc_B0_3));
+        let [x, x_dot, theta, theta_dot] = measured(v);
+        v.set_real(vr::x_used, x);
+        v.set_real(vr::x_dot_used, x_dot);
+        v.set_real(vr::theta_used, theta);
+        v.set_real(vr::theta_dot_used, theta_dot);
+        v.set_boolean(vr::armed, is_fmi(v));
+    }
+
     fn initial_outputs(&self, v: &mut Values) {
         let ctl = Controller::new(configure(v));
         let state = measured(v);
@@ -596,18 +638,8 @@ impl Model for ControllerFmu {
     }
 
     fn initialize(&mut self, v: &mut Values, start_time: f64, log: &Logger) -> Result<(), String> {
+        // The export layer has run check_parameters.
         let config = configure(v);
-        config.validate().map_err(|(name, msg)| format!("{name}: {msg}"))?;
-        if estimator_on(v) {
-            let fc = v.real(vr::estimator_cutoff);
-            if !(fc.is_finite() && fc > 0.0) {
-                return Err(format!("estimator_cutoff: must be a finite frequency > 0 Hz, got {fc}"));
-            }
-        }
-        let rig = rig_config(v);
-        if !(rig.newton_per_amp().is_finite() && rig.newton_per_amp() > 0.0) {
-            rig.validate().map_err(|(name, msg)| format!("{name}: {msg}"))?;
-        }
         self.controller = Some(Controller::new(config));
         self.logged_status = Status::Ok;
         self.estimator = estimator_on(v).then(|| VelocityEstimator::new(v.real(vr::estimator_cutoff)));

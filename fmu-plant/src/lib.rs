@@ -4,7 +4,9 @@
 
 use fmi2_export::prelude::*;
 use fmi2_export::variables::EnumItem;
-use ipc_physics::{Actuator, ActuatorParams, EndStops, Plant, PlantParams, RailFriction, SensorModel, State};
+use ipc_physics::{
+    Actuator, ActuatorParams, EndStops, Plant, PlantParams, RailFriction, SensorModel, State, StepError,
+};
 
 const fn real(x: f64) -> Option<Start> {
     Some(Start::Real(x))
@@ -98,9 +100,9 @@ fmi2_export::declare_variables! {
     noise_seed: Integer { causality: Parameter, variability: Fixed, start: Some(Start::Integer(1)),
         description: "Seed of the Gaussian sensor noise (the noise is a function of seed and time)" },
     x_resolution: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(0.0), min: Some(0.0),
-        description: "Cart encoder resolution: x_meas is rounded to a multiple of it (0 = off)" },
+        description: "Cart encoder resolution: x_meas is rounded to a multiple of it (0 = off; else at least 1e-12 m)" },
     theta_resolution: Real { causality: Parameter, variability: Fixed, unit: Some("rad"), start: real(0.0), min: Some(0.0),
-        description: "Pendulum encoder resolution: theta_meas is rounded to a multiple of it (0 = off)" },
+        description: "Pendulum encoder resolution: theta_meas is rounded to a multiple of it (0 = off; else at least 1e-12 rad)" },
     theta_sensor_offset: Real { causality: Parameter, variability: Fixed, unit: Some("rad"), display_unit: Some("deg"), start: real(0.0),
         description: "Constant offset added to theta_meas (misaligned encoder zero)" },
     // Numerics
@@ -215,10 +217,21 @@ fn configure(v: &Values) -> Setup {
     Setup { params, stops, tolerance: v.real(vr::integrator_tolerance), initial, sensor, actuator }
 }
 
+/// Finest encoder resolution accepted (0 switches quantisation off). A finer one is no encoder,
+/// and one near the smallest f64 makes `value / resolution` overflow (theta_meas = inf).
+const MIN_RESOLUTION: f64 = 1e-12;
+
 impl Setup {
     /// Check the parameters and build the running plant at `start_time`.
     fn start(self, v: &Values, start_time: f64) -> Result<Running, String> {
         self.actuator.validate().map_err(|(name, msg)| format!("{name}: {msg}"))?;
+        for (name, r, unit) in
+            [("x_resolution", self.sensor.x_resolution, "m"), ("theta_resolution", self.sensor.theta_resolution, "rad")]
+        {
+            if r != 0.0 && !(r >= MIN_RESOLUTION) {
+                return Err(format!("{name}: must be 0 (off) or at least {MIN_RESOLUTION} {unit}, got {r}"));
+            }
+        }
         let command = v.real(vr::F);
         let actuator = Actuator::new(self.actuator, start_time, command);
         let plant = Plant::new(self.params, self.stops, self.tolerance, self.initial, actuator.applied_force())
@@ -252,20 +265,25 @@ impl Model for PlantFmu {
         PlantFmu { running: None }
     }
 
+    fn check_parameters(&self, v: &Values) -> Result<(), String> {
+        configure(v).start(v, 0.0).map(|_| ())
+    }
+
     fn initial_outputs(&self, v: &mut Values) {
-        match configure(v).start(v, 0.0) {
-            Ok(running) => running.write_outputs(v, 0.0),
-            Err(_) => {
-                // Parameters not valid (yet): show the initial state as set.
-                for (out, init) in
-                    [(vr::x, vr::x0), (vr::x_dot, vr::x_dot0), (vr::theta, vr::theta0), (vr::theta_dot, vr::theta_dot0)]
-                {
-                    v.set_real(out, v.real(init));
-                }
-                v.set_real(vr::x_meas, v.real(vr::x0));
-                v.set_real(vr::theta_meas, v.real(vr::theta0));
-            }
+        if let Ok(running) = configure(v).start(v, 0.0) {
+            running.write_outputs(v, 0.0);
         }
+    }
+
+    /// Parameters not valid (yet): show the initial state as set.
+    fn outputs_as_set(&self, v: &mut Values) {
+        for (out, init) in
+            [(vr::x, vr::x0), (vr::x_dot, vr::x_dot0), (vr::theta, vr::theta0), (vr::theta_dot, vr::theta_dot0)]
+        {
+            v.set_real(out, v.real(init));
+        }
+        v.set_real(vr::x_meas, v.real(vr::x0));
+        v.set_real(vr::theta_meas, v.real(vr::theta0));
     }
 
     fn initialize(&mut self, v: &mut Values, start_time: f64, log: &Logger) -> Result<(), String> {
@@ -279,8 +297,11 @@ impl Model for PlantFmu {
     fn do_step(&mut self, v: &mut Values, time: f64, h: f64, log: &Logger) -> Result<(), StepFailure> {
         let r = self.running.as_mut().ok_or_else(|| StepFailure::Error("plant is not initialised".into()))?;
         let mode_before = r.plant.mode();
-        let stats =
-            r.actuator.drive(&mut r.plant, time, h, v.real(vr::F)).map_err(|e| StepFailure::Error(e.to_string()))?;
+        let stats = r.actuator.drive(&mut r.plant, time, h, v.real(vr::F)).map_err(|e| match e {
+            // A shorter step would be accepted: fmi2Discard, the state stays at `time`.
+            StepError::WorkLimit { .. } => StepFailure::Retry(e.to_string()),
+            _ => StepFailure::Error(e.to_string()),
+        })?;
         if stats.events > 0 && log.events_enabled() {
             log.event(&format!(
                 "t = {} s: {} contact event(s), mode {:?} -> {:?}",

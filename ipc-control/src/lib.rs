@@ -242,7 +242,9 @@ impl Controller {
         if !force.is_finite() {
             return out_of_range;
         }
-        let clipped = force.clamp(-c.force_max, c.force_max);
+        // Not `clamp`, which panics when -force_max > force_max: an unchecked configuration
+        // (validate() refuses force_max <= 0) must not bring the host down.
+        let clipped = force.max(-c.force_max).min(c.force_max);
         Command {
             force: clipped,
             force_unsaturated: force,
@@ -311,6 +313,9 @@ mod tests {
             let cmd = c.evaluate([0.0, 0.0, th, 0.0]);
             assert_eq!((cmd.status, cmd.force), (Status::OutOfRange, 0.0), "theta {th}");
         }
+        let negative_limit = Controller::new(ControllerConfig { force_max: -5.0, ..ControllerConfig::PAPER });
+        assert!(negative_limit.config.validate().is_err());
+        assert!(negative_limit.evaluate([0.0, 0.0, 0.1, 0.0]).force.is_finite(), "no panic, a finite force");
         let nan = c.evaluate([f64::NAN, 0.0, 0.1, 0.0]);
         assert_eq!((nan.status, nan.force), (Status::OutOfRange, 0.0));
         let mut a = afsmc();

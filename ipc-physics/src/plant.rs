@@ -86,7 +86,11 @@ pub enum StepError {
     Stalled(String),
     /// The step would need more internal steps than its work bound ([`work_bound`]): a shorter
     /// step would be accepted. Nothing was changed.
-    WorkLimit { h: f64, projected: f64, bound: u32 },
+    WorkLimit {
+        h: f64,
+        projected: f64,
+        bound: u32,
+    },
 }
 
 impl std::fmt::Display for StepError {

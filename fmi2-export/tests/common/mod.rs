@@ -37,6 +37,10 @@ pub const ERROR_U: f64 = -77.0;
 pub const DISCARD_U: f64 = 99.0;
 /// Above this input the model logs a warning from `do_step`.
 pub const WARN_U: f64 = 1000.0;
+/// `fmi2DoStep` returns Ok with a NaN output y (the export layer must refuse the step).
+pub const NAN_U: f64 = -31.0;
+/// `fmi2DoStep` asks for a shorter step (StepFailure::Retry) when h exceeds this.
+pub const RETRY_H: f64 = 0.5;
 
 const fn real(x: f64) -> Option<Start> {
     Some(Start::Real(x))
@@ -185,9 +189,21 @@ impl Model for Toy {
         Toy { y: 0.0, steps: 0, initialized: false }
     }
 
+    fn check_parameters(&self, v: &Values) -> Result<(), String> {
+        let tau = v.real(vr::tau);
+        if !(tau > 0.0) {
+            return Err(format!("tau = {tau} s: the time constant must be > 0"));
+        }
+        Ok(())
+    }
+
     fn initial_outputs(&self, v: &mut Values) {
         v.set_real(vr::y, v.real(vr::y0));
         v.set_real(vr::yu, v.real(vr::gain) * v.real(vr::u));
+    }
+
+    fn outputs_as_set(&self, v: &mut Values) {
+        v.set_real(vr::y, v.real(vr::y0));
     }
 
     fn initialize(&mut self, v: &mut Values, start_time: f64, log: &Logger) -> Result<(), String> {
@@ -223,11 +239,17 @@ impl Model for Toy {
         if u > WARN_U {
             log.warning(&format!("toy model: input u = {u} is suspiciously large"));
         }
+        if h > RETRY_H {
+            return Err(StepFailure::Retry(format!("toy model: h = {h} s is longer than {RETRY_H} s")));
+        }
         let discard = u == DISCARD_U;
         let h = if discard { 0.5 * h } else { h };
         self.advance(v, h);
         self.steps += 1;
         self.write_outputs(v, time + h);
+        if u == NAN_U {
+            v.set_real(vr::y, f64::NAN);
+        }
         if log.events_enabled() {
             log.event(&format!("toy step {} to t = {}", self.steps, time + h));
         }
