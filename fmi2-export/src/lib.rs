@@ -6,6 +6,7 @@
 //! logging, FMU state save/restore and serialisation, and `modelDescription.xml`.
 
 pub mod abi;
+pub mod binding;
 pub mod description;
 pub mod documentation;
 pub mod instance;
@@ -14,9 +15,6 @@ pub mod state;
 pub mod values;
 pub mod variables;
 
-/// The FMI 2.0 C types: bindgen of the standard's headers by `fmi-sys`, the sys crate of
-/// rust-fmi (the `fmi` crate re-exports the same module as `fmi::fmi2::binding`).
-pub use fmi_sys::fmi2 as binding;
 pub use instance::{Model, Phase, StepFailure};
 pub use logger::Logger;
 pub use state::{StateReader, StateWriter};

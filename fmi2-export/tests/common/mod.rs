@@ -368,7 +368,7 @@ pub fn unique_name(prefix: &str) -> String {
 pub fn callbacks() -> Box<fmi2CallbackFunctions> {
     install_capture();
     Box::new(fmi2CallbackFunctions {
-        logger: Some(fmi2_export::binding::logger::callback_logger_handler),
+        logger: Some(fmi_sys::fmi2::logger::callback_logger_handler),
         allocateMemory: None,
         freeMemory: None,
         stepFinished: None,

@@ -1,0 +1,98 @@
+//! The defined dynamic symbols of an ELF64 little-endian shared library (what `nm -D
+//! --defined-only` lists), read directly so that the test needs no binutils. Shared by the FMU
+//! crates' export tests (`#[path]`-included).
+
+use std::path::Path;
+
+fn u16_at(b: &[u8], o: usize) -> u16 {
+    u16::from_le_bytes(b[o..o + 2].try_into().unwrap())
+}
+fn u32_at(b: &[u8], o: usize) -> u32 {
+    u32::from_le_bytes(b[o..o + 4].try_into().unwrap())
+}
+fn u64_at(b: &[u8], o: usize) -> u64 {
+    u64::from_le_bytes(b[o..o + 8].try_into().unwrap())
+}
+
+/// Names of the global or weak symbols defined in the library's `.dynsym`.
+pub fn defined_dynamic_symbols(path: &Path) -> Vec<String> {
+    let b = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert_eq!(&b[..4], b"\x7fELF", "{} is not an ELF file", path.display());
+    assert_eq!((b[4], b[5]), (2, 1), "only ELF64 little endian is read");
+    let (shoff, shentsize, shnum) = (u64_at(&b, 0x28) as usize, u16_at(&b, 0x3a) as usize, u16_at(&b, 0x3c) as usize);
+    let section = |i: usize| {
+        let o = shoff + i * shentsize;
+        // (type, offset, size, link, entsize)
+        (
+            u32_at(&b, o + 4),
+            u64_at(&b, o + 0x18) as usize,
+            u64_at(&b, o + 0x20) as usize,
+            u32_at(&b, o + 0x28) as usize,
+            u64_at(&b, o + 0x38) as usize,
+        )
+    };
+    const SHT_DYNSYM: u32 = 11;
+    let dynsym = (0..shnum).map(section).find(|s| s.0 == SHT_DYNSYM).expect("no .dynsym section");
+    let (_, off, size, link, entsize) = dynsym;
+    let (_, str_off, _, _, _) = section(link);
+    let mut names = Vec::new();
+    for k in 1..size / entsize {
+        let o = off + k * entsize;
+        let (name, info, shndx) = (u32_at(&b, o) as usize, b[o + 4], u16_at(&b, o + 6));
+        let binding = info >> 4; // 1 global, 2 weak
+        if shndx == 0 || !(binding == 1 || binding == 2) {
+            continue; // undefined (imported) or local
+        }
+        let start = str_off + name;
+        let end = start + b[start..].iter().position(|c| *c == 0).unwrap();
+        names.push(String::from_utf8_lossy(&b[start..end]).into_owned());
+    }
+    names.sort();
+    names
+}
+
+/// The FMI 2.0 co-simulation functions (and the common ones) every FMU of this family exports.
+pub const FMI2_CS_FUNCTIONS: &[&str] = &[
+    "fmi2CancelStep",
+    "fmi2DeSerializeFMUstate",
+    "fmi2DoStep",
+    "fmi2EnterInitializationMode",
+    "fmi2ExitInitializationMode",
+    "fmi2FreeFMUstate",
+    "fmi2FreeInstance",
+    "fmi2GetBoolean",
+    "fmi2GetBooleanStatus",
+    "fmi2GetDirectionalDerivative",
+    "fmi2GetFMUstate",
+    "fmi2GetInteger",
+    "fmi2GetIntegerStatus",
+    "fmi2GetReal",
+    "fmi2GetRealOutputDerivatives",
+    "fmi2GetRealStatus",
+    "fmi2GetStatus",
+    "fmi2GetString",
+    "fmi2GetStringStatus",
+    "fmi2GetTypesPlatform",
+    "fmi2GetVersion",
+    "fmi2Instantiate",
+    "fmi2Reset",
+    "fmi2SerializeFMUstate",
+    "fmi2SerializedFMUstateSize",
+    "fmi2SetBoolean",
+    "fmi2SetDebugLogging",
+    "fmi2SetFMUstate",
+    "fmi2SetInteger",
+    "fmi2SetReal",
+    "fmi2SetRealInputDerivatives",
+    "fmi2SetString",
+    "fmi2SetupExperiment",
+    "fmi2Terminate",
+];
+
+/// The shared library `lib{name}.so` next to the test executable's `deps/` folder (cargo builds
+/// the cdylib with the rlib the test links).
+pub fn cdylib(name: &str) -> std::path::PathBuf {
+    let exe = std::env::current_exe().unwrap();
+    let dir = exe.parent().unwrap().parent().unwrap();
+    dir.join(format!("lib{name}.so"))
+}
