@@ -203,6 +203,8 @@ pub struct Instance<M: Model> {
     pub logger: Logger,
     snapshot: Snapshot<M>,
     resource_location: Option<String>,
+    /// Values and model before the current step or input change (kept allocated between calls).
+    backup: Option<(Values, M)>,
 }
 
 impl<M: Model> Instance<M> {
@@ -213,6 +215,7 @@ impl<M: Model> Instance<M> {
             logger,
             snapshot: Self::fresh(),
             resource_location,
+            backup: None,
         }
     }
 
@@ -502,8 +505,7 @@ impl<M: Model> Instance<M> {
         // Outputs with direct feedthrough are recomputed: keep what was there in case they
         // come out non-finite (a finite but absurd input).
         let s = &mut self.snapshot;
-        let before = (input_changed && s.model.check_state_access(&s.values).is_ok())
-            .then(|| (s.values.clone(), s.model.clone()));
+        let before = if input_changed { backup(&mut self.backup, s) } else { None };
         for (vr, value) in vrs.iter().zip(values) {
             *s.values.slot_mut(*vr) = convert(value.clone());
         }
@@ -512,7 +514,8 @@ impl<M: Model> Instance<M> {
             if let Some((v, x)) = non_finite_output(info, &s.values) {
                 let kept = match before {
                     Some((values, model)) => {
-                        (s.values, s.model) = (values, model);
+                        std::mem::swap(&mut s.values, values);
+                        std::mem::swap(&mut s.model, model);
                         "the inputs and outputs are left as they were"
                     }
                     None => "the model cannot be rewound",
@@ -565,10 +568,11 @@ impl<M: Model> Instance<M> {
         }
         // The state before the step, to keep when the step fails. A model coupled to the world
         // outside (a rig) cannot be copied; it cannot be rewound either.
-        let before = s.model.check_state_access(&s.values).is_ok().then(|| (s.values.clone(), s.model.clone()));
-        let kept = |s: &mut Snapshot<M>, before: Option<(Values, M)>| match before {
+        let before = backup(&mut self.backup, s);
+        let kept = |s: &mut Snapshot<M>, before: Option<&mut (Values, M)>| match before {
             Some((values, model)) => {
-                (s.values, s.model) = (values, model);
+                std::mem::swap(&mut s.values, values);
+                std::mem::swap(&mut s.model, model);
                 format!("the state at t = {t} s is kept")
             }
             None => "the model cannot be rewound to t (its state cannot be copied)".to_string(),
@@ -714,6 +718,22 @@ impl<M: Model> Instance<M> {
         }
         Ok(s)
     }
+}
+
+/// Copy values and model of `s` into `slot` (reusing its allocation), if the model allows a
+/// copy of its state ([`Model::check_state_access`]).
+fn backup<'a, M: Model>(slot: &'a mut Option<(Values, M)>, s: &Snapshot<M>) -> Option<&'a mut (Values, M)> {
+    if s.model.check_state_access(&s.values).is_err() {
+        return None;
+    }
+    match slot {
+        Some((values, model)) => {
+            values.clone_from(&s.values);
+            model.clone_from(&s.model);
+        }
+        None => *slot = Some((s.values.clone(), s.model.clone())),
+    }
+    slot.as_mut()
 }
 
 /// The first Real output (or local) that is not finite. Parameters and inputs need no check:

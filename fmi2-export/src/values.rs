@@ -28,9 +28,19 @@ fn text(s: &CString) -> &str {
 
 /// The value store of one instance: what the master sets and reads. Model code reads its inputs
 /// and parameters here and writes its outputs here, by the constants of the `vr` module.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Debug, PartialEq)]
 pub struct Values {
     slots: Vec<Value>,
+}
+
+impl Clone for Values {
+    fn clone(&self) -> Values {
+        Values { slots: self.slots.clone() }
+    }
+    /// Reuses the allocation: the export layer copies the values before every step.
+    fn clone_from(&mut self, source: &Values) {
+        self.slots.clone_from(&source.slots);
+    }
 }
 
 impl Values {

@@ -412,3 +412,189 @@ def test_free_then_new_instance_in_same_process(plant):
     """Many instantiate/free cycles in one process (library load/unload) keep working."""
     for _ in range(5):
         assert_fresh_instance_works(plant)
+
+
+# ------------------------------------------------------------------ issue 13: what the fuzzer found
+
+REAL_OUT = ["x", "x_dot", "theta", "theta_dot", "x_meas", "theta_meas", "F_friction", "F_drive"]
+
+
+def _reals(inst, names):
+    return dict(zip(names, inst.slave.getReal([inst.info.vr(n) for n in names])))
+
+
+def _all_finite(values):
+    return all(math.isfinite(v) for v in values.values())
+
+
+@pytest.mark.parametrize("force", [1e94, -1e94, -sys.float_info.max, sys.float_info.max])
+def test_absurd_finite_force_fails_the_step_and_keeps_the_state(new_instance, plant, force):
+    """Issue 13.1: fmi2DoStep returned fmi2OK with -nan states for F around 1e94 or -DBL_MAX."""
+    inst = initialized(new_instance)
+    inst.run(0.02, 0.01)
+    before = _reals(inst, REAL_OUT)
+    inst.slave.setReal([plant.vr("F")], [force])
+    status = inst.raw("fmi2DoStep")(inst.component, inst.time, 0.01, 1)
+    after = _reals(inst, REAL_OUT)
+    assert _all_finite(after), f"F = {force:g}: non-finite outputs {after}"
+    if status in (FMI2_OK, 1):
+        return  # a finite result is fine; NaN is not
+    assert status == FMI2_ERROR, f"F = {force:g}: status {status}"
+    assert_error_logged(inst, [r"not finite|NaN or infinite"], what=f"doStep with F = {force:g}")
+    assert after == before, "the state before the step is kept"
+    finish(inst, plant)
+
+
+def test_step_of_dbl_max_is_refused(new_instance, plant):
+    """Issue 13.1: h = DBL_MAX."""
+    inst = initialized(new_instance)
+    status = inst.raw("fmi2DoStep")(inst.component, 0.0, sys.float_info.max, 1)
+    assert status in (2, FMI2_ERROR), f"h = DBL_MAX returned {status}"
+    assert _all_finite(_reals(inst, REAL_OUT))
+    finish(inst, plant)
+
+
+def test_huge_initial_position_never_gives_nan_outputs(new_instance, plant):
+    """Issue 13.1: x0 = DBL_MAX (with the paper friction cos(k x0) is NaN)."""
+    inst = new_instance()
+    inst.slave.setupExperiment(startTime=0.0)
+    inst.slave.enterInitializationMode()
+    inst.set({"x0": sys.float_info.max, "friction_model": 1})
+    assert _all_finite(_reals(inst, REAL_OUT)), "initialization mode"
+    status = inst.raw("fmi2ExitInitializationMode")(inst.component)
+    assert _all_finite(_reals(inst, REAL_OUT))
+    if status == FMI2_OK:
+        for k in range(3):
+            st = inst.raw("fmi2DoStep")(inst.component, 0.01 * k, 0.01, 1)
+            assert _all_finite(_reals(inst, REAL_OUT)), f"after step {k} (status {st})"
+            if st != FMI2_OK:
+                break
+    else:
+        assert status == FMI2_ERROR
+        assert_error_logged(inst, [r"F_friction|x0"], what="x0 = DBL_MAX")
+    finish(inst, plant)
+
+
+def test_subnormal_resolution_is_refused_with_finite_initial_outputs(new_instance, plant):
+    """Issue 13.1: theta_resolution = 5e-324 (allowed by its declared minimum 0) made
+    theta_meas = inf."""
+    inst = new_instance()
+    inst.slave.setupExperiment(startTime=0.0)
+    inst.slave.enterInitializationMode()
+    inst.set({"theta_resolution": 5e-324, "theta0": 0.1})
+    vals = _reals(inst, REAL_OUT)
+    assert _all_finite(vals) and vals["theta_meas"] == 0.1, vals
+    expect_fmi_error(inst.slave.exitInitializationMode)
+    assert_error_logged(inst, [r"theta_resolution"], what="theta_resolution = 5e-324")
+    finish(inst, plant)
+
+
+@pytest.mark.parametrize("h", [1e3, 1e6])
+def test_huge_step_is_discarded_at_its_start(new_instance, plant, h):
+    """Issue 13.6: h = 1e3 to 1e6 s ran up to 12 s before a guard answered fmi2Error. Now the
+    work bound (ipc-physics, scales with h) refuses it early with fmi2Discard; nothing of the
+    step is done, so a master can retry shorter."""
+    inst = initialized(new_instance, {"theta0": 0.1, "friction_model": 1})
+    inst.run(0.02, 0.01)
+    before = _reals(inst, REAL_OUT)
+    status = inst.raw("fmi2DoStep")(inst.component, inst.time, h, 1)
+    if status == FMI2_OK:
+        # A long step the plant can do within its bound is fine, and finite.
+        assert _all_finite(_reals(inst, REAL_OUT))
+        return
+    assert status == 2, f"h = {h:g}: status {status}"
+    last = ctypes.c_double(-1.0)
+    assert inst.raw("fmi2GetRealStatus")(inst.component, 2, ctypes.byref(last)) == FMI2_OK
+    assert last.value == pytest.approx(inst.time), "fmi2LastSuccessfulTime is the start of the step"
+    assert _reals(inst, REAL_OUT) == before
+    inst.slave.terminate()
+    finish(inst, plant)
+
+
+def _child_controller(controller, body):
+    code = CHILD_PRELUDE.format(here=str(HERE), unzipdir=controller.unzipdir) + textwrap.dedent(body)
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+
+
+def test_invalid_controller_set_up_shows_values_as_set_without_panic(controller):
+    """Issue 13.2: F_max < 0 panicked in Controller::evaluate in Initialization Mode (Rust's
+    default hook printed a backtrace on the host's stderr); torque_constant = -0 gave a NaN
+    current with fmi2OK. Parameters are now checked before outputs are computed."""
+    proc = _child_controller(controller, """
+        from fmpy.fmi2 import fmi2CallbackFunctions
+        md_vars = {v.name: v.valueReference for v in md.modelVariables}
+        cb = fmi2CallbackFunctions()
+        for name, value in (("F_max", -1.0), ("F_max", 0.0), ("torque_constant", -0.0)):
+            c = slave.fmi2Instantiate(b"child", 1, md.guid.encode(), uri, ctypes.byref(cb), 0, 0)
+            f["fmi2SetupExperiment"](c, 0, 0.0, 0.0, 0, 0.0)
+            f["fmi2EnterInitializationMode"](c)
+            vr = (ctypes.c_uint * 1)(md_vars[name]); val = (ctypes.c_double * 1)(value)
+            f["fmi2SetReal"](c, vr, 1, val)
+            outs = ["F", "s", "current", "Psi_hat", "x_used"]
+            vrs = (ctypes.c_uint * len(outs))(*[md_vars[o] for o in outs])
+            got = (ctypes.c_double * len(outs))()
+            st = f["fmi2GetReal"](c, vrs, len(outs), got)
+            print(name, value, "get", st, *list(got))
+            print(name, value, "exit", f["fmi2ExitInitializationMode"](c))
+            f["fmi2FreeInstance"](c)
+        print("done")
+    """)
+    assert proc.returncode == 0 and "done" in proc.stdout, proc.stderr[-2000:]
+    assert "panicked" not in proc.stderr and "backtrace" not in proc.stderr, proc.stderr[-2000:]
+    for line in proc.stdout.splitlines():
+        parts = line.split()
+        if len(parts) > 2 and parts[2] == "get":
+            assert int(parts[3]) == FMI2_OK, line
+            assert all(math.isfinite(float(x)) for x in parts[4:]), line
+            assert float(parts[4]) == 0.0, f"no law evaluated with an invalid set-up: {line}"
+        elif len(parts) > 2 and parts[2] == "exit":
+            assert int(parts[3]) == FMI2_ERROR, f"invalid set-up accepted: {line}"
+
+
+def test_get_string_does_not_copy_per_call(controller):
+    """Issue 13.3: a 100 kB io_backend read by many fmi2GetString calls was copied for every
+    value reference until allocation failed and Rust aborted the host."""
+    proc = _child_controller(controller, """
+        from fmpy.fmi2 import fmi2CallbackFunctions
+        vr_backend = [v.valueReference for v in md.modelVariables if v.name == "io_backend"][0]
+        cb = fmi2CallbackFunctions()
+        c = slave.fmi2Instantiate(b"child", 1, md.guid.encode(), uri, ctypes.byref(cb), 0, 0)
+        big = b"x" * 100_000
+        vr = (ctypes.c_uint * 1)(vr_backend); val = (ctypes.c_char_p * 1)(big)
+        print("set", f["fmi2SetString"](c, vr, 1, val))
+        f["fmi2EnterInitializationMode"](c)
+        n = 1_000_000
+        vrs = (ctypes.c_uint * n)(*([vr_backend] * n))
+        out = (ctypes.c_void_p * n)()
+        for _ in range(20):
+            st = f["fmi2GetString"](c, vrs, n, out)
+        print("get", st, len(set(out)), len(ctypes.string_at(out[0])))
+        f["fmi2FreeInstance"](c)
+        print("done")
+    """)
+    assert proc.returncode == 0 and "done" in proc.stdout, f"rc {proc.returncode}: {proc.stderr[-2000:]}"
+    get = [l.split() for l in proc.stdout.splitlines() if l.startswith("get")][0]
+    assert get[1:] == [str(FMI2_OK), "1", "100000"], get
+
+
+def test_warnings_are_logged_only_by_calls_that_return_fmi2warning(new_controller, controller):
+    """Issue 13.4: "force saturated" was logged 1,312 times under logStatusWarning while the
+    calls returned fmi2OK. Saturation is designed behaviour (in the status output): it is an
+    event now, and logStatusWarning only carries messages of calls that return fmi2Warning."""
+    inst = new_controller(logging_on=True)
+    inst.initialize({"F_max": 1.0})
+    do_step, set_real = inst.raw("fmi2DoStep"), inst.raw("fmi2SetReal")
+    vrs = (ctypes.c_uint * 2)(controller.vr("x"), controller.vr("theta"))
+    saw_saturation = False
+    for k in range(200):
+        n = len(inst.logs)
+        vals = (ctypes.c_double * 2)(0.3 * math.sin(0.1 * k), 0.2 * math.cos(0.13 * k))
+        statuses = [set_real(inst.component, vrs, 2, vals), do_step(inst.component, k * 1e-3, 1e-3, 1)]
+        new = inst.logs[n:]
+        warned = [r for r in new if r.category == "logStatusWarning"]
+        if warned:
+            assert 1 in statuses, "logStatusWarning without fmi2Warning:\n" + format_logs(warned)
+        saw_saturation |= any("saturated" in r.message and r.category == "logEvents" for r in new)
+        assert all(s == FMI2_OK for s in statuses), f"step {k}: {statuses}\n" + format_logs(new)
+    assert saw_saturation, "the saturation events are logged under logEvents"
+    assert inst.get("status") in (0, 1)
