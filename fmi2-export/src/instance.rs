@@ -334,6 +334,10 @@ impl<M: Model> Instance<M> {
         let s = &mut self.snapshot;
         s.model.initialize(&mut s.values, s.start_time, &self.logger).map_err(Failure::error)?;
         if let Some((v, x)) = non_finite_output(M::info(), &s.values) {
+            // Not initialised after all: the outputs show the values as set again (they stay
+            // readable in the Error state).
+            s.model = M::new();
+            show_as_set(&s.model, &mut s.values);
             return Err(Failure::error(format!(
                 "fmi2ExitInitializationMode: output {} = {x} is not finite at the start time {} s: the parameters \
                  give no valid initial state",
@@ -387,11 +391,7 @@ impl<M: Model> Instance<M> {
             s.model.initial_outputs(&mut s.values);
         }
         if !valid || non_finite_output(M::info(), &s.values).is_some() {
-            reset_outputs(M::info(), &mut s.values);
-            s.model.outputs_as_set(&mut s.values);
-            if non_finite_output(M::info(), &s.values).is_some() {
-                reset_outputs(M::info(), &mut s.values);
-            }
+            show_as_set(&s.model, &mut s.values);
         }
     }
 
@@ -734,6 +734,16 @@ fn backup<'a, M: Model>(slot: &'a mut Option<(Values, M)>, s: &Snapshot<M>) -> O
         None => *slot = Some((s.values.clone(), s.model.clone())),
     }
     slot.as_mut()
+}
+
+/// Outputs for a set-up that gives none: start values, then what the model shows as set
+/// ([`Model::outputs_as_set`]), never a non-finite value.
+fn show_as_set<M: Model>(model: &M, values: &mut Values) {
+    reset_outputs(M::info(), values);
+    model.outputs_as_set(values);
+    if non_finite_output(M::info(), values).is_some() {
+        reset_outputs(M::info(), values);
+    }
 }
 
 /// The first Real output (or local) that is not finite. Parameters and inputs need no check:

@@ -91,6 +91,9 @@ fn initial_outputs_are_computed_only_from_a_valid_set_up() {
     assert!(v.iter().all(|x| x.is_finite()), "{v:?}");
     assert_eq!(g.exit(), ERROR);
     assert!(g.has_error_with(&["fmi2ExitInitializationMode", "yu", "not finite"]), "{}", g.log_text());
+    let (st, v) = g.get_real(&[vr::y, vr::yu]);
+    assert_eq!(st, OK, "values stay readable in the Error state");
+    assert!(v.iter().all(|x| x.is_finite()), "and finite: {v:?}");
 }
 
 #[test]

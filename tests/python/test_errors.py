@@ -565,10 +565,11 @@ def test_get_string_does_not_copy_per_call(controller):
         f["fmi2EnterInitializationMode"](c)
         n = 1_000_000
         vrs = (ctypes.c_uint * n)(*([vr_backend] * n))
-        out = (ctypes.c_void_p * n)()
+        out = (ctypes.c_char_p * n)()
         for _ in range(20):
             st = f["fmi2GetString"](c, vrs, n, out)
-        print("get", st, len(set(out)), len(ctypes.string_at(out[0])))
+        addrs = ctypes.cast(ctypes.pointer(out), ctypes.POINTER(ctypes.c_void_p * n)).contents
+        print("get", st, len(set(addrs)), len(ctypes.string_at(addrs[0])))
         f["fmi2FreeInstance"](c)
         print("done")
     """)
