@@ -148,10 +148,11 @@ pub trait Model: Clone + Send + 'static {
     fn initialize(&mut self, values: &mut Values, start_time: f64, log: &Logger) -> Result<(), String>;
     /// Inputs were set at a communication point: recompute outputs with direct feedthrough.
     fn inputs_changed(&mut self, _values: &mut Values, _time: f64, _log: &Logger) {}
-    /// Advance from `time` by `h` with the inputs in `values`, then write the outputs. The
-    /// export layer checks afterwards that every Real output is finite; otherwise, and on any
-    /// failure, it puts model and values back to where they were before the step (when
-    /// [`Model::check_state_access`] allows a copy of the state).
+    /// Advance from `time` by `h` with the inputs in `values`, then write the outputs (only
+    /// outputs: inputs and parameters are the master's). The export layer checks afterwards
+    /// that every Real output is finite; otherwise, and on any failure, it puts the model and
+    /// the outputs back to where they were before the step (when [`Model::check_state_access`]
+    /// allows a copy of the state).
     fn do_step(&mut self, values: &mut Values, time: f64, h: f64, log: &Logger) -> Result<(), StepFailure>;
     /// Internal state that is not in `values`, for FMU state save and restore.
     fn save(&self, w: &mut StateWriter);
@@ -203,8 +204,21 @@ pub struct Instance<M: Model> {
     pub logger: Logger,
     snapshot: Snapshot<M>,
     resource_location: Option<String>,
-    /// Values and model before the current step or input change (kept allocated between calls).
-    backup: Option<(Values, M)>,
+    /// Outputs and model before the current step or input change (kept allocated between calls).
+    backup: Option<Backup<M>>,
+    /// Value references of the Real outputs (and locals): what is checked finite.
+    real_outputs: Vec<u32>,
+    /// Value references of all outputs (and locals): what a step may change in the values.
+    outputs: Vec<u32>,
+    /// Whether some output depends directly on an input (then an input change recomputes it).
+    feedthrough: bool,
+}
+
+/// What a failed step or input change puts back: the output slots (plus the inputs being set)
+/// and the model.
+struct Backup<M> {
+    slots: Vec<(u32, Value)>,
+    model: M,
 }
 
 impl<M: Model> Instance<M> {
@@ -216,6 +230,19 @@ impl<M: Model> Instance<M> {
             snapshot: Self::fresh(),
             resource_location,
             backup: None,
+            real_outputs: M::info()
+                .variables
+                .iter()
+                .filter(|v| v.kind == Kind::Real && matches!(v.causality, Causality::Output | Causality::Local))
+                .map(|v| v.vr)
+                .collect(),
+            outputs: M::info()
+                .variables
+                .iter()
+                .filter(|v| matches!(v.causality, Causality::Output | Causality::Local))
+                .map(|v| v.vr)
+                .collect(),
+            feedthrough: M::info().variables.iter().any(|v| !v.depends_on.is_empty()),
         }
     }
 
@@ -502,20 +529,22 @@ impl<M: Model> Instance<M> {
         }
         let input_changed = self.phase == Phase::StepComplete
             && vrs.iter().any(|vr| info.variables[*vr as usize].causality == Causality::Input);
-        // Outputs with direct feedthrough are recomputed: keep what was there in case they
-        // come out non-finite (a finite but absurd input).
+        // Outputs with direct feedthrough are recomputed: keep what was there (and the inputs)
+        // in case they come out non-finite (a finite but absurd input).
         let s = &mut self.snapshot;
-        let before = if input_changed { backup(&mut self.backup, s) } else { None };
+        let checked = input_changed && self.feedthrough;
+        let before = if checked { backup(&mut self.backup, s, &self.outputs, vrs) } else { None };
         for (vr, value) in vrs.iter().zip(values) {
             *s.values.slot_mut(*vr) = convert(value.clone());
         }
         if input_changed {
             s.model.inputs_changed(&mut s.values, s.time, &self.logger);
-            if let Some((v, x)) = non_finite_output(info, &s.values) {
+        }
+        if checked {
+            if let Some((v, x)) = non_finite(info, &s.values, &self.real_outputs) {
                 let kept = match before {
-                    Some((values, model)) => {
-                        std::mem::swap(&mut s.values, values);
-                        std::mem::swap(&mut s.model, model);
+                    Some(b) => {
+                        b.restore(s);
                         "the inputs and outputs are left as they were"
                     }
                     None => "the model cannot be rewound",
@@ -568,18 +597,17 @@ impl<M: Model> Instance<M> {
         }
         // The state before the step, to keep when the step fails. A model coupled to the world
         // outside (a rig) cannot be copied; it cannot be rewound either.
-        let before = backup(&mut self.backup, s);
-        let kept = |s: &mut Snapshot<M>, before: Option<&mut (Values, M)>| match before {
-            Some((values, model)) => {
-                std::mem::swap(&mut s.values, values);
-                std::mem::swap(&mut s.model, model);
+        let before = backup(&mut self.backup, s, &self.outputs, &[]);
+        let kept = |s: &mut Snapshot<M>, before: Option<&mut Backup<M>>| match before {
+            Some(b) => {
+                b.restore(s);
                 format!("the state at t = {t} s is kept")
             }
             None => "the model cannot be rewound to t (its state cannot be copied)".to_string(),
         };
         match s.model.do_step(&mut s.values, t, h, &self.logger) {
             Ok(()) => {
-                if let Some((v, x)) = non_finite_output(M::info(), &s.values) {
+                if let Some((v, x)) = non_finite(M::info(), &s.values, &self.real_outputs) {
                     let kept = kept(s, before);
                     return Err(Failure::error(format!(
                         "fmi2DoStep at t = {t} s: output {} = {x} is not finite at t = {} s; the step is refused and {kept}",
@@ -720,20 +748,45 @@ impl<M: Model> Instance<M> {
     }
 }
 
-/// Copy values and model of `s` into `slot` (reusing its allocation), if the model allows a
-/// copy of its state ([`Model::check_state_access`]).
-fn backup<'a, M: Model>(slot: &'a mut Option<(Values, M)>, s: &Snapshot<M>) -> Option<&'a mut (Values, M)> {
+/// Copy the `outputs` and `extra` slots and the model of `s` into `slot` (reusing its
+/// allocation), if the model allows a copy of its state ([`Model::check_state_access`]).
+fn backup<'a, M: Model>(
+    slot: &'a mut Option<Backup<M>>,
+    s: &Snapshot<M>,
+    outputs: &[u32],
+    extra: &[u32],
+) -> Option<&'a mut Backup<M>> {
     if s.model.check_state_access(&s.values).is_err() {
         return None;
     }
-    match slot {
-        Some((values, model)) => {
-            values.clone_from(&s.values);
-            model.clone_from(&s.model);
+    let b = match slot {
+        Some(b) => {
+            b.model.clone_from(&s.model);
+            b
         }
-        None => *slot = Some((s.values.clone(), s.model.clone())),
+        None => slot.insert(Backup { slots: Vec::with_capacity(outputs.len() + 4), model: s.model.clone() }),
+    };
+    b.slots.clear();
+    b.slots.extend(outputs.iter().chain(extra).map(|vr| (*vr, s.values.slots()[*vr as usize].clone())));
+    Some(b)
+}
+
+impl<M: Model> Backup<M> {
+    /// Put slots and model back into `s` (the model by swap: the backup holds the failed one).
+    fn restore(&mut self, s: &mut Snapshot<M>) {
+        for (vr, v) in self.slots.drain(..).rev() {
+            *s.values.slot_mut(vr) = v;
+        }
+        std::mem::swap(&mut s.model, &mut self.model);
     }
-    slot.as_mut()
+}
+
+/// The first of the Real variables `vrs` that is not finite.
+fn non_finite(info: &'static ModelInfo, values: &Values, vrs: &[u32]) -> Option<(&'static Variable, f64)> {
+    vrs.iter().find_map(|vr| match values.slots()[*vr as usize] {
+        Value::Real(x) if !x.is_finite() => Some((&info.variables[*vr as usize], x)),
+        _ => None,
+    })
 }
 
 /// Outputs for a set-up that gives none: start values, then what the model shows as set
