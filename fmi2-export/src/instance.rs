@@ -767,7 +767,14 @@ fn backup<'a, M: Model>(
         None => slot.insert(Backup { slots: Vec::with_capacity(outputs.len() + 4), model: s.model.clone() }),
     };
     b.slots.clear();
-    b.slots.extend(outputs.iter().chain(extra).map(|vr| (*vr, s.values.slots()[*vr as usize].clone())));
+    let slots = s.values.slots();
+    for vr in outputs.iter().chain(extra) {
+        let v = match &slots[*vr as usize] {
+            Value::Real(x) => Value::Real(*x),
+            other => other.clone(),
+        };
+        b.slots.push((*vr, v));
+    }
     Some(b)
 }
 
