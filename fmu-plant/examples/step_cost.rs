@@ -43,8 +43,6 @@ fn main() {
     black_box(run_fmi(n));
 }
 
-/// Seconds of the `n` steps (set-up excluded).
-
 fn run_bare(n: usize) {
     {
         let params = PlantParams { rail_friction: RailFriction::PAPER, ..PlantParams::PAPER };
@@ -56,6 +54,7 @@ fn run_bare(n: usize) {
     }
 }
 
+/// Seconds of the `n` steps through the C functions (set-up excluded).
 fn run_fmi(n: usize) -> f64 {
     let guid = std::ffi::CString::new(fmi2_export::description::guid(&INFO)).unwrap();
     let callbacks = fmi2CallbackFunctions {

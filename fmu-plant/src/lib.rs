@@ -228,7 +228,7 @@ impl Setup {
         for (name, r, unit) in
             [("x_resolution", self.sensor.x_resolution, "m"), ("theta_resolution", self.sensor.theta_resolution, "rad")]
         {
-            if r != 0.0 && !(r >= MIN_RESOLUTION) {
+            if r != 0.0 && (r.is_nan() || r < MIN_RESOLUTION) {
                 return Err(format!("{name}: must be 0 (off) or at least {MIN_RESOLUTION} {unit}, got {r}"));
             }
         }

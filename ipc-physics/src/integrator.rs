@@ -79,7 +79,7 @@ pub fn dopri5_step<F: Fn(&Vec4) -> Vec4>(f: &F, y0: &Vec4, k1: &Vec4, h: f64, to
 pub fn step_factor(error: f64) -> f64 {
     if error == 0.0 {
         5.0
-    } else if !(error < f64::INFINITY) {
+    } else if !error.is_finite() {
         0.2
     } else {
         (0.9 * error.powf(-0.2)).clamp(0.2, 5.0)

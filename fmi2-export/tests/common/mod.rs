@@ -191,7 +191,7 @@ impl Model for Toy {
 
     fn check_parameters(&self, v: &Values) -> Result<(), String> {
         let tau = v.real(vr::tau);
-        if !(tau > 0.0) {
+        if tau.is_nan() || tau <= 0.0 {
             return Err(format!("tau = {tau} s: the time constant must be > 0"));
         }
         Ok(())
