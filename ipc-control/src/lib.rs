@@ -293,6 +293,9 @@ mod tests {
             let cmd = c.evaluate([0.0, 0.0, th, 0.0]);
             assert_eq!((cmd.status, cmd.force), (Status::OutOfRange, 0.0), "theta {th}");
         }
+        let negative_limit = Controller::new(ControllerConfig { force_max: -5.0, ..ControllerConfig::PAPER });
+        assert!(negative_limit.config.validate().is_err());
+        assert!(negative_limit.evaluate([0.0, 0.0, 0.1, 0.0]).force.is_finite(), "no panic, a finite force");
         let nan = c.evaluate([f64::NAN, 0.0, 0.1, 0.0]);
         assert_eq!((nan.status, nan.force), (Status::OutOfRange, 0.0));
         let mut a = afsmc();
