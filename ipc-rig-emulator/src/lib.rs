@@ -13,7 +13,9 @@
 //! arrives (plus the transport delay) and the answer is sent `sample_after` later with the
 //! encoders latched then. Without commands for `watchdog` seconds the drive is disabled.
 
-use ipc_physics::{Actuator, ActuatorParams, EndStops, Plant, PlantParams, RailFriction, SensorModel, State};
+use ipc_physics::{
+    Actuator, ActuatorParams, EndStops, ParameterError, Plant, PlantParams, RailFriction, SensorModel, State,
+};
 use ipc_rig::backend::RigConfig;
 use ipc_rig::protocol::{command, encode_raw_with_crc, status, CommandFrame, SensorFrame};
 use ipc_rig::transport::{sleep_until, Transport};
@@ -22,6 +24,39 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Receiver;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
+
+/// What went wrong setting up or running the emulator.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum EmulatorError {
+    /// A name [`EmulatorConfig::set`] does not know.
+    #[error("unknown parameter \"{name}\" (known: {known})")]
+    UnknownParameter { name: String, known: String },
+    /// A plant or drive parameter out of its range.
+    #[error(transparent)]
+    Parameter(#[from] ParameterError),
+    /// An encoder or drive conversion setting out of its range.
+    #[error(transparent)]
+    Link(#[from] ipc_rig::ParameterError),
+    /// A fault kind that does not exist.
+    #[error("unknown fault \"{name}\" (known: {})", FaultKind::NAMES)]
+    UnknownFault { name: String },
+    /// A fault plan or control line that does not parse (the message says what is wrong).
+    #[error("{0}")]
+    Syntax(String),
+    /// The plant integration failed.
+    #[error("{0}")]
+    Integration(String),
+    /// A local rig's transport could not be set up.
+    #[error("{0}")]
+    Transport(String),
+}
+
+/// For callers that report errors as text (`?` into `Result<_, String>`).
+impl From<EmulatorError> for String {
+    fn from(e: EmulatorError) -> String {
+        e.to_string()
+    }
+}
 
 /// A fault the emulator can inject.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -58,11 +93,15 @@ pub enum FaultKind {
     Exit,
 }
 
+fn syntax(message: String) -> EmulatorError {
+    EmulatorError::Syntax(message)
+}
+
 impl FaultKind {
     pub const NAMES: &'static str =
         "timeout, crc, length, version, garbage, gap, duplicate, restart, rail, angle, limit, drive, estop, stall, exit";
 
-    fn parse(name: &str, arg: Option<&str>) -> Result<FaultKind, String> {
+    fn parse(name: &str, arg: Option<&str>) -> Result<FaultKind, EmulatorError> {
         Ok(match name {
             "timeout" => FaultKind::Timeout,
             "crc" => FaultKind::Crc,
@@ -79,10 +118,12 @@ impl FaultKind {
             "estop" => FaultKind::Estop,
             "stall" => FaultKind::Stall(match arg {
                 None => 0.2,
-                Some(a) => a.parse().map_err(|_| format!("stall duration \"{a}\" is not a number of seconds"))?,
+                Some(a) => {
+                    a.parse().map_err(|_| syntax(format!("stall duration \"{a}\" is not a number of seconds")))?
+                }
             }),
             "exit" => FaultKind::Exit,
-            other => return Err(format!("unknown fault \"{other}\" (known: {})", Self::NAMES)),
+            other => return Err(EmulatorError::UnknownFault { name: other.to_string() }),
         })
     }
 }
@@ -97,21 +138,24 @@ pub struct FaultPlan {
 
 impl FaultPlan {
     /// `KIND:AT[:COUNT]` (for `stall`, `stall:AT[:SECONDS]`).
-    pub fn parse(text: &str) -> Result<FaultPlan, String> {
+    pub fn parse(text: &str) -> Result<FaultPlan, EmulatorError> {
         let mut parts = text.split(':');
         let name = parts.next().unwrap_or("");
         let at = parts
             .next()
-            .ok_or_else(|| format!("--fault {text}: write KIND:AT[:COUNT], e.g. crc:500 or timeout:500:3"))?;
-        let at: u64 = at.parse().map_err(|_| format!("--fault {text}: AT = \"{at}\" is not an answer number"))?;
+            .ok_or_else(|| syntax(format!("--fault {text}: write KIND:AT[:COUNT], e.g. crc:500 or timeout:500:3")))?;
+        let at: u64 =
+            at.parse().map_err(|_| syntax(format!("--fault {text}: AT = \"{at}\" is not an answer number")))?;
         let third = parts.next();
         if parts.next().is_some() {
-            return Err(format!("--fault {text}: too many fields (KIND:AT[:COUNT])"));
+            return Err(syntax(format!("--fault {text}: too many fields (KIND:AT[:COUNT])")));
         }
         let kind = FaultKind::parse(name, third)?;
         let count = match (kind, third) {
             (FaultKind::Stall(_), _) | (_, None) => 1,
-            (_, Some(c)) => c.parse().map_err(|_| format!("--fault {text}: COUNT = \"{c}\" is not a number"))?,
+            (_, Some(c)) => {
+                c.parse().map_err(|_| syntax(format!("--fault {text}: COUNT = \"{c}\" is not a number")))?
+            }
         };
         Ok(FaultPlan { kind, at, count })
     }
@@ -127,7 +171,7 @@ pub enum Control {
 
 impl Control {
     /// `fault KIND [COUNT|SECONDS]` or `quit`.
-    pub fn parse(line: &str) -> Result<Control, String> {
+    pub fn parse(line: &str) -> Result<Control, EmulatorError> {
         let words: Vec<&str> = line.split_whitespace().collect();
         match words.as_slice() {
             ["quit"] | ["exit"] => Ok(Control::Quit),
@@ -135,11 +179,14 @@ impl Control {
                 let k = FaultKind::parse(kind, rest.first().copied())?;
                 let count = match (k, rest.first()) {
                     (FaultKind::Stall(_), _) | (_, None) => 1,
-                    (_, Some(c)) => c.parse().map_err(|_| format!("\"{c}\" is not a count"))?,
+                    (_, Some(c)) => c.parse().map_err(|_| syntax(format!("\"{c}\" is not a count")))?,
                 };
                 Ok(Control::Inject(k, count))
             }
-            _ => Err(format!("unknown command \"{line}\" (fault KIND [COUNT], quit; faults: {})", FaultKind::NAMES)),
+            _ => Err(syntax(format!(
+                "unknown command \"{line}\" (fault KIND [COUNT], quit; faults: {})",
+                FaultKind::NAMES
+            ))),
         }
     }
 }
@@ -223,14 +270,17 @@ impl EmulatorConfig {
     }
 
     /// Set a parameter by the plant FMU's variable name (or a rig name), SI units.
-    pub fn set(&mut self, name: &str, value: f64) -> Result<(), String> {
+    pub fn set(&mut self, name: &str, value: f64) -> Result<(), EmulatorError> {
         if let Some((_, set)) = OWN_PARAMETERS.iter().find(|(n, _)| *n == name) {
             set(self, value);
             return Ok(());
         }
         // The physics and drive parameters, by the plant FMU's names.
         let field = self.plant.field_mut(name).or_else(|| self.actuator.field_mut(name));
-        *field.ok_or_else(|| format!("unknown parameter \"{name}\" (known: {})", Self::names().join(", ")))? = value;
+        *field.ok_or_else(|| EmulatorError::UnknownParameter {
+            name: name.to_string(),
+            known: Self::names().join(", "),
+        })? = value;
         Ok(())
     }
 
@@ -243,19 +293,19 @@ impl EmulatorConfig {
     }
 
     /// Check that a plant can be built and the conversions make sense.
-    pub fn validate(&self) -> Result<(), String> {
-        self.drive.check().map_err(|e| e.to_string())?;
-        self.actuator.check().map_err(|e| e.to_string())?;
+    pub fn validate(&self) -> Result<(), EmulatorError> {
+        self.drive.check()?;
+        self.actuator.check()?;
         self.start(0.0).map(|_| ())
     }
 
-    fn start(&self, t: f64) -> Result<Running, String> {
+    fn start(&self, t: f64) -> Result<Running, EmulatorError> {
         let actuator = Actuator::new(self.actuator, t, 0.0);
         let stops = self
             .end_stops
             .then_some(EndStops { half_length: self.rail_half_length, restitution: self.end_stop_restitution });
         let plant = Plant::new(self.plant, stops, self.tolerance, self.initial, actuator.applied_force())
-            .map_err(|e| e.to_string())?;
+            .map_err(|e| ParameterError { parameter: e.parameter, message: e.message })?;
         Ok(Running { plant, actuator, time: t, force: 0.0 })
     }
 }
@@ -272,10 +322,12 @@ struct Running {
 
 impl Running {
     /// Advance to `t` with the force in effect.
-    fn advance_to(&mut self, t: f64) -> Result<(), String> {
+    fn advance_to(&mut self, t: f64) -> Result<(), EmulatorError> {
         let dt = t - self.time;
         if dt > 0.0 {
-            self.actuator.drive(&mut self.plant, self.time, dt, self.force).map_err(|e| e.to_string())?;
+            self.actuator
+                .drive(&mut self.plant, self.time, dt, self.force)
+                .map_err(|e| EmulatorError::Integration(e.to_string()))?;
             self.time = t;
         }
         Ok(())
@@ -330,7 +382,7 @@ pub fn new_session() -> u32 {
 }
 
 impl Emulator {
-    pub fn new(config: EmulatorConfig, transport: Transport) -> Result<Emulator, String> {
+    pub fn new(config: EmulatorConfig, transport: Transport) -> Result<Emulator, EmulatorError> {
         config.validate()?;
         let now = Instant::now();
         Ok(Emulator {
@@ -725,9 +777,20 @@ mod tests {
         assert_eq!(c.initial.theta, 0.1);
         assert!(!c.plant.rail_friction.position_dependent);
         assert_eq!(c.actuator.delay, 0.01);
-        assert!(c.set("nonsense", 1.0).is_err());
+        let e = c.set("nonsense", 1.0).unwrap_err();
+        assert!(matches!(&e, EmulatorError::UnknownParameter { name, .. } if name == "nonsense"));
+        assert!(e.to_string().starts_with("unknown parameter \"nonsense\" (known: x0, "), "{e}");
         c.set("pendulum_length", -1.0).unwrap();
-        assert!(c.validate().is_err());
+        match c.validate() {
+            Err(EmulatorError::Parameter(p)) => assert_eq!(p.parameter, "pendulum_length"),
+            other => panic!("{other:?}"),
+        }
+        c.set("pendulum_length", 0.5).unwrap();
+        c.set("pulley_radius", 0.0).unwrap();
+        assert!(matches!(c.validate(), Err(EmulatorError::Link(p)) if p.parameter == "pulley_radius"));
+        let e = FaultPlan::parse("bogus:1").unwrap_err();
+        assert!(matches!(&e, EmulatorError::UnknownFault { name } if name == "bogus"));
+        assert!(e.to_string().contains("(known: timeout, crc,"), "{e}");
     }
 
     /// Every listed name is settable and reaches a distinct part of the configuration.
@@ -778,17 +841,21 @@ impl LocalRig {
         link: LocalLink,
         max_runtime: Duration,
         precise_timers: bool,
-    ) -> Result<LocalRig, String> {
+    ) -> Result<LocalRig, EmulatorError> {
         let (transport, url, keep) = match link {
             LocalLink::Pty => {
-                let pty = ipc_rig::transport::open_pty().map_err(|e| format!("cannot open a pty pair: {e}"))?;
+                let pty = ipc_rig::transport::open_pty()
+                    .map_err(|e| EmulatorError::Transport(format!("cannot open a pty pair: {e}")))?;
                 let url = format!("serial://{}?baud=115200", pty.path);
                 (Transport::stream(pty.master, "pty"), url, Some(pty.slave))
             }
             LocalLink::Udp => {
                 let t = Transport::udp_server("127.0.0.1:0".parse().expect("a literal address"))
-                    .map_err(|e| format!("cannot bind a UDP port on the loopback: {e}"))?;
-                let url = format!("udp://{}", t.local_addr().ok_or("the UDP transport has no local address")?);
+                    .map_err(|e| EmulatorError::Transport(format!("cannot bind a UDP port on the loopback: {e}")))?;
+                let addr = t
+                    .local_addr()
+                    .ok_or_else(|| EmulatorError::Transport("the UDP transport has no local address".into()))?;
+                let url = format!("udp://{addr}");
                 (t, url, None)
             }
         };
