@@ -15,10 +15,11 @@ use crate::ControllerConfig;
 pub enum Status {
     /// The law was applied as it is.
     Ok = 0,
-    /// The law asked for more than `force_max`; the force is clipped.
+    /// The law asked for more than `force_max`; the force is clipped (to 0 for a `force_max`
+    /// that is not a number >= 0).
     Saturated = 1,
-    /// The pendulum is beyond `angle_limit` (near +/-90 deg the law is undefined), the inputs
-    /// are not finite, or the force limit is not a number >= 0: force 0, adaptation frozen.
+    /// The pendulum is beyond `angle_limit` (near +/-90 deg the law is undefined) or the inputs
+    /// are not finite: force 0, adaptation frozen.
     OutOfRange = 2,
 }
 
@@ -136,12 +137,12 @@ pub fn command_for_virtual_input(
     let force = (m.cart_mass + m.pendulum_mass * sin * sin) * v + m.pendulum_mass * m.gravity * cos * sin
         - m.pendulum_mass * m.pendulum_length * state[3] * state[3] * sin
         + compensation;
-    // A limit that is not a number >= 0 (a configuration `check` refuses) gives no force
-    // rather than a panic (`f64::clamp`) or a force of the wrong sign.
-    if !force.is_finite() || !(c.force_max >= 0.0) {
+    if !force.is_finite() {
         return Command::OUT_OF_RANGE;
     }
-    let limit = c.force_max;
+    // A limit that is not a number >= 0 (a configuration `check` refuses) counts as 0: no
+    // force, rather than a panic (`f64::clamp`) or a force of the wrong sign.
+    let limit = c.force_max.max(0.0);
     let clipped = if force > limit {
         limit
     } else if force < -limit {

@@ -214,7 +214,10 @@ impl Controller {
         if !law::in_range(c, state) {
             return Command::OUT_OF_RANGE;
         }
-        let t = law::sliding_terms(c, self.lambda(), state);
+        // A select, not a branch: a second branch on the algorithm makes the compiler copy
+        // the shared terms into each law's path (measurably slower).
+        let lambda = if c.algorithm == Algorithm::Afsmc { c.afsmc.lambda } else { c.smc.lambda };
+        let t = law::sliding_terms(c, lambda, state);
         let (v, w) = match c.algorithm {
             Algorithm::Smc => smc::virtual_input(c, &t),
             Algorithm::Afsmc => afsmc::virtual_input(c, &self.adaptation, &t),
@@ -393,7 +396,7 @@ mod tests {
     }
 
     /// No configuration makes `evaluate` panic (`f64::clamp` did for F_max < 0); a force limit
-    /// that is not a number >= 0 gives no force.
+    /// that is not a number >= 0 counts as 0: no force, status saturated.
     #[test]
     fn evaluate_never_panics_and_a_bad_force_limit_gives_no_force() {
         let state = [0.3, -0.2, 0.1, 0.5];
@@ -401,7 +404,8 @@ mod tests {
             for force_max in [-1.0, -1e-300, f64::NAN, f64::NEG_INFINITY] {
                 let c = Controller::new(ControllerConfig { algorithm: alg, force_max, ..ControllerConfig::PAPER });
                 let cmd = c.evaluate(state);
-                assert_eq!((cmd.force, cmd.status), (0.0, Status::OutOfRange), "{alg:?} F_max {force_max}");
+                assert_eq!(cmd.force, 0.0, "{alg:?} F_max {force_max}");
+                assert_eq!(cmd.status, Status::Saturated, "{alg:?} F_max {force_max}");
                 assert!(c.config.check().is_err());
             }
             let zero = Controller::new(ControllerConfig { algorithm: alg, force_max: 0.0, ..ControllerConfig::PAPER });
