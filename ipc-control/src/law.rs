@@ -86,8 +86,9 @@ pub fn smooth_sign(s: f64, gamma: f64) -> f64 {
 /// Whether the law may be evaluated at `state`: finite inputs, `|theta| < angle_limit`.
 #[inline]
 pub fn in_range(config: &ControllerConfig, state: [f64; 4]) -> bool {
-    // Written as "not beyond" so that a NaN limit lets the law run, as it always has.
-    state.iter().all(|v| v.is_finite()) && !(state[2].abs() >= config.angle_limit)
+    // "Not beyond" rather than "within", so that a NaN limit lets the law run, as it always has.
+    let beyond = state[2].abs() >= config.angle_limit;
+    state.iter().all(|v| v.is_finite()) && !beyond
 }
 
 /// What the laws on the sliding variable of eq. 22 have in common at a state.
