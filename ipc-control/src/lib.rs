@@ -171,12 +171,6 @@ impl ControllerConfig {
         }
         Ok(())
     }
-
-    /// [`ControllerConfig::check`] with the error as a `(parameter, message)` pair: kept until
-    /// the controller FMU calls `check`.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        self.check().map_err(|e| (e.parameter, e.message))
-    }
 }
 
 /// The controller: configuration plus adaptive state, running the law `config.algorithm`.
@@ -297,7 +291,7 @@ mod tests {
             assert_eq!((cmd.status, cmd.force), (Status::OutOfRange, 0.0), "theta {th}");
         }
         let negative_limit = Controller::new(ControllerConfig { force_max: -5.0, ..ControllerConfig::PAPER });
-        assert!(negative_limit.config.validate().is_err());
+        assert!(negative_limit.config.check().is_err());
         assert!(negative_limit.evaluate([0.0, 0.0, 0.1, 0.0]).force.is_finite(), "no panic, a finite force");
         let nan = c.evaluate([f64::NAN, 0.0, 0.1, 0.0]);
         assert_eq!((nan.status, nan.force), (Status::OutOfRange, 0.0));
@@ -435,7 +429,7 @@ mod tests {
         assert!(ControllerConfig::PAPER.check().is_ok());
         let e = ControllerConfig { force_max: -1.0, ..ControllerConfig::PAPER }.check().unwrap_err();
         assert_eq!(e.to_string(), "F_max: must be a finite value > 0, got -1");
-        let e = ControllerConfig { angle_limit: 2.0, ..ControllerConfig::PAPER }.validate().unwrap_err();
-        assert_eq!(e.0, "angle_limit");
+        let e = ControllerConfig { angle_limit: 2.0, ..ControllerConfig::PAPER }.check().unwrap_err();
+        assert_eq!(e.parameter, "angle_limit");
     }
 }

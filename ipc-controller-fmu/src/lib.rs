@@ -398,7 +398,7 @@ impl ControllerFmu {
             ));
         }
         let rig = rig_config(v);
-        rig.validate().map_err(|(name, msg)| format!("{name}: {msg}"))?;
+        rig.check().map_err(|e| e.to_string())?;
         let limits = Limits { x_max: v.real(vr::x_limit), theta_max: v.real(vr::theta_limit) };
         for (name, x) in [("x_limit", limits.x_max), ("theta_limit", limits.theta_max)] {
             if !(x.is_finite() && x > 0.0) {
@@ -597,7 +597,7 @@ impl Model for ControllerFmu {
 
     fn check_parameters(&self, v: &Values) -> Result<(), String> {
         let config = configure(v);
-        config.validate().map_err(|(name, msg)| format!("{name}: {msg}"))?;
+        config.check().map_err(|e| e.to_string())?;
         if estimator_on(v) {
             let fc = v.real(vr::estimator_cutoff);
             if !(fc.is_finite() && fc > 0.0) {
@@ -608,7 +608,7 @@ impl Model for ControllerFmu {
         // The current output needs newtons per ampere (K_t K_g / R_p) even without a rig;
         // -0 passes the declared minimum 0 but gives 0/0.
         if !(rig.newton_per_amp().is_finite() && rig.newton_per_amp() > 0.0) {
-            rig.validate().map_err(|(name, msg)| format!("{name}: {msg}"))?;
+            rig.check().map_err(|e| e.to_string())?;
             return Err(format!(
                 "torque_constant, gear_ratio, pulley_radius: K_t K_g / R_p = {} N/A must be finite and > 0",
                 rig.newton_per_amp()

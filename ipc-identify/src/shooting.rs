@@ -348,7 +348,7 @@ impl Experiment {
             s0.x_dot = 0.0;
         }
         let force_at = |i: usize| d.force.as_ref().map_or(0.0, |f| f[i]);
-        cfg.actuator.validate().ok()?;
+        cfg.actuator.check().ok()?;
         let t0 = d.time[w.start];
         let delay = cfg.actuator.delay;
         // Commands set before the window that still act inside it (delay).

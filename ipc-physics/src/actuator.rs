@@ -31,12 +31,6 @@ impl ActuatorParams {
             self.gain * beyond * command.signum()
         }
     }
-
-    /// [`ActuatorParams::check`] with the error as a `(parameter, message)` pair: kept until
-    /// the plant FMU and identification call `check`.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        self.check().map_err(|e| (e.parameter, e.message))
-    }
 }
 
 /// Actuator with its command history (for the delay).

@@ -19,5 +19,5 @@ pub use actuator::{Actuator, ActuatorParams};
 pub use dynamics::{PlantParams, State};
 pub use friction::RailFriction;
 pub use parameters::{check_range, ParameterError, PhysicalParams, PARAMETERS};
-pub use plant::{EndStops, Mode, ParamError, Plant, StepError, StepStats};
+pub use plant::{EndStops, Mode, Plant, StepError, StepStats};
 pub use sensor::SensorModel;

@@ -15,6 +15,7 @@
 //! bias the result or force tiny steps. Every transition is located in time to ~1e-13 s.
 
 use crate::dynamics::{PlantParams, State};
+use crate::parameters::{check_plant, ParameterError};
 use crate::integrator::{dopri5_step, step_factor, Vec4};
 
 /// Rail end stops: inelastic (or partially elastic) impact at `|x| = half_length`.
@@ -52,20 +53,6 @@ impl Mode {
             3 => Some(Mode::Stuck { stop: Some(-1.0) }),
             _ => None,
         }
-    }
-}
-
-/// A parameter that makes no physical sense, with what is wrong.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ParamError {
-    /// Name of the offending parameter (as the FMU calls it).
-    pub parameter: &'static str,
-    pub message: String,
-}
-
-impl std::fmt::Display for ParamError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}: {}", self.parameter, self.message)
     }
 }
 
@@ -164,7 +151,7 @@ impl Plant {
         tolerance: f64,
         initial: State,
         force: f64,
-    ) -> Result<Plant, ParamError> {
+    ) -> Result<Plant, ParameterError> {
         validate(&params, end_stops.as_ref(), tolerance, &initial)?;
         let mut plant = Plant {
             params,
@@ -538,53 +525,12 @@ impl Plant {
     }
 }
 
-fn validate(p: &PlantParams, stops: Option<&EndStops>, tol: f64, s: &State) -> Result<(), ParamError> {
-    let err = |parameter, message: String| Err(ParamError { parameter, message });
-    let positive = [
-        ("cart_mass", p.cart_mass, "kg"),
-        ("pendulum_mass", p.pendulum_mass, "kg"),
-        ("pendulum_length", p.pendulum_length, "m"),
-    ];
-    for (name, v, unit) in positive {
-        if !(v.is_finite() && v > 0.0) {
-            return err(name, format!("must be a finite value > 0 {unit}, got {v}"));
-        }
-    }
-    let non_negative = [
-        ("gravity", p.gravity),
-        ("cart_viscous_friction", p.cart_viscous_friction),
-        ("pivot_damping", p.pivot_damping),
-        ("cart_coulomb_friction", p.rail_friction.coulomb),
-        ("pivot_coulomb_friction", p.pivot_coulomb_friction),
-    ];
-    for (name, v) in non_negative {
-        if !(v.is_finite() && v >= 0.0) {
-            return err(name, format!("must be finite and >= 0, got {v}"));
-        }
-    }
-    if !(p.pivot_friction_velocity.is_finite() && p.pivot_friction_velocity > 0.0) {
-        return err("pivot_friction_velocity", format!("must be > 0 rad/s, got {}", p.pivot_friction_velocity));
-    }
+fn validate(p: &PlantParams, stops: Option<&EndStops>, tol: f64, s: &State) -> Result<(), ParameterError> {
+    let err = |parameter, message: String| Err(ParameterError { parameter, message });
+    // Every physical parameter against its range in the table, and the friction curve.
+    check_plant(p)?;
     if p.cart_fixed && s.x_dot != 0.0 {
         return err("x_dot0", format!("must be 0 when cart_fixed is true, got {} m/s", s.x_dot));
-    }
-    let f = &p.rail_friction;
-    if f.position_dependent {
-        for (name, v) in [("friction_F0", f.f0), ("friction_a", f.a), ("friction_b", f.b), ("friction_k", f.k)] {
-            if !v.is_finite() {
-                return err(name, format!("must be finite, got {v}"));
-            }
-        }
-        if f.min_level() < -1e-12 {
-            return err(
-                "friction_F0",
-                format!(
-                    "the rail friction level F0 + a cos(kx) + b sin(kx) + cart_coulomb_friction falls to {:.6} N; \
-                     a friction level must stay >= 0 (need F0 + cart_coulomb_friction >= sqrt(a^2 + b^2))",
-                    f.min_level()
-                ),
-            );
-        }
     }
     if !(tol.is_finite() && (1e-14..=1e-3).contains(&tol)) {
         return err("integrator_tolerance", format!("must lie in [1e-14, 1e-3], got {tol}"));

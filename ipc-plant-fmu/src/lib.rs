@@ -215,7 +215,7 @@ const MIN_RESOLUTION: f64 = 1e-12;
 impl Setup {
     /// Check the parameters and build the running plant at `start_time`.
     fn start(self, v: &Values, start_time: f64) -> Result<Running, String> {
-        self.actuator.validate().map_err(|(name, msg)| format!("{name}: {msg}"))?;
+        self.actuator.check().map_err(|e| e.to_string())?;
         for (name, r, unit) in
             [("x_resolution", self.sensor.x_resolution, "m"), ("theta_resolution", self.sensor.theta_resolution, "rad")]
         {

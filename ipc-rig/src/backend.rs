@@ -144,12 +144,6 @@ impl RigConfig {
         }
         Ok(())
     }
-
-    /// [`RigConfig::check`] with the error as a `(parameter, message)` pair: kept until the
-    /// controller FMU calls `check`.
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
-        self.check().map_err(|e| (e.parameter, e.message))
-    }
 }
 
 /// A link setting that makes no sense, with what is wrong (the shape of
@@ -574,8 +568,8 @@ mod tests {
         assert!(RigConfig::PAPER.check().is_ok());
         let e = RigConfig { pulley_radius: 0.0, ..RigConfig::PAPER }.check().unwrap_err();
         assert_eq!(e.to_string(), "pulley_radius: must be a finite value > 0, got 0");
-        let e = RigConfig { lateness_tolerance: f64::NAN, ..RigConfig::PAPER }.validate().unwrap_err();
-        assert_eq!(e.0, "io_lateness_tolerance");
+        let e = RigConfig { lateness_tolerance: f64::NAN, ..RigConfig::PAPER }.check().unwrap_err();
+        assert_eq!(e.parameter, "io_lateness_tolerance");
         // The link's errors work with `?` into `Box<dyn Error>` and keep their messages.
         let errors: Vec<Box<dyn std::error::Error>> = vec![
             Box::new(FrameError::Length { got: 3, expected: 40 }),
