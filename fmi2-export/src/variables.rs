@@ -232,10 +232,18 @@ macro_rules! declare_variables {
         enum VariableIndex { $( $name ),* }
 
         /// Value references of the variables, one constant per variable, as named in the model
-        /// description.
+        /// description: the numbers a master passes to the C functions.
         #[allow(non_upper_case_globals, dead_code)]
         pub mod vr {
             $( pub const $name: u32 = super::VariableIndex::$name as u32; )*
+        }
+
+        /// Typed handles of the variables for the model code (`Values::real(var::x)`): reading a
+        /// variable as another type than declared does not compile.
+        #[allow(non_upper_case_globals, dead_code)]
+        pub mod var {
+            $( pub const $name: $crate::values::Var<$crate::declare_variables!(@type $kind)> =
+                $crate::values::Var::new(super::VariableIndex::$name as u32); )*
         }
 
         /// The variable declarations, indexed by value reference.
@@ -251,6 +259,8 @@ macro_rules! declare_variables {
     };
     (@kind Enumeration ($t:literal)) => { $crate::variables::Kind::Enumeration($t) };
     (@kind $k:ident) => { $crate::variables::Kind::$k };
+    (@type Enumeration) => { $crate::values::types::Integer };
+    (@type $k:ident) => { $crate::values::types::$k };
 }
 
 /// SI units used by this family of FMUs, with the display units engineers expect.

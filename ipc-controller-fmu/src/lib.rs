@@ -226,56 +226,56 @@ const STATUS_SAFE_STATE: i32 = 3;
 fn configure(v: &Values) -> ControllerConfig {
     ControllerConfig {
         // The master can only set items of the enumeration (checked by the export layer).
-        algorithm: Algorithm::from_value(v.integer(vr::algorithm)).unwrap_or(Algorithm::Smc),
-        smc: ipc_control::SmcGains { lambda: v.real(vr::smc_lambda), q: v.real(vr::smc_Q) },
+        algorithm: Algorithm::from_value(v.integer(var::algorithm)).unwrap_or(Algorithm::Smc),
+        smc: ipc_control::SmcGains { lambda: v.real(var::smc_lambda), q: v.real(var::smc_Q) },
         afsmc: ipc_control::AfsmcGains {
-            lambda: v.real(vr::afsmc_lambda),
-            alpha1: v.real(vr::afsmc_alpha1),
-            alpha2: v.real(vr::afsmc_alpha2),
-            s_scale: v.real(vr::afsmc_s_scale),
-            width: v.real(vr::afsmc_width),
-            b0: [v.real(vr::afsmc_B0_1), v.real(vr::afsmc_B0_2), v.real(vr::afsmc_B0_3)],
-            psi0: v.real(vr::afsmc_Psi0),
+            lambda: v.real(var::afsmc_lambda),
+            alpha1: v.real(var::afsmc_alpha1),
+            alpha2: v.real(var::afsmc_alpha2),
+            s_scale: v.real(var::afsmc_s_scale),
+            width: v.real(var::afsmc_width),
+            b0: [v.real(var::afsmc_B0_1), v.real(var::afsmc_B0_2), v.real(var::afsmc_B0_3)],
+            psi0: v.real(var::afsmc_Psi0),
         },
-        gamma: v.real(vr::gamma),
+        gamma: v.real(var::gamma),
         model: PlantModel {
-            cart_mass: v.real(vr::cart_mass),
-            pendulum_mass: v.real(vr::pendulum_mass),
-            pendulum_length: v.real(vr::pendulum_length),
-            gravity: v.real(vr::gravity),
+            cart_mass: v.real(var::cart_mass),
+            pendulum_mass: v.real(var::pendulum_mass),
+            pendulum_length: v.real(var::pendulum_length),
+            gravity: v.real(var::gravity),
         },
-        friction_compensation: v.real(vr::friction_compensation),
-        friction_compensation_velocity: v.real(vr::friction_compensation_velocity),
-        force_max: v.real(vr::F_max),
-        angle_limit: v.real(vr::angle_limit),
+        friction_compensation: v.real(var::friction_compensation),
+        friction_compensation_velocity: v.real(var::friction_compensation_velocity),
+        force_max: v.real(var::F_max),
+        angle_limit: v.real(var::angle_limit),
     }
 }
 
 /// Link settings and unit conversions from the parameters.
 fn rig_config(v: &Values) -> RigConfig {
     RigConfig {
-        realtime: v.boolean(vr::io_realtime),
-        timeout: v.real(vr::io_timeout),
-        lateness_tolerance: v.real(vr::io_lateness_tolerance),
-        x_counts_per_rev: v.real(vr::x_counts_per_rev),
-        theta_counts_per_rev: v.real(vr::theta_counts_per_rev),
-        pulley_radius: v.real(vr::pulley_radius),
-        torque_constant: v.real(vr::torque_constant),
-        gear_ratio: v.real(vr::gear_ratio),
-        current_max: v.real(vr::current_max),
+        realtime: v.boolean(var::io_realtime),
+        timeout: v.real(var::io_timeout),
+        lateness_tolerance: v.real(var::io_lateness_tolerance),
+        x_counts_per_rev: v.real(var::x_counts_per_rev),
+        theta_counts_per_rev: v.real(var::theta_counts_per_rev),
+        pulley_radius: v.real(var::pulley_radius),
+        torque_constant: v.real(var::torque_constant),
+        gear_ratio: v.real(var::gear_ratio),
+        current_max: v.real(var::current_max),
     }
 }
 
 fn estimator_on(v: &Values) -> bool {
-    v.integer(vr::velocity_estimator) == 1
+    v.integer(var::velocity_estimator) == 1
 }
 
 fn measured(v: &Values) -> [f64; 4] {
-    [v.real(vr::x), v.real(vr::x_dot), v.real(vr::theta), v.real(vr::theta_dot)]
+    [v.real(var::x), v.real(var::x_dot), v.real(var::theta), v.real(var::theta_dot)]
 }
 
 fn is_fmi(v: &Values) -> bool {
-    v.string(vr::io_backend) == "fmi"
+    v.string(var::io_backend) == "fmi"
 }
 
 /// The rig link, not duplicated by `Clone`: an FMU state never owns the connection (and is
@@ -390,7 +390,7 @@ impl ControllerFmu {
 
     /// Open the back-end named by `io_backend` and take the first sample.
     fn open_hardware(&mut self, v: &Values, start_time: f64, log: &Logger) -> Result<(), String> {
-        let url = v.string(vr::io_backend).to_string();
+        let url = v.string(var::io_backend).to_string();
         if !estimator_on(v) {
             return Err(format!(
                 "io_backend = \"{url}\" with velocity_estimator = none: a rig measures no velocities; set \
@@ -399,7 +399,7 @@ impl ControllerFmu {
         }
         let rig = rig_config(v);
         rig.check().map_err(|e| e.to_string())?;
-        let limits = Limits { x_max: v.real(vr::x_limit), theta_max: v.real(vr::theta_limit) };
+        let limits = Limits { x_max: v.real(var::x_limit), theta_max: v.real(var::theta_limit) };
         for (name, x) in [("x_limit", limits.x_max), ("theta_limit", limits.theta_max)] {
             if !(x.is_finite() && x > 0.0) {
                 return Err(format!("{name}: must be a finite value > 0, got {x}"));
@@ -432,7 +432,7 @@ impl ControllerFmu {
             sample.x,
             sample.theta.to_degrees()
         ));
-        let mut est = VelocityEstimator::new(v.real(vr::estimator_cutoff));
+        let mut est = VelocityEstimator::new(v.real(var::estimator_cutoff));
         est.commit(sample.x, sample.theta, 0.0, 0.0);
         self.estimator = Some(est);
         self.hw = Some(Hardware {
@@ -440,7 +440,7 @@ impl ControllerFmu {
             rig,
             limits,
             supervisor,
-            discard_after: v.real(vr::io_discard_after),
+            discard_after: v.real(var::io_discard_after),
             state: [sample.x, 0.0, sample.theta, 0.0],
             current: 0.0,
         });
@@ -450,7 +450,7 @@ impl ControllerFmu {
 
     /// One hardware step: send the command, receive the sample at `time + h`, supervise.
     fn hardware_step(&mut self, v: &mut Values, time: f64, h: f64, log: &Logger) -> Result<(), StepFailure> {
-        let url = v.string(vr::io_backend).to_string();
+        let url = v.string(var::io_backend).to_string();
         let ctl = self.controller.as_mut().ok_or_else(|| StepFailure::Error("controller is not initialised".into()))?;
         let hw = self.hw.as_mut().ok_or_else(|| {
             StepFailure::Error(format!(
@@ -471,7 +471,7 @@ impl ControllerFmu {
                 ctl.adapt(cmd, h);
             }
         }
-        let est = self.estimator.get_or_insert_with(|| VelocityEstimator::new(v.real(vr::estimator_cutoff)));
+        let est = self.estimator.get_or_insert_with(|| VelocityEstimator::new(v.real(var::estimator_cutoff)));
         let conds = ex.sample.as_ref().map(|s| {
             if s.restarted {
                 est.reset();
@@ -483,7 +483,7 @@ impl ControllerFmu {
         });
         let notes = hw.supervisor.observe(ex.events, &ex.messages, conds);
         log_notes(&notes, time + h, log);
-        let rearm = v.boolean(vr::rearm);
+        let rearm = v.boolean(var::rearm);
         if rearm && !self.rearm_before {
             if let Some(note) = hw.supervisor.rearm() {
                 log_notes(&[note], time + h, log);
@@ -504,7 +504,7 @@ impl ControllerFmu {
                 message: format!(
                     "io_backend = \"{url}\": the rig has been silent for {silent:.3} s > io_discard_after = \
                      {discard_after} s: the run cannot go on (safe state; fault_code = {})",
-                    v.integer(vr::fault_code)
+                    v.integer(var::fault_code)
                 ),
             });
         }
@@ -544,37 +544,37 @@ fn sat_i32(x: u64) -> i32 {
 }
 
 fn write_outputs(ctl: &Controller, cmd: &Command, state: [f64; 4], current: f64, safe_state: bool, v: &mut Values) {
-    v.set_real(vr::F, cmd.force);
-    v.set_real(vr::s, cmd.s);
-    v.set_real(vr::Psi_hat, ctl.adaptation.psi_hat);
-    v.set_real(vr::B_hat_1, ctl.adaptation.b_hat[0]);
-    v.set_real(vr::B_hat_2, ctl.adaptation.b_hat[1]);
-    v.set_real(vr::B_hat_3, ctl.adaptation.b_hat[2]);
-    v.set_integer(vr::status, if safe_state { STATUS_SAFE_STATE } else { cmd.status as i32 });
-    v.set_real(vr::x_used, state[0]);
-    v.set_real(vr::x_dot_used, state[1]);
-    v.set_real(vr::theta_used, state[2]);
-    v.set_real(vr::theta_dot_used, state[3]);
-    v.set_real(vr::current, current);
-    v.set_boolean(vr::armed, !safe_state);
+    v.set_real(var::F, cmd.force);
+    v.set_real(var::s, cmd.s);
+    v.set_real(var::Psi_hat, ctl.adaptation.psi_hat);
+    v.set_real(var::B_hat_1, ctl.adaptation.b_hat[0]);
+    v.set_real(var::B_hat_2, ctl.adaptation.b_hat[1]);
+    v.set_real(var::B_hat_3, ctl.adaptation.b_hat[2]);
+    v.set_integer(var::status, if safe_state { STATUS_SAFE_STATE } else { cmd.status as i32 });
+    v.set_real(var::x_used, state[0]);
+    v.set_real(var::x_dot_used, state[1]);
+    v.set_real(var::theta_used, state[2]);
+    v.set_real(var::theta_dot_used, state[3]);
+    v.set_real(var::current, current);
+    v.set_boolean(var::armed, !safe_state);
 }
 
 fn write_io_outputs(hw: &Hardware, v: &mut Values) {
-    v.set_integer(vr::fault_code, hw.supervisor.latched as i32);
-    v.set_integer(vr::limit_violations, sat_i32(hw.supervisor.limit_violations));
-    v.set_integer(vr::drive_faults, sat_i32(hw.supervisor.drive_faults));
+    v.set_integer(var::fault_code, hw.supervisor.latched as i32);
+    v.set_integer(var::limit_violations, sat_i32(hw.supervisor.limit_violations));
+    v.set_integer(var::drive_faults, sat_i32(hw.supervisor.drive_faults));
     if let Some(link) = &hw.link.0 {
         let c = link.counters;
-        v.set_integer(vr::io_exchanges, sat_i32(c.exchanges));
-        v.set_integer(vr::io_timeouts, sat_i32(c.timeouts));
-        v.set_integer(vr::io_corrupt_frames, sat_i32(c.corrupt_frames));
-        v.set_integer(vr::io_sequence_gaps, sat_i32(c.sequence_gaps));
-        v.set_integer(vr::io_duplicate_frames, sat_i32(c.duplicate_frames));
-        v.set_integer(vr::io_rig_restarts, sat_i32(c.rig_restarts));
-        v.set_integer(vr::deadline_misses, sat_i32(c.deadline_misses));
-        v.set_real(vr::io_lateness, c.lateness_last);
-        v.set_real(vr::io_lateness_max, c.lateness_max);
-        v.set_real(vr::io_round_trip, c.round_trip_last);
+        v.set_integer(var::io_exchanges, sat_i32(c.exchanges));
+        v.set_integer(var::io_timeouts, sat_i32(c.timeouts));
+        v.set_integer(var::io_corrupt_frames, sat_i32(c.corrupt_frames));
+        v.set_integer(var::io_sequence_gaps, sat_i32(c.sequence_gaps));
+        v.set_integer(var::io_duplicate_frames, sat_i32(c.duplicate_frames));
+        v.set_integer(var::io_rig_restarts, sat_i32(c.rig_restarts));
+        v.set_integer(var::deadline_misses, sat_i32(c.deadline_misses));
+        v.set_real(var::io_lateness, c.lateness_last);
+        v.set_real(var::io_lateness_max, c.lateness_max);
+        v.set_real(var::io_round_trip, c.round_trip_last);
     }
 }
 
@@ -599,7 +599,7 @@ impl Model for ControllerFmu {
         let config = configure(v);
         config.check().map_err(|e| e.to_string())?;
         if estimator_on(v) {
-            let fc = v.real(vr::estimator_cutoff);
+            let fc = v.real(var::estimator_cutoff);
             if !(fc.is_finite() && fc > 0.0) {
                 return Err(format!("estimator_cutoff: must be a finite frequency > 0 Hz, got {fc}"));
             }
@@ -620,16 +620,16 @@ impl Model for ControllerFmu {
     /// Parameters not valid (yet): no law is evaluated (F = 0); the adaptive parameters show
     /// their initial values and the used state the inputs.
     fn outputs_as_set(&self, v: &mut Values) {
-        v.set_real(vr::Psi_hat, v.real(vr::afsmc_Psi0));
-        v.set_real(vr::B_hat_1, v.real(vr::afsmc_B0_1));
-        v.set_real(vr::B_hat_2, v.real(vr::afsmc_B0_2));
-        v.set_real(vr::B_hat_3, v.real(vr::afsmc_B0_3));
+        v.set_real(var::Psi_hat, v.real(var::afsmc_Psi0));
+        v.set_real(var::B_hat_1, v.real(var::afsmc_B0_1));
+        v.set_real(var::B_hat_2, v.real(var::afsmc_B0_2));
+        v.set_real(var::B_hat_3, v.real(var::afsmc_B0_3));
         let [x, x_dot, theta, theta_dot] = measured(v);
-        v.set_real(vr::x_used, x);
-        v.set_real(vr::x_dot_used, x_dot);
-        v.set_real(vr::theta_used, theta);
-        v.set_real(vr::theta_dot_used, theta_dot);
-        v.set_boolean(vr::armed, is_fmi(v));
+        v.set_real(var::x_used, x);
+        v.set_real(var::x_dot_used, x_dot);
+        v.set_real(var::theta_used, theta);
+        v.set_real(var::theta_dot_used, theta_dot);
+        v.set_boolean(var::armed, is_fmi(v));
     }
 
     fn initial_outputs(&self, v: &mut Values) {
@@ -646,10 +646,10 @@ impl Model for ControllerFmu {
         let config = configure(v);
         self.controller = Some(Controller::new(config));
         self.logged_status = Status::Ok;
-        self.estimator = estimator_on(v).then(|| VelocityEstimator::new(v.real(vr::estimator_cutoff)));
+        self.estimator = estimator_on(v).then(|| VelocityEstimator::new(v.real(var::estimator_cutoff)));
         self.estimator_dt = 0.0;
         self.hw = None;
-        self.rearm_before = v.boolean(vr::rearm);
+        self.rearm_before = v.boolean(var::rearm);
         if !is_fmi(v) {
             if let Err(e) = self.open_hardware(v, start_time, log) {
                 self.controller = None;
@@ -680,7 +680,7 @@ impl Model for ControllerFmu {
             e.commit(state[0], state[2], state[1], state[3]);
             self.estimator_dt = h;
         }
-        self.rearm_before = v.boolean(vr::rearm);
+        self.rearm_before = v.boolean(var::rearm);
         // Outputs at t + h: same inputs until the master sets new ones, adapted parameters.
         self.update(v, time + h, log);
         Ok(())
@@ -691,7 +691,7 @@ impl Model for ControllerFmu {
             Some(hw) if hw.link.0.is_some() => Err(format!(
                 "io_backend = \"{}\": the FMU state cannot be saved while a rig is attached: a real rig cannot be \
                  rewound to it. Save and restore work with io_backend = \"fmi\" (and after fmi2Terminate)",
-                v.string(vr::io_backend)
+                v.string(var::io_backend)
             )),
             _ => Ok(()),
         }
@@ -703,7 +703,7 @@ impl Model for ControllerFmu {
                 link.close();
                 log.event(&format!(
                     "io_backend = \"{}\": rig link closed (drive disabled); {} exchanges, fault_code {}",
-                    v.string(vr::io_backend),
+                    v.string(var::io_backend),
                     link.counters.exchanges,
                     hw.supervisor.latched
                 ));
@@ -759,7 +759,7 @@ impl Model for ControllerFmu {
                 for x in &mut a {
                     *x = r.f64()?;
                 }
-                Some(VelocityEstimator::from_array(v.real(vr::estimator_cutoff), a))
+                Some(VelocityEstimator::from_array(v.real(var::estimator_cutoff), a))
             }
             e => return Err(format!("invalid estimator flag {e} in the saved state")),
         };

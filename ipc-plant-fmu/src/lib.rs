@@ -175,8 +175,9 @@ struct Setup {
 pub fn physical_parameters(v: &Values) -> PhysicalParams {
     let mut p = PhysicalParams { plant: PlantParams::PAPER, actuator: ActuatorParams::IDEAL };
     for row in PARAMETERS {
-        if let Some(var) = VARIABLES.iter().find(|var| var.name == row.name) {
-            *p.field_of(row) = v.real(var.vr);
+        // A row that is not a Real variable of this FMU keeps its default; the tests catch it.
+        if let Some(x) = VARIABLES.iter().find(|d| d.name == row.name).and_then(|d| v.real_at(d.vr)) {
+            *p.field_of(row) = x;
         }
     }
     p
@@ -185,27 +186,27 @@ pub fn physical_parameters(v: &Values) -> PhysicalParams {
 /// Physics, drive and sensor model from the current variable values.
 fn configure(v: &Values) -> Setup {
     let PhysicalParams { plant: mut params, actuator } = physical_parameters(v);
-    params.cart_fixed = v.boolean(vr::cart_fixed);
-    params.rail_friction.position_dependent = v.integer(vr::friction_model) == 1;
+    params.cart_fixed = v.boolean(var::cart_fixed);
+    params.rail_friction.position_dependent = v.integer(var::friction_model) == 1;
     let stops = v
-        .boolean(vr::end_stops)
-        .then(|| EndStops { half_length: v.real(vr::rail_half_length), restitution: v.real(vr::end_stop_restitution) });
+        .boolean(var::end_stops)
+        .then(|| EndStops { half_length: v.real(var::rail_half_length), restitution: v.real(var::end_stop_restitution) });
     let initial = State {
-        x: v.real(vr::x0),
-        x_dot: v.real(vr::x_dot0),
-        theta: v.real(vr::theta0),
-        theta_dot: v.real(vr::theta_dot0),
+        x: v.real(var::x0),
+        x_dot: v.real(var::x_dot0),
+        theta: v.real(var::theta0),
+        theta_dot: v.real(var::theta_dot0),
     };
     let sensor = SensorModel {
-        x_noise_amplitude: v.real(vr::x_noise_amplitude),
-        x_noise_std: v.real(vr::x_noise_std),
-        theta_noise_std: v.real(vr::theta_noise_std),
-        seed: v.integer(vr::noise_seed) as u32 as u64,
-        x_resolution: v.real(vr::x_resolution),
-        theta_resolution: v.real(vr::theta_resolution),
-        theta_offset: v.real(vr::theta_sensor_offset),
+        x_noise_amplitude: v.real(var::x_noise_amplitude),
+        x_noise_std: v.real(var::x_noise_std),
+        theta_noise_std: v.real(var::theta_noise_std),
+        seed: v.integer(var::noise_seed) as u32 as u64,
+        x_resolution: v.real(var::x_resolution),
+        theta_resolution: v.real(var::theta_resolution),
+        theta_offset: v.real(var::theta_sensor_offset),
     };
-    Setup { params, stops, tolerance: v.real(vr::integrator_tolerance), initial, sensor, actuator }
+    Setup { params, stops, tolerance: v.real(var::integrator_tolerance), initial, sensor, actuator }
 }
 
 /// Finest encoder resolution accepted (0 switches quantisation off). A finer one is no encoder,
@@ -223,7 +224,7 @@ impl Setup {
                 return Err(format!("{name}: must be 0 (off) or at least {MIN_RESOLUTION} {unit}, got {r}"));
             }
         }
-        let command = v.real(vr::F);
+        let command = v.real(var::F);
         let actuator = Actuator::new(self.actuator, start_time, command);
         let plant = Plant::new(self.params, self.stops, self.tolerance, self.initial, actuator.applied_force())
             .map_err(|e| e.to_string())?;
@@ -234,16 +235,16 @@ impl Setup {
 impl Running {
     fn write_outputs(&self, v: &mut Values, time: f64) {
         let s = self.plant.state();
-        v.set_real(vr::x, s.x);
-        v.set_real(vr::x_dot, s.x_dot);
-        v.set_real(vr::theta, s.theta);
-        v.set_real(vr::theta_dot, s.theta_dot);
+        v.set_real(var::x, s.x);
+        v.set_real(var::x_dot, s.x_dot);
+        v.set_real(var::theta, s.theta);
+        v.set_real(var::theta_dot, s.theta_dot);
         let (xm, thm) = self.sensor.measure(time, s.x, s.theta);
-        v.set_real(vr::x_meas, xm);
-        v.set_real(vr::theta_meas, thm);
-        v.set_real(vr::F_friction, self.plant.friction_force());
-        v.set_real(vr::F_drive, self.actuator.applied_force());
-        v.set_boolean(vr::cart_stuck, self.plant.is_stuck());
+        v.set_real(var::x_meas, xm);
+        v.set_real(var::theta_meas, thm);
+        v.set_real(var::F_friction, self.plant.friction_force());
+        v.set_real(var::F_drive, self.actuator.applied_force());
+        v.set_boolean(var::cart_stuck, self.plant.is_stuck());
     }
 }
 
@@ -269,12 +270,12 @@ impl Model for PlantFmu {
     /// Parameters not valid (yet): show the initial state as set.
     fn outputs_as_set(&self, v: &mut Values) {
         for (out, init) in
-            [(vr::x, vr::x0), (vr::x_dot, vr::x_dot0), (vr::theta, vr::theta0), (vr::theta_dot, vr::theta_dot0)]
+            [(var::x, var::x0), (var::x_dot, var::x_dot0), (var::theta, var::theta0), (var::theta_dot, var::theta_dot0)]
         {
             v.set_real(out, v.real(init));
         }
-        v.set_real(vr::x_meas, v.real(vr::x0));
-        v.set_real(vr::theta_meas, v.real(vr::theta0));
+        v.set_real(var::x_meas, v.real(var::x0));
+        v.set_real(var::theta_meas, v.real(var::theta0));
     }
 
     fn initialize(&mut self, v: &mut Values, start_time: f64, log: &Logger) -> Result<(), String> {
@@ -288,7 +289,7 @@ impl Model for PlantFmu {
     fn do_step(&mut self, v: &mut Values, time: f64, h: f64, log: &Logger) -> Result<(), StepFailure> {
         let r = self.running.as_mut().ok_or_else(|| StepFailure::Error("plant is not initialised".into()))?;
         let mode_before = r.plant.mode();
-        let stats = r.actuator.drive(&mut r.plant, time, h, v.real(vr::F)).map_err(|e| match e {
+        let stats = r.actuator.drive(&mut r.plant, time, h, v.real(var::F)).map_err(|e| match e {
             // A shorter step would be accepted: fmi2Discard, the state stays at `time`.
             StepError::WorkLimit { .. } => StepFailure::Retry(e.to_string()),
             _ => StepFailure::Error(e.to_string()),

@@ -78,7 +78,7 @@ fn each_parameter_reaches_its_own_field_and_back() {
         };
         let value = start + 1e-3 * (i + 1) as f64;
         assert!(row.range.contains(value), "{}: test value {value} not admissible", row.name);
-        values.set_real(v.vr, value);
+        values.set_real(fmi2_export::values::Var::new(v.vr), value);
         expected.push(value);
     }
     let mut physical = physical_parameters(&values);

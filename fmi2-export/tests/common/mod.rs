@@ -150,19 +150,19 @@ pub struct Toy {
 
 impl Toy {
     fn write_outputs(&self, v: &mut Values, time: f64) {
-        v.set_real(vr::y, self.y);
-        v.set_real(vr::yu, v.real(vr::gain) * v.real(vr::u));
-        v.set_integer(vr::steps_taken, self.steps);
-        let text = format!("step {} at t = {time} ({})", self.steps, v.string(vr::label));
-        v.set_string(vr::last_event, &text);
+        v.set_real(var::y, self.y);
+        v.set_real(var::yu, v.real(var::gain) * v.real(var::u));
+        v.set_integer(var::steps_taken, self.steps);
+        let text = format!("step {} at t = {time} ({})", self.steps, v.string(var::label));
+        v.set_string(var::last_event, &text);
     }
 
     fn advance(&mut self, v: &Values, h: f64) {
-        if !v.boolean(vr::enabled) || v.boolean(vr::hold) {
+        if !v.boolean(var::enabled) || v.boolean(var::hold) {
             return;
         }
-        let (u, tau) = (v.real(vr::u), v.real(vr::tau));
-        match v.integer(vr::method) {
+        let (u, tau) = (v.real(var::u), v.real(var::tau));
+        match v.integer(var::method) {
             METHOD_EXACT => self.y = u + (self.y - u) * (-h / tau).exp(),
             METHOD_HEUN => {
                 let k1 = (u - self.y) / tau;
@@ -170,7 +170,7 @@ impl Toy {
                 self.y += 0.5 * h * (k1 + k2);
             }
             _ => {
-                let n = v.integer(vr::substeps).max(1);
+                let n = v.integer(var::substeps).max(1);
                 let dt = h / n as f64;
                 for _ in 0..n {
                     self.y += dt * (u - self.y) / tau;
@@ -190,7 +190,7 @@ impl Model for Toy {
     }
 
     fn check_parameters(&self, v: &Values) -> Result<(), String> {
-        let tau = v.real(vr::tau);
+        let tau = v.real(var::tau);
         if tau.is_nan() || tau <= 0.0 {
             return Err(format!("tau = {tau} s: the time constant must be > 0"));
         }
@@ -198,20 +198,20 @@ impl Model for Toy {
     }
 
     fn initial_outputs(&self, v: &mut Values) {
-        v.set_real(vr::y, v.real(vr::y0));
-        v.set_real(vr::yu, v.real(vr::gain) * v.real(vr::u));
+        v.set_real(var::y, v.real(var::y0));
+        v.set_real(var::yu, v.real(var::gain) * v.real(var::u));
     }
 
     fn outputs_as_set(&self, v: &mut Values) {
-        v.set_real(vr::y, v.real(vr::y0));
+        v.set_real(var::y, v.real(var::y0));
     }
 
     fn initialize(&mut self, v: &mut Values, start_time: f64, log: &Logger) -> Result<(), String> {
-        let tau = v.real(vr::tau);
+        let tau = v.real(var::tau);
         if !(tau > 0.0) {
             return Err(format!("tau = {tau} s: the time constant must be > 0"));
         }
-        self.y = v.real(vr::y0);
+        self.y = v.real(var::y0);
         self.steps = 0;
         self.initialized = true;
         self.write_outputs(v, start_time);
@@ -220,16 +220,16 @@ impl Model for Toy {
     }
 
     fn inputs_changed(&mut self, v: &mut Values, _time: f64, _log: &Logger) {
-        let u = v.real(vr::u);
+        let u = v.real(var::u);
         if u == PANIC_SET_U {
             panic!("toy model: magic input u = {u} makes inputs_changed panic");
         }
-        v.set_real(vr::yu, v.real(vr::gain) * u);
+        v.set_real(var::yu, v.real(var::gain) * u);
     }
 
     fn do_step(&mut self, v: &mut Values, time: f64, h: f64, log: &Logger) -> Result<(), StepFailure> {
         assert!(self.initialized, "do_step before initialize");
-        let u = v.real(vr::u);
+        let u = v.real(var::u);
         if u == PANIC_U {
             panic!("toy model: magic input u = {u} makes do_step panic");
         }
@@ -248,7 +248,7 @@ impl Model for Toy {
         self.steps += 1;
         self.write_outputs(v, time + h);
         if u == NAN_U {
-            v.set_real(vr::y, f64::NAN);
+            v.set_real(var::y, f64::NAN);
         }
         if log.events_enabled() {
             log.event(&format!("toy step {} to t = {}", self.steps, time + h));
