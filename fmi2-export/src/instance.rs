@@ -120,6 +120,22 @@ pub enum StepFailure {
     Retry(String),
 }
 
+/// Why a model cannot start with the values set: the variable at fault, as the model description
+/// names it, and what is wrong with it ("cart_mass: must be a finite value > 0 kg, got -1").
+/// `fmi2ExitInitializationMode` refuses with it as the log message.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{variable}: {message}")]
+pub struct SetupError {
+    pub variable: &'static str,
+    pub message: String,
+}
+
+impl SetupError {
+    pub fn new(variable: &'static str, message: impl Into<String>) -> SetupError {
+        SetupError { variable, message: message.into() }
+    }
+}
+
 /// A model that the export layer can expose: its variables, initialisation, step and state.
 /// Implementations know nothing of pointers or of the state machine.
 pub trait Model: Clone + Send + 'static {
@@ -131,7 +147,7 @@ pub trait Model: Clone + Send + 'static {
     /// layer checks first); the message names the parameter at fault. No side effects: it runs
     /// before any output is computed in Initialization Mode, and in
     /// `fmi2ExitInitializationMode` before [`Model::initialize`].
-    fn check_parameters(&self, _values: &Values) -> Result<(), String> {
+    fn check_parameters(&self, _values: &Values) -> Result<(), SetupError> {
         Ok(())
     }
     /// Outputs in initialisation mode, from the current parameters and start values. Called only
@@ -144,8 +160,8 @@ pub trait Model: Clone + Send + 'static {
     /// without one) before the call.
     fn outputs_as_set(&self, _values: &mut Values) {}
     /// Leave initialisation mode: set up the state, compute the outputs (the parameters have
-    /// passed [`Model::check_parameters`]). An error message must name the parameter at fault.
-    fn initialize(&mut self, values: &mut Values, start_time: f64, log: &Logger) -> Result<(), String>;
+    /// passed [`Model::check_parameters`]). The error names the variable at fault.
+    fn initialize(&mut self, values: &mut Values, start_time: f64, log: &Logger) -> Result<(), SetupError>;
     /// Inputs were set at a communication point: recompute outputs with direct feedthrough.
     fn inputs_changed(&mut self, _values: &mut Values, _time: f64, _log: &Logger) {}
     /// Advance from `time` by `h` with the inputs in `values`, then write the outputs (only
@@ -325,7 +341,7 @@ impl<M: Model> Instance<M> {
     }
 
     /// Declared ranges of parameters and inputs, with a message naming the variable.
-    fn check_ranges(&self) -> Result<(), String> {
+    fn check_ranges(&self) -> Result<(), SetupError> {
         for v in M::info().variables {
             if !matches!(v.causality, Causality::Parameter | Causality::Input) {
                 continue;
@@ -338,12 +354,12 @@ impl<M: Model> Instance<M> {
             let unit = v.unit.map(|u| format!(" {u}")).unwrap_or_default();
             if let Some(min) = v.min {
                 if x < min {
-                    return Err(format!("{} = {x}{unit} is below its minimum {min}{unit} ({})", v.name, v.description));
+                    return Err(SetupError::new(v.name, format!("{x}{unit} is below its minimum {min}{unit} ({})", v.description)));
                 }
             }
             if let Some(max) = v.max {
                 if x > max {
-                    return Err(format!("{} = {x}{unit} is above its maximum {max}{unit} ({})", v.name, v.description));
+                    return Err(SetupError::new(v.name, format!("{x}{unit} is above its maximum {max}{unit} ({})", v.description)));
                 }
             }
         }
@@ -351,15 +367,15 @@ impl<M: Model> Instance<M> {
     }
 
     /// The whole set-up check: declared ranges, then the model's own parameter checks.
-    fn check_setup(&self) -> Result<(), String> {
+    fn check_setup(&self) -> Result<(), SetupError> {
         self.check_ranges()?;
         self.snapshot.model.check_parameters(&self.snapshot.values)
     }
 
     pub fn exit_initialization_mode(&mut self) -> Result<(), Failure> {
-        self.check_setup().map_err(Failure::error)?;
+        self.check_setup().map_err(|e| Failure::error(e.to_string()))?;
         let s = &mut self.snapshot;
-        s.model.initialize(&mut s.values, s.start_time, &self.logger).map_err(Failure::error)?;
+        s.model.initialize(&mut s.values, s.start_time, &self.logger).map_err(|e| Failure::error(e.to_string()))?;
         if let Some((v, x)) = non_finite_output(M::info(), &s.values) {
             // Not initialised after all: the outputs show the values as set again (they stay
             // readable in the Error state).

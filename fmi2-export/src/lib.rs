@@ -15,7 +15,7 @@ pub mod state;
 pub mod values;
 pub mod variables;
 
-pub use instance::{Model, Phase, StepFailure};
+pub use instance::{Model, Phase, SetupError, StepFailure};
 pub use logger::Logger;
 pub use state::{StateReader, StateWriter};
 pub use values::Values;
@@ -26,5 +26,5 @@ pub mod prelude {
         Causality::*, DefaultExperiment, EnumItem, EnumType, Initial, Kind, ModelInfo, Start, Unit, Variability::*,
         Variable,
     };
-    pub use crate::{Logger, Model, StateReader, StateWriter, StepFailure, Values};
+    pub use crate::{Logger, Model, SetupError, StateReader, StateWriter, StepFailure, Values};
 }

@@ -389,20 +389,20 @@ impl ControllerFmu {
     }
 
     /// Open the back-end named by `io_backend` and take the first sample.
-    fn open_hardware(&mut self, v: &Values, start_time: f64, log: &Logger) -> Result<(), String> {
+    fn open_hardware(&mut self, v: &Values, start_time: f64, log: &Logger) -> Result<(), SetupError> {
         let url = v.string(var::io_backend).to_string();
         if !estimator_on(v) {
-            return Err(format!(
-                "io_backend = \"{url}\" with velocity_estimator = none: a rig measures no velocities; set \
+            return Err(SetupError::new("io_backend", format!(
+                "\"{url}\" with velocity_estimator = none: a rig measures no velocities; set \
                  velocity_estimator = filtered_derivative (1)"
-            ));
+            )));
         }
         let rig = rig_config(v);
-        rig.check().map_err(|e| e.to_string())?;
+        rig.check().map_err(|e| SetupError::new(e.parameter, e.message))?;
         let limits = Limits { x_max: v.real(var::x_limit), theta_max: v.real(var::theta_limit) };
         for (name, x) in [("x_limit", limits.x_max), ("theta_limit", limits.theta_max)] {
             if !(x.is_finite() && x > 0.0) {
-                return Err(format!("{name}: must be a finite value > 0, got {x}"));
+                return Err(SetupError::new(name, format!("must be a finite value > 0, got {x}")));
             }
         }
         if rig.realtime {
@@ -410,15 +410,15 @@ impl ControllerFmu {
             ipc_rig::transport::set_precise_timers();
         }
         let mut link = RigLink::open(&url, rig)
-            .map_err(|e| format!("io_backend = \"{url}\": cannot open the back-end ({}): {}", e.kind(), e.message()))?;
+            .map_err(|e| SetupError::new("io_backend", format!("\"{url}\": cannot open the back-end ({}): {}", e.kind(), e.message())))?;
         let sample = link.sync(start_time).map_err(|e| {
-            format!(
-                "io_backend = \"{url}\": the rig does not answer ({}): {}. Check the rig bridge (or start the \
+            SetupError::new("io_backend", format!(
+                "\"{url}\": the rig does not answer ({}): {}. Check the rig bridge (or start the \
                  emulator: ipc rig --listen udp://HOST:PORT, ipc rig --serial), the URL, and io_timeout = {} s",
                 e.kind(),
                 e.message(),
                 rig.timeout
-            )
+            ))
         })?;
         let mut supervisor = Supervisor::new();
         let notes = supervisor.observe(0, &[], Some(conditions(&sample, &limits)));
@@ -595,23 +595,26 @@ impl Model for ControllerFmu {
         }
     }
 
-    fn check_parameters(&self, v: &Values) -> Result<(), String> {
+    fn check_parameters(&self, v: &Values) -> Result<(), SetupError> {
         let config = configure(v);
-        config.check().map_err(|e| e.to_string())?;
+        config.check().map_err(|e| SetupError::new(e.parameter, e.message))?;
         if estimator_on(v) {
             let fc = v.real(var::estimator_cutoff);
             if !(fc.is_finite() && fc > 0.0) {
-                return Err(format!("estimator_cutoff: must be a finite frequency > 0 Hz, got {fc}"));
+                return Err(SetupError::new("estimator_cutoff", format!("must be a finite frequency > 0 Hz, got {fc}")));
             }
         }
         let rig = rig_config(v);
         // The current output needs newtons per ampere (K_t K_g / R_p) even without a rig;
         // -0 passes the declared minimum 0 but gives 0/0.
         if !(rig.newton_per_amp().is_finite() && rig.newton_per_amp() > 0.0) {
-            rig.check().map_err(|e| e.to_string())?;
-            return Err(format!(
-                "torque_constant, gear_ratio, pulley_radius: K_t K_g / R_p = {} N/A must be finite and > 0",
-                rig.newton_per_amp()
+            rig.check().map_err(|e| SetupError::new(e.parameter, e.message))?;
+            return Err(SetupError::new(
+                "torque_constant",
+                format!(
+                    "with gear_ratio and pulley_radius, K_t K_g / R_p = {} N/A must be finite and > 0",
+                    rig.newton_per_amp()
+                ),
             ));
         }
         Ok(())
@@ -641,7 +644,7 @@ impl Model for ControllerFmu {
         write_outputs(&ctl, &cmd, state, current, false, v);
     }
 
-    fn initialize(&mut self, v: &mut Values, start_time: f64, log: &Logger) -> Result<(), String> {
+    fn initialize(&mut self, v: &mut Values, start_time: f64, log: &Logger) -> Result<(), SetupError> {
         // The export layer has run check_parameters.
         let config = configure(v);
         self.controller = Some(Controller::new(config));

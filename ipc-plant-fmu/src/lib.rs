@@ -5,7 +5,7 @@
 use fmi2_export::prelude::*;
 use fmi2_export::variables::EnumItem;
 use ipc_physics::{
-    Actuator, ActuatorParams, EndStops, PhysicalParams, Plant, PlantParams, SensorModel, State, StepError, PARAMETERS,
+    Actuator, ActuatorParams, EndStops, PhysicalParams, Plant, PlantParams, ParameterError, SensorModel, State, StepError, PARAMETERS,
 };
 
 const fn real(x: f64) -> Option<Start> {
@@ -213,21 +213,26 @@ fn configure(v: &Values) -> Setup {
 /// and one near the smallest f64 makes `value / resolution` overflow (theta_meas = inf).
 const MIN_RESOLUTION: f64 = 1e-12;
 
+/// The physics' parameter error as the export layer's: the parameter names are the FMU's.
+fn setup_error(e: ParameterError) -> SetupError {
+    SetupError::new(e.parameter, e.message)
+}
+
 impl Setup {
     /// Check the parameters and build the running plant at `start_time`.
-    fn start(self, v: &Values, start_time: f64) -> Result<Running, String> {
-        self.actuator.check().map_err(|e| e.to_string())?;
+    fn start(self, v: &Values, start_time: f64) -> Result<Running, SetupError> {
+        self.actuator.check().map_err(setup_error)?;
         for (name, r, unit) in
             [("x_resolution", self.sensor.x_resolution, "m"), ("theta_resolution", self.sensor.theta_resolution, "rad")]
         {
             if r != 0.0 && (r.is_nan() || r < MIN_RESOLUTION) {
-                return Err(format!("{name}: must be 0 (off) or at least {MIN_RESOLUTION} {unit}, got {r}"));
+                return Err(SetupError::new(name, format!("must be 0 (off) or at least {MIN_RESOLUTION} {unit}, got {r}")));
             }
         }
         let command = v.real(var::F);
         let actuator = Actuator::new(self.actuator, start_time, command);
         let plant = Plant::new(self.params, self.stops, self.tolerance, self.initial, actuator.applied_force())
-            .map_err(|e| e.to_string())?;
+            .map_err(setup_error)?;
         Ok(Running { plant, actuator, sensor: self.sensor })
     }
 }
@@ -257,7 +262,7 @@ impl Model for PlantFmu {
         PlantFmu { running: None }
     }
 
-    fn check_parameters(&self, v: &Values) -> Result<(), String> {
+    fn check_parameters(&self, v: &Values) -> Result<(), SetupError> {
         configure(v).start(v, 0.0).map(|_| ())
     }
 
@@ -278,7 +283,7 @@ impl Model for PlantFmu {
         v.set_real(var::theta_meas, v.real(var::theta0));
     }
 
-    fn initialize(&mut self, v: &mut Values, start_time: f64, log: &Logger) -> Result<(), String> {
+    fn initialize(&mut self, v: &mut Values, start_time: f64, log: &Logger) -> Result<(), SetupError> {
         let running = configure(v).start(v, start_time)?;
         log.event(&format!("initialised: contact mode {:?}", running.plant.mode()));
         running.write_outputs(v, start_time);
@@ -350,7 +355,7 @@ impl Model for PlantFmu {
         for _ in 0..n {
             history.push((r.f64()?, r.f64()?));
         }
-        let mut running = configure(v).start(v, 0.0)?;
+        let mut running = configure(v).start(v, 0.0).map_err(|e| e.to_string())?;
         running.plant.restore(y, code, d, h_next, last_force)?;
         running.actuator.restore_history(history)?;
         self.running = Some(running);

@@ -189,10 +189,10 @@ impl Model for Toy {
         Toy { y: 0.0, steps: 0, initialized: false }
     }
 
-    fn check_parameters(&self, v: &Values) -> Result<(), String> {
+    fn check_parameters(&self, v: &Values) -> Result<(), SetupError> {
         let tau = v.real(var::tau);
         if tau.is_nan() || tau <= 0.0 {
-            return Err(format!("tau = {tau} s: the time constant must be > 0"));
+            return Err(SetupError::new("tau", format!("{tau} s: the time constant must be > 0")));
         }
         Ok(())
     }
@@ -206,10 +206,10 @@ impl Model for Toy {
         v.set_real(var::y, v.real(var::y0));
     }
 
-    fn initialize(&mut self, v: &mut Values, start_time: f64, log: &Logger) -> Result<(), String> {
+    fn initialize(&mut self, v: &mut Values, start_time: f64, log: &Logger) -> Result<(), SetupError> {
         let tau = v.real(var::tau);
         if !(tau > 0.0) {
-            return Err(format!("tau = {tau} s: the time constant must be > 0"));
+            return Err(SetupError::new("tau", format!("{tau} s: the time constant must be > 0")));
         }
         self.y = v.real(var::y0);
         self.steps = 0;
@@ -296,7 +296,7 @@ impl Model for ToyV2 {
     fn initial_outputs(&self, v: &mut Values) {
         self.0.initial_outputs(v)
     }
-    fn initialize(&mut self, v: &mut Values, t: f64, log: &Logger) -> Result<(), String> {
+    fn initialize(&mut self, v: &mut Values, t: f64, log: &Logger) -> Result<(), SetupError> {
         self.0.initialize(v, t, log)
     }
     fn inputs_changed(&mut self, v: &mut Values, t: f64, log: &Logger) {
