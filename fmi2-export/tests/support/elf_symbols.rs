@@ -89,10 +89,17 @@ pub const FMI2_CS_FUNCTIONS: &[&str] = &[
     "fmi2Terminate",
 ];
 
-/// The shared library `lib{name}.so` next to the test executable's `deps/` folder (cargo builds
-/// the cdylib with the rlib the test links).
+/// The shared library `lib{name}.so` that `cargo test` built with the rlib the test links (in
+/// the test executable's own `deps/` folder), else the one `cargo build` put one folder up.
 pub fn cdylib(name: &str) -> std::path::PathBuf {
+    // `cargo test` builds the crate's cdylib next to the test binary (target/<profile>/deps/)
+    // and does not copy it up to target/<profile>/ as `cargo build` does; the copy up there may
+    // be from an older build, so the one next to the test comes first.
     let exe = std::env::current_exe().unwrap();
-    let dir = exe.parent().unwrap().parent().unwrap();
-    dir.join(format!("lib{name}.so"))
+    let deps = exe.parent().unwrap();
+    let file = format!("lib{name}.so");
+    [deps.join(&file), deps.parent().unwrap().join(&file)]
+        .into_iter()
+        .find(|p| p.exists())
+        .unwrap_or_else(|| panic!("{file} not found next to {} (build the FMU crate's library)", exe.display()))
 }
