@@ -17,7 +17,8 @@ Examples:
   ipc demo                                      the paper's study through the FMUs: target/report/index.html
   ipc identify swing.csv --out id/              what the model gets wrong, and the fitted extension
   ipc sweep python/ipc_sweep/specs/length_friction.toml --out sweep/
-  ipc rig --listen udp://127.0.0.1:5005         a rig emulator for the controller FMU's io_backend";
+  ipc rig --listen udp://127.0.0.1:5005         a rig emulator for the controller FMU's io_backend
+  ipc completions bash > ~/.local/share/bash-completion/completions/ipc";
 
 /// The high-friction inverted pendulum on a cart as FMI 2.0 FMUs: build them, run the paper's
 /// study, identify a rig's model from measured data, sweep parameters, emulate a rig.
@@ -43,6 +44,11 @@ enum Command {
     SweepBatch(sweep::BatchArgs),
     /// The rig emulator for the controller FMU's hardware back-ends (protocol of docs/protocol.md).
     Rig(rig::Args),
+    /// Print a shell completion script, e.g. `ipc completions bash > ~/.local/share/bash-completion/completions/ipc`.
+    Completions {
+        /// bash, zsh, fish, elvish or powershell
+        shell: clap_complete::Shell,
+    },
 }
 
 fn main() -> ExitCode {
@@ -55,6 +61,11 @@ fn main() -> ExitCode {
         Command::Sweep(a) => ("sweep", sweep::run(a)),
         Command::SweepBatch(a) => ("sweep-batch", sweep::run_batch(a)),
         Command::Rig(a) => ("rig", rig::run(a)),
+        Command::Completions { shell } => {
+            use clap::CommandFactory;
+            clap_complete::generate(shell, &mut Cli::command(), "ipc", &mut std::io::stdout());
+            ("completions", Ok(()))
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -68,6 +79,18 @@ fn main() -> ExitCode {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn completions_name_every_subcommand() {
+        use clap::CommandFactory;
+        let mut out = Vec::new();
+        clap_complete::generate(clap_complete::Shell::Bash, &mut Cli::command(), "ipc", &mut out);
+        let text = String::from_utf8(out).unwrap();
+        for sub in ["bundle", "demo", "identify", "sweep", "rig", "completions"] {
+            assert!(text.contains(sub), "bash completion lacks {sub}");
+        }
+        assert!(text.contains("--theta-offset"), "bash completion lacks identify's options");
+    }
 
     #[test]
     fn the_command_line_is_consistent() {
