@@ -290,4 +290,8 @@ pub mod units {
     pub const A: Unit = unit("A", [0, 0, 0, 1, 0, 0, 0, 0], &[]);
     pub const HZ: Unit = unit("Hz", [0, 0, -1, 0, 0, 0, 0, 0], &[]);
     pub const N_M_PER_A: Unit = unit("N.m/A", [1, 2, -2, -1, 0, 0, 0, 0], &[]);
+    /// A rate (a pole of a sliding surface), not a frequency.
+    pub const PER_S: Unit = unit("1/s", [0, 0, -1, 0, 0, 0, 0, 0], &[]);
+    pub const M_PER_S3: Unit = unit("m/s3", [0, 1, -3, 0, 0, 0, 0, 0], &[]);
+    pub const M2_PER_S6: Unit = unit("m2/s6", [0, 2, -6, 0, 0, 0, 0, 0], &[]);
 }
