@@ -4,7 +4,8 @@
 
 use crate::paths::fmu_dir;
 use anyhow::{bail, Context, Result};
-use ipc_identify::report::{fmu_values, is_boolean, report_html, result_json, start_values, FmuCheck};
+use fmi2_export::variables::Kind;
+use ipc_identify::report::{fmu_values, report_html, result_json, start_values, FmuCheck};
 use ipc_identify::{identify, parse_csv, Identification, ModelConfig, Options, ReadOptions};
 use std::path::{Path, PathBuf};
 
@@ -163,12 +164,13 @@ fn resimulate_with_fmu(path: &Path, id: &Identification) -> Result<FmuCheck, Str
         s.setup(d.time[w.start], d.time[w.end])?;
         for (k, v) in &params {
             let vr = fmu.vr(k)?;
-            if is_boolean(k) {
-                s.set_boolean(vr, *v != 0.0)?;
-            } else if k == "friction_model" {
-                s.set(vr, Value::Integer(*v as i32))?;
-            } else {
-                s.set(vr, Value::Real(*v))?;
+            // Each value is set as the plant FMU declares its variable.
+            let kind = ipc_plant_fmu::VARIABLES.iter().find(|d| d.name == k.as_str()).map(|d| d.kind);
+            match kind {
+                Some(Kind::Boolean) => s.set_boolean(vr, *v != 0.0)?,
+                Some(Kind::Integer | Kind::Enumeration(_)) => s.set(vr, Value::Integer(*v as i32))?,
+                Some(Kind::Real) => s.set(vr, Value::Real(*v))?,
+                Some(Kind::String) | None => return Err(format!("{k} is not a numeric variable of IPC_Plant")),
             }
         }
         // The same start state the identification's own model uses (refined for this model).
