@@ -15,6 +15,20 @@ pub struct Dataset {
     pub force: Option<Vec<f64>>,
     pub x_dot: Option<Vec<f64>>,
     pub theta_dot: Option<Vec<f64>>,
+    /// The episodes of the record: separate runs of the same rig (several files, an `episode`
+    /// column, or a record split at a long gap), each a contiguous range of samples. Empty
+    /// means one episode over all samples (see [`Dataset::episodes`]). No prediction window
+    /// and no local fit spans two episodes.
+    pub segments: Vec<Segment>,
+}
+
+/// One episode of a record: samples `start..end` (end exclusive), with a name for reports
+/// (the file, the episode column's value, or "part 2 of FILE").
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Segment {
+    pub name: String,
+    pub start: usize,
+    pub end: usize,
 }
 
 /// How to read a lab's CSV.
@@ -215,10 +229,28 @@ pub fn parse_csv(text: &str, opts: &ReadOptions) -> Result<Dataset, ReadError> {
     }
     let theta = cols.remove("theta").unwrap().into_iter().map(|v| opts.theta_sign * v + opts.theta_offset).collect();
     let theta_dot = cols.remove("theta_dot").map(|v| v.into_iter().map(|w| opts.theta_sign * w).collect());
-    Ok(Dataset { time, theta, x: cols.remove("x"), force: cols.remove("F"), x_dot: cols.remove("x_dot"), theta_dot })
+    Ok(Dataset {
+        time,
+        theta,
+        x: cols.remove("x"),
+        force: cols.remove("F"),
+        x_dot: cols.remove("x_dot"),
+        theta_dot,
+        segments: Vec::new(),
+    })
 }
 
 impl Dataset {
+    /// The episodes: [`Dataset::segments`], or one episode "record" over all samples when it
+    /// is empty.
+    pub fn episodes(&self) -> Vec<Segment> {
+        if self.segments.is_empty() {
+            vec![Segment { name: "record".into(), start: 0, end: self.time.len() }]
+        } else {
+            self.segments.clone()
+        }
+    }
+
     /// Refuse a data set that cannot be identified: fewer than 10 samples, or a signal whose
     /// length differs from the time's (a data set built in code rather than read).
     pub fn check(&self) -> Result<(), IdentifyError> {
@@ -237,6 +269,16 @@ impl Dataset {
             if let Some(v) = v.filter(|v| v.len() != n) {
                 return Err(IdentifyError::SignalLength { signal, len: v.len(), expected: n });
             }
+        }
+        let mut next = 0;
+        for s in &self.segments {
+            if s.start != next || s.end <= s.start || s.end > n {
+                return Err(IdentifyError::Segments { name: s.name.clone(), start: s.start, end: s.end, samples: n });
+            }
+            next = s.end;
+        }
+        if !self.segments.is_empty() && next != n {
+            return Err(IdentifyError::Segments { name: "(after the last)".into(), start: next, end: n, samples: n });
         }
         Ok(())
     }

@@ -56,6 +56,7 @@ pub fn long_replay(exp: &Experiment, cfg: &ModelConfig) -> Option<(Vec<f64>, Vec
     let w = shooting::Window {
         start: first.start,
         end: last.end,
+        segment: first.segment,
         samples: (first.start + 10..=last.end).step_by(10).collect(),
         state: first.state,
         free: Vec::new(),

@@ -73,6 +73,11 @@ pub enum IdentifyError {
     #[error("signal {signal} has {len} samples, time has {expected}: every signal needs one value per time")]
     SignalLength { signal: &'static str, len: usize, expected: usize },
     #[error(
+        "episode '{name}' covers samples {start}..{end} of {samples}: episodes must follow each other without \
+         gaps or overlaps and cover every sample"
+    )]
+    Segments { name: String, start: usize, end: usize, samples: usize },
+    #[error(
         "the record gives only {windows} prediction windows of {horizon} s; at least 4 are needed (a longer \
          record or a shorter --horizon)"
     )]

@@ -18,7 +18,7 @@ pub mod report;
 pub mod shooting;
 pub mod stats;
 
-pub use data::{parse_csv, Dataset, ReadOptions};
+pub use data::{parse_csv, Dataset, ReadOptions, Segment};
 pub use describe::{long_replay, swing_peaks};
 pub use error::{IdentifyError, ReadError, UnknownParameter};
 pub use model::{Effect, ModelConfig, Needs, ParamSpec, CATALOGUE};
@@ -296,6 +296,24 @@ mod tests {
         assert_eq!(run(swing(2000), &negative), IdentifyError::Horizon { horizon: -0.1 });
         let ragged = Dataset { theta_dot: Some(vec![0.0; 1999]), ..swing(2000) };
         assert!(matches!(run(ragged, &opts), IdentifyError::SignalLength { signal: "theta_dot", .. }));
+    }
+
+    #[test]
+    fn windows_stay_inside_their_episode() {
+        let mut d = swing(6000);
+        d.segments = vec![
+            Segment { name: "a".into(), start: 0, end: 2500 },
+            Segment { name: "b".into(), start: 2500, end: 6000 },
+        ];
+        let exp = Experiment::new(d.clone(), 0.5).unwrap();
+        let eps = d.episodes();
+        assert!(exp.windows.iter().any(|w| w.segment == 1));
+        for w in &exp.windows {
+            let e = &eps[w.segment];
+            assert!(w.start > e.start && w.end < e.end, "{w:?} outside {e:?}");
+        }
+        d.segments[1].start = 2400;
+        assert!(matches!(d.check(), Err(IdentifyError::Segments { .. })));
     }
 
     #[test]

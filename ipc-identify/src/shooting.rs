@@ -42,6 +42,8 @@ pub fn sum_of_squares(v: &[f64]) -> f64 {
 pub struct Window {
     pub start: usize,
     pub end: usize,
+    /// The episode it lies in (index into [`Dataset::episodes`]).
+    pub segment: usize,
     /// Sample indices at which residuals are taken (after the start).
     pub samples: Vec<usize>,
     /// Measured state at the start (smoothed).
@@ -154,6 +156,11 @@ pub(crate) fn local_fit(t: &[f64], y: &[f64], i: usize, k: usize, noise: f64) ->
     }
 }
 
+/// [`local_fit`] over the samples of one episode only.
+fn local_fit_in(t: &[f64], y: &[f64], i: usize, k: usize, noise: f64, seg: &crate::data::Segment) -> LocalFit {
+    local_fit(&t[seg.start..seg.end], &y[seg.start..seg.end], i - seg.start, k, noise)
+}
+
 /// Measurement noise (standard deviation) of the samples `y`: the median over the ranges of
 /// the RMS of the fourth differences, / sqrt(70) (a fourth difference of white noise has
 /// variance 70 sigma^2; a smooth motion adds h^4 y^(4), negligible down to some 100 Hz, where a
@@ -195,11 +202,16 @@ impl Experiment {
         // Half-width of the local fits: 12 ms, between 2 and 12 samples (a quadratic over a
         // longer span is biased by the motion's third derivative at low sampling rates).
         let half_width = ((FIT_HALF_WIDTH_S / dt).round() as usize).clamp(2, MAX_FIT_HALF_WIDTH);
+        // Windows are cut inside each episode, after the local fit's half-width.
         let mut ranges = Vec::new();
-        let mut start = half_width;
-        while start + per_window < n {
-            ranges.push((start, start + per_window));
-            start += per_window;
+        let mut segment_of = Vec::new();
+        for (k, seg) in data.episodes().iter().enumerate() {
+            let mut start = seg.start + half_width;
+            while start + per_window < seg.end {
+                ranges.push((start, start + per_window));
+                segment_of.push(k);
+                start += per_window;
+            }
         }
         if ranges.len() < 4 {
             return Err(IdentifyError::TooFewWindows { windows: ranges.len(), horizon });
@@ -208,8 +220,11 @@ impl Experiment {
         let theta_scale = noise_level(&data.theta, &ranges);
         let x_scale = data.x.as_ref().map_or(1.0, |x| noise_level(x, &ranges));
         let mut windows = Vec::with_capacity(ranges.len());
-        for &(start, end) in &ranges {
-            let th = local_fit(&data.time, &data.theta, start, half_width, theta_scale);
+        let episodes = data.episodes();
+        for (&(start, end), &segment) in ranges.iter().zip(&segment_of) {
+            // The local fits see only the window's own episode.
+            let seg = &episodes[segment];
+            let th = local_fit_in(&data.time, &data.theta, start, half_width, theta_scale, seg);
             let (theta_dot, theta_dot_sigma) = match &data.theta_dot {
                 Some(w) => (w[start], None),
                 None => (th.slope, Some(th.slope_sd)),
@@ -217,7 +232,7 @@ impl Experiment {
             let (x, x_dot, x_sigma, x_dot_sigma) = match &data.x {
                 None => (0.0, 0.0, None, None),
                 Some(xs) => {
-                    let f = local_fit(&data.time, xs, start, half_width, x_scale);
+                    let f = local_fit_in(&data.time, xs, start, half_width, x_scale, seg);
                     match &data.x_dot {
                         Some(w) => (f.value, w[start], Some(f.value_sd), None),
                         None => (f.value, f.slope, Some(f.value_sd), Some(f.slope_sd)),
@@ -236,6 +251,7 @@ impl Experiment {
             windows.push(Window {
                 start,
                 end,
+                segment,
                 samples: (start + stride..=end).step_by(stride).collect(),
                 state: State { x, x_dot, theta: th.value, theta_dot },
                 free,

@@ -37,7 +37,7 @@ fn free_swing(dt: f64) -> Dataset {
             plant.step(0.0, dt).unwrap();
         }
     }
-    Dataset { time, theta, x: None, force: None, x_dot: None, theta_dot: None }
+    Dataset { time, theta, x: None, force: None, x_dot: None, theta_dot: None, segments: Vec::new() }
 }
 
 #[test]

@@ -55,5 +55,5 @@ pub fn record(truth: &ModelConfig, amplitude: f64, seed: u64) -> Dataset {
             drive.drive(&mut plant, t, DT, u).unwrap();
         }
     }
-    Dataset { time, theta, x: Some(x), force: Some(f), x_dot: None, theta_dot: None }
+    Dataset { time, theta, x: Some(x), force: Some(f), x_dot: None, theta_dot: None, segments: Vec::new() }
 }
