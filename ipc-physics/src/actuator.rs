@@ -1,6 +1,7 @@
-//! The drive between the force command and the cart: gain, dead zone and a pure time delay.
+//! The drive between the force command and the cart: gain, dead zone, saturation and a pure
+//! time delay.
 //!
-//! Off by default (gain 1, no dead zone, no delay). A delayed command takes effect exactly
+//! Off by default (gain 1, no dead zone, no force limit, no delay). A delayed command takes effect exactly
 //! `delay` seconds after the communication point it was set at, so a communication step is
 //! integrated piecewise between the instants at which the applied force changes.
 
@@ -16,19 +17,23 @@ pub struct ActuatorParams {
     pub deadzone: f64,
     /// Transport delay between command and force [s].
     pub delay: f64,
+    /// Saturation of the drive: the force after gain and dead zone is clamped to
+    /// `+-force_limit` [N]; 0 = no limit.
+    pub force_limit: f64,
 }
 
 impl ActuatorParams {
-    pub const IDEAL: ActuatorParams = ActuatorParams { gain: 1.0, deadzone: 0.0, delay: 0.0 };
+    pub const IDEAL: ActuatorParams = ActuatorParams { gain: 1.0, deadzone: 0.0, delay: 0.0, force_limit: 0.0 };
 
-    /// Static map from command to force (gain after dead zone) [N].
+    /// Static map from command to force (gain after dead zone, then the saturation) [N].
     #[inline]
     pub fn force(&self, command: f64) -> f64 {
         let beyond = command.abs() - self.deadzone;
-        if beyond <= 0.0 {
-            0.0
+        let force = if beyond <= 0.0 { 0.0 } else { self.gain * beyond * command.signum() };
+        if self.force_limit > 0.0 {
+            force.clamp(-self.force_limit, self.force_limit)
         } else {
-            self.gain * beyond * command.signum()
+            force
         }
     }
 }
@@ -126,7 +131,7 @@ mod tests {
 
     #[test]
     fn dead_zone_and_gain() {
-        let a = ActuatorParams { gain: 0.8, deadzone: 2.0, delay: 0.0 };
+        let a = ActuatorParams { gain: 0.8, deadzone: 2.0, ..ActuatorParams::IDEAL };
         assert_eq!(a.force(1.5), 0.0);
         assert_eq!(a.force(-1.5), 0.0);
         assert!((a.force(5.0) - 2.4).abs() < 1e-15);
@@ -140,7 +145,7 @@ mod tests {
         let p = PlantParams { pendulum_mass: 1e-12, ..PlantParams::PAPER };
         for (h, delay) in [(1e-3f64, 0.0123f64), (1e-2, 0.0123), (5e-3, 0.005)] {
             let mut plant = Plant::new(p, None, 1e-12, State::default(), 0.0).unwrap();
-            let mut act = Actuator::new(ActuatorParams { gain: 1.0, deadzone: 0.0, delay }, 0.0, 0.0);
+            let mut act = Actuator::new(ActuatorParams { delay, ..ActuatorParams::IDEAL }, 0.0, 0.0);
             let n = (0.1 / h).round() as usize;
             for k in 0..n {
                 act.drive(&mut plant, k as f64 * h, h, 4.2).unwrap();

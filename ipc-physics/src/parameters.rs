@@ -171,15 +171,27 @@ pub static PARAMETERS: &[Parameter] = &[
         name: "pendulum_mass",
         unit: "kg",
         range: Range::POSITIVE,
-        description: "Pendulum point mass m",
+        description: "Pendulum mass m",
         field: plant!(pendulum_mass),
     },
+    // With pendulum_inertia J > 0 this is the distance l to the centre of mass, not a length
+    // of the pendulum: a uniform rod of length L_rod has l = L_rod/2.
     Parameter {
         name: "pendulum_length",
         unit: "m",
         range: Range::POSITIVE,
-        description: "Distance L from the pivot to the pendulum mass",
+        description: "Distance l from the pivot to the pendulum's centre of mass (the point mass for J = 0)",
         field: plant!(pendulum_length),
+    },
+    // Inertia about the pivot I = J + m l^2; the pendulum row of the equations of motion is
+    // m l cos(th) x'' + I th'' = m g l sin(th) - tau (see `dynamics`).
+    Parameter {
+        name: "pendulum_inertia",
+        unit: "kg.m2",
+        range: Range::NON_NEGATIVE,
+        description: "Inertia J of the pendulum about its centre of mass (pivot inertia J + m l^2); 0 = point mass, \
+                      a uniform rod of length L_rod: pendulum_length = L_rod/2, pendulum_inertia = m L_rod^2/12",
+        field: plant!(pendulum_inertia),
     },
     Parameter {
         name: "gravity",
@@ -194,6 +206,37 @@ pub static PARAMETERS: &[Parameter] = &[
         range: Range::NON_NEGATIVE,
         description: "Viscous friction coefficient b between cart and rail",
         field: plant!(cart_viscous_friction),
+    },
+    // F = -c |v| v: smooth (C1) at v = 0, so it needs no event.
+    Parameter {
+        name: "cart_quadratic_drag",
+        unit: "N.s2/m2",
+        range: Range::NON_NEGATIVE,
+        description: "Quadratic drag c on the cart: force -c |x_dot| x_dot",
+        field: plant!(cart_quadratic_drag),
+    },
+    // F = -k (x - x_rest); its energy 1/2 k (x - x_rest)^2 is part of PlantParams::energy.
+    Parameter {
+        name: "cart_spring_stiffness",
+        unit: "N/m",
+        range: Range::NON_NEGATIVE,
+        description: "Stiffness k of a spring pulling the cart to cart_spring_rest_position: force -k (x - x_rest)",
+        field: plant!(cart_spring_stiffness),
+    },
+    Parameter {
+        name: "cart_spring_rest_position",
+        unit: "m",
+        range: Range::FINITE,
+        description: "Rest position x_rest of the cart spring",
+        field: plant!(cart_spring_rest_position),
+    },
+    // A constant force the static friction must also hold (like the drive and the spring).
+    Parameter {
+        name: "cart_constant_force",
+        unit: "N",
+        range: Range::FINITE,
+        description: "Constant force on the cart towards +x (tilted rail, cable drag)",
+        field: plant!(cart_constant_force),
     },
     Parameter {
         name: "pivot_damping",
@@ -216,12 +259,39 @@ pub static PARAMETERS: &[Parameter] = &[
         description: "Regularisation rate of the pivot dry friction",
         field: plant!(pivot_friction_velocity),
     },
+    // tau = c |w| w, added to the torque opposing the rotation.
+    Parameter {
+        name: "pendulum_quadratic_drag",
+        unit: "N.m.s2",
+        range: Range::NON_NEGATIVE,
+        description: "Quadratic drag c of the pendulum: torque -c |theta_dot| theta_dot at the pivot",
+        field: plant!(pendulum_quadratic_drag),
+    },
     Parameter {
         name: "cart_coulomb_friction",
         unit: "N",
         range: Range::NON_NEGATIVE,
         description: "Constant dry friction level added to the rail friction",
         field: plant!(rail_friction.coulomb),
+    },
+    // Sliding: |F| = F_k + F_s exp(-(v/v_s)^2), F_k the Coulomb level (or paper curve) at x;
+    // sticking holds while the holding force is <= F_k + F_s, the limit of the sliding level
+    // at v = 0, so the two join continuously and stick-slip stays exact.
+    Parameter {
+        name: "cart_stribeck_friction",
+        unit: "N",
+        range: Range::NON_NEGATIVE,
+        description: "Static friction F_s above the kinetic level F_k: sliding friction F_k + F_s exp(-(v/v_s)^2), \
+                      sticking while the holding force is <= F_k + F_s",
+        field: plant!(cart_stribeck_friction),
+    },
+    // 0.01 m/s: the middle of the 1e-3..1e-1 m/s reported for lubricated linear guides.
+    Parameter {
+        name: "cart_stribeck_velocity",
+        unit: "m/s",
+        range: Range::POSITIVE,
+        description: "Stribeck velocity v_s of the decay from static to kinetic friction",
+        field: plant!(cart_stribeck_velocity),
     },
     Parameter {
         name: "friction_F0",
@@ -264,6 +334,14 @@ pub static PARAMETERS: &[Parameter] = &[
         range: Range::NON_NEGATIVE,
         description: "Commands with |F| below it produce no force",
         field: actuator!(deadzone),
+    },
+    // Applied after gain and dead zone: F_drive = clamp(gain (|F| - deadzone) sgn F, -limit, limit).
+    Parameter {
+        name: "actuator_force_limit",
+        unit: "N",
+        range: Range::NON_NEGATIVE,
+        description: "Drive saturation: the force after gain and dead zone is clamped to +/- this; 0 = no limit",
+        field: actuator!(force_limit),
     },
     Parameter {
         name: "input_delay",
@@ -436,8 +514,16 @@ mod tests {
             ("cart_mass", pl.cart_mass),
             ("pendulum_mass", pl.pendulum_mass),
             ("pendulum_length", pl.pendulum_length),
+            ("pendulum_inertia", pl.pendulum_inertia),
             ("gravity", pl.gravity),
             ("cart_viscous_friction", pl.cart_viscous_friction),
+            ("cart_quadratic_drag", pl.cart_quadratic_drag),
+            ("cart_spring_stiffness", pl.cart_spring_stiffness),
+            ("cart_spring_rest_position", pl.cart_spring_rest_position),
+            ("cart_constant_force", pl.cart_constant_force),
+            ("pendulum_quadratic_drag", pl.pendulum_quadratic_drag),
+            ("cart_stribeck_friction", pl.cart_stribeck_friction),
+            ("cart_stribeck_velocity", pl.cart_stribeck_velocity),
             ("pivot_damping", pl.pivot_damping),
             ("pivot_coulomb_friction", pl.pivot_coulomb_friction),
             ("pivot_friction_velocity", pl.pivot_friction_velocity),
@@ -448,6 +534,7 @@ mod tests {
             ("friction_k", f.k),
             ("actuator_gain", a.gain),
             ("actuator_deadzone", a.deadzone),
+            ("actuator_force_limit", a.force_limit),
             ("input_delay", a.delay),
         ];
         assert_eq!(by_hand.len(), PARAMETERS.len(), "a row is missing from this test (or the table)");

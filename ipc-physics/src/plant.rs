@@ -188,9 +188,9 @@ impl Plant {
     pub fn friction_force(&self) -> f64 {
         let [x, v, th, w] = self.y;
         match self.mode {
-            Mode::Sliding(d) => -d * self.params.rail_friction.level(x) - self.params.cart_viscous_friction * v,
+            Mode::Sliding(d) => self.params.rail_force(d, x, v),
             Mode::Stuck { stop } => {
-                let (_, r) = self.params.held_cart(th, w, self.last_force);
+                let (_, r) = self.holding(x, th, w, self.last_force);
                 match stop {
                     Some(s) if s * r <= 0.0 => 0.0,
                     _ => r,
@@ -219,7 +219,14 @@ impl Plant {
     }
 
     fn friction_active(&self) -> bool {
-        self.params.rail_friction.is_active()
+        self.params.dry_friction_active()
+    }
+
+    /// Pendulum acceleration and rail holding force of a cart held at `x` with the drive force
+    /// `force` (the spring and constant force added).
+    #[inline]
+    fn holding(&self, x: f64, theta: f64, theta_dot: f64, force: f64) -> (f64, f64) {
+        self.params.held_cart(theta, theta_dot, self.params.applied_cart_force(x, force))
     }
 
     /// Mode for a cart whose velocity is what it is now: stuck if at rest and held, else sliding.
@@ -243,7 +250,7 @@ impl Plant {
         if !self.friction_active() && stop.is_none() {
             return Mode::Sliding(0.0);
         }
-        let (_, r) = self.params.held_cart(th, w, force);
+        let (_, r) = self.holding(x, th, w, force);
         if self.hold_margin(x, r, stop) >= 0.0 {
             Mode::Stuck { stop }
         } else if self.friction_active() {
@@ -259,7 +266,7 @@ impl Plant {
         if self.params.cart_fixed {
             return f64::INFINITY;
         }
-        let level = if self.friction_active() { self.params.rail_friction.level(x) } else { 0.0 };
+        let level = if self.friction_active() { self.params.static_friction_level(x) } else { 0.0 };
         match stop {
             None => level - holding_force.abs(),
             Some(s) => level - s * holding_force,
@@ -271,12 +278,11 @@ impl Plant {
         let p = &self.params;
         match mode {
             Mode::Sliding(d) => {
-                let rail = -d * p.rail_friction.level(y[0]) - p.cart_viscous_friction * y[1];
-                let (xa, ta) = p.accelerations(y[2], y[3], force + rail);
+                let (xa, ta) = p.accelerations(y[2], y[3], p.sliding_cart_force(d, y[0], y[1], force));
                 [y[1], xa, y[3], ta]
             }
             Mode::Stuck { .. } => {
-                let (ta, _) = p.held_cart(y[2], y[3], force);
+                let (ta, _) = self.holding(y[0], y[2], y[3], force);
                 [0.0, 0.0, y[3], ta]
             }
         }
@@ -298,7 +304,7 @@ impl Plant {
                 }
             }
             Mode::Stuck { stop } => {
-                let (_, r) = self.params.held_cart(y[2], y[3], force);
+                let (_, r) = self.holding(y[0], y[2], y[3], force);
                 out[n] = (Event::Breakaway, self.hold_margin(y[0], r, stop));
                 n += 1;
             }
@@ -328,7 +334,7 @@ impl Plant {
         self.last_force = force;
         // A new force may break a stuck cart loose at once.
         if let Mode::Stuck { stop } = self.mode {
-            let (_, r) = self.params.held_cart(self.y[2], self.y[3], force);
+            let (_, r) = self.holding(self.y[0], self.y[2], self.y[3], force);
             if self.hold_margin(self.y[0], r, stop) < 0.0 {
                 self.mode = self.after_breakaway(r);
                 stats.events += 1;
@@ -480,9 +486,12 @@ impl Plant {
     fn rebound_is_negligible(&self, side: f64, force: f64) -> bool {
         let [x, v, th, w] = self.y;
         // Moving away from the stop, the dry friction pushes towards it.
-        let level = if self.friction_active() { self.params.rail_friction.level(x) } else { 0.0 };
-        let rail = side * level - self.params.cart_viscous_friction * v;
-        let (a, _) = self.params.accelerations(th, w, force + rail);
+        let p = &self.params;
+        let level = if self.friction_active() { p.sliding_friction_level(x, v) } else { 0.0 };
+        let rail = side * level - p.cart_viscous_friction * v;
+        let total = p.applied_cart_force(x, force) + rail;
+        let total = if p.cart_quadratic_drag != 0.0 { total + p.cart_drag(v) } else { total };
+        let (a, _) = p.accelerations(th, w, total);
         let towards_stop = side * a;
         towards_stop > 0.0 && v * v / (2.0 * towards_stop) < 1e-12
     }
@@ -502,16 +511,16 @@ impl Plant {
                 self.mode = self.mode_at_rest_or_moving(force);
             }
             Event::Breakaway => {
-                let (_, r) = self.params.held_cart(self.y[2], self.y[3], force);
+                let (_, r) = self.holding(self.y[0], self.y[2], self.y[3], force);
                 self.mode = self.after_breakaway(r);
             }
             Event::Stop(side) => {
                 let e = self.end_stops.expect("stop event without end stops");
                 self.y[0] = side * e.half_length;
                 // Impulse on the cart only: the pendulum's momentum about the pivot is kept,
-                // which gives d(theta_dot) = -cos(theta) d(x_dot) / L.
+                // which gives d(theta_dot) = -m l cos(theta) d(x_dot) / (J + m l^2).
                 let dv = -(1.0 + e.restitution) * self.y[1];
-                self.y[3] -= self.y[2].cos() * dv / self.params.pendulum_length;
+                self.y[3] += self.params.theta_dot_jump(self.y[2], dv);
                 self.y[1] += dv;
                 if self.y[1] != 0.0 && self.rebound_is_negligible(side, force) {
                     // Bounces under a steady push shrink geometrically; once a rebound would

@@ -30,9 +30,9 @@ fmi2_export::declare_variables! {
     theta_meas: Real { causality: Output, variability: Continuous, unit: Some("rad"), display_unit: Some("deg"),
         description: "Measured pendulum angle: true angle plus noise, quantised to theta_resolution" },
     F_friction: Real { causality: Output, variability: Continuous, unit: Some("N"),
-        description: "Horizontal force of the rail on the cart (dry plus viscous friction; end-stop reaction excluded)" },
+        description: "Horizontal force of the rail on the cart (dry, Stribeck and viscous friction; end-stop reaction, drag, spring and constant force excluded)" },
     F_drive: Real { causality: Output, variability: Continuous, unit: Some("N"),
-        description: "Force the drive applies to the cart now: F through the actuator model (gain, dead zone, delay)" },
+        description: "Force the drive applies to the cart now: F through the actuator model (gain, dead zone, force limit, delay)" },
     cart_stuck: Boolean { causality: Output, variability: Discrete,
         description: "True while static friction (or an end stop) holds the cart at rest" },
     // Initial state
@@ -45,12 +45,14 @@ fmi2_export::declare_variables! {
     theta_dot0: Real { causality: Parameter, variability: Fixed, unit: Some("rad/s"), display_unit: Some("deg/s"), start: real(0.0),
         description: "Initial pendulum angular velocity" },
     // Mechanics (paper, Table 3)
-    cart_mass: Real { causality: Parameter, variability: Fixed, unit: Some("kg"), start: real(2.1), min: Some(0.0),
-        description: "Cart mass M (must be > 0)" },
-    pendulum_mass: Real { causality: Parameter, variability: Fixed, unit: Some("kg"), start: real(0.65), min: Some(0.0),
-        description: "Pendulum point mass m (must be > 0)" },
-    pendulum_length: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(0.3729), min: Some(0.0),
-        description: "Distance L from the pivot to the pendulum mass (must be > 0)" },
+    // An open bound (> 0) has no FMI `min` (which is inclusive): the description says it and
+    // fmi2ExitInitializationMode refuses the value (`ipc_physics::PARAMETERS`' range check).
+    cart_mass: Real { causality: Parameter, variability: Fixed, unit: Some("kg"), start: real(2.1),
+        description: "Cart mass M; must be > 0 (checked at initialisation)" },
+    pendulum_mass: Real { causality: Parameter, variability: Fixed, unit: Some("kg"), start: real(0.65),
+        description: "Pendulum mass m; must be > 0 (checked at initialisation)" },
+    pendulum_length: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(0.3729),
+        description: "Distance l from the pivot to the pendulum's centre of mass; the point mass's distance L while pendulum_inertia = 0; must be > 0 (checked at initialisation)" },
     gravity: Real { causality: Parameter, variability: Fixed, unit: Some("m/s2"), start: real(9.81), min: Some(0.0),
         description: "Gravitational acceleration g" },
     // Rail friction (paper, section 5, Uncertain System 1)
@@ -72,8 +74,8 @@ fmi2_export::declare_variables! {
         description: "Viscous damping coefficient c at the pendulum pivot" },
     pivot_coulomb_friction: Real { causality: Parameter, variability: Fixed, unit: Some("N.m"), start: real(0.0), min: Some(0.0),
         description: "Dry friction torque at the pivot, regularised as tau * w / sqrt(w^2 + pivot_friction_velocity^2)" },
-    pivot_friction_velocity: Real { causality: Parameter, variability: Fixed, unit: Some("rad/s"), start: real(1e-3), min: Some(0.0),
-        description: "Regularisation rate of the pivot dry friction (below it the pendulum creeps instead of sticking)" },
+    pivot_friction_velocity: Real { causality: Parameter, variability: Fixed, unit: Some("rad/s"), start: real(1e-3),
+        description: "Regularisation rate of the pivot dry friction (below it the pendulum creeps instead of sticking); must be > 0 (checked at initialisation)" },
     cart_fixed: Boolean { causality: Parameter, variability: Fixed, start: Some(Start::Boolean(false)),
         description: "Clamp the cart to the rail (a pendulum on a fixed pivot; F has no effect)" },
     // Drive
@@ -86,8 +88,8 @@ fmi2_export::declare_variables! {
     // Rail end stops
     end_stops: Boolean { causality: Parameter, variability: Fixed, start: Some(Start::Boolean(false)),
         description: "Model the rail end stops at +/-rail_half_length (impact with end_stop_restitution)" },
-    rail_half_length: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(1.0), min: Some(0.0),
-        description: "Half the rail length: position of the end stops (the paper's rail is 2 m)" },
+    rail_half_length: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(1.0),
+        description: "Half the rail length: position of the end stops (the paper's rail is 2 m); must be > 0 (checked at initialisation when end_stops is on)" },
     end_stop_restitution: Real { causality: Parameter, variability: Fixed, unit: Some("1"), start: real(0.0), min: Some(0.0), max: Some(1.0),
         description: "Coefficient of restitution of an end-stop impact (0 plastic, 1 elastic)" },
     // Sensor model
@@ -108,6 +110,26 @@ fmi2_export::declare_variables! {
     // Numerics
     integrator_tolerance: Real { causality: Parameter, variability: Fixed, unit: Some("1"), start: real(1e-10), min: Some(1e-14), max: Some(1e-3),
         description: "Relative and absolute tolerance of the error-controlled Dormand-Prince integrator inside fmi2DoStep" },
+    // ---- Wider physics (issue 11). Declared after the original variables so that their value
+    // references stay. Every effect is off at its start value.
+    pendulum_inertia: Real { causality: Parameter, variability: Fixed, unit: Some("kg.m2"), start: real(0.0), min: Some(0.0),
+        description: "Inertia J of the pendulum about its centre of mass; the pivot inertia is J + m l^2 (l = pendulum_length, the pivot-to-centre-of-mass distance). 0 = point mass; a uniform rod of length L_rod: pendulum_length = L_rod/2, pendulum_inertia = m L_rod^2/12" },
+    cart_spring_stiffness: Real { causality: Parameter, variability: Fixed, unit: Some("N/m"), start: real(0.0), min: Some(0.0),
+        description: "Stiffness k of a spring pulling the cart to cart_spring_rest_position: force -k (x - x_rest) on the cart" },
+    cart_spring_rest_position: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(0.0),
+        description: "Rest position x_rest of the cart spring" },
+    cart_stribeck_friction: Real { causality: Parameter, variability: Fixed, unit: Some("N"), start: real(0.0), min: Some(0.0),
+        description: "Static friction F_s above the kinetic level F_k (cart_coulomb_friction plus the paper curve if on): sliding friction F_k + F_s exp(-(x_dot/v_s)^2) against the velocity; the cart sticks while the force needed to hold it is <= F_k + F_s" },
+    cart_stribeck_velocity: Real { causality: Parameter, variability: Fixed, unit: Some("m/s"), start: real(0.01),
+        description: "Stribeck velocity v_s of the decay from static to kinetic friction; must be > 0 (checked at initialisation)" },
+    cart_quadratic_drag: Real { causality: Parameter, variability: Fixed, unit: Some("N.s2/m2"), start: real(0.0), min: Some(0.0),
+        description: "Quadratic (air) drag c on the cart: force -c |x_dot| x_dot (not part of F_friction)" },
+    pendulum_quadratic_drag: Real { causality: Parameter, variability: Fixed, unit: Some("N.m.s2"), start: real(0.0), min: Some(0.0),
+        description: "Quadratic (air) drag c of the pendulum arm: torque -c |theta_dot| theta_dot at the pivot" },
+    cart_constant_force: Real { causality: Parameter, variability: Fixed, unit: Some("N"), start: real(0.0),
+        description: "Constant force on the cart towards +x (tilted rail, cable drag); static friction must hold it too" },
+    actuator_force_limit: Real { causality: Parameter, variability: Fixed, unit: Some("N"), start: real(0.0), min: Some(0.0),
+        description: "Drive saturation: the force after gain and dead zone is clamped to +/- actuator_force_limit; 0 = no limit" },
 }
 
 static FRICTION_MODEL: EnumType = EnumType {
@@ -124,15 +146,23 @@ static FRICTION_MODEL: EnumType = EnumType {
 };
 
 use fmi2_export::variables::units::*;
-static UNITS: &[Unit] =
-    &[ONE, S, M, M_PER_S, M_PER_S2, RAD, RAD_PER_S, RAD_PER_M, KG, N, N_M, N_S_PER_M, N_M_S_PER_RAD];
+// Units of the wider physics, not in the export layer's list (exponents of kg m s A K mol cd rad).
+const KG_M2: Unit = Unit { name: "kg.m2", base: [1, 2, 0, 0, 0, 0, 0, 0], display: &[] };
+const N_PER_M: Unit = Unit { name: "N/m", base: [1, 0, -2, 0, 0, 0, 0, 0], display: &[] };
+const N_S2_PER_M2: Unit = Unit { name: "N.s2/m2", base: [1, -1, 0, 0, 0, 0, 0, 0], display: &[] };
+const N_M_S2: Unit = Unit { name: "N.m.s2", base: [1, 2, 0, 0, 0, 0, 0, 0], display: &[] };
+static UNITS: &[Unit] = &[
+    ONE, S, M, M_PER_S, M_PER_S2, RAD, RAD_PER_S, RAD_PER_M, KG, N, N_M, N_S_PER_M, N_M_S_PER_RAD, KG_M2, N_PER_M,
+    N_S2_PER_M2, N_M_S2,
+];
 
 pub static INFO: ModelInfo = ModelInfo {
     model_name: "IPC_Plant",
     model_identifier: "IPC_Plant",
     description: "High-friction inverted pendulum on a cart: nonlinear point-mass cart-pendulum (paper eq. 3) with \
                   position-dependent rail friction and exact stick-slip, optional viscous friction, pivot damping, \
-                  end stops, sensor noise and encoder quantisation",
+                  end stops, sensor noise and encoder quantisation; optionally a physical pendulum, Stribeck \
+                  friction, a cart spring, quadratic drag, a constant force and drive saturation",
     author: "IPC reference implementation",
     version: env!("CARGO_PKG_VERSION"),
     copyright: "IPC reference implementation contributors",

@@ -28,10 +28,12 @@ fn variable(name: &str) -> Option<&'static Variable> {
     VARIABLES.iter().find(|v| v.name == name)
 }
 
+/// The FMI `min`/`max` a bound is declared with: FMI 2.0 bounds are inclusive, so an open
+/// bound is not declared (its description says "must be > a (checked at initialisation)").
 fn bound_value(b: Bound) -> Option<f64> {
     match b {
-        Bound::Closed(a) | Bound::Open(a) => Some(a),
-        Bound::Unbounded => None,
+        Bound::Closed(a) => Some(a),
+        Bound::Open(_) | Bound::Unbounded => None,
     }
 }
 
@@ -43,6 +45,12 @@ fn every_table_row_is_a_real_parameter_with_its_unit_and_range() {
         assert_eq!(v.unit, Some(row.unit), "{}: unit", row.name);
         assert_eq!(v.min, bound_value(row.range.min), "{}: declared min against the table's range", row.name);
         assert_eq!(v.max, bound_value(row.range.max), "{}: declared max against the table's range", row.name);
+        for (bound, op) in [(row.range.min, ">"), (row.range.max, "<")] {
+            if let Bound::Open(a) = bound {
+                let words = format!("must be {op} {a} (checked at initialisation)");
+                assert!(v.description.contains(&words), "{}: an open bound needs \"{words}\" in the description", row.name);
+            }
+        }
         if let Some(x) = v.start.and_then(|s| match s {
             fmi2_export::variables::Start::Real(x) => Some(x),
             _ => None,
