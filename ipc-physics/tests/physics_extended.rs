@@ -179,6 +179,7 @@ fn plant_accelerations(p: PlantParams, s: State, f: f64) -> [f64; 2] {
 #[test]
 fn equations_of_motion_match_euler_lagrange_with_every_effect() {
     let mut rng = Lcg(7);
+    let (mut worst_closed, mut worst_stepped) = (0.0f64, 0.0f64);
     for (label, phys) in [
         ("physical pendulum, all effects", Physics::all_on()),
         ("point mass, all effects", Physics { j: 0.0, l: 0.3729, ..Physics::all_on() }),
@@ -194,18 +195,21 @@ fn equations_of_motion_match_euler_lagrange_with_every_effect() {
             let d = if phys.f_kin + phys.f_str > 0.0 { v.signum() } else { 0.0 };
             let (xa, ta) = p.accelerations(s.theta, s.theta_dot, p.sliding_cart_force(d, s.x, s.x_dot, f));
             let scale = 1.0 + want[0].abs().max(want[1].abs());
+            worst_closed = worst_closed.max((xa - want[0]).abs().max((ta - want[1]).abs()) / scale);
             assert!(
                 (xa - want[0]).abs() < 1e-7 * scale && (ta - want[1]).abs() < 1e-7 * scale,
                 "{label}, {s:?}, F {f}: plant ({xa}, {ta}) vs Euler-Lagrange {want:?}"
             );
             // And the plant's step, from its velocities.
             let got = plant_accelerations(p, s, f);
+            worst_stepped = worst_stepped.max((got[0] - want[0]).abs().max((got[1] - want[1]).abs()) / scale);
             assert!(
                 (got[0] - want[0]).abs() < 1e-5 * scale && (got[1] - want[1]).abs() < 1e-5 * scale,
                 "{label}, {s:?}, F {f}: stepped plant {got:?} vs Euler-Lagrange {want:?}"
             );
         }
     }
+    eprintln!("largest difference to Euler-Lagrange (relative): closed form {worst_closed:.1e}, stepped plant {worst_stepped:.1e}");
 }
 
 /// The sliding-mode check above needs `v != 0`; at rest the held cart's pendulum follows the
@@ -253,6 +257,7 @@ fn frictionless_physical_pendulum_on_a_spring_conserves_energy() {
         }
         // 20 s of large swings with the spring doing real work.
         assert!(spring_max > 0.2, "spring energy only reaches {spring_max} J");
+        eprintln!("J = {} kg.m2: energy drift over 20 s {drift:.1e} J of {e0:.4} J", phys.j);
         assert!(drift < 1e-8 * e0.abs().max(1.0), "J = {}: energy drift {drift:e} J of {e0} J", phys.j);
     }
 }
@@ -278,6 +283,7 @@ fn drag_and_damping_remove_the_energy_their_power_says() {
     }
     let simpson: f64 = (0..n / 2).map(|i| h / 3.0 * (power[2 * i] + 4.0 * power[2 * i + 1] + power[2 * i + 2])).sum();
     let de = phys.energy(&plant.state()) - phys.energy(&s0);
+    eprintln!("energy balance: E(T) - E(0) = {de:.6} J, power integral {simpson:.6} J (difference {:.1e} J), quadratic drag work {drag_work:.4} J", de - simpson);
     assert!(drag_work > 0.05, "the quadratic drags do too little work to be checked: {drag_work} J");
     assert!((de - simpson).abs() < 1e-7, "E(T) - E(0) = {de} J, integral of the power {simpson} J");
 }
