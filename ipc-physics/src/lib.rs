@@ -3,7 +3,9 @@
 //! The model is the point-mass cart-pendulum of the reference paper (eq. 3, with the corrected
 //! eq. 2 of `shared/reference/NOTES.md`), extended by the rail friction the paper measured,
 //! true stick-slip, optional viscous cart friction, viscous pivot damping, rail end stops and a
-//! sensor model. `theta = 0` is upright; positive `theta` tilts the bob towards `+x`.
+//! sensor model, and, each off by default, a physical pendulum (inertia about its centre of
+//! mass), Stribeck friction, a cart spring, quadratic drag of cart and pendulum, a constant cart
+//! force and drive saturation. `theta = 0` is upright; positive `theta` tilts the bob towards `+x`.
 //!
 //! Nothing here knows about FMI: the FMU crates wrap [`Plant`].
 

@@ -9,6 +9,10 @@
 //!   direction of the net applied force, when the margin `Fs(x) - |R|` crosses zero.
 //! * At an end stop the stop can push inwards without limit, so the margin is one-sided.
 //!
+//! With Stribeck friction the holding limit is the static level `F_k(x) + F_s` and the sliding
+//! level `F_k(x) + F_s exp(-(v/v_s)^2)` tends to it as `v -> 0`, so the same events apply; the
+//! spring and the constant force are held like the drive force.
+//!
 //! Why this model: it is the physics the paper's friction curve describes (one level for static
 //! and kinetic friction), a cart at rest stays exactly at rest with a smooth friction output (no
 //! chattering, no `sign()` at zero velocity), and it needs no stiffness or velocity band that would
