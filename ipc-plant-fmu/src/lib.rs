@@ -89,7 +89,7 @@ fmi2_export::declare_variables! {
     end_stops: Boolean { causality: Parameter, variability: Fixed, start: Some(Start::Boolean(false)),
         description: "Model the rail end stops at +/-rail_half_length (impact with end_stop_restitution)" },
     rail_half_length: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(1.0),
-        description: "Half the rail length: position of the end stops (the paper's rail is 2 m); must be > 0 (checked at initialisation when end_stops is on)" },
+        description: "Half the rail length: position of the end stops (the paper's rail is 2 m); must be > 0 (checked at initialisation)" },
     end_stop_restitution: Real { causality: Parameter, variability: Fixed, unit: Some("1"), start: real(0.0), min: Some(0.0), max: Some(1.0),
         description: "Coefficient of restitution of an end-stop impact (0 plastic, 1 elastic)" },
     // Sensor model
@@ -191,6 +191,8 @@ struct Running {
 
 /// Everything the parameters determine.
 struct Setup {
+    /// `rail_half_length` as set, checked whether or not the end stops are on.
+    rail_half_length: f64,
     params: PlantParams,
     stops: Option<EndStops>,
     tolerance: f64,
@@ -236,7 +238,15 @@ fn configure(v: &Values) -> Setup {
         theta_resolution: v.real(var::theta_resolution),
         theta_offset: v.real(var::theta_sensor_offset),
     };
-    Setup { params, stops, tolerance: v.real(var::integrator_tolerance), initial, sensor, actuator }
+    Setup {
+        rail_half_length: v.real(var::rail_half_length),
+        params,
+        stops,
+        tolerance: v.real(var::integrator_tolerance),
+        initial,
+        sensor,
+        actuator,
+    }
 }
 
 /// Finest encoder resolution accepted (0 switches quantisation off). A finer one is no encoder,
@@ -252,6 +262,12 @@ impl Setup {
     /// Check the parameters and build the running plant at `start_time`.
     fn start(self, v: &Values, start_time: f64) -> Result<Running, SetupError> {
         self.actuator.check().map_err(setup_error)?;
+        // The declaration has no (inclusive) FMI min for this open bound, so it is checked here,
+        // end stops on or off, as the declared min of 0 did before.
+        let half = self.rail_half_length;
+        if !(half.is_finite() && half > 0.0) {
+            return Err(SetupError::new("rail_half_length", format!("must be a finite value > 0 m, got {half}")));
+        }
         for (name, r, unit) in
             [("x_resolution", self.sensor.x_resolution, "m"), ("theta_resolution", self.sensor.theta_resolution, "rad")]
         {
