@@ -97,32 +97,32 @@ fmi2_export::declare_variables! {
     io_realtime: Boolean { causality: Parameter, variability: Fixed, start: Some(Start::Boolean(false)),
         description: "Hardware: pace fmi2DoStep to the wall clock (a faster master is held back, a slower one is reported in deadline_misses); false = lockstep, one frame per step as fast as the rig answers" },
     io_timeout: Real { causality: Parameter, variability: Fixed, unit: Some("s"), start: real(0.1),
-        description: "Hardware: longest wait for the rig's sensor frame beyond its requested sampling time (and for the first frame at initialisation); must be > 0 (checked when a hardware back-end opens)" },
+        description: "Hardware: longest wait for the rig's sensor frame beyond its requested sampling time (and for the first frame at initialisation); must be > 0 (checked at initialisation)" },
     io_lateness_tolerance: Real { causality: Parameter, variability: Fixed, unit: Some("s"), start: real(5e-4), min: Some(0.0),
         description: "Real time: a step whose sample arrives later than this after its deadline is a deadline miss (the schedule then slips by the lateness)" },
     io_discard_after: Real { causality: Parameter, variability: Fixed, unit: Some("s"), start: real(0.0), min: Some(0.0),
         description: "Hardware: once the rig has been silent this long, fmi2DoStep returns fmi2Discard (the run cannot go on); 0 = never: keep stepping in the safe state, so that a restarted rig can be re-armed" },
     x_counts_per_rev: Real { causality: Parameter, variability: Fixed, unit: Some("1"), start: real(20000.0),
-        description: "Cart encoder counts per revolution of the belt pulley: x = counts * 2 pi pulley_radius / x_counts_per_rev (a motor-shaft encoder: its counts per motor revolution times gear_ratio); must be > 0 (checked when a hardware back-end opens)" },
+        description: "Cart encoder counts per revolution of the belt pulley: x = counts * 2 pi pulley_radius / x_counts_per_rev (a motor-shaft encoder: its counts per motor revolution times gear_ratio); must be > 0 (checked at initialisation)" },
     theta_counts_per_rev: Real { causality: Parameter, variability: Fixed, unit: Some("1"), start: real(4096.0),
-        description: "Pendulum encoder counts per revolution: theta = counts * 2 pi / theta_counts_per_rev (zero at the upright); must be > 0 (checked when a hardware back-end opens)" },
+        description: "Pendulum encoder counts per revolution: theta = counts * 2 pi / theta_counts_per_rev (zero at the upright); must be > 0 (checked at initialisation)" },
     pulley_radius: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(0.03184),
-        description: "Belt pulley radius R_p (paper Table 3); must be > 0 (checked when a hardware back-end opens; at initialisation K_t K_g / R_p must be > 0)" },
+        description: "Belt pulley radius R_p (paper Table 3); must be > 0 (checked at initialisation)" },
     torque_constant: Real { causality: Parameter, variability: Fixed, unit: Some("N.m/A"), start: real(0.49),
-        description: "Motor torque constant K_t (paper Table 3); must be > 0 (checked when a hardware back-end opens; at initialisation K_t K_g / R_p must be > 0)" },
+        description: "Motor torque constant K_t (paper Table 3); must be > 0 (checked at initialisation)" },
     gear_ratio: Real { causality: Parameter, variability: Fixed, unit: Some("1"), start: real(5.0),
-        description: "Gear ratio K_g between motor and pulley (paper Table 3): F = K_t K_g I / R_p; must be > 0 (checked when a hardware back-end opens; at initialisation K_t K_g / R_p must be > 0)" },
+        description: "Gear ratio K_g between motor and pulley (paper Table 3): F = K_t K_g I / R_p; must be > 0 (checked at initialisation)" },
     current_max: Real { causality: Parameter, variability: Fixed, unit: Some("A"), start: real(2.0),
-        description: "Hardware: motor current limit; the force sent is clipped to +/- K_t K_g current_max / R_p (status 1); must be > 0 (checked when a hardware back-end opens)" },
+        description: "Hardware: motor current limit; the force sent is clipped to +/- K_t K_g current_max / R_p (status 1); must be > 0 (checked at initialisation)" },
     velocity_estimator: Enumeration("VelocityEstimator") { causality: Parameter, variability: Fixed, start: Some(Start::Integer(0)),
         description: "Velocities the law uses: the inputs x_dot, theta_dot (none; fmi back-end only), or estimated from the positions x, theta (filtered_derivative; required by the hardware back-ends, which measure no velocities; in fmi mode the inputs x_dot, theta_dot are then ignored)" },
     estimator_cutoff: Real { causality: Parameter, variability: Fixed, unit: Some("Hz"), start: real(20.0),
         description: "Cut-off frequency f_c of the filtered derivative; the estimate lags the true velocity by about 1/(2 pi f_c) (8 ms at 20 Hz); must be > 0 (checked at initialisation when velocity_estimator = filtered_derivative)" },
     x_limit: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(1.0),
-        description: "Hardware: |x| beyond it (or a limit switch of the rig) is a rail-limit fault: safe state; must be > 0 (checked when a hardware back-end opens)" },
+        description: "Hardware: |x| beyond it (or a limit switch of the rig) is a rail-limit fault: safe state; must be > 0 (checked at initialisation)" },
     theta_limit: Real { causality: Parameter, variability: Fixed, unit: Some("rad"), display_unit: Some("deg"),
         start: real(30.0 * std::f64::consts::PI / 180.0), max: Some(std::f64::consts::PI),
-        description: "Hardware: |theta| beyond this safety angle is a fault: safe state (the pendulum is falling); must be > 0 (checked when a hardware back-end opens)" },
+        description: "Hardware: |theta| beyond this safety angle is a fault: safe state (the pendulum is falling); must be > 0 (checked at initialisation)" },
     rearm: Boolean { causality: Input, variability: Discrete, start: Some(Start::Boolean(false)),
         description: "Hardware: set false -> true to re-arm after a fault; takes effect at the end of the next fmi2DoStep if the fault has cleared (else refused and logged). Recovery is never automatic" },
     x_used: Real { causality: Output, variability: Continuous, unit: Some("m"), depends_on: FEEDTHROUGH,
@@ -397,14 +397,9 @@ impl ControllerFmu {
                  velocity_estimator = filtered_derivative (1)"
             )));
         }
+        // The values themselves were checked at initialisation (check_parameters).
         let rig = rig_config(v);
-        rig.check().map_err(|e| SetupError::new(e.parameter, e.message))?;
         let limits = Limits { x_max: v.real(var::x_limit), theta_max: v.real(var::theta_limit) };
-        for (name, x) in [("x_limit", limits.x_max), ("theta_limit", limits.theta_max)] {
-            if !(x.is_finite() && x > 0.0) {
-                return Err(SetupError::new(name, format!("must be a finite value > 0, got {x}")));
-            }
-        }
         if rig.realtime {
             // Wake-ups to within microseconds instead of the default 50 us timer slack.
             ipc_rig::transport::set_precise_timers();
@@ -604,11 +599,17 @@ impl Model for ControllerFmu {
                 return Err(SetupError::new("estimator_cutoff", format!("must be a finite frequency > 0 Hz, got {fc}")));
             }
         }
+        // The hardware values are checked in every mode, so that a model description copied
+        // from a simulation to a rig does not fail only when the rig opens.
         let rig = rig_config(v);
-        // The current output needs newtons per ampere (K_t K_g / R_p) even without a rig;
-        // -0 passes the declared minimum 0 but gives 0/0.
+        rig.check().map_err(|e| SetupError::new(e.parameter, e.message))?;
+        for (name, x) in [("x_limit", v.real(var::x_limit)), ("theta_limit", v.real(var::theta_limit))] {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(SetupError::new(name, format!("must be a finite value > 0, got {x}")));
+            }
+        }
+        // The current output needs newtons per ampere (K_t K_g / R_p) even without a rig.
         if !(rig.newton_per_amp().is_finite() && rig.newton_per_amp() > 0.0) {
-            rig.check().map_err(|e| SetupError::new(e.parameter, e.message))?;
             return Err(SetupError::new(
                 "torque_constant",
                 format!(

@@ -524,7 +524,10 @@ def test_invalid_controller_set_up_shows_values_as_set_without_panic(controller)
         from fmpy.fmi2 import fmi2CallbackFunctions
         md_vars = {v.name: v.valueReference for v in md.modelVariables}
         cb = fmi2CallbackFunctions()
-        for name, value in (("F_max", -1.0), ("F_max", 0.0), ("torque_constant", -0.0)):
+        # The hardware values are checked in the simulation back-end too.
+        for name, value in (("F_max", -1.0), ("F_max", 0.0), ("torque_constant", -0.0), ("io_timeout", -1.0),
+                            ("x_counts_per_rev", 0.0), ("current_max", -2.0), ("x_limit", 0.0),
+                            ("theta_limit", -0.1)):
             c = slave.fmi2Instantiate(b"child", 1, md.guid.encode(), uri, ctypes.byref(cb), 0, 0)
             f["fmi2SetupExperiment"](c, 0, 0.0, 0.0, 0, 0.0)
             f["fmi2EnterInitializationMode"](c)
