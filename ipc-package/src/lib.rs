@@ -2,6 +2,7 @@
 //! an SSP 1.0 package with one SSV parameter set per case and controller ([`ssp`]). Every archive
 //! is written through a temporary file and renamed into place, so a failure leaves the old one.
 
+pub mod documentation;
 pub mod ssp;
 pub mod ssv;
 
@@ -17,10 +18,12 @@ pub enum PackageError {
     /// The closed-loop package does not match the FMUs or the case table (the message says how).
     #[error("{0}")]
     Ssp(String),
+    /// A folder given with `--extra-binaries` holds something that cannot go into the FMUs.
+    #[error("extra binaries: {0}")]
+    ExtraBinaries(String),
 }
 
 use fmi2_export::description::model_description;
-use fmi2_export::documentation::documentation_html;
 use fmi2_export::variables::ModelInfo;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -69,14 +72,117 @@ pub fn fmu_library_file(identifier: &str) -> String {
     format!("{identifier}{}", std::env::consts::DLL_SUFFIX)
 }
 
+/// What goes into `binaries/` besides the library built here, and how the page describes it.
+#[derive(Clone, Debug, Default)]
+pub struct PackOptions {
+    /// The platform this library runs on, for the documentation (e.g. the glibc baseline).
+    pub host_note: String,
+    /// Libraries built elsewhere ([`extra_binaries`]); those of other FMUs are skipped.
+    pub extra: Vec<ExtraBinary>,
+}
+
+/// A library for another platform, merged into the FMU whose model identifier it is named after.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExtraBinary {
+    /// FMI 2.0 platform folder (`win64`, `darwin64`, ...).
+    pub platform: String,
+    pub model_identifier: String,
+    /// File name inside `binaries/<platform>/`: `<modelIdentifier>.<dll|so|dylib>`.
+    pub file_name: String,
+    pub path: PathBuf,
+}
+
+/// FMI 2.0 platform folders and the library suffix each needs.
+const PLATFORMS: [(&str, &str); 6] = [
+    ("win32", "dll"),
+    ("win64", "dll"),
+    ("linux32", "so"),
+    ("linux64", "so"),
+    ("darwin32", "dylib"),
+    ("darwin64", "dylib"),
+];
+
+/// The libraries in `dir` (laid out as an FMU's `binaries/`: `dir/<platform>/<modelIdentifier>.<ext>`,
+/// or `dir/binaries/<platform>/...`), checked against the FMI 2.0 platform names and suffixes and
+/// the project's model identifiers. `host_platform` is refused: its library is the one built here.
+pub fn extra_binaries(dir: &Path, host_platform: &str) -> Result<Vec<ExtraBinary>, PackageError> {
+    let bad = |m: String| PackageError::ExtraBinaries(m);
+    let root = if dir.join("binaries").is_dir() { dir.join("binaries") } else { dir.to_path_buf() };
+    let list = |d: &Path| -> Result<Vec<PathBuf>, PackageError> {
+        let mut v: Vec<PathBuf> = std::fs::read_dir(d)
+            .map_err(|source| PackageError::Read { path: d.to_path_buf(), source })?
+            .map(|e| e.map(|e| e.path()))
+            .collect::<Result<_, _>>()
+            .map_err(|source| PackageError::Read { path: d.to_path_buf(), source })?;
+        v.sort();
+        Ok(v)
+    };
+    let identifiers: Vec<&str> = FMUS.iter().map(|f| f.info.model_identifier).collect();
+    let mut out = Vec::new();
+    for folder in list(&root)? {
+        let platform = folder.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+        if !folder.is_dir() {
+            return Err(bad(format!(
+                "{} is not a platform folder: put the libraries into {}/<platform>/ (win64, darwin64, ...)",
+                folder.display(),
+                root.display()
+            )));
+        }
+        let Some((_, suffix)) = PLATFORMS.iter().find(|(p, _)| *p == platform) else {
+            return Err(bad(format!(
+                "{}: '{platform}' is no FMI 2.0 platform folder (one of {})",
+                folder.display(),
+                PLATFORMS.map(|p| p.0).join(", ")
+            )));
+        };
+        if platform == host_platform {
+            return Err(bad(format!(
+                "{}: {platform} is the platform built here; its library comes from this build, remove the folder",
+                folder.display()
+            )));
+        }
+        for file in list(&folder)? {
+            let name = file.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            let (stem, ext) = name.rsplit_once('.').unwrap_or((&name, ""));
+            if !file.is_file() || ext != *suffix || !identifiers.contains(&stem) {
+                return Err(bad(format!(
+                    "{}: an FMI 2.0 {platform} library must be named <modelIdentifier>.{suffix}, here one of {}",
+                    file.display(),
+                    identifiers.iter().map(|i| format!("{i}.{suffix}")).collect::<Vec<_>>().join(", ")
+                )));
+            }
+            out.push(ExtraBinary {
+                platform: platform.clone(),
+                model_identifier: stem.to_string(),
+                file_name: name.clone(),
+                path: file,
+            });
+        }
+    }
+    if out.is_empty() {
+        return Err(bad(format!("{} holds no library (expected <platform>/<modelIdentifier>.<ext>)", root.display())));
+    }
+    Ok(out)
+}
+
 /// Write `IDENTIFIER.fmu` into `out_dir`, through a temporary file so that a failure leaves no
 /// half-written archive.
-pub fn pack(spec: &FmuSpec, library: &Path, out_dir: &Path) -> Result<PathBuf, PackageError> {
+pub fn pack(spec: &FmuSpec, library: &Path, out_dir: &Path, options: &PackOptions) -> Result<PathBuf, PackageError> {
     let info = spec.info;
     let binary = std::fs::read(library).map_err(|source| PackageError::Read { path: library.to_path_buf(), source })?;
-    let xml = model_description(info);
-    let html = documentation_html(info, spec.documentation);
     let platform = platform_folder()?;
+    let extra: Vec<(&ExtraBinary, Vec<u8>)> = options
+        .extra
+        .iter()
+        .filter(|b| b.model_identifier == info.model_identifier)
+        .map(|b| std::fs::read(&b.path).map(|bytes| (b, bytes)).map_err(|source| PackageError::Read { path: b.path.clone(), source }))
+        .collect::<Result<_, _>>()?;
+    let mut platforms = vec![(platform.to_string(), options.host_note.clone())];
+    for (b, _) in &extra {
+        platforms.push((b.platform.clone(), "built elsewhere and merged in by ipc bundle --extra-binaries".into()));
+    }
+    let xml = model_description(info);
+    let pages = documentation::pages(spec, &platforms);
     let path = out_dir.join(format!("{}.fmu", info.model_identifier));
     write_archive(&path, |zip| {
         let opts = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
@@ -86,9 +192,17 @@ pub fn pack(spec: &FmuSpec, library: &Path, out_dir: &Path) -> Result<PathBuf, P
         zip.add_directory(format!("binaries/{platform}/"), opts)?;
         zip.start_file(format!("binaries/{platform}/{}", fmu_library_file(info.model_identifier)), opts)?;
         zip.write_all(&binary)?;
+        for (b, bytes) in &extra {
+            // One library per platform and FMU (its file name is the model identifier).
+            zip.add_directory(format!("binaries/{}/", b.platform), opts)?;
+            zip.start_file(format!("binaries/{}/{}", b.platform, b.file_name), opts)?;
+            zip.write_all(bytes)?;
+        }
         zip.add_directory("documentation/", opts)?;
-        zip.start_file("documentation/index.html", opts)?;
-        zip.write_all(html.as_bytes())?;
+        for (name, html) in &pages {
+            zip.start_file(format!("documentation/{name}"), opts)?;
+            zip.write_all(html.as_bytes())?;
+        }
         Ok(())
     })?;
     Ok(path)
@@ -121,3 +235,74 @@ pub fn write_archive(
         .map_err(|e| PackageError::Write { path: path.to_path_buf(), message: format!("cannot move it into place: {e}") })
 }
 
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::io::Read;
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("ipc-package-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn extra_binaries_are_merged_under_the_model_identifier() {
+        let dir = scratch("extra");
+        let extra = dir.join("extra");
+        std::fs::create_dir_all(extra.join("binaries/win64")).unwrap();
+        std::fs::create_dir_all(extra.join("binaries/darwin64")).unwrap();
+        std::fs::write(extra.join("binaries/win64/IPC_Plant.dll"), b"dummy win64 plant").unwrap();
+        std::fs::write(extra.join("binaries/win64/IPC_Controller.dll"), b"dummy win64 controller").unwrap();
+        std::fs::write(extra.join("binaries/darwin64/IPC_Plant.dylib"), b"dummy darwin64 plant").unwrap();
+        let found = extra_binaries(&extra, "linux64").unwrap();
+        assert_eq!(found.len(), 3);
+        let lib = dir.join("libdummy.so");
+        std::fs::write(&lib, b"dummy host library").unwrap();
+        let options = PackOptions { host_note: "host".into(), extra: found };
+        for spec in FMUS {
+            let fmu = pack(spec, &lib, &dir, &options).unwrap();
+            let mut zip = zip::ZipArchive::new(std::fs::File::open(&fmu).unwrap()).unwrap();
+            let mut xml = String::new();
+            zip.by_name("modelDescription.xml").unwrap().read_to_string(&mut xml).unwrap();
+            // The identifier the masters look the library up by, read back from the archive.
+            let id = xml.split("modelIdentifier=\"").nth(1).unwrap().split('"').next().unwrap().to_string();
+            assert_eq!(id, spec.info.model_identifier);
+            let mut read = |name: String| {
+                let mut s = String::new();
+                zip.by_name(&name).unwrap_or_else(|e| panic!("{name}: {e}")).read_to_string(&mut s).unwrap();
+                s
+            };
+            assert_eq!(read(format!("binaries/linux64/{id}.so")), "dummy host library");
+            let plant = id == "IPC_Plant";
+            assert_eq!(read(format!("binaries/win64/{id}.dll")), if plant { "dummy win64 plant" } else { "dummy win64 controller" });
+            let index = read("documentation/index.html".into());
+            assert!(index.contains("<code>binaries/win64/</code>"), "{index}");
+            assert_eq!(index.contains("<code>binaries/darwin64/</code>"), plant);
+            let names: Vec<String> = zip.file_names().map(String::from).collect();
+            assert_eq!(names.iter().any(|n| n.starts_with("binaries/darwin64/")), plant, "{names:?}");
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn extra_binaries_must_be_named_and_placed_as_fmi_requires() {
+        let dir = scratch("extra-bad");
+        let case = |path: &str| {
+            let root = dir.join(path.replace('/', "_"));
+            let file = root.join(path);
+            std::fs::create_dir_all(file.parent().unwrap()).unwrap();
+            std::fs::write(&file, b"x").unwrap();
+            extra_binaries(&root, "linux64").unwrap_err().to_string()
+        };
+        let e = case("win64/ipc_plant.dll");
+        assert!(e.contains("<modelIdentifier>.dll") && e.contains("IPC_Plant.dll"), "{e}");
+        assert!(case("win64/IPC_Plant.so").contains("IPC_Plant.dll"));
+        assert!(case("windows/IPC_Plant.dll").contains("no FMI 2.0 platform folder"));
+        assert!(case("linux64/IPC_Plant.so").contains("the platform built here"));
+        assert!(case("IPC_Plant.dll").contains("is not a platform folder"));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
