@@ -1,27 +1,120 @@
 //! `ipc bundle`: build the FMU libraries in release mode and pack the FMU archives and the SSP.
+//!
+//! On x86-64 Linux the libraries are built with `cargo zigbuild` for the glibc baseline
+//! [`GLIBC_BASELINE`], so that they load on old distributions (RHEL 8, Ubuntu 20.04, clusters),
+//! not only on hosts with this machine's glibc. They go to their own target folder
+//! (`target/fmu-build`): the zig linker environment would otherwise invalidate the artefacts of
+//! the ordinary `cargo build` of `ipc` and each build would redo the other's work.
 
 use crate::paths::{fmu_dir, target_dir, workspace_root};
 use anyhow::{bail, Context, Result};
-use ipc_package::{cargo_library_file, pack, ssp, FMUS};
-use std::path::PathBuf;
+use ipc_package::{cargo_library_file, extra_binaries, pack, platform_folder, ssp, PackOptions, FMUS};
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
+/// Oldest glibc the Linux FMU libraries must load with (the zig target's suffix).
+pub const GLIBC_BASELINE: &str = "2.17";
+const ZIG_TARGET: &str = "x86_64-unknown-linux-gnu";
+
 #[derive(clap::Args)]
-#[command(after_help = "Example:\n  ipc bundle --out dist/    # dist/IPC_Plant.fmu, dist/IPC_Controller.fmu, dist/IPC_ClosedLoop.ssp")]
+#[command(after_help = "Examples:
+  ipc bundle --out dist/    # dist/IPC_Plant.fmu, dist/IPC_Controller.fmu, dist/IPC_ClosedLoop.ssp
+  ipc bundle --extra-binaries other/   # also other/win64/IPC_Plant.dll, other/darwin64/IPC_Controller.dylib, ...")]
 pub struct Args {
     /// Output folder [default: target/fmu]
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
-    /// Pack the libraries already in target/release instead of building them first
+    /// Pack the libraries already built instead of building them first
     #[arg(long)]
     no_build: bool,
+    /// Build with this host's toolchain instead of cargo-zigbuild: the FMUs then need this host's
+    /// glibc version or newer
+    #[arg(long)]
+    native: bool,
+    /// Merge libraries built elsewhere: DIR/<platform>/<modelIdentifier>.<dll|so|dylib> (or
+    /// DIR/binaries/...), e.g. DIR/win64/IPC_Plant.dll
+    #[arg(long, value_name = "DIR")]
+    extra_binaries: Option<PathBuf>,
+}
+
+/// How the libraries for this host are built.
+enum Build {
+    /// `cargo zigbuild` against the glibc baseline, with the cargo-zigbuild executable found.
+    Zig(PathBuf),
+    Native,
+}
+
+impl Build {
+    fn library_dir(&self) -> PathBuf {
+        match self {
+            Build::Zig(_) => target_dir().join("fmu-build").join(ZIG_TARGET).join("release"),
+            Build::Native => target_dir().join("release"),
+        }
+    }
+
+    fn host_note(&self) -> String {
+        match self {
+            Build::Zig(_) => format!(
+                "x86-64 Linux with glibc {GLIBC_BASELINE} or newer (RHEL/CentOS 7 and later, Ubuntu 14.04 and later, \
+                 Debian 8 and later)"
+            ),
+            Build::Native => format!(
+                "{} {}, built with this host's toolchain (on Linux: needs the build host's glibc or newer)",
+                std::env::consts::OS,
+                std::env::consts::ARCH
+            ),
+        }
+    }
+}
+
+/// The project's Python environment, where `scripts/setup.sh` installs cargo-zigbuild and zig.
+fn venv_bin() -> PathBuf {
+    workspace_root().join(".venv").join("bin")
+}
+
+fn find_zigbuild() -> Option<PathBuf> {
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    std::env::split_paths(&path)
+        .chain([venv_bin()])
+        .map(|d| d.join("cargo-zigbuild"))
+        .find(|p| p.is_file())
+}
+
+fn choose(native: bool) -> Result<Build> {
+    if native || !(cfg!(target_os = "linux") && cfg!(target_arch = "x86_64")) {
+        return Ok(Build::Native);
+    }
+    match find_zigbuild() {
+        Some(p) => Ok(Build::Zig(p)),
+        None => bail!(
+            "cargo-zigbuild not found (looked in PATH and {}): it builds the FMU libraries for glibc \
+             {GLIBC_BASELINE}. Install it with `bash scripts/setup.sh --install`, or pass --native to build \
+             against this host's glibc (the FMUs then do not load on older Linux distributions)",
+            venv_bin().display()
+        ),
+    }
 }
 
 /// Build all FMU libraries with cargo (release profile).
-fn build_libraries() -> Result<()> {
+fn build_libraries(build: &Build) -> Result<()> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = Command::new(cargo);
-    cmd.current_dir(workspace_root()).args(["build", "--release", "--lib"]);
+    cmd.current_dir(workspace_root());
+    match build {
+        Build::Zig(zigbuild) => {
+            // cargo-zigbuild runs zig as `python3 -m ziglang` when no `zig` is on PATH: the venv's
+            // python3 has the pinned ziglang.
+            let path = std::env::var_os("PATH").unwrap_or_default();
+            let dirs = [zigbuild.parent().map(Path::to_path_buf).unwrap_or_default(), venv_bin()];
+            let path = std::env::join_paths(dirs.into_iter().chain(std::env::split_paths(&path)))?;
+            cmd.env("PATH", path).args(["zigbuild", "--release", "--lib"]);
+            cmd.arg("--target").arg(format!("{ZIG_TARGET}.{GLIBC_BASELINE}"));
+            cmd.arg("--target-dir").arg(target_dir().join("fmu-build"));
+        }
+        Build::Native => {
+            cmd.args(["build", "--release", "--lib"]);
+        }
+    }
     for f in FMUS {
         cmd.args(["-p", f.package]);
     }
@@ -34,13 +127,25 @@ fn build_libraries() -> Result<()> {
 
 pub fn run(args: Args) -> Result<()> {
     let out_dir = args.out.unwrap_or_else(fmu_dir);
+    let build = choose(args.native)?;
+    let extra = match &args.extra_binaries {
+        Some(dir) => extra_binaries(dir, platform_folder()?)?,
+        None => Vec::new(),
+    };
     if !args.no_build {
-        build_libraries()?;
+        build_libraries(&build)?;
     }
+    let options = PackOptions { host_note: build.host_note(), extra };
     for spec in FMUS {
-        let lib = target_dir().join("release").join(cargo_library_file(spec.library));
-        let path = pack(spec, &lib, &out_dir)?;
+        let lib = build.library_dir().join(cargo_library_file(spec.library));
+        if !lib.is_file() {
+            bail!("{} does not exist: run `ipc bundle` without --no-build", lib.display());
+        }
+        let path = pack(spec, &lib, &out_dir, &options)?;
         println!("wrote {}", path.display());
+    }
+    for b in &options.extra {
+        println!("  merged binaries/{}/{} from {}", b.platform, b.file_name, b.path.display());
     }
     let ssp = ssp::write_closed_loop(&out_dir, &out_dir)?;
     println!("wrote {}", ssp.display());

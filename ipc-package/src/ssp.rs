@@ -15,8 +15,9 @@
 //! `extra_cases()` and `ALGORITHMS`, the default experiment from the cases' stop time and step.
 //! A parameter set holds only what the case changes against the FMUs' start values, with
 //! hierarchical names (`plant.x0`, `controller.algorithm`), the SSP 1.0 naming for a binding on
-//! the system; Enumeration parameters are `ssv:Enumeration` with the item name (e.g. `SMC`),
-//! the enumeration types are declared in the SSD and in each .ssv.
+//! the system. Enumeration parameters are `ssv:Integer` with the item's value, the item named in
+//! the parameter's description (`enumeration Algorithm, item SMC`), because fmpy cannot apply
+//! SSP's `ssv:Enumeration` (below); the enumeration types are declared in the SSD and in each .ssv.
 //!
 //! The SSD binds the default set, nominal SMC, twice with the same values:
 //! * on the system: `<ssd:ParameterBinding source="resources/nominal_SMC.ssv"/>` (the SSP way);
@@ -36,10 +37,10 @@
 //! the SSP 1.0 schemas and parses the ParameterBindings, but never applies them: the only
 //! parameters it sets are those of its `parameter_set=` argument (hierarchical names, set after
 //! fmi2SetupExperiment, before fmi2EnterInitializationMode). So every case, the default one too,
-//! is selected with `parameter_set=fmpy.ssp.ssd.read_ssv(ssp, resource="resources/X.ssv")`.
-//! It passes Enumeration values through `int()`, so the item names must be replaced by their
-//! values first (`ValueError: invalid literal for int() with base 10: 'SMC'` otherwise); the
-//! item values are in the .ssv's own `ssv:Enumerations`. It ignores the DefaultExperiment
+//! is selected with `parameter_set=fmpy.ssp.ssd.read_ssv(ssp, resource="resources/X.ssv")`
+//! (the README snippet, run as written by tests/python/test_ssp.py). It passes every Integer or
+//! Enumeration value through `int()`, which fails on an item name (`ValueError: invalid literal
+//! for int() with base 10: 'SMC'`): hence the Integer values. It ignores the DefaultExperiment
 //! (pass `stop_time=10.0, step_size=1e-3`). Its master is a Jacobi scheme with all connector
 //! values starting at 0.0: each step it sets a component's inputs, steps it, reads its outputs,
 //! and only after all components have stepped copies outputs to inputs; time is accumulated
@@ -180,7 +181,7 @@ impl Param {
             (Kind::Enumeration(t), Value::Integer(i)) => {
                 let e = enumeration(self.component, t).expect("checked in Param::new");
                 let item = e.items.iter().find(|it| it.value == i).expect("checked in Param::new");
-                ssv::Value::Enumeration { item: item.name, type_name: t }
+                ssv::Value::Enumeration { item: item.name, value: i, type_name: t }
             }
             _ => unreachable!("checked in Param::new"),
         };
@@ -536,7 +537,11 @@ mod tests {
             }));
             let ssv = s.ssv();
             assert!(ssv.contains(&format!(r#"name="{}""#, s.name)), "{ssv}");
-            assert!(ssv.contains(r#"<ssv:Parameter name="controller.algorithm"><ssv:Enumeration value="#), "{ssv}");
+            let (item, value) = ALGORITHMS.iter().find(|(n, _)| s.name.ends_with(&format!("_{n}"))).unwrap();
+            let expected = format!(
+                r#"<ssv:Parameter name="controller.algorithm" description="enumeration Algorithm, item {item}"><ssv:Integer value="{value}"/>"#
+            );
+            assert!(ssv.contains(&expected), "{ssv}");
         }
     }
 

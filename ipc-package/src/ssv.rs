@@ -14,8 +14,9 @@ pub enum Value<'a> {
     Real { value: f64, unit: Option<&'a str> },
     Integer(i32),
     Boolean(bool),
-    /// An enumeration item by name, with the enumeration type it belongs to.
-    Enumeration { item: &'a str, type_name: &'a str },
+    /// An enumeration item, with the enumeration type it belongs to. Written as its integer
+    /// value (see [`write_parameter`]).
+    Enumeration { item: &'a str, value: i32, type_name: &'a str },
 }
 
 /// One `<ssv:Parameter>`.
@@ -103,6 +104,11 @@ impl<'a> Set<'a> {
 }
 
 /// `<ssv:Parameter name=...>` at `indent` (also for the parameter values inline in an SSD).
+///
+/// An enumeration value is written as `ssv:Integer` with the item's value, the item named in the
+/// parameter's description (`enumeration Algorithm, item SMC`). SSP 1.0's `ssv:Enumeration` holds
+/// the item name, which fmpy 0.3.32 (`fmpy.ssp.simulation.set_value`) passes through `int()` and
+/// fails on; an Integer it sets with fmi2SetInteger, which is how FMI 2.0 sets an enumeration.
 pub fn write_parameter(w: &mut String, p: &Parameter, indent: &str) {
     let body = match p.value {
         Value::Real { value, unit } => {
@@ -111,11 +117,15 @@ pub fn write_parameter(w: &mut String, p: &Parameter, indent: &str) {
         }
         Value::Integer(i) => format!(r#"<ssv:Integer value="{i}"/>"#),
         Value::Boolean(b) => format!(r#"<ssv:Boolean value="{b}"/>"#),
-        Value::Enumeration { item, type_name } => {
-            format!(r#"<ssv:Enumeration value="{}" name="{}"/>"#, escape(item), escape(type_name))
-        }
+        Value::Enumeration { value, .. } => format!(r#"<ssv:Integer value="{value}"/>"#),
     };
-    let _ = writeln!(w, r#"{indent}<ssv:Parameter name="{}">{body}</ssv:Parameter>"#, escape(&p.name));
+    let description = match p.value {
+        Value::Enumeration { item, type_name, .. } => {
+            format!(r#" description="enumeration {}, item {}""#, escape(type_name), escape(item))
+        }
+        _ => String::new(),
+    };
+    let _ = writeln!(w, r#"{indent}<ssv:Parameter name="{}"{description}>{body}</ssv:Parameter>"#, escape(&p.name));
 }
 
 /// A parameter set of one FMU with bare variable names, each value typed by the FMU's
@@ -149,7 +159,7 @@ pub fn fmu_parameter_set(
                     .iter()
                     .find(|it| it.value as f64 == *v)
                     .ok_or_else(|| bad(format!("{var_name} = {v} is not an item of {t}")))?;
-                Value::Enumeration { item: item.name, type_name: t }
+                Value::Enumeration { item: item.name, value: item.value, type_name: t }
             }
             Kind::String => return Err(bad(format!("{var_name} is a String"))),
         };
@@ -172,7 +182,10 @@ mod tests {
         let text = fmu_parameter_set(&ipc_plant_fmu::INFO, "identified", "test".into(), &values).unwrap();
         assert!(text.contains(r#"<ssv:Parameter name="pendulum_length"><ssv:Real value="0.153" unit="m"/>"#), "{text}");
         assert!(text.contains(r#"<ssv:Parameter name="cart_fixed"><ssv:Boolean value="true"/>"#), "{text}");
-        assert!(text.contains(r#"<ssv:Enumeration value="paper" name="FrictionModel"/>"#), "{text}");
+        assert!(
+            text.contains(r#"<ssv:Parameter name="friction_model" description="enumeration FrictionModel, item paper"><ssv:Integer value="1"/>"#),
+            "{text}"
+        );
         assert!(text.contains(r#"<ssc:Enumeration name="FrictionModel""#) && text.contains(r#"<ssc:Unit name="m">"#), "{text}");
         let e = fmu_parameter_set(&ipc_plant_fmu::INFO, "x", "t".into(), &[("pendulum_lenght".into(), 1.0)]).unwrap_err();
         assert!(e.to_string().contains("pendulum_lenght"), "{e}");
