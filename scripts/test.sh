@@ -4,5 +4,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh --install
 cargo test --workspace --release
-cargo run --release -q -p ipc-cli -- bundle
+# The FMUs the python tests load: the libraries built for the glibc baseline (ipc bundle).
+target/release/ipc bundle
 .venv/bin/python -m pytest -q tests/python

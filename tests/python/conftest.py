@@ -20,6 +20,7 @@ import ctypes
 import itertools
 import os
 import pathlib
+import re
 from collections import defaultdict
 from dataclasses import dataclass, field
 
@@ -561,6 +562,7 @@ class SspParameter:
     value: object       # float, int, bool, str; the item name for Enumeration
     unit: str | None = None
     enumeration: str | None = None
+    encoded: int | None = None  # Enumeration: the integer the .ssv holds (ssv:Integer)
 
 
 @dataclass
@@ -585,6 +587,8 @@ class SspParameterSet:
             items = self.enumerations.get(p.enumeration)
             assert items is not None, f"{self.name}: enumeration {p.enumeration} is not declared in the .ssv"
             assert p.value in items, f"{self.name}: {p.value!r} is not an item of {p.enumeration}"
+            assert p.encoded in (None, items[p.value]), \
+                f"{self.name}: {p.component}.{p.variable} = {p.encoded} is not the value of item {p.value}"
             return items[p.value]
         raise AssertionError(f"{self.name}: {p.component}.{p.variable} has no enumeration type name")
 
@@ -628,6 +632,13 @@ def parse_parameter_set(root, resource: str) -> SspParameterSet:
         assert len(typed) == 1, f"{resource}: parameter {name} has {len(typed)} value elements"
         t = typed[0].tag.split("}")[1]
         value = _SSV_VALUE_TYPES[t](typed[0].get("value"))
+        # ipc bundle writes an enumeration as ssv:Integer (fmpy cannot apply ssv:Enumeration),
+        # the item named in the description: read back as the Enumeration it stands for.
+        enum = re.fullmatch(r"enumeration (\S+), item (\S+)", p.get("description") or "")
+        if t == "Integer" and enum:
+            params.append(SspParameter(component, variable, "Enumeration", enum.group(2), None, enum.group(1),
+                                       encoded=value))
+            continue
         params.append(SspParameter(component, variable, t, value, typed[0].get("unit"),
                                    typed[0].get("name") if t == "Enumeration" else None))
     enums = {}

@@ -5,9 +5,10 @@ SSP masters at hand, fmpy (fmpy.ssp.simulation.simulate_ssp) and libcosim
 What the masters do (see also ipc-cli/src/ssp.rs):
 
 * fmpy validates the SSD and the bound .ssv against the SSP 1.0 schemas but
-  applies no ParameterBinding; a case is selected with ``parameter_set=``.  It
-  passes Enumeration values through int(), so conftest's
-  ``fmpy_parameter_set()`` replaces the item names by their values.  Its master
+  applies no ParameterBinding; a case is selected with
+  ``parameter_set=read_ssv(...)``, as the README snippet does (run here as
+  written).  It passes Enumeration values through int(), so the .ssv files
+  hold them as ssv:Integer with the item in the description.  Its master
   is a Jacobi scheme whose connectors start at 0.0 (conftest.ClosedLoop scheme
   "fmpy_ssp"): the force on [t_k, t_k+1] comes from the plant output at t_k-1,
   and is 0 on the first two steps.  Its SSP runs are compared bit for bit with
@@ -37,7 +38,7 @@ import fmpy.ssp.ssd as fssd
 from fmpy.ssp.simulation import simulate_ssp
 
 import test_closed_loop as CL
-from conftest import NS_SSC, NS_SSD, NS_SSV, SENSOR_WIRING, SSP_NS, ClosedLoop
+from conftest import NS_SSC, NS_SSD, NS_SSV, REPO_ROOT, SENSOR_WIRING, SSP_NS, ClosedLoop
 
 NS_OSP = "http://opensimulationplatform.com/SSP/OSPAnnotations"
 FMU_TYPE = "application/x-fmu-sharedlibrary"
@@ -78,7 +79,8 @@ def fmpy_ssp_runs(closed_loop_ssp, ssp_parameter_sets):
         if name not in cache:
             cache[name] = simulate_ssp(str(closed_loop_ssp), start_time=0.0, stop_time=CL.STOP,
                                        step_size=CL.STEP,
-                                       parameter_set=ssp_parameter_sets[name].fmpy_parameter_set())
+                                       parameter_set=fssd.read_ssv(str(closed_loop_ssp),
+                                                                   resource=ssp_parameter_sets[name].resource))
         return cache[name]
 
     return run
@@ -261,10 +263,41 @@ def test_fmpy_applies_no_parameter_binding(closed_loop_ssp, ssp_parameter_sets):
     assert np.all(r["plant.theta"] == 0.0) and np.all(r["plant.x"] == 0.0)
 
 
-def test_fmpy_passes_enumeration_values_through_int(closed_loop_ssp, ssp_parameter_sets):
-    ps = fssd.read_ssv(str(closed_loop_ssp), resource=ssp_parameter_sets[DEFAULT_SET].resource)
-    with pytest.raises(ValueError, match=r"invalid literal for int\(\) with base 10: 'SMC'"):
-        simulate_ssp(str(closed_loop_ssp), stop_time=0.01, step_size=CL.STEP, parameter_set=ps)
+def test_fmpy_reads_each_set_as_conftest_does(closed_loop_ssp, ssp_parameter_sets):
+    """fmpy's own read_ssv gives, for every set, the values FMI sets (the enumeration items
+    as their integers), so simulate_ssp can apply it as read."""
+    for name, ps in ssp_parameter_sets.items():
+        read = fssd.read_ssv(str(closed_loop_ssp), resource=ps.resource)
+        got = {p.name: (p.type, p.value) for p in read.parameters}
+        want = {q.name: (q.type, q.value) for q in ps.fmpy_parameter_set().parameters}
+        assert got == want, name
+        item = name.rsplit("_", 1)[1]
+        assert got["controller.algorithm"] == ("Integer", str(ps.enumerations["Algorithm"][item])), got
+
+
+def readme_snippet():
+    """The python block of the README's "Masters tried" section."""
+    text = (REPO_ROOT / "README.md").read_text()
+    section = text.split("\n## Masters tried\n", 1)[1].split("\n## ", 1)[0]
+    blocks = re.findall(r"```python\n(.*?)```", section, re.S)
+    assert len(blocks) == 1, "the README's Masters tried section should have one python block"
+    return blocks[0]
+
+
+def test_readme_snippet_runs_as_written(closed_loop_ssp, fmpy_ssp_runs, monkeypatch, capsys):
+    code = readme_snippet()
+    default_path = "target/fmu/IPC_ClosedLoop.ssp"
+    assert default_path in code
+    monkeypatch.chdir(REPO_ROOT)
+    if closed_loop_ssp.resolve() != (REPO_ROOT / default_path).resolve():
+        code = code.replace(default_path, str(closed_loop_ssp))  # IPC_FMU_DIR points elsewhere
+    namespace = {}
+    exec(compile(code, "README.md (Masters tried)", "exec"), namespace)
+    result = namespace["result"]
+    # it ran the default set: from theta0 = 8 deg, and exactly as the run with that set here
+    assert result["plant.theta"][0] == pytest.approx(math.radians(8.0), abs=1e-12)
+    assert np.array_equal(result["plant.theta"], fmpy_ssp_runs(DEFAULT_SET)["plant.theta"])
+    assert capsys.readouterr().out.strip(), "the snippet prints its result"
 
 
 def all_sets():
