@@ -294,8 +294,9 @@ def test_readme_snippet_runs_as_written(closed_loop_ssp, fmpy_ssp_runs, monkeypa
     namespace = {}
     exec(compile(code, "README.md (Masters tried)", "exec"), namespace)
     result = namespace["result"]
-    # it ran the default set: from theta0 = 8 deg, and exactly as the run with that set here
-    assert result["plant.theta"][0] == pytest.approx(math.radians(8.0), abs=1e-12)
+    # it ran the default set: from theta0 = 8 deg (fmpy's first row holds the outputs after the
+    # first step, with theta_dot(0) = 0), and exactly as the run with that set here
+    assert result["plant.theta"][0] == pytest.approx(math.radians(8.0), abs=1e-4)
     assert np.array_equal(result["plant.theta"], fmpy_ssp_runs(DEFAULT_SET)["plant.theta"])
     assert capsys.readouterr().out.strip(), "the snippet prints its result"
 
