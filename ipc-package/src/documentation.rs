@@ -166,7 +166,8 @@ code, pre {{ background: #f6f6f6; }}
 
 /// Files of `documentation/`: (name inside the folder, content). `index.html` is first.
 pub fn pages(spec: &FmuSpec, platforms: &[(String, String)]) -> Vec<(String, String)> {
-    let body = format!("{}\n{}", spec.documentation, closed_loop_section(spec, platforms));
+    // The wiring and the cases first: what a user needs before the model's own description.
+    let body = format!("{}\n{}", closed_loop_section(spec, platforms), spec.documentation);
     let mut pages = vec![("index.html".to_string(), fmi2_export::documentation::documentation_html(spec.info, &body))];
     if component_of(spec) == Some(Component::Controller) {
         pages.push((PROTOCOL_PAGE.to_string(), protocol_html()));
