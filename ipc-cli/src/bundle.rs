@@ -39,8 +39,9 @@ pub struct Args {
 
 /// How the libraries for this host are built.
 enum Build {
-    /// `cargo zigbuild` against the glibc baseline, with the cargo-zigbuild executable found.
-    Zig(PathBuf),
+    /// `cargo zigbuild` against the glibc baseline, with the cargo-zigbuild executable (None:
+    /// only packing what it built before, `--no-build`).
+    Zig(Option<PathBuf>),
     Native,
 }
 
@@ -80,12 +81,13 @@ fn find_zigbuild() -> Option<PathBuf> {
         .find(|p| p.is_file())
 }
 
-fn choose(native: bool) -> Result<Build> {
+fn choose(native: bool, build: bool) -> Result<Build> {
     if native || !(cfg!(target_os = "linux") && cfg!(target_arch = "x86_64")) {
         return Ok(Build::Native);
     }
     match find_zigbuild() {
-        Some(p) => Ok(Build::Zig(p)),
+        Some(p) => Ok(Build::Zig(Some(p))),
+        None if !build => Ok(Build::Zig(None)),
         None => bail!(
             "cargo-zigbuild not found (looked in PATH and {}): it builds the FMU libraries for glibc \
              {GLIBC_BASELINE}. Install it with `bash scripts/setup.sh --install`, or pass --native to build \
@@ -101,7 +103,8 @@ fn build_libraries(build: &Build) -> Result<()> {
     let mut cmd = Command::new(cargo);
     cmd.current_dir(workspace_root());
     match build {
-        Build::Zig(zigbuild) => {
+        Build::Zig(None) => bail!("cargo-zigbuild is needed to build the libraries"),
+        Build::Zig(Some(zigbuild)) => {
             // cargo-zigbuild runs zig as `python3 -m ziglang` when no `zig` is on PATH: the venv's
             // python3 has the pinned ziglang.
             let path = std::env::var_os("PATH").unwrap_or_default();
@@ -127,7 +130,7 @@ fn build_libraries(build: &Build) -> Result<()> {
 
 pub fn run(args: Args) -> Result<()> {
     let out_dir = args.out.unwrap_or_else(fmu_dir);
-    let build = choose(args.native)?;
+    let build = choose(args.native, !args.no_build)?;
     let extra = match &args.extra_binaries {
         Some(dir) => extra_binaries(dir, platform_folder()?)?,
         None => Vec::new(),
