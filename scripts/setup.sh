@@ -38,7 +38,12 @@ if [ ! -x .venv/bin/python ] || ! pins | cmp -s - .venv/requirements.installed; 
   step "  creating .venv from $req, $build_req and python/ (about 3 minutes)"
   rm -rf .venv
   python3 -m venv .venv
-  .venv/bin/pip install --disable-pip-version-check -r "$req" -r "$build_req" 2>&1 | pip_progress
+  if ! .venv/bin/pip install --disable-pip-version-check -r "$req" -r "$build_req" 2>&1 \
+      | tee .venv/pip-install.log | pip_progress; then
+    echo "setup: pip install failed; the end of its output (all of it in .venv/pip-install.log):" >&2
+    tail -n 30 .venv/pip-install.log >&2
+    exit 1
+  fi
   .venv/bin/pip install -q --disable-pip-version-check --no-deps -e ./python
   .venv/bin/pip check -q >/dev/null || { .venv/bin/pip check >&2; exit 1; }
   pins > .venv/requirements.installed
