@@ -75,10 +75,7 @@ fn venv_bin() -> PathBuf {
 
 fn find_zigbuild() -> Option<PathBuf> {
     let path = std::env::var_os("PATH").unwrap_or_default();
-    std::env::split_paths(&path)
-        .chain([venv_bin()])
-        .map(|d| d.join("cargo-zigbuild"))
-        .find(|p| p.is_file())
+    std::env::split_paths(&path).chain([venv_bin()]).map(|d| d.join("cargo-zigbuild")).find(|p| p.is_file())
 }
 
 fn choose(native: bool, build: bool) -> Result<Build> {

@@ -24,7 +24,9 @@ fn info(c: Component) -> &'static ModelInfo {
 }
 
 fn component_of(spec: &FmuSpec) -> Option<Component> {
-    [Component::Plant, Component::Controller].into_iter().find(|c| info(*c).model_identifier == spec.info.model_identifier)
+    [Component::Plant, Component::Controller]
+        .into_iter()
+        .find(|c| info(*c).model_identifier == spec.info.model_identifier)
 }
 
 /// `component.variable = value unit`, an enumeration by item name, an angle also in degrees.
@@ -189,7 +191,12 @@ mod tests {
             assert!(index.contains("<code>plant.x_meas</code></td><td><code>controller.x</code>"), "{index}");
             assert!(index.contains("<code>plant.theta_meas</code></td><td><code>controller.theta</code>"));
             // x0 = 0.7 m and theta0 = 8 deg come from the case table, not from the prose.
-            assert!(index.contains("<code>plant.x0</code> = 0.7 m<br><code>plant.theta0</code> = 0.13962634015954636 rad (8.0000 deg)"), "{index}");
+            assert!(
+                index.contains(
+                    "<code>plant.x0</code> = 0.7 m<br><code>plant.theta0</code> = 0.13962634015954636 rad (8.0000 deg)"
+                ),
+                "{index}"
+            );
             assert!(index.contains("<code>plant.friction_model</code> = 1 (paper)"), "{index}");
             assert!(index.contains("<code>binaries/linux64/</code>: x86-64 Linux"));
             let is_controller = spec.package == "fmu-controller";

@@ -175,7 +175,11 @@ pub fn pack(spec: &FmuSpec, library: &Path, out_dir: &Path, options: &PackOption
         .extra
         .iter()
         .filter(|b| b.model_identifier == info.model_identifier)
-        .map(|b| std::fs::read(&b.path).map(|bytes| (b, bytes)).map_err(|source| PackageError::Read { path: b.path.clone(), source }))
+        .map(|b| {
+            std::fs::read(&b.path)
+                .map(|bytes| (b, bytes))
+                .map_err(|source| PackageError::Read { path: b.path.clone(), source })
+        })
         .collect::<Result<_, _>>()?;
     let mut platforms = vec![(platform.to_string(), options.host_note.clone())];
     for (b, _) in &extra {
@@ -217,8 +221,10 @@ pub fn write_archive(
     fill: impl FnOnce(&mut Zip) -> Result<(), Box<dyn std::error::Error>>,
 ) -> Result<(), PackageError> {
     let dir = path.parent().unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir)
-        .map_err(|e| PackageError::Write { path: path.to_path_buf(), message: format!("cannot create {}: {e}", dir.display()) })?;
+    std::fs::create_dir_all(dir).map_err(|e| PackageError::Write {
+        path: path.to_path_buf(),
+        message: format!("cannot create {}: {e}", dir.display()),
+    })?;
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = dir.join(format!(".{name}.partial"));
     let result = (|| -> Result<(), Box<dyn std::error::Error>> {
@@ -231,10 +237,11 @@ pub fn write_archive(
         let _ = std::fs::remove_file(&tmp);
         return Err(PackageError::Write { path: path.to_path_buf(), message: e.to_string() });
     }
-    std::fs::rename(&tmp, path)
-        .map_err(|e| PackageError::Write { path: path.to_path_buf(), message: format!("cannot move it into place: {e}") })
+    std::fs::rename(&tmp, path).map_err(|e| PackageError::Write {
+        path: path.to_path_buf(),
+        message: format!("cannot move it into place: {e}"),
+    })
 }
-
 
 #[cfg(test)]
 mod tests {
@@ -277,7 +284,10 @@ mod tests {
             };
             assert_eq!(read(format!("binaries/linux64/{id}.so")), "dummy host library");
             let plant = id == "IPC_Plant";
-            assert_eq!(read(format!("binaries/win64/{id}.dll")), if plant { "dummy win64 plant" } else { "dummy win64 controller" });
+            assert_eq!(
+                read(format!("binaries/win64/{id}.dll")),
+                if plant { "dummy win64 plant" } else { "dummy win64 controller" }
+            );
             let index = read("documentation/index.html".into());
             assert!(index.contains("<code>binaries/win64/</code>"), "{index}");
             assert_eq!(index.contains("<code>binaries/darwin64/</code>"), plant);
