@@ -28,6 +28,9 @@ pub struct Logger {
     environment: fmi2ComponentEnvironment,
     instance_name: CString,
     enabled: [bool; 6],
+    /// Categories the master switched off by name (fmi2SetDebugLogging with that category):
+    /// only those silence [`Logger::alert`], which `loggingOn = false` alone does not.
+    silenced: [bool; 6],
     /// A warning was raised during the current FMI call: the call returns fmi2Warning (see
     /// [`Logger::warning`]), whether or not logStatusWarning reaches the master.
     warned: Cell<bool>,
@@ -49,7 +52,14 @@ impl Logger {
         let mut enabled = [logging_on; 6];
         enabled[Category::StatusError as usize] = true;
         enabled[Category::StatusFatal as usize] = true;
-        Logger { callback, environment, instance_name: c_string(instance_name), enabled, warned: Cell::new(false) }
+        Logger {
+            callback,
+            environment,
+            instance_name: c_string(instance_name),
+            enabled,
+            silenced: [false; 6],
+            warned: Cell::new(false),
+        }
     }
 
     /// `fmi2SetDebugLogging`: with no categories, applies to all of them.
@@ -60,6 +70,7 @@ impl Logger {
             self.enabled = [logging_on; 6];
             self.enabled[Category::StatusError as usize] = true;
             self.enabled[Category::StatusFatal as usize] = true;
+            self.silenced = [false; 6];
             return Ok(());
         }
         let mut indices = Vec::with_capacity(categories.len());
@@ -74,6 +85,7 @@ impl Logger {
         }
         for i in indices {
             self.enabled[i] = logging_on;
+            self.silenced[i] = !logging_on;
         }
         Ok(())
     }
@@ -125,6 +137,17 @@ impl Logger {
     /// as its result is what the model promises.
     pub fn notice(&self, message: &str) {
         self.log(fmi2Status_fmi2Warning, Category::Events, message);
+    }
+    /// A safety transition the user must hear of even with logging off (a hardware fault put
+    /// the model in its safe state, or it left it): FMI 2.0 lets an FMU call the logger for
+    /// warnings whatever `loggingOn` says, so this is sent with status fmi2Warning in category
+    /// logEvents unless the master switched logEvents off by name. The call still returns
+    /// fmi2OK: the model handled the transition as specified.
+    pub fn alert(&self, message: &str) {
+        if self.silenced[Category::Events as usize] {
+            return;
+        }
+        self.send(fmi2Status_fmi2Warning, Category::Events.name(), message);
     }
     /// Start of an FMI call: no warning yet.
     pub(crate) fn begin_call(&self) {

@@ -13,7 +13,11 @@ const ABOUT: &str = "\
 Emulates the pendulum rig behind the protocol of docs/protocol.md: the plant physics of the
 plant FMU (paper rail friction on), encoders, the drive (F = K_t K_g I / R_p), a transport
 delay, a command watchdog, and fault injection. Point the controller FMU at it with
-io_backend = the URL printed on the first line of standard output (\"LISTEN <url>\").";
+io_backend = the URL printed on the first line of standard output (\"LISTEN <url>\").
+
+The pendulum starts at rest, upright, with the cart at the rail centre (x0 = theta0 = 0), where a
+balancing controller has nothing to do; the start state is printed on standard error. For the
+paper's start [0.7 m, 0, 8 deg, 0] pass --set x0=0.7 --set theta0=8deg.";
 
 const AFTER: &str = "\
 Faults: --fault KIND:AT[:COUNT] injects a fault on COUNT answers from answer number AT (0 is the
@@ -113,6 +117,7 @@ pub fn run(a: Args) -> Result<()> {
         }
     };
     let realtime = config.realtime;
+    let start = config.initial;
     let mut emu = Emulator::new(config, transport).map_err(|e| anyhow!("{e}"))?;
     emu.verbose = verbose;
     if let Some(path) = &record {
@@ -128,6 +133,18 @@ pub fn run(a: Args) -> Result<()> {
             "{} emulator at {url} (session {:#010x}); stdin: fault KIND [COUNT], quit",
             if realtime { "real-time" } else { "lockstep" },
             emu.session()
+        );
+        eprintln!(
+            "start state: x0 = {} m, x_dot0 = {} m/s, theta0 = {} deg, theta_dot0 = {} deg/s{}",
+            ipc_report::format::sig(start.x, 4),
+            ipc_report::format::sig(start.x_dot, 4),
+            ipc_report::format::sig(start.theta.to_degrees(), 4),
+            ipc_report::format::sig(start.theta_dot.to_degrees(), 4),
+            if start.x == 0.0 && start.theta == 0.0 && start.x_dot == 0.0 && start.theta_dot == 0.0 {
+                " (at rest, upright; the paper's start: --set x0=0.7 --set theta0=8deg)"
+            } else {
+                ""
+            }
         );
     }
     let (tx, rx) = std::sync::mpsc::channel();

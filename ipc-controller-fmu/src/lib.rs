@@ -515,24 +515,25 @@ impl ControllerFmu {
 fn log_notes(notes: &[Note], time: f64, log: &Logger) {
     for n in notes {
         match n {
-            // Faults are handled (safe state) and the step completes as specified: notices,
-            // which reach the master with status fmi2Warning under logEvents; the call returns
-            // fmi2OK so that a master keeps stepping in the safe state until io_discard_after.
-            Note::Fault { message, first: true, .. } => log.notice(&format!(
+            // Entering and leaving the safe state are alerts: sent (status fmi2Warning, logEvents)
+            // even with loggingOn = false, since a pendulum that falls after a corrupt frame must
+            // leave a line in the log. The step itself completes as specified and returns fmi2OK,
+            // so that a master keeps stepping in the safe state until io_discard_after.
+            Note::Fault { message, first: true, .. } => log.alert(&format!(
                 "t = {time} s: fault: {message}. Safe state: F = 0, drive disabled, adaptation frozen; it stays so \
                  until rearm is set (false -> true) after the fault has cleared"
             )),
             Note::Fault { message, first: false, .. } => {
-                log.notice(&format!("t = {time} s: further fault in this episode: {message}"))
+                log.alert(&format!("t = {time} s: further fault in this episode: {message}"))
             }
             Note::Cleared => {
                 log.event(&format!("t = {time} s: the fault has cleared; still in the safe state: set rearm to resume"))
             }
-            Note::Rearmed { was } => log.event(&format!(
+            Note::Rearmed { was } => log.alert(&format!(
                 "t = {time} s: re-armed (faults of the episode: {}): the law drives the rig again",
                 fault::describe(*was)
             )),
-            Note::RearmRefused(what) => log.notice(&format!(
+            Note::RearmRefused(what) => log.alert(&format!(
                 "t = {time} s: re-arm refused: {what} persists; set rearm to false and true again once it has cleared"
             )),
         }

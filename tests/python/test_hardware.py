@@ -141,11 +141,13 @@ def rigs(ipc_binary, tmp_path):
 # Controller helpers
 # --------------------------------------------------------------------------
 
-def hw_controller(new_controller, controller, url, params=None, name=None, init=True):
+def hw_controller(new_controller, controller, url, params=None, name=None, init=True, debug_logging=True):
     """A controller instance on ``url`` with the estimator on (warnings, discards and events
-    logged), initialised unless ``init`` is False."""
+    logged unless ``debug_logging`` is False: then loggingOn stays false), initialised unless
+    ``init`` is False."""
     inst = new_controller(name=name)
-    inst.slave.setDebugLogging(True, ["logStatusWarning", "logStatusDiscard", "logStatusError", "logEvents"])
+    if debug_logging:
+        inst.slave.setDebugLogging(True, ["logStatusWarning", "logStatusDiscard", "logStatusError", "logEvents"])
     inst.slave.setupExperiment(startTime=0.0)
     inst.slave.setString([controller.vr("io_backend")], [url])
     # io_timeout generous: a loaded machine must not produce spurious time-outs here
@@ -394,6 +396,26 @@ def test_injected_fault_safe_state_counted_logged_once_rearm(rigs, new_controlle
     th = np.degrees(run.col("theta_used")[-500:])
     assert all(run.armed[REARM_STEP + 1:]) and np.abs(th).max() < 5.0, f"{plan}: not balanced again after re-arm"
     assert len(fault_logs(inst)) == 1, "no further fault"
+    inst.slave.terminate()
+
+
+def test_safety_transitions_are_logged_with_logging_off(rigs, new_controller, controller):
+    """loggingOn = false and no fmi2SetDebugLogging: a corrupt frame still leaves its line
+    (status fmi2Warning), and so does the re-arm; ordinary events stay silent."""
+    at = 500
+    rig = rigs("--fault", f"crc:{at}:1")
+    inst = hw_controller(new_controller, controller, rig.url, {"io_timeout": 0.2}, debug_logging=False)
+    run = Run(inst).step(at + 20)
+    assert run.last("fault_code") == CORRUPT and not run.armed[-1]
+    logs = fault_logs(inst)
+    assert len(logs) == 1, f"expected one fault line with logging off, got\n{format_logs(inst.logs)}"
+    assert "corrupt" in logs[0].message and "Safe state" in logs[0].message, logs[0].message
+    run.step(1, rearm=True)
+    assert run.armed[-1]
+    assert len(warnings_of(inst, r"re-armed")) == 1, format_logs(inst.logs)
+    # the rest is debug logging, which is off: no "rig answers" event, nothing but the two alerts
+    assert not any("rig answers" in r.message for r in inst.logs), format_logs(inst.logs)
+    assert len(inst.logs) == 2, format_logs(inst.logs)
     inst.slave.terminate()
 
 
