@@ -16,14 +16,46 @@ pub fn sig(x: f64, n: usize) -> String {
     format!("{x:.decimals$}")
 }
 
-/// An angle in radians, shown in degrees (3 significant digits).
-pub fn deg(rad: f64) -> String {
-    sig(rad.to_degrees(), 3)
+/// `x` with at most `n` significant digits and no trailing zeros: a value someone typed or a
+/// parameter (0.7, 8, 0.1396, 1.5e-5); "n/a" when not finite.
+pub fn short(x: f64, n: usize) -> String {
+    let s = sig(x, n);
+    let (mantissa, exponent) = match s.split_once('e') {
+        Some((m, e)) => (m.to_string(), format!("e{e}")),
+        None => (s, String::new()),
+    };
+    let mantissa = if mantissa.contains('.') {
+        mantissa.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        mantissa
+    };
+    format!("{mantissa}{exponent}")
 }
 
-/// A length in metres, shown in millimetres (3 significant digits).
+/// `x` with `n` significant digits, or "0" when |x| is below `resolution` (in the unit shown): a
+/// residual of 2e-14 mm is no motion at all, and a reader should see 0, not an exponent.
+pub fn resolved(x: f64, n: usize, resolution: f64) -> String {
+    if x.is_finite() && x.abs() < resolution {
+        return "0".into();
+    }
+    sig(x, n)
+}
+
+/// Smallest angle the reports show, in degrees (0.001°, a thousandth of the encoder's 0.088°
+/// step); smaller residuals print as 0.
+pub const DEG_RESOLUTION: f64 = 1e-3;
+/// Smallest length the reports show, in millimetres (1 µm); smaller residuals print as 0.
+pub const MM_RESOLUTION: f64 = 1e-3;
+
+/// An angle in radians, shown in degrees (3 significant digits; below 0.001° as 0). Reports
+/// give every angle in degrees.
+pub fn deg(rad: f64) -> String {
+    resolved(rad.to_degrees(), 3, DEG_RESOLUTION)
+}
+
+/// A length in metres, shown in millimetres (3 significant digits; below 1 µm as 0).
 pub fn mm(m: f64) -> String {
-    sig(m * 1e3, 3)
+    resolved(m * 1e3, 3, MM_RESOLUTION)
 }
 
 /// `a / b` with 3 digits, "n/a" when b is 0.
@@ -67,6 +99,27 @@ mod tests {
         assert_eq!(sig(0.0, 3), "0");
         assert_eq!(sig(1.5e-5, 3), "1.50e-5");
         assert_eq!(sig(f64::NAN, 3), "n/a");
+    }
+
+    #[test]
+    fn short_drops_trailing_zeros() {
+        assert_eq!(short(0.7, 4), "0.7");
+        assert_eq!(short(8.0, 4), "8");
+        assert_eq!(short(0.13962634015954636, 4), "0.1396");
+        assert_eq!(short(2630.0, 4), "2630");
+        assert_eq!(short(1.5e-5, 3), "1.5e-5");
+        assert_eq!(short(-0.25, 3), "-0.25");
+        assert_eq!(short(f64::INFINITY, 3), "n/a");
+    }
+
+    #[test]
+    fn residuals_below_the_resolution_are_zero() {
+        assert_eq!(mm(2.09e-17), "0");
+        assert_eq!(deg(5.80e-15), "0");
+        assert_eq!(deg(2.28e-4_f64.to_radians()), "0");
+        assert_eq!(mm(1.39e-3), "1.39");
+        assert_eq!(deg(0.0755_f64.to_radians()), "0.0755");
+        assert_eq!(mm(f64::NAN), "n/a");
     }
 
     #[test]

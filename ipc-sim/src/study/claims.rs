@@ -98,7 +98,14 @@ pub fn superiority(smc: &Metrics, af: &Metrics) -> Superiority {
     let mut ind: Vec<(String, Outcome)> = Vec::new();
     let mut push = |name: &str, s: f64, a: f64, tol: f64, show: &dyn Fn(f64) -> String, unit: &str| {
         let o = compare(s, a, tol);
-        let r = if s.abs() > tol { format!("ratio {}", ratio(a, s)) } else { "SMC ≈ 0".to_string() };
+        // A ratio to a value within the tolerance of 0 says nothing (and reads as 4.36e-5).
+        let r = if s.abs() <= tol {
+            "SMC ≈ 0".to_string()
+        } else if a.abs() <= tol {
+            "AFSMC ≈ 0".to_string()
+        } else {
+            format!("ratio {}", ratio(a, s))
+        };
         ind.push((format!("{name} {} vs {} {unit} ({r}, {})", show(s), show(a), outcome_word(o)), o));
     };
     let s3 = |v: f64| sig(v, 3);
@@ -180,11 +187,11 @@ pub struct PsiStats {
     pub initial: f64,
     /// Psi_hat at the end of the paper-length run.
     pub at_paper_end: f64,
-    /// Rate of change over the last 2 s of the paper-length run [1/s].
+    /// Rate of change over the last 2 s of the paper-length run [m/s³].
     pub rate_paper_end: f64,
     pub long_horizon: f64,
     pub at_long_end: f64,
-    /// Rates over [10, 20] s and over the last 10 s of the long run [1/s].
+    /// Rates over [10, 20] s and over the last 10 s of the long run [m/s³].
     pub rate_long_early: f64,
     pub rate_long_end: f64,
     /// Fraction of |Psi_hat| moved over the last 10 s of the long run.
@@ -267,7 +274,7 @@ pub fn claims_section(doc: &mut Doc, runs: &[Run], long_runs: &[Run], paper_ids:
     doc.h(2, "What the numbers say about the paper's claims");
     doc.p(format!(
         "Every sentence in this section is generated from the metrics above. Rules: a controller that settles \
-         (|θ| < 0.01 rad and |x| < 0.02 m from some time on, for at least the last 2 s) beats one that does not. \
+         (|θ| < 0.573° (0.01 rad) and |x| < 0.02 m from some time on, for at least the last 2 s) beats one that does not. \
          Otherwise AFSMC and SMC are compared on the regulation indicators IAE x, IAE θ, settling time (when both \
          settle), late |x| and late |θ| (largest over the last 2 s); differences within {:.0} % (or a small absolute \
          tolerance: 2 mm·s, 0.03 deg·s, 0.05 s, 0.5 mm, 0.03°) are ties. \"Superior\" is **supported** when AFSMC \
@@ -363,7 +370,7 @@ pub fn claims_section(doc: &mut Doc, runs: &[Run], long_runs: &[Run], paper_ids:
                         "not slowing"
                     };
                     format!(
-                        "still drifting at {} /s over the last 10 s vs {} /s over 10–20 s (rate ratio {}, {trend}; mean |s| over the last 10 s {})",
+                        "still drifting at {} m/s³ over the last 10 s vs {} m/s³ over 10–20 s (rate ratio {}, {trend}; mean |s| over the last 10 s {})",
                         sig(st.rate_long_end, 3),
                         sig(st.rate_long_early, 3),
                         sig(q, 3),
@@ -371,7 +378,7 @@ pub fn claims_section(doc: &mut Doc, runs: &[Run], long_runs: &[Run], paper_ids:
                     )
                 };
                 parts.push(format!(
-                    "{id}: {} → {} at {} s (rate {} /s over the last 2 s) → {} at {} s, {state}",
+                    "{id}: {} → {} at {} s (rate {} m/s³ over the last 2 s) → {} at {} s, {state}",
                     sig(st.initial, 3),
                     sig(st.at_paper_end, 4),
                     sig(a.case.stop_time, 3),
