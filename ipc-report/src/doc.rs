@@ -66,7 +66,7 @@ impl Doc {
 body { font-family: sans-serif; max-width: 1000px; margin: 2em auto; padding: 0 1em; line-height: 1.45; color: #222; }\n\
 table { border-collapse: collapse; margin: 0.5em 0 1.2em; font-size: 0.9em; }\n\
 th, td { border: 1px solid #bbb; padding: 0.25em 0.55em; text-align: right; }\n\
-th { background: #eee; } td:first-child, td:nth-child(2) { text-align: left; }\n\
+th { background: #eee; } .text { text-align: left; }\n\
 img { max-width: 100%; border: 1px solid #ddd; }\n\
 code { background: #f3f3f3; padding: 0 0.2em; }\n\
 </style>\n</head>\n<body>\n";
@@ -86,15 +86,19 @@ code { background: #f3f3f3; padding: 0 0.2em; }\n\
                     out += "</ul>\n";
                 }
                 Block::Table { head, rows } => {
+                    // Numbers align right so that their digits line up, words (a claim, a case
+                    // name, "not settled") left; a header goes with most of its column.
+                    let class = |left: bool| if left { " class=\"text\"" } else { "" };
                     out += "<table>\n<tr>";
-                    for h in head {
-                        out += &format!("<th>{}</th>", inline(h));
+                    for (j, h) in head.iter().enumerate() {
+                        let words = rows.iter().filter(|r| r.get(j).is_some_and(|c| !is_number(c))).count();
+                        out += &format!("<th{}>{}</th>", class(2 * words >= rows.len()), inline(h));
                     }
                     out += "</tr>\n";
                     for r in rows {
                         out += "<tr>";
                         for c in r {
-                            out += &format!("<td>{}</td>", inline(c));
+                            out += &format!("<td{}>{}</td>", class(!is_number(c)), inline(c));
                         }
                         out += "</tr>\n";
                     }
@@ -108,6 +112,13 @@ code { background: #f3f3f3; padding: 0 0.2em; }\n\
         out += "</body>\n</html>\n";
         out
     }
+}
+
+/// A table cell that shows a number (with an optional marker such as the `*` of a default, or
+/// "n/a"), as opposed to words.
+fn is_number(cell: &str) -> bool {
+    let c = cell.trim().trim_end_matches('*');
+    c == "n/a" || c.parse::<f64>().is_ok()
 }
 
 pub fn escape(s: &str) -> String {
@@ -167,5 +178,18 @@ mod tests {
         d.table(&["peak |F|"], vec![vec!["1".into()]]);
         assert!(d.markdown().contains("| peak \\|F\\| |"));
         assert!(d.html().contains("<th>peak |F|</th>"));
+    }
+
+    #[test]
+    fn words_align_left_numbers_right() {
+        let mut d = Doc { title: "T".into(), ..Default::default() };
+        d.table(&["case", "IAE", "settling"], vec![
+            vec!["nominal".into(), "0.731".into(), "2.05".into()],
+            vec!["length".into(), "1e-3*".into(), "not settled".into()],
+        ]);
+        let html = d.html();
+        assert!(html.contains("<th class=\"text\">case</th><th>IAE</th><th class=\"text\">settling</th>"), "{html}");
+        assert!(html.contains("<td class=\"text\">nominal</td><td>0.731</td><td>2.05</td>"), "{html}");
+        assert!(html.contains("<td>1e-3*</td><td class=\"text\">not settled</td>"), "{html}");
     }
 }
