@@ -114,19 +114,44 @@ pub fn run(a: SweepArgs) -> Result<()> {
             python.display()
         ));
     }
-    let dir = match prepare(&request).map_err(anyhow::Error::msg)? {
+    // The checkout's ipc_sweep goes first (the driver matches this binary); a Python with
+    // ipc_sweep installed (`pip install ./python`) works without it.
+    let mut pythonpath = std::ffi::OsString::from(workspace_root().join("python").as_os_str());
+    if let Some(old) = std::env::var_os("PYTHONPATH") {
+        pythonpath.push(":");
+        pythonpath.push(old);
+    }
+    if starts_driver && a.format.as_deref() == Some("parquet") {
+        // The driver would refuse too, but only after the folder is written.
+        let probe = std::process::Command::new(&python)
+            .args(["-c", "import pyarrow, pyarrow.parquet"])
+            .env("PYTHONPATH", &pythonpath)
+            .output()
+            .map_err(|e| anyhow!("cannot start {}: {e}", python.display()))?;
+        if !probe.status.success() {
+            let why = String::from_utf8_lossy(&probe.stderr);
+            let why = why.trim().lines().last().unwrap_or("import failed");
+            return Err(anyhow!(
+                "--format parquet needs pyarrow in the driver's Python {} ({why}); install it there \
+                 (pip install \"./python[parquet]\", the version pinned in tests/python/requirements.txt), \
+                 or leave out --format for CSV; nothing was written",
+                python.display()
+            ));
+        }
+    }
+    let (dir, lock) = match prepare(&request).map_err(anyhow::Error::msg)? {
         Prepared::DryRun { summary, runs, columns } => {
             eprintln!("sweep: {summary}");
             println!("{runs} runs; columns: {}", columns.join(","));
             return Ok(());
         }
-        Prepared::Ready { summary, dir, manifest } => {
+        Prepared::Ready { summary, dir, manifest, lock } => {
             eprintln!("sweep: {summary}");
             if a.prepare {
                 println!("{}", manifest.display());
                 return Ok(());
             }
-            dir
+            (dir, lock)
         }
     };
 
@@ -146,24 +171,22 @@ pub fn run(a: SweepArgs) -> Result<()> {
         }
     }
     let exe = std::env::current_exe().map_err(|e| anyhow!("cannot locate the ipc binary: {e}"))?;
-    // The checkout's ipc_sweep goes first (the driver matches this binary); a Python with
-    // ipc_sweep installed (`pip install ./python`) works without it.
-    let mut pythonpath = std::ffi::OsString::from(workspace_root().join("python").as_os_str());
-    if let Some(old) = std::env::var_os("PYTHONPATH") {
-        pythonpath.push(":");
-        pythonpath.push(old);
-    }
     let mut cmd = std::process::Command::new(&python);
     cmd.args(["-m", "ipc_sweep", "run"]).arg(&dir).arg("--ipc").arg(&exe).args(&driver).env("PYTHONPATH", pythonpath);
     #[cfg(unix)]
     {
         use std::os::unix::process::CommandExt;
+        // The driver holds DIR's lock from here on, without a moment in which it is free.
+        lock.hand_over(&mut cmd).map_err(anyhow::Error::msg)?;
         // The driver takes this process's place: signals (Ctrl-C) and the exit status are its own.
         let e = cmd.exec();
         Err(anyhow!("cannot start {}: {e}", python.display()))
     }
     #[cfg(not(unix))]
     {
+        // No exec to hand the lock over: the driver takes it itself (a short gap in which
+        // another sweep could start first; the driver then refuses).
+        drop(lock);
         let status = cmd.status().map_err(|e| anyhow!("cannot start {}: {e}", python.display()))?;
         std::process::exit(status.code().unwrap_or(1));
     }

@@ -7,11 +7,13 @@
 //!   metrics; expanded into runs.
 //! * [`rng`]: the value-stable random generator of the sampling.
 //! * [`plan`]: the sweep folder (manifest, runs, SPEC), written once the SPEC is accepted.
+//! * [`lock`]: one sweep at a time in a folder (DIR/sweep.lock).
 //! * [`batch`]: what a worker does with a batch of runs (`ipc sweep-batch`).
 //!
 //! The distribution on Dask is the Python package's job; `ipc sweep` writes the runs and starts it.
 
 pub mod batch;
+pub mod lock;
 pub mod model;
 pub mod plan;
 pub mod rng;

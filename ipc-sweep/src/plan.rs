@@ -4,6 +4,7 @@
 //! assignments) and DIR/spec.toml. `--resume` checks that the folder holds the same sweep, made
 //! with the same FMUs. The Python driver then distributes DIR's runs.
 
+use crate::lock::{DirLock, LOCK_FILE};
 use crate::model::{self, Model};
 use crate::rng;
 use crate::spec::{self, Spec, METRICS};
@@ -25,8 +26,9 @@ pub struct Request {
 pub enum Prepared {
     /// `dry_run`: what the sweep would be.
     DryRun { summary: String, runs: usize, columns: Vec<String> },
-    /// The sweep folder holds a complete sweep definition.
-    Ready { summary: String, dir: PathBuf, manifest: PathBuf },
+    /// The sweep folder holds a complete sweep definition, and this process holds its lock
+    /// (hand it to the driver with [`DirLock::hand_over`]).
+    Ready { summary: String, dir: PathBuf, manifest: PathBuf, lock: DirLock },
 }
 
 /// Check the SPEC and write the sweep folder (or check it on `resume`). Errors name the file,
@@ -48,6 +50,43 @@ pub fn prepare(req: &Request) -> Result<Prepared, String> {
     }
 
     let out = absolute(&req.out)?;
+    // The lock first, so that a second sweep is refused before it reads or writes the folder;
+    // what the lock itself created goes again if the sweep is refused.
+    let created_dir = !out.exists();
+    std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
+    let lock_existed = out.join(LOCK_FILE).exists();
+    let lock = DirLock::acquire(&out)?;
+    match write_folder(req, &out, &spec, &text, &runs, &columns, &lines, &hash, &plant, &controller) {
+        Ok(manifest) => Ok(Prepared::Ready { summary, dir: out, manifest, lock }),
+        Err(e) => {
+            if !lock_existed {
+                let _ = std::fs::remove_file(lock.path());
+            }
+            drop(lock);
+            if created_dir {
+                let _ = std::fs::remove_dir(&out);
+            }
+            Err(e)
+        }
+    }
+}
+
+/// Write the sweep folder `out` (or check it on `resume`); returns the manifest's path.
+#[allow(clippy::too_many_arguments)]
+fn write_folder(
+    req: &Request,
+    out: &Path,
+    spec: &Spec,
+    text: &str,
+    runs: &[spec::Run],
+    columns: &[String],
+    lines: &str,
+    hash: &str,
+    plant: &Model,
+    controller: &Model,
+) -> Result<PathBuf, String> {
+    let plant_fmu = req.fmu_dir.join("IPC_Plant.fmu");
+    let controller_fmu = req.fmu_dir.join("IPC_Controller.fmu");
     let manifest_path = out.join("sweep.json");
     let fmu_hashes = [fmu_hash(&plant_fmu)?, fmu_hash(&controller_fmu)?];
     let format = req.format.clone().unwrap_or_else(|| "csv".into());
@@ -63,7 +102,7 @@ pub fn prepare(req: &Request) -> Result<Prepared, String> {
                 old["runs"]
             ));
         }
-        if old["hash"].as_str() != Some(hash.as_str()) {
+        if old["hash"].as_str() != Some(hash) {
             return Err(format!(
                 "the runs of {} differ from those of the sweep in {} (the SPEC changed); \
                  --resume continues the same sweep only: choose another --out",
@@ -136,7 +175,7 @@ pub fn prepare(req: &Request) -> Result<Prepared, String> {
         // The manifest last: a directory with sweep.json is a complete sweep definition.
         write_atomic(&manifest_path, &format!("{:#}\n", manifest))?;
     }
-    Ok(Prepared::Ready { summary, dir: out, manifest: manifest_path })
+    Ok(manifest_path)
 }
 
 /// The run lines of runs.jsonl.
@@ -160,7 +199,7 @@ pub fn run_lines(spec: &Spec, runs: &[spec::Run]) -> String {
             "stop_time": spec.stop_time,
             "step": spec.step,
             "x_limit": spec.x_limit,
-            "values": r.values.iter().map(spec::AxisValue::json).collect::<Vec<_>>(),
+            "values": r.values.iter().map(|v| v.as_ref().map_or(serde_json::Value::Null, spec::AxisValue::json)).collect::<Vec<_>>(),
             "set": set,
         });
         s.push_str(&line.to_string());

@@ -80,6 +80,17 @@ const MAX_RUNS: usize = 2_000_000;
 /// The friction curve parameters that plant.friction_scale multiplies.
 const FRICTION_CURVE: [&str; 3] = ["friction_F0", "friction_a", "friction_b"];
 
+/// The control law an IPC_Controller parameter belongs to alone, if any: the controller FMU
+/// names a law's own gains with the law's name of `ipc_control::ALGORITHMS` in lower case as
+/// prefix (`smc_Q` is SMC's, `afsmc_width` AFSMC's); everything else (`gamma`, the design model,
+/// `F_max`) every law uses. A sweep varies a law's own parameter only in that law's runs.
+pub fn law_of_parameter(name: &str) -> Option<&'static str> {
+    ipc_sim::ALGORITHMS
+        .iter()
+        .map(|(law, _)| *law)
+        .find(|law| name.strip_prefix(&law.to_lowercase()).is_some_and(|rest| rest.starts_with('_')))
+}
+
 /// A value of a SPEC entry: a number, or an enumeration item (name, value).
 #[derive(Clone, Debug, PartialEq)]
 pub enum AxisValue {
@@ -127,6 +138,8 @@ struct Entry {
     target: Target,
     gen: Gen,
     unit: Option<String>,
+    /// The one law that uses this controller parameter ([`law_of_parameter`]).
+    law: Option<&'static str>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -160,8 +173,9 @@ pub struct Run {
     pub assignments: Vec<(Component, String, Value)>,
     /// Boolean parameters (fmi2SetBoolean), apart because ipc_sim's Value holds Real and Integer.
     pub flags: Vec<(Component, String, bool)>,
-    /// Values of the varied entries, in column order.
-    pub values: Vec<AxisValue>,
+    /// Values of the varied entries, in column order; `None` for a parameter of another law
+    /// (an AFSMC run has no smc_Q).
+    pub values: Vec<Option<AxisValue>>,
 }
 
 fn component_word(c: Component) -> &'static str {
@@ -469,7 +483,11 @@ fn make_entry(
         };
         (Target::Var { component, var: var.clone(), factor }, unit)
     };
-    let mut entry = Entry { field: field.clone(), target, gen: Gen::Values(vec![]), unit };
+    let law = match (&target, component) {
+        (Target::Var { var, .. }, Component::Controller) => law_of_parameter(&var.name),
+        _ => None,
+    };
+    let mut entry = Entry { field: field.clone(), target, gen: Gen::Values(vec![]), unit, law };
     let random = matches!(sampling, Sampling::Random { .. });
     entry.gen = match v {
         toml::Value::Array(list) => {
@@ -970,8 +988,20 @@ impl Spec {
 
         let spec =
             Spec { name, controllers, sampling, stop_time, step, steps, entries, record, x_limit, map, friction_base };
-        let points = spec.point_count();
-        let runs = points.saturating_mul(spec.controllers.len());
+        for e in spec.varied() {
+            if let Some(law) = e.law {
+                if !spec.controllers.iter().any(|(c, _)| c == law) {
+                    return Err(format!(
+                        "{}: only {law} uses it, and the sweep runs {} only: add {law} to [sweep] controllers, or \
+                         hold {} at one value",
+                        e.field,
+                        spec.controllers.iter().map(|c| c.0.as_str()).collect::<Vec<_>>().join(", "),
+                        e.field
+                    ));
+                }
+            }
+        }
+        let runs = spec.run_count();
         if runs > MAX_RUNS {
             return Err(format!("the sweep has {runs} runs, more than the {MAX_RUNS} one sweep may hold; split it"));
         }
@@ -985,6 +1015,25 @@ impl Spec {
     /// Names of the varied entries: the parameter columns of the results.
     pub fn varied_fields(&self) -> Vec<String> {
         self.varied().map(|e| e.field.clone()).collect()
+    }
+
+    /// Runs of the law `controller`: on a grid, the points that differ in a parameter it uses
+    /// (another law's own parameters do not multiply its runs); every sample when random.
+    pub fn runs_of(&self, controller: &str) -> usize {
+        match self.sampling {
+            Sampling::Grid => self
+                .entries
+                .iter()
+                .filter(|e| e.law.is_none_or(|l| l == controller))
+                .map(|e| e.grid_values().map_or(1, |v| v.len()))
+                .fold(1usize, |a, b| a.saturating_mul(b)),
+            Sampling::Random { samples, .. } => samples,
+        }
+    }
+
+    /// Runs of the sweep, all controllers.
+    pub fn run_count(&self) -> usize {
+        self.controllers.iter().map(|(c, _)| self.runs_of(c)).fold(0usize, |a, b| a.saturating_add(b))
     }
 
     pub fn point_count(&self) -> usize {
@@ -1078,7 +1127,9 @@ impl Spec {
         Ok(cols)
     }
 
-    /// All runs, in id order (point-major, then the controllers in SPEC order).
+    /// All runs, in id order (point-major, then the controllers in SPEC order), numbered from 0
+    /// without gaps; a grid point that would repeat a law's run (it differs only in another
+    /// law's parameter) has no run of that law.
     #[allow(clippy::needless_range_loop)] // cols[entry][point]
     pub fn expand(&self, plant: &Model, controller: &Model) -> Result<Vec<Run>, String> {
         let n = self.point_count();
@@ -1129,16 +1180,30 @@ impl Spec {
                     assignments.push((Component::Plant, name.to_string(), Value::Real(s * self.friction_base[k])));
                 }
             }
-            let values: Vec<AxisValue> = varied.iter().map(|&i| cols[i][p].clone()).collect();
-            for (c, (cname, alg)) in self.controllers.iter().enumerate() {
+            for (cname, alg) in &self.controllers {
+                let foreign = |law: Option<&str>| law.is_some_and(|l| l != cname);
+                // On a grid, another law's parameter is held at its first value for this law's
+                // runs: the other values would repeat the same run.
+                let repeat = self.sampling == Sampling::Grid
+                    && varied.iter().any(|&i| {
+                        let e = &self.entries[i];
+                        foreign(e.law) && e.grid_values().is_some_and(|g| g.first() != Some(&cols[i][p]))
+                    });
+                if repeat {
+                    continue;
+                }
+                let mine = |c: &Component, n: &str| !(*c == Component::Controller && foreign(law_of_parameter(n)));
                 runs.push(Run {
-                    id: p * self.controllers.len() + c,
+                    id: runs.len(),
                     point: p,
                     controller: cname.clone(),
                     algorithm: *alg,
-                    assignments: assignments.clone(),
-                    flags: flags.clone(),
-                    values: values.clone(),
+                    assignments: assignments.iter().filter(|(c, n, _)| mine(c, n)).cloned().collect(),
+                    flags: flags.iter().filter(|(c, n, _)| mine(c, n)).cloned().collect(),
+                    values: varied
+                        .iter()
+                        .map(|&i| (!foreign(self.entries[i].law)).then(|| cols[i][p].clone()))
+                        .collect(),
                 });
             }
         }
@@ -1286,8 +1351,8 @@ impl Spec {
             "{} points x {} controllers ({}) = {} runs of {} s at {} s steps",
             points,
             self.controllers.len(),
-            self.controllers.iter().map(|c| c.0.as_str()).collect::<Vec<_>>().join(", "),
-            points * self.controllers.len(),
+            self.controllers.iter().map(|c| format!("{} {}", c.0, self.runs_of(&c.0))).collect::<Vec<_>>().join(", "),
+            self.run_count(),
             self.stop_time,
             self.step
         );

@@ -71,7 +71,7 @@ fn boolean_parameters_are_axes_of_two_items() {
     }
     assert_eq!(flags(&runs[0]), vec![("plant", "end_stops", false), ("plant", "cart_fixed", false)]);
     assert_eq!(flags(&runs[3]), vec![("plant", "end_stops", true), ("plant", "cart_fixed", false)]);
-    assert_eq!(runs[3].values, vec![spec::AxisValue::Item("true".into(), 1)]);
+    assert_eq!(runs[3].values, vec![Some(spec::AxisValue::Item("true".into(), 1))]);
     assert!(!runs[3].assignments.iter().any(|(_, n, _)| n == "end_stops"));
     let lines = ipc_sweep::plan::run_lines(&s, &runs);
     let last: serde_json::Value = serde_json::from_str(lines.lines().last().unwrap()).unwrap();
@@ -125,7 +125,81 @@ fn grid_and_random_expansion() {
         b.iter().map(|r| r.values.clone()).collect::<Vec<_>>()
     );
     for r in &a {
-        let spec::AxisValue::Num(l) = r.values[1] else { panic!() };
+        let Some(spec::AxisValue::Num(l)) = r.values[1] else { panic!() };
         assert!((0.3..0.6).contains(&l));
     }
+}
+
+/// The README's SPEC: smc_Q = [4, 8, 16] is SMC's own gain, so it multiplies the SMC runs only;
+/// the AFSMC runs at the other two values would repeat the first (832 of 2496 runs; 416 of 1248
+/// without the end_stops axis).
+#[test]
+fn a_law_s_own_parameter_multiplies_only_that_law_s_runs() {
+    let (p, c) = models();
+    let readme = "[sweep]\ncontrollers = [\"SMC\", \"AFSMC\"]\nsampling = \"grid\"\n[scenario]\ntheta0_deg = 8.0\n\
+                  [plant]\npendulum_length = { range = [0.15, 0.9], points = 16 }\n\
+                  friction_scale = { range = [0.0, 3.0], points = 13 }\nend_stops = [false, true]\n\
+                  [controller]\nsmc_Q = [4.0, 8.0, 16.0]\n[metrics]\nx_limit = 1.0\n";
+    let s = parse(readme).unwrap();
+    let runs = s.expand(&p, &c).unwrap();
+    let points = 16 * 13 * 2;
+    assert_eq!(s.point_count(), points * 3);
+    assert_eq!((s.runs_of("SMC"), s.runs_of("AFSMC")), (points * 3, points));
+    assert_eq!(runs.len(), 2496 - 832);
+    assert_eq!(s.run_count(), runs.len());
+    assert!(s.summary().contains("(SMC 1248, AFSMC 416) = 1664 runs"), "{}", s.summary());
+    assert_eq!(runs.iter().map(|r| r.id).collect::<Vec<_>>(), (0..runs.len()).collect::<Vec<_>>(), "ids without gaps");
+    let q = s.varied_fields().iter().position(|f| f == "controller.smc_Q").unwrap();
+    let (smc, afsmc): (Vec<_>, Vec<_>) = runs.iter().partition(|r| r.controller == "SMC");
+    assert_eq!((smc.len(), afsmc.len()), (1248, 416));
+    // no two runs of a law alike: the plant and the parameters the law uses differ
+    for group in [&smc, &afsmc] {
+        let mut seen = std::collections::BTreeSet::new();
+        for r in group.iter() {
+            assert!(seen.insert(format!("{:?} {:?}", r.assignments, r.flags)), "run {} repeats another", r.id);
+        }
+    }
+    // an AFSMC run neither sets nor records smc_Q; an SMC run does both
+    for r in &afsmc {
+        assert_eq!(r.values[q], None);
+        assert!(!r.assignments.iter().any(|(_, n, _)| n == "smc_Q"), "run {} sets smc_Q", r.id);
+    }
+    let qs: std::collections::BTreeSet<String> = smc.iter().map(|r| format!("{:?}", r.values[q])).collect();
+    assert_eq!(qs.len(), 3);
+    let lines = ipc_sweep::plan::run_lines(&s, &runs);
+    let afsmc_line: serde_json::Value =
+        serde_json::from_str(lines.lines().find(|l| l.contains("\"AFSMC\"")).unwrap()).unwrap();
+    assert_eq!(afsmc_line["values"][q], serde_json::Value::Null);
+
+    // parameters of both laws: each multiplies its own runs only (2 x 3 grid points of gains)
+    let both = parse("[plant]\npendulum_length = [0.3, 0.5]\n[controller]\nsmc_lambda = [5.0, 6.0]\n\
+                      afsmc_width = [0.5, 1.0, 2.0]\ngamma = [10.0, 20.0]\n")
+        .unwrap();
+    assert_eq!((both.runs_of("SMC"), both.runs_of("AFSMC")), (2 * 2 * 2, 2 * 3 * 2));
+    assert_eq!(both.expand(&p, &c).unwrap().len(), 8 + 12);
+
+    // random sampling keeps every sample (each is a draw), with the other law's value blank
+    let r = parse("[sweep]\nsampling = \"random\"\nsamples = 10\nseed = 2\n[controller]\nsmc_Q = [4.0, 8.0]\n")
+        .unwrap()
+        .expand(&p, &c)
+        .unwrap();
+    assert_eq!(r.len(), 20);
+    assert!(r.iter().all(|r| (r.controller == "AFSMC") == r.values[0].is_none()));
+}
+
+#[test]
+fn the_law_of_a_parameter_comes_from_the_algorithm_names() {
+    use ipc_sweep::spec::law_of_parameter;
+    assert_eq!(law_of_parameter("smc_Q"), Some("SMC"));
+    assert_eq!(law_of_parameter("afsmc_lambda"), Some("AFSMC"));
+    assert_eq!(law_of_parameter("gamma"), None);
+    assert_eq!(law_of_parameter("pendulum_length"), None);
+    assert_eq!(law_of_parameter("smc"), None);
+    // every controller parameter named for a law belongs to a law the FMU offers
+    let (_, c) = models();
+    let owned: Vec<&str> = c.parameter_names().into_iter().filter(|n| law_of_parameter(n).is_some()).collect();
+    assert!(owned.contains(&"smc_Q") && owned.contains(&"afsmc_width"), "{owned:?}");
+    // a law's own parameter in a sweep that does not run the law is refused
+    let e = parse("[sweep]\ncontrollers = [\"AFSMC\"]\n[controller]\nsmc_Q = [4.0, 8.0]\n").err().unwrap();
+    assert!(e.contains("controller.smc_Q") && e.contains("only SMC uses it"), "{e}");
 }

@@ -18,6 +18,7 @@ batch itself, twice). ``--in-process`` runs the same batches one after the other
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import json
 import logging
@@ -45,6 +46,39 @@ class Run:
     controller: str
     values: list
     line: str
+
+
+LOCK_FILE = "sweep.lock"          # the same file ipc_sweep::lock (Rust) takes
+LOCK_FD_ENV = "IPC_SWEEP_LOCK_FD"  # set by `ipc sweep`, which execs this driver holding the lock
+
+
+def lock_directory(directory: str) -> int:
+    """Hold DIR/sweep.lock (flock, exclusive) until this process exits, or refuse: two sweeps
+    in one directory would run and record every pending run twice. ``ipc sweep`` hands over the
+    lock it took (its descriptor survives the exec); started directly, the driver takes it."""
+    path = os.path.join(directory, LOCK_FILE)
+    handed = os.environ.pop(LOCK_FD_ENV, None)
+    if handed is not None:
+        try:
+            fd = int(handed)
+            mine, there = os.fstat(fd), os.stat(path)
+            if (mine.st_dev, mine.st_ino) == (there.st_dev, there.st_ino):
+                os.set_inheritable(fd, False)  # not into the workers, which may outlive a stop
+                return fd
+        except (ValueError, OSError):
+            pass
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        pid = os.read(fd, 64).decode(errors="replace").strip() or "unknown"
+        os.close(fd)
+        raise SystemExit(f"sweep: another sweep is running in {directory} (it holds the lock {path}, PID {pid}); "
+                         f"two sweeps into one directory would run every pending run twice: wait for it to finish "
+                         f"(or stop it: kill {pid}), or choose another --out") from None
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+    return fd
 
 
 def load_manifest(directory: str) -> dict:
@@ -201,6 +235,7 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
         progress: bool = True) -> int:
     directory = os.path.abspath(directory)
     m = load_manifest(directory)
+    lock_directory(directory)  # before the results are opened; held until exit
     runs = load_runs(directory)
     if len(runs) != m["runs"]:
         raise SystemExit(f"sweep: {directory}/runs.jsonl has {len(runs)} runs, sweep.json says {m['runs']}")

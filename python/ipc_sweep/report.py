@@ -547,7 +547,10 @@ def margins(rows, axes: list[Axis], nominal: dict, controllers):
             for r in rows:
                 if r["controller"] != c:
                     continue
-                if all(r[b.field] == snapped[b.field] for b in axes if b is not a):
+                # None: a parameter of another law, which this controller's runs do not set
+                if r[a.field] is None:
+                    continue
+                if all(r[b.field] is None or r[b.field] == snapped[b.field] for b in axes if b is not a):
                     line.setdefault(r[a.field], []).append(r["outcome"])
             vals = sorted(line)
             if not vals:

@@ -552,3 +552,67 @@ def test_boolean_parameters_are_swept_and_reach_the_fmu(ipc_bin, tmp_path, plant
             else:
                 assert float(got) == v, f"run {run['id']} {k}: sweep {got}, fmpy {v!r}"
     assert (out / "report.html").exists()
+
+
+# --------------------------------------------------------------------------
+# One sweep per directory; parquet needs pyarrow before anything is written
+# --------------------------------------------------------------------------
+
+def test_a_second_sweep_into_the_same_directory_is_refused(ipc_bin, tmp_path):
+    """Two sweeps into one DIR would run every pending run twice: the second is refused with
+    the lock file and the first one's PID named (`ipc sweep --resume`, and the driver started
+    directly); once the first is gone, the folder is free again."""
+    spec = write_spec(tmp_path, LONG_SPEC)
+    out = tmp_path / "out"
+    proc = subprocess.Popen(sweep_cmd(ipc_bin, spec, out, "--workers", "1", "--batch-seconds", "0.1", "--no-report"),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        wait_for(lambda: count_rows(out) >= 10, 90, "the first results")
+        lock = out / "sweep.lock"
+        # ipc sweep execs the driver, which keeps the process (and the lock): the PID is proc's
+        assert lock.read_text().strip() == str(proc.pid)
+        p = run_sweep(ipc_bin, spec, out, "--resume", "--in-process", timeout=60)
+        assert p.returncode != 0, "a second sweep ran"
+        assert str(lock) in p.stderr and f"PID {proc.pid}" in p.stderr, p.stderr
+        env = dict(os.environ, PYTHONPATH=str(REPO_ROOT / "python"))
+        d = subprocess.run([sys.executable, "-m", "ipc_sweep", "run", str(out), "--ipc", str(ipc_bin), "--in-process"],
+                           capture_output=True, text=True, timeout=60, env=env)
+        assert d.returncode != 0 and str(lock) in d.stderr and f"PID {proc.pid}" in d.stderr, d.stderr
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    by_id(read_rows(out))  # no run recorded twice
+    p = run_sweep(ipc_bin, spec, out, "--resume", "--workers", "1", "--no-report")
+    assert p.returncode == 0, p.stderr
+    assert sorted(by_id(read_rows(out))) == list(range(total_runs(out)))
+
+
+def test_parquet_without_pyarrow_is_refused_before_anything_is_written(ipc_bin, tmp_path):
+    shadow = tmp_path / "shadow" / "pyarrow"
+    shadow.mkdir(parents=True)
+    (shadow / "__init__.py").write_text("raise ImportError('no pyarrow in this test')\n")
+    spec = write_spec(tmp_path, SMALL_SPEC)
+    out = tmp_path / "out"
+    env = dict(os.environ, PYTHONPATH=str(shadow.parent))
+    p = subprocess.run(sweep_cmd(ipc_bin, spec, out, "--format", "parquet", "--in-process"),
+                       capture_output=True, text=True, timeout=60, env=env)
+    assert p.returncode != 0, "accepted without pyarrow"
+    assert "--format parquet needs pyarrow" in p.stderr and "no pyarrow in this test" in p.stderr, p.stderr
+    assert not out.exists(), f"{out} was written: {list(out.iterdir())}"
+
+
+def test_a_law_s_own_gain_multiplies_only_its_runs(ipc_bin, tmp_path):
+    """smc_Q = [4, 8, 16] with a 2-point plant axis: 6 SMC runs and 2 AFSMC runs (not 6), the
+    AFSMC rows with an empty smc_Q; the report still draws both controllers."""
+    spec = write_spec(tmp_path, "[plant]\npendulum_length = [0.3, 0.5]\n[controller]\nsmc_Q = [4.0, 8.0, 16.0]\n")
+    out = tmp_path / "out"
+    p = run_sweep(ipc_bin, spec, out, "--in-process")
+    assert p.returncode == 0, p.stderr
+    assert "(SMC 6, AFSMC 2) = 8 runs" in p.stderr, p.stderr
+    rows = read_rows(out)
+    header, body = rows[0], rows[1:]
+    assert len(by_id(rows)) == 8
+    q, c = header.index("controller.smc_Q"), header.index("controller")
+    assert sorted(r[q] for r in body if r[c] == "SMC") == ["16.0", "16.0", "4.0", "4.0", "8.0", "8.0"]
+    assert [r[q] for r in body if r[c] == "AFSMC"] == ["", ""]
+    assert (out / "report.html").exists()
