@@ -29,9 +29,12 @@ OUTCOME_TEXT = {"settled": "settled", "up": "stayed up, not settled", "off_rail"
                 "fell": "fell (|θ| reached 90°)", "error": "simulation error"}
 CONTROLLER_COLORS = ["#1565c0", "#ef6c00", "#2e7d32", "#6a1b9a", "#00838f"]
 COST_METRICS = [("settling_time", "settling time [s]"), ("peak_force", "peak |F| [N]"), ("chatter", "chatter TV(F) [N]")]
-DIST_METRICS = [("settling_time", "settling time [s]"), ("iae_x", "IAE x [m·s]"), ("iae_theta", "IAE θ [rad·s]"),
-                ("peak_force", "peak |F| [N]"), ("effort", "effort ∫F² dt [N²·s]"), ("chatter", "chatter TV(F) [N]"),
-                ("max_abs_x", "max |x| [m]"), ("late_theta", "late |θ| (last 2 s) [rad]")]
+# Angles are shown in degrees on every page of the project (the results keep the FMUs' radians).
+DEG = 180.0 / math.pi
+DIST_METRICS = [("settling_time", "settling time [s]", 1.0), ("iae_x", "IAE x [m·s]", 1.0),
+                ("iae_theta", "IAE θ [deg·s]", DEG), ("peak_force", "peak |F| [N]", 1.0),
+                ("effort", "effort ∫F² dt [N²·s]", 1.0), ("chatter", "chatter TV(F) [N]", 1.0),
+                ("max_abs_x", "max |x| [m]", 1.0), ("late_theta", "late |θ| (last 2 s) [deg]", DEG)]
 # A sequential colour scale (dark blue -> teal -> yellow), interpolated between these stops.
 SCALE_STOPS = [(0.0, (0x2c, 0x1e, 0x6b)), (0.25, (0x2f, 0x5d, 0x9a)), (0.5, (0x21, 0x90, 0x8c)),
                (0.75, (0x6c, 0xc0, 0x5a)), (1.0, (0xf4, 0xe6, 0x3a))]
@@ -40,6 +43,9 @@ E = html.escape
 
 
 def fmt(x, digits=3) -> str:
+    """A number for people, by the rules of ipc_report::format::sig (the Rust reports): `digits`
+    significant digits, whole numbers as they are (104000, not 1.04e+05), an exponent only below
+    1e-3 and written as the Rust side writes it (2.28e-4)."""
     if x is None:
         return "–"
     if isinstance(x, str):
@@ -51,12 +57,14 @@ def fmt(x, digits=3) -> str:
     if not math.isfinite(x):
         return "–"
     a = abs(x)
-    if a >= 1e5 or a < 1e-3:
-        return f"{x:.{digits - 1}e}"
+    if a < 1e-3:
+        mantissa, exponent = f"{x:.{digits - 1}e}".split("e")
+        return f"{mantissa}e{int(exponent)}"
     mag = int(math.floor(math.log10(a)))
+    if mag >= digits - 1:
+        return f"{round(x, digits - 1 - mag):.0f}"
     dec = max(0, digits - 1 - mag)
-    s = f"{x:.{dec}f}"
-    return s
+    return f"{x:.{dec}f}"
 
 
 def tick(x) -> str:
@@ -91,7 +99,9 @@ class Axis:
 
     def __init__(self, meta: dict, values: list):
         self.field = meta["field"]
-        self.unit = meta.get("unit")
+        # a parameter in radians is shown in degrees (its values stay radians)
+        self.factor = DEG if meta.get("unit") == "rad" else 1.0
+        self.unit = "deg" if meta.get("unit") == "rad" else meta.get("unit")
         self.kind = meta["kind"]
         self.grid = meta.get("grid")
         self.nominal = meta.get("nominal")
@@ -117,6 +127,10 @@ class Axis:
     @property
     def label(self) -> str:
         return f"{self.field} [{self.unit}]" if self.unit else self.field
+
+    def show(self, v) -> str:
+        """A value of this parameter as the report prints it (in degrees for an angle)."""
+        return fmt(v * self.factor) if _num(v) else fmt(v)
 
     def index(self, v):
         """Position of value v in axis units (grid index, or the value)."""
@@ -151,7 +165,7 @@ class Axis:
         if self.categorical:
             k = len(self.grid)
             step = max(1, math.ceil(k / 9))
-            return [(self.frac(v), tick(v) if not isinstance(v, str) else v) for v in self.grid[::step]]
+            return [(self.frac(v), tick(v * self.factor) if not isinstance(v, str) else v) for v in self.grid[::step]]
         lo, hi = self.lo, self.hi
         if self.log:
             out = []
@@ -162,14 +176,16 @@ class Axis:
                     if lo <= v <= hi:
                         out.append((self.frac(v), tick(v)))
             return out
-        span = hi - lo
+        # round ticks in the unit shown (degrees for an angle)
+        k = self.factor
+        span = (hi - lo) * k
         raw = span / n
         mag = 10 ** math.floor(math.log10(raw))
         step = min((m * mag for m in (1, 2, 2.5, 5, 10) if m * mag >= raw), default=raw)
-        v = math.ceil(lo / step) * step
+        v = math.ceil(lo * k / step) * step
         out = []
-        while v <= hi + 1e-12:
-            out.append((self.frac(v), tick(round(v, 12))))
+        while v <= hi * k + 1e-12:
+            out.append((self.frac(v / k), tick(round(v, 12))))
             v += step
         return out
 
@@ -268,25 +284,32 @@ def mark_cases(svg, xa, ya, cases, x0, y0):
         if fx is None or fy is None or not (-0.01 <= fx <= 1.01 and -0.01 <= fy <= 1.01):
             continue
         placed[(round(fx, 4), round(fy, 4))].append(c["id"])
-    boxes = []  # label boxes placed so far (x0, y0, x1, y1)
-    for (fx, fy), ids in sorted(placed.items()):
-        x, y = x0 + fx * PLOT_W, y0 + PLOT_H - fy * PLOT_H
+    points = [(x0 + fx * PLOT_W, y0 + PLOT_H - fy * PLOT_H, ids) for (fx, fy), ids in sorted(placed.items())]
+    # Every marker is an obstacle for every label (a label over another case's circle hides it),
+    # and so is each label placed before.
+    boxes = [(x - 7, y - 7, x + 7, y + 7) for x, y, _ in points]
+    for x, y, _ in points:
         svg.add(f'<circle cx="{x:.2f}" cy="{y:.2f}" r="5.5" fill="#fff" stroke="#000" stroke-width="1.8"/>')
         svg.add(f'<circle cx="{x:.2f}" cy="{y:.2f}" r="1.6" fill="#000"/>')
+    for x, y, ids in points:
         label = ", ".join(ids)
-        w = 6.6 * len(label)
+        w = 6.8 * len(label)
+        candidates = [(8, -7, "start"), (-8, -7, "end"), (8, 16, "start"), (-8, 16, "end"),
+                      (0, -10, "middle"), (0, 20, "middle"), (10, 4, "start"), (-10, 4, "end"),
+                      (8, -20, "start"), (-8, -20, "end"), (8, 29, "start"), (-8, 29, "end")]
         choice = None
-        for dx, dy, anchor in ((8, -7, "start"), (-8, -7, "end"), (8, 16, "start"), (-8, 16, "end")):
-            bx0 = x + dx if anchor == "start" else x + dx - w
+        fallback = None
+        for dx, dy, anchor in candidates:
+            bx0 = {"start": x + dx, "end": x + dx - w, "middle": x + dx - w / 2}[anchor]
             box = (bx0, y + dy - 11, bx0 + w, y + dy + 2)
             inside = box[0] >= x0 - 20 and box[2] <= x0 + PLOT_W + 20 and box[1] >= y0 - 14 and box[3] <= y0 + PLOT_H + 14
             clear = all(box[2] < b[0] or box[0] > b[2] or box[3] < b[1] or box[1] > b[3] for b in boxes)
             if inside and clear:
                 choice = (dx, dy, anchor, box)
                 break
-        if choice is None:
-            choice = (8, -7, "start", (x + 8, y - 18, x + 8 + w, y - 5))
-        dx, dy, anchor, box = choice
+            if inside and fallback is None:
+                fallback = (dx, dy, anchor, box)
+        dx, dy, anchor, box = choice or fallback or (8, -7, "start", (x + 8, y - 18, x + 8 + w, y - 5))
         boxes.append(box)
         svg.add(f'<text x="{x + dx:.2f}" y="{y + dy:.2f}" font-size="11" text-anchor="{anchor}" '
                 f'stroke="#fff" stroke-width="3" paint-order="stroke" font-weight="bold">{E(label)}</text>')
@@ -434,14 +457,14 @@ def fraction_bars(rows, axis: Axis, controllers):
     svg.text(ML + width / 2, 16, axis.label, size=12, anchor="middle", extra='font-weight="bold"')
     if axis.categorical:
         bins = [(v, v) for v in axis.grid]
-        labels = [tick(v) if not isinstance(v, str) else v for v in axis.grid]
+        labels = [tick(v * axis.factor) if not isinstance(v, str) else v for v in axis.grid]
         key = lambda r: axis.grid.index(r[axis.field]) if r[axis.field] in axis.grid else None  # noqa: E731
     else:
         nb = 12
         lo, hi = axis.lo, axis.hi
         edges = [lo + (hi - lo) * k / nb for k in range(nb + 1)]
         bins = list(zip(edges[:-1], edges[1:]))
-        labels = [tick((a + b) / 2) for a, b in bins]
+        labels = [tick((a + b) / 2 * axis.factor) for a, b in bins]
 
         def key(r):
             v = r[axis.field]
@@ -460,6 +483,9 @@ def fraction_bars(rows, axis: Axis, controllers):
             k = key(r)
             if k is not None:
                 counts[k][r["outcome"]] += 1
+        mine = [r for r in rows if r["controller"] == c]
+        if mine and all(r[axis.field] is None for r in mine):
+            svg.text(ML + width / 2, y0 + 32, f"not used by {c}", size=11, anchor="middle", extra='fill="#777"')
         for k in range(nb):
             total = sum(counts[k].values())
             if not total:
@@ -478,8 +504,10 @@ def fraction_bars(rows, axis: Axis, controllers):
     return svg.render()
 
 
-def histogram(rows, metric, label, controllers):
-    vals = {c: [r[metric] for r in rows if r["controller"] == c and ok(r) and r.get(metric) is not None]
+def histogram(rows, metric, label, controllers, factor=1.0):
+    """Distribution of one metric per controller (values times `factor`: radians to degrees);
+    x: the metric with its unit, y: the share of the controller's runs that did not fail."""
+    vals = {c: [r[metric] * factor for r in rows if r["controller"] == c and ok(r) and r.get(metric) is not None]
             for c in controllers}
     allv = [v for vs in vals.values() for v in vs]
     if len(allv) < 2:
@@ -491,10 +519,9 @@ def histogram(rows, metric, label, controllers):
     nb = 24
     tr = (lambda v: math.log(v)) if log else (lambda v: v)  # noqa: E731
     tlo, thi = tr(lo), tr(hi)
-    svg = Svg(ML + PLOT_W + MR, 60 + 160 + 46)
-    svg.text(ML + PLOT_W / 2, 16, label + (" (log scale)" if log else ""), size=12, anchor="middle",
-             extra='font-weight="bold"')
     x0, y0, h = ML, 28, 160
+    svg = Svg(ML + PLOT_W + MR, y0 + h + 70)
+    svg.text(ML + PLOT_W / 2, 16, label, size=12, anchor="middle", extra='font-weight="bold"')
     hists = {}
     for c, vs in vals.items():
         counts = [0] * nb
@@ -504,6 +531,16 @@ def histogram(rows, metric, label, controllers):
         hists[c] = [n / len(vs) if vs else 0 for n in counts]
     top = max((max(hh) for hh in hists.values() if hh), default=1) or 1
     svg.rect(x0, y0, PLOT_W, h, "none", "#444")
+    # y: share of the runs, ticks at round percentages up to the tallest bin
+    top_pct = 100 * top
+    step = next(s for s in (1, 2, 5, 10, 20, 25, 50) if top_pct / s <= 5)
+    v = 0
+    while v <= top_pct + 1e-9:
+        y = y0 + h - v / top_pct * h
+        svg.line(x0 - 4, y, x0, y, "#444")
+        svg.text(x0 - 6, y + 3.5, f"{v:g}", size=10, anchor="end")
+        v += step
+    svg.text(14, y0 + h / 2, "share of runs [%]", size=11, anchor="middle", extra=f'transform="rotate(-90 14 {y0 + h / 2})"')
     for ci, c in enumerate(controllers):
         col = CONTROLLER_COLORS[ci % len(CONTROLLER_COLORS)]
         pts = []
@@ -517,12 +554,15 @@ def histogram(rows, metric, label, controllers):
         if med is not None:
             x = x0 + (tr(med) - tlo) / (thi - tlo) * PLOT_W if thi > tlo else x0
             svg.line(x, y0, x, y0 + h, col, 1.2, "3,2")
-        svg.rect(x0 + 8 + ci * 90, y0 + h + 30, 12, 10, col)
-        svg.text(x0 + 24 + ci * 90, y0 + h + 39, f"{c} (n={len(vals[c])})", size=10)
+        svg.rect(x0 + 8 + ci * 110, y0 + h + 46, 12, 10, col)
+        svg.text(x0 + 24 + ci * 110, y0 + h + 55, f"{c} (n={len(vals[c])})", size=10)
     for k in range(5):
         f = k / 4
         v = math.exp(tlo + f * (thi - tlo)) if log else tlo + f * (thi - tlo)
-        svg.text(x0 + f * PLOT_W, y0 + h + 14, fmt(v), size=10, anchor=("start", "middle", "middle", "middle", "end")[k])
+        x = x0 + f * PLOT_W
+        svg.line(x, y0 + h, x, y0 + h + 4, "#444")
+        svg.text(x, y0 + h + 15, fmt(v), size=10, anchor=("start", "middle", "middle", "middle", "end")[k])
+    svg.text(x0 + PLOT_W / 2, y0 + h + 32, label + (", log scale" if log else ""), size=11, anchor="middle")
     return svg.render()
 
 
@@ -645,7 +685,7 @@ def build(m: dict, rows: list[dict]) -> str:
     fixed = ", ".join(f"{f['field']} = {f['value']}" + (f" {f['unit']}" if f.get("unit") else "") for f in m["fixed"])
     h.append(f"<p class='note'>Held for every run: {E(fixed) or 'nothing'}. Every run is a closed-loop "
              f"co-simulation of IPC_Plant.fmu and IPC_Controller.fmu ({m['stop_time']} s in steps of {m['step']} s). "
-             f"<b>Settled</b>: |θ| &lt; {th['settled_theta']} rad and |x| &lt; {th['settled_x']} m from some time on "
+             f"<b>Settled</b>: |θ| &lt; {fmt(th['settled_theta'] * DEG)}° and |x| &lt; {th['settled_x']} m from some time on "
              f"to the end, for at least the last {th['late_window']} s. <b>Fell</b>: |θ| reached 90° at some point. "
              + (f"<b>Off the rail</b>: |x| exceeded {th['x_limit']} m. " if th.get("x_limit") else "")
              + "Parameters the sweep does not set keep the FMUs' start values; the controller keeps its design "
@@ -692,7 +732,7 @@ def build(m: dict, rows: list[dict]) -> str:
         notes = []
         for c in cases:
             extra = "; ".join(c.get("differs", []))
-            coords = ", ".join(f"{k} = {fmt(v) if _num(v) else v}" for k, v in c["coords"].items())
+            coords = ", ".join(f"{k} = {by_field[k].show(v) if k in by_field else fmt(v)}" for k, v in c["coords"].items())
             notes.append(f"<li><b>{E(c['id'])}</b> ({E(c['title'])}): {E(coords)}"
                          + (f". Differs from the sweep off the map: {E(extra)}" if extra else "") + "</li>")
         h.append("<p class='note'>The paper's cases on these axes:</p><ul class='note'>" + "".join(notes) + "</ul>")
@@ -708,10 +748,10 @@ def build(m: dict, rows: list[dict]) -> str:
                     h.append(f"<th>{E(c)}: stays up to</th><th>{E(c)}: fails at</th>")
                 h.append("</tr>")
                 for row in bt:
-                    h.append(f"<tr><td>{fmt(row[0]) if _num(row[0]) else E(str(row[0]))}</td>")
+                    h.append(f"<tr><td>{E(xa.show(row[0]))}</td>")
                     for last_up, first_fail in row[1:]:
-                        h.append(f"<td>{fmt(last_up) if last_up is not None else 'none: fails at the lowest'}</td>"
-                                 f"<td>{fmt(first_fail) if first_fail is not None else 'none tested'}</td>")
+                        h.append(f"<td>{ya.show(last_up) if last_up is not None else 'none: fails at the lowest'}</td>"
+                                 f"<td>{ya.show(first_fail) if first_fail is not None else 'none tested'}</td>")
                     h.append("</tr>")
                 h.append("</table>")
 
@@ -739,23 +779,25 @@ def build(m: dict, rows: list[dict]) -> str:
             entries, through = mg
             h.append("<h2>Margins through the nominal point</h2>")
             h.append("<p class='note'>One parameter at a time, the others at the grid values nearest the paper's "
-                     f"nominal case ({E(', '.join(f'{k} = {fmt(v) if _num(v) else v}' for k, v in through.items()))}). "
+                     f"nominal case ({E(', '.join(f'{k} = {by_field[k].show(v)}' for k, v in through.items()))}). "
                      "The ranges are the contiguous ones around the nominal value; "
                      "the first failing values on either side follow (failing: fell, left the rail or an error).</p>")
             h.append("<table><tr><th class='l'>parameter</th><th class='l'>controller</th><th>tested</th>"
                      "<th>stays up on the rail for</th><th>fails below / above</th><th>settles for</th>"
                      "<th>stops settling below / above</th></tr>")
             for e in entries:
+                a = e["axis"]
+
                 def rng_text(iv):
                     r, below, above = iv
                     if r is None:
                         return "not at the nominal value", "–"
-                    return (f"{fmt(r[0])} … {fmt(r[1])}",
-                            f"{fmt(below) if below is not None else '–'} / {fmt(above) if above is not None else '–'}")
+                    return (f"{a.show(r[0])} … {a.show(r[1])}",
+                            f"{a.show(below) if below is not None else '–'} / {a.show(above) if above is not None else '–'}")
                 up_r, up_b = rng_text(e["up"])
                 st_r, st_b = rng_text(e["settled"])
                 h.append(f"<tr><td class='l'>{E(e['axis'].label)}</td><td class='l'>{E(e['controller'])}</td>"
-                         f"<td>{fmt(e['tested'][0])} … {fmt(e['tested'][1])}</td><td>{up_r}</td><td>{up_b}</td>"
+                         f"<td>{a.show(e['tested'][0])} … {a.show(e['tested'][1])}</td><td>{up_r}</td><td>{up_b}</td>"
                          f"<td>{st_r}</td><td>{st_b}</td></tr>")
             h.append("</table>")
 
@@ -769,9 +811,9 @@ def build(m: dict, rows: list[dict]) -> str:
     h.append("<h2>Metric distributions</h2><p class='note'>Share of the runs that did not fail (settled, or "
              "stayed up on the rail), per controller; dashed: the median.</p>"
              "<div class='row'>")
-    for metric, label in DIST_METRICS:
+    for metric, label, factor in DIST_METRICS:
         if metric in m["metrics"]:
-            svg = histogram(rows, metric, label, controllers)
+            svg = histogram(rows, metric, label, controllers, factor)
             if svg:
                 h.append(f"<div>{svg}</div>")
     h.append("</div>")
