@@ -616,3 +616,47 @@ def test_a_law_s_own_gain_multiplies_only_its_runs(ipc_bin, tmp_path):
     assert sorted(r[q] for r in body if r[c] == "SMC") == ["16.0", "16.0", "4.0", "4.0", "8.0", "8.0"]
     assert [r[q] for r in body if r[c] == "AFSMC"] == ["", ""]
     assert (out / "report.html").exists()
+
+
+def test_report_numbers_case_labels_and_axes():
+    """The sweep report's pieces, without a sweep: numbers by the Rust reports' rules, the case
+    labels clear of every marker and of each other (nominal and noise share a point next to
+    length), angles in degrees, histograms with both axes labelled."""
+    import re
+
+    sys.path.insert(0, str(REPO_ROOT / "python"))
+    from ipc_sweep import report as R
+
+    assert [R.fmt(v) for v in (104000.4, 2.28e-4, 0.13962634, 2.054, 0.0, None)] == \
+        ["104000", "2.28e-4", "0.140", "2.05", "0", "–"]
+    lengths = [0.15 + k * 0.75 / 9 for k in range(10)]
+    xa = R.Axis({"field": "plant.pendulum_length", "unit": "m", "kind": "real", "grid": lengths}, [])
+    ya = R.Axis({"field": "plant.friction_scale", "kind": "real", "grid": [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]}, [])
+    at = lambda l, f: {"plant.pendulum_length": l, "plant.friction_scale": f}  # noqa: E731
+    cases = [{"id": "nominal", "coords": at(0.3729, 0.0)}, {"id": "noise", "coords": at(0.3729, 0.0)},
+             {"id": "friction", "coords": at(0.3729, 1.0)}, {"id": "length", "coords": at(0.5, 0.0)}]
+    svg = R.Svg(500, 400)
+    R.mark_cases(svg, xa, ya, cases, R.ML, R.MT)
+    text = "".join(svg.parts)
+    markers = [(float(x), float(y)) for x, y in re.findall(r'<circle cx="([\d.]+)" cy="([\d.]+)" r="5.5"', text)]
+    labels = re.findall(r'<text x="([\d.-]+)" y="([\d.-]+)" font-size="11" text-anchor="(\w+)"[^>]*>([^<]*)</text>', text)
+    assert len(markers) == 3 and sorted(l[3] for l in labels) == ["friction", "length", "nominal, noise"], text
+    boxes = []
+    for x, y, anchor, s in labels:
+        x, y, w = float(x), float(y), 6.0 * len(s)  # DejaVu Sans Bold at 11 px: < 6.8 px per character
+        left = {"start": x, "end": x - w, "middle": x - w / 2}[anchor]
+        boxes.append((left, y - 10, left + w, y + 1, s))
+    apart = lambda a, b: a[2] < b[0] or a[0] > b[2] or a[3] < b[1] or a[1] > b[3]  # noqa: E731
+    for b in boxes:
+        for mx, my in markers:
+            assert apart(b, (mx - 5.5, my - 5.5, mx + 5.5, my + 5.5)), f"label {b[4]!r} covers the marker at {mx}, {my}"
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1:]:
+            assert apart(a, b), f"labels {a[4]!r} and {b[4]!r} overlap"
+
+    angle = R.Axis({"field": "controller.angle_limit", "unit": "rad", "kind": "real", "grid": [0.5, 1.0]}, [])
+    assert angle.label == "controller.angle_limit [deg]" and [t for _, t in angle.ticks()] == ["28.6", "57.3"]
+    rows = [{"controller": c, "outcome": "settled", "late_theta": 0.001 * k} for c in ("SMC", "AFSMC") for k in range(1, 9)]
+    h = R.histogram(rows, "late_theta", "late |θ| (last 2 s) [deg]", ["SMC", "AFSMC"], R.DEG)
+    assert "share of runs [%]" in h and h.count("late |θ| (last 2 s) [deg]") == 2, h
+    assert ">0.458<" in h, "x ticks in degrees (max 0.008 rad = 0.458°)"
