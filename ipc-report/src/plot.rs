@@ -153,6 +153,9 @@ pub fn panels_svg(title: &str, t_end: f64, panels: &[Panel]) -> Result<String, P
                 .configure_mesh()
                 .x_desc("t [s]")
                 .y_desc(panel.y_label.as_str())
+                // 2, not 2.0: ticks by the reports' number rules
+                .x_label_formatter(&|v| crate::format::short(*v, 4))
+                .y_label_formatter(&|v| crate::format::short(*v, 4))
                 .label_style(("sans-serif", 12))
                 .axis_desc_style(("sans-serif", 14))
                 .max_light_lines(2)

@@ -1348,7 +1348,7 @@ impl Spec {
         let points = self.point_count();
         let _ = write!(
             s,
-            "{} points x {} controllers ({}) = {} runs of {} s at {} s steps",
+            "{} points, {} controllers ({}) = {} runs of {} s at {} s steps",
             points,
             self.controllers.len(),
             self.controllers.iter().map(|c| format!("{} {}", c.0, self.runs_of(&c.0))).collect::<Vec<_>>().join(", "),

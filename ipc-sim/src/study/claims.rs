@@ -398,12 +398,12 @@ pub fn claims_section(doc: &mut Doc, runs: &[Run], long_runs: &[Run], paper_ids:
         let head = if n == 0 {
             "no AFSMC run to judge".to_string()
         } else if !non_finite.is_empty() {
-            format!("Ψ̂ becomes non-finite in: {}", non_finite.join(", "))
+            format!("Psi_hat becomes non-finite in: {}", non_finite.join(", "))
         } else if drifting.is_empty() {
-            format!("Ψ̂ converges in all {n} paper cases within {} s", sig(horizon, 3))
+            format!("Psi_hat converges in all {n} paper cases within {} s", sig(horizon, 3))
         } else {
             format!(
-                "Ψ̂ stays finite in all {n} cases, converges in {} of {n} ({}) but keeps drifting in {} after {} s",
+                "Psi_hat stays finite in all {n} cases, converges in {} of {n} ({}) but keeps drifting in {} after {} s",
                 converged.len(),
                 if converged.is_empty() { "none".to_string() } else { converged.join(", ") },
                 drifting.join(" and "),
@@ -413,9 +413,9 @@ pub fn claims_section(doc: &mut Doc, runs: &[Run], long_runs: &[Run], paper_ids:
         doc.h(3, claim);
         doc.p(format!(
             "**{}** — {head}. Each AFSMC paper case is re-run for {} s to tell convergence from slow drift (converged = moved \
-             less than {} % of |Ψ̂| over the last 10 s). {}. Eq. 48 makes Ψ̂ monotone (Ψ̂' = α2 |s| sign(g_z)), so it can \
+             less than {} % of |Psi_hat| over the last 10 s). {}. Eq. 48 makes Psi_hat monotone (Psi_hat' = α2 |s| sign(g_z)), so it can \
              only settle if s goes to 0; it runs negative because g_z < 0 near the upright, and the switching term \
-             Ψ̂ sgn(s) sign(g_z) then acts with gain |Ψ̂|.",
+             Psi_hat sgn(s) sign(g_z) then acts with gain |Psi_hat|.",
             verdict.word(),
             sig(horizon, 3),
             PSI_MOVED * 100.0,

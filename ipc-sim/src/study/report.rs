@@ -366,11 +366,11 @@ pub fn build_outputs(
         "psi_hat_long.svg".into(),
         psi_svg(&long_refs, LONG_HORIZON, &format!("AFSMC Psi_hat of the paper cases over {LONG_HORIZON} s"))?,
     ));
-    d.h(2, "Estimated uncertainty bound Ψ̂ (AFSMC)");
-    d.p("Paper Figure 7: the AFSMC estimate Ψ̂ (eq. 48) in the four paper cases.");
+    d.h(2, "Estimated uncertainty bound Psi_hat (AFSMC)");
+    d.p("Paper Figure 7: the AFSMC estimate Psi_hat (eq. 48) in the four paper cases.");
     d.img("psi_hat.svg", "Psi_hat over time for the four paper cases");
     d.p(format!(
-        "The same AFSMC runs continued to {LONG_HORIZON} s, to tell a converged Ψ̂ from a slowly drifting one \
+        "The same AFSMC runs continued to {LONG_HORIZON} s, to tell a converged Psi_hat from a slowly drifting one \
          (not in the paper)."
     ));
     d.img("psi_hat_long.svg", format!("Psi_hat over {LONG_HORIZON} s for the four paper cases"));
@@ -393,10 +393,10 @@ pub fn build_outputs(
     d.table(
         &[
             "case",
-            "Ψ̂(0) [m/s²]",
-            "Ψ̂(10 s)",
+            "Psi_hat(0) [m/s²]",
+            "Psi_hat(10 s)",
             "rate 8–10 s [m/s³]",
-            &format!("Ψ̂({LONG_HORIZON} s)"),
+            &format!("Psi_hat({LONG_HORIZON} s)"),
             "rate 10–20 s [m/s³]",
             &format!("rate {}–{LONG_HORIZON} s [m/s³]", LONG_HORIZON - 10.0),
             "state",
