@@ -226,16 +226,25 @@ pub fn line_svg(title: &str, x_label: &str, y_label: &str, lines: &[Line]) -> St
             x1 = x0 + 1.0;
         }
         let pad = 0.05 * (y1 - y0).max(1e-9);
+        // Headroom for the legend (upper right, about 20 px per line of a 240 px plot area),
+        // so that it does not cover the data.
+        let legend_room = (y1 - y0).max(1e-9) * (0.06 + 0.1 * lines.len() as f64);
         let Ok(mut chart) = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 16))
             .margin(10)
             .x_label_area_size(35)
             .y_label_area_size(60)
-            .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad))
+            .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad + legend_room))
         else {
             return String::new();
         };
-        let _ = chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw();
+        let _ = chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .x_label_formatter(&|v| crate::format::short(*v, 4))
+            .y_label_formatter(&|v| crate::format::short(*v, 4))
+            .draw();
         for (name, color, pts) in lines {
             let color = *color;
             let style = color.stroke_width(2);
@@ -249,7 +258,12 @@ pub fn line_svg(title: &str, x_label: &str, y_label: &str, lines: &[Line]) -> St
                 }
             }
         }
-        let _ = chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw();
+        let _ = chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw();
         let _ = root.present();
     }
     buf
@@ -276,7 +290,13 @@ pub fn scatter_svg(title: &str, x_label: &str, y_label: &str, pts: &[(f64, f64)]
         else {
             return String::new();
         };
-        let _ = chart.configure_mesh().x_desc(x_label).y_desc(y_label).draw();
+        let _ = chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .x_label_formatter(&|v| crate::format::short(*v, 4))
+            .y_label_formatter(&|v| crate::format::short(*v, 4))
+            .draw();
         let _ = chart.draw_series(fin.map(|p| Circle::new(*p, 1, BLUE.mix(0.4).filled())));
         let _ = root.present();
     }
