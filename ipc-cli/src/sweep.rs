@@ -17,7 +17,11 @@ const AFTER: &str = "\
 Examples:
   ipc sweep python/ipc_sweep/specs/length_friction.toml --out sweep/
   ipc sweep spec.toml --out sweep/ --scheduler tcp://head-node:8786
-  ipc sweep spec.toml --out sweep/ --resume        # after an interruption: only the missing runs";
+  ipc sweep spec.toml --out sweep/ --resume        # after an interruption: only the missing runs
+
+One sweep at a time per DIR: DIR/sweep.lock is held until the sweep ends, and a second sweep into
+the same DIR is refused with the PID of the one running. A parameter of one law (smc_*, afsmc_*)
+multiplies only that law's runs.";
 
 /// Runs every point of SPEC with each controller through IPC_Plant.fmu and IPC_Controller.fmu,
 /// distributed on Dask, and writes DIR/results.csv and DIR/report.html.

@@ -183,10 +183,13 @@ mod tests {
     #[test]
     fn words_align_left_numbers_right() {
         let mut d = Doc { title: "T".into(), ..Default::default() };
-        d.table(&["case", "IAE", "settling"], vec![
-            vec!["nominal".into(), "0.731".into(), "2.05".into()],
-            vec!["length".into(), "1e-3*".into(), "not settled".into()],
-        ]);
+        d.table(
+            &["case", "IAE", "settling"],
+            vec![
+                vec!["nominal".into(), "0.731".into(), "2.05".into()],
+                vec!["length".into(), "1e-3*".into(), "not settled".into()],
+            ],
+        );
         let html = d.html();
         assert!(html.contains("<th class=\"text\">case</th><th>IAE</th><th class=\"text\">settling</th>"), "{html}");
         assert!(html.contains("<td class=\"text\">nominal</td><td>0.731</td><td>2.05</td>"), "{html}");

@@ -74,7 +74,11 @@ impl DirLock {
             flags >= 0 && libc::fcntl(fd, libc::F_SETFD, flags & !libc::FD_CLOEXEC) == 0
         };
         if !ok {
-            return Err(format!("cannot keep the lock {} for the driver: {}", self.path.display(), std::io::Error::last_os_error()));
+            return Err(format!(
+                "cannot keep the lock {} for the driver: {}",
+                self.path.display(),
+                std::io::Error::last_os_error()
+            ));
         }
         cmd.env(LOCK_FD_ENV, fd.to_string());
         Ok(())

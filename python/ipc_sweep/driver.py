@@ -14,6 +14,9 @@ checks those versions on the scheduler and every worker before a run). A worker 
 only the batches it held: the scheduler gives them to another worker (up to
 ``distributed.scheduler.allowed-failures`` deaths per batch; beyond that the driver resubmits the
 batch itself, twice). ``--in-process`` runs the same batches one after the other without Dask.
+
+One sweep per directory: the driver holds DIR/sweep.lock (flock) until it exits, handed over by
+``ipc sweep`` across its exec or taken here; a second driver on the same DIR is refused.
 """
 
 from __future__ import annotations
