@@ -660,3 +660,40 @@ def test_report_numbers_case_labels_and_axes():
     h = R.histogram(rows, "late_theta", "late |θ| (last 2 s) [deg]", ["SMC", "AFSMC"], R.DEG)
     assert "share of runs [%]" in h and h.count("late |θ| (last 2 s) [deg]") == 2, h
     assert ">0.458<" in h, "x ticks in degrees (max 0.008 rad = 0.458°)"
+
+
+def test_a_law_ignores_the_other_law_s_parameters(new_controller, controller):
+    """What lets a sweep run AFSMC once for all values of smc_Q: through the controller FMU, a
+    law's force does not change, bit for bit, when any parameter named for the other law
+    changes, while at least one of its own parameters does change it (the check can fail)."""
+    reals = [v for v in controller.md.modelVariables if v.causality == "parameter" and v.type == "Real"]
+    laws = {"SMC": "smc_", "AFSMC": "afsmc_"}
+
+    def other(v):
+        start = float(v.start)
+        return 1.5 * start if start != 0 else 0.5
+
+    def forces(alg, extra):
+        inst = new_controller()
+        inst.slave.setupExperiment(startTime=0.0)
+        inst.set({"algorithm": controller.enum_value("algorithm", alg), **extra})
+        inst.slave.enterInitializationMode()
+        inst.slave.exitInitializationMode()
+        out = []
+        for k in range(300):
+            t = k * 1e-3
+            inst.set_reals(["x", "x_dot", "theta", "theta_dot"],
+                           [0.7 * math.cos(t), -0.1, 0.14 * math.cos(3 * t), -0.3 + t])
+            out.append(inst.reals(["F"])[0])
+            inst.slave.doStep(t, 1e-3)
+        inst.free()
+        return out
+
+    for alg, prefix in laws.items():
+        base = forces(alg, {})
+        foreign = [v for v in reals if any(v.name.startswith(p) for a, p in laws.items() if a != alg)]
+        own = [v for v in reals if v.name.startswith(prefix)]
+        assert foreign and own, (alg, [v.name for v in reals])
+        for v in foreign:
+            assert forces(alg, {v.name: other(v)}) == base, f"{alg} depends on {v.name}"
+        assert any(forces(alg, {v.name: other(v)}) != base for v in own), f"{alg}: none of its own gains matters"
