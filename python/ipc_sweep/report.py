@@ -674,7 +674,7 @@ def build(m: dict, rows: list[dict]) -> str:
     h.append(f"<title>Sweep {E(m['name'])}</title><style>"
              "body{font-family:sans-serif;max-width:1400px;margin:24px auto;padding:0 16px;color:#222}"
              "table{border-collapse:collapse;margin:8px 0 16px}td,th{border:1px solid #ccc;padding:3px 8px;"
-             "text-align:right;font-size:13px}th{background:#f2f2f2}td.l,th.l{text-align:left}"
+             "text-align:right;font-size:13px}td{white-space:nowrap}th{background:#f2f2f2}td.l,th.l{text-align:left}"
              ".row{display:flex;flex-wrap:wrap;gap:10px;align-items:flex-start}.note{color:#555;font-size:13px}"
              "h2{margin-top:34px;border-bottom:1px solid #ddd}code{background:#f4f4f4;padding:0 3px}</style></head><body>")
     h.append(f"<h1>Robustness sweep: {E(m['name'])}</h1>")
@@ -682,11 +682,12 @@ def build(m: dict, rows: list[dict]) -> str:
     if not complete:
         h.append(f"<p><b>Partial results: {len(rows)} of {total} runs.</b> Continue with "
                  f"<code>ipc sweep SPEC --out DIR --resume</code>.</p>")
-    fixed = ", ".join(f"{f['field']} = {f['value']}" + (f" {f['unit']}" if f.get("unit") else "") for f in m["fixed"])
+    fixed = ", ".join(f"{f['field']} = {tick(f['value']) if _num(f['value']) else f['value']}"
+                      + (f" {f['unit']}" if f.get("unit") else "") for f in m["fixed"])
     h.append(f"<p class='note'>Held for every run: {E(fixed) or 'nothing'}. Every run is a closed-loop "
-             f"co-simulation of IPC_Plant.fmu and IPC_Controller.fmu ({m['stop_time']} s in steps of {m['step']} s). "
+             f"co-simulation of IPC_Plant.fmu and IPC_Controller.fmu ({tick(m['stop_time'])} s in steps of {tick(m['step'])} s). "
              f"<b>Settled</b>: |θ| &lt; {fmt(th['settled_theta'] * DEG)}° and |x| &lt; {th['settled_x']} m from some time on "
-             f"to the end, for at least the last {th['late_window']} s. <b>Fell</b>: |θ| reached 90° at some point. "
+             f"to the end, for at least the last {tick(th['late_window'])} s. <b>Fell</b>: |θ| reached 90° at some point. "
              + (f"<b>Off the rail</b>: |x| exceeded {th['x_limit']} m. " if th.get("x_limit") else "")
              + "Parameters the sweep does not set keep the FMUs' start values; the controller keeps its design "
                "model (2.1 kg, 0.65 kg, 0.3729 m) unless the SPEC says otherwise.</p>")
