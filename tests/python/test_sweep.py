@@ -552,3 +552,148 @@ def test_boolean_parameters_are_swept_and_reach_the_fmu(ipc_bin, tmp_path, plant
             else:
                 assert float(got) == v, f"run {run['id']} {k}: sweep {got}, fmpy {v!r}"
     assert (out / "report.html").exists()
+
+
+# --------------------------------------------------------------------------
+# One sweep per directory; parquet needs pyarrow before anything is written
+# --------------------------------------------------------------------------
+
+def test_a_second_sweep_into_the_same_directory_is_refused(ipc_bin, tmp_path):
+    """Two sweeps into one DIR would run every pending run twice: the second is refused with
+    the lock file and the first one's PID named (`ipc sweep --resume`, and the driver started
+    directly); once the first is gone, the folder is free again."""
+    spec = write_spec(tmp_path, LONG_SPEC)
+    out = tmp_path / "out"
+    proc = subprocess.Popen(sweep_cmd(ipc_bin, spec, out, "--workers", "1", "--batch-seconds", "0.1", "--no-report"),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        wait_for(lambda: count_rows(out) >= 10, 90, "the first results")
+        lock = out / "sweep.lock"
+        # ipc sweep execs the driver, which keeps the process (and the lock): the PID is proc's
+        assert lock.read_text().strip() == str(proc.pid)
+        p = run_sweep(ipc_bin, spec, out, "--resume", "--in-process", timeout=60)
+        assert p.returncode != 0, "a second sweep ran"
+        assert str(lock) in p.stderr and f"PID {proc.pid}" in p.stderr, p.stderr
+        env = dict(os.environ, PYTHONPATH=str(REPO_ROOT / "python"))
+        d = subprocess.run([sys.executable, "-m", "ipc_sweep", "run", str(out), "--ipc", str(ipc_bin), "--in-process"],
+                           capture_output=True, text=True, timeout=60, env=env)
+        assert d.returncode != 0 and str(lock) in d.stderr and f"PID {proc.pid}" in d.stderr, d.stderr
+    finally:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=30)
+    by_id(read_rows(out))  # no run recorded twice
+    p = run_sweep(ipc_bin, spec, out, "--resume", "--workers", "1", "--no-report")
+    assert p.returncode == 0, p.stderr
+    assert sorted(by_id(read_rows(out))) == list(range(total_runs(out)))
+
+
+def test_parquet_without_pyarrow_is_refused_before_anything_is_written(ipc_bin, tmp_path):
+    shadow = tmp_path / "shadow" / "pyarrow"
+    shadow.mkdir(parents=True)
+    (shadow / "__init__.py").write_text("raise ImportError('no pyarrow in this test')\n")
+    spec = write_spec(tmp_path, SMALL_SPEC)
+    out = tmp_path / "out"
+    env = dict(os.environ, PYTHONPATH=str(shadow.parent))
+    p = subprocess.run(sweep_cmd(ipc_bin, spec, out, "--format", "parquet", "--in-process"),
+                       capture_output=True, text=True, timeout=60, env=env)
+    assert p.returncode != 0, "accepted without pyarrow"
+    assert "--format parquet needs pyarrow" in p.stderr and "no pyarrow in this test" in p.stderr, p.stderr
+    assert not out.exists(), f"{out} was written: {list(out.iterdir())}"
+
+
+def test_a_law_s_own_gain_multiplies_only_its_runs(ipc_bin, tmp_path):
+    """smc_Q = [4, 8, 16] with a 2-point plant axis: 6 SMC runs and 2 AFSMC runs (not 6), the
+    AFSMC rows with an empty smc_Q; the report still draws both controllers."""
+    spec = write_spec(tmp_path, "[plant]\npendulum_length = [0.3, 0.5]\n[controller]\nsmc_Q = [4.0, 8.0, 16.0]\n")
+    out = tmp_path / "out"
+    p = run_sweep(ipc_bin, spec, out, "--in-process")
+    assert p.returncode == 0, p.stderr
+    assert "(SMC 6, AFSMC 2) = 8 runs" in p.stderr, p.stderr
+    rows = read_rows(out)
+    header, body = rows[0], rows[1:]
+    assert len(by_id(rows)) == 8
+    q, c = header.index("controller.smc_Q"), header.index("controller")
+    assert sorted(r[q] for r in body if r[c] == "SMC") == ["16.0", "16.0", "4.0", "4.0", "8.0", "8.0"]
+    assert [r[q] for r in body if r[c] == "AFSMC"] == ["", ""]
+    assert (out / "report.html").exists()
+
+
+def test_report_numbers_case_labels_and_axes():
+    """The sweep report's pieces, without a sweep: numbers by the Rust reports' rules, the case
+    labels clear of every marker and of each other (nominal and noise share a point next to
+    length), angles in degrees, histograms with both axes labelled."""
+    import re
+
+    sys.path.insert(0, str(REPO_ROOT / "python"))
+    from ipc_sweep import report as R
+
+    assert [R.fmt(v) for v in (104000.4, 2.28e-4, 0.13962634, 2.054, 0.0, None)] == \
+        ["104000", "2.28e-4", "0.140", "2.05", "0", "–"]
+    lengths = [0.15 + k * 0.75 / 9 for k in range(10)]
+    xa = R.Axis({"field": "plant.pendulum_length", "unit": "m", "kind": "real", "grid": lengths}, [])
+    ya = R.Axis({"field": "plant.friction_scale", "kind": "real", "grid": [0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0]}, [])
+    at = lambda l, f: {"plant.pendulum_length": l, "plant.friction_scale": f}  # noqa: E731
+    cases = [{"id": "nominal", "coords": at(0.3729, 0.0)}, {"id": "noise", "coords": at(0.3729, 0.0)},
+             {"id": "friction", "coords": at(0.3729, 1.0)}, {"id": "length", "coords": at(0.5, 0.0)}]
+    svg = R.Svg(500, 400)
+    R.mark_cases(svg, xa, ya, cases, R.ML, R.MT)
+    text = "".join(svg.parts)
+    markers = [(float(x), float(y)) for x, y in re.findall(r'<circle cx="([\d.]+)" cy="([\d.]+)" r="5.5"', text)]
+    labels = re.findall(r'<text x="([\d.-]+)" y="([\d.-]+)" font-size="11" text-anchor="(\w+)"[^>]*>([^<]*)</text>', text)
+    assert len(markers) == 3 and sorted(l[3] for l in labels) == ["friction", "length", "nominal, noise"], text
+    boxes = []
+    for x, y, anchor, s in labels:
+        x, y, w = float(x), float(y), 6.0 * len(s)  # DejaVu Sans Bold at 11 px: < 6.8 px per character
+        left = {"start": x, "end": x - w, "middle": x - w / 2}[anchor]
+        boxes.append((left, y - 10, left + w, y + 1, s))
+    apart = lambda a, b: a[2] < b[0] or a[0] > b[2] or a[3] < b[1] or a[1] > b[3]  # noqa: E731
+    for b in boxes:
+        for mx, my in markers:
+            assert apart(b, (mx - 5.5, my - 5.5, mx + 5.5, my + 5.5)), f"label {b[4]!r} covers the marker at {mx}, {my}"
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1:]:
+            assert apart(a, b), f"labels {a[4]!r} and {b[4]!r} overlap"
+
+    angle = R.Axis({"field": "controller.angle_limit", "unit": "rad", "kind": "real", "grid": [0.5, 1.0]}, [])
+    assert angle.label == "controller.angle_limit [deg]" and [t for _, t in angle.ticks()] == ["28.6", "57.3"]
+    rows = [{"controller": c, "outcome": "settled", "late_theta": 0.001 * k} for c in ("SMC", "AFSMC") for k in range(1, 9)]
+    h = R.histogram(rows, "late_theta", "late |θ| (last 2 s) [deg]", ["SMC", "AFSMC"], R.DEG)
+    assert "share of runs [%]" in h and h.count("late |θ| (last 2 s) [deg]") == 2, h
+    assert ">0.458<" in h, "x ticks in degrees (max 0.008 rad = 0.458°)"
+
+
+def test_a_law_ignores_the_other_law_s_parameters(new_controller, controller):
+    """What lets a sweep run AFSMC once for all values of smc_Q: through the controller FMU, a
+    law's force does not change, bit for bit, when any parameter named for the other law
+    changes, while at least one of its own parameters does change it (the check can fail)."""
+    reals = [v for v in controller.md.modelVariables if v.causality == "parameter" and v.type == "Real"]
+    laws = {"SMC": "smc_", "AFSMC": "afsmc_"}
+
+    def other(v):
+        start = float(v.start)
+        return 1.5 * start if start != 0 else 0.5
+
+    def forces(alg, extra):
+        inst = new_controller()
+        inst.slave.setupExperiment(startTime=0.0)
+        inst.set({"algorithm": controller.enum_value("algorithm", alg), **extra})
+        inst.slave.enterInitializationMode()
+        inst.slave.exitInitializationMode()
+        out = []
+        for k in range(300):
+            t = k * 1e-3
+            inst.set_reals(["x", "x_dot", "theta", "theta_dot"],
+                           [0.7 * math.cos(t), -0.1, 0.14 * math.cos(3 * t), -0.3 + t])
+            out.append(inst.reals(["F"])[0])
+            inst.slave.doStep(t, 1e-3)
+        inst.free()
+        return out
+
+    for alg, prefix in laws.items():
+        base = forces(alg, {})
+        foreign = [v for v in reals if any(v.name.startswith(p) for a, p in laws.items() if a != alg)]
+        own = [v for v in reals if v.name.startswith(prefix)]
+        assert foreign and own, (alg, [v.name for v in reals])
+        for v in foreign:
+            assert forces(alg, {v.name: other(v)}) == base, f"{alg} depends on {v.name}"
+        assert any(forces(alg, {v.name: other(v)}) != base for v in own), f"{alg}: none of its own gains matters"
