@@ -7,7 +7,11 @@ use thiserror::Error;
 /// header and any comment lines counted), as an editor or a spreadsheet shows them.
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum ReadError {
-    #[error("unknown signal '{signal}' in a column option (known: {})", crate::data::SIGNALS.join(", "))]
+    #[error(
+        "unknown signal '{signal}' in a column or scale option (known: {}; --column also takes {})",
+        crate::data::SIGNALS.join(", "),
+        crate::data::EPISODE
+    )]
     UnknownSignal { signal: String },
     #[error("the CSV file is empty: no header line")]
     Empty,
@@ -41,8 +45,28 @@ pub enum ReadError {
          sort the rows by time and remove duplicates"
     )]
     OutOfOrder { row: u64, time: f64, previous: f64 },
-    #[error("row {row}: gap of {gap} s in time (the median sample interval is {median} s); split the file at the gap")]
-    Gap { row: u64, gap: f64, median: f64 },
+    #[error(
+        "{signal} cannot be left out (--column {signal}=-): it is required; name its column with \
+         --column {signal}=NAME"
+    )]
+    RequiredLeftOut { signal: &'static str },
+    #[error(
+        "row {row}: episode '{episode}' (column '{column}') appears again after other episodes (its first row \
+         is {first_row}); the rows of one episode must be together: sort the file by episode, then by time"
+    )]
+    EpisodeNotContiguous { row: u64, episode: String, first_row: u64, column: String },
+    #[error(
+        "no episode of the {rows} rows has at least {min} samples between gaps of more than {} median \
+         intervals: the record is too fragmented to simulate",
+        crate::data::MAX_BRIDGED_GAP
+    )]
+    NoEpisodeLeft { rows: usize, min: usize },
+    #[error(
+        "{file} has the signals [{signals}], {first} has [{first_signals}]: the files of one identification \
+         must have the same columns (give the same --column options a meaning in every file, or identify them \
+         separately)"
+    )]
+    SignalsDiffer { file: String, signals: String, first: String, first_signals: String },
     #[error("row {row}: malformed CSV: {message}")]
     Malformed { row: u64, message: String },
 }
