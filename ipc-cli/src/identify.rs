@@ -5,8 +5,9 @@
 use crate::paths::fmu_dir;
 use anyhow::{bail, Context, Result};
 use fmi2_export::variables::Kind;
+use ipc_identify::data::{join, read_record};
 use ipc_identify::report::{fmu_values, report_html, result_json, start_values, FmuCheck};
-use ipc_identify::{identify, parse_csv, Identification, ModelConfig, Options, ReadOptions};
+use ipc_identify::{identify, Identification, ModelConfig, Options, ReadOptions};
 use std::path::{Path, PathBuf};
 
 const EXAMPLES: &str = "\
@@ -21,9 +22,10 @@ Examples:
 #[derive(clap::Args)]
 #[command(after_help = EXAMPLES)]
 pub struct Args {
-    /// The measured record (CSV with a header line)
-    #[arg(value_name = "DATA.csv")]
-    data: PathBuf,
+    /// The measured records (CSV with a header line): files, folders (their *.csv files) or
+    /// glob patterns; each file is an episode of the same rig (parameters shared, its own windows)
+    #[arg(value_name = "DATA.csv", required = true, num_args = 1..)]
+    data: Vec<PathBuf>,
     /// Output folder: result.json, parameters.ssv, start_values.json, report.html
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
@@ -73,6 +75,63 @@ fn sign(v: &str) -> Result<f64, String> {
     }
 }
 
+/// The files named on the command line: a file as it is, a folder's `*.csv` files, a glob
+/// pattern's matches (for a pattern the shell did not expand, e.g. quoted); folders and patterns
+/// in natural order (Experiment-2 before Experiment-10). A file named twice is read once.
+fn input_files(args: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut files: Vec<PathBuf> = Vec::new();
+    for arg in args {
+        let text = arg.to_string_lossy();
+        let mut found: Vec<PathBuf> = if arg.is_dir() {
+            std::fs::read_dir(arg)
+                .with_context(|| format!("cannot list {}", arg.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.is_file() && p.extension().is_some_and(|x| x.eq_ignore_ascii_case("csv")))
+                .collect()
+        } else if !arg.exists() && text.contains(['*', '?', '[']) {
+            let paths = glob::glob(&text).with_context(|| format!("{text}: not a valid glob pattern"))?;
+            paths.filter_map(|p| p.ok()).filter(|p| p.is_file()).collect()
+        } else {
+            vec![arg.clone()]
+        };
+        if found.is_empty() {
+            bail!(
+                "{}: no CSV file there (a folder is read for its *.csv files, a pattern for its matches)",
+                arg.display()
+            );
+        }
+        found.sort_by(|a, b| natural_key(a).cmp(&natural_key(b)));
+        for f in found {
+            if !files.contains(&f) {
+                files.push(f);
+            }
+        }
+    }
+    Ok(files)
+}
+
+/// A path as text with its runs of digits compared as numbers.
+fn natural_key(p: &Path) -> Vec<(String, u64)> {
+    let s = p.to_string_lossy();
+    let mut key = Vec::new();
+    let mut text = String::new();
+    let mut chars = s.chars().peekable();
+    while let Some(c) = chars.next() {
+        if c.is_ascii_digit() {
+            let mut n = c.to_digit(10).unwrap() as u64;
+            while let Some(d) = chars.peek().and_then(|d| d.to_digit(10)) {
+                n = n.saturating_mul(10).saturating_add(d as u64);
+                chars.next();
+            }
+            key.push((std::mem::take(&mut text), n));
+        } else {
+            text.push(c);
+        }
+    }
+    key.push((text, u64::MAX));
+    key
+}
+
 /// Nominal parameters from a flat TOML file of `name = number` lines.
 fn read_params(path: &Path) -> Result<ModelConfig> {
     let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
@@ -97,8 +156,15 @@ pub fn run(a: Args) -> Result<()> {
         threads: a.threads.map(|n| n as usize),
         ..Options::default()
     };
-    let text = std::fs::read_to_string(&a.data).with_context(|| format!("cannot read {}", a.data.display()))?;
-    let data = parse_csv(&text, &read).map_err(|e| anyhow::anyhow!("{}: {e}", a.data.display()))?;
+    let files = input_files(&a.data)?;
+    let mut records = Vec::with_capacity(files.len());
+    for path in &files {
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+        let name = path.display().to_string();
+        records.push(read_record(&text, &name, &read).map_err(|e| anyhow::anyhow!("{name}: {e}"))?);
+    }
+    let record = join(records)?;
+    let data = record.data.clone();
     let nominal = match &a.params {
         Some(p) => read_params(p)?,
         None => ModelConfig::nominal(),
@@ -212,4 +278,3 @@ fn resimulate_with_fmu(path: &Path, id: &Identification) -> Result<FmuCheck, Str
         windows: id.validation.len(),
     })
 }
-
