@@ -5,10 +5,16 @@
 use crate::paths::fmu_dir;
 use anyhow::{bail, Context, Result};
 use fmi2_export::variables::Kind;
-use ipc_identify::data::{join, read_record};
-use ipc_identify::report::{fmu_values, report_html, result_json, start_values, FmuCheck};
+use ipc_identify::checks::{check_input, Check};
+use ipc_identify::data::{join, read_record, Note, Record};
+use ipc_identify::report::{
+    episode_scores, episodes_html, episodes_json, fitted_parameters, fmu_values, report_html, result_json,
+    start_values, EpisodeScore, FmuCheck,
+};
 use ipc_identify::{identify, Identification, ModelConfig, Options, ReadOptions};
 use std::path::{Path, PathBuf};
+
+mod params;
 
 const EXAMPLES: &str = "\
 SIGNAL is one of time, theta, x, F, x_dot, theta_dot. theta must be from the upright (use
@@ -41,8 +47,9 @@ pub struct Args {
     /// -1 when the lab's angle grows the other way round
     #[arg(long, value_name = "1|-1", default_value_t = 1.0, allow_negative_numbers = true, value_parser = sign)]
     theta_sign: f64,
-    /// Nominal plant parameters (TOML of plant-FMU variable names)
-    #[arg(long, value_name = "FILE.toml")]
+    /// Nominal plant parameters as plant-FMU variable names: TOML (top level or a [plant] table),
+    /// JSON (start_values.json, result.json) or SSV (parameters.ssv), as ipc identify writes them
+    #[arg(long, value_name = "FILE")]
     params: Option<PathBuf>,
     /// Prediction horizon [s] (default: 0.3 s near the upright, 1 s hanging down)
     #[arg(long, value_name = "S")]
@@ -56,6 +63,38 @@ pub struct Args {
     /// The plant FMU to re-simulate the held-out windows with [default: target/fmu/IPC_Plant.fmu if present]
     #[arg(long, value_name = "IPC_Plant.fmu")]
     fmu: Option<PathBuf>,
+    /// Skip one of the input checks run before fitting, when it is wrong for this rig (repeatable):
+    /// constant (a signal that never changes), interval (time not in s), degrees, force (a moving
+    /// cart without F), rest (a free swing about theta = 0: the zero hanging down), or all
+    #[arg(long = "skip-check", value_name = "CHECK", value_enum)]
+    skip_checks: Vec<SkipCheck>,
+    /// The cart truly ran free (no force acted on it): skips the check that a moving cart has an F column
+    #[arg(long)]
+    force_free: bool,
+}
+
+/// The names of `--skip-check`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum SkipCheck {
+    Constant,
+    Interval,
+    Degrees,
+    Force,
+    Rest,
+    All,
+}
+
+impl SkipCheck {
+    fn checks(self) -> Vec<Check> {
+        match self {
+            SkipCheck::Constant => vec![Check::Constant],
+            SkipCheck::Interval => vec![Check::Interval],
+            SkipCheck::Degrees => vec![Check::Degrees],
+            SkipCheck::Force => vec![Check::Force],
+            SkipCheck::Rest => vec![Check::Rest],
+            SkipCheck::All => Check::ALL.to_vec(),
+        }
+    }
 }
 
 fn pair(v: &str) -> Result<(String, String), String> {
@@ -132,20 +171,6 @@ fn natural_key(p: &Path) -> Vec<(String, u64)> {
     key
 }
 
-/// Nominal parameters from a flat TOML file of `name = number` lines.
-fn read_params(path: &Path) -> Result<ModelConfig> {
-    let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let table: toml::Table = text.parse().with_context(|| path.display().to_string())?;
-    let mut cfg = ModelConfig::nominal();
-    for (k, v) in table {
-        let Some(x) = v.as_float().or_else(|| v.as_integer().map(|i| i as f64)) else {
-            bail!("{}: {k} must be a number", path.display());
-        };
-        cfg.set(&k, x).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
-    }
-    Ok(cfg)
-}
-
 pub fn run(a: Args) -> Result<()> {
     let mut read = ReadOptions { theta_offset: a.theta_offset, theta_sign: a.theta_sign, ..ReadOptions::default() };
     read.columns.extend(a.columns);
@@ -160,17 +185,43 @@ pub fn run(a: Args) -> Result<()> {
     let mut records = Vec::with_capacity(files.len());
     for path in &files {
         let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-        let name = path.display().to_string();
+        let name = episode_name(path, &files);
         records.push(read_record(&text, &name, &read).map_err(|e| anyhow::anyhow!("{name}: {e}"))?);
     }
     let record = join(records)?;
-    let data = record.data.clone();
+    let mut skip: Vec<Check> = a.skip_checks.iter().flat_map(|c| c.checks()).collect();
+    if a.force_free {
+        skip.push(Check::Force);
+    }
+    check_input(&record, &read, &skip).context("the input looks mis-read (checked before fitting)")?;
     let nominal = match &a.params {
-        Some(p) => read_params(p)?,
+        Some(p) => {
+            let params = params::read_params(p)?;
+            let fixed = record.data.x.is_none();
+            if let Some(given) = params.cart_fixed.filter(|&c| c != fixed) {
+                bail!(
+                    "{}: cart_fixed = {given}, but the data {}: the cart is fixed exactly when no x is read \
+                     ({}), so remove cart_fixed or change the x column",
+                    p.display(),
+                    if fixed { "has no x column" } else { "has an x column" },
+                    if fixed { "name the column with --column x=NAME" } else { "--column x=- leaves it out" }
+                );
+            }
+            if !params.ignored.is_empty() {
+                println!(
+                    "{}: not used by the identification (start states come from the data; sensor and numerics are \
+                     not fitted): {}",
+                    p.display(),
+                    params.ignored.join(", ")
+                );
+            }
+            params.config
+        }
         None => ModelConfig::nominal(),
     };
+    print_input(&files, &record);
     let started = std::time::Instant::now();
-    let id = identify(data, nominal, &options)?;
+    let id = identify(record.data.clone(), nominal, &options)?;
     let elapsed = started.elapsed().as_secs_f64();
     let fmu_path = a.fmu.clone().or_else(|| {
         let p = fmu_dir().join("IPC_Plant.fmu");
@@ -185,7 +236,19 @@ pub fn run(a: Args) -> Result<()> {
         None => None,
     };
     // Everything is computed: now write, all files or none.
-    let result = result_json(&id, fmu_check.as_ref(), elapsed);
+    let scores = episode_scores(&id);
+    let mut result = result_json(&id, fmu_check.as_ref(), elapsed);
+    let input = episodes_json(&scores, &record.notes, id.horizon);
+    if let (Some(obj), serde_json::Value::Object(input)) = (result.as_object_mut(), input) {
+        obj.extend(input);
+    }
+    // The input section goes at the end of the report.
+    let html = report_html(&id, fmu_check.as_ref(), elapsed);
+    let section = episodes_html(&id, &scores, &record.notes);
+    let html = match html.rfind("</body>") {
+        Some(i) => format!("{}{section}{}", &html[..i], &html[i..]),
+        None => html + &section,
+    };
     let files = [
         ("result.json".to_string(), serde_json::to_string_pretty(&result)?),
         (
@@ -198,19 +261,128 @@ pub fn run(a: Args) -> Result<()> {
             )?,
         ),
         ("start_values.json".to_string(), serde_json::to_string_pretty(&start_values(&id))?),
-        ("report.html".to_string(), report_html(&id, fmu_check.as_ref(), elapsed)),
+        ("report.html".to_string(), html),
     ];
     ipc_report::write_files(&a.out, &files)?;
-    println!(
-        "cause: {}; held-out RMSE {:.4} -> {:.4} (gain {:.2}); {:.2} s; report: {}",
-        id.cause(),
-        id.rmse_nominal,
-        id.rmse_extended,
-        id.rmse_nominal / id.rmse_extended,
-        elapsed,
-        a.out.join("report.html").display()
-    );
+    print_result(&id, &scores, fmu_check.as_ref(), elapsed);
+    for (name, _) in &files {
+        println!("wrote {}", a.out.join(name).display());
+    }
     Ok(())
+}
+
+/// What was read: files, episodes, samples and what the reader did to them.
+fn print_input(files: &[PathBuf], record: &Record) {
+    let d = &record.data;
+    println!(
+        "read {} file{}: {} episode{}, {} samples, median interval {:.4} s, signals: time, theta{}",
+        files.len(),
+        if files.len() == 1 { "" } else { "s" },
+        d.episodes().len(),
+        if d.episodes().len() == 1 { "" } else { "s" },
+        d.time.len(),
+        record.median_interval,
+        [
+            ("x", d.x.is_some()),
+            ("F", d.force.is_some()),
+            ("x_dot", d.x_dot.is_some()),
+            ("theta_dot", d.theta_dot.is_some())
+        ]
+        .iter()
+        .filter(|s| s.1)
+        .map(|s| format!(", {}", s.0))
+        .collect::<String>()
+    );
+    // Splits and left-out episodes one by one; the frequent bridged gaps and unwrapped angles
+    // counted (each is listed in report.html).
+    let mut bridged = Vec::new();
+    let mut unwrapped = (0, 0);
+    for n in &record.notes {
+        match n {
+            Note::GapBridged { episode, row, .. } => bridged.push(format!("{episode} row {row}")),
+            Note::Unwrapped { jumps, .. } => unwrapped = (unwrapped.0 + 1, unwrapped.1 + jumps),
+            n => println!("  {n}"),
+        }
+    }
+    if !bridged.is_empty() {
+        let shown: Vec<&str> = bridged.iter().take(4).map(String::as_str).collect();
+        let more = if bridged.len() > 4 { format!(", {} more", bridged.len() - 4) } else { String::new() };
+        println!(
+            "  {} short gap{} (samples missing) bridged, the input held: {}{more}",
+            bridged.len(),
+            if bridged.len() == 1 { "" } else { "s" },
+            shown.join(", ")
+        );
+    }
+    if unwrapped.0 > 0 {
+        println!(
+            "  angle unwrapped (2 pi jumps of a logger's wrapped angle): {} jumps in {} episode{}",
+            unwrapped.1,
+            unwrapped.0,
+            if unwrapped.0 == 1 { "" } else { "s" }
+        );
+    }
+}
+
+/// An episode's name: the file name, or the path as given when two files share a name.
+fn episode_name(path: &Path, files: &[PathBuf]) -> String {
+    let name = path.file_name().map(|n| n.to_string_lossy().to_string());
+    match name {
+        Some(n) if files.iter().filter(|f| f.file_name() == path.file_name()).count() == 1 => n,
+        _ => path.display().to_string(),
+    }
+}
+
+/// The result in the terminal: cause, effects with values, units and intervals, the errors in
+/// rad and m (held out and per episode).
+fn print_result(id: &Identification, scores: &[EpisodeScore], fmu: Option<&FmuCheck>, elapsed: f64) {
+    println!("cause: {}", id.cause());
+    for p in fitted_parameters(id) {
+        // "1" is the table's unit of a dimensionless ratio.
+        let unit = if p.unit == "1" { String::new() } else { format!(" {}", p.unit) };
+        println!("  {}: {} = {:.5e}{unit} (95 % CI {:.5e} .. {:.5e})", p.effect, p.name, p.value, p.ci95.0, p.ci95.1);
+    }
+    let (tn, xn) = id.channel_rmse_nominal;
+    let (te, xe) = id.channel_rmse_extended;
+    let x = match (xn, xe) {
+        (Some(a), Some(b)) => format!(", cart position {a:.4} -> {b:.4} m"),
+        _ => String::new(),
+    };
+    println!(
+        "held-out {} s predictions ({} windows): angle {tn:.4} -> {te:.4} rad RMS{x}; gain {:.2} (normalised RMSE \
+         {:.4} -> {:.4})",
+        id.horizon,
+        id.validation.len(),
+        id.rmse_nominal / id.rmse_extended,
+        id.rmse_nominal,
+        id.rmse_extended
+    );
+    if let Some(f) = fmu {
+        println!("  the plant FMU itself on the held-out windows: angle {:.4} rad RMS", f.rmse_theta);
+    }
+    if scores.len() > 1 {
+        println!("per episode (all its windows; angle rad, cart position m; nominal -> extended):");
+        let width = scores.iter().map(|s| s.name.len()).max().unwrap_or(0);
+        for s in scores {
+            let line = match (s.nominal, s.extended) {
+                _ if s.windows == 0 => {
+                    format!("no window: shorter than one {} s window (plus the start-state fit), left out", id.horizon)
+                }
+                (Some((tn, xn)), Some((te, xe))) => format!(
+                    "{} windows ({} held out): angle {tn:.4} -> {te:.4}{}",
+                    s.windows,
+                    s.held_out,
+                    match (xn, xe) {
+                        (Some(a), Some(b)) => format!(", position {a:.4} -> {b:.4}"),
+                        _ => String::new(),
+                    }
+                ),
+                _ => format!("{} windows: the model cannot be simulated there", s.windows),
+            };
+            println!("  {:width$}  {line}", s.name);
+        }
+    }
+    println!("identification took {elapsed:.2} s");
 }
 
 /// What the plant FMU itself predicts with the extended parameters on the held-out windows.

@@ -161,13 +161,16 @@ pub enum Note {
 impl std::fmt::Display for Note {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Note::GapBridged { episode, row, gap, median } => write!(
-                f,
-                "{episode}: gap of {gap:.4} s before row {row} ({:.1} median intervals of {median:.4} s, about {} \
-                 samples missing) bridged, the input held",
-                gap / median,
-                ((gap / median).round() as i64 - 1).max(1)
-            ),
+            Note::GapBridged { episode, row, gap, median } => {
+                let missing = ((gap / median).round() as i64 - 1).max(1);
+                write!(
+                    f,
+                    "{episode}: gap of {gap:.4} s before row {row} ({:.1} median intervals of {median:.4} s, about \
+                     {missing} sample{} missing) bridged, the input held",
+                    gap / median,
+                    if missing == 1 { "" } else { "s" }
+                )
+            }
             Note::Split { episode, row, gap, median } => write!(
                 f,
                 "{episode}: gap of {gap:.4} s before row {row} ({:.1} median intervals of {median:.4} s, more than \

@@ -8,6 +8,7 @@
 //! 4. Greedily try a further effect on top, accepted under the same rule.
 //! 5. Report each fitted parameter with a 95 % confidence interval.
 
+pub mod checks;
 pub mod data;
 pub mod describe;
 pub mod error;

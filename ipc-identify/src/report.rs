@@ -252,7 +252,14 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
                 .map(|f| {
                     (0..f.names.len())
                         .map(|i| {
-                            format!("{} = {:.5e} [{:.5e}, {:.5e}]", f.names[i], f.values[i], f.ci95[i].0, f.ci95[i].1)
+                            format!(
+                                "{} = {:.5e} [{:.5e}, {:.5e}] {}",
+                                f.names[i],
+                                f.values[i],
+                                f.ci95[i].0,
+                                f.ci95[i].1,
+                                unit_of(f.names[i])
+                            )
                         })
                         .collect::<Vec<_>>()
                         .join("<br>")
@@ -303,4 +310,175 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
          covariance with the windows as clusters. Identification took {elapsed:.2} s.</p></body></html>"
     );
     h
+}
+
+/// The unit of a model parameter (plant-FMU variable name), as `ipc_physics::parameters` or the
+/// sensor model gives it; "" for a name that has none.
+pub fn unit_of(name: &str) -> &'static str {
+    match name {
+        "theta_sensor_offset" => "rad",
+        _ => ipc_physics::parameters::parameter(name).map_or("", |p| p.unit),
+    }
+}
+
+/// One accepted effect's fitted parameter, from the final joint fit: (effect, parameter,
+/// value, 95 % interval, unit).
+pub struct FittedParameter {
+    pub effect: &'static str,
+    pub name: &'static str,
+    pub value: f64,
+    pub ci95: (f64, f64),
+    pub unit: &'static str,
+}
+
+/// The accepted effects' parameters with values, intervals and units (the final joint fit).
+pub fn fitted_parameters(id: &Identification) -> Vec<FittedParameter> {
+    let Some(f) = id.accepted.last().map(|a| &a.fit) else { return Vec::new() };
+    id.accepted
+        .iter()
+        .flat_map(|a| {
+            (0..f.names.len()).filter(|&i| a.effect.params.iter().any(|p| p.name == f.names[i])).map(|i| {
+                FittedParameter {
+                    effect: a.effect.name,
+                    name: f.names[i],
+                    value: f.values[i],
+                    ci95: f.ci95[i],
+                    unit: unit_of(f.names[i]),
+                }
+            })
+        })
+        .collect()
+}
+
+/// How well the nominal and the extended model predict one episode of the record.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EpisodeScore {
+    pub name: String,
+    pub samples: usize,
+    /// Duration [s].
+    pub duration: f64,
+    /// Its prediction windows, and how many of them are held out.
+    pub windows: usize,
+    pub held_out: usize,
+    /// RMSE over all its windows, per channel in physical units: (theta [rad], x [m]); `None`
+    /// with no window or when the model cannot be simulated there.
+    pub nominal: Option<(f64, Option<f64>)>,
+    pub extended: Option<(f64, Option<f64>)>,
+}
+
+/// Each episode's windows and errors (all of its windows: an episode's share of the held-out
+/// windows is too small to score it alone).
+pub fn episode_scores(id: &Identification) -> Vec<EpisodeScore> {
+    let exp = &id.experiment;
+    let d = &exp.data;
+    d.episodes()
+        .iter()
+        .enumerate()
+        .map(|(k, e)| {
+            let windows: Vec<usize> = (0..exp.windows.len()).filter(|&w| exp.windows[w].segment == k).collect();
+            let held_out = windows.iter().filter(|w| id.validation.contains(w)).count();
+            let score =
+                |cfg| (!windows.is_empty()).then(|| crate::channel_rmse(exp, cfg, &windows)).flatten();
+            EpisodeScore {
+                name: e.name.clone(),
+                samples: e.end - e.start,
+                duration: d.time[e.end - 1] - d.time[e.start],
+                windows: windows.len(),
+                held_out,
+                nominal: score(&id.nominal),
+                extended: score(&id.extended),
+            }
+        })
+        .collect()
+}
+
+fn channel_json(c: Option<(f64, Option<f64>)>) -> serde_json::Value {
+    match c {
+        Some((theta, x)) => json!({ "theta_rad": theta, "x_m": x }),
+        None => serde_json::Value::Null,
+    }
+}
+
+/// The record's episodes with their scores, and what the reader did (result.json's
+/// "episodes" and "input").
+pub fn episodes_json(scores: &[EpisodeScore], notes: &[crate::data::Note], horizon: f64) -> serde_json::Value {
+    let episodes: Vec<serde_json::Value> = scores
+        .iter()
+        .map(|s| {
+            json!({
+                "name": s.name, "samples": s.samples, "duration_s": s.duration, "windows": s.windows,
+                "held_out_windows": s.held_out,
+                "rmse_nominal": channel_json(s.nominal), "rmse_extended": channel_json(s.extended),
+                "left_out": (s.windows == 0).then(|| left_out_reason(horizon)),
+            })
+        })
+        .collect();
+    json!({
+        "episodes": episodes,
+        "measure": "RMSE over all of the episode's prediction windows, angle in rad, cart position in m",
+        "reader_notes": notes.iter().map(|n| n.to_string()).collect::<Vec<_>>(),
+    })
+}
+
+fn left_out_reason(horizon: f64) -> String {
+    format!("shorter than one {horizon} s prediction window (plus the start-state fit): no window, not used")
+}
+
+/// The HTML section on the input: the episodes with their scores, the reader's notes, and the
+/// extended model's parameters with units.
+pub fn episodes_html(id: &Identification, scores: &[EpisodeScore], notes: &[crate::data::Note]) -> String {
+    let mut h = String::from(
+        "<h2>Episodes</h2><p>Parameters are shared; each episode has its own windows and start states. \
+         RMSE over all of an episode's windows.</p><table><tr><th>episode</th><th>samples</th><th>duration [s]</th>\
+         <th>windows (held out)</th><th>angle RMSE nominal &rarr; extended [rad]</th>\
+         <th>position RMSE nominal &rarr; extended [m]</th></tr>",
+    );
+    let fmt = |v: Option<f64>| v.map_or("&ndash;".to_string(), |v| format!("{v:.4}"));
+    for s in scores {
+        let (theta, x) = if s.windows == 0 {
+            (left_out_reason(id.horizon), String::new())
+        } else {
+            (
+                format!("{} &rarr; {}", fmt(s.nominal.map(|c| c.0)), fmt(s.extended.map(|c| c.0))),
+                format!("{} &rarr; {}", fmt(s.nominal.and_then(|c| c.1)), fmt(s.extended.and_then(|c| c.1))),
+            )
+        };
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{:.2}</td><td>{} ({})</td><td>{theta}</td><td>{x}</td></tr>",
+            escape_html(&s.name),
+            s.samples,
+            s.duration,
+            s.windows,
+            s.held_out
+        );
+    }
+    h.push_str("</table>");
+    if !notes.is_empty() {
+        h.push_str("<h3>What the reader did</h3><ul>");
+        for n in notes {
+            let _ = write!(h, "<li>{}</li>", escape_html(&n.to_string()));
+        }
+        h.push_str("</ul>");
+    }
+    let fitted = fitted_parameters(id);
+    if !fitted.is_empty() {
+        h.push_str(
+            "<h3>Fitted parameters</h3><table><tr><th>effect</th><th>parameter</th><th>value</th>\
+             <th>95 % interval</th><th>unit</th></tr>",
+        );
+        for p in fitted {
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td>{}</td><td>{:.5e}</td><td>[{:.5e}, {:.5e}]</td><td>{}</td></tr>",
+                p.effect, p.name, p.value, p.ci95.0, p.ci95.1, p.unit
+            );
+        }
+        h.push_str("</table>");
+    }
+    h
+}
+
+fn escape_html(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
