@@ -189,6 +189,7 @@ pub fn run(a: Args) -> Result<()> {
         records.push(read_record(&text, &name, &read).map_err(|e| anyhow::anyhow!("{name}: {e}"))?);
     }
     let record = join(records)?;
+    print_input(&files, &record);
     let mut skip: Vec<Check> = a.skip_checks.iter().flat_map(|c| c.checks()).collect();
     if a.force_free {
         skip.push(Check::Force);
@@ -219,7 +220,6 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => ModelConfig::nominal(),
     };
-    print_input(&files, &record);
     let started = std::time::Instant::now();
     let id = identify(record.data.clone(), nominal, &options)?;
     let elapsed = started.elapsed().as_secs_f64();
