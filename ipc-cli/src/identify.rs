@@ -1,4 +1,4 @@
-//! `ipc identify DATA.csv --out DIR`: what the simulation gets wrong, the named cause, the
+//! `ipc identify FILE [FILE...] --out DIR`: what the simulation gets wrong, the named cause, the
 //! extended model as FMU parameters, and the gain on held-out data (`ipc_identify`), checked by
 //! re-simulating the held-out windows with the plant FMU itself.
 
@@ -17,13 +17,17 @@ use std::path::{Path, PathBuf};
 mod params;
 
 const EXAMPLES: &str = "\
-SIGNAL is one of time, theta, x, F, x_dot, theta_dot. theta must be from the upright (use
---theta-offset 3.14159 for a log whose zero hangs down). FILE.toml holds nominal parameters as
-plant-FMU variable names, e.g.  pendulum_length = 0.3  cart_mass = 2.4
+SIGNAL is one of time, theta, x, F, x_dot, theta_dot (and episode for --column: a column that
+labels each row's episode); --column SIGNAL=- leaves a signal out. theta must be from the upright
+(use --theta-offset 3.14159 for a log whose zero hangs down). Several files, folders or glob
+patterns are episodes of one rig. FILE of --params: TOML (name = value, or a [plant] table),
+start_values.json or parameters.ssv as ipc identify writes them, e.g.  pendulum_length = 0.3
 
 Examples:
   ipc identify swing.csv --out id/ --column theta=angle --theta-offset 3.14159
-  ipc identify run.csv --out id/ --scale x=0.001 --params rig.toml --max-effects 3";
+  ipc identify run.csv --out id/ --scale x=0.001 --params rig.toml --max-effects 3
+  ipc identify cartpole/episodes/ --out id/ --column theta=angle --column x=position \\
+      --column F=Q --scale F=6.21 --theta-sign -1";
 
 #[derive(clap::Args)]
 #[command(after_help = EXAMPLES)]
