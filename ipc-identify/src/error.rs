@@ -57,7 +57,8 @@ pub enum ReadError {
     EpisodeNotContiguous { row: u64, episode: String, first_row: u64, column: String },
     #[error(
         "no episode of the {rows} rows has at least {min} samples between gaps of more than {} median \
-         intervals: the record is too fragmented to simulate",
+         intervals: the record is too fragmented to simulate; check the time column and its unit (--column \
+         time=NAME, --scale time=FACTOR), or log without gaps",
         crate::data::MAX_BRIDGED_GAP
     )]
     NoEpisodeLeft { rows: usize, min: usize },

@@ -461,6 +461,14 @@ pub fn episodes_html(id: &Identification, scores: &[EpisodeScore], notes: &[crat
         }
         h.push_str("</ul>");
     }
+    h.push_str(
+        "<h3>Plant FMU start values of the extended model</h3><table><tr><th>variable</th><th>value</th>\
+         <th>unit</th></tr>",
+    );
+    for (name, value) in fmu_values(id) {
+        let _ = write!(h, "<tr><td>{name}</td><td>{value}</td><td>{}</td></tr>", unit_of(&name));
+    }
+    h.push_str("</table>");
     let fitted = fitted_parameters(id);
     if !fitted.is_empty() {
         h.push_str(

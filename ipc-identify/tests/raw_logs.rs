@@ -283,3 +283,37 @@ fn the_free_swing_passes_the_checks_and_its_mistakes_are_named() {
     let e = check_input(&read_file(&path, &deg), &deg, &[]).unwrap_err();
     assert!(matches!(e, CheckError::Degrees { .. }) && e.to_string().contains("--scale theta=0.0174533"), "{e}");
 }
+
+#[test]
+fn an_episode_too_short_for_a_window_is_named_as_left_out() {
+    use ipc_identify::report::{episode_scores, episodes_json};
+    use ipc_identify::{identify, Options};
+    let swing = |n, theta| run(n, 0.05, State { x: 0.0, x_dot: 0.0, theta, theta_dot: 0.0 }, true, 0.0);
+    let (long, short) = (swing(700, PI - 0.5), swing(60, PI - 0.2));
+    let log = |r: &Run| {
+        let all: Vec<usize> = (0..r.time.len()).collect();
+        csv("time,theta", &all, |i| format!("{:?},{:?}", r.time[i], r.states[i].theta))
+    };
+    let o = ReadOptions::default();
+    let rec = join(vec![
+        read_record(&log(&long), "long.csv", &o).unwrap(),
+        read_record(&log(&short), "short.csv", &o).unwrap(),
+    ])
+    .unwrap();
+    // No effect tried: only the windows and the scores matter here.
+    let options = Options { horizon: Some(1.0), max_effects: 0, ..Options::default() };
+    let id = identify(rec.data.clone(), ModelConfig::nominal(), &options).unwrap();
+    let scores = episode_scores(&id);
+    assert_eq!(
+        scores.iter().map(|s| (s.name.as_str(), s.windows)).collect::<Vec<_>>(),
+        [("long.csv", 6), ("short.csv", 0)]
+    );
+    // The true model: the long episode's error is the start-state estimate's only.
+    let (theta, x) = scores[0].nominal.unwrap();
+    assert!(theta < 1e-3 && x.is_none(), "{theta}");
+    assert!(scores[1].nominal.is_none());
+    let json = episodes_json(&scores, &rec.notes, id.horizon);
+    let left_out = json["episodes"][1]["left_out"].as_str().unwrap();
+    assert!(left_out.contains("shorter than one 1 s prediction window"), "{left_out}");
+    assert!(json["episodes"][0]["left_out"].is_null());
+}
