@@ -158,14 +158,21 @@ pub fn sample_interval(record: &Record) -> Result<(), CheckError> {
     Ok(())
 }
 
-/// The rates the angle's steps imply, inside each episode [rad/s, absolute].
+/// The rates the angle's steps imply, inside each episode [rad/s, absolute], over spans of at
+/// least [`RATE_SPAN`] (so that one encoder count between two samples of a fast log is not a
+/// fast motion).
 fn rates(record: &Record) -> Vec<f64> {
     let d = &record.data;
+    let k = ((RATE_SPAN / record.median_interval).ceil() as usize).max(1);
     d.episodes()
         .iter()
-        .flat_map(|e| (e.start + 1..e.end).map(|i| ((d.theta[i] - d.theta[i - 1]) / (d.time[i] - d.time[i - 1])).abs()))
+        .flat_map(|e| (e.start + k..e.end).map(move |i| (i - k, i)))
+        .map(|(a, b)| ((d.theta[b] - d.theta[a]) / (d.time[b] - d.time[a])).abs())
         .collect()
 }
+
+/// The shortest span over which [`degrees`] takes the angle's rate [s].
+pub const RATE_SPAN: f64 = 5e-3;
 
 /// Angles that look like degrees: steps faster than a pendulum turns, or values beyond a turn
 /// (within +-360) in a log that never wrapped. (An angle beyond a turn in radians needs a
