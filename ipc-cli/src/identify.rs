@@ -143,7 +143,7 @@ fn input_files(args: &[PathBuf]) -> Result<Vec<PathBuf>> {
                 arg.display()
             );
         }
-        found.sort_by(|a, b| natural_key(a).cmp(&natural_key(b)));
+        found.sort_by_cached_key(|p| natural_key(p));
         for f in found {
             if !files.contains(&f) {
                 files.push(f);

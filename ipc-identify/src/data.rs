@@ -385,7 +385,7 @@ pub fn read_record(text: &str, source: &str, opts: &ReadOptions) -> Result<Recor
     }
     // Episodes as labelled: runs of rows with the same label, each label once.
     let mut labelled: Vec<(Option<String>, usize, usize)> = Vec::new();
-    if episode_column.is_some() {
+    if let Some(column) = episode_column {
         for (i, label) in labels.iter().enumerate() {
             match labelled.last_mut() {
                 Some((Some(l), _, end)) if l == label => *end = i + 1,
@@ -395,7 +395,7 @@ pub fn read_record(text: &str, source: &str, opts: &ReadOptions) -> Result<Recor
                             row: rows[i],
                             episode: label.clone(),
                             first_row: rows[*start],
-                            column: names[episode_column.unwrap()].clone(),
+                            column: names[column].clone(),
                         });
                     }
                     labelled.push((Some(label.clone()), i, i + 1));
