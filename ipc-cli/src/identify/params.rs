@@ -162,10 +162,12 @@ fn known_names() -> Vec<&'static str> {
     ipc_identify::model::parameter_names().chain(["cart_fixed", "friction_model"]).collect()
 }
 
-/// The closest known name (edit distance), if it is close enough to be a typo.
+/// The closest known name (edit distance) of a parameter or an effect, if it is close enough
+/// to be a typo.
 pub fn did_you_mean(name: &str) -> Option<&'static str> {
     known_names()
         .into_iter()
+        .chain(CATALOGUE.iter().map(|e| e.name))
         .map(|k| (strsim::levenshtein(name, k), k))
         .filter(|(d, k)| *d <= (k.len() / 3).max(2))
         .min_by_key(|(d, _)| *d)
@@ -213,7 +215,15 @@ fn apply(values: &[(String, Value)]) -> Result<Params> {
                     let names: Vec<&str> = e.params.iter().map(|p| p.name).collect();
                     bail!("'{name}' is an effect, not a parameter: set its parameters ({})", names.join(", "));
                 }
-                let hint = did_you_mean(name).map(|k| format!("; did you mean '{k}'?")).unwrap_or_default();
+                let hint = match did_you_mean(name) {
+                    Some(k) if params.config.get(k).is_none() && !known_names().contains(&k) => {
+                        let e = CATALOGUE.iter().find(|e| e.name == k).unwrap();
+                        let names: Vec<&str> = e.params.iter().map(|p| p.name).collect();
+                        format!("; did you mean the effect '{k}'? (its parameters: {})", names.join(", "))
+                    }
+                    Some(k) => format!("; did you mean '{k}'?"),
+                    None => String::new(),
+                };
                 bail!("unknown plant parameter '{full}'{hint} (known: {})", known_names().join(", "));
             }
         }
@@ -274,6 +284,8 @@ mod tests {
         assert!(e.contains("did you mean 'pendulum_length'"), "{e}");
         let e = err("cart_position_friction = 3\n");
         assert!(e.contains("is an effect") && e.contains("friction_F0, friction_a, friction_b"), "{e}");
+        let e = err("cart_position_frcition = 3\n");
+        assert!(e.contains("did you mean the effect 'cart_position_friction'") && e.contains("friction_F0"), "{e}");
         let e = err("cart_mass = true\n");
         assert!(e.contains("cart_mass must be a number [kg]"), "{e}");
         let e = err("friction_model = \"stribeck\"\n");
