@@ -415,7 +415,7 @@ pub fn episodes_json(scores: &[EpisodeScore], notes: &[crate::data::Note], horiz
         .collect();
     json!({
         "episodes": episodes,
-        "measure": "RMSE over all of the episode's prediction windows, angle in rad, cart position in m",
+        "episodes_measure": "RMSE over all of the episode's prediction windows, angle in rad, cart position in m",
         "reader_notes": notes.iter().map(|n| n.to_string()).collect::<Vec<_>>(),
     })
 }
