@@ -70,13 +70,20 @@ pub fn long_replay(exp: &Experiment, cfg: &ModelConfig) -> Option<(Vec<f64>, Vec
     Some((t, theta))
 }
 
-/// The sentence(s) of the report on what the nominal model gets wrong.
+/// A held-out gain from which on a candidate shows that the nominal model misses something,
+/// whatever the cart-force analysis sees (it looks only at the cart's acceleration).
+pub const SEVERALFOLD: f64 = 2.0;
+
+/// The sentence(s) of the report on what the nominal model gets wrong. `best_candidate`: the
+/// first round's best held-out gain and its effect, so the text never calls the nominal model
+/// complete when a fit says otherwise.
 pub fn describe(
     exp: &Experiment,
     nominal: &ModelConfig,
     extended: &ModelConfig,
     horizon: f64,
     rmse: (f64, Option<f64>),
+    best_candidate: Option<(&str, f64)>,
 ) -> String {
     let d = &exp.data;
     let hanging = {
@@ -125,7 +132,7 @@ pub fn describe(
             }
         }
     }
-    if let Some(cart) = cart_force_statement(exp, nominal) {
+    if let Some(cart) = cart_force_statement(exp, nominal, best_candidate) {
         s += " ";
         s += &cart;
     }
@@ -229,6 +236,13 @@ impl CartForceAnalysis {
     /// force at rest. (Not stated: how a dry level varies along the rail; over stretches of a
     /// 30 s record its estimates scatter as much for a constant level as for the paper's curve.)
     pub fn statement(&self) -> String {
+        self.statement_given(None)
+    }
+
+    /// [`CartForceAnalysis::statement`], knowing the best held-out gain of a fitted candidate:
+    /// when it is [`SEVERALFOLD`] or more, the analysis's silence is not evidence that nothing is
+    /// missing, and the text says what the fit found instead.
+    pub fn statement_given(&self, best_candidate: Option<(&str, f64)>) -> String {
         let moving: Vec<&CartPoint> = self.points.iter().filter(|p| !p.at_rest).collect();
         let resting: Vec<&CartPoint> = self.points.iter().filter(|p| p.at_rest).collect();
         let mut s = String::new();
@@ -268,8 +282,16 @@ impl CartForceAnalysis {
                 total
             );
             if terms.is_empty() {
-                s += " and follows neither the direction of motion, the velocity nor the drive force: no systematic cart force \
-                      is missing.";
+                s += " and follows neither the direction of motion, the velocity nor the drive force";
+                match best_candidate.filter(|(_, gain)| *gain >= SEVERALFOLD) {
+                    Some((effect, gain)) => {
+                        s += &format!(
+                            ", yet the model is incomplete: the candidate {effect} predicts the held-out data {gain:.1}x \
+                             better."
+                        )
+                    }
+                    None => s += ": no systematic cart force is missing.",
+                }
             } else {
                 let against = |c: f64| if c < 0.0 { "against" } else { "along" };
                 let parts: Vec<String> = terms
@@ -318,9 +340,9 @@ impl CartForceAnalysis {
 }
 
 /// The cart part of the statement, for a record with a moving cart.
-fn cart_force_statement(exp: &Experiment, nominal: &ModelConfig) -> Option<String> {
+fn cart_force_statement(exp: &Experiment, nominal: &ModelConfig, best: Option<(&str, f64)>) -> Option<String> {
     if exp.cart_fixed || !exp.data.x.as_ref().is_some_and(|x| x.iter().any(|v| (v - x[0]).abs() > 1e-9)) {
         return None;
     }
-    Some(CartForceAnalysis::new(exp, nominal)?.statement())
+    Some(CartForceAnalysis::new(exp, nominal)?.statement_given(best))
 }

@@ -3,12 +3,14 @@
 //! 1. Cut the record into prediction windows (multiple shooting, [`shooting`]): each window is
 //!    simulated from the measured state at its start, over a short horizon.
 //! 2. Measure how badly the nominal model predicts; describe it in physical terms ([`describe`]).
-//! 3. Fit every applicable effect of the [`model::CATALOGUE`] on the even windows, compare on
-//!    the odd (held-out) ones; name the best only when its gain is significant.
+//! 3. Fit every applicable effect of the [`model::CATALOGUE`] on the training data, compare on
+//!    the held-out data (every other episode when the record has 4 or more, else every other
+//!    window); name the best only when its gain is significant ([`decision`]).
 //! 4. Greedily try a further effect on top, accepted under the same rule.
 //! 5. Report each fitted parameter with a 95 % confidence interval.
 
 pub mod data;
+pub mod decision;
 pub mod describe;
 pub mod error;
 pub mod fit;
@@ -35,7 +37,7 @@ pub struct Options {
     pub max_effects: usize,
     /// Smallest held-out RMSE ratio that counts as a gain.
     pub min_gain: f64,
-    /// Significance level of the sign test over held-out windows.
+    /// Significance level of the held-out comparison ([`decision::compare`]).
     pub alpha: f64,
     /// Threads that simulate prediction windows in parallel; `None`: one per core. The results
     /// do not depend on it.
@@ -57,11 +59,18 @@ pub struct Candidate {
     pub rmse: f64,
     /// Held-out RMSE of the round's base model divided by this candidate's.
     pub gain: f64,
-    /// One-sided sign test: probability of at least this many improved held-out windows by chance.
+    /// One-sided p value of "no better than the base model on the held-out data"
+    /// ([`decision::compare`], every held-out residual sample, autocorrelation accounted for).
     pub p_value: f64,
-    /// Penalised held-out score (lower is better): n ln(mse) + k ln(n), n = held-out windows.
+    /// The held-out comparison (`None` when the candidate could not be fitted or simulated).
+    pub comparison: Option<decision::Comparison>,
+    /// Penalised held-out score (lower is better): n ln(mse) + k ln(n), n = the held-out
+    /// samples' worth in independent ones under the round's base model.
     pub score: f64,
     pub significant: bool,
+    /// Every 95 % interval of the fit is finite and none puts a positive-only quantity (a
+    /// mass, a length, a gain) at or below zero; otherwise its numbers mean nothing.
+    pub identifiable: bool,
 }
 
 /// An accepted effect.
@@ -70,6 +79,28 @@ pub struct Accepted {
     pub effect: &'static Effect,
     pub fit: FitResult,
     pub gain: f64,
+    /// See [`Candidate::identifiable`].
+    pub identifiable: bool,
+}
+
+/// Where a long identification is (for a progress display).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Progress {
+    /// Round (1 = the cause).
+    pub round: usize,
+    /// The candidate being fitted (1-based) of `candidates` in this round.
+    pub candidate: usize,
+    pub candidates: usize,
+    pub effect: &'static str,
+}
+
+/// Whether `fit`'s intervals say anything: all finite, and none of a quantity that must be
+/// positive (catalogue lower bound above zero) reaching zero.
+pub fn identifiable(fit: &FitResult, specs: &[ParamSpec]) -> bool {
+    fit.ci95.iter().zip(&fit.names).all(|(&(lo, hi), name)| {
+        let positive = specs.iter().find(|s| s.name == *name).is_some_and(|s| s.min > 0.0);
+        lo.is_finite() && hi.is_finite() && !(positive && lo <= 0.0)
+    })
 }
 
 /// Everything the identification found.
@@ -92,6 +123,12 @@ pub struct Identification {
     pub skipped: Vec<(&'static str, String)>,
     /// The disagreement of the nominal model in physical terms.
     pub statement: String,
+    /// Why the search stopped adding effects.
+    pub stop_reason: String,
+    /// The held-out data are whole episodes the fit never saw (else every other window).
+    pub held_out_episodes: bool,
+    /// The options it ran with.
+    pub options: Options,
 }
 
 impl Identification {
@@ -114,12 +151,6 @@ pub fn channel_rmse(exp: &Experiment, cfg: &ModelConfig, which: &[usize]) -> Opt
         (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
     };
     Some((ch(0, exp.theta_scale), (per == 2).then(|| ch(1, exp.x_scale))))
-}
-
-/// P(Bin(n, 1/2) >= k).
-fn sign_test(k: usize, n: usize) -> f64 {
-    let ln_choose = |n: usize, k: usize| -> f64 { (1..=k).map(|i| ((n - k + i) as f64).ln() - (i as f64).ln()).sum() };
-    (k..=n).map(|j| (ln_choose(n, j) - n as f64 * std::f64::consts::LN_2).exp()).sum::<f64>().min(1.0)
 }
 
 /// Values tried before the local fit of a one-parameter effect (the cost can have several
@@ -181,16 +212,117 @@ fn try_effect(
     levenberg_marquardt(exp, &cfg, &specs, &start, train)
 }
 
-/// Run the whole identification.
-pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<Identification, IdentifyError> {
-    data.check()?;
+/// Windows wanted at least when the horizon is chosen automatically: fewer leave the fit too
+/// few training windows for its intervals and the test too few held-out ones.
+const MIN_WINDOWS: usize = 16;
+/// Shortest automatic horizon [s] (a shorter prediction barely separates slow effects).
+const MIN_AUTO_HORIZON: f64 = 0.2;
+
+/// The horizon for `data`: the option, or 0.3 s near the upright and 1 s hanging down,
+/// shortened on a short record until it gives [`MIN_WINDOWS`] windows (not below
+/// [`MIN_AUTO_HORIZON`]).
+fn choose_horizon(data: &Dataset, opts: &Options) -> f64 {
+    if let Some(h) = opts.horizon {
+        return h;
+    }
     let upright = {
         let mut a: Vec<f64> = data.theta.iter().map(|t| t.rem_euclid(std::f64::consts::TAU)).collect();
         a.sort_by(f64::total_cmp);
         let median = a[a.len() / 2];
         !(std::f64::consts::FRAC_PI_2..3.0 * std::f64::consts::FRAC_PI_2).contains(&median)
     };
-    let horizon = opts.horizon.unwrap_or(if upright { 0.3 } else { 1.0 });
+    let mut h: f64 = if upright { 0.3 } else { 1.0 };
+    while h * 0.95 >= MIN_AUTO_HORIZON && shooting::window_count(data, h) < MIN_WINDOWS {
+        h *= 0.95;
+    }
+    // Rounded to the millisecond, so reports quote it exactly.
+    (h * 1e3).round() / 1e3
+}
+
+/// Training and held-out windows: with 4 or more episodes (that hold windows), whole episodes
+/// alternate (the held-out ones are data the fit never saw, not even neighbouring samples);
+/// otherwise windows alternate. Returns (train, validation, by episodes).
+fn split(exp: &Experiment) -> (Vec<usize>, Vec<usize>, bool) {
+    let mut used: Vec<usize> = exp.windows.iter().map(|w| w.segment).collect();
+    used.dedup();
+    if used.len() >= 4 {
+        let held_out = |w: &shooting::Window| used.iter().position(|&s| s == w.segment).unwrap() % 2 == 1;
+        let train: Vec<usize> = (0..exp.windows.len()).filter(|&i| !held_out(&exp.windows[i])).collect();
+        let validation: Vec<usize> = (0..exp.windows.len()).filter(|&i| held_out(&exp.windows[i])).collect();
+        return (train, validation, true);
+    }
+    let all = 0..exp.windows.len();
+    (all.clone().filter(|i| i % 2 == 0).collect(), all.filter(|i| i % 2 == 1).collect(), false)
+}
+
+/// Held-out residuals of `cfg`, one vector per window of `which`.
+fn held_out_residuals(exp: &Experiment, cfg: &ModelConfig, which: &[usize]) -> Option<Vec<Vec<f64>>> {
+    let (r, blocks) = exp.residuals(cfg, which)?;
+    let mut out = Vec::with_capacity(blocks.len());
+    let mut pos = 0;
+    for b in blocks {
+        out.push(r[pos..pos + b].to_vec());
+        pos += b;
+    }
+    Some(out)
+}
+
+fn mean_square(r: &[Vec<f64>]) -> f64 {
+    let n: usize = r.iter().map(|w| w.len()).sum();
+    r.iter().flatten().map(|v| v * v).sum::<f64>() / n.max(1) as f64
+}
+
+/// Why nothing (more) was accepted in a round, from its candidates.
+fn why_none(round: &[Candidate], opts: &Options, accepted: usize) -> String {
+    let what = if accepted == 0 { "no effect is named" } else { "no further effect is accepted" };
+    let Some(best) = round.iter().filter(|c| c.comparison.is_some()).max_by(|a, b| a.gain.total_cmp(&b.gain)) else {
+        return format!("{what}: no candidate could be fitted and simulated");
+    };
+    let c = best.comparison.unwrap();
+    let worth = format!(
+        "the held-out data hold {} sample times, worth {:.0} independent ones (autocorrelation time {:.1} samples)",
+        c.samples,
+        c.effective_samples(),
+        c.tau
+    );
+    if best.gain < opts.min_gain {
+        return format!(
+            "{what}: the best candidate, {}, improves the held-out error only {:.3}x (at least {} counts); more data \
+             would not raise a gain that small; {worth}",
+            best.effect.name, best.gain, opts.min_gain
+        );
+    }
+    if best.p_value >= opts.alpha {
+        let more = match c.data_factor_for(opts.alpha) {
+            Some(f) => format!("about {f:.1} times as much held-out data with the same improvement would make it significant"),
+            None => "it does not improve the held-out error".into(),
+        };
+        return format!(
+            "{what}: the best candidate, {}, gains {:.2}x on held-out data but p = {:.2e} is not below {}: {more}; {worth}",
+            best.effect.name, best.gain, best.p_value, opts.alpha
+        );
+    }
+    format!(
+        "{what}: the best candidate, {}, gains {:.2}x (p = {:.2e}) but does not lower the penalised held-out score \
+         (its extra parameters cost more than they gain); {worth}",
+        best.effect.name, best.gain, best.p_value
+    )
+}
+
+/// Run the whole identification (no progress display).
+pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<Identification, IdentifyError> {
+    identify_with_progress(data, nominal, opts, &|_| {})
+}
+
+/// Run the whole identification, calling `progress` before each candidate's fit.
+pub fn identify_with_progress(
+    data: Dataset,
+    nominal: ModelConfig,
+    opts: &Options,
+    progress: &dyn Fn(&Progress),
+) -> Result<Identification, IdentifyError> {
+    data.check()?;
+    let horizon = choose_horizon(&data, opts);
     if !(horizon > 0.0) {
         return Err(IdentifyError::Horizon { horizon });
     }
@@ -198,9 +330,8 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
     if let Some(n) = opts.threads {
         exp.threads = n.max(1);
     }
-    let all: Vec<usize> = (0..exp.windows.len()).collect();
-    let train: Vec<usize> = all.iter().copied().filter(|i| i % 2 == 0).collect();
-    let validation: Vec<usize> = all.iter().copied().filter(|i| i % 2 == 1).collect();
+    let (train, validation, held_out_episodes) = split(&exp);
+    let channels = if exp.data.x.is_some() { 2 } else { 1 };
     let rmse_nominal = rmse(&exp, &nominal, &validation).ok_or(IdentifyError::NominalNotSimulable)?;
     let channel_rmse_nominal = channel_rmse(&exp, &nominal, &validation).unwrap();
     let mut skipped = Vec::new();
@@ -213,49 +344,88 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
     }
     let mut accepted: Vec<Accepted> = Vec::new();
     let mut current = nominal;
-    let mut current_mse = exp.window_mse(&nominal, &validation).unwrap();
+    let mut current_r = held_out_residuals(&exp, &nominal, &validation).unwrap();
     let mut rounds = Vec::new();
-    let n_val = validation.len() as f64;
-    let score_of = |mse: &[f64], k: usize| {
-        let m = mse.iter().sum::<f64>() / mse.len() as f64;
-        n_val * m.max(1e-300).ln() + k as f64 * n_val.ln()
-    };
+    let mut stop_reason = None;
     while accepted.len() < opts.max_effects {
-        let base_rmse = (current_mse.iter().sum::<f64>() / current_mse.len() as f64).sqrt();
+        let base_mse = mean_square(&current_r);
         let base_params: usize = accepted.iter().map(|a| a.effect.params.len()).sum();
-        let base_score = score_of(&current_mse, base_params);
+        // The score's sample count: the held-out residual samples' worth in independent ones
+        // under this round's base model (its residuals' autocorrelation time, per channel).
+        let n_eff = {
+            let per_channel: Vec<Vec<f64>> =
+                (0..channels).flat_map(|c| current_r.iter().map(move |w| w.iter().skip(c).step_by(channels).copied().collect())).collect();
+            let n: usize = per_channel.iter().map(|w| w.len()).sum();
+            let taus: Vec<f64> = (0..channels)
+                .map(|c| {
+                    let parts = &per_channel[c * current_r.len()..(c + 1) * current_r.len()];
+                    let m = parts.iter().flatten().sum::<f64>() / parts.iter().map(|p| p.len()).sum::<usize>().max(1) as f64;
+                    decision::integrated_autocorrelation(parts, m)
+                })
+                .collect();
+            (n as f64 * channels as f64 / taus.iter().sum::<f64>()).max(2.0)
+        };
+        let score_of = |mse: f64, k: usize| n_eff * mse.max(1e-300).ln() + k as f64 * n_eff.ln();
+        let base_score = score_of(base_mse, base_params);
+        let todo: Vec<&'static Effect> =
+            candidates.iter().copied().filter(|e| !accepted.iter().any(|a| a.effect.name == e.name)).collect();
+        if todo.is_empty() {
+            stop_reason = Some("every applicable catalogue effect is accepted".to_string());
+            break;
+        }
         let mut round = Vec::new();
-        for &effect in candidates.iter().filter(|e| !accepted.iter().any(|a| a.effect.name == e.name)) {
+        for (k, &effect) in todo.iter().enumerate() {
+            progress(&Progress { round: rounds.len() + 1, candidate: k + 1, candidates: todo.len(), effect: effect.name });
             let fit = try_effect(&exp, &current, &accepted, effect, &train);
-            let (rmse_c, gain, p_value, score) = match fit.as_ref().and_then(|f| exp.window_mse(&f.config, &validation))
-            {
-                Some(mse) => {
-                    let r = (mse.iter().sum::<f64>() / mse.len() as f64).sqrt();
-                    let better = mse.iter().zip(&current_mse).filter(|(a, b)| a < b).count();
+            let held = fit.as_ref().and_then(|f| held_out_residuals(&exp, &f.config, &validation));
+            let (rmse_c, gain, p_value, score, comparison) = match held {
+                Some(r) => {
+                    let c = decision::compare(&current_r, &r, channels);
                     let k = base_params + effect.params.len();
-                    (r, base_rmse / r, sign_test(better, mse.len()), score_of(&mse, k))
+                    let mse = mean_square(&r);
+                    (mse.sqrt(), c.gain, c.p_value, score_of(mse, k), Some(c))
                 }
-                None => (f64::INFINITY, 0.0, 1.0, f64::INFINITY),
+                None => (f64::INFINITY, 0.0, 1.0, f64::INFINITY, None),
             };
+            let specs: Vec<ParamSpec> =
+                accepted.iter().flat_map(|a| a.effect.params.iter().copied()).chain(effect.params.iter().copied()).collect();
+            let identifiable = fit.as_ref().is_some_and(|f| identifiable(f, &specs));
             let significant = gain >= opts.min_gain && p_value < opts.alpha && score < base_score;
-            round.push(Candidate { effect, fit, rmse: rmse_c, gain, p_value, score, significant });
+            round.push(Candidate { effect, fit, rmse: rmse_c, gain, p_value, comparison, score, significant, identifiable });
         }
         round.sort_by(|a, b| a.score.total_cmp(&b.score));
         let best = round.iter().find(|c| c.significant).cloned();
+        if best.is_none() {
+            stop_reason = Some(why_none(&round, opts, accepted.len()));
+        }
         rounds.push(round);
         match best {
             Some(c) => {
                 let fit = c.fit.unwrap();
                 current = fit.config;
-                current_mse = exp.window_mse(&current, &validation).unwrap();
-                accepted.push(Accepted { effect: c.effect, fit, gain: c.gain });
+                current_r = held_out_residuals(&exp, &current, &validation).unwrap();
+                accepted.push(Accepted { effect: c.effect, fit, gain: c.gain, identifiable: c.identifiable });
             }
             None => break,
         }
     }
+    let stop_reason = stop_reason.unwrap_or_else(|| {
+        format!("stopped at --max-effects {}: the search accepts at most that many effects", opts.max_effects)
+    });
     let rmse_extended = rmse(&exp, &current, &validation).unwrap();
     let channel_rmse_extended = channel_rmse(&exp, &current, &validation).unwrap();
-    let statement = describe::describe(&exp, &nominal, &current, horizon, channel_rmse_nominal);
+    // The best held-out gain of any first-round candidate: the statement may not call the
+    // nominal model complete when some candidate predicts severalfold better.
+    let best_first = rounds
+        .first()
+        .and_then(|r| r.iter().filter(|c| c.gain.is_finite()).max_by(|a, b| a.gain.total_cmp(&b.gain)))
+        .map(|c| (c.effect.name, c.gain));
+    let mut statement = describe::describe(&exp, &nominal, &current, horizon, channel_rmse_nominal, best_first);
+    if accepted.is_empty() {
+        let mut why = stop_reason.clone();
+        why[..1].make_ascii_uppercase();
+        statement += &format!(" {why}.");
+    }
     Ok(Identification {
         experiment: exp,
         horizon,
@@ -271,6 +441,9 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
         accepted,
         skipped,
         statement,
+        stop_reason,
+        held_out_episodes,
+        options: *opts,
     })
 }
 

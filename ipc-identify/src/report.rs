@@ -54,7 +54,8 @@ pub fn result_json(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
                 own.iter().map(|&i| (f.names[i].to_string(), json!(f.values[i]))).collect();
             let ci: serde_json::Map<String, serde_json::Value> =
                 own.iter().map(|&i| (f.names[i].to_string(), json!([f.ci95[i].0, f.ci95[i].1]))).collect();
-            json!({ "name": a.effect.name, "description": a.effect.description, "parameters": params, "ci95": ci, "gain": a.gain })
+            json!({ "name": a.effect.name, "description": a.effect.description, "parameters": params, "ci95": ci, "gain": a.gain,
+                    "identifiable": a.identifiable })
         })
         .collect();
     let candidates: Vec<serde_json::Value> = id
@@ -64,7 +65,8 @@ pub fn result_json(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
         .flat_map(|(r, round)| {
             round.iter().map(move |c| {
                 json!({ "round": r + 1, "name": c.effect.name, "gain": finite(c.gain), "p_value": c.p_value,
-                        "score": finite(c.score), "significant": c.significant })
+                        "score": finite(c.score), "significant": c.significant, "identifiable": c.identifiable,
+                        "effective_samples": c.comparison.map(|c| finite(c.effective_samples())) })
             })
         })
         .collect();
@@ -79,15 +81,25 @@ pub fn result_json(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
             "rmse_theta_extended_rad": id.channel_rmse_extended.0,
             "rmse_x_nominal_m": id.channel_rmse_nominal.1,
             "rmse_x_extended_m": id.channel_rmse_extended.1,
-            "measure": format!("RMSE of the residuals of {} s predictions (multiple shooting, each window's start state estimated for the model from its own samples), each channel in units of its measurement noise (theta {:.3e} rad{}); held-out windows: every second one ({} of {})", id.horizon, id.experiment.theta_scale, if id.experiment.data.x.is_some() { format!(", x {:.3e} m", id.experiment.x_scale) } else { String::new() }, id.validation.len(), id.experiment.windows.len()),
+            "measure": format!("RMSE of the residuals of {} s predictions (multiple shooting, each window's start state estimated for the model from its own samples), each channel in units of its measurement noise (theta {:.3e} rad{}); held-out windows: {} ({} of {})", id.horizon, id.experiment.theta_scale, if id.experiment.data.x.is_some() { format!(", x {:.3e} m", id.experiment.x_scale) } else { String::new() }, held_out_text(id), id.validation.len(), id.experiment.windows.len()),
             "fmu_rmse_theta_rad": fmu.map(|f| f.rmse_theta),
         },
         "fmu_parameters": start_values(id),
         "statement": id.statement,
+        "stop_reason": id.stop_reason,
         "candidates": candidates,
         "skipped": id.skipped.iter().map(|(n, why)| json!({"name": n, "reason": why})).collect::<Vec<_>>(),
         "seconds": elapsed,
     })
+}
+
+/// Which windows are held out, in words.
+fn held_out_text(id: &Identification) -> &'static str {
+    if id.held_out_episodes {
+        "those of every second episode, never seen by the fit"
+    } else {
+        "every second one"
+    }
 }
 
 fn finite(x: f64) -> serde_json::Value {
@@ -133,7 +145,7 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
          quadratic fit over 12 ms, or velocities from the velocity columns; then fitted with the model, within 5 \
          standard deviations of the local fit), jointly with the parameters on the training windows. Residuals \
          are in units of each channel's measurement noise (estimated from the data: theta {:.3e} rad, x {}). \
-         Effects are fitted on the even windows and judged on the odd, held-out ones; intervals are 95 % (the larger \
+         Effects are fitted on the training windows and judged on the held-out ones ({}); intervals are 95 % (the larger \
          of the classical and the window-jackknife variance, Student's t).{}</p>",
         exp.data.time.len(),
         exp.data.time.last().unwrap() - exp.data.time[0],
@@ -141,6 +153,7 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
         id.horizon,
         exp.theta_scale,
         if exp.data.x.is_some() { format!("{:.3e} m", exp.x_scale) } else { "not measured".to_string() },
+        held_out_text(id),
         if exp.cart_fixed { " No x column: the cart is taken as fixed." } else { "" }
     );
     // Plot 1: a few held-out windows, measured vs nominal vs extended.
@@ -236,7 +249,7 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
     for (r, round) in id.rounds.iter().enumerate() {
         let _ = write!(
             h,
-            "<h2>Round {}: candidates {}</h2><table><tr><th>effect</th><th>gain</th><th>sign-test p</th>\
+            "<h2>Round {}: candidates {}</h2><table><tr><th>effect</th><th>gain</th><th>p</th>\
              <th>penalised score</th><th>significant</th><th>fitted parameters (95 % CI)</th></tr>",
             r + 1,
             if r == 0 {
@@ -249,6 +262,7 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
             let params = c
                 .fit
                 .as_ref()
+                .filter(|_| c.identifiable)
                 .map(|f| {
                     (0..f.names.len())
                         .map(|i| {
@@ -257,7 +271,9 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
                         .collect::<Vec<_>>()
                         .join("<br>")
                 })
-                .unwrap_or_else(|| "fit failed".into());
+                .unwrap_or_else(|| {
+                    if c.fit.is_some() { "not identifiable (an interval is unbounded or reaches zero for a positive quantity)" } else { "fit failed" }.into()
+                });
             let _ = write!(
                 h,
                 "<tr><td>{}</td><td>{:.3}</td><td>{:.1e}</td><td>{:.1}</td><td>{}</td><td style=\"text-align:left\">{}</td></tr>",
@@ -298,9 +314,12 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
     let _ = write!(
         h,
         "<p>Selection rule: an effect is named only if its held-out RMSE gain is at least 1.1, it improves \
-         significantly many held-out windows (one-sided sign test, p &lt; 0.01) and it lowers the penalised score \
-         n ln(MSE) + k ln(n) over the n held-out windows. Confidence intervals: cluster-robust (sandwich) \
-         covariance with the windows as clusters. Identification took {elapsed:.2} s.</p></body></html>"
+         the held-out error significantly (one-sided Diebold-Mariano test on every held-out residual sample, its \
+         variance from the samples' autocorrelation, p &lt; {alpha}) and it lowers the penalised score \
+         n ln(MSE) + k ln(n), n the held-out samples' worth in independent ones. {stop}. Confidence intervals: cluster-robust (sandwich) \
+         covariance with the windows as clusters. Identification took {elapsed:.2} s.</p></body></html>",
+        alpha = id.options.alpha,
+        stop = id.stop_reason,
     );
     h
 }

@@ -187,6 +187,45 @@ fn std_dev(v: &[f64]) -> f64 {
     (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / v.len() as f64).sqrt()
 }
 
+/// Where the windows of a record lie.
+struct Cut {
+    /// `(start, end)` sample of each window.
+    ranges: Vec<(usize, usize)>,
+    /// The episode of each window.
+    segment_of: Vec<usize>,
+    /// Residual every `stride` samples.
+    stride: usize,
+    /// Half-width of the local fits [samples].
+    half_width: usize,
+}
+
+fn cut(data: &Dataset, horizon: f64) -> Cut {
+    let n = data.time.len();
+    let dt = (data.time[n - 1] - data.time[0]) / (n - 1) as f64;
+    let per_window = ((horizon / dt).round() as usize).max(4);
+    let stride = (per_window / SAMPLES_PER_WINDOW).max(1);
+    // Half-width of the local fits: 12 ms, between 2 and 12 samples (a quadratic over a
+    // longer span is biased by the motion's third derivative at low sampling rates).
+    let half_width = ((FIT_HALF_WIDTH_S / dt).round() as usize).clamp(2, MAX_FIT_HALF_WIDTH);
+    // Windows are cut inside each episode, after the local fit's half-width.
+    let mut ranges = Vec::new();
+    let mut segment_of = Vec::new();
+    for (k, seg) in data.episodes().iter().enumerate() {
+        let mut start = seg.start + half_width;
+        while start + per_window < seg.end {
+            ranges.push((start, start + per_window));
+            segment_of.push(k);
+            start += per_window;
+        }
+    }
+    Cut { ranges, segment_of, stride, half_width }
+}
+
+/// The number of windows [`Experiment::new`] cuts from `data` at `horizon` seconds.
+pub fn window_count(data: &Dataset, horizon: f64) -> usize {
+    cut(data, horizon).ranges.len()
+}
+
 impl Experiment {
     /// Cut `data` into windows of `horizon` seconds.
     pub fn new(data: Dataset, horizon: f64) -> Result<Experiment, IdentifyError> {
@@ -194,25 +233,8 @@ impl Experiment {
         if !(horizon > 0.0) {
             return Err(IdentifyError::Horizon { horizon });
         }
-        let n = data.time.len();
-        let dt = (data.time[n - 1] - data.time[0]) / (n - 1) as f64;
-        let per_window = ((horizon / dt).round() as usize).max(4);
-        let stride = (per_window / SAMPLES_PER_WINDOW).max(1);
+        let Cut { ranges, segment_of, stride, half_width } = cut(&data, horizon);
         let cart_fixed = data.x.is_none();
-        // Half-width of the local fits: 12 ms, between 2 and 12 samples (a quadratic over a
-        // longer span is biased by the motion's third derivative at low sampling rates).
-        let half_width = ((FIT_HALF_WIDTH_S / dt).round() as usize).clamp(2, MAX_FIT_HALF_WIDTH);
-        // Windows are cut inside each episode, after the local fit's half-width.
-        let mut ranges = Vec::new();
-        let mut segment_of = Vec::new();
-        for (k, seg) in data.episodes().iter().enumerate() {
-            let mut start = seg.start + half_width;
-            while start + per_window < seg.end {
-                ranges.push((start, start + per_window));
-                segment_of.push(k);
-                start += per_window;
-            }
-        }
         if ranges.len() < 4 {
             return Err(IdentifyError::TooFewWindows { windows: ranges.len(), horizon });
         }
