@@ -116,7 +116,14 @@ pub fn compare(base: &[Vec<f64>], candidate: &[Vec<f64>], channels: usize) -> Co
         0.0
     };
     let dof = (samples as f64 / tau - 1.0).max(1.0);
-    let p_value = if z.is_finite() { student_t_tail(z, dof) } else { 0.0 };
+    let p_value = if standard_error == 0.0 && mean <= 0.0 {
+        // No difference at all (the same predictions): nothing to test.
+        1.0
+    } else if z.is_finite() {
+        student_t_tail(z, dof)
+    } else {
+        0.0
+    };
     Comparison { gain, p_value, z, samples, tau }
 }
 

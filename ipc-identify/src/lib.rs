@@ -232,8 +232,8 @@ fn choose_horizon(data: &Dataset, opts: &Options) -> f64 {
         !(std::f64::consts::FRAC_PI_2..3.0 * std::f64::consts::FRAC_PI_2).contains(&median)
     };
     let mut h: f64 = if upright { 0.3 } else { 1.0 };
-    while h * 0.95 >= MIN_AUTO_HORIZON && shooting::window_count(data, h) < MIN_WINDOWS {
-        h *= 0.95;
+    while h > MIN_AUTO_HORIZON && shooting::window_count(data, h) < MIN_WINDOWS {
+        h = (h * 0.95).max(MIN_AUTO_HORIZON);
     }
     // Rounded to the millisecond, so reports quote it exactly.
     (h * 1e3).round() / 1e3
@@ -462,9 +462,14 @@ mod tests {
         let opts = Options::default();
         let run = |data: Dataset, opts: &Options| identify(data, ModelConfig::nominal(), opts).map(|_| ()).unwrap_err();
         assert_eq!(run(swing(5), &opts), IdentifyError::TooFewSamples { samples: 5 });
-        let e = run(swing(2000), &opts);
+        // A horizon asked for is kept; a chosen one is shortened down to 0.2 s for a short record.
+        let one_second = Options { horizon: Some(1.0), ..Options::default() };
+        let e = run(swing(2000), &one_second);
         assert_eq!(e, IdentifyError::TooFewWindows { windows: 1, horizon: 1.0 });
         assert!(e.to_string().contains("shorter --horizon"), "{e}");
+        assert_eq!(run(swing(700), &opts), IdentifyError::TooFewWindows { windows: 3, horizon: 0.2 });
+        let chosen = identify(swing(2000), ModelConfig::nominal(), &opts).unwrap();
+        assert!(chosen.horizon < 1.0 && chosen.experiment.windows.len() >= 8, "{} s", chosen.horizon);
         let negative = Options { horizon: Some(-0.1), ..Options::default() };
         assert_eq!(run(swing(2000), &negative), IdentifyError::Horizon { horizon: -0.1 });
         let ragged = Dataset { theta_dot: Some(vec![0.0; 1999]), ..swing(2000) };

@@ -19,6 +19,11 @@ pub fn multisine(t: f64, amplitude: f64) -> f64 {
 /// the cart near the middle and passes the sensor noise on to the force, so the force and the
 /// noise of the samples before it are correlated, as in a closed-loop rig log.
 pub fn record(truth: &ModelConfig, amplitude: f64, seed: u64) -> Dataset {
+    record_with(truth, amplitude, seed, DURATION, DT)
+}
+
+/// [`record`] of `duration` seconds, logged (and the force updated) every `dt` seconds.
+pub fn record_with(truth: &ModelConfig, amplitude: f64, seed: u64, duration: f64, dt: f64) -> Dataset {
     let sensor = SensorModel {
         x_noise_amplitude: 0.0,
         x_noise_std: 2e-4,
@@ -32,17 +37,20 @@ pub fn record(truth: &ModelConfig, amplitude: f64, seed: u64) -> Dataset {
     let mut plant = Plant::new(truth.plant, None, 1e-10, start, 0.0).unwrap();
     // The drive between the logged command and the cart (ideal unless `truth` says otherwise).
     let mut drive = Actuator::new(truth.actuator, 0.0, 0.0);
-    let n = (DURATION / DT).round() as usize;
+    let n = (duration / dt).round() as usize;
+    // The rate's difference spans 10 ms, at least one sample.
+    let lag = ((0.01 / dt).round() as usize).max(1);
     let (mut time, mut theta, mut x, mut f) = (vec![], vec![], vec![], vec![]);
     // Rates for the feedback from differences over 10 samples (a lab's filtered derivative).
-    let mut past = std::collections::VecDeque::from(vec![(0.0, std::f64::consts::PI); 10]);
+    let mut past = std::collections::VecDeque::from(vec![(0.0, std::f64::consts::PI); lag]);
     for i in 0..=n {
-        let t = i as f64 * DT;
+        let t = i as f64 * dt;
         let s = plant.state();
         let (xm, thm) = sensor.measure(t, s.x, s.theta);
         let (x_old, theta_old) = past.pop_front().unwrap();
         past.push_back((xm, thm));
-        let (x_rate, theta_rate) = ((xm - x_old) / (10.0 * DT), (thm - theta_old) / (10.0 * DT));
+        let span = lag as f64 * dt;
+        let (x_rate, theta_rate) = ((xm - x_old) / span, (thm - theta_old) / span);
         // Stiff enough to keep the cart within some 0.5 m of the middle, as a rail would.
         let u = multisine(t, amplitude) - 150.0 * xm - 25.0 * x_rate
             + 10.0 * (thm - std::f64::consts::PI)
@@ -52,8 +60,26 @@ pub fn record(truth: &ModelConfig, amplitude: f64, seed: u64) -> Dataset {
         x.push(xm);
         f.push(u);
         if i < n {
-            drive.drive(&mut plant, t, DT, u).unwrap();
+            drive.drive(&mut plant, t, dt, u).unwrap();
         }
     }
     Dataset { time, theta, x: Some(x), force: Some(f), x_dot: None, theta_dot: None, segments: Vec::new() }
+}
+
+/// `count` episodes of [`record_with`] (seeds `seed`, `seed + 1`, ...; each starts at rest),
+/// one after the other in time, as a lab logs repeated runs.
+#[allow(dead_code)]
+pub fn episodes(truth: &ModelConfig, amplitude: f64, seed: u64, count: usize, duration: f64, dt: f64) -> Dataset {
+    let mut all = Dataset { x: Some(Vec::new()), force: Some(Vec::new()), ..Default::default() };
+    for k in 0..count {
+        let e = record_with(truth, amplitude, seed + k as u64, duration, dt);
+        let start = all.time.len();
+        let t0 = all.time.last().map_or(0.0, |t| t + dt);
+        all.time.extend(e.time.iter().map(|t| t + t0));
+        all.theta.extend(e.theta);
+        all.x.as_mut().unwrap().extend(e.x.unwrap());
+        all.force.as_mut().unwrap().extend(e.force.unwrap());
+        all.segments.push(ipc_identify::Segment { name: format!("episode {}", k + 1), start, end: all.time.len() });
+    }
+    all
 }
