@@ -82,3 +82,15 @@ fn the_nominal_plant_shows_no_extra_force() {
     assert!(s.contains("follows neither"), "{s}");
     assert!(!s.contains("stands still"), "{s}");
 }
+
+#[test]
+fn the_statement_does_not_call_the_model_complete_when_a_fit_gains_severalfold() {
+    // The cart-force analysis of a clean record sees nothing; a candidate that predicts the
+    // held-out data 5x better contradicts "nothing is missing", so the text may not say it.
+    let exp = Experiment::new(record(&ModelConfig::nominal(), 3.0, 5), 0.3).unwrap();
+    let analysis = CartForceAnalysis::new(&exp, &ModelConfig::nominal()).unwrap();
+    let s = analysis.statement_given(Some(("pendulum_length", 5.0)));
+    assert!(!s.contains("no systematic cart force is missing") && s.contains("pendulum_length"), "{s}");
+    let small = analysis.statement_given(Some(("pendulum_length", 1.05)));
+    assert!(small.contains("no systematic cart force is missing"), "{small}");
+}
