@@ -13,19 +13,33 @@ mod common;
 use ipc_identify::{identify, parse_csv, Dataset, ModelConfig, Options, ReadOptions};
 use std::time::Instant;
 
+/// CPU seconds this process has used (all threads; Linux `/proc/self/stat`, clock ticks of
+/// 1/100 s), `None` elsewhere: on a shared machine the wall time depends on the others' load.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let fields: Vec<&str> = rest.split(' ').collect();
+    // utime and stime are fields 14 and 15 of the whole line, 12 and 13 after the name.
+    Some((fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?) / 100.0)
+}
+
 fn time(name: &str, data: &Dataset, opts: &Options, repeat: usize) {
     let mut best = f64::INFINITY;
+    let mut cpu = f64::INFINITY;
     let mut last = None;
     for _ in 0..repeat {
-        let t0 = Instant::now();
+        let (t0, c0) = (Instant::now(), cpu_seconds());
         let id = identify(data.clone(), ModelConfig::nominal(), opts).expect("identify runs");
         best = best.min(t0.elapsed().as_secs_f64());
+        if let (Some(a), Some(b)) = (c0, cpu_seconds()) {
+            cpu = cpu.min(b - a);
+        }
         last = Some(id);
     }
     let id = last.unwrap();
     let tried: usize = id.rounds.iter().map(|r| r.len()).sum();
     println!(
-        "{name}: {best:.2} s (best of {repeat}); {} windows, {} candidate fits in {} rounds, cause {}",
+        "{name}: {best:.2} s wall, {cpu:.2} s CPU (best of {repeat}); {} windows, {} candidate fits in {} rounds, cause {}",
         id.experiment.windows.len(),
         tried,
         id.rounds.len(),

@@ -76,6 +76,20 @@ pub fn levenberg_marquardt(
     start: &[f64],
     train: &[usize],
 ) -> Option<FitResult> {
+    levenberg_marquardt_from(exp, base, specs, start, train, None)
+}
+
+/// [`levenberg_marquardt`] with the window offsets' refinement at the start beginning from
+/// `offsets` (one vector per training window, e.g. those refined for the base model) instead
+/// of zero: the same optimum, fewer simulations.
+pub fn levenberg_marquardt_from(
+    exp: &Experiment,
+    base: &ModelConfig,
+    specs: &[ParamSpec],
+    start: &[f64],
+    train: &[usize],
+    offsets: Option<&[Vec<f64>]>,
+) -> Option<FitResult> {
     let n = specs.len();
     let clamp = |i: usize, v: f64| v.clamp(specs[i].min, specs[i].max);
     let prior = exp.prior_weight();
@@ -84,7 +98,12 @@ pub fn levenberg_marquardt(
     let mut p: Vec<f64> = start.iter().enumerate().map(|(i, v)| clamp(i, *v)).collect();
     let cfg0 = configured(base, specs, &p);
     let mut u: Vec<Vec<f64>> =
-        par_map(exp.threads, &windows, |k| exp.refined_offsets(&cfg0, window(k))).into_iter().collect::<Option<_>>()?;
+        par_map(exp.threads, &windows, |k| match offsets {
+            Some(o) => exp.refined_offsets_from(&cfg0, window(k), &o[k]),
+            None => exp.refined_offsets(&cfg0, window(k)),
+        })
+        .into_iter()
+        .collect::<Option<_>>()?;
     let simulate_all = |cfg: &ModelConfig, u: &[Vec<f64>]| -> Option<Vec<Vec<f64>>> {
         par_map(exp.threads, &windows, |k| {
             let mut r = Vec::new();

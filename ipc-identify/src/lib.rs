@@ -26,7 +26,7 @@ pub use error::{IdentifyError, ReadError, UnknownParameter};
 pub use model::{Effect, ModelConfig, Needs, ParamSpec, CATALOGUE};
 pub use shooting::Experiment;
 
-use fit::{levenberg_marquardt, FitResult};
+use fit::{levenberg_marquardt_from, FitResult};
 
 /// Options of the identification.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -184,6 +184,7 @@ fn try_effect(
     accepted: &[Accepted],
     effect: &'static Effect,
     train: &[usize],
+    offsets: &[Vec<f64>],
 ) -> Option<FitResult> {
     let mut specs: Vec<ParamSpec> = accepted.iter().flat_map(|a| a.effect.params.iter().copied()).collect();
     let mut start: Vec<f64> = specs.iter().map(|s| base.get(s.name).unwrap()).collect();
@@ -194,12 +195,11 @@ fn try_effect(
     if own.len() == 1 {
         // Coarse scan of the new parameter, the others held, the window start states held at
         // those refined for the base model (cheap: one simulation per window and value).
-        let offsets = exp.refined_offsets_of(base, train)?;
         let mut best = (f64::INFINITY, own_start[0]);
         for v in scan_values(&own[0], own_start[0]) {
             let mut c = cfg;
             c.set(own[0].name, v).ok()?;
-            if let Some(cost) = exp.cost_at_offsets(&c, train, &offsets) {
+            if let Some(cost) = exp.cost_at_offsets(&c, train, offsets) {
                 if cost < best.0 {
                     best = (cost, v);
                 }
@@ -209,7 +209,7 @@ fn try_effect(
     }
     specs.extend(own);
     start.extend(own_start);
-    levenberg_marquardt(exp, &cfg, &specs, &start, train)
+    levenberg_marquardt_from(exp, &cfg, &specs, &start, train, Some(offsets))
 }
 
 /// Windows wanted at least when the horizon is chosen automatically: fewer leave the fit too
@@ -255,16 +255,9 @@ fn split(exp: &Experiment) -> (Vec<usize>, Vec<usize>, bool) {
     (all.clone().filter(|i| i % 2 == 0).collect(), all.filter(|i| i % 2 == 1).collect(), false)
 }
 
-/// Held-out residuals of `cfg`, one vector per window of `which`.
-fn held_out_residuals(exp: &Experiment, cfg: &ModelConfig, which: &[usize]) -> Option<Vec<Vec<f64>>> {
-    let (r, blocks) = exp.residuals(cfg, which)?;
-    let mut out = Vec::with_capacity(blocks.len());
-    let mut pos = 0;
-    for b in blocks {
-        out.push(r[pos..pos + b].to_vec());
-        pos += b;
-    }
-    Some(out)
+/// No start-state offsets, for each window of `which`.
+fn zero_offsets(exp: &Experiment, which: &[usize]) -> Vec<Vec<f64>> {
+    which.iter().map(|&w| vec![0.0; exp.windows[w].free.len()]).collect()
 }
 
 fn mean_square(r: &[Vec<f64>]) -> f64 {
@@ -344,7 +337,11 @@ pub fn identify_with_progress(
     }
     let mut accepted: Vec<Accepted> = Vec::new();
     let mut current = nominal;
-    let mut current_r = held_out_residuals(&exp, &nominal, &validation).unwrap();
+    let (_, first_u) = exp.residuals_from(&nominal, &validation, &zero_offsets(&exp, &validation)).unwrap();
+    // Refined once more from its own optimum, as each candidate's are refined from it: the
+    // base gets the same head start as the candidates, so an unfinished refinement cannot
+    // favour a candidate.
+    let (mut current_r, mut current_u) = exp.residuals_from(&nominal, &validation, &first_u).unwrap();
     let mut rounds = Vec::new();
     let mut stop_reason = None;
     while accepted.len() < opts.max_effects {
@@ -373,11 +370,18 @@ pub fn identify_with_progress(
             stop_reason = Some("every applicable catalogue effect is accepted".to_string());
             break;
         }
+        // The base model's refined training offsets: the one-parameter scans' fixed states and
+        // every fit's starting point (computed once per round, not once per candidate).
+        let Some(train_offsets) = exp.refined_offsets_of(&current, &train) else {
+            stop_reason = Some("the base model cannot be simulated on the training windows".to_string());
+            break;
+        };
         let mut round = Vec::new();
         for (k, &effect) in todo.iter().enumerate() {
             progress(&Progress { round: rounds.len() + 1, candidate: k + 1, candidates: todo.len(), effect: effect.name });
-            let fit = try_effect(&exp, &current, &accepted, effect, &train);
-            let held = fit.as_ref().and_then(|f| held_out_residuals(&exp, &f.config, &validation));
+            let fit = try_effect(&exp, &current, &accepted, effect, &train, &train_offsets);
+            // Held-out start states refined from the base model's (the same optimum, sooner).
+            let held = fit.as_ref().and_then(|f| exp.residuals_from(&f.config, &validation, &current_u)).map(|(r, _)| r);
             let (rmse_c, gain, p_value, score, comparison) = match held {
                 Some(r) => {
                     let c = decision::compare(&current_r, &r, channels);
@@ -403,7 +407,8 @@ pub fn identify_with_progress(
             Some(c) => {
                 let fit = c.fit.unwrap();
                 current = fit.config;
-                current_r = held_out_residuals(&exp, &current, &validation).unwrap();
+                let (_, u) = exp.residuals_from(&current, &validation, &current_u).unwrap();
+                (current_r, current_u) = exp.residuals_from(&current, &validation, &u).unwrap();
                 accepted.push(Accepted { effect: c.effect, fit, gain: c.gain, identifiable: c.identifiable });
             }
             None => break,

@@ -315,8 +315,14 @@ impl Experiment {
     /// exact puts a noise floor under every model's error and biases the fitted parameters
     /// (errors in variables).
     pub fn refined_offsets(&self, cfg: &ModelConfig, w: &Window) -> Option<Vec<f64>> {
+        self.refined_offsets_from(cfg, w, &vec![0.0; w.free.len()])
+    }
+
+    /// [`Experiment::refined_offsets`] starting from `start` (e.g. the offsets refined for a
+    /// nearby model: fewer iterations to the same optimum).
+    pub fn refined_offsets_from(&self, cfg: &ModelConfig, w: &Window, start: &[f64]) -> Option<Vec<f64>> {
         let m = w.free.len();
-        let mut u = vec![0.0; m];
+        let mut u = start.to_vec();
         if m == 0 {
             return Some(u);
         }
@@ -443,6 +449,27 @@ impl Experiment {
     /// The refined start-state offsets of the windows `which` (see [`Experiment::refined_offsets`]).
     pub fn refined_offsets_of(&self, cfg: &ModelConfig, which: &[usize]) -> Option<Vec<Vec<f64>>> {
         par_map(self.threads, which, |wi| self.refined_offsets(cfg, &self.windows[wi])).into_iter().collect()
+    }
+
+    /// Residuals of the windows `which` (one vector each) with their start states refined from
+    /// `start` (one offset vector per window), and the refined offsets.
+    pub fn residuals_from(
+        &self,
+        cfg: &ModelConfig,
+        which: &[usize],
+        start: &[Vec<f64>],
+    ) -> Option<(Vec<Vec<f64>>, Vec<Vec<f64>>)> {
+        let idx: Vec<usize> = (0..which.len()).collect();
+        par_map(self.threads, &idx, |k| {
+            let w = &self.windows[which[k]];
+            let u = self.refined_offsets_from(cfg, w, &start[k])?;
+            let mut r = Vec::new();
+            self.simulate_offsets(cfg, w, &u, &mut r)?;
+            Some((r, u))
+        })
+        .into_iter()
+        .collect::<Option<Vec<_>>>()
+        .map(|v| v.into_iter().unzip())
     }
 
     /// Sum of squared residuals of the windows `which` simulated from given start-state offsets
