@@ -183,8 +183,7 @@ mod tests {
         let noise = ar1(rng, windows, len, 0.6);
         let (mut b, mut c) = (Vec::new(), Vec::new());
         for (w, e) in noise.iter().enumerate() {
-            let smooth: Vec<f64> =
-                (0..len).map(|i| misfit * (i as f64 / len as f64 * 3.0 + w as f64).sin()).collect();
+            let smooth: Vec<f64> = (0..len).map(|i| misfit * (i as f64 / len as f64 * 3.0 + w as f64).sin()).collect();
             b.push(e.iter().zip(&smooth).map(|(e, s)| e + s).collect());
             c.push(e.iter().zip(&smooth).map(|(e, s)| e + (1.0 - removed) * s).collect());
         }

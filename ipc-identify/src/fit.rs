@@ -97,13 +97,12 @@ pub fn levenberg_marquardt_from(
     let window = |k: usize| &exp.windows[train[k]];
     let mut p: Vec<f64> = start.iter().enumerate().map(|(i, v)| clamp(i, *v)).collect();
     let cfg0 = configured(base, specs, &p);
-    let mut u: Vec<Vec<f64>> =
-        par_map(exp.threads, &windows, |k| match offsets {
-            Some(o) => exp.refined_offsets_from(&cfg0, window(k), &o[k]),
-            None => exp.refined_offsets(&cfg0, window(k)),
-        })
-        .into_iter()
-        .collect::<Option<_>>()?;
+    let mut u: Vec<Vec<f64>> = par_map(exp.threads, &windows, |k| match offsets {
+        Some(o) => exp.refined_offsets_from(&cfg0, window(k), &o[k]),
+        None => exp.refined_offsets(&cfg0, window(k)),
+    })
+    .into_iter()
+    .collect::<Option<_>>()?;
     let simulate_all = |cfg: &ModelConfig, u: &[Vec<f64>]| -> Option<Vec<Vec<f64>>> {
         par_map(exp.threads, &windows, |k| {
             let mut r = Vec::new();

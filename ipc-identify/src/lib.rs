@@ -287,7 +287,9 @@ fn why_none(round: &[Candidate], opts: &Options, accepted: usize) -> String {
     }
     if best.p_value >= opts.alpha {
         let more = match c.data_factor_for(opts.alpha) {
-            Some(f) => format!("about {f:.1} times as much held-out data with the same improvement would make it significant"),
+            Some(f) => {
+                format!("about {f:.1} times as much held-out data with the same improvement would make it significant")
+            }
             None => "it does not improve the held-out error".into(),
         };
         return format!(
@@ -350,13 +352,15 @@ pub fn identify_with_progress(
         // The score's sample count: the held-out residual samples' worth in independent ones
         // under this round's base model (its residuals' autocorrelation time, per channel).
         let n_eff = {
-            let per_channel: Vec<Vec<f64>> =
-                (0..channels).flat_map(|c| current_r.iter().map(move |w| w.iter().skip(c).step_by(channels).copied().collect())).collect();
+            let per_channel: Vec<Vec<f64>> = (0..channels)
+                .flat_map(|c| current_r.iter().map(move |w| w.iter().skip(c).step_by(channels).copied().collect()))
+                .collect();
             let n: usize = per_channel.iter().map(|w| w.len()).sum();
             let taus: Vec<f64> = (0..channels)
                 .map(|c| {
                     let parts = &per_channel[c * current_r.len()..(c + 1) * current_r.len()];
-                    let m = parts.iter().flatten().sum::<f64>() / parts.iter().map(|p| p.len()).sum::<usize>().max(1) as f64;
+                    let m = parts.iter().flatten().sum::<f64>()
+                        / parts.iter().map(|p| p.len()).sum::<usize>().max(1) as f64;
                     decision::integrated_autocorrelation(parts, m)
                 })
                 .collect();
@@ -378,10 +382,16 @@ pub fn identify_with_progress(
         };
         let mut round = Vec::new();
         for (k, &effect) in todo.iter().enumerate() {
-            progress(&Progress { round: rounds.len() + 1, candidate: k + 1, candidates: todo.len(), effect: effect.name });
+            progress(&Progress {
+                round: rounds.len() + 1,
+                candidate: k + 1,
+                candidates: todo.len(),
+                effect: effect.name,
+            });
             let fit = try_effect(&exp, &current, &accepted, effect, &train, &train_offsets);
             // Held-out start states refined from the base model's (the same optimum, sooner).
-            let held = fit.as_ref().and_then(|f| exp.residuals_from(&f.config, &validation, &current_u)).map(|(r, _)| r);
+            let held =
+                fit.as_ref().and_then(|f| exp.residuals_from(&f.config, &validation, &current_u)).map(|(r, _)| r);
             let (rmse_c, gain, p_value, score, comparison) = match held {
                 Some(r) => {
                     let c = decision::compare(&current_r, &r, channels);
@@ -391,11 +401,24 @@ pub fn identify_with_progress(
                 }
                 None => (f64::INFINITY, 0.0, 1.0, f64::INFINITY, None),
             };
-            let specs: Vec<ParamSpec> =
-                accepted.iter().flat_map(|a| a.effect.params.iter().copied()).chain(effect.params.iter().copied()).collect();
+            let specs: Vec<ParamSpec> = accepted
+                .iter()
+                .flat_map(|a| a.effect.params.iter().copied())
+                .chain(effect.params.iter().copied())
+                .collect();
             let identifiable = fit.as_ref().is_some_and(|f| identifiable(f, &specs));
             let significant = gain >= opts.min_gain && p_value < opts.alpha && score < base_score;
-            round.push(Candidate { effect, fit, rmse: rmse_c, gain, p_value, comparison, score, significant, identifiable });
+            round.push(Candidate {
+                effect,
+                fit,
+                rmse: rmse_c,
+                gain,
+                p_value,
+                comparison,
+                score,
+                significant,
+                identifiable,
+            });
         }
         round.sort_by(|a, b| a.score.total_cmp(&b.score));
         let best = round.iter().find(|c| c.significant).cloned();

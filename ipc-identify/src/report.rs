@@ -31,7 +31,6 @@ pub fn start_values(id: &Identification) -> serde_json::Value {
     serde_json::Value::Object(m)
 }
 
-
 /// What the plant FMU itself predicts with the extended parameters on the held-out windows.
 pub struct FmuCheck {
     pub path: PathBuf,
@@ -178,11 +177,7 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
             "theta over the first held-out windows",
             "t [s]",
             "theta [rad]",
-            &[
-                ("measured", BLACK, measured),
-                ("nominal", RED, nominal),
-                ("extended", BLUE, extended)
-            ]
+            &[("measured", BLACK, measured), ("nominal", RED, nominal), ("extended", BLUE, extended)]
         )
     );
     if exp.cart_fixed || !exp.data.theta.iter().any(|t| t.cos() > 0.0) {
@@ -272,7 +267,12 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
                         .join("<br>")
                 })
                 .unwrap_or_else(|| {
-                    if c.fit.is_some() { "not identifiable (an interval is unbounded or reaches zero for a positive quantity)" } else { "fit failed" }.into()
+                    if c.fit.is_some() {
+                        "not identifiable (an interval is unbounded or reaches zero for a positive quantity)"
+                    } else {
+                        "fit failed"
+                    }
+                    .into()
                 });
             let _ = write!(
                 h,

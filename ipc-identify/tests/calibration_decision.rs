@@ -47,7 +47,10 @@ fn a_severalfold_effect_is_named_on_a_7_s_record() {
         // One progress call per candidate of the one round, numbered in order.
         let calls = calls.into_inner();
         assert_eq!(calls.len(), id.rounds[0].len());
-        assert!(calls.iter().enumerate().all(|(k, p)| p.round == 1 && p.candidate == k + 1 && p.candidates == calls.len()));
+        assert!(calls
+            .iter()
+            .enumerate()
+            .all(|(k, p)| p.round == 1 && p.candidate == k + 1 && p.candidates == calls.len()));
         assert!(id.stop_reason.contains("--max-effects 1"), "{}", id.stop_reason);
         seen.push(a.fit.values[0]);
     }
