@@ -5,7 +5,9 @@ fn main() {
     let text = std::fs::read_to_string(&path).unwrap();
     let data = parse_csv(&text, &ReadOptions::default()).unwrap();
     let t0 = std::time::Instant::now();
-    let id = identify(data, ModelConfig::nominal(), &Options::default()).unwrap();
+    let progress =
+        |p: &Progress| eprintln!("round {}: candidate {} of {}: {}", p.round, p.candidate, p.candidates, p.effect);
+    let id = identify_with_progress(data, ModelConfig::nominal(), &Options::default(), &progress).unwrap();
     println!("{:.2} s; horizon {}; windows {}", t0.elapsed().as_secs_f64(), id.horizon, id.experiment.windows.len());
     println!("{}", id.statement);
     for (i, round) in id.rounds.iter().enumerate() {
@@ -18,6 +20,7 @@ fn main() {
             );
         }
     }
+    println!("stopped: {}", id.stop_reason);
     println!(
         "cause {}; rmse {} -> {}; theta rad {:?} -> {:?}",
         id.cause(),

@@ -284,10 +284,12 @@ impl CartForceAnalysis {
             if terms.is_empty() {
                 s += " and follows neither the direction of motion, the velocity nor the drive force";
                 match best_candidate.filter(|(_, gain)| *gain >= SEVERALFOLD) {
-                    Some((effect, gain)) => s += &format!(
+                    Some((effect, gain)) => {
+                        s += &format!(
                         ", yet the model is incomplete: the candidate {effect} predicts the held-out data {gain:.1}x \
                              better."
-                    ),
+                    )
+                    }
                     None => s += ": no systematic cart force is missing.",
                 }
             } else {
