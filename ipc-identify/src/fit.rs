@@ -25,6 +25,9 @@ pub struct FitResult {
     /// Training cost: sum of squared normalised residuals plus the start-state prior.
     pub cost: f64,
     pub iterations: usize,
+    /// Reduced (Schur) information matrix of the parameters, window start states profiled out,
+    /// in the parameters' units (for identifiability: its near-singular directions).
+    pub information: DMatrix<f64>,
 }
 
 fn configured(base: &ModelConfig, specs: &[ParamSpec], values: &[f64]) -> ModelConfig {
@@ -183,6 +186,7 @@ pub fn levenberg_marquardt(
     let blocks: Vec<Block> =
         linearise_all(&p, &u, &r)?.iter().zip(&u).map(|(lin, uk)| without_held(lin, uk, prior).0).collect();
     let ci95 = confidence_intervals(&blocks, &p, prior);
+    let information = reduced_information(&blocks, n, prior);
     Some(FitResult {
         config: configured(base, specs, &p),
         names: specs.iter().map(|s| s.name).collect(),
@@ -190,7 +194,19 @@ pub fn levenberg_marquardt(
         ci95,
         cost,
         iterations,
+        information,
     })
+}
+
+/// The sum of the windows' reduced information matrices (zero where a window cannot be reduced).
+fn reduced_information(blocks: &[Block], n: usize, prior: f64) -> DMatrix<f64> {
+    let mut h = DMatrix::zeros(n, n);
+    for block in blocks {
+        if let Some(reduced) = block.reduce(prior, 0.0) {
+            h += reduced.information();
+        }
+    }
+    h
 }
 
 /// 95 % intervals of the parameters, the window start states profiled out, with Student's t

@@ -12,8 +12,11 @@ pub mod data;
 pub mod describe;
 pub mod error;
 pub mod fit;
+pub mod identifiability;
+pub mod lack_of_fit;
 pub mod lsq;
 pub mod model;
+pub mod proposals;
 pub mod report;
 pub mod shooting;
 pub mod stats;
@@ -42,9 +45,13 @@ pub struct Options {
     pub threads: Option<usize>,
 }
 
+/// Default bound of accepted effects: not a modelling cap (the held-out test decides how many
+/// the data support), only a bound on the rounds' cost.
+pub const MAX_EFFECTS: usize = 8;
+
 impl Default for Options {
     fn default() -> Self {
-        Options { horizon: None, max_effects: 2, min_gain: 1.1, alpha: 0.01, threads: None }
+        Options { horizon: None, max_effects: MAX_EFFECTS, min_gain: 1.1, alpha: 0.01, threads: None }
     }
 }
 
@@ -90,8 +97,16 @@ pub struct Identification {
     pub accepted: Vec<Accepted>,
     /// Effects not tried, with the reason.
     pub skipped: Vec<(&'static str, String)>,
-    /// The disagreement of the nominal model in physical terms.
+    /// The disagreement of the nominal model in physical terms (led by the lack-of-fit
+    /// sentence).
     pub statement: String,
+    /// What the final model leaves unexplained; `None` when its held-out residual is at the
+    /// noise level and free of structure.
+    pub unexplained: Option<lack_of_fit::Unexplained>,
+    /// Parameter pairs of the final fit the record does not separate.
+    pub confounded: Vec<identifiability::Confounded>,
+    /// What the residual proposed in each round (before the candidates were fitted).
+    pub proposals: Vec<proposals::Proposals>,
 }
 
 impl Identification {
@@ -215,6 +230,7 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
     let mut current = nominal;
     let mut current_mse = exp.window_mse(&nominal, &validation).unwrap();
     let mut rounds = Vec::new();
+    let mut round_proposals = Vec::new();
     let n_val = validation.len() as f64;
     let score_of = |mse: &[f64], k: usize| {
         let m = mse.iter().sum::<f64>() / mse.len() as f64;
@@ -225,7 +241,11 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
         let base_params: usize = accepted.iter().map(|a| a.effect.params.len()).sum();
         let base_score = score_of(&current_mse, base_params);
         let mut round = Vec::new();
-        for &effect in candidates.iter().filter(|e| !accepted.iter().any(|a| a.effect.name == e.name)) {
+        let open: Vec<&'static Effect> =
+            candidates.iter().copied().filter(|e| !accepted.iter().any(|a| a.effect.name == e.name)).collect();
+        let (tried, proposed) = proposals::candidates_of_round(&exp, &current, &train, &open);
+        round_proposals.push(proposed);
+        for effect in tried {
             let fit = try_effect(&exp, &current, &accepted, effect, &train);
             let (rmse_c, gain, p_value, score) = match fit.as_ref().and_then(|f| exp.window_mse(&f.config, &validation))
             {
@@ -248,14 +268,26 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
                 let fit = c.fit.unwrap();
                 current = fit.config;
                 current_mse = exp.window_mse(&current, &validation).unwrap();
-                accepted.push(Accepted { effect: c.effect, fit, gain: c.gain });
+                // A joint proposal is accepted as its catalogue effects.
+                for effect in proposals::parts_of(c.effect) {
+                    accepted.push(Accepted { effect, fit: fit.clone(), gain: c.gain });
+                }
             }
             None => break,
         }
     }
     let rmse_extended = rmse(&exp, &current, &validation).unwrap();
     let channel_rmse_extended = channel_rmse(&exp, &current, &validation).unwrap();
-    let statement = describe::describe(&exp, &nominal, &current, horizon, channel_rmse_nominal);
+    let unexplained = lack_of_fit::assess(&exp, &current, &validation, rmse_extended);
+    let confounded = accepted.last().map_or_else(Vec::new, |a| identifiability::assess(&a.fit, &current));
+    let statement = {
+        let mut s = lack_of_fit::sentence(unexplained.as_ref(), rmse_extended);
+        if !confounded.is_empty() {
+            s += " ";
+            s += &identifiability::sentence(&confounded);
+        }
+        s + " " + &describe::describe(&exp, &nominal, &current, horizon, channel_rmse_nominal)
+    };
     Ok(Identification {
         experiment: exp,
         horizon,
@@ -271,6 +303,9 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
         accepted,
         skipped,
         statement,
+        unexplained,
+        confounded,
+        proposals: round_proposals,
     })
 }
 

@@ -77,7 +77,7 @@ pub struct ParamSpec {
 }
 
 /// What data an effect needs to be identifiable.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
 pub enum Needs {
     /// Nothing beyond the pendulum angle.
     Angle,
@@ -178,11 +178,17 @@ pub const CATALOGUE: &[Effect] = &[
 
 /// Rail friction of the position-dependent effect: switched on when its parameters are fitted.
 pub fn enable_effect(cfg: &mut ModelConfig, effect: &Effect) {
-    if effect.name == "cart_position_friction" {
+    if effect.params.iter().any(|p| p.name == "friction_F0") {
         cfg.plant.rail_friction = RailFriction {
             position_dependent: true,
             coulomb: cfg.plant.rail_friction.coulomb,
             ..cfg.plant.rail_friction
         };
     }
+}
+
+/// The pendulum's own moment of inertia about its centre of mass [kg.m2] (0 for the point mass;
+/// the plant parameter `pendulum_inertia` where the plant has it).
+pub fn pendulum_inertia(cfg: &ModelConfig) -> f64 {
+    cfg.get("pendulum_inertia").unwrap_or(0.0)
 }

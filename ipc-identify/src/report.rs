@@ -84,10 +84,55 @@ pub fn result_json(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
         },
         "fmu_parameters": start_values(id),
         "statement": id.statement,
+        "unexplained": unexplained_json(id),
+        "identifiability": id.confounded.iter().map(|c| json!({
+            "parameters": [c.parameters.0, c.parameters.1], "correlation": c.correlation,
+            "determined": c.determined, "separate_by": c.separate_by })).collect::<Vec<_>>(),
+        "proposals": id.proposals.iter().enumerate().map(|(r, p)| json!({
+            "round": r + 1, "effects": p.effects,
+            "terms": p.terms.iter().map(|t| json!({"term": t.term, "effect": t.effect, "coefficient": t.coefficient, "t": t.t})).collect::<Vec<_>>() })).collect::<Vec<_>>(),
         "candidates": candidates,
         "skipped": id.skipped.iter().map(|(n, why)| json!({"name": n, "reason": why})).collect::<Vec<_>>(),
         "seconds": elapsed,
     })
+}
+
+/// `{"level": held-out RMSE in noise units, "correlates_with": [...]}`, or null when the final
+/// model's residual is at the noise level and free of structure.
+pub fn unexplained_json(id: &Identification) -> serde_json::Value {
+    match &id.unexplained {
+        None => serde_json::Value::Null,
+        Some(u) => json!({ "level": u.level, "correlates_with": u.correlates_with }),
+    }
+}
+
+/// The report's section on lack of fit, proposals and identifiability.
+fn beyond_catalogue_html(id: &Identification) -> String {
+    let mut h = String::from("<h2>Lack of fit</h2>");
+    let _ = write!(h, "<p><b>{}</b></p>", crate::lack_of_fit::sentence(id.unexplained.as_ref(), id.rmse_extended));
+    if let Some(u) = &id.unexplained {
+        h.push_str("<table><tr><th>remaining residual follows</th><th>correlation</th><th>z (effective sample size)</th></tr>");
+        for (name, r, z) in &u.details {
+            let _ = write!(h, "<tr><td>{name}</td><td>{r:+.3}</td><td>{z:+.1}</td></tr>");
+        }
+        let _ = write!(h, "</table><p>A signal is named when |z| &gt; {}.</p>", crate::lack_of_fit::Z_LIMIT);
+    }
+    if !id.confounded.is_empty() {
+        let _ = write!(h, "<h2>Identifiability</h2><p>{}</p>", crate::identifiability::sentence(&id.confounded));
+    }
+    h.push_str("<h2>Proposals from the residual</h2><p>Sparse regression (thresholded least squares) of the force and torque the measured motion needs beyond each round's model, on named terms; proposed effects are tried first and jointly, then confirmed by the fit and the held-out test.</p><ul>");
+    for (r, p) in id.proposals.iter().enumerate() {
+        let terms: Vec<String> =
+            p.terms.iter().map(|t| format!("{} ({}, t = {:.1})", t.term, t.effect, t.t)).collect();
+        let _ = write!(
+            h,
+            "<li>Round {}: {}</li>",
+            r + 1,
+            if terms.is_empty() { "nothing proposed".to_string() } else { terms.join("; ") }
+        );
+    }
+    h.push_str("</ul>");
+    h
 }
 
 fn finite(x: f64) -> serde_json::Value {
@@ -124,6 +169,7 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
             _ => String::new(),
         }
     );
+    h.push_str(&beyond_catalogue_html(id));
     let _ = write!(h, "<h2>What the nominal model gets wrong</h2><p>{}</p>", id.statement);
     let _ = write!(
         h,

@@ -19,6 +19,20 @@ pub fn multisine(t: f64, amplitude: f64) -> f64 {
 /// the cart near the middle and passes the sensor noise on to the force, so the force and the
 /// noise of the samples before it are correlated, as in a closed-loop rig log.
 pub fn record(truth: &ModelConfig, amplitude: f64, seed: u64) -> Dataset {
+    record_with(truth, amplitude, seed, DURATION, &mut |_, _, u| u)
+}
+
+/// [`record`] over `duration` seconds, with `between(t, state, command)` giving the force that
+/// actually reaches the cart (the identity for a drive that the model describes; e.g. a belt
+/// between drive and cart otherwise).
+#[allow(dead_code)]
+pub fn record_with(
+    truth: &ModelConfig,
+    amplitude: f64,
+    seed: u64,
+    duration: f64,
+    between: &mut dyn FnMut(f64, &State, f64) -> f64,
+) -> Dataset {
     let sensor = SensorModel {
         x_noise_amplitude: 0.0,
         x_noise_std: 2e-4,
@@ -32,7 +46,7 @@ pub fn record(truth: &ModelConfig, amplitude: f64, seed: u64) -> Dataset {
     let mut plant = Plant::new(truth.plant, None, 1e-10, start, 0.0).unwrap();
     // The drive between the logged command and the cart (ideal unless `truth` says otherwise).
     let mut drive = Actuator::new(truth.actuator, 0.0, 0.0);
-    let n = (DURATION / DT).round() as usize;
+    let n = (duration / DT).round() as usize;
     let (mut time, mut theta, mut x, mut f) = (vec![], vec![], vec![], vec![]);
     // Rates for the feedback from differences over 10 samples (a lab's filtered derivative).
     let mut past = std::collections::VecDeque::from(vec![(0.0, std::f64::consts::PI); 10]);
@@ -52,7 +66,8 @@ pub fn record(truth: &ModelConfig, amplitude: f64, seed: u64) -> Dataset {
         x.push(xm);
         f.push(u);
         if i < n {
-            drive.drive(&mut plant, t, DT, u).unwrap();
+            let applied = between(t, &s, u);
+            drive.drive(&mut plant, t, DT, applied).unwrap();
         }
     }
     Dataset { time, theta, x: Some(x), force: Some(f), x_dot: None, theta_dot: None, segments: Vec::new() }
