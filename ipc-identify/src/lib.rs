@@ -173,7 +173,11 @@ fn try_effect(
     let mut start: Vec<f64> = specs.iter().map(|s| base.get(s.name).unwrap()).collect();
     let mut cfg = *base;
     model::enable_effect(&mut cfg, effect);
-    let own: Vec<ParamSpec> = effect.params.to_vec();
+    // A parameter shared with an accepted effect (e.g. pendulum_length) is fitted once.
+    let own: Vec<ParamSpec> = effect.params.iter().copied().filter(|p| !specs.iter().any(|s| s.name == p.name)).collect();
+    if own.is_empty() {
+        return None;
+    }
     let mut own_start: Vec<f64> = own.iter().map(|s| s.start.unwrap_or_else(|| cfg.get(s.name).unwrap())).collect();
     if own.len() == 1 {
         // Coarse scan of the new parameter, the others held, the window start states held at
@@ -279,7 +283,21 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
     let rmse_extended = rmse(&exp, &current, &validation).unwrap();
     let channel_rmse_extended = channel_rmse(&exp, &current, &validation).unwrap();
     let unexplained = lack_of_fit::assess(&exp, &current, &validation, rmse_extended);
-    let confounded = accepted.last().map_or_else(Vec::new, |a| identifiability::assess(&a.fit, &current));
+    let mut confounded = accepted.last().map_or_else(Vec::new, |a| identifiability::assess(&a.fit, &current));
+    // A richer effect that was tried but not accepted may not be separable from an accepted
+    // one (the pendulum's inertia from its length on a fixed pivot): say what it would need.
+    for c in rounds.iter().flatten().filter(|c| !c.significant) {
+        let richer = accepted.iter().any(|a| {
+            a.effect.name != c.effect.name && a.effect.params.iter().all(|p| c.effect.params.iter().any(|q| q.name == p.name))
+        });
+        if let (true, Some(fit)) = (richer, &c.fit) {
+            for pair in identifiability::assess(fit, &fit.config) {
+                if !confounded.iter().any(|p| p.parameters == pair.parameters) {
+                    confounded.push(pair);
+                }
+            }
+        }
+    }
     let statement = {
         let mut s = lack_of_fit::sentence(unexplained.as_ref(), rmse_extended);
         if !confounded.is_empty() {

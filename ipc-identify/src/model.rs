@@ -174,6 +174,59 @@ pub const CATALOGUE: &[Effect] = &[
         params: &[spec("cart_mass", None, 0.3, 0.05, 100.0)],
         needs: Needs::Force,
     },
+    Effect {
+        name: "cart_spring",
+        description: "a spring pulls the cart towards a rest position (cable, belt tension): force -k (x - x_rest)",
+        params: &[
+            spec("cart_spring_stiffness", Some(0.0), 5.0, 0.0, 1e4),
+            spec("cart_spring_rest_position", Some(0.0), 0.05, -10.0, 10.0),
+        ],
+        needs: Needs::CartMotion,
+    },
+    Effect {
+        name: "cart_constant_force",
+        description: "a constant force on the cart (tilted rail, cable drag)",
+        params: &[spec("cart_constant_force", Some(0.0), 1.0, -300.0, 300.0)],
+        needs: Needs::CartMotion,
+    },
+    Effect {
+        name: "cart_quadratic_drag",
+        description: "drag on the cart growing with the square of its speed: force -c |v| v",
+        params: &[spec("cart_quadratic_drag", Some(0.0), 1.0, 0.0, 1e3)],
+        needs: Needs::CartMotion,
+    },
+    Effect {
+        name: "cart_stribeck_friction",
+        description: "static rail friction above the kinetic level, falling off with the speed (Stribeck): \
+                      F_k + F_s exp(-(v/v_s)^2)",
+        params: &[
+            spec("cart_stribeck_friction", Some(1.0), 1.0, 0.0, 300.0),
+            spec("cart_stribeck_velocity", Some(0.02), 0.01, 1e-4, 1.0),
+        ],
+        needs: Needs::CartMotion,
+    },
+    Effect {
+        name: "pendulum_quadratic_drag",
+        description: "air drag on the pendulum growing with the square of its angular velocity: torque -c |w| w",
+        params: &[spec("pendulum_quadratic_drag", Some(0.0), 1e-4, 0.0, 10.0)],
+        needs: Needs::Angle,
+    },
+    Effect {
+        name: "pendulum_inertia",
+        description: "a physical pendulum (e.g. a uniform rod): its centre of mass and its own inertia about it \
+                      differ from the point mass",
+        params: &[
+            spec("pendulum_length", None, 0.05, 0.01, 5.0),
+            spec("pendulum_inertia", Some(0.0), 0.005, 0.0, 10.0),
+        ],
+        needs: Needs::Angle,
+    },
+    Effect {
+        name: "actuator_force_limit",
+        description: "the drive saturates: it delivers at most a limited force whatever the command",
+        params: &[spec("actuator_force_limit", Some(0.0), 10.0, 0.0, 1e4)],
+        needs: Needs::Force,
+    },
 ];
 
 /// Rail friction of the position-dependent effect: switched on when its parameters are fitted.

@@ -133,7 +133,7 @@ pub struct Term {
 }
 
 /// Speed scale [m/s] of the Stribeck-like library term (a friction that falls off with speed).
-const STRIBECK_SPEED: f64 = 0.1;
+const STRIBECK_SPEED: f64 = 0.02;
 /// Spatial frequency [rad/m] of the position-dependent friction terms (the paper's curve).
 const RAIL_K: f64 = 32.34;
 
@@ -154,7 +154,7 @@ pub const LIBRARY: &[Term] = &[
     Term { name: "sign of the cart velocity", torque: false, value: |s| sgn(s.x_dot), effect: "cart_coulomb_friction" },
     Term { name: "|v| v (cart)", torque: false, value: |s| s.x_dot.abs() * s.x_dot, effect: "cart_quadratic_drag" },
     Term {
-        name: "sign(v) exp(-(v/0.1 m/s)^2) (static above kinetic friction)",
+        name: "sign(v) exp(-(v/0.02 m/s)^2) (static above kinetic friction)",
         torque: false,
         value: |s| sgn(s.x_dot) * (-(s.x_dot / STRIBECK_SPEED).powi(2)).exp(),
         effect: "cart_stribeck_friction",
@@ -362,7 +362,12 @@ pub fn joint_effect(parts: &[&'static Effect]) -> &'static Effect {
     if let Some(e) = cache.iter().find(|e| e.name == name) {
         return e;
     }
-    let params: Vec<crate::model::ParamSpec> = parts.iter().flat_map(|e| e.params.iter().copied()).collect();
+    let mut params: Vec<crate::model::ParamSpec> = Vec::new();
+    for p in parts.iter().flat_map(|e| e.params.iter().copied()) {
+        if !params.iter().any(|q| q.name == p.name) {
+            params.push(p);
+        }
+    }
     let needs = parts.iter().map(|e| e.needs).max().unwrap_or(crate::model::Needs::Angle);
     let e: &'static Effect = Box::leak(Box::new(Effect {
         name: Box::leak(name.into_boxed_str()),
