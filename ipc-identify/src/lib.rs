@@ -247,7 +247,17 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
         let mut round = Vec::new();
         let open: Vec<&'static Effect> =
             candidates.iter().copied().filter(|e| !accepted.iter().any(|a| a.effect.name == e.name)).collect();
-        let (tried, proposed) = proposals::candidates_of_round(&exp, &current, &train, &open);
+        let (mut tried, proposed) = proposals::candidates_of_round(&exp, &current, &train, &open);
+        // After the first round, only what the residual proposes now or what was significant
+        // in the round before (every open effect is tried once, in round 1): the later rounds
+        // then cost a few fits instead of the whole catalogue's.
+        if let Some(previous) = rounds.last() {
+            let previous: &Vec<Candidate> = previous;
+            tried.retain(|e| {
+                proposals::parts_of(e).iter().all(|p| proposed.effects.contains(&p.name))
+                    || previous.iter().any(|c| c.significant && c.effect.name == e.name)
+            });
+        }
         round_proposals.push(proposed);
         for effect in tried {
             let fit = try_effect(&exp, &current, &accepted, effect, &train);

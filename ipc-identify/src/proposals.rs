@@ -55,9 +55,17 @@ pub fn implied_forces(exp: &Experiment, cfg: &ModelConfig, which: &[usize]) -> O
     let per = if d.x.is_some() { 2 } else { 1 };
     let mut instants = Vec::new();
     for &wi in which {
-        let w = &exp.windows[wi];
+        // Every sample of the window, simulated from its start state refined for this model
+        // (the windows' own residual samples are too sparse for local fits at long horizons).
+        let w = &{
+            let own = &exp.windows[wi];
+            let u = exp.refined_offsets(cfg, own)?;
+            let dense = crate::shooting::Window { samples: (own.start + 1..=own.end).collect(), ..own.clone() };
+            (dense, u)
+        };
+        let (w, u) = (&w.0, &w.1);
         let mut r = Vec::new();
-        exp.window_residuals(cfg, w, &mut r)?;
+        exp.simulate_offsets(cfg, w, u, &mut r)?;
         let times: Vec<f64> = w.samples.iter().map(|&i| d.time[i]).collect();
         // measured - simulated, physical units
         let gap_theta: Vec<f64> = (0..w.samples.len()).map(|j| -r[j * per] * exp.theta_scale).collect();

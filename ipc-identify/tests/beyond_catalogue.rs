@@ -43,8 +43,12 @@ fn free_swing(truth: &ModelConfig, amplitude: f64, seed: u64, seconds: f64) -> D
     Dataset { time, theta, ..Default::default() }
 }
 
+/// Identify `data` as `ipc identify` does by default; forced records (with a cart position)
+/// with 0.3 s windows, as near the upright, so that a 10 s record has some 30 windows.
 fn run(data: Dataset) -> ipc_identify::Identification {
-    let id = identify(data, ModelConfig::nominal(), &Options::default()).expect("identification runs");
+    let horizon = data.x.is_some().then_some(0.3);
+    let id = identify(data, ModelConfig::nominal(), &Options { horizon, ..Options::default() })
+        .expect("identification runs");
     let names: Vec<&str> = id.accepted.iter().map(|a| a.effect.name).collect();
     println!(
         "accepted {names:?}; level {:.3}; unexplained {:?}; proposals {:?}",
@@ -52,6 +56,14 @@ fn run(data: Dataset) -> ipc_identify::Identification {
         id.unexplained.as_ref().map(|u| (u.level, &u.correlates_with)),
         id.proposals.iter().map(|p| &p.effects).collect::<Vec<_>>()
     );
+    if std::env::var("S2_VERBOSE").is_ok() {
+        for (r, round) in id.rounds.iter().enumerate() {
+            for c in round {
+                println!("  round {r} {:40} gain {:.3} p {:.1e} score {:.1} sig {} {:?}", c.effect.name, c.gain, c.p_value, c.score, c.significant, c.fit.as_ref().map(|f| &f.values));
+            }
+        }
+        println!("  details {:?}", id.unexplained.as_ref().map(|u| &u.details));
+    }
     id
 }
 
@@ -86,4 +98,92 @@ fn calibration_of_the_lack_of_fit_test_on_clean_records() {
         println!("seed {seed}: level {:.3}, z {z:?}", id.rmse_extended);
     }
     println!("{flagged} of {} clean records flagged", seeds.count());
+}
+
+fn with(values: &[(&str, f64)]) -> ModelConfig {
+    let mut truth = ModelConfig::nominal();
+    for (name, v) in values {
+        truth.set(name, *v).unwrap_or_else(|e| panic!("{e}"));
+    }
+    truth
+}
+
+/// A uniform rod of the nominal mass and `rod` m: centre of mass at rod/2, inertia m rod^2/12.
+fn uniform_rod(rod: f64) -> ModelConfig {
+    let m = ModelConfig::nominal().plant.pendulum_mass;
+    with(&[("pendulum_length", rod / 2.0), ("pendulum_inertia", m * rod * rod / 12.0)])
+}
+
+/// A forced record whose drive reaches the cart through a compliant belt: a motor mass
+/// `motor` kg driven by the command, coupled to the cart by stiffness `k` N/m and damping
+/// `c` N.s/m (outside every catalogue effect).
+fn belt_record(seed: u64, seconds: f64, k: f64, c: f64, motor: f64) -> Dataset {
+    let (mut xm, mut vm) = (0.0, 0.0);
+    record_with(&ModelConfig::nominal(), 3.0, seed, seconds, &mut |_, s: &State, u| {
+        // The belt force over the next sample, the motor integrated in sub-steps against the
+        // cart's state at the sample (the belt's 15 Hz mode is resolved by 1 ms samples).
+        let sub = 10;
+        let h = DT / sub as f64;
+        let mut mean = 0.0;
+        for _ in 0..sub {
+            let belt = k * (xm - s.x) + c * (vm - s.x_dot);
+            vm += h * (u - belt) / motor;
+            xm += h * vm;
+            mean += belt / sub as f64;
+        }
+        mean
+    })
+}
+
+/// A forced record with a force `amplitude` sin(2 pi x / wavelength) N on the cart (a cogging
+/// motor, a wavy rail): outside every catalogue effect and library term.
+fn periodic_record(seed: u64, seconds: f64, amplitude: f64, wavelength: f64) -> Dataset {
+    record_with(&ModelConfig::nominal(), 3.0, seed, seconds, &mut |_, s: &State, u| {
+        u + amplitude * (std::f64::consts::TAU * s.x / wavelength).sin()
+    })
+}
+
+/// Fitted value of `name` in the final model.
+fn fitted(id: &ipc_identify::Identification, name: &str) -> f64 {
+    id.extended.get(name).unwrap()
+}
+
+/// The table: hidden effect -> what identify says (printed; run with --nocapture).
+#[test]
+#[ignore]
+fn hidden_effect_table() {
+    let cases: Vec<(&str, Dataset)> = vec![
+        ("6 N/m cart spring", forced(&with(&[("cart_spring_stiffness", 6.0)]), 7, 10.0)),
+        ("quadratic pendulum air drag", free_swing(&with(&[("pendulum_quadratic_drag", 2e-3)]), 0.8, 7, 15.0)),
+        (
+            "Stribeck 3 N static over 1.5 N kinetic",
+            forced(
+                &with(&[
+                    ("cart_coulomb_friction", 1.5),
+                    ("cart_stribeck_friction", 1.5),
+                    ("cart_stribeck_velocity", 0.05),
+                ]),
+                7,
+                10.0,
+            ),
+        ),
+        ("uniform rod 0.75 m on a moving cart", forced(&uniform_rod(0.75), 7, 10.0)),
+        ("compliant belt", belt_record(7, 10.0, 400.0, 2.0, 0.5)),
+        ("force periodic in x, 2 N, wavelength 5 cm", periodic_record(7, 10.0, 2.0, 0.05)),
+    ];
+    for (name, data) in cases {
+        let t0 = std::time::Instant::now();
+        let id = run(data);
+        let fit = id.accepted.last().map(|a| {
+            a.fit.names.iter().zip(&a.fit.values).zip(&a.fit.ci95).map(|((n, v), ci)| format!("{n} = {v:.4} [{:.4}, {:.4}]", ci.0, ci.1)).collect::<Vec<_>>()
+        });
+        println!(
+            "| {name} | {:?} | {:?} | {:?} | {:.1} s |",
+            id.accepted.iter().map(|a| a.effect.name).collect::<Vec<_>>(),
+            fit,
+            id.unexplained.as_ref().map(|u| (format!("{:.2}", u.level), u.correlates_with.clone())),
+            t0.elapsed().as_secs_f64()
+        );
+        println!("   confounded {:?}", id.confounded);
+    }
 }
