@@ -14,10 +14,10 @@ use crate::proposals::{implied_forces, lag1, Implied, Instant};
 use crate::shooting::Experiment;
 
 /// Held-out RMSE (noise units) up to which the residual counts as measurement noise.
-/// Calibrated on clean synthetic records with noise and encoder quantisation
-/// (tests/beyond_catalogue.rs): a correct model leaves 0.95-1.05 there; an effect whose
-/// absence is below this level leaves the prediction within the noise.
-pub const NOISE_LEVEL_LIMIT: f64 = 1.3;
+/// Calibrated on clean synthetic closed-loop records, 8 s at 1 kHz with noise and encoder
+/// quantisation, identified with 0.3 s windows: 0.945 to 1.056 over 12 seeds, none flagged
+/// (tests/beyond_catalogue.rs, `calibration_of_the_lack_of_fit_test_on_clean_records`).
+pub const NOISE_LEVEL_LIMIT: f64 = 1.15;
 /// |z| (correlation times sqrt of the effective sample size) above which a residual is said
 /// to follow a signal: with some 14 tests per record, a Bonferroni level of about 1e-4 for
 /// white residuals.

@@ -168,7 +168,7 @@ fn hidden_effect_table() {
             ),
         ),
         ("uniform rod 0.75 m on a moving cart", forced(&uniform_rod(0.75), 7, 10.0)),
-        ("compliant belt", belt_record(7, 10.0, 400.0, 2.0, 0.5)),
+        ("compliant belt", belt_record(7, 10.0, 1500.0, 3.0, 0.5)),
         ("force periodic in x, 2 N, wavelength 5 cm", periodic_record(7, 10.0, 2.0, 0.05)),
     ];
     for (name, data) in cases {
@@ -185,5 +185,140 @@ fn hidden_effect_table() {
             t0.elapsed().as_secs_f64()
         );
         println!("   confounded {:?}", id.confounded);
+    }
+}
+
+
+/// The effect's parameters are found within `tolerance` (relative) of the truth, and the final
+/// model leaves noise only.
+fn finds(data: Dataset, effects: &[&str], truth: &[(&str, f64)], tolerance: f64) {
+    let id = run(data);
+    let names: Vec<&str> = id.accepted.iter().map(|a| a.effect.name).collect();
+    for e in effects {
+        assert!(names.contains(e), "{e} not named: {names:?}; {}", id.statement);
+    }
+    assert!(names.len() <= effects.len() + 1, "spurious effects: {names:?}");
+    for (name, v) in truth {
+        let got = fitted(&id, name);
+        assert!((got - v).abs() <= tolerance * v.abs(), "{name}: {got} for {v}; {names:?}");
+    }
+    assert!(id.unexplained.is_none(), "{:?}; {}", id.unexplained, id.statement);
+}
+
+#[test]
+fn a_cart_spring_is_named_with_its_stiffness() {
+    let truth = [("cart_spring_stiffness", 6.0)];
+    finds(forced(&with(&truth), 7, 10.0), &["cart_spring"], &truth, 0.1);
+}
+
+#[test]
+fn a_constant_cart_force_is_named() {
+    let truth = [("cart_constant_force", 1.0)];
+    finds(forced(&with(&truth), 8, 8.0), &["cart_constant_force"], &truth, 0.1);
+}
+
+#[test]
+fn quadratic_cart_drag_is_named() {
+    let truth = [("cart_quadratic_drag", 20.0)];
+    finds(forced(&with(&truth), 9, 8.0), &["cart_quadratic_drag"], &truth, 0.1);
+}
+
+#[test]
+fn stribeck_friction_is_named_with_static_and_kinetic_levels() {
+    let truth = [("cart_coulomb_friction", 1.5), ("cart_stribeck_friction", 1.5), ("cart_stribeck_velocity", 0.05)];
+    finds(forced(&with(&truth), 7, 10.0), &["cart_coulomb_friction", "cart_stribeck_friction"], &truth, 0.1);
+}
+
+#[test]
+fn quadratic_pendulum_drag_is_named() {
+    let truth = [("pendulum_quadratic_drag", 2e-3)];
+    finds(free_swing(&with(&truth), 0.8, 7, 15.0), &["pendulum_quadratic_drag"], &truth, 0.1);
+}
+
+#[test]
+fn a_uniform_rod_on_a_moving_cart_is_named_with_its_centre_of_mass_and_inertia() {
+    let rod = uniform_rod(0.75);
+    let truth = [("pendulum_length", 0.375), ("pendulum_inertia", rod.get("pendulum_inertia").unwrap())];
+    finds(forced(&rod, 7, 8.0), &["pendulum_inertia"], &truth, 0.05);
+}
+
+#[test]
+fn a_drive_force_limit_is_named() {
+    let truth = [("actuator_force_limit", 12.0)];
+    finds(forced(&with(&truth), 7, 8.0), &["actuator_force_limit"], &truth, 0.05);
+}
+
+#[test]
+fn two_new_effects_at_once() {
+    let truth = [("cart_spring_stiffness", 6.0), ("cart_quadratic_drag", 20.0)];
+    finds(forced(&with(&truth), 11, 10.0), &["cart_spring", "cart_quadratic_drag"], &truth, 0.15);
+}
+
+#[test]
+fn three_effects_at_once() {
+    let truth = [("cart_constant_force", 1.0), ("cart_viscous_friction", 4.0), ("actuator_gain", 0.85)];
+    finds(
+        forced(&with(&truth), 12, 10.0),
+        &["cart_constant_force", "cart_viscous_friction", "actuator_gain"],
+        &truth,
+        0.15,
+    );
+}
+
+/// Outside even the library: the residual is reported with its level, not given a confident
+/// wrong name.
+#[test]
+fn a_compliant_belt_comes_out_as_unexplained() {
+    let id = run(belt_record(7, 10.0, 1500.0, 3.0, 0.5));
+    let u = id.unexplained.as_ref().expect("the belt is not explained");
+    assert!(u.level > ipc_identify::lack_of_fit::NOISE_LEVEL_LIMIT, "{u:?}");
+    assert!(id.statement.starts_with("Something is still missing"), "{}", id.statement);
+}
+
+#[test]
+fn a_force_periodic_in_x_outside_the_library_comes_out_as_unexplained() {
+    let id = run(periodic_record(7, 8.0, 2.0, 0.05));
+    let u = id.unexplained.as_ref().expect("the periodic force is not explained");
+    assert!(u.level > 2.0, "{u:?}");
+}
+
+/// On a fixed pivot a physical pendulum's inertia and centre of mass are not separable: only
+/// the equivalent length is, and moving the cart would separate them.
+#[test]
+fn a_rod_on_a_fixed_pivot_reports_the_equivalent_length() {
+    let rod = uniform_rod(0.75);
+    let id = run(free_swing(&rod, 0.6, 4, 12.0));
+    let (l, j, m) = (0.375, rod.get("pendulum_inertia").unwrap(), rod.plant.pendulum_mass);
+    let equivalent = (j + m * l * l) / (m * l);
+    // The point-mass length that swings alike: 2/3 of the rod, 0.5 m.
+    assert_eq!(id.cause(), "pendulum_length", "{}", id.statement);
+    assert!((fitted(&id, "pendulum_length") - equivalent).abs() < 0.005 * equivalent);
+    let pair = id
+        .confounded
+        .iter()
+        .find(|p| p.parameters.0.starts_with("pendulum_") && p.parameters.1.starts_with("pendulum_"))
+        .unwrap_or_else(|| panic!("no confounded pair: {:?}", id.confounded));
+    assert!(pair.separate_by.contains("move the cart"), "{pair:?}");
+    assert!(id.statement.contains("equivalent length"), "{}", id.statement);
+}
+
+/// The shared real free swing: the final model's residual is reported either at the noise
+/// level or with what remains.
+#[test]
+fn the_real_free_swing_reports_what_remains() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/real/single_pendulum_free_swing.csv");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| {
+        panic!("{}: {e}; this test reads the shared real record (../shared next to the repository)", path.display())
+    });
+    let data = ipc_identify::parse_csv(&text, &ipc_identify::ReadOptions::default()).unwrap();
+    let id = identify(data, ModelConfig::nominal(), &Options::default()).unwrap();
+    println!("{}", id.statement);
+    println!("accepted {:?}; unexplained {:?}", id.accepted.iter().map(|a| a.effect.name).collect::<Vec<_>>(), id.unexplained);
+    match &id.unexplained {
+        None => assert!(id.rmse_extended <= ipc_identify::lack_of_fit::NOISE_LEVEL_LIMIT),
+        Some(u) => {
+            assert_eq!(u.level, id.rmse_extended);
+            assert!(id.statement.starts_with("Something is still missing"), "{}", id.statement);
+        }
     }
 }
