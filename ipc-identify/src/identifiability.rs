@@ -56,7 +56,8 @@ fn pair_is(a: &str, b: &str, x: &str, y: &str) -> bool {
 fn explain(a: &str, b: &str, fit: &FitResult, cfg: &ModelConfig, information: &DMatrix<f64>) -> (String, String) {
     let value = |n: &str| fit.names.iter().position(|x| *x == n).map(|i| fit.values[i]).or_else(|| cfg.get(n));
     if pair_is(a, b, "pendulum_length", "pendulum_inertia") {
-        let (l, j, m) = (value("pendulum_length").unwrap(), value("pendulum_inertia").unwrap(), cfg.plant.pendulum_mass);
+        let (l, j, m) =
+            (value("pendulum_length").unwrap(), value("pendulum_inertia").unwrap(), cfg.plant.pendulum_mass);
         return (
             format!(
                 "only the equivalent length (J + m l^2)/(m l) = {:.4} m is determined (J = pendulum_inertia, l = \

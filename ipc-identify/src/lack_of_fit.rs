@@ -75,7 +75,8 @@ pub fn correlations(implied: &Implied) -> Vec<(String, f64, f64)> {
         let ry = lag1(&y);
         for (name, f) in SIGNALS {
             let x: Vec<f64> = implied.instants.iter().map(f).collect();
-            if name.starts_with("cart") && !implied.cart_moves || name.starts_with("drive") && x.iter().all(|v| *v == 0.0)
+            if name.starts_with("cart") && !implied.cart_moves
+                || name.starts_with("drive") && x.iter().all(|v| *v == 0.0)
             {
                 continue;
             }
@@ -95,11 +96,7 @@ pub fn assess(exp: &Experiment, cfg: &ModelConfig, validation: &[usize], level: 
     let mut sorted: Vec<&(String, f64, f64)> = details.iter().filter(|d| d.2.abs() > Z_LIMIT).collect();
     sorted.sort_by(|a, b| b.2.abs().total_cmp(&a.2.abs()));
     let correlates_with: Vec<String> = sorted.iter().map(|d| d.0.clone()).collect();
-    (level > NOISE_LEVEL_LIMIT || !correlates_with.is_empty()).then(|| Unexplained {
-        level,
-        correlates_with,
-        details,
-    })
+    (level > NOISE_LEVEL_LIMIT || !correlates_with.is_empty()).then(|| Unexplained { level, correlates_with, details })
 }
 
 /// The sentence that leads the statement.

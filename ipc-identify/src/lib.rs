@@ -174,7 +174,8 @@ fn try_effect(
     let mut cfg = *base;
     model::enable_effect(&mut cfg, effect);
     // A parameter shared with an accepted effect (e.g. pendulum_length) is fitted once.
-    let own: Vec<ParamSpec> = effect.params.iter().copied().filter(|p| !specs.iter().any(|s| s.name == p.name)).collect();
+    let own: Vec<ParamSpec> =
+        effect.params.iter().copied().filter(|p| !specs.iter().any(|s| s.name == p.name)).collect();
     if own.is_empty() {
         return None;
     }
@@ -235,6 +236,7 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
     let mut current_mse = exp.window_mse(&nominal, &validation).unwrap();
     let mut rounds = Vec::new();
     let mut round_proposals = Vec::new();
+    let mut unresolved: Vec<identifiability::Confounded> = Vec::new();
     let n_val = validation.len() as f64;
     let score_of = |mse: &[f64], k: usize| {
         let m = mse.iter().sum::<f64>() / mse.len() as f64;
@@ -251,28 +253,48 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
         // After the first round, only what the residual proposes now or what was significant
         // in the round before (every open effect is tried once, in round 1): the later rounds
         // then cost a few fits instead of the whole catalogue's.
+        // The others are tried only if these confirm nothing while the residual is still above
+        // the noise level.
+        let mut rest = Vec::new();
         if let Some(previous) = rounds.last() {
             let previous: &Vec<Candidate> = previous;
-            tried.retain(|e| {
+            let (first, later): (Vec<&'static Effect>, Vec<&'static Effect>) = tried.into_iter().partition(|e| {
                 proposals::parts_of(e).iter().all(|p| proposed.effects.contains(&p.name))
                     || previous.iter().any(|c| c.significant && c.effect.name == e.name)
             });
+            tried = first;
+            rest = later;
         }
         round_proposals.push(proposed);
-        for effect in tried {
-            let fit = try_effect(&exp, &current, &accepted, effect, &train);
-            let (rmse_c, gain, p_value, score) = match fit.as_ref().and_then(|f| exp.window_mse(&f.config, &validation))
-            {
-                Some(mse) => {
-                    let r = (mse.iter().sum::<f64>() / mse.len() as f64).sqrt();
-                    let better = mse.iter().zip(&current_mse).filter(|(a, b)| a < b).count();
-                    let k = base_params + effect.params.len();
-                    (r, base_rmse / r, sign_test(better, mse.len()), score_of(&mse, k))
+        let mut queue = tried;
+        while !queue.is_empty() {
+            for effect in std::mem::take(&mut queue) {
+                let fit = try_effect(&exp, &current, &accepted, effect, &train);
+                let (rmse_c, gain, p_value, score) =
+                    match fit.as_ref().and_then(|f| exp.window_mse(&f.config, &validation)) {
+                        Some(mse) => {
+                            let r = (mse.iter().sum::<f64>() / mse.len() as f64).sqrt();
+                            let better = mse.iter().zip(&current_mse).filter(|(a, b)| a < b).count();
+                            let k = base_params + effect.params.len();
+                            (r, base_rmse / r, sign_test(better, mse.len()), score_of(&mse, k))
+                        }
+                        None => (f64::INFINITY, 0.0, 1.0, f64::INFINITY),
+                    };
+                let mut significant = gain >= opts.min_gain && p_value < opts.alpha && score < base_score;
+                // An effect whose parameters the record cannot separate (from each other or from an
+                // accepted one) is not confirmed as it is: the pair is reported instead.
+                if let Some(f) = fit.as_ref().filter(|_| significant) {
+                    let pairs = identifiability::assess(f, &f.config);
+                    if !pairs.is_empty() {
+                        significant = false;
+                        unresolved.extend(pairs);
+                    }
                 }
-                None => (f64::INFINITY, 0.0, 1.0, f64::INFINITY),
-            };
-            let significant = gain >= opts.min_gain && p_value < opts.alpha && score < base_score;
-            round.push(Candidate { effect, fit, rmse: rmse_c, gain, p_value, score, significant });
+                round.push(Candidate { effect, fit, rmse: rmse_c, gain, p_value, score, significant });
+            }
+            if !round.iter().any(|c| c.significant) && base_rmse > lack_of_fit::NOISE_LEVEL_LIMIT {
+                queue = std::mem::take(&mut rest);
+            }
         }
         round.sort_by(|a, b| a.score.total_cmp(&b.score));
         let best = round.iter().find(|c| c.significant).cloned();
@@ -296,9 +318,15 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
     let mut confounded = accepted.last().map_or_else(Vec::new, |a| identifiability::assess(&a.fit, &current));
     // A richer effect that was tried but not accepted may not be separable from an accepted
     // one (the pendulum's inertia from its length on a fixed pivot): say what it would need.
+    for pair in unresolved {
+        if !confounded.iter().any(|p| p.parameters == pair.parameters) {
+            confounded.push(pair);
+        }
+    }
     for c in rounds.iter().flatten().filter(|c| !c.significant) {
         let richer = accepted.iter().any(|a| {
-            a.effect.name != c.effect.name && a.effect.params.iter().all(|p| c.effect.params.iter().any(|q| q.name == p.name))
+            a.effect.name != c.effect.name
+                && a.effect.params.iter().all(|p| c.effect.params.iter().any(|q| q.name == p.name))
         });
         if let (true, Some(fit)) = (richer, &c.fit) {
             for pair in identifiability::assess(fit, &fit.config) {

@@ -266,8 +266,9 @@ pub fn stlsq(x: &DMatrix<f64>, y: &DVector<f64>, threshold: f64) -> Vec<(usize, 
         let s2 = resid.norm_squared() / (n as f64 - active.len() as f64);
         // Variance inflated by n / n_eff for correlated residuals.
         let inflate = n as f64 / n_eff;
-        let t: Vec<f64> =
-            (0..active.len()).map(|k| coef[k].abs() / (s2 * inflate * inv[(k, k)].max(0.0)).sqrt().max(1e-300)).collect();
+        let t: Vec<f64> = (0..active.len())
+            .map(|k| coef[k].abs() / (s2 * inflate * inv[(k, k)].max(0.0)).sqrt().max(1e-300))
+            .collect();
         let keep: Vec<usize> = (0..active.len()).filter(|&k| t[k] >= threshold).collect();
         if keep.len() == active.len() {
             return (0..active.len()).map(|k| (active[k], coef[k] / scale[active[k]], t[k])).collect();
@@ -297,10 +298,7 @@ pub fn propose(implied: &Implied, applicable: &[&'static Effect]) -> Proposals {
         }
         let n = implied.instants.len();
         let x = DMatrix::from_fn(n, terms.len(), |i, j| (terms[j].value)(&implied.instants[i]));
-        let y = DVector::from_iterator(
-            n,
-            implied.instants.iter().map(|s| if torque { s.torque } else { s.force }),
-        );
+        let y = DVector::from_iterator(n, implied.instants.iter().map(|s| if torque { s.torque } else { s.force }));
         for (j, c, t) in stlsq(&x, &y, T_THRESHOLD) {
             out.terms.push(ProposedTerm { term: terms[j].name, effect: terms[j].effect, coefficient: c, t });
         }
@@ -417,8 +415,7 @@ pub fn candidates_of_round(
         }
     }
     let joint: Vec<&'static Effect> = tried.iter().copied().take(MAX_JOINT).collect();
-    let rest: Vec<&'static Effect> =
-        open.iter().copied().filter(|e| !tried.iter().any(|t| t.name == e.name)).collect();
+    let rest: Vec<&'static Effect> = open.iter().copied().filter(|e| !tried.iter().any(|t| t.name == e.name)).collect();
     tried.extend(rest);
     if joint.len() >= 2 {
         tried.push(joint_effect(&joint));

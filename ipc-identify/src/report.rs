@@ -31,7 +31,6 @@ pub fn start_values(id: &Identification) -> serde_json::Value {
     serde_json::Value::Object(m)
 }
 
-
 /// What the plant FMU itself predicts with the extended parameters on the held-out windows.
 pub struct FmuCheck {
     pub path: PathBuf,
@@ -111,7 +110,9 @@ fn beyond_catalogue_html(id: &Identification) -> String {
     let mut h = String::from("<h2>Lack of fit</h2>");
     let _ = write!(h, "<p><b>{}</b></p>", crate::lack_of_fit::sentence(id.unexplained.as_ref(), id.rmse_extended));
     if let Some(u) = &id.unexplained {
-        h.push_str("<table><tr><th>remaining residual follows</th><th>correlation</th><th>z (effective sample size)</th></tr>");
+        h.push_str(
+            "<table><tr><th>remaining residual follows</th><th>correlation</th><th>z (effective sample size)</th></tr>",
+        );
         for (name, r, z) in &u.details {
             let _ = write!(h, "<tr><td>{name}</td><td>{r:+.3}</td><td>{z:+.1}</td></tr>");
         }
@@ -122,8 +123,7 @@ fn beyond_catalogue_html(id: &Identification) -> String {
     }
     h.push_str("<h2>Proposals from the residual</h2><p>Sparse regression (thresholded least squares) of the force and torque the measured motion needs beyond each round's model, on named terms; proposed effects are tried first and jointly, then confirmed by the fit and the held-out test.</p><ul>");
     for (r, p) in id.proposals.iter().enumerate() {
-        let terms: Vec<String> =
-            p.terms.iter().map(|t| format!("{} ({}, t = {:.1})", t.term, t.effect, t.t)).collect();
+        let terms: Vec<String> = p.terms.iter().map(|t| format!("{} ({}, t = {:.1})", t.term, t.effect, t.t)).collect();
         let _ = write!(
             h,
             "<li>Round {}: {}</li>",
@@ -211,11 +211,7 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
             "theta over the first held-out windows",
             "t [s]",
             "theta [rad]",
-            &[
-                ("measured", BLACK, measured),
-                ("nominal", RED, nominal),
-                ("extended", BLUE, extended)
-            ]
+            &[("measured", BLACK, measured), ("nominal", RED, nominal), ("extended", BLUE, extended)]
         )
     );
     if exp.cart_fixed || !exp.data.theta.iter().any(|t| t.cos() > 0.0) {
