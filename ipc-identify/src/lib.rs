@@ -266,7 +266,11 @@ pub fn identify(data: Dataset, nominal: ModelConfig, opts: &Options) -> Result<I
             rest = later;
         }
         round_proposals.push(proposed);
-        let mut queue = tried;
+        let mut queue = if tried.is_empty() && base_rmse > lack_of_fit::NOISE_LEVEL_LIMIT {
+            std::mem::take(&mut rest)
+        } else {
+            tried
+        };
         while !queue.is_empty() {
             for effect in std::mem::take(&mut queue) {
                 let fit = try_effect(&exp, &current, &accepted, effect, &train);
