@@ -14,6 +14,34 @@ use nalgebra::{DMatrix, SymmetricEigen};
 /// |correlation| of two estimates above which the record does not separate them.
 pub const CORRELATION_LIMIT: f64 = 0.99;
 
+/// Eigenvalue of the unit-diagonal information matrix below which its direction is not
+/// determined at all (a correlation of 1 - 1e-8 or closer).
+const SINGULAR: f64 = 1e-8;
+
+/// The two parameters with the largest shares in each singular direction of the scaled
+/// information matrix.
+pub fn singular_groups(information: &DMatrix<f64>) -> Vec<(usize, usize)> {
+    let n = information.nrows();
+    let d: Vec<f64> = (0..n).map(|i| information[(i, i)].max(0.0).sqrt()).collect();
+    if d.iter().any(|v| !(*v > 0.0)) {
+        return Vec::new();
+    }
+    let eig = SymmetricEigen::new(DMatrix::from_fn(n, n, |i, j| information[(i, j)] / (d[i] * d[j])));
+    let mut out = Vec::new();
+    for k in 0..n {
+        if eig.eigenvalues[k] <= SINGULAR {
+            let v = eig.eigenvectors.column(k);
+            let mut idx: Vec<usize> = (0..n).collect();
+            idx.sort_by(|&a, &b| v[b].abs().total_cmp(&v[a].abs()));
+            let pair = (idx[0].min(idx[1]), idx[0].max(idx[1]));
+            if !out.contains(&pair) {
+                out.push(pair);
+            }
+        }
+    }
+    out
+}
+
 /// Two parameters the record does not separate.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Confounded {
@@ -34,15 +62,16 @@ pub fn correlation_matrix(information: &DMatrix<f64>) -> Option<DMatrix<f64>> {
         return None;
     }
     let scaled = DMatrix::from_fn(n, n, |i, j| information[(i, j)] / (d[i] * d[j]));
-    // Pseudo-inverse through the eigen-decomposition: a singular direction gives correlations
-    // of +-1 instead of a failure.
+    // Pseudo-inverse through the eigen-decomposition, without the singular directions (those
+    // are reported by [`singular_groups`]; kept, they would make every parameter with a
+    // small share in them look fully correlated).
     let eig = SymmetricEigen::new(scaled);
-    let top = eig.eigenvalues.iter().cloned().fold(0.0, f64::max);
     let mut cov = DMatrix::zeros(n, n);
     for k in 0..n {
-        let l = eig.eigenvalues[k].max(top * 1e-14);
-        let v = eig.eigenvectors.column(k);
-        cov += (v * v.transpose()) / l;
+        if eig.eigenvalues[k] > SINGULAR {
+            let v = eig.eigenvectors.column(k);
+            cov += (v * v.transpose()) / eig.eigenvalues[k];
+        }
     }
     let s: Vec<f64> = (0..n).map(|i| cov[(i, i)].sqrt()).collect();
     Some(DMatrix::from_fn(n, n, |i, j| cov[(i, j)] / (s[i] * s[j])))
@@ -114,15 +143,18 @@ pub fn assess(fit: &FitResult, cfg: &ModelConfig) -> Vec<Confounded> {
         return Vec::new();
     }
     let Some(c) = correlation_matrix(h) else { return Vec::new() };
+    let singular = singular_groups(h);
     let mut out = Vec::new();
     for i in 0..n {
         for j in i + 1..n {
-            if c[(i, j)].abs() > CORRELATION_LIMIT {
+            let single = singular.contains(&(i, j));
+            if single || c[(i, j)].abs() > CORRELATION_LIMIT {
+                let correlation = if single { c[(i, j)].signum() } else { c[(i, j)] };
                 let (a, b) = (fit.names[i], fit.names[j]);
                 let (determined, separate_by) = explain(a, b, fit, cfg, h);
                 out.push(Confounded {
                     parameters: (a.to_string(), b.to_string()),
-                    correlation: c[(i, j)],
+                    correlation,
                     determined,
                     separate_by,
                 });

@@ -75,8 +75,7 @@ pub fn correlations(implied: &Implied) -> Vec<(String, f64, f64)> {
         let ry = lag1(&y);
         for (name, f) in SIGNALS {
             let x: Vec<f64> = implied.instants.iter().map(f).collect();
-            if name.starts_with("cart") && !implied.cart_moves
-                || name.starts_with("drive") && x.iter().all(|v| *v == 0.0)
+            if name.contains("cart") && !implied.cart_moves || name.starts_with("drive") && x.iter().all(|v| *v == 0.0)
             {
                 continue;
             }
