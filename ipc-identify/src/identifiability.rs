@@ -23,7 +23,7 @@ const SINGULAR: f64 = 1e-8;
 pub fn singular_groups(information: &DMatrix<f64>) -> Vec<(usize, usize)> {
     let n = information.nrows();
     let d: Vec<f64> = (0..n).map(|i| information[(i, i)].max(0.0).sqrt()).collect();
-    if d.iter().any(|v| !(*v > 0.0)) {
+    if d.iter().any(|v| v.is_nan() || *v <= 0.0) {
         return Vec::new();
     }
     let eig = SymmetricEigen::new(DMatrix::from_fn(n, n, |i, j| information[(i, j)] / (d[i] * d[j])));
@@ -58,7 +58,7 @@ pub struct Confounded {
 pub fn correlation_matrix(information: &DMatrix<f64>) -> Option<DMatrix<f64>> {
     let n = information.nrows();
     let d: Vec<f64> = (0..n).map(|i| information[(i, i)].max(0.0).sqrt()).collect();
-    if d.iter().any(|v| !(*v > 0.0)) {
+    if d.iter().any(|v| v.is_nan() || *v <= 0.0) {
         return None;
     }
     let scaled = DMatrix::from_fn(n, n, |i, j| information[(i, j)] / (d[i] * d[j]));

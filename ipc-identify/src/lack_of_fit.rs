@@ -35,7 +35,10 @@ pub struct Unexplained {
 }
 
 /// The signals a missing effect would follow.
-const SIGNALS: &[(&str, fn(&Instant) -> f64)] = &[
+/// A named signal of the motion.
+type Signal = (&'static str, fn(&Instant) -> f64);
+
+const SIGNALS: &[Signal] = &[
     ("cart position", |s| s.x),
     ("cart velocity", |s| s.x_dot),
     ("sign of the cart velocity", |s| if s.x_dot == 0.0 { 0.0 } else { s.x_dot.signum() }),
@@ -95,7 +98,11 @@ pub fn assess(exp: &Experiment, cfg: &ModelConfig, validation: &[usize], level: 
     let mut sorted: Vec<&(String, f64, f64)> = details.iter().filter(|d| d.2.abs() > Z_LIMIT).collect();
     sorted.sort_by(|a, b| b.2.abs().total_cmp(&a.2.abs()));
     let correlates_with: Vec<String> = sorted.iter().map(|d| d.0.clone()).collect();
-    (level > NOISE_LEVEL_LIMIT || !correlates_with.is_empty()).then(|| Unexplained { level, correlates_with, details })
+    (level > NOISE_LEVEL_LIMIT || !correlates_with.is_empty()).then_some(Unexplained {
+        level,
+        correlates_with,
+        details,
+    })
 }
 
 /// The sentence that leads the statement.

@@ -317,47 +317,6 @@ pub fn effect(name: &str) -> Option<&'static Effect> {
     CATALOGUE.iter().find(|e| e.name == name)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// y = 3 a - 2 c + noise over five columns: the regression keeps a and c with the right
-    /// coefficients and drops the rest.
-    #[test]
-    fn thresholded_least_squares_keeps_the_true_terms() {
-        let n = 400;
-        let mut state = 12345u64;
-        let mut noise = || {
-            // xorshift, mapped to about N(0, 1) by a sum of 12 uniforms
-            (0..12)
-                .map(|_| {
-                    state ^= state << 13;
-                    state ^= state >> 7;
-                    state ^= state << 17;
-                    (state >> 11) as f64 / (1u64 << 53) as f64
-                })
-                .sum::<f64>()
-                - 6.0
-        };
-        let x = DMatrix::from_fn(n, 5, |i, j| ((i * (j + 3)) as f64 * 0.37).sin() + 0.1 * j as f64);
-        let y = DVector::from_fn(n, |i, _| 3.0 * x[(i, 0)] - 2.0 * x[(i, 2)] + 0.1 * noise());
-        let kept = stlsq(&x, &y, T_THRESHOLD);
-        let idx: Vec<usize> = kept.iter().map(|k| k.0).collect();
-        assert_eq!(idx, vec![0, 2], "{kept:?}");
-        assert!((kept[0].1 - 3.0).abs() < 0.05 && (kept[1].1 + 2.0).abs() < 0.05, "{kept:?}");
-    }
-
-    #[test]
-    fn effective_sample_size_shrinks_with_autocorrelation() {
-        assert_eq!(effective_n(100, 0.0), 100.0);
-        assert!((effective_n(100, 0.5) - 100.0 / 3.0).abs() < 1e-12);
-        let smooth: Vec<f64> = (0..200).map(|i| (i as f64 * 0.05).sin()).collect();
-        assert!(lag1(&smooth) > 0.9);
-        let alternating: Vec<f64> = (0..200).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
-        assert!(lag1(&alternating) < -0.9);
-    }
-}
-
 /// The joint effect of several catalogue effects (their parameters fitted together), named
 /// "a+b+...". Built once per combination and kept for the program's life (a handful at most).
 pub fn joint_effect(parts: &[&'static Effect]) -> &'static Effect {
@@ -421,4 +380,45 @@ pub fn candidates_of_round(
         tried.push(joint_effect(&joint));
     }
     (tried, proposed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// y = 3 a - 2 c + noise over five columns: the regression keeps a and c with the right
+    /// coefficients and drops the rest.
+    #[test]
+    fn thresholded_least_squares_keeps_the_true_terms() {
+        let n = 400;
+        let mut state = 12345u64;
+        let mut noise = || {
+            // xorshift, mapped to about N(0, 1) by a sum of 12 uniforms
+            (0..12)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    (state >> 11) as f64 / (1u64 << 53) as f64
+                })
+                .sum::<f64>()
+                - 6.0
+        };
+        let x = DMatrix::from_fn(n, 5, |i, j| ((i * (j + 3)) as f64 * 0.37).sin() + 0.1 * j as f64);
+        let y = DVector::from_fn(n, |i, _| 3.0 * x[(i, 0)] - 2.0 * x[(i, 2)] + 0.1 * noise());
+        let kept = stlsq(&x, &y, T_THRESHOLD);
+        let idx: Vec<usize> = kept.iter().map(|k| k.0).collect();
+        assert_eq!(idx, vec![0, 2], "{kept:?}");
+        assert!((kept[0].1 - 3.0).abs() < 0.05 && (kept[1].1 + 2.0).abs() < 0.05, "{kept:?}");
+    }
+
+    #[test]
+    fn effective_sample_size_shrinks_with_autocorrelation() {
+        assert_eq!(effective_n(100, 0.0), 100.0);
+        assert!((effective_n(100, 0.5) - 100.0 / 3.0).abs() < 1e-12);
+        let smooth: Vec<f64> = (0..200).map(|i| (i as f64 * 0.05).sin()).collect();
+        assert!(lag1(&smooth) > 0.9);
+        let alternating: Vec<f64> = (0..200).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        assert!(lag1(&alternating) < -0.9);
+    }
 }

@@ -6,6 +6,7 @@ use ipc_identify::{Dataset, ModelConfig};
 use ipc_physics::{Actuator, Plant, SensorModel, State};
 
 pub const DT: f64 = 1e-3;
+#[allow(dead_code)]
 pub const DURATION: f64 = 20.0;
 
 /// Feed-forward force [N]: five sines of `amplitude` N each, 0.3 to 2.1 Hz.
@@ -18,6 +19,7 @@ pub fn multisine(t: f64, amplitude: f64) -> f64 {
 /// feedback on the *measured* cart position and angle, as a controller would apply: it keeps
 /// the cart near the middle and passes the sensor noise on to the force, so the force and the
 /// noise of the samples before it are correlated, as in a closed-loop rig log.
+#[allow(dead_code)]
 pub fn record(truth: &ModelConfig, amplitude: f64, seed: u64) -> Dataset {
     record_with(truth, amplitude, seed, DURATION, &mut |_, _, u| u)
 }
