@@ -15,8 +15,11 @@ pub mod decision;
 pub mod describe;
 pub mod error;
 pub mod fit;
+pub mod identifiability;
+pub mod lack_of_fit;
 pub mod lsq;
 pub mod model;
+pub mod proposals;
 pub mod report;
 pub mod shooting;
 pub mod stats;
@@ -45,9 +48,13 @@ pub struct Options {
     pub threads: Option<usize>,
 }
 
+/// Default bound of accepted effects: not a modelling cap (the held-out test decides how many
+/// the data support), only a bound on the rounds' cost.
+pub const MAX_EFFECTS: usize = 8;
+
 impl Default for Options {
     fn default() -> Self {
-        Options { horizon: None, max_effects: 2, min_gain: 1.1, alpha: 0.01, threads: None }
+        Options { horizon: None, max_effects: MAX_EFFECTS, min_gain: 1.1, alpha: 0.01, threads: None }
     }
 }
 
@@ -123,7 +130,15 @@ pub struct Identification {
     /// Effects not tried, with the reason.
     pub skipped: Vec<(&'static str, String)>,
     /// The disagreement of the nominal model in physical terms.
+    /// (led by the lack-of-fit sentence).
     pub statement: String,
+    /// What the final model leaves unexplained; `None` when its held-out residual is at the
+    /// noise level and free of structure.
+    pub unexplained: Option<lack_of_fit::Unexplained>,
+    /// Parameter pairs of the final fit the record does not separate.
+    pub confounded: Vec<identifiability::Confounded>,
+    /// What the residual proposed in each round (before the candidates were fitted).
+    pub proposals: Vec<proposals::Proposals>,
     /// Why the search stopped adding effects.
     pub stop_reason: String,
     /// The held-out data are whole episodes the fit never saw (else every other window).
@@ -191,7 +206,12 @@ fn try_effect(
     let mut start: Vec<f64> = specs.iter().map(|s| base.get(s.name).unwrap()).collect();
     let mut cfg = *base;
     model::enable_effect(&mut cfg, effect);
-    let own: Vec<ParamSpec> = effect.params.to_vec();
+    // A parameter shared with an accepted effect (e.g. pendulum_length) is fitted once.
+    let own: Vec<ParamSpec> =
+        effect.params.iter().copied().filter(|p| !specs.iter().any(|s| s.name == p.name)).collect();
+    if own.is_empty() {
+        return None;
+    }
     let mut own_start: Vec<f64> = own.iter().map(|s| s.start.unwrap_or_else(|| cfg.get(s.name).unwrap())).collect();
     if own.len() == 1 {
         // Coarse scan of the new parameter, the others held, the window start states held at
@@ -346,6 +366,8 @@ pub fn identify_with_progress(
     // favour a candidate.
     let (mut current_r, mut current_u) = exp.residuals_from(&nominal, &validation, &first_u).unwrap();
     let mut rounds = Vec::new();
+    let mut round_proposals = Vec::new();
+    let mut unresolved: Vec<identifiability::Confounded> = Vec::new();
     let mut stop_reason = None;
     while accepted.len() < opts.max_effects {
         let base_mse = mean_square(&current_r);
@@ -369,9 +391,9 @@ pub fn identify_with_progress(
         };
         let score_of = |mse: f64, k: usize| n_eff * mse.max(1e-300).ln() + k as f64 * n_eff.ln();
         let base_score = score_of(base_mse, base_params);
-        let todo: Vec<&'static Effect> =
+        let open: Vec<&'static Effect> =
             candidates.iter().copied().filter(|e| !accepted.iter().any(|a| a.effect.name == e.name)).collect();
-        if todo.is_empty() {
+        if open.is_empty() {
             stop_reason = Some("every applicable catalogue effect is accepted".to_string());
             break;
         }
@@ -381,45 +403,86 @@ pub fn identify_with_progress(
             stop_reason = Some("the base model cannot be simulated on the training windows".to_string());
             break;
         };
+        let base_rmse = base_mse.sqrt();
+        let (mut tried, proposed) = proposals::candidates_of_round(&exp, &current, &train, &open);
+        // After the first round, only what the residual proposes now or what was significant
+        // in the round before (every open effect is tried once, in round 1): the later rounds
+        // then cost a few fits instead of the whole catalogue's. The others are tried only if
+        // these confirm nothing while the residual is still above the noise level.
+        let mut rest = Vec::new();
+        if let Some(previous) = rounds.last() {
+            let previous: &Vec<Candidate> = previous;
+            let (first, later): (Vec<&'static Effect>, Vec<&'static Effect>) = tried.into_iter().partition(|e| {
+                proposals::parts_of(e).iter().all(|p| proposed.effects.contains(&p.name))
+                    || previous.iter().any(|c| c.significant && c.effect.name == e.name)
+            });
+            tried = first;
+            rest = later;
+        }
+        round_proposals.push(proposed);
+        let mut queue = if tried.is_empty() && base_rmse > lack_of_fit::NOISE_LEVEL_LIMIT {
+            std::mem::take(&mut rest)
+        } else {
+            tried
+        };
         let mut round = Vec::new();
-        for (k, &effect) in todo.iter().enumerate() {
-            progress(&Progress {
-                round: rounds.len() + 1,
-                candidate: k + 1,
-                candidates: todo.len(),
-                effect: effect.name,
-            });
-            let fit = try_effect(&exp, &current, &accepted, effect, &train, &train_offsets);
-            // Held-out start states refined from the base model's (the same optimum, sooner).
-            let held =
-                fit.as_ref().and_then(|f| exp.residuals_from(&f.config, &validation, &current_u)).map(|(r, _)| r);
-            let (rmse_c, gain, p_value, score, comparison) = match held {
-                Some(r) => {
-                    let c = decision::compare(&current_r, &r, channels);
-                    let k = base_params + effect.params.len();
-                    let mse = mean_square(&r);
-                    (mse.sqrt(), c.gain, c.p_value, score_of(mse, k), Some(c))
+        let mut done = 0;
+        while !queue.is_empty() {
+            let todo = std::mem::take(&mut queue);
+            let total = done + todo.len() + rest.len();
+            for &effect in todo.iter() {
+                done += 1;
+                progress(&Progress {
+                    round: rounds.len() + 1,
+                    candidate: done,
+                    candidates: total,
+                    effect: effect.name,
+                });
+                let fit = try_effect(&exp, &current, &accepted, effect, &train, &train_offsets);
+                // Held-out start states refined from the base model's (the same optimum, sooner).
+                let held =
+                    fit.as_ref().and_then(|f| exp.residuals_from(&f.config, &validation, &current_u)).map(|(r, _)| r);
+                let (rmse_c, gain, p_value, score, comparison) = match held {
+                    Some(r) => {
+                        let c = decision::compare(&current_r, &r, channels);
+                        let k = base_params + effect.params.len();
+                        let mse = mean_square(&r);
+                        (mse.sqrt(), c.gain, c.p_value, score_of(mse, k), Some(c))
+                    }
+                    None => (f64::INFINITY, 0.0, 1.0, f64::INFINITY, None),
+                };
+                let mut specs: Vec<ParamSpec> = Vec::new();
+                for p in accepted.iter().flat_map(|a| a.effect.params.iter()).chain(effect.params.iter()) {
+                    if !specs.iter().any(|s| s.name == p.name) {
+                        specs.push(*p);
+                    }
                 }
-                None => (f64::INFINITY, 0.0, 1.0, f64::INFINITY, None),
-            };
-            let specs: Vec<ParamSpec> = accepted
-                .iter()
-                .flat_map(|a| a.effect.params.iter().copied())
-                .chain(effect.params.iter().copied())
-                .collect();
-            let identifiable = fit.as_ref().is_some_and(|f| identifiable(f, &specs));
-            let significant = gain >= opts.min_gain && p_value < opts.alpha && score < base_score;
-            round.push(Candidate {
-                effect,
-                fit,
-                rmse: rmse_c,
-                gain,
-                p_value,
-                comparison,
-                score,
-                significant,
-                identifiable,
-            });
+                let identifiable = fit.as_ref().is_some_and(|f| identifiable(f, &specs));
+                let mut significant = gain >= opts.min_gain && p_value < opts.alpha && score < base_score;
+                // An effect whose parameters the record cannot separate (from each other or from an
+                // accepted one) is not confirmed as it is: the pair is reported instead.
+                if let Some(f) = fit.as_ref().filter(|_| significant) {
+                    let pairs = identifiability::assess(f, &f.config);
+                    if !pairs.is_empty() {
+                        significant = false;
+                        unresolved.extend(pairs);
+                    }
+                }
+                round.push(Candidate {
+                    effect,
+                    fit,
+                    rmse: rmse_c,
+                    gain,
+                    p_value,
+                    comparison,
+                    score,
+                    significant,
+                    identifiable,
+                });
+            }
+            if !round.iter().any(|c| c.significant) && base_rmse > lack_of_fit::NOISE_LEVEL_LIMIT {
+                queue = std::mem::take(&mut rest);
+            }
         }
         round.sort_by(|a, b| a.score.total_cmp(&b.score));
         let best = round.iter().find(|c| c.significant).cloned();
@@ -433,7 +496,10 @@ pub fn identify_with_progress(
                 current = fit.config;
                 let (_, u) = exp.residuals_from(&current, &validation, &current_u).unwrap();
                 (current_r, current_u) = exp.residuals_from(&current, &validation, &u).unwrap();
-                accepted.push(Accepted { effect: c.effect, fit, gain: c.gain, identifiable: c.identifiable });
+                // A joint proposal is accepted as its catalogue effects.
+                for effect in proposals::parts_of(c.effect) {
+                    accepted.push(Accepted { effect, fit: fit.clone(), gain: c.gain, identifiable: c.identifiable });
+                }
             }
             None => break,
         }
@@ -449,7 +515,36 @@ pub fn identify_with_progress(
         .first()
         .and_then(|r| r.iter().filter(|c| c.gain.is_finite()).max_by(|a, b| a.gain.total_cmp(&b.gain)))
         .map(|c| (c.effect.name, c.gain));
-    let mut statement = describe::describe(&exp, &nominal, &current, horizon, channel_rmse_nominal, best_first);
+    let unexplained = lack_of_fit::assess(&exp, &current, &validation, rmse_extended);
+    let mut confounded = accepted.last().map_or_else(Vec::new, |a| identifiability::assess(&a.fit, &current));
+    // A richer effect that was tried but not accepted may not be separable from an accepted
+    // one (the pendulum's inertia from its length on a fixed pivot): say what it would need.
+    for pair in unresolved {
+        if !confounded.iter().any(|p| p.parameters == pair.parameters) {
+            confounded.push(pair);
+        }
+    }
+    for c in rounds.iter().flatten().filter(|c| !c.significant) {
+        let richer = accepted.iter().any(|a| {
+            a.effect.name != c.effect.name
+                && a.effect.params.iter().all(|p| c.effect.params.iter().any(|q| q.name == p.name))
+        });
+        if let (true, Some(fit)) = (richer, &c.fit) {
+            for pair in identifiability::assess(fit, &fit.config) {
+                if !confounded.iter().any(|p| p.parameters == pair.parameters) {
+                    confounded.push(pair);
+                }
+            }
+        }
+    }
+    // The lack of fit first, then what cannot be separated, then the nominal model's error.
+    let mut statement = lack_of_fit::sentence(unexplained.as_ref(), rmse_extended);
+    if !confounded.is_empty() {
+        statement += " ";
+        statement += &identifiability::sentence(&confounded);
+    }
+    statement += " ";
+    statement += &describe::describe(&exp, &nominal, &current, horizon, channel_rmse_nominal, best_first);
     if accepted.is_empty() {
         let mut why = stop_reason.clone();
         why[..1].make_ascii_uppercase();
@@ -473,6 +568,9 @@ pub fn identify_with_progress(
         stop_reason,
         held_out_episodes,
         options: *opts,
+        unexplained,
+        confounded,
+        proposals: round_proposals,
     })
 }
 

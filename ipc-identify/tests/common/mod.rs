@@ -27,7 +27,23 @@ pub fn record(truth: &ModelConfig, amplitude: f64, seed: u64) -> Dataset {
 }
 
 /// [`record`] of `duration` seconds, logged (and the force updated) every `dt` seconds.
+#[allow(dead_code)]
 pub fn record_with(truth: &ModelConfig, amplitude: f64, seed: u64, duration: f64, dt: f64) -> Dataset {
+    record_through(truth, amplitude, seed, duration, dt, &mut |_, _, u| u)
+}
+
+/// [`record_with`], with `between(t, state, command)` giving the force that actually reaches
+/// the cart (the identity for a drive that the model describes; e.g. a belt between drive and
+/// cart otherwise).
+#[allow(dead_code)]
+pub fn record_through(
+    truth: &ModelConfig,
+    amplitude: f64,
+    seed: u64,
+    duration: f64,
+    dt: f64,
+    between: &mut dyn FnMut(f64, &State, f64) -> f64,
+) -> Dataset {
     let sensor = SensorModel {
         x_noise_amplitude: 0.0,
         x_noise_std: 2e-4,
@@ -64,7 +80,8 @@ pub fn record_with(truth: &ModelConfig, amplitude: f64, seed: u64, duration: f64
         x.push(xm);
         f.push(u);
         if i < n {
-            drive.drive(&mut plant, t, dt, u).unwrap();
+            let applied = between(t, &s, u);
+            drive.drive(&mut plant, t, dt, applied).unwrap();
         }
     }
     Dataset { time, theta, x: Some(x), force: Some(f), x_dot: None, theta_dot: None, segments: Vec::new() }
