@@ -11,7 +11,8 @@ use ipc_identify::report::{
     episode_scores, episodes_html, episodes_json, fitted_parameters, fmu_values, report_html, result_json,
     start_values, EpisodeScore, FmuCheck,
 };
-use ipc_identify::{identify, Identification, ModelConfig, Options, ReadOptions};
+use ipc_identify::{identify_with_progress, Identification, ModelConfig, Options, Progress, ReadOptions};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 mod params;
@@ -225,7 +226,28 @@ pub fn run(a: Args) -> Result<()> {
         None => ModelConfig::nominal(),
     };
     let started = std::time::Instant::now();
-    let id = identify(record.data.clone(), nominal, &options)?;
+    // Progress on stderr: one updated line on a terminal, a line per candidate in a log.
+    let terminal = std::io::stderr().is_terminal();
+    let show = |p: &Progress| {
+        let line = format!(
+            "ipc identify: round {} ({} accepted so far), fitting {}/{}: {} [{:.0} s]",
+            p.round,
+            p.round - 1,
+            p.candidate,
+            p.candidates,
+            p.effect,
+            started.elapsed().as_secs_f64()
+        );
+        if terminal {
+            eprint!("\r\x1b[2K{line}");
+        } else {
+            eprintln!("{line}");
+        }
+    };
+    let id = identify_with_progress(record.data.clone(), nominal, &options, &show)?;
+    if terminal {
+        eprintln!();
+    }
     let elapsed = started.elapsed().as_secs_f64();
     let fmu_path = a.fmu.clone().or_else(|| {
         let p = fmu_dir().join("IPC_Plant.fmu");
