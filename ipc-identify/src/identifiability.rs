@@ -126,11 +126,13 @@ fn explain(a: &str, b: &str, fit: &FitResult, cfg: &ModelConfig, information: &D
     let eig = SymmetricEigen::new(block);
     let k = if eig.eigenvalues[0] > eig.eigenvalues[1] { 0 } else { 1 };
     let (ca, cb) = (eig.eigenvectors[(0, k)] * da, eig.eigenvectors[(1, k)] * db);
-    let norm = ca.abs().max(cb.abs());
-    let (ca, cb) = (ca / norm, cb / norm);
-    let combo = ca * fit.values[ia] + cb * fit.values[ib];
+    // In units of the larger coefficient: "a + r b = v", numbers as people read them.
+    let (a, b, ca, cb, ia, ib) = if ca.abs() >= cb.abs() { (a, b, ca, cb, ia, ib) } else { (b, a, cb, ca, ib, ia) };
+    let (r, combo) = (cb / ca, fit.values[ia] + cb / ca * fit.values[ib]);
+    let sign = if r < 0.0 { "-" } else { "+" };
+    let (r, combo) = (ipc_report::format::short(r.abs(), 3), ipc_report::format::short(combo, 4));
     (
-        format!("only the combination {ca:.3e} {a} {:+.3e} {b} = {combo:.4e} is determined", cb),
+        format!("only the combination {a} {sign} {r} × {b} = {combo} is determined"),
         format!("an experiment that excites {a} and {b} differently (other amplitudes, speeds or a moving cart)"),
     )
 }

@@ -79,6 +79,9 @@ pub struct Candidate {
     /// Every 95 % interval of the fit is finite and none puts a positive-only quantity (a
     /// mass, a length, a gain) at or below zero; otherwise its numbers mean nothing.
     pub identifiable: bool,
+    /// It passed the held-out test, but the record does not separate its parameters (from
+    /// each other or from an accepted one), so it was not accepted ([`identifiability`]).
+    pub confounded: bool,
 }
 
 /// An accepted effect.
@@ -318,6 +321,13 @@ fn why_none(round: &[Candidate], opts: &Options, accepted: usize) -> String {
             best.effect.name, best.gain, best.p_value, opts.alpha
         );
     }
+    if best.confounded {
+        return format!(
+            "{what}: the best candidate, {}, gains {:.2}x (p = {:.2e}) but this record does not separate its \
+             parameters (see the identifiability statement); {worth}",
+            best.effect.name, best.gain, best.p_value
+        );
+    }
     format!(
         "{what}: the best candidate, {}, gains {:.2}x (p = {:.2e}) but does not lower the penalised held-out score \
          (its extra parameters cost more than they gain); {worth}",
@@ -461,10 +471,12 @@ pub fn identify_with_progress(
                 let mut significant = gain >= opts.min_gain && p_value < opts.alpha && score < base_score;
                 // An effect whose parameters the record cannot separate (from each other or from an
                 // accepted one) is not confirmed as it is: the pair is reported instead.
+                let mut confounded = false;
                 if let Some(f) = fit.as_ref().filter(|_| significant) {
                     let pairs = identifiability::assess(f, &f.config);
                     if !pairs.is_empty() {
                         significant = false;
+                        confounded = true;
                         unresolved.extend(pairs);
                     }
                 }
@@ -478,6 +490,7 @@ pub fn identify_with_progress(
                     score,
                     significant,
                     identifiable,
+                    confounded,
                 });
             }
             if !round.iter().any(|c| c.significant) && base_rmse > lack_of_fit::NOISE_LEVEL_LIMIT {

@@ -64,7 +64,7 @@ pub fn result_json(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
         .flat_map(|(r, round)| {
             round.iter().map(move |c| {
                 json!({ "round": r + 1, "name": c.effect.name, "gain": finite(c.gain), "p_value": c.p_value,
-                        "score": finite(c.score), "significant": c.significant, "identifiable": c.identifiable,
+                        "score": finite(c.score), "significant": c.significant, "identifiable": c.identifiable, "confounded": c.confounded,
                         "effective_samples": c.comparison.map(|c| finite(c.effective_samples())) })
             })
         })
