@@ -12,6 +12,7 @@ use ipc_identify::report::{
     start_values, EpisodeScore, FmuCheck,
 };
 use ipc_identify::{identify_with_progress, Identification, ModelConfig, Options, Progress, ReadOptions};
+use ipc_report::format::sig;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
@@ -362,29 +363,50 @@ fn episode_name(path: &Path, files: &[PathBuf]) -> String {
 /// The result in the terminal: cause, effects with values, units and intervals, the errors in
 /// rad and m (held out and per episode).
 fn print_result(id: &Identification, scores: &[EpisodeScore], fmu: Option<&FmuCheck>, elapsed: f64) {
+    // What is still unexplained comes first, as in the statement and the report.
+    match &id.unexplained {
+        Some(u) => println!(
+            "still unexplained: the final model's held-out residual is {} times the measurement noise{}",
+            sig(u.level, 3),
+            if u.correlates_with.is_empty() {
+                String::new()
+            } else {
+                format!("; it follows: {}", u.correlates_with.join(", "))
+            }
+        ),
+        None => println!("the final model's held-out residual is at the measurement-noise level"),
+    }
     println!("cause: {}", id.cause());
     for p in fitted_parameters(id) {
         // "1" is the table's unit of a dimensionless ratio.
         let unit = if p.unit == "1" { String::new() } else { format!(" {}", p.unit) };
-        println!("  {}: {} = {:.5e}{unit} (95 % CI {:.5e} .. {:.5e})", p.effect, p.name, p.value, p.ci95.0, p.ci95.1);
+        println!(
+            "  {}: {} = {}{unit} (95 % CI {} .. {})",
+            p.effect,
+            p.name,
+            sig(p.value, 4),
+            sig(p.ci95.0, 4),
+            sig(p.ci95.1, 4)
+        );
     }
     let (tn, xn) = id.channel_rmse_nominal;
     let (te, xe) = id.channel_rmse_extended;
     let x = match (xn, xe) {
-        (Some(a), Some(b)) => format!(", cart position {a:.4} -> {b:.4} m"),
+        (Some(a), Some(b)) => format!(", cart position {} -> {} m", sig(a, 3), sig(b, 3)),
         _ => String::new(),
     };
     println!(
-        "held-out {} s predictions ({} windows): angle {tn:.4} -> {te:.4} rad RMS{x}; gain {:.2} (normalised RMSE \
-         {:.4} -> {:.4})",
+        "held-out {} s predictions ({} windows): angle {} -> {} rad RMS{x}; gain {} (RMSE in noise units {} -> {})",
         id.horizon,
         id.validation.len(),
-        id.rmse_nominal / id.rmse_extended,
-        id.rmse_nominal,
-        id.rmse_extended
+        sig(tn, 3),
+        sig(te, 3),
+        sig(id.rmse_nominal / id.rmse_extended, 3),
+        sig(id.rmse_nominal, 4),
+        sig(id.rmse_extended, 4)
     );
     if let Some(f) = fmu {
-        println!("  the plant FMU itself on the held-out windows: angle {:.4} rad RMS", f.rmse_theta);
+        println!("  the plant FMU itself on the held-out windows: angle {} rad RMS", sig(f.rmse_theta, 3));
     }
     if scores.len() > 1 {
         println!("per episode (all its windows; angle rad, cart position m; nominal -> extended):");

@@ -2,6 +2,7 @@
 //! FMU's start values (start_values.json, parameters.ssv), and report.html with its plots.
 
 use crate::{long_replay, Identification};
+use ipc_report::format::sig;
 use ipc_report::plot::{line_svg, scatter_svg, BLACK, BLUE, RED};
 use serde_json::json;
 use std::fmt::Write as _;
@@ -168,16 +169,18 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
     let _ = write!(h, "<h1>Model identification</h1>");
     let _ = write!(
         h,
-        "<p><b>Cause: {}</b>. Held-out prediction RMSE {:.4} (nominal) &rarr; {:.4} (extended): gain {:.2}. \
-         Angle: {:.4} &rarr; {:.4} rad RMS{}.</p>",
+        "<p><b>Cause: {}</b>. Held-out prediction RMSE {} (nominal) &rarr; {} (extended) times the measurement \
+         noise: gain {}. Angle: {}&deg; &rarr; {}&deg; RMS ({} &rarr; {} rad){}.</p>",
         id.cause(),
-        id.rmse_nominal,
-        id.rmse_extended,
-        id.rmse_nominal / id.rmse_extended,
-        id.channel_rmse_nominal.0,
-        id.channel_rmse_extended.0,
+        sig(id.rmse_nominal, 4),
+        sig(id.rmse_extended, 4),
+        sig(id.rmse_nominal / id.rmse_extended, 3),
+        sig(id.channel_rmse_nominal.0.to_degrees(), 3),
+        sig(id.channel_rmse_extended.0.to_degrees(), 3),
+        sig(id.channel_rmse_nominal.0, 3),
+        sig(id.channel_rmse_extended.0, 3),
         match (id.channel_rmse_nominal.1, id.channel_rmse_extended.1) {
-            (Some(a), Some(b)) => format!("; cart position {a:.4} &rarr; {b:.4} m RMS"),
+            (Some(a), Some(b)) => format!("; cart position {} &rarr; {} mm RMS", sig(a * 1e3, 3), sig(b * 1e3, 3)),
             _ => String::new(),
         }
     );
@@ -208,9 +211,9 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
     let mut extended = Vec::new();
     for &wi in id.validation.iter().take(3) {
         if let (Some(a), Some(b)) = (exp.window_trace(&id.nominal, wi), exp.window_trace(&id.extended, wi)) {
-            measured.extend(a.iter().map(|p| (p.0, p.2)));
-            nominal.extend(a.iter().map(|p| (p.0, p.1)));
-            extended.extend(b.iter().map(|p| (p.0, p.1)));
+            measured.extend(a.iter().map(|p| (p.0, p.2.to_degrees())));
+            nominal.extend(a.iter().map(|p| (p.0, p.1.to_degrees())));
+            extended.extend(b.iter().map(|p| (p.0, p.1.to_degrees())));
             // Break the lines between windows.
             for v in [&mut measured, &mut nominal, &mut extended] {
                 v.push((f64::NAN, f64::NAN));
@@ -223,25 +226,26 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
         line_svg(
             "theta over the first held-out windows",
             "t [s]",
-            "theta [rad]",
-            &[("measured", BLACK, measured), ("nominal", RED, nominal), ("extended", BLUE, extended)]
+            "theta [deg]",
+            // The measurement drawn last, on top of the model that matches it.
+            &[("nominal", RED, nominal), ("extended", BLUE, extended), ("measured", BLACK, measured)]
         )
     );
     if exp.cart_fixed || !exp.data.theta.iter().any(|t| t.cos() > 0.0) {
         if let (Some((t, a)), Some((_, b))) = (long_replay(exp, &id.nominal), long_replay(exp, &id.extended)) {
             let m: Vec<(f64, f64)> =
-                exp.data.time.iter().zip(&exp.data.theta).step_by(10).map(|(a, b)| (*a, *b)).collect();
+                exp.data.time.iter().zip(&exp.data.theta).step_by(10).map(|(a, b)| (*a, b.to_degrees())).collect();
             let _ = write!(
                 h,
                 "{}",
                 line_svg(
                     "whole record replayed from its first state (stable hanging pendulum)",
                     "t [s]",
-                    "theta [rad]",
+                    "theta [deg]",
                     &[
-                        ("measured", BLACK, m),
-                        ("nominal", RED, t.iter().copied().zip(a).collect()),
-                        ("extended", BLUE, t.iter().copied().zip(b).collect())
+                        ("nominal", RED, t.iter().copied().zip(a.iter().map(|v| v.to_degrees())).collect()),
+                        ("extended", BLUE, t.iter().copied().zip(b.iter().map(|v| v.to_degrees())).collect()),
+                        ("measured", BLACK, m)
                     ]
                 )
             );
@@ -276,16 +280,16 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
                     let (a, b) = (k.saturating_sub(1), (k + 1).min(exp.data.time.len() - 1));
                     (exp.data.theta[b] - exp.data.theta[a]) / (exp.data.time[b] - exp.data.time[a])
                 });
-                vs_rate.push((rate, sim - meas));
-                vs_angle.push((*meas, sim - meas));
+                vs_rate.push((rate.to_degrees(), (sim - meas).to_degrees()));
+                vs_angle.push((meas.to_degrees(), (sim - meas).to_degrees()));
             }
         }
     }
     let _ = write!(
         h,
         "<h2>Residuals against the state (nominal model, held-out windows)</h2>{}{}",
-        scatter_svg("angle residual vs measured angular rate", "theta_dot [rad/s]", "residual [rad]", &vs_rate),
-        scatter_svg("angle residual vs measured angle", "theta [rad]", "residual [rad]", &vs_angle)
+        scatter_svg("angle residual vs measured angular rate", "theta_dot [deg/s]", "residual [deg]", &vs_rate),
+        scatter_svg("angle residual vs measured angle", "theta [deg]", "residual [deg]", &vs_angle)
     );
     // Tables.
     for (r, round) in id.rounds.iter().enumerate() {
@@ -495,17 +499,18 @@ pub fn episodes_html(id: &Identification, scores: &[EpisodeScore], notes: &[crat
     let mut h = String::from(
         "<h2>Episodes</h2><p>Parameters are shared; each episode has its own windows and start states. \
          RMSE over all of an episode's windows.</p><table><tr><th>episode</th><th>samples</th><th>duration [s]</th>\
-         <th>windows (held out)</th><th>angle RMSE nominal &rarr; extended [rad]</th>\
-         <th>position RMSE nominal &rarr; extended [m]</th></tr>",
+         <th>windows (held out)</th><th>angle RMSE nominal &rarr; extended [deg]</th>\
+         <th>position RMSE nominal &rarr; extended [mm]</th></tr>",
     );
-    let fmt = |v: Option<f64>| v.map_or("&ndash;".to_string(), |v| format!("{v:.4}"));
+    let fmt_deg = |v: Option<f64>| v.map_or("&ndash;".to_string(), |v| sig(v.to_degrees(), 3));
+    let fmt_mm = |v: Option<f64>| v.map_or("&ndash;".to_string(), |v| sig(v * 1e3, 3));
     for s in scores {
         let (theta, x) = if s.windows == 0 {
             (left_out_reason(id.horizon), String::new())
         } else {
             (
-                format!("{} &rarr; {}", fmt(s.nominal.map(|c| c.0)), fmt(s.extended.map(|c| c.0))),
-                format!("{} &rarr; {}", fmt(s.nominal.and_then(|c| c.1)), fmt(s.extended.and_then(|c| c.1))),
+                format!("{} &rarr; {}", fmt_deg(s.nominal.map(|c| c.0)), fmt_deg(s.extended.map(|c| c.0))),
+                format!("{} &rarr; {}", fmt_mm(s.nominal.and_then(|c| c.1)), fmt_mm(s.extended.and_then(|c| c.1))),
             )
         };
         let _ = write!(
