@@ -108,7 +108,8 @@ def rig(tmp_path_factory):
 def run_identify(ipc_bin, csv_path, out_dir, *extra):
     return subprocess.run([str(ipc_bin), "identify", str(csv_path), "--out", str(out_dir),
                            "--fmu", str(D.PLANT_FMU), *extra],
-                          capture_output=True, text=True, timeout=120)
+                          # A guard against a hang, not a speed test (speed: the identify benchmark).
+                          capture_output=True, text=True, timeout=900)
 
 
 class Identified:
