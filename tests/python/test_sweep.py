@@ -58,6 +58,17 @@ pendulum_length = { range = [0.3, 0.6], points = 25 }
 friction_scale = { range = [0.0, 1.5], points = 10 }
 """
 
+# For tests that interrupt a sweep and never finish it: long enough (4000 runs, some 30 s at
+# 125 runs/s on 2 workers) that a quiet machine cannot finish before the interruption.
+INTERRUPTED_SPEC = """
+[sweep]
+name = "interrupted"
+
+[plant]
+pendulum_length = { range = [0.3, 0.6], points = 100 }
+friction_scale = { range = [0.0, 1.5], points = 20 }
+"""
+
 STEP, STOP = 1e-3, 10.0
 SETTLED_THETA, SETTLED_X, LATE = 0.01, 0.02, 2.0
 
@@ -357,7 +368,7 @@ def test_interrupted_sweep_resumes_without_losing_or_redoing_runs(ipc_bin, tmp_p
 
 def test_sigint_stops_the_sweep_cleanly(ipc_bin, tmp_path):
     """Ctrl-C (SIGINT to the process group): exit status 130, a resume hint, no worker tracebacks."""
-    spec = write_spec(tmp_path, LONG_SPEC)
+    spec = write_spec(tmp_path, INTERRUPTED_SPEC)
     out = tmp_path / "out"
     proc = subprocess.Popen(sweep_cmd(ipc_bin, spec, out, "--workers", "2", "--batch-seconds", "0.1", "--no-report"),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
