@@ -367,11 +367,16 @@ def test_interrupted_sweep_resumes_without_losing_or_redoing_runs(ipc_bin, tmp_p
 
 
 def test_sigint_stops_the_sweep_cleanly(ipc_bin, tmp_path):
-    """Ctrl-C (SIGINT to the process group): exit status 130, a resume hint, no worker tracebacks."""
+    """Ctrl-C (SIGINT to the process group): exit status 130, a resume hint, no worker tracebacks.
+
+    The sweep starts with SIGINT's default action, as from a terminal: a test run started in the
+    background (`cmd &`, nohup) has SIGINT ignored, and an ignored signal is inherited, so the
+    sweep would rightly not stop."""
     spec = write_spec(tmp_path, INTERRUPTED_SPEC)
     out = tmp_path / "out"
     proc = subprocess.Popen(sweep_cmd(ipc_bin, spec, out, "--workers", "2", "--batch-seconds", "0.1", "--no-report"),
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         wait_for(lambda: count_rows(out) >= 30, 90, "the first results")
         os.killpg(proc.pid, signal.SIGINT)
