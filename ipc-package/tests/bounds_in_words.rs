@@ -1,7 +1,8 @@
 //! Issue 15 (3b): no declared `min`/`max` of modelDescription.xml contradicts the bound the
 //! description states in words. FMI 2.0 bounds are inclusive, so a value that "must be > 0"
 //! cannot be declared with `min="0.0"`; such a bound is left undeclared and checked at
-//! initialisation. The XML is the one the FMU ships (rendered from the declarations).
+//! initialisation. The XML is the one each FMU ships (rendered from the declarations); one
+//! check for every FMU of `ipc_package::FMUS`.
 
 use fmi2_export::description::model_description;
 
@@ -100,11 +101,14 @@ fn the_checker_finds_a_contradiction() {
 }
 
 #[test]
-fn controller_bounds_agree_with_their_words() {
-    let xml = model_description(&ipc_controller_fmu::INFO);
-    let found = contradictions(&xml);
-    assert!(found.is_empty(), "IPC_Controller:\n{}", found.join("\n"));
-    // The check has something to check: the open bounds are stated in words.
-    let stated = scalar_variables(&xml).iter().filter(|v| v.1.contains("must be > 0")).count();
-    assert!(stated >= 5, "only {stated} descriptions state > 0");
+fn every_fmus_bounds_agree_with_their_words() {
+    for fmu in ipc_package::FMUS {
+        let name = fmu.info.model_name;
+        let xml = model_description(fmu.info);
+        let found = contradictions(&xml);
+        assert!(found.is_empty(), "{name}:\n{}", found.join("\n"));
+        // The check has something to check: the open bounds are stated in words.
+        let stated = scalar_variables(&xml).iter().filter(|v| v.1.contains("must be > 0")).count();
+        assert!(stated >= 5, "{name}: only {stated} descriptions state > 0");
+    }
 }
