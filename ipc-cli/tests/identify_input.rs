@@ -1,17 +1,14 @@
 //! `ipc identify` on several files of the shared cart-pole recordings (`../shared/data/real`):
 //! a folder, a glob pattern, the input checks and an end-to-end run on four episodes.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::{Command, Output};
 
-fn episodes_dir() -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/real/cartpole-ini/episodes");
-    assert!(
-        p.is_dir(),
-        "{} is missing: the tests read the shared real recordings from ../shared/data/real next to the repository",
-        p.display()
-    );
-    p
+#[path = "../../tests/support/real_data.rs"]
+mod real_data;
+
+fn episodes_dir(test: &str) -> Option<PathBuf> {
+    real_data::real_data("cartpole-ini/episodes", test)
 }
 
 /// A fresh folder for one test's files.
@@ -31,7 +28,8 @@ const CARTPOLE: [&str; 8] =
 
 #[test]
 fn a_glob_pattern_reads_its_files_and_the_checks_name_the_missing_force() {
-    let pattern = episodes_dir().join("Experiment-[0-3].csv").display().to_string();
+    let Some(episodes) = episodes_dir("a_glob_pattern_reads_its_files_and_the_checks_name_the_missing_force") else { return };
+    let pattern = episodes.join("Experiment-[0-3].csv").display().to_string();
     let out_dir = scratch("glob");
     // The pattern is passed unexpanded (no shell): the tool expands it. Without F the moving
     // cart is refused before any fitting, with the fix.
@@ -57,10 +55,11 @@ fn a_glob_pattern_reads_its_files_and_the_checks_name_the_missing_force() {
 /// the episodes and their scores in result.json, the report and the terminal.
 #[test]
 fn four_cartpole_episodes_from_a_folder_end_to_end() {
+    let Some(episodes) = episodes_dir("four_cartpole_episodes_from_a_folder_end_to_end") else { return };
     let dir = scratch("folder");
     for k in [0, 1, 2, 10] {
         let name = format!("Experiment-{k}.csv");
-        std::fs::copy(episodes_dir().join(&name), dir.join(&name)).unwrap();
+        std::fs::copy(episodes.join(&name), dir.join(&name)).unwrap();
     }
     let params = dir.join("rig.toml");
     std::fs::write(&params, "[plant]\ncart_mass = 0.25175\npendulum_mass = 0.06525\npendulum_length = 0.26333\n")

@@ -3,7 +3,7 @@
 //! a column that does not vary). Each returns a typed error that names the fix. A check can be
 //! wrong for an unusual rig, so each has a name ([`Check`]) by which it can be skipped.
 
-use crate::data::{Note, ReadOptions, Record};
+use crate::data::{ReadOptions, Record};
 use crate::describe::swing_peaks;
 use std::f64::consts::{PI, TAU};
 use thiserror::Error;
@@ -68,10 +68,13 @@ pub enum CheckError {
         "theta looks like degrees ({}): convert it with --scale theta=0.0174533{}; (if it is radians: \
          --skip-check degrees)",
         if *rate > MAX_RATE { format!("a tenth of its steps are faster than {rate:.0} rad/s; a pendulum stays under {MAX_RATE} rad/s") }
-        else { format!("|theta| reaches {max_abs:.1}, more than a turn, and never wraps") },
+        else { format!("a pendulum's equation of motion explains {:.0} % of its angular acceleration when theta is read as \
+                        degrees, {:.0} % when it is read as radians", 100.0 * explained.1, 100.0 * explained.0) },
         if *theta_dot { " --scale theta_dot=0.0174533" } else { "" }
     )]
-    Degrees { max_abs: f64, rate: f64, theta_dot: bool },
+    /// `explained`: the fraction of the angular acceleration's variance that a pendulum's
+    /// equation of motion explains with theta read as radians, and read as degrees.
+    Degrees { rate: f64, explained: (f64, f64), theta_dot: bool },
     #[error(
         "the cart moves (x spans {x_range:.4} m) but no force was read: name the column of the force or the \
          motor command (--column F=NAME; for a normalised command also --scale F=NEWTONS_AT_1), or pass \
@@ -86,11 +89,20 @@ pub enum CheckError {
     #[error(
         "theta swings about {centre:.3} rad, the upright, with a period of {period:.3} s ({half_swings} half \
          swings) and no force on the cart; a pendulum cannot swing about the upright, only about hanging down, \
-         and this period is that of a hanging pendulum {length:.3} m long: the log's zero is hanging down. \
-         Shift it by pi: --theta-offset {offset:.5}; (if the pendulum is held upright by other means: \
-         --skip-check rest)"
+         and this period is that of a hanging pendulum {length:.3} m long: {}; (if the pendulum is held upright \
+         by other means: --skip-check rest)",
+        offset_fix(*offset)
     )]
     HangingZero { centre: f64, period: f64, half_swings: usize, length: f64, offset: f64 },
+}
+
+fn offset_fix(offset: f64) -> String {
+    if offset.abs() < 1e-9 {
+        // The log already hung at pi and --theta-offset moved it to the upright.
+        "the --theta-offset given moves the hanging pendulum to the upright: drop the option".into()
+    } else {
+        format!("the log's zero is hanging down. Shift it by pi: --theta-offset {offset:.5}")
+    }
 }
 
 fn constant_fix(signal: &str) -> String {
@@ -114,16 +126,28 @@ fn interval_fix(median: f64) -> String {
 
 /// Every check not in `skip`, in the order of [`Check::ALL`]; the first that fails.
 pub fn check_input(record: &Record, opts: &ReadOptions, skip: &[Check]) -> Result<(), CheckError> {
-    for check in Check::ALL.into_iter().filter(|c| !skip.contains(c)) {
-        match check {
-            Check::Constant => constant_signals(record)?,
-            Check::Interval => sample_interval(record)?,
-            Check::Degrees => degrees(record, opts)?,
-            Check::Force => force_present(record)?,
-            Check::Rest => rest_position(record, opts)?,
-        }
+    match failed_checks(record, opts, skip).into_iter().next() {
+        Some(e) => Err(e),
+        None => Ok(()),
     }
-    Ok(())
+}
+
+/// Every check not in `skip` that fails, in the order of [`Check::ALL`], so that a user learns
+/// all that is wrong with a record in one run (a record in ms with degrees fails two checks).
+/// A record with a mis-read time axis is judged on its own numbers by the later checks, which
+/// may then fail too: each message names its own fix.
+pub fn failed_checks(record: &Record, opts: &ReadOptions, skip: &[Check]) -> Vec<CheckError> {
+    Check::ALL
+        .into_iter()
+        .filter(|c| !skip.contains(c))
+        .filter_map(|check| match check {
+            Check::Constant => constant_signals(record).err(),
+            Check::Interval => sample_interval(record).err(),
+            Check::Degrees => degrees(record, opts).err(),
+            Check::Force => force_present(record).err(),
+            Check::Rest => rest_position(record, opts).err(),
+        })
+        .collect()
 }
 
 fn range(v: &[f64]) -> (f64, f64) {
@@ -174,23 +198,84 @@ fn rates(record: &Record) -> Vec<f64> {
 /// The shortest span over which [`degrees`] takes the angle's rate [s].
 pub const RATE_SPAN: f64 = 5e-3;
 
-/// Angles that look like degrees: steps faster than a pendulum turns, or values beyond a turn
-/// (within +-360) in a log that never wrapped. (An angle beyond a turn in radians needs a
-/// pendulum that went over the top, which an unwrapped log shows.)
-pub fn degrees(record: &Record, opts: &ReadOptions) -> Result<(), CheckError> {
+/// Least fraction of the angular acceleration's variance a pendulum's equation must explain
+/// with theta read as degrees before the check calls it degrees, and how much less it must
+/// explain read as radians.
+const DEGREES_EXPLAINED: f64 = 0.7;
+const RADIANS_SHORTFALL: f64 = 0.3;
+
+/// Angles that look like degrees: steps faster than a pendulum turns, or an angle whose motion a
+/// pendulum's equation explains when it is read as degrees and not when read as radians.
+///
+/// Whatever drives the cart, a pendulum on it obeys `theta'' = a sin theta + b x'' cos theta -
+/// c theta'` (point mass or physical pendulum; the sign of `a` and `b` free, so the zero may be
+/// the upright or hanging down and the angle may count either way; a small encoder offset costs
+/// little). An angle logged in degrees is 57 times too large, and `sin` of it has nothing to do
+/// with its acceleration. (No constant term: a pendulum's acceleration averages to zero where
+/// `sin theta` does, which is what ties the equation to the unit even for a small swing.) A radian angle from a counting encoder that goes over the top, turn after turn,
+/// obeys the equation and passes, however far it counts.
+pub fn degrees(record: &Record, _opts: &ReadOptions) -> Result<(), CheckError> {
     let d = &record.data;
     let mut r = rates(record);
     r.sort_by(f64::total_cmp);
     let rate = r.get(r.len() * 9 / 10).copied().unwrap_or(0.0);
-    let logged: Vec<f64> = d.theta.iter().map(|t| t - opts.theta_offset).collect();
-    let (lo, hi) = range(&logged);
-    let max_abs = lo.abs().max(hi.abs());
-    let unwrapped = record.notes.iter().any(|n| matches!(n, Note::Unwrapped { .. }));
-    let beyond_a_turn = !unwrapped && max_abs > TAU + 0.5 && max_abs <= 360.5;
-    if rate > MAX_RATE || beyond_a_turn {
-        return Err(CheckError::Degrees { max_abs, rate, theta_dot: d.theta_dot.is_some() });
+    let explained = (pendulum_explains(record, 1.0), pendulum_explains(record, PI / 180.0));
+    let looks_like_degrees = match explained {
+        (Some(rad), Some(deg)) => deg >= DEGREES_EXPLAINED && rad < deg - RADIANS_SHORTFALL,
+        _ => false,
+    };
+    if rate > MAX_RATE || looks_like_degrees {
+        let explained = (explained.0.unwrap_or(f64::NAN), explained.1.unwrap_or(f64::NAN));
+        return Err(CheckError::Degrees { rate, explained, theta_dot: d.theta_dot.is_some() });
     }
     Ok(())
+}
+
+/// Span of the differences that estimate the rates and accelerations [s]: long enough that an
+/// encoder count is no acceleration, short against a pendulum's period.
+const DIFFERENCE_SPAN: f64 = 0.03;
+
+/// The fraction of the variance of the angle's acceleration (theta scaled by `scale`) that the
+/// pendulum's equation of [`degrees`] explains by least squares, over every episode; `None` with
+/// too few samples or no acceleration.
+fn pendulum_explains(record: &Record, scale: f64) -> Option<f64> {
+    let d = &record.data;
+    let k = ((DIFFERENCE_SPAN / record.median_interval).round() as usize).max(1);
+    let mut rows: Vec<[f64; 3]> = Vec::new();
+    let mut y = Vec::new();
+    // Second derivative at the middle of three samples a, b, c with their own times.
+    let second = |ta: f64, tb: f64, tc: f64, a: f64, b: f64, c: f64| {
+        2.0 * ((c - b) / (tc - tb) - (b - a) / (tb - ta)) / (tc - ta)
+    };
+    for e in d.episodes() {
+        for i in e.start + k..e.end.saturating_sub(k) {
+            let (a, c) = (i - k, i + k);
+            let (ta, tb, tc) = (d.time[a], d.time[i], d.time[c]);
+            let th = |j: usize| d.theta[j] * scale;
+            let acc = second(ta, tb, tc, th(a), th(i), th(c));
+            let rate = (th(c) - th(a)) / (tc - ta);
+            let x_acc = d.x.as_ref().map_or(0.0, |x| second(ta, tb, tc, x[a], x[i], x[c]));
+            let (sin, cos) = th(i).sin_cos();
+            if !(acc.is_finite() && x_acc.is_finite() && rate.is_finite()) {
+                continue;
+            }
+            rows.push([sin, x_acc * cos, rate]);
+            y.push(acc);
+        }
+    }
+    if y.len() < 30 {
+        return None;
+    }
+    let a = nalgebra::DMatrix::from_fn(y.len(), 3, |i, j| rows[i][j]);
+    let b = nalgebra::DVector::from_column_slice(&y);
+    let mean = y.iter().sum::<f64>() / y.len() as f64;
+    let total: f64 = y.iter().map(|v| (v - mean).powi(2)).sum();
+    if !(total > 0.0) {
+        return None;
+    }
+    let fit = a.clone().svd(true, true).solve(&b, 1e-12).ok()?;
+    let residual = (a * fit - b).norm_squared();
+    Some((1.0 - residual / total).clamp(0.0, 1.0))
 }
 
 /// A moving cart needs the force that moved it (else the model simulates a free cart).
@@ -308,6 +393,7 @@ mod tests {
         let hanging = swing_csv(5000, 1e-3, PI, "", |_| String::new());
         let e = check(&hanging, &opts).unwrap_err();
         assert!(matches!(e, CheckError::HangingZero { offset, .. } if offset.abs() < 1e-12), "{e}");
+        assert!(e.to_string().contains("drop the option") && !e.to_string().contains("-0.00000"), "{e}");
     }
 
     #[test]
@@ -321,9 +407,52 @@ mod tests {
         lines.extend((0..500).map(|i| format!("{},{}", i as f64 * 0.01, 5.0 * (20.0 * i as f64 * 0.01).sin())));
         let e = check(&lines.join("\n"), &ReadOptions::default()).unwrap_err();
         assert!(matches!(e, CheckError::Degrees { rate, .. } if rate > MAX_RATE), "{e}");
+        // A slow swing in degrees (no step is too fast): the pendulum's equation tells.
+        let swing = pumped_pendulum(0.0, 0.15, 1500);
+        let mut lines = vec!["time,theta".to_string()];
+        lines.extend(swing.iter().enumerate().map(|(i, th)| format!("{},{}", i as f64 * 0.02, th.to_degrees())));
+        let e = check(&lines.join("\n"), &ReadOptions::default()).unwrap_err();
+        assert!(matches!(e, CheckError::Degrees { rate, .. } if rate < MAX_RATE), "{e}");
         let mut opts = ReadOptions::default();
         opts.scale.insert("theta".into(), PI / 180.0);
         assert!(!matches!(check(&deg, &opts), Err(CheckError::Degrees { .. })));
+    }
+
+    /// A hanging pendulum (theta = pi at rest, period 1 s) released at `pi - amplitude`, with a
+    /// torque `pump` [rad/s^2] in the direction of its motion and some damping, logged at 50 Hz
+    /// through a 4096-count encoder, `samples` rows.
+    fn pumped_pendulum(pump: f64, amplitude: f64, samples: usize) -> Vec<f64> {
+        let (mut theta, mut rate) = (PI - amplitude, 0.0f64);
+        let (dt, omega0, q) = (0.02, TAU, TAU / 4096.0);
+        let mut out = Vec::with_capacity(samples);
+        for _ in 0..samples {
+            out.push((theta / q).round() * q);
+            for _ in 0..100 {
+                let h = dt / 100.0;
+                let acc = omega0 * omega0 * theta.sin() + pump * rate.signum() - 0.1 * rate;
+                rate += h * acc;
+                theta += h * rate;
+            }
+        }
+        out
+    }
+
+    /// A pendulum at 50 Hz driven over the top again and again: theta (radians, never
+    /// wrapped) counts past two turns, as a counting encoder's does.
+    #[test]
+    fn a_counting_encoder_in_radians_passes() {
+        let swing = pumped_pendulum(4.0, 0.5, 1500);
+        let mut lines = vec!["time,theta".to_string()];
+        lines.extend(swing.iter().enumerate().map(|(i, th)| format!("{},{}", i as f64 * 0.02, th)));
+        let rec = read(&lines.join("\n"), &ReadOptions::default());
+        let (lo, hi) = range(&rec.data.theta);
+        assert!(hi.abs().max(lo.abs()) > 12.0, "the log counts past two turns: {lo}..{hi}");
+        assert_eq!(degrees(&rec, &ReadOptions::default()), Ok(()));
+        // The same log in degrees is caught.
+        let lines: Vec<String> = std::iter::once("time,theta".to_string())
+            .chain(swing.iter().enumerate().map(|(i, th)| format!("{},{}", i as f64 * 0.02, th.to_degrees())))
+            .collect();
+        assert!(matches!(check(&lines.join("\n"), &ReadOptions::default()), Err(CheckError::Degrees { .. })));
     }
 
     #[test]
@@ -343,6 +472,20 @@ mod tests {
         // A cart that only jitters by its encoder's noise is a fixed cart.
         let still = swing_csv(2000, 1e-3, PI, ",x", |t| format!(",{}", 1e-4 * (t * 1e3).sin()));
         assert_eq!(check(&still, &ReadOptions::default()), Ok(()));
+    }
+
+    #[test]
+    fn every_failed_check_is_reported_at_once() {
+        // Degrees, and the angle's zero hanging down: two mistakes, one run.
+        let mut lines = vec!["time,theta".to_string()];
+        lines.extend((0..5000).map(|i| {
+            let t = i as f64 * 1e-3;
+            format!("{t},{}", 30.0 * (TAU * t).cos() * (-0.05 * t).exp())
+        }));
+        let failed = failed_checks(&read(&lines.join("\n"), &ReadOptions::default()), &ReadOptions::default(), &[]);
+        assert_eq!(failed.len(), 2, "{failed:?}");
+        assert!(matches!(failed[0], CheckError::Degrees { .. }), "{failed:?}");
+        assert!(matches!(failed[1], CheckError::HangingZero { .. }), "{failed:?}");
     }
 
     #[test]

@@ -1,16 +1,23 @@
-//! Does a candidate predict the held-out data better than the base model? A one-sided
-//! Diebold-Mariano test on every held-out residual sample: the loss difference per sample
-//! time, `d = sum over channels (base^2 - candidate^2)` (in units of the window's mean base
-//! loss), has mean <= 0 when the candidate adds
-//! nothing (its parameters were fitted on other data: on data it never saw an extra parameter
-//! can only add error on average), and its mean is tested against 0 with a long-run variance
-//! that accounts for the autocorrelation of `d` inside each window (multiple shooting with
-//! refined start states makes a model's residuals smooth over a window). Windows (and
-//! episodes) are disjoint in their samples, so their contributions are independent.
+//! Does a candidate predict the held-out data better than the base model? Both are judged on
+//! the same held-out windows (each simulated from its own fitted start state), window by window.
 //!
-//! Unlike a sign test over a handful of windows, its smallest attainable p does not depend on
-//! the number of windows: it uses every sample, worth `n / tau` independent ones, `tau` the
-//! integrated autocorrelation time of `d` (pooled over windows, Sokal's automatic window).
+//! For each window `w` the log ratio `l_w = ln(mse_base,w / mse_candidate,w)` of the two mean
+//! squared residuals is one number; windows (and episodes) are disjoint in their samples, so the
+//! `l_w` are independent. The reported gain is `exp(mean l / 2)`: the geometric mean over the
+//! held-out windows of the base-to-candidate RMSE ratio; the test is a one-sided Student t test
+//! of `mean l > 0` over the windows. So the gain that is reported and the test that decides
+//! measure the same thing: a candidate that predicts most windows several times better has a
+//! large mean log ratio with a small spread, whatever the autocorrelation inside a window.
+//!
+//! Why not every residual sample (a Diebold-Mariano test on per-sample loss differences, as
+//! before): inside a window the residuals of multiple shooting are smooth, the pooled
+//! autocorrelation time then approaches the window length, and a few windows where a model is
+//! far off dominate the sample mean and its variance. On an 8 s free swing a candidate that
+//! gained 24.75x was rejected with p = 0.80. A window is the unit that is independent.
+//!
+//! Under the null (a candidate with no real effect, its parameters fitted on other data) the
+//! mean log ratio is at most 0: on data it never saw an extra parameter can only add error on
+//! average.
 
 use crate::stats::{student_t_quantile, student_t_tail};
 
@@ -20,39 +27,29 @@ const SOKAL_C: f64 = 5.0;
 /// The outcome of comparing a candidate with the base model on the held-out data.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Comparison {
-    /// Held-out RMSE of the base model divided by the candidate's.
+    /// Geometric mean over the held-out windows of the base-to-candidate RMSE ratio.
     pub gain: f64,
     /// One-sided p value of "the candidate predicts no better than the base model".
     pub p_value: f64,
-    /// The test statistic: mean loss difference over its standard error.
+    /// The test statistic: mean log ratio over its standard error.
     pub z: f64,
-    /// Residual sample times compared (each with all channels).
-    pub samples: usize,
-    /// Integrated autocorrelation time of the loss difference [samples], at least 1.
-    pub tau: f64,
+    /// Held-out windows compared.
+    pub windows: usize,
+    /// Windows the candidate predicts better.
+    pub better: usize,
 }
 
 impl Comparison {
-    /// Independent samples the held-out data are worth.
-    pub fn effective_samples(&self) -> f64 {
-        self.samples as f64 / self.tau
-    }
-
-    /// How many times as much held-out data the same improvement would need to reach
-    /// significance at `alpha` (the statistic grows as the square root of the data); `None`
+    /// How many times as many held-out windows the same improvement would need to reach
+    /// significance at `alpha` (the statistic grows as the square root of the windows); `None`
     /// when the candidate does not improve the held-out error at all.
     pub fn data_factor_for(&self, alpha: f64) -> Option<f64> {
         if !(self.z > 0.0) {
             return None;
         }
-        let critical = student_t_quantile(1.0 - alpha, (self.effective_samples() - 1.0).max(1.0));
-        Some((critical / self.z).powi(2))
+        let critical = student_t_quantile(1.0 - alpha, (self.windows as f64 - 1.0).max(1.0));
+        Some((critical / self.z).powi(2).max(1.0))
     }
-}
-
-/// Per-sample loss of `r` (one window's residuals, `channels` values per sample time).
-fn losses(r: &[f64], channels: usize) -> impl Iterator<Item = f64> + '_ {
-    r.chunks(channels).map(|c| c.iter().map(|v| v * v).sum::<f64>())
 }
 
 /// Integrated autocorrelation time of the series `parts` (independent pieces, one mean `mean`):
@@ -82,32 +79,35 @@ pub fn integrated_autocorrelation(parts: &[Vec<f64>], mean: f64) -> f64 {
 }
 
 /// Compare the held-out residuals of the base model and of a candidate, window by window
-/// (the same samples, `channels` residuals per sample time).
-pub fn compare(base: &[Vec<f64>], candidate: &[Vec<f64>], channels: usize) -> Comparison {
-    let channels = channels.max(1);
-    let d: Vec<Vec<f64>> = base
+/// (the same windows in the same order). `_channels` residuals per sample time; the windows'
+/// mean squares pool the channels (each already in noise units).
+pub fn compare(base: &[Vec<f64>], candidate: &[Vec<f64>], _channels: usize) -> Comparison {
+    let mse = |r: &Vec<f64>| r.iter().map(|v| v * v).sum::<f64>() / r.len().max(1) as f64;
+    let l: Vec<f64> = base
         .iter()
         .zip(candidate)
+        .filter(|(b, _)| !b.is_empty())
         .map(|(b, c)| {
-            // In units of the window's mean base loss, so every window weighs alike: a window
-            // where the base model is far off would otherwise dominate mean and variance (the
-            // scale is even in the noise, so the null's mean stays <= 0).
-            let scale = losses(b, channels).sum::<f64>() / (b.len() / channels).max(1) as f64;
-            let scale = if scale > 0.0 { scale } else { 1.0 };
-            losses(b, channels).zip(losses(c, channels)).map(|(lb, lc)| (lb - lc) / scale).collect()
+            let (mb, mc) = (mse(b), mse(c));
+            if mb == mc {
+                0.0
+            } else {
+                (mb.max(1e-300) / mc.max(1e-300)).ln()
+            }
         })
         .collect();
-    let samples: usize = d.iter().map(|w| w.len()).sum();
-    let sse = |r: &[Vec<f64>]| r.iter().flatten().map(|v| v * v).sum::<f64>();
-    let (sse_base, sse_candidate) = (sse(base), sse(candidate));
-    let gain = if sse_candidate > 0.0 { (sse_base / sse_candidate).sqrt() } else { f64::INFINITY };
-    if samples < 2 {
-        return Comparison { gain, p_value: 1.0, z: 0.0, samples, tau: 1.0 };
+    let windows = l.len();
+    let better = l.iter().filter(|v| **v > 0.0).count();
+    if windows == 0 {
+        return Comparison { gain: 1.0, p_value: 1.0, z: 0.0, windows, better };
     }
-    let mean = d.iter().flatten().sum::<f64>() / samples as f64;
-    let tau = integrated_autocorrelation(&d, mean);
-    let variance = d.iter().flatten().map(|v| (v - mean).powi(2)).sum::<f64>() / (samples - 1) as f64;
-    let standard_error = (variance * tau / samples as f64).sqrt();
+    let mean = l.iter().sum::<f64>() / windows as f64;
+    let gain = (mean / 2.0).exp();
+    if windows < 2 {
+        return Comparison { gain, p_value: 1.0, z: 0.0, windows, better };
+    }
+    let variance = l.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (windows - 1) as f64;
+    let standard_error = (variance / windows as f64).sqrt();
     let z = if standard_error > 0.0 {
         mean / standard_error
     } else if mean > 0.0 {
@@ -115,16 +115,15 @@ pub fn compare(base: &[Vec<f64>], candidate: &[Vec<f64>], channels: usize) -> Co
     } else {
         0.0
     };
-    let dof = (samples as f64 / tau - 1.0).max(1.0);
-    let p_value = if standard_error == 0.0 && mean <= 0.0 {
+    let p_value = if mean <= 0.0 && standard_error == 0.0 {
         // No difference at all (the same predictions): nothing to test.
         1.0
     } else if z.is_finite() {
-        student_t_tail(z, dof)
+        student_t_tail(z, (windows - 1) as f64)
     } else {
         0.0
     };
-    Comparison { gain, p_value, z, samples, tau }
+    Comparison { gain, p_value, z, windows, better }
 }
 
 #[cfg(test)]
@@ -193,12 +192,13 @@ mod tests {
     #[test]
     fn under_the_null_the_false_alarm_rate_is_at_most_alpha() {
         // The candidate carries a small random parameter error of its own (as a fit on other
-        // data does): its held-out error is slightly larger; correlated noise (AR(1), tau 4).
+        // data does): its held-out error is slightly larger; correlated noise (AR(1), tau 4);
+        // 8 held-out windows, the fewest the identification uses.
         let mut rng = Rng(17);
         let trials = 400;
         let mut alarms = 0;
         for _ in 0..trials {
-            let (base, _) = pair(&mut rng, 3, 100, 0.0, 0.0);
+            let (base, _) = pair(&mut rng, 8, 100, 0.0, 0.0);
             let delta = 0.3 * rng.normal();
             let cand: Vec<Vec<f64>> = base
                 .iter()
@@ -212,17 +212,32 @@ mod tests {
     }
 
     #[test]
-    fn with_three_windows_a_clear_improvement_is_significant_and_a_tiny_one_is_not() {
+    fn a_clear_improvement_on_eight_windows_is_significant_and_a_tiny_one_is_not() {
         let mut rng = Rng(5);
-        let (b, c) = pair(&mut rng, 3, 100, 5.0, 0.8);
+        let (b, c) = pair(&mut rng, 8, 100, 5.0, 0.8);
         let clear = compare(&b, &c, 1);
-        assert!(clear.gain > 2.0 && clear.p_value < 1e-4, "{clear:?}");
-        let (b, c) = pair(&mut rng, 3, 100, 0.05, 0.5);
+        assert!(clear.gain > 2.0 && clear.p_value < 1e-4 && clear.better == 8, "{clear:?}");
+        let (b, c) = pair(&mut rng, 8, 100, 0.05, 0.5);
         let tiny = compare(&b, &c, 1);
         assert!(tiny.p_value > 0.01, "{tiny:?}");
-        // The statistic grows as the square root of the data.
+        // The statistic grows as the square root of the windows.
         let factor = tiny.data_factor_for(0.01);
         assert!(factor.map_or(true, |f| f > 1.0), "{tiny:?}");
+    }
+
+    #[test]
+    fn a_few_windows_far_off_do_not_hide_a_gain_on_most() {
+        // The candidate predicts 7 of 8 windows 20x better and one window 3x worse, where the
+        // base model happened to fit: the pooled per-sample test was dominated by that window.
+        let mut rng = Rng(23);
+        let (noise, _) = pair(&mut rng, 8, 100, 0.0, 0.0);
+        let base: Vec<Vec<f64>> =
+            noise.iter().enumerate().map(|(w, e)| e.iter().map(|v| if w == 3 { *v } else { 20.0 * v }).collect()).collect();
+        let cand: Vec<Vec<f64>> =
+            noise.iter().enumerate().map(|(w, e)| e.iter().map(|v| if w == 3 { 3.0 * v } else { *v }).collect()).collect();
+        let c = compare(&base, &cand, 1);
+        assert_eq!(c.better, 7);
+        assert!(c.gain > 5.0 && c.p_value < 0.01, "{c:?}");
     }
 
     #[test]
@@ -235,11 +250,11 @@ mod tests {
     }
 
     #[test]
-    fn channels_of_one_sample_time_are_one_loss() {
-        // Two channels: the loss per sample time sums both, so the samples are counted once.
-        let b = vec![vec![1.0, 2.0, 1.0, 2.0, 1.0, 2.0, 1.0, 2.0]];
-        let c = vec![vec![0.5, 1.0, 0.4, 1.1, 0.6, 0.9, 0.5, 1.0]];
-        assert_eq!(compare(&b, &c, 2).samples, 4);
-        assert_eq!(compare(&b, &c, 1).samples, 8);
+    fn the_gain_is_the_geometric_mean_of_the_window_ratios() {
+        // Two windows, RMSE ratios 2 and 8: geometric mean 4.
+        let b = vec![vec![2.0; 10], vec![8.0; 10]];
+        let c = vec![vec![1.0; 10], vec![1.0; 10]];
+        let r = compare(&b, &c, 1);
+        assert!((r.gain - 4.0).abs() < 1e-12 && r.windows == 2 && r.better == 2, "{r:?}");
     }
 }

@@ -47,16 +47,35 @@ pub fn swing_peaks(t: &[f64], theta: &[f64], centre: f64) -> Vec<(f64, f64)> {
     peaks
 }
 
-/// Simulate the whole record open loop from its first window's state (only meaningful for a
-/// hanging, stable pendulum): the angle at every residual sample of every window.
+/// The episode in which a free-swing sentence and replay mean something: the longest episode
+/// that is a free swing (no force in it, hanging down: the median angle within 0.5 rad of pi)
+/// and holds at least two windows. Nothing is computed across episode boundaries.
+pub fn free_swing_episode(exp: &Experiment) -> Option<usize> {
+    let d = &exp.data;
+    let episodes = d.episodes();
+    (0..episodes.len())
+        .filter(|&k| {
+            let e = &episodes[k];
+            let unforced = d.force.as_ref().map_or(true, |f| f[e.start..e.end].iter().all(|v| *v == 0.0));
+            let mut a: Vec<f64> = d.theta[e.start..e.end].iter().map(|t| t.rem_euclid(std::f64::consts::TAU)).collect();
+            a.sort_by(f64::total_cmp);
+            let hanging = a.get(a.len() / 2).is_some_and(|m| (m - std::f64::consts::PI).abs() < 0.5);
+            unforced && hanging && exp.windows.iter().filter(|w| w.segment == k).count() >= 2
+        })
+        .max_by_key(|&k| episodes[k].end - episodes[k].start)
+}
+
+/// Simulate the free-swing episode ([`free_swing_episode`]) open loop from its first window's
+/// state (only meaningful for a hanging, stable pendulum): the angle at every tenth sample.
 pub fn long_replay(exp: &Experiment, cfg: &ModelConfig) -> Option<(Vec<f64>, Vec<f64>)> {
     let d = &exp.data;
-    let first = &exp.windows[0];
-    let last = exp.windows.last()?;
+    let episode = free_swing_episode(exp)?;
+    let first = exp.windows.iter().find(|w| w.segment == episode)?;
+    let last = exp.windows.iter().rev().find(|w| w.segment == episode)?;
     let w = shooting::Window {
         start: first.start,
         end: last.end,
-        segment: first.segment,
+        segment: episode,
         samples: (first.start + 10..=last.end).step_by(10).collect(),
         state: first.state,
         free: Vec::new(),
@@ -86,10 +105,7 @@ pub fn describe(
     best_candidate: Option<(&str, f64)>,
 ) -> String {
     let d = &exp.data;
-    let hanging = {
-        let mean = d.theta.iter().sum::<f64>() / d.theta.len() as f64;
-        (mean.rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI).abs() < 0.5
-    };
+    let swing = free_swing_episode(exp).map(|k| d.episodes()[k].clone());
     let mut s = format!(
         "Predicting {horizon} s ahead from the measured state, the nominal model's angle error is {:.3} rad RMS",
         rmse.0
@@ -98,9 +114,9 @@ pub fn describe(
         s += &format!(" and its cart position error {:.3} m RMS", x);
     }
     s += ".";
-    if hanging {
+    if let Some(e) = swing {
         let centre = std::f64::consts::PI;
-        let measured = swing_peaks(&d.time, &d.theta, centre);
+        let measured = swing_peaks(&d.time[e.start..e.end], &d.theta[e.start..e.end], centre);
         if let (Some((t_end, _)), Some((tm, theta_m))) = (measured.last(), long_replay(exp, nominal)) {
             let model = swing_peaks(&tm, &theta_m, centre);
             let span = |p: &[(f64, f64)]| -> Option<(f64, f64)> {

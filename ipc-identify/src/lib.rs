@@ -125,6 +125,9 @@ pub struct Identification {
     pub validation: Vec<usize>,
     pub rmse_nominal: f64,
     pub rmse_extended: f64,
+    /// The final model's held-out residual in noise units, the start states' degrees of
+    /// freedom counted ([`noise_units`]): the lack-of-fit level.
+    pub level: f64,
     /// Per channel, in physical units: (theta [rad], x [m]) held-out RMSE.
     pub channel_rmse_nominal: (f64, Option<f64>),
     pub channel_rmse_extended: (f64, Option<f64>),
@@ -289,50 +292,61 @@ fn mean_square(r: &[Vec<f64>]) -> f64 {
     r.iter().flatten().map(|v| v * v).sum::<f64>() / n.max(1) as f64
 }
 
-/// Why nothing (more) was accepted in a round, from its candidates.
-fn why_none(round: &[Candidate], opts: &Options, accepted: usize) -> String {
+/// Why nothing (more) was accepted in a round, from its candidates; `alpha` is the round's
+/// significance level (the option's, divided by the candidates of the round).
+fn why_none(round: &[Candidate], opts: &Options, alpha: f64, accepted: usize) -> String {
     let what = if accepted == 0 { "no effect is named" } else { "no further effect is accepted" };
     let Some(best) = round.iter().filter(|c| c.comparison.is_some()).max_by(|a, b| a.gain.total_cmp(&b.gain)) else {
         return format!("{what}: no candidate could be fitted and simulated");
     };
     let c = best.comparison.unwrap();
-    let worth = format!(
-        "the held-out data hold {} sample times, worth {:.0} independent ones (autocorrelation time {:.1} samples)",
-        c.samples,
-        c.effective_samples(),
-        c.tau
+    let on = format!(
+        "on the held-out windows (the geometric mean of the RMSE ratios; better in {} of {} windows)",
+        c.better, c.windows
     );
     if best.gain < opts.min_gain {
         return format!(
-            "{what}: the best candidate, {}, improves the held-out error only {:.3}x (at least {} counts); more data \
-             would not raise a gain that small; {worth}",
+            "{what}: the best candidate, {}, improves the held-out error only {:.3}x {on} (at least {} counts); more \
+             data would not raise a gain that small",
             best.effect.name, best.gain, opts.min_gain
         );
     }
-    if best.p_value >= opts.alpha {
-        let more = match c.data_factor_for(opts.alpha) {
-            Some(f) => {
-                format!("about {f:.1} times as much held-out data with the same improvement would make it significant")
-            }
+    if best.p_value >= alpha {
+        let more = match c.data_factor_for(alpha) {
+            Some(f) => format!("about {f:.1} times as many held-out windows with the same improvement would make it significant"),
             None => "it does not improve the held-out error".into(),
         };
         return format!(
-            "{what}: the best candidate, {}, gains {:.2}x on held-out data but p = {:.2e} is not below {}: {more}; {worth}",
-            best.effect.name, best.gain, best.p_value, opts.alpha
+            "{what}: the best candidate, {}, gains {:.2}x {on} but p = {:.2e} is not below {:.1e} ({} divided by the \
+             {:.0} candidates of the round): {more}",
+            best.effect.name,
+            best.gain,
+            best.p_value,
+            alpha,
+            opts.alpha,
+            opts.alpha / alpha
         );
     }
     if best.confounded {
         return format!(
-            "{what}: the best candidate, {}, gains {:.2}x (p = {:.2e}) but this record does not separate its \
-             parameters (see the identifiability statement); {worth}",
+            "{what}: the best candidate, {}, gains {:.2}x {on} (p = {:.2e}) but this record does not separate its \
+             parameters (see the identifiability statement)",
             best.effect.name, best.gain, best.p_value
         );
     }
     format!(
-        "{what}: the best candidate, {}, gains {:.2}x (p = {:.2e}) but does not lower the penalised held-out score \
-         (its extra parameters cost more than they gain); {worth}",
+        "{what}: the best candidate, {}, gains {:.2}x {on} (p = {:.2e}) but does not lower the penalised held-out \
+         score (its extra parameters cost more than they gain)",
         best.effect.name, best.gain, best.p_value
     )
+}
+
+/// The held-out residual in noise units with the start states' degrees of freedom counted:
+/// `sqrt(SSR / (n - start-state components))` over the windows `which`; about 1 for a model
+/// that explains the record ([`shooting`]'s rule).
+pub fn noise_units(exp: &Experiment, cfg: &ModelConfig, which: &[usize]) -> Option<f64> {
+    let (r, _) = exp.residuals(cfg, which)?;
+    Some((r.iter().map(|x| x * x).sum::<f64>() / exp.residual_dof(which).max(1) as f64).sqrt())
 }
 
 /// Run the whole identification (no progress display).
@@ -413,7 +427,9 @@ pub fn identify_with_progress(
             stop_reason = Some("the base model cannot be simulated on the training windows".to_string());
             break;
         };
-        let base_rmse = base_mse.sqrt();
+        // In noise units with the start states' degrees of freedom counted (the lack-of-fit level).
+        let base_rmse =
+            (current_r.iter().flatten().map(|v| v * v).sum::<f64>() / exp.residual_dof(&validation).max(1) as f64).sqrt();
         let (mut tried, proposed) = proposals::candidates_of_round(&exp, &current, &train, &open);
         // After the first round, only what the residual proposes now or what was significant
         // in the round before (every open effect is tried once, in round 1): the later rounds
@@ -430,6 +446,8 @@ pub fn identify_with_progress(
             rest = later;
         }
         round_proposals.push(proposed);
+        // Bonferroni over the candidates this round may try: each is a test of its own.
+        let alpha = opts.alpha / (tried.len() + rest.len()).max(1) as f64;
         let mut queue = if tried.is_empty() && base_rmse > lack_of_fit::NOISE_LEVEL_LIMIT {
             std::mem::take(&mut rest)
         } else {
@@ -468,7 +486,7 @@ pub fn identify_with_progress(
                     }
                 }
                 let identifiable = fit.as_ref().is_some_and(|f| identifiable(f, &specs));
-                let mut significant = gain >= opts.min_gain && p_value < opts.alpha && score < base_score;
+                let mut significant = gain >= opts.min_gain && p_value < alpha && score < base_score;
                 // An effect whose parameters the record cannot separate (from each other or from an
                 // accepted one) is not confirmed as it is: the pair is reported instead.
                 let mut confounded = false;
@@ -500,7 +518,7 @@ pub fn identify_with_progress(
         round.sort_by(|a, b| a.score.total_cmp(&b.score));
         let best = round.iter().find(|c| c.significant).cloned();
         if best.is_none() {
-            stop_reason = Some(why_none(&round, opts, accepted.len()));
+            stop_reason = Some(why_none(&round, opts, alpha, accepted.len()));
         }
         rounds.push(round);
         match best {
@@ -528,7 +546,8 @@ pub fn identify_with_progress(
         .first()
         .and_then(|r| r.iter().filter(|c| c.gain.is_finite()).max_by(|a, b| a.gain.total_cmp(&b.gain)))
         .map(|c| (c.effect.name, c.gain));
-    let unexplained = lack_of_fit::assess(&exp, &current, &validation, rmse_extended);
+    let level = noise_units(&exp, &current, &validation).unwrap();
+    let unexplained = lack_of_fit::assess(&exp, &current, &validation, level);
     let mut confounded = accepted.last().map_or_else(Vec::new, |a| identifiability::assess(&a.fit, &current));
     // A richer effect that was tried but not accepted may not be separable from an accepted
     // one (the pendulum's inertia from its length on a fixed pivot): say what it would need.
@@ -551,7 +570,7 @@ pub fn identify_with_progress(
         }
     }
     // The lack of fit first, then what cannot be separated, then the nominal model's error.
-    let mut statement = lack_of_fit::sentence(unexplained.as_ref(), rmse_extended);
+    let mut statement = lack_of_fit::sentence(unexplained.as_ref(), level);
     if !confounded.is_empty() {
         statement += " ";
         statement += &identifiability::sentence(&confounded);
@@ -572,6 +591,7 @@ pub fn identify_with_progress(
         validation,
         rmse_nominal,
         rmse_extended,
+        level,
         channel_rmse_nominal,
         channel_rmse_extended,
         rounds,

@@ -66,7 +66,7 @@ pub fn result_json(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
             round.iter().map(move |c| {
                 json!({ "round": r + 1, "name": c.effect.name, "gain": finite(c.gain), "p_value": c.p_value,
                         "score": finite(c.score), "significant": c.significant, "identifiable": c.identifiable, "confounded": c.confounded,
-                        "effective_samples": c.comparison.map(|c| finite(c.effective_samples())) })
+                        "held_out_windows": c.comparison.map(|c| c.windows), "windows_better": c.comparison.map(|c| c.better) })
             })
         })
         .collect();
@@ -231,15 +231,19 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
             &[("nominal", RED, nominal), ("extended", BLUE, extended), ("measured", BLACK, measured)]
         )
     );
-    if exp.cart_fixed || !exp.data.theta.iter().any(|t| t.cos() > 0.0) {
+    if let Some(e) = crate::describe::free_swing_episode(exp).map(|k| exp.data.episodes()[k].clone()) {
         if let (Some((t, a)), Some((_, b))) = (long_replay(exp, &id.nominal), long_replay(exp, &id.extended)) {
-            let m: Vec<(f64, f64)> =
-                exp.data.time.iter().zip(&exp.data.theta).step_by(10).map(|(a, b)| (*a, b.to_degrees())).collect();
+            let m: Vec<(f64, f64)> = exp.data.time[e.start..e.end]
+                .iter()
+                .zip(&exp.data.theta[e.start..e.end])
+                .step_by(10)
+                .map(|(a, b)| (*a, b.to_degrees()))
+                .collect();
             let _ = write!(
                 h,
                 "{}",
                 line_svg(
-                    "whole record replayed from its first state (stable hanging pendulum)",
+                    "the free-swing episode replayed from its first state (stable hanging pendulum)",
                     "t [s]",
                     "theta [deg]",
                     &[

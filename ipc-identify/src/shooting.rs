@@ -15,20 +15,28 @@ const FIT_HALF_WIDTH_S: f64 = 0.012;
 const MAX_FIT_HALF_WIDTH: usize = 12;
 /// Residual samples per window (the rest are skipped to keep the cost down).
 const SAMPLES_PER_WINDOW: usize = 100;
-/// Weight of the local-fit estimate of a start state against the window's own residuals, as a
-/// fraction of one residual sample. Weak on purpose: the force on a rig's cart changes every
-/// sample (the controller passes the sensor noise on), so the motion over the fit's 25 ms is not
-/// quadratic and the fit's own standard deviation understates its error; trusted as a full
-/// prior it biases the friction estimates and makes their intervals too narrow (measured over 12
-/// noise realisations of the closed-loop experiment: viscous friction outside its 95 % interval
-/// 3 times in 12 with weight 1, never with 0.01). The window's own samples determine its state.
-const PRIOR_WEIGHT: f64 = 0.01;
+/// Weight of the local-fit estimate of a start state against the window's own residuals.
+/// Zero: each window's start state is a free nuisance parameter of the fit, determined by the
+/// window's own samples, the start sample included (multiple shooting). A local polynomial's
+/// width and its standard deviation assume a sampling rate: at 50 Hz a quadratic over +-2
+/// samples is biased by the motion far beyond its standard deviation (a swing's third
+/// derivative), and a prior or a bound tied to it puts a floor under every model's error (the
+/// exact model left 56 noise units on a clean 50 Hz record with the old bound of 5 standard
+/// deviations). The local fit remains the starting point and the unit of the offsets.
+///
+/// What keeps a wrong model honest is the count, not a bound: a window of `n` residuals gives
+/// its start state 4 (2 with the cart fixed) of them, and the lack-of-fit level divides the
+/// held-out sum of squares by `n - 4` per window ([`Experiment::residual_dof`]), so the exact
+/// model leaves 1 in expectation and a misfit that 4 numbers per window cannot absorb (a
+/// friction, a wrong length: errors that grow over the horizon) stays in the residual
+/// (`tests/lab_rate.rs` shows it on wrong models).
+const PRIOR_WEIGHT: f64 = 0.0;
 /// Largest refinement of a start-state component, in standard deviations of its local-fit
-/// estimate: a model is judged by predictions from the measured state, so it may not choose a
-/// start state the measurement rules out (a wrong model would hide its error behind it).
-pub const MAX_OFFSET: f64 = 5.0;
+/// estimate: only a numerical guard against a diverging Gauss-Newton step on an unstable
+/// model, far beyond any distance the window's samples allow for a model that predicts them.
+pub const MAX_OFFSET: f64 = 1e4;
 /// Gauss-Newton iterations of the start-state refinement at most.
-const REFINE_ITERATIONS: usize = 8;
+const REFINE_ITERATIONS: usize = 20;
 /// Finite-difference step of the start-state derivatives, in standard deviations.
 pub const OFFSET_STEP: f64 = 0.1;
 
@@ -274,7 +282,9 @@ impl Experiment {
                 start,
                 end,
                 segment,
-                samples: (start + stride..=end).step_by(stride).collect(),
+                // The start sample itself is a residual: it ties the start state's positions to
+                // their measurement.
+                samples: (start..=end).step_by(stride).collect(),
                 state: State { x, x_dot, theta: th.value, theta_dot },
                 free,
             });
@@ -414,7 +424,7 @@ impl Experiment {
                     actuator.drive(&mut plant, d.time[i], d.time[i + 1] - d.time[i], force_at(i)).ok()?;
                     i += 1;
                 }
-            } else {
+            } else if k > i {
                 actuator.drive(&mut plant, d.time[i], d.time[k] - d.time[i], 0.0).ok()?;
                 i = k;
             }
@@ -428,6 +438,13 @@ impl Experiment {
             }
         }
         Some(())
+    }
+
+    /// Degrees of freedom of the residuals of the windows `which`: residuals less the start-state
+    /// components each window fits (see [`PRIOR_WEIGHT`]).
+    pub fn residual_dof(&self, which: &[usize]) -> usize {
+        let per = if self.data.x.is_some() { 2 } else { 1 };
+        which.iter().map(|&wi| (self.windows[wi].samples.len() * per).saturating_sub(self.windows[wi].free.len())).sum()
     }
 
     /// Residuals of the windows `which`, concatenated, with the block length of each window.

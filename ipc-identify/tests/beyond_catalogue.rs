@@ -319,15 +319,17 @@ fn a_rod_on_a_fixed_pivot_reports_the_equivalent_length() {
     assert!(id.statement.contains("equivalent length"), "{}", id.statement);
 }
 
+#[path = "../../tests/support/real_data.rs"]
+mod real_data;
+
 /// The shared real free swing: the final model's residual is reported either at the noise
 /// level or with what remains.
 #[test]
 fn the_real_free_swing_reports_what_remains() {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/real/single_pendulum_free_swing.csv");
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| {
-        panic!("{}: {e}; this test reads the shared real record (../shared next to the repository)", path.display())
-    });
+    let Some(path) = real_data::real_data("single_pendulum_free_swing.csv", "the_real_free_swing_reports_what_remains") else {
+        return;
+    };
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let data = ipc_identify::parse_csv(&text, &ipc_identify::ReadOptions::default()).unwrap();
     let id = identify(data, ModelConfig::nominal(), &Options::default()).unwrap();
     println!("{}", id.statement);

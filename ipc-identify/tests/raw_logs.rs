@@ -198,16 +198,8 @@ fn episodes_from_a_column_and_from_several_files() {
     }
 }
 
-/// The shared real recordings, or a failure that says where they should be.
-fn shared(path: &str) -> PathBuf {
-    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../shared/data/real").join(path);
-    assert!(
-        p.exists(),
-        "{} is missing: the tests read the shared real recordings from ../shared/data/real next to the repository",
-        p.display()
-    );
-    p
-}
+#[path = "../../tests/support/real_data.rs"]
+mod real_data;
 
 fn read_file(path: &Path, o: &ReadOptions) -> Record {
     let text = std::fs::read_to_string(path).unwrap();
@@ -220,19 +212,20 @@ fn cartpole_options() -> ReadOptions {
     ReadOptions { theta_sign: -1.0, ..opts(&[("theta", "angle"), ("x", "position"), ("F", "Q")], &[("F", 6.21)]) }
 }
 
-fn cartpole_files() -> Vec<PathBuf> {
-    let dir = shared("cartpole-ini/episodes");
+fn cartpole_files(test: &str) -> Option<Vec<PathBuf>> {
+    let dir = real_data::real_data("cartpole-ini/episodes", test)?;
     let mut files: Vec<PathBuf> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
     files.retain(|p| p.extension().is_some_and(|x| x == "csv"));
     files.sort();
     assert_eq!(files.len(), 40, "the 40 cart-pole episodes in {}", dir.display());
-    files
+    Some(files)
 }
 
 #[test]
 fn the_cartpole_logs_are_read_as_they_are_and_pass_the_checks() {
+    let Some(files) = cartpole_files("the_cartpole_logs_are_read_as_they_are_and_pass_the_checks") else { return };
     let o = cartpole_options();
-    let records: Vec<Record> = cartpole_files().iter().map(|p| read_file(p, &o)).collect();
+    let records: Vec<Record> = files.iter().map(|p| read_file(p, &o)).collect();
     let rec = join(records).unwrap();
     assert_eq!(rec.data.episodes().len(), 40);
     assert!((rec.median_interval - 0.0203).abs() < 5e-4, "{}", rec.median_interval);
@@ -250,14 +243,18 @@ fn the_cartpole_logs_are_read_as_they_are_and_pass_the_checks() {
     assert_eq!(check_input(&rec, &o, &[]), Ok(()));
     // The realistic mistake: the command column not named, the cart moves.
     let no_force = ReadOptions { theta_sign: -1.0, ..opts(&[("theta", "angle"), ("x", "position")], &[]) };
-    let rec = read_file(&cartpole_files()[0], &no_force);
+    let rec = read_file(&files[0], &no_force);
     let e = check_input(&rec, &no_force, &[]).unwrap_err();
     assert!(matches!(e, CheckError::ForceMissing { .. }) && e.to_string().contains("--column F=NAME"), "{e}");
 }
 
 #[test]
 fn the_free_swing_passes_the_checks_and_its_mistakes_are_named() {
-    let path = shared("single_pendulum_free_swing.csv");
+    let Some(path) =
+        real_data::real_data("single_pendulum_free_swing.csv", "the_free_swing_passes_the_checks_and_its_mistakes_are_named")
+    else {
+        return;
+    };
     // Its README: theta = pi is hanging, time in s; no option needed.
     let o = ReadOptions::default();
     let rec = read_file(&path, &o);

@@ -104,3 +104,85 @@ pub fn episodes(truth: &ModelConfig, amplitude: f64, seed: u64, count: usize, du
     }
     all
 }
+
+/// A lab's encoders: 4096 counts per turn on the angle, 0.17 mm steps on the cart, nothing else
+/// (the quantisation is the only measurement error, as on a rig with optical encoders).
+#[allow(dead_code)]
+pub const LAB_THETA_RESOLUTION: f64 = std::f64::consts::TAU / 4096.0;
+#[allow(dead_code)]
+pub const LAB_X_RESOLUTION: f64 = 1.7e-4;
+
+/// A reproducible uniform number in [0, 1) for `seed` and `k` (SplitMix64).
+#[allow(dead_code)]
+pub fn uniform(seed: u64, k: u64) -> f64 {
+    let mut z = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15).wrapping_add(k.wrapping_mul(0xbf58_476d_1ce4_e5b9));
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// One episode as a lab logs it at `dt` (20-200 Hz or 1 kHz): the command computed from the
+/// quantised samples and held until the next sample (zero-order hold), a multisine whose phases
+/// and a start angle depend on `seed`, encoders only ([`LAB_THETA_RESOLUTION`],
+/// [`LAB_X_RESOLUTION`]). The plant is IPC_Plant's physics at tolerance 1e-10.
+#[allow(dead_code)]
+pub fn lab_record(truth: &ModelConfig, seed: u64, duration: f64, dt: f64) -> Dataset {
+    let sensor = SensorModel {
+        x_noise_amplitude: 0.0,
+        x_noise_std: 0.0,
+        theta_noise_std: 0.0,
+        seed,
+        x_resolution: LAB_X_RESOLUTION,
+        theta_resolution: LAB_THETA_RESOLUTION,
+        theta_offset: 0.0,
+    };
+    let pi = std::f64::consts::PI;
+    let start = State { x: 0.0, x_dot: 0.0, theta: pi + 0.4 * (uniform(seed, 99) - 0.5), theta_dot: 0.0 };
+    let mut plant = Plant::new(truth.plant, None, 1e-10, start, 0.0).unwrap();
+    let mut drive = Actuator::new(truth.actuator, 0.0, 0.0);
+    let lines: Vec<(f64, f64, f64)> = [0.31, 0.67, 1.13, 1.57, 2.09]
+        .iter()
+        .enumerate()
+        .map(|(k, f)| (*f * (0.9 + 0.2 * uniform(seed, 2 * k as u64)), std::f64::consts::TAU * uniform(seed, 2 * k as u64 + 1), 3.0))
+        .collect();
+    let n = (duration / dt).round() as usize;
+    let lag = ((0.02 / dt).round() as usize).max(1);
+    let (mut time, mut theta, mut x, mut f) = (vec![], vec![], vec![], vec![]);
+    let mut past = std::collections::VecDeque::new();
+    for i in 0..=n {
+        let t = i as f64 * dt;
+        let s = plant.state();
+        let (xm, thm) = sensor.measure(t, s.x, s.theta);
+        past.push_back((xm, thm));
+        let (x_old, theta_old) = if past.len() > lag { past.pop_front().unwrap() } else { past[0] };
+        let span = lag as f64 * dt;
+        let (x_rate, theta_rate) = ((xm - x_old) / span, (thm - theta_old) / span);
+        let feed: f64 = lines.iter().map(|(fr, ph, a)| a * (std::f64::consts::TAU * fr * t + ph).sin()).sum();
+        let u = feed - 150.0 * xm - 25.0 * x_rate + 10.0 * (thm - pi) + 0.5 * theta_rate;
+        time.push(t);
+        theta.push(thm);
+        x.push(xm);
+        f.push(u);
+        if i < n {
+            drive.drive(&mut plant, t, dt, u).unwrap();
+        }
+    }
+    Dataset { time, theta, x: Some(x), force: Some(f), x_dot: None, theta_dot: None, segments: Vec::new() }
+}
+
+/// `count` episodes of [`lab_record`] (seeds `1000 seed + k`), one after the other in time.
+#[allow(dead_code)]
+pub fn lab_episodes(truth: &ModelConfig, seed: u64, count: usize, duration: f64, dt: f64) -> Dataset {
+    let mut all = Dataset { x: Some(Vec::new()), force: Some(Vec::new()), ..Default::default() };
+    for k in 0..count {
+        let e = lab_record(truth, 1000 * seed + k as u64, duration, dt);
+        let start = all.time.len();
+        let t0 = all.time.last().map_or(0.0, |t| t + 10.0);
+        all.time.extend(e.time.iter().map(|t| t + t0));
+        all.theta.extend(e.theta);
+        all.x.as_mut().unwrap().extend(e.x.unwrap());
+        all.force.as_mut().unwrap().extend(e.force.unwrap());
+        all.segments.push(ipc_identify::Segment { name: format!("episode {}", k + 1), start, end: all.time.len() });
+    }
+    all
+}

@@ -1,0 +1,75 @@
+//! Records as labs log them (issue 20): 20 to 200 Hz as well as 1 kHz, encoders only (4096
+//! counts per turn, 0.17 mm), the command held between samples, many short episodes. The
+//! records are made here with IPC_Plant's physics (`tests/common`); the identification sees only
+//! the samples and the force.
+//!
+//! The full calibration table (20 seeds per row, every rate) is
+//! `cargo run --release -p ipc-identify --example lab_rate`; these tests run fewer seeds with
+//! bounds that fit them.
+
+mod common;
+
+use common::{lab_episodes, lab_record};
+use ipc_identify::{identify, noise_units, ModelConfig, Options};
+
+/// The lack-of-fit limit of the tool itself.
+const LIMIT: f64 = ipc_identify::lack_of_fit::NOISE_LEVEL_LIMIT;
+
+fn assert_clean(name: &str, id: &ipc_identify::Identification) {
+    assert!(id.level <= LIMIT, "{name}: level {:.3} above {LIMIT}: {}", id.level, id.statement);
+    assert!(id.unexplained.is_none(), "{name}: {:?}", id.unexplained);
+    assert!(!id.statement.contains("still missing"), "{name}: {}", id.statement);
+    assert!(id.accepted.is_empty(), "{name}: named {:?}: {}", id.accepted.iter().map(|a| a.effect.name).collect::<Vec<_>>(), id.statement);
+}
+
+#[test]
+fn clean_records_at_50_hz_sit_at_the_noise_floor() {
+    for seed in 1..=2 {
+        let id = identify(lab_episodes(&ModelConfig::nominal(), seed, 30, 6.0, 0.02), ModelConfig::nominal(), &Options::default()).unwrap();
+        assert_clean(&format!("30 x 6 s at 50 Hz, seed {seed}"), &id);
+        let id = identify(lab_record(&ModelConfig::nominal(), seed, 30.0, 0.02), ModelConfig::nominal(), &Options::default()).unwrap();
+        assert_clean(&format!("30 s at 50 Hz, seed {seed}"), &id);
+    }
+}
+
+#[test]
+fn clean_records_at_100_hz_and_1_khz_sit_at_the_noise_floor() {
+    let id = identify(lab_episodes(&ModelConfig::nominal(), 3, 30, 6.0, 0.01), ModelConfig::nominal(), &Options::default()).unwrap();
+    assert_clean("30 x 6 s at 100 Hz", &id);
+    let id = identify(lab_record(&ModelConfig::nominal(), 3, 30.0, 1e-3), ModelConfig::nominal(), &Options::default()).unwrap();
+    assert_clean("30 s at 1 kHz", &id);
+}
+
+/// The start states are free, so a wrong model might hide its error behind them: it cannot.
+/// The nominal model on records with a hidden viscous friction stays far above the floor, and
+/// the exact model on the same records sits at it.
+#[test]
+fn a_wrong_model_cannot_hide_behind_its_start_states() {
+    let mut truth = ModelConfig::nominal();
+    truth.set("cart_viscous_friction", 0.8).unwrap();
+    for (name, data) in [
+        ("30 x 6 s at 50 Hz", lab_episodes(&truth, 7, 30, 6.0, 0.02)),
+        ("30 s at 1 kHz", lab_record(&truth, 7, 30.0, 1e-3)),
+    ] {
+        let id = identify(data, ModelConfig::nominal(), &Options::default()).unwrap();
+        let exp = &id.experiment;
+        let wrong = noise_units(exp, &ModelConfig::nominal(), &id.validation).unwrap();
+        let right = noise_units(exp, &truth, &id.validation).unwrap();
+        println!("{name}: nominal {wrong:.2}, truth {right:.2} noise units; {}", id.statement);
+        assert!(right <= LIMIT, "{name}: the true model at {right:.3}");
+        assert!(wrong > 2.0 * LIMIT, "{name}: the wrong model at {wrong:.3} hides behind its start states");
+        // And the tool names it, with an interval around the truth, and nothing else.
+        assert_eq!(id.accepted.iter().map(|a| a.effect.name).collect::<Vec<_>>(), ["cart_viscous_friction"], "{name}: {}", id.statement);
+        let fit = &id.accepted[0].fit;
+        let (lo, hi) = fit.ci95[0];
+        assert!((lo..=hi).contains(&0.8), "{name}: {} [{lo}, {hi}]", fit.values[0]);
+    }
+}
+
+/// Thirty separate forced episodes are no free swing: no sentence about a swing's decay.
+#[test]
+fn no_swing_sentence_across_forced_episodes() {
+    let id = identify(lab_episodes(&ModelConfig::nominal(), 5, 30, 6.0, 0.02), ModelConfig::nominal(), &Options::default()).unwrap();
+    assert!(!id.statement.contains("swing loses"), "{}", id.statement);
+    assert!(ipc_identify::describe::free_swing_episode(&id.experiment).is_none());
+}
