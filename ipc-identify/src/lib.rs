@@ -62,6 +62,9 @@ impl Default for Options {
 #[derive(Clone, Debug)]
 pub struct Candidate {
     pub effect: &'static Effect,
+    /// Not fitted: no scanned value of its parameters lowered the training cost by
+    /// [`SCREEN_DECREASE`]; the best lowered it by this fraction.
+    pub screened: Option<f64>,
     pub fit: Option<FitResult>,
     /// Held-out RMSE (normalised residuals).
     pub rmse: f64,
@@ -199,7 +202,26 @@ fn applicable(effect: &Effect, data: &Dataset) -> Result<(), String> {
     }
 }
 
-/// Fit `effect` on top of the accepted effects (all refitted jointly).
+/// Least relative decrease of the training cost that some scanned value of a candidate's
+/// parameters must give before the candidate is fitted. A candidate that the held-out test could
+/// accept must predict at least `min_gain` (1.1) better, some 17 % of the cost; one whose best
+/// scanned value gains under 1 % on the training windows (their start states held at the base
+/// model's) is not worth a fit. The screen is far below the test's bar on purpose: the scan
+/// holds the start states and the other parameters, so it understates what a fit can reach.
+pub const SCREEN_DECREASE: f64 = 0.01;
+
+/// What became of a candidate before the held-out test.
+enum Tried {
+    /// Fitted (`None`: the fit or its simulation failed).
+    Fitted(Option<FitResult>),
+    /// Not fitted: its best scanned value lowers the training cost only by this fraction.
+    Screened(f64),
+}
+
+/// Fit `effect` on top of the accepted effects (all refitted jointly), unless `screen` and no
+/// scanned value of its own parameters lowers the base model's training cost `base_cost` by
+/// [`SCREEN_DECREASE`].
+#[allow(clippy::too_many_arguments)]
 fn try_effect(
     exp: &Experiment,
     base: &ModelConfig,
@@ -207,7 +229,9 @@ fn try_effect(
     effect: &'static Effect,
     train: &[usize],
     offsets: &[Vec<f64>],
-) -> Option<FitResult> {
+    base_cost: f64,
+    screen: bool,
+) -> Tried {
     let mut specs: Vec<ParamSpec> = accepted.iter().flat_map(|a| a.effect.params.iter().copied()).collect();
     let mut start: Vec<f64> = specs.iter().map(|s| base.get(s.name).unwrap()).collect();
     let mut cfg = *base;
@@ -216,27 +240,37 @@ fn try_effect(
     let own: Vec<ParamSpec> =
         effect.params.iter().copied().filter(|p| !specs.iter().any(|s| s.name == p.name)).collect();
     if own.is_empty() {
-        return None;
+        return Tried::Fitted(None);
     }
     let mut own_start: Vec<f64> = own.iter().map(|s| s.start.unwrap_or_else(|| cfg.get(s.name).unwrap())).collect();
-    if own.len() == 1 {
-        // Coarse scan of the new parameter, the others held, the window start states held at
-        // those refined for the base model (cheap: one simulation per window and value).
-        let mut best = (f64::INFINITY, own_start[0]);
-        for v in scan_values(&own[0], own_start[0]) {
+    // Coarse scan of each own parameter, the others at their start, the window start states held
+    // at those refined for the base model (cheap: one simulation per window and value).
+    let mut best_overall = f64::INFINITY;
+    for i in 0..own.len() {
+        let mut best = (f64::INFINITY, own_start[i]);
+        for v in scan_values(&own[i], own_start[i]) {
             let mut c = cfg;
-            c.set(own[0].name, v).ok()?;
+            for (j, (spec, value)) in own.iter().zip(&own_start).enumerate() {
+                let _ = c.set(spec.name, if j == i { v } else { *value });
+            }
             if let Some(cost) = exp.cost_at_offsets(&c, train, offsets) {
                 if cost < best.0 {
                     best = (cost, v);
                 }
             }
         }
-        own_start[0] = best.1;
+        best_overall = best_overall.min(best.0);
+        if own.len() == 1 {
+            own_start[0] = best.1;
+        }
+    }
+    let decrease = 1.0 - best_overall / base_cost;
+    if screen && !(decrease >= SCREEN_DECREASE) {
+        return Tried::Screened(decrease.max(0.0));
     }
     specs.extend(own);
     start.extend(own_start);
-    levenberg_marquardt_from(exp, &cfg, &specs, &start, train, Some(offsets))
+    Tried::Fitted(levenberg_marquardt_from(exp, &cfg, &specs, &start, train, Some(offsets)))
 }
 
 /// Windows wanted at least when the horizon is chosen automatically: fewer leave the fit too
@@ -297,6 +331,17 @@ fn mean_square(r: &[Vec<f64>]) -> f64 {
 fn why_none(round: &[Candidate], opts: &Options, alpha: f64, accepted: usize) -> String {
     let what = if accepted == 0 { "no effect is named" } else { "no further effect is accepted" };
     let Some(best) = round.iter().filter(|c| c.comparison.is_some()).max_by(|a, b| a.gain.total_cmp(&b.gain)) else {
+        let screened = round.iter().filter(|c| c.screened.is_some()).count();
+        if screened > 0 {
+            let most = round.iter().filter_map(|c| c.screened).fold(0.0, f64::max);
+            return format!(
+                "{what}: none of the {screened} candidates lowers the training error by {:.0} % at any scanned value \
+                 (the most: {:.2} %), far below the {}x a named effect must predict better",
+                100.0 * SCREEN_DECREASE,
+                100.0 * most,
+                opts.min_gain
+            );
+        }
         return format!("{what}: no candidate could be fitted and simulated");
     };
     let c = best.comparison.unwrap();
@@ -445,7 +490,9 @@ pub fn identify_with_progress(
             tried = first;
             rest = later;
         }
+        let proposed_now: Vec<&'static str> = proposed.effects.clone();
         round_proposals.push(proposed);
+        let base_train_cost = exp.cost_at_offsets(&current, &train, &train_offsets).unwrap_or(f64::INFINITY);
         // Bonferroni over the candidates this round may try: each is a test of its own.
         let alpha = opts.alpha / (tried.len() + rest.len()).max(1) as f64;
         let mut queue = if tried.is_empty() && base_rmse > lack_of_fit::NOISE_LEVEL_LIMIT {
@@ -466,7 +513,13 @@ pub fn identify_with_progress(
                     candidates: total,
                     effect: effect.name,
                 });
-                let fit = try_effect(&exp, &current, &accepted, effect, &train, &train_offsets);
+                // What the residual proposes (and joint proposals) is fitted whatever the scan says.
+                let screen = proposals::parts_of(effect).len() == 1 && !proposed_now.contains(&effect.name);
+                let (fit, screened) =
+                    match try_effect(&exp, &current, &accepted, effect, &train, &train_offsets, base_train_cost, screen) {
+                        Tried::Fitted(fit) => (fit, None),
+                        Tried::Screened(decrease) => (None, Some(decrease)),
+                    };
                 // Held-out start states refined from the base model's (the same optimum, sooner).
                 let held =
                     fit.as_ref().and_then(|f| exp.residuals_from(&f.config, &validation, &current_u)).map(|(r, _)| r);
@@ -500,6 +553,7 @@ pub fn identify_with_progress(
                 }
                 round.push(Candidate {
                     effect,
+                    screened,
                     fit,
                     rmse: rmse_c,
                     gain,

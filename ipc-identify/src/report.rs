@@ -66,7 +66,8 @@ pub fn result_json(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
             round.iter().map(move |c| {
                 json!({ "round": r + 1, "name": c.effect.name, "gain": finite(c.gain), "p_value": c.p_value,
                         "score": finite(c.score), "significant": c.significant, "identifiable": c.identifiable, "confounded": c.confounded,
-                        "held_out_windows": c.comparison.map(|c| c.windows), "windows_better": c.comparison.map(|c| c.better) })
+                        "held_out_windows": c.comparison.map(|c| c.windows), "windows_better": c.comparison.map(|c| c.better),
+                        "screened_decrease": c.screened })
             })
         })
         .collect();
@@ -190,12 +191,14 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
         h,
         "<p>Error measure: multiple shooting. The record ({} samples, {:.1} s) is cut into {} windows of {} s; \
          each is simulated from its start state with the measured force held between samples. The start state is \
-         estimated for each model from the window's own samples (positions and velocities first taken from a local \
-         quadratic fit over 12 ms, or velocities from the velocity columns; then fitted with the model, within 5 \
-         standard deviations of the local fit), jointly with the parameters on the training windows. Residuals \
-         are in units of each channel's measurement noise (estimated from the data: theta {:.3e} rad, x {}). \
-         Effects are fitted on the training windows and judged on the held-out ones ({}); intervals are 95 % (the larger \
-         of the classical and the window-jackknife variance, Student's t).{}</p>",
+         a free unknown of each window, fitted for each model to the window's own samples, the start sample \
+         included (first guess: a local quadratic fit, or velocities from the velocity columns), jointly with \
+         the parameters on the training windows; the lack-of-fit level counts the start states' degrees of \
+         freedom. Residuals are in units of each channel's measurement noise (estimated from the data: theta \
+         {:.3e} rad, x {}). Effects are fitted on the training windows and judged on the held-out ones ({}): the \
+         gain is the geometric mean over the held-out windows of the RMSE ratio, tested window by window (one-sided \
+         t test of the log ratios, Bonferroni over the round's candidates). Intervals are 95 % (the larger of the \
+         classical and the window-jackknife variance, Student's t).{}</p>",
         exp.data.time.len(),
         exp.data.time.last().unwrap() - exp.data.time[0],
         exp.windows.len(),
@@ -329,12 +332,13 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
                         .join("<br>")
                 })
                 .unwrap_or_else(|| {
-                    if c.fit.is_some() {
-                        "not identifiable (an interval is unbounded or reaches zero for a positive quantity)"
+                    if let Some(decrease) = c.screened {
+                        format!("not fitted: its best scanned value lowers the training error by {:.2} %", 100.0 * decrease)
+                    } else if c.fit.is_some() {
+                        "not identifiable (an interval is unbounded or reaches zero for a positive quantity)".into()
                     } else {
-                        "fit failed"
+                        "fit failed".into()
                     }
-                    .into()
                 });
             let _ = write!(
                 h,

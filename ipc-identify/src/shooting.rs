@@ -289,7 +289,11 @@ impl Experiment {
                 free,
             });
         }
-        Ok(Experiment { data, cart_fixed, windows, theta_scale, x_scale, tolerance: 1e-9, threads: default_threads() })
+        // The integrator's error a thousandth of the measurement noise: far below anything the
+        // samples can show, and no tighter (a 50 Hz log with 4096 counts needs no 1e-9).
+        let finest = if cart_fixed { theta_scale } else { theta_scale.min(x_scale) };
+        let tolerance = (1e-3 * finest).clamp(1e-10, 1e-7);
+        Ok(Experiment { data, cart_fixed, windows, theta_scale, x_scale, tolerance, threads: default_threads() })
     }
 
     /// Normalised residuals of one window: `(theta_model - theta_meas)/theta_scale` and, with a
