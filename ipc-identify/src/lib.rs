@@ -191,6 +191,25 @@ fn scan_values(spec: &ParamSpec, current: f64) -> Vec<f64> {
     v.into_iter().map(|x| x.clamp(spec.min, spec.max)).collect()
 }
 
+/// The equivalent length [m] of a pendulum that swings with the period measured in the
+/// free-swing episode ([`describe::free_swing_episode`]): `g (T / 2 pi)^2`, the period first
+/// corrected for the amplitude (`T0 = T / (1 + A^2 / 16)`). A start for a length fit that the
+/// nominal model may be far from (a nominal period off by a factor of 3 puts the true length
+/// outside any scan around the nominal one). `None` without a free swing of two periods.
+pub fn length_from_period(exp: &Experiment, gravity: f64) -> Option<f64> {
+    let k = describe::free_swing_episode(exp)?;
+    let e = exp.data.episodes()[k].clone();
+    let peaks = swing_peaks(&exp.data.time[e.start..e.end], &exp.data.theta[e.start..e.end], std::f64::consts::PI);
+    if peaks.len() < 5 {
+        return None;
+    }
+    let period = 2.0 * (peaks[peaks.len() - 1].0 - peaks[0].0) / (peaks.len() - 1) as f64;
+    let amplitude = peaks.iter().map(|p| p.1).sum::<f64>() / peaks.len() as f64;
+    let small_swing = period / (1.0 + amplitude * amplitude / 16.0);
+    let length = gravity * (small_swing / std::f64::consts::TAU).powi(2);
+    (length.is_finite() && length > 0.0).then_some(length)
+}
+
 fn applicable(effect: &Effect, data: &Dataset) -> Result<(), String> {
     let moving = data.x.as_ref().is_some_and(|x| x.iter().any(|v| (v - x[0]).abs() > 1e-9));
     let forced = data.force.as_ref().is_some_and(|f| f.iter().any(|v| *v != 0.0));
@@ -248,7 +267,14 @@ fn try_effect(
     let mut best_overall = f64::INFINITY;
     for i in 0..own.len() {
         let mut best = (f64::INFINITY, own_start[i]);
-        for v in scan_values(&own[i], own_start[i]) {
+        let mut values = scan_values(&own[i], own_start[i]);
+        if own[i].name == "pendulum_length" {
+            // Also around the length the measured period implies (see [`length_from_period`]).
+            if let Some(l) = length_from_period(exp, cfg.plant.gravity) {
+                values.extend([0.9, 1.0, 1.1].iter().map(|f| (f * l).clamp(own[i].min, own[i].max)));
+            }
+        }
+        for v in values {
             let mut c = cfg;
             for (j, (spec, value)) in own.iter().zip(&own_start).enumerate() {
                 let _ = c.set(spec.name, if j == i { v } else { *value });
@@ -260,8 +286,9 @@ fn try_effect(
             }
         }
         best_overall = best_overall.min(best.0);
-        if own.len() == 1 {
-            own_start[0] = best.1;
+        // Coordinate by coordinate: the next parameter is scanned from this one's best value.
+        if best.0.is_finite() {
+            own_start[i] = best.1;
         }
     }
     let decrease = 1.0 - best_overall / base_cost;

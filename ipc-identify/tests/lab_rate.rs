@@ -73,3 +73,53 @@ fn no_swing_sentence_across_forced_episodes() {
     assert!(!id.statement.contains("swing loses"), "{}", id.statement);
     assert!(ipc_identify::describe::free_swing_episode(&id.experiment).is_none());
 }
+
+/// A free swing (cart clamped) released 1 rad from hanging, logged at `dt` through a
+/// 4096-count encoder, `seconds` long.
+fn free_swing(truth: &ModelConfig, seconds: f64, dt: f64) -> ipc_identify::Dataset {
+    use ipc_physics::{Plant, State};
+    let mut params = truth.plant;
+    params.cart_fixed = true;
+    let start = State { x: 0.0, x_dot: 0.0, theta: std::f64::consts::PI - 1.0, theta_dot: 0.0 };
+    let mut plant = Plant::new(params, None, 1e-11, start, 0.0).unwrap();
+    let q = common::LAB_THETA_RESOLUTION;
+    let n = (seconds / dt).round() as usize;
+    let (mut time, mut theta) = (Vec::new(), Vec::new());
+    for i in 0..=n {
+        time.push(i as f64 * dt);
+        theta.push((plant.state().theta / q).round() * q);
+        if i < n {
+            plant.step(0.0, dt).unwrap();
+        }
+    }
+    ipc_identify::Dataset { time, theta, ..Default::default() }
+}
+
+/// A nominal swing period off by a factor of 1.5 to 3: the fit still reaches the true length
+/// (it starts from the measured period too), and a record of a few seconds, where the length
+/// predicts every held-out window many times better, is enough to accept it.
+#[test]
+fn a_far_off_nominal_period_is_found_on_short_free_swings() {
+    let mut truth = ModelConfig::nominal();
+    truth.set("pivot_damping", 2e-3).unwrap();
+    let true_length = truth.plant.pendulum_length;
+    for (seconds, dt) in [(8.0, 1e-3), (5.0, 0.01)] {
+        for period_factor in [1.5, 1.0 / 3.0, 3.0] {
+            let data = free_swing(&truth, seconds, dt);
+            let mut nominal = truth;
+            nominal.plant.pendulum_length = true_length * period_factor * period_factor;
+            let name = format!("{seconds} s at {} Hz, nominal period x{period_factor:.2}", 1.0 / dt);
+            let id = identify(data, nominal, &Options::default()).unwrap();
+            let length = id.extended.plant.pendulum_length;
+            println!("{name}: length {length:.4} (true {true_length}); {}", id.stop_reason);
+            assert!(
+                id.accepted.iter().any(|a| a.effect.params.iter().any(|p| p.name == "pendulum_length")),
+                "{name}: no length named: {}",
+                id.statement
+            );
+            assert!((length / true_length - 1.0).abs() < 0.01, "{name}: length {length} against {true_length}");
+            let gain = id.accepted[0].gain;
+            assert!(gain > 3.0, "{name}: gain {gain}");
+        }
+    }
+}
