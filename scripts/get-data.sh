@@ -115,7 +115,7 @@ for i in "${!NAMES[@]}"; do
             n_ok=$((n_ok + 1))
             continue
         fi
-        [ $CHECK_ONLY = 1 ] && say "WRONG   ${NAMES[i]}: expected sha256 ${HASHES[i]}, got $got"
+        say "WRONG   ${NAMES[i]}: expected sha256 ${HASHES[i]}, got $got$([ $CHECK_ONLY = 1 ] || echo '; fetching it again')"
     else
         [ $CHECK_ONLY = 1 ] && say "MISSING ${NAMES[i]}"
     fi
@@ -148,43 +148,54 @@ case $FETCHER in
     *) die 2 "IPC_DATA_FETCHER must be curl or python3, not '$FETCHER'" ;;
 esac
 
-# fetch URL OUT: 0 ok, 3 no network, 1 any other failure; the reason goes to FETCH_ERR.
-FETCH_ERR=
-fetch() {
-    local url=$1 out=$2 rc=0
+# fetch_all LIST: LIST has one "URL<Tab>OUT" line a file. Returns 0 when all arrived, else
+# 3 (no network) or 1 (any other failure), with FAIL_AT (the failing line, from 1) and FETCH_ERR.
+FETCH_ERR= FAIL_AT=
+fetch_all() {
+    local list=$1 url out rc n=0 reply
     if [ "$FETCHER" = curl ]; then
-        FETCH_ERR=$(curl -fsSL --connect-timeout 20 --retry 2 -o "$out" -- "$url" 2>&1) || rc=$?
-        FETCH_ERR=$(printf '%s\n' "$FETCH_ERR" | sed -n '$s/^curl: ([0-9]*) //p')  # last line, without "curl: (N) "
-        case $rc in
-            0) return 0 ;;
-            5|6|7|28|35|45|52|55|56) return 3 ;;  # proxy/host not resolved, no connection, timeout, TLS connect, connection broken
-            *) return 1 ;;
-        esac
+        while IFS=$'\t' read -r url out; do
+            n=$((n + 1)) rc=0
+            FETCH_ERR=$(curl -fsSL --connect-timeout 20 --retry 2 -o "$out" -- "$url" 2>&1) || rc=$?
+            [ $rc = 0 ] && continue
+            FAIL_AT=$n
+            FETCH_ERR=$(printf '%s\n' "$FETCH_ERR" | sed -n '$s/^curl: ([0-9]*) //p')  # last line, without "curl: (N) "
+            case $rc in
+                5|6|7|28|35|45|52|55|56) return 3 ;;  # proxy/host not resolved, no connection, timeout, TLS connect, connection broken
+                *) return 1 ;;
+            esac
+        done <"$list"
+        return 0
     fi
-    FETCH_ERR=$(python3 - "$url" "$out" 2>&1 <<'PY'
+    # python3 urllib: one process for all the files.
+    rc=0
+    reply=$(python3 -c '
 import socket, sys, urllib.error, urllib.request
-url, out = sys.argv[1], sys.argv[2]
-try:
-    with urllib.request.urlopen(url, timeout=60) as r, open(out, "wb") as f:
-        while True:
-            block = r.read(1 << 16)
-            if not block:
-                break
-            f.write(block)
-except urllib.error.HTTPError as e:
-    print("HTTP %d %s" % (e.code, e.reason)); sys.exit(1)
-except urllib.error.URLError as e:
-    reason = e.reason
-    print(reason)
-    network = isinstance(reason, (socket.gaierror, socket.timeout, ConnectionError, TimeoutError)) \
-        or (isinstance(reason, OSError) and not url.startswith("file:"))
-    sys.exit(3 if network else 1)
-except (socket.timeout, TimeoutError, ConnectionError) as e:
-    print(e); sys.exit(3)
-except OSError as e:
-    print(e); sys.exit(1)
-PY
-) || rc=$?
+def fail(n, code, why):
+    print("%d\t%s" % (n, why)); sys.exit(code)
+for n, line in enumerate(open(sys.argv[1], encoding="utf-8"), 1):
+    url, out = line.rstrip("\n").split("\t")
+    try:
+        with urllib.request.urlopen(url, timeout=60) as r, open(out, "wb") as f:
+            while True:
+                block = r.read(1 << 16)
+                if not block:
+                    break
+                f.write(block)
+    except urllib.error.HTTPError as e:
+        fail(n, 1, "HTTP %d %s" % (e.code, e.reason))
+    except urllib.error.URLError as e:
+        local = url.startswith("file:")
+        network = isinstance(e.reason, (socket.gaierror, socket.timeout, ConnectionError, TimeoutError)) \
+            or (isinstance(e.reason, OSError) and not local)
+        fail(n, 3 if network else 1, e.reason)
+    except (socket.timeout, TimeoutError, ConnectionError) as e:
+        fail(n, 3, e)
+    except OSError as e:
+        fail(n, 1, e)
+' "$list" 2>&1) || rc=$?
+    FAIL_AT=${reply%%$'\t'*} FETCH_ERR=${reply#*$'\t'}
+    case $FAIL_AT in ''|*[!0-9]*) FAIL_AT=1 FETCH_ERR=${reply##*$'\n'} ;; esac  # python3 itself failed
     return $rc
 }
 
@@ -233,37 +244,48 @@ trap 'rm -rf -- "$TMP"' EXIT
 trap 'exit 130' INT TERM
 
 say "fetching ${#NEED[@]} of ${#NAMES[@]} files from $SOURCE_DESC ($n_ok already up to date)"
+URLS=() GOT=()
+: >"$TMP/list"
 for i in "${!NEED[@]}"; do
     name=${NEED[i]}
-    out="$TMP/files/$name"
-    mkdir -p "$(dirname "$out")"
+    mkdir -p "$(dirname "$TMP/files/$name")"
     if [ -n "$BASE" ]; then
         url="$BASE/$(urlencode "$name")"
+        fetched="$TMP/files/$name"
     else
         url=$(github_url "$name")
         [ -n "$url" ] || die 1 "no known source for $name (listed in data/SHA256SUMS); nothing changed"
+        if [ "$name" = single_pendulum_free_swing.csv ]; then
+            mkdir -p "$TMP/src"
+            fetched="$TMP/src/$(basename "$SWING_MAT")"
+        else
+            fetched="$TMP/files/$name"
+        fi
     fi
-    if [ -z "$BASE" ] && [ "$name" = single_pendulum_free_swing.csv ]; then
-        fetched="$TMP/src/$(basename "$SWING_MAT")"
-        mkdir -p "$TMP/src"
-    else
-        fetched=$out
-    fi
-    rc=0
-    fetch "$url" "$fetched" || rc=$?
+    URLS+=("$url") GOT+=("$fetched")
+    printf '%s\t%s\n' "$url" "$fetched" >>"$TMP/list"
+done
+
+rc=0
+fetch_all "$TMP/list" || rc=$?
+if [ $rc != 0 ]; then
+    i=$((${FAIL_AT:-1} - 1))
+    url=${URLS[i]:-?}
     if [ $rc = 3 ]; then
         host=$(printf '%s' "$url" | sed -E 's#^([A-Za-z]+://[^/]*).*#\1#')
         die 3 "no network: cannot reach $host (${FETCH_ERR:-connection failed}); nothing changed"
-    elif [ $rc != 0 ]; then
-        die 1 "download failed: $name from $url (${FETCH_ERR:-error}); nothing changed"
     fi
-    if [ "$fetched" != "$out" ]; then
-        got=$(sha256_of "$fetched")
-        [ "$got" = "$SWING_MAT_SHA256" ] ||
-            die 1 "hash mismatch: $SWING_MAT (source of $name): expected sha256 $SWING_MAT_SHA256, got $got; nothing changed"
-        python3 "$JOIN" "$fetched" "$out" ||
-            die 1 "could not build $name from $SWING_MAT; nothing changed"
-    fi
+    die 1 "download failed: ${NEED[i]:-?} from $url (${FETCH_ERR:-error}); nothing changed"
+fi
+
+# The free swing from GitHub: check the MAT file, then join its pieces into the CSV.
+for i in "${!NEED[@]}"; do
+    [ "${GOT[i]}" = "$TMP/files/${NEED[i]}" ] && continue
+    got=$(sha256_of "${GOT[i]}")
+    [ "$got" = "$SWING_MAT_SHA256" ] ||
+        die 1 "hash mismatch: $SWING_MAT (source of ${NEED[i]}): expected sha256 $SWING_MAT_SHA256, got $got; nothing changed"
+    python3 "$JOIN" "${GOT[i]}" "$TMP/files/${NEED[i]}" ||
+        die 1 "could not build ${NEED[i]} from $SWING_MAT; nothing changed"
 done
 
 # ---- verify everything, then move --------------------------------------------------------
