@@ -16,6 +16,9 @@ resampled or recomputed. The script checks that the times join up (step 1 ms) be
 
 Python 3 standard library only (the MAT file is a MATLAB level-5 file, zlib-compressed
 elements; only what this file uses is read: cell arrays of real double/integer matrices).
+Why by hand: get-data.sh must run on a fresh clone before scripts/setup.sh has made the
+virtual environment, with a bare python3; scipy.io.loadmat would otherwise do it. The output is
+checked against its SHA-256, so a reader error cannot pass silently.
 
 Usage: free_swing_from_mat.py INPUT.mat OUTPUT.csv
 """
