@@ -196,7 +196,7 @@ impl CartForceAnalysis {
     /// `None` without a cart position, or with too short a record. At instants inside every
     /// prediction window the missing acceleration is the curvature of the measured minus the
     /// simulated cart position (the nominal model driven by the logged force from the window's
-    /// refined start state: the force's fast changes act on both and cancel), times the cart's
+    /// first-guess start state: the force's fast changes act on both and cancel), times the cart's
     /// inertia by the nominal equations of motion.
     pub fn new(exp: &Experiment, nominal: &ModelConfig) -> Option<CartForceAnalysis> {
         let d = &exp.data;
@@ -208,8 +208,11 @@ impl CartForceAnalysis {
         let p = &nominal.plant;
         let mut points = Vec::new();
         for w in &exp.windows {
+            // From the window's first-guess start state, not one fitted for the nominal model: a
+            // free start state lets a model that lacks a force lean the pendulum to imitate part of
+            // it, while an error of the first guess in x and x' is a line, without curvature.
             let mut r = Vec::new();
-            exp.window_residuals(nominal, w, &mut r)?;
+            exp.simulate_offsets(nominal, w, &vec![0.0; w.free.len()], &mut r)?;
             let times: Vec<f64> = w.samples.iter().map(|&i| d.time[i]).collect();
             // measured - simulated, in metres
             let gap: Vec<f64> = (0..w.samples.len()).map(|j| -r[2 * j + 1] * exp.x_scale).collect();

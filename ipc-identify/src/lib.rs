@@ -354,7 +354,7 @@ fn mean_square(r: &[Vec<f64>]) -> f64 {
 }
 
 /// Why nothing (more) was accepted in a round, from its candidates; `alpha` is the round's
-/// significance level (the option's, divided by the candidates of the round).
+/// significance level (the option's, divided by the candidates tested on held-out data).
 fn why_none(round: &[Candidate], opts: &Options, alpha: f64, accepted: usize) -> String {
     let what = if accepted == 0 { "no effect is named" } else { "no further effect is accepted" };
     let Some(best) = round.iter().filter(|c| c.comparison.is_some()).max_by(|a, b| a.gain.total_cmp(&b.gain)) else {
@@ -372,6 +372,16 @@ fn why_none(round: &[Candidate], opts: &Options, alpha: f64, accepted: usize) ->
         return format!("{what}: no candidate could be fitted and simulated");
     };
     let c = best.comparison.unwrap();
+    let screened = round.iter().filter(|c| c.screened.is_some()).count();
+    let what = &if screened > 0 {
+        format!(
+            "{what} ({screened} candidates were not fitted: none of them lowers the training error by {:.0} % at any \
+             scanned value)",
+            100.0 * SCREEN_DECREASE
+        )
+    } else {
+        what.to_string()
+    };
     let on = format!(
         "on the held-out windows (the geometric mean of the RMSE ratios; better in {} of {} windows)",
         c.better, c.windows
@@ -390,7 +400,7 @@ fn why_none(round: &[Candidate], opts: &Options, alpha: f64, accepted: usize) ->
         };
         return format!(
             "{what}: the best candidate, {}, gains {:.2}x {on} but p = {:.2e} is not below {:.1e} ({} divided by the \
-             {:.0} candidates of the round): {more}",
+             {:.0} candidates tested on the held-out data): {more}",
             best.effect.name,
             best.gain,
             best.p_value,
@@ -520,8 +530,8 @@ pub fn identify_with_progress(
         let proposed_now: Vec<&'static str> = proposed.effects.clone();
         round_proposals.push(proposed);
         let base_train_cost = exp.cost_at_offsets(&current, &train, &train_offsets).unwrap_or(f64::INFINITY);
-        // Bonferroni over the candidates this round may try: each is a test of its own.
-        let alpha = opts.alpha / (tried.len() + rest.len()).max(1) as f64;
+        let mut alpha = opts.alpha;
+        let mut round_pairs = Vec::new();
         let mut queue = if tried.is_empty() && base_rmse > lack_of_fit::NOISE_LEVEL_LIMIT {
             std::mem::take(&mut rest)
         } else {
@@ -541,7 +551,11 @@ pub fn identify_with_progress(
                     effect: effect.name,
                 });
                 // What the residual proposes (and joint proposals) is fitted whatever the scan says.
-                let screen = proposals::parts_of(effect).len() == 1 && !proposed_now.contains(&effect.name);
+                // A one-parameter effect only: the coordinate scan of a joint effect (a spring's
+                // stiffness with its rest position at zero) can miss what only both together do.
+                let screen = effect.params.len() == 1
+                    && proposals::parts_of(effect).len() == 1
+                    && !proposed_now.contains(&effect.name);
                 let (fit, screened) =
                     match try_effect(&exp, &current, &accepted, effect, &train, &train_offsets, base_train_cost, screen) {
                         Tried::Fitted(fit) => (fit, None),
@@ -566,18 +580,8 @@ pub fn identify_with_progress(
                     }
                 }
                 let identifiable = fit.as_ref().is_some_and(|f| identifiable(f, &specs));
-                let mut significant = gain >= opts.min_gain && p_value < alpha && score < base_score;
-                // An effect whose parameters the record cannot separate (from each other or from an
-                // accepted one) is not confirmed as it is: the pair is reported instead.
-                let mut confounded = false;
-                if let Some(f) = fit.as_ref().filter(|_| significant) {
-                    let pairs = identifiability::assess(f, &f.config);
-                    if !pairs.is_empty() {
-                        significant = false;
-                        confounded = true;
-                        unresolved.extend(pairs);
-                    }
-                }
+                // Decided below, once the round knows how many candidates it tested.
+                let (significant, confounded) = (false, false);
                 round.push(Candidate {
                     effect,
                     screened,
@@ -592,10 +596,30 @@ pub fn identify_with_progress(
                     confounded,
                 });
             }
+            // Bonferroni over the candidates tested on the held-out data: the screen looked only at
+            // training windows, so a screened candidate is no test. An effect whose parameters the
+            // record cannot separate (from each other or from an accepted one) is not confirmed as
+            // it is: the pair is reported instead.
+            let tested = round.iter().filter(|c| c.comparison.is_some()).count().max(1);
+            alpha = opts.alpha / tested as f64;
+            round_pairs.clear();
+            for c in round.iter_mut() {
+                c.significant = c.gain >= opts.min_gain && c.p_value < alpha && c.score < base_score;
+                c.confounded = false;
+                if let Some(f) = c.fit.as_ref().filter(|_| c.significant) {
+                    let pairs = identifiability::assess(f, &f.config);
+                    if !pairs.is_empty() {
+                        c.significant = false;
+                        c.confounded = true;
+                        round_pairs.extend(pairs);
+                    }
+                }
+            }
             if !round.iter().any(|c| c.significant) && base_rmse > lack_of_fit::NOISE_LEVEL_LIMIT {
                 queue = std::mem::take(&mut rest);
             }
         }
+        unresolved.append(&mut round_pairs);
         round.sort_by(|a, b| a.score.total_cmp(&b.score));
         let best = round.iter().find(|c| c.significant).cloned();
         if best.is_none() {

@@ -77,6 +77,7 @@ pub fn result_json(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
         "validation": {
             "rmse_nominal": id.rmse_nominal,
             "rmse_extended": id.rmse_extended,
+            "level": id.level,
             "gain": id.rmse_nominal / id.rmse_extended,
             "rmse_theta_nominal_rad": id.channel_rmse_nominal.0,
             "rmse_theta_extended_rad": id.channel_rmse_extended.0,
@@ -122,7 +123,7 @@ pub fn unexplained_json(id: &Identification) -> serde_json::Value {
 /// The report's section on lack of fit, proposals and identifiability.
 fn beyond_catalogue_html(id: &Identification) -> String {
     let mut h = String::from("<h2>Lack of fit</h2>");
-    let _ = write!(h, "<p><b>{}</b></p>", crate::lack_of_fit::sentence(id.unexplained.as_ref(), id.rmse_extended));
+    let _ = write!(h, "<p><b>{}</b></p>", crate::lack_of_fit::sentence(id.unexplained.as_ref(), id.level));
     if let Some(u) = &id.unexplained {
         h.push_str(
             "<table><tr><th>remaining residual follows</th><th>correlation</th><th>z (effective sample size)</th></tr>",

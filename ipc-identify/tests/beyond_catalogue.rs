@@ -339,9 +339,9 @@ fn the_real_free_swing_reports_what_remains() {
         id.unexplained
     );
     match &id.unexplained {
-        None => assert!(id.rmse_extended <= ipc_identify::lack_of_fit::NOISE_LEVEL_LIMIT),
+        None => assert!(id.level <= ipc_identify::lack_of_fit::NOISE_LEVEL_LIMIT),
         Some(u) => {
-            assert_eq!(u.level, id.rmse_extended);
+            assert_eq!(u.level, id.level);
             assert!(id.statement.starts_with("Something is still missing"), "{}", id.statement);
         }
     }

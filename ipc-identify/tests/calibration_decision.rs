@@ -26,7 +26,12 @@ fn clean_short_records_name_nothing_and_say_why() {
         // The shorter automatic horizon leaves enough windows for the fit and the test.
         assert!(id.experiment.windows.len() >= 16, "seed {seed}: {} windows", id.experiment.windows.len());
         assert!(id.stop_reason.starts_with("no effect is named"), "{}", id.stop_reason);
-        assert!(id.stop_reason.contains("independent ones"), "{}", id.stop_reason);
+        // Why, in numbers: the screen's best decrease, or the best candidate's gain over windows.
+        assert!(
+            id.stop_reason.contains("at any scanned value") || id.stop_reason.contains("held-out windows"),
+            "{}",
+            id.stop_reason
+        );
         assert!(id.statement.contains("No effect is named"), "{}", id.statement);
     }
 }

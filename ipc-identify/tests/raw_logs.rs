@@ -270,7 +270,7 @@ fn the_free_swing_passes_the_checks_and_its_mistakes_are_named() {
         }
         other => panic!("{other}"),
     }
-    assert!(e.to_string().contains("--theta-offset 0.00000"), "{e}");
+    assert!(e.to_string().contains("drop the option"), "{e}");
     // Time in ms.
     let ms = opts(&[], &[("time", 1e3)]);
     let e = check_input(&read_file(&path, &ms), &ms, &[]).unwrap_err();
