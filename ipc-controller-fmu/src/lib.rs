@@ -114,10 +114,10 @@ fmi2_export::declare_variables! {
         description: "Gear ratio K_g between motor and pulley (paper Table 3): F = K_t K_g I / R_p; must be > 0 (checked at initialisation)" },
     current_max: Real { causality: Parameter, variability: Fixed, unit: Some("A"), start: real(2.0),
         description: "Hardware: motor current limit; the force sent is clipped to +/- K_t K_g current_max / R_p (status 1); must be > 0 (checked at initialisation)" },
-    velocity_estimator: Enumeration("VelocityEstimator") { causality: Parameter, variability: Fixed, start: Some(Start::Integer(0)),
-        description: "Velocities the law uses: the inputs x_dot, theta_dot (none; fmi back-end only), or estimated from the positions x, theta (filtered_derivative; required by the hardware back-ends, which measure no velocities; in fmi mode the inputs x_dot, theta_dot are then ignored)" },
+    velocity_estimator: Enumeration("VelocityEstimator") { causality: Parameter, variability: Fixed, start: Some(Start::Integer(VELOCITY_AUTO)),
+        description: "Velocities the law uses: auto (default) = none with io_backend = fmi, filtered_derivative with a rig (the choice is logged); none = the inputs x_dot, theta_dot (fmi back-end only: a rig measures no velocities); filtered_derivative = estimated from the positions x, theta (in fmi mode the inputs x_dot, theta_dot are then ignored)" },
     estimator_cutoff: Real { causality: Parameter, variability: Fixed, unit: Some("Hz"), start: real(20.0),
-        description: "Cut-off frequency f_c of the filtered derivative; the estimate lags the true velocity by about 1/(2 pi f_c) (8 ms at 20 Hz); must be > 0 (checked at initialisation when velocity_estimator = filtered_derivative)" },
+        description: "Cut-off frequency f_c of the filtered derivative; the estimate lags the true velocity by about 1/(2 pi f_c) (8 ms at 20 Hz); must be > 0 (checked at initialisation when the estimator is used: filtered_derivative, or auto with a rig)" },
     x_limit: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(1.0),
         description: "Hardware: |x| beyond it (or a limit switch of the rig) is a rail-limit fault: safe state; must be > 0 (checked at initialisation)" },
     theta_limit: Real { causality: Parameter, variability: Fixed, unit: Some("rad"), display_unit: Some("deg"),
@@ -185,12 +185,17 @@ static VELOCITY_ESTIMATOR: EnumType = EnumType {
     name: "VelocityEstimator",
     description: "Where the law's velocities come from",
     items: &[
-        EnumItem { name: "none", value: 0, description: "The inputs x_dot and theta_dot (fmi back-end only)" },
+        EnumItem { name: "none", value: VELOCITY_NONE, description: "The inputs x_dot and theta_dot (fmi back-end only)" },
         EnumItem {
             name: "filtered_derivative",
-            value: 1,
+            value: VELOCITY_FILTERED_DERIVATIVE,
             description:
                 "Backward difference of the positions through a first-order low-pass of cut-off estimator_cutoff",
+        },
+        EnumItem {
+            name: "auto",
+            value: VELOCITY_AUTO,
+            description: "none with io_backend = fmi, filtered_derivative with a rig (which measures no velocities)",
         },
     ],
 };
@@ -266,8 +271,19 @@ fn rig_config(v: &Values) -> RigConfig {
     }
 }
 
+/// Items of the `velocity_estimator` enumeration. `auto` is the default so that a rig works with
+/// only `io_backend` set; the explicit items keep their values of before.
+const VELOCITY_NONE: i32 = 0;
+const VELOCITY_FILTERED_DERIVATIVE: i32 = 1;
+const VELOCITY_AUTO: i32 = 2;
+
+/// The law's velocities come from the estimator (explicitly, or `auto` with a rig).
 fn estimator_on(v: &Values) -> bool {
-    v.integer(var::velocity_estimator) == 1
+    match v.integer(var::velocity_estimator) {
+        VELOCITY_FILTERED_DERIVATIVE => true,
+        VELOCITY_AUTO => !is_fmi(v),
+        _ => false,
+    }
 }
 
 fn measured(v: &Values) -> [f64; 4] {
@@ -394,9 +410,16 @@ impl ControllerFmu {
         if !estimator_on(v) {
             return Err(SetupError::new("io_backend", format!(
                 "\"{url}\" with velocity_estimator = none: a rig measures no velocities; set \
-                 velocity_estimator = filtered_derivative (1)"
+                 velocity_estimator = filtered_derivative (1) or auto (2, the default)"
             )));
         }
+        let cutoff = v.real(var::estimator_cutoff);
+        log.event(&format!(
+            "io_backend = \"{url}\": velocities from the filtered derivative of the encoder positions \
+             (velocity_estimator = {}), cut-off estimator_cutoff = {cutoff} Hz (delay about {:.2} ms)",
+            if v.integer(var::velocity_estimator) == VELOCITY_AUTO { "auto" } else { "filtered_derivative" },
+            1e3 / (std::f64::consts::TAU * cutoff)
+        ));
         // The values themselves were checked at initialisation (check_parameters).
         let rig = rig_config(v);
         let limits = Limits { x_max: v.real(var::x_limit), theta_max: v.real(var::theta_limit) };
