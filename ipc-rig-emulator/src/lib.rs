@@ -17,7 +17,8 @@ use ipc_physics::{
     Actuator, ActuatorParams, EndStops, ParameterError, Plant, PlantParams, RailFriction, SensorModel, State,
 };
 use ipc_rig::backend::RigConfig;
-use ipc_rig::protocol::{command, encode_raw_with_crc, status, CommandFrame, SensorFrame};
+use ipc_rig::protocol::{command, encode_raw_with_crc, status, CommandFrame, FrameError, SensorFrame};
+use ipc_rig::RigKey;
 use ipc_rig::transport::{sleep_until, Transport};
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -370,6 +371,25 @@ pub struct Emulator {
     pub verbose: bool,
     /// Command frames that could not be decoded.
     pub bad_commands: u64,
+    /// Keyed rig: the pre-shared key (every frame in protocol version 2).
+    key: Option<RigKey>,
+    /// Keyed rig: the controller session being served and its last accepted command.
+    controller_nonce: u32,
+    link_nonce: u32,
+    last_command_seq: u32,
+    /// Keyed rig: command frames whose tag did not verify (or without a tag), ignored.
+    pub auth_failures: u64,
+    /// Keyed rig: correctly tagged command frames of another session or with an old sequence
+    /// number (replayed), ignored.
+    pub replayed_commands: u64,
+}
+
+/// What a rig rejected over its run (from [`LocalRig::finish`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Rejections {
+    pub bad_commands: u64,
+    pub auth_failures: u64,
+    pub replayed_commands: u64,
 }
 
 /// A session id from the clock and the process id (never 0).
@@ -401,7 +421,111 @@ impl Emulator {
             record: None,
             verbose: false,
             bad_commands: 0,
+            key: None,
+            controller_nonce: 0,
+            link_nonce: 0,
+            last_command_seq: 0,
+            auth_failures: 0,
+            replayed_commands: 0,
         })
+    }
+
+    /// Speak keyed frames only (protocol version 2) with this pre-shared key. On UDP, answers
+    /// then go only to the sender of the last authenticated command.
+    pub fn set_key(&mut self, key: RigKey) {
+        self.key = Some(key);
+        self.transport.lock_peer();
+    }
+
+    pub fn rejections(&self) -> Rejections {
+        Rejections {
+            bad_commands: self.bad_commands,
+            auth_failures: self.auth_failures,
+            replayed_commands: self.replayed_commands,
+        }
+    }
+
+    /// Encode a sensor frame as this rig speaks them.
+    fn encode(&self, frame: &SensorFrame, out: &mut Vec<u8>) {
+        match &self.key {
+            Some(k) => frame.encode_keyed(k, out),
+            None => frame.encode(out),
+        }
+    }
+
+    /// A keyed rig's answer to a SYNC it cannot authenticate: a keyed frame flagged
+    /// AUTH_REJECTED, with no measurement, to the host that sent it (so that a controller with
+    /// another key, or none, can say so instead of timing out).
+    fn refuse_sync(&mut self, echo: u32, controller_nonce: u32) {
+        let frame = SensorFrame {
+            flags: status::EMULATED | status::AUTH_REJECTED,
+            echo,
+            session: self.session,
+            controller_nonce,
+            ..Default::default()
+        };
+        let mut w = Vec::new();
+        self.encode(&frame, &mut w);
+        self.say("SYNC without a valid tag refused (the controller has another key, or none)");
+        if let Err(e) = self.transport.reply_to_sender(&w) {
+            self.say(&format!("cannot send: {e}"));
+        }
+    }
+
+    /// A received block on a keyed rig: authenticate, check freshness, then serve. Returns
+    /// false for an injected crash.
+    fn on_keyed_frame(&mut self, raw: &[u8]) -> bool {
+        let Some(key) = &self.key else { return true };
+        match CommandFrame::decode_keyed(raw, key) {
+            Ok(cmd) => {
+                if cmd.flags & command::SYNC != 0 {
+                    // A new controller session: it gets a fresh link nonce, so commands
+                    // captured in an earlier session are stale in this one.
+                    self.controller_nonce = cmd.controller_nonce;
+                    self.link_nonce = ipc_rig::backend::random_nonce();
+                    self.last_command_seq = cmd.seq;
+                    self.transport.accept_sender();
+                    return self.on_command(cmd);
+                }
+                let fresh = self.link_nonce != 0
+                    && cmd.controller_nonce == self.controller_nonce
+                    && cmd.link_nonce == self.link_nonce
+                    && cmd.seq.wrapping_sub(self.last_command_seq).wrapping_sub(1) < 0x8000_0000;
+                if !fresh {
+                    self.replayed_commands += 1;
+                    self.say(&format!("replayed or stale command {} ignored", cmd.seq));
+                    return true;
+                }
+                self.last_command_seq = cmd.seq;
+                self.transport.accept_sender();
+                self.on_command(cmd)
+            }
+            Err(FrameError::Tag) => {
+                self.auth_failures += 1;
+                self.say("command with a wrong authentication tag ignored");
+                if let Some(c) = CommandFrame::unverified_keyed(raw) {
+                    if c.flags & command::SYNC != 0 {
+                        self.refuse_sync(c.seq, c.controller_nonce);
+                    }
+                }
+                true
+            }
+            Err(FrameError::Version(ipc_rig::protocol::VERSION)) => {
+                self.auth_failures += 1;
+                self.say("unkeyed command (protocol version 1) ignored by this keyed rig");
+                if let Ok(c) = CommandFrame::decode(raw) {
+                    if c.flags & command::SYNC != 0 {
+                        self.refuse_sync(c.seq, 0);
+                    }
+                }
+                true
+            }
+            Err(e) => {
+                self.bad_commands += 1;
+                self.say(&format!("bad command frame: {e}"));
+                true
+            }
+        }
     }
 
     pub fn session(&self) -> u32 {
@@ -608,14 +732,25 @@ impl Emulator {
             timestamp_us: (time * 1e6).round().max(0.0) as u64,
             cart_counts,
             pendulum_counts,
+            controller_nonce: self.controller_nonce,
+            link_nonce: self.link_nonce,
         };
         let mut wires: Vec<Vec<u8>> = Vec::new();
-        let body = frame.body();
+        // What the frame is before its CRC: for a keyed rig, the keyed fields and the tag.
+        let body = match &self.key {
+            Some(k) => {
+                let mut b = frame.keyed_body();
+                let tag = k.tag(&b);
+                b.extend_from_slice(&tag);
+                b
+            }
+            None => frame.body(),
+        };
         for f in faults {
             let mut w = Vec::new();
             match f {
                 FaultKind::Crc => {
-                    frame.encode(&mut w);
+                    self.encode(&frame, &mut w);
                     // damage one payload byte after encoding (the CRC no longer matches);
                     // keep it non-zero so that the framing stays intact
                     let i = 20.min(w.len() - 2);
@@ -628,7 +763,7 @@ impl Emulator {
                 }
                 FaultKind::Version => {
                     let mut v2 = body.clone();
-                    v2[0] = ipc_rig::protocol::VERSION + 1;
+                    v2[0] = body[0] + 1;
                     encode_raw_with_crc(&v2, &mut w);
                 }
                 FaultKind::Garbage => w.extend_from_slice(&[0x13, 0x37, 0xC0, 0xFF, 0xEE, 0x00]),
@@ -637,7 +772,7 @@ impl Emulator {
             wires.push(w);
         }
         let mut good = Vec::new();
-        frame.encode(&mut good);
+        self.encode(&frame, &mut good);
         wires.push(good.clone());
         if faults.contains(&FaultKind::Duplicate) {
             wires.push(good);
@@ -702,6 +837,11 @@ impl Emulator {
                 wake = wake.min(self.last_command + Duration::from_secs_f64(self.config.watchdog));
             }
             match self.transport.recv(Some(wake)) {
+                Ok(Some(Ok(raw))) if self.key.is_some() => {
+                    if !self.on_keyed_frame(&raw) {
+                        return Ok(RunEnd::Crashed);
+                    }
+                }
                 Ok(Some(Ok(raw))) => match CommandFrame::decode(&raw) {
                     Ok(cmd) => {
                         if !self.on_command(cmd) {
@@ -830,7 +970,7 @@ pub struct LocalRig {
     /// What to pass as the controller's `io_url`.
     pub url: String,
     stop: Arc<AtomicBool>,
-    handle: Option<std::thread::JoinHandle<()>>,
+    handle: Option<std::thread::JoinHandle<Rejections>>,
 }
 
 impl LocalRig {
@@ -841,6 +981,17 @@ impl LocalRig {
         link: LocalLink,
         max_runtime: Duration,
         precise_timers: bool,
+    ) -> Result<LocalRig, EmulatorError> {
+        Self::spawn_keyed(config, link, max_runtime, precise_timers, None)
+    }
+
+    /// [`LocalRig::spawn`] of a keyed rig (with `Some(key)`: protocol version 2).
+    pub fn spawn_keyed(
+        config: EmulatorConfig,
+        link: LocalLink,
+        max_runtime: Duration,
+        precise_timers: bool,
+        key: Option<RigKey>,
     ) -> Result<LocalRig, EmulatorError> {
         let (transport, url, keep) = match link {
             LocalLink::Pty => {
@@ -860,6 +1011,9 @@ impl LocalRig {
             }
         };
         let mut emulator = Emulator::new(config, transport)?;
+        if let Some(k) = key {
+            emulator.set_key(k);
+        }
         let stop = Arc::new(AtomicBool::new(false));
         let s = stop.clone();
         let handle = std::thread::spawn(move || {
@@ -869,8 +1023,17 @@ impl LocalRig {
                 ipc_rig::transport::set_precise_timers();
             }
             let _ = emulator.run(Some(max_runtime), None, Some(s));
+            emulator.rejections()
         });
         Ok(LocalRig { url, stop, handle: Some(handle) })
+    }
+}
+
+impl LocalRig {
+    /// Stop the rig; what it rejected over its run.
+    pub fn finish(mut self) -> Rejections {
+        self.stop.store(true, Ordering::Relaxed);
+        self.handle.take().and_then(|h| h.join().ok()).unwrap_or_default()
     }
 }
 

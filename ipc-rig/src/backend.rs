@@ -16,7 +16,8 @@
 //! Link faults are reported per exchange as bits of [`fault`] with a message for each; what to
 //! do about them (safe state, latching, logging once) is [`crate::safety`]'s business.
 
-use crate::protocol::{command, status, CommandFrame, FrameError, SensorFrame};
+use crate::auth::RigKey;
+use crate::protocol::{command, status, CommandFrame, FrameError, SensorFrame, VERSION, VERSION_KEYED};
 use crate::transport::{sleep_until, Endpoint, OpenError, Transport};
 use std::time::{Duration, Instant};
 
@@ -38,14 +39,26 @@ pub mod fault {
     pub const DRIVE: u32 = 1 << 6;
     /// The rig has been silent for longer than `io_discard_after`: the step is discarded.
     pub const LINK_LOST: u32 = 1 << 7;
+    /// Keyed link: a frame whose tag does not verify (forged, another key, or no tag), or a
+    /// correctly tagged frame of another session (replayed).
+    pub const AUTH: u32 = 1 << 8;
 
     /// Names of the bits, in bit order.
-    pub const NAMES: [&str; 8] =
-        ["timeout", "corrupt frame", "sequence", "rig restart", "rail limit", "angle limit", "drive", "link lost"];
+    pub const NAMES: [&str; 9] = [
+        "timeout",
+        "corrupt frame",
+        "sequence",
+        "rig restart",
+        "rail limit",
+        "angle limit",
+        "drive",
+        "link lost",
+        "authentication",
+    ];
 
     /// "timeout, drive" for a set of bits.
     pub fn describe(bits: u32) -> String {
-        let names: Vec<&str> = (0..8).filter(|i| bits & (1 << i) != 0).map(|i| NAMES[i]).collect();
+        let names: Vec<&str> = (0..NAMES.len()).filter(|i| bits & (1 << i) != 0).map(|i| NAMES[i]).collect();
         if names.is_empty() {
             "none".into()
         } else {
@@ -183,6 +196,11 @@ pub struct Counters {
     /// Late answers to earlier commands, discarded (follow a timeout; not faults themselves).
     pub stale_frames: u64,
     pub rig_restarts: u64,
+    /// Keyed link: frames whose tag does not verify (or without a tag), rejected.
+    pub auth_failures: u64,
+    /// Keyed link: correctly tagged frames of another session (another controller run or link
+    /// nonce: captured and replayed), rejected.
+    pub replayed_frames: u64,
     pub deadline_misses: u64,
     /// Lateness of the last real-time step, s.
     pub lateness_last: f64,
@@ -231,6 +249,29 @@ pub struct RigLink {
     last_good: Instant,
     pub counters: Counters,
     closed: bool,
+    /// Keyed link (protocol version 2): the pre-shared key and the nonces of this session.
+    key: Option<RigKey>,
+    controller_nonce: u32,
+    link_nonce: u32,
+}
+
+/// A random non-zero u32 (the kernel's generator; the clock if it is unavailable): nonces need
+/// only never repeat, the tags make them unforgeable.
+pub fn random_nonce() -> u32 {
+    let mut b = [0u8; 4];
+    // SAFETY: writes at most 4 bytes into `b`.
+    let n = unsafe { libc::getrandom(b.as_mut_ptr() as *mut libc::c_void, 4, 0) };
+    let mut x = u32::from_le_bytes(b);
+    if n != 4 {
+        let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+        x = (nanos as u32) ^ ((nanos >> 32) as u32).rotate_left(13) ^ std::process::id();
+    }
+    x.max(1)
+}
+
+/// What a keyed controller makes of a frame during SYNC that says something about the keys.
+fn key_mismatch(text: String) -> OpenError {
+    OpenError::KeyMismatch(text)
 }
 
 fn secs(d: f64) -> Duration {
@@ -238,8 +279,13 @@ fn secs(d: f64) -> Duration {
 }
 
 impl RigLink {
-    /// Open the transport named by `url` (nothing is sent yet).
+    /// Open the transport named by `url` (nothing is sent yet), unkeyed (protocol version 1).
     pub fn open(url: &str, config: RigConfig) -> Result<RigLink, OpenError> {
+        Self::open_keyed(url, config, None)
+    }
+
+    /// Open the transport named by `url`; with a key, every frame is keyed (protocol version 2).
+    pub fn open_keyed(url: &str, config: RigConfig, key: Option<RigKey>) -> Result<RigLink, OpenError> {
         let transport = match Endpoint::parse(url)? {
             Endpoint::Udp { rig, bind, text } => Transport::udp_client(rig, bind, &text)?,
             Endpoint::Serial { path, baud } => Transport::serial(&path, baud)?,
@@ -259,7 +305,15 @@ impl RigLink {
             last_good: now,
             counters: Counters::default(),
             closed: false,
+            key,
+            controller_nonce: random_nonce(),
+            link_nonce: 0,
         })
+    }
+
+    /// The link is keyed (protocol version 2).
+    pub fn is_keyed(&self) -> bool {
+        self.key.is_some()
     }
 
     pub fn url(&self) -> &str {
@@ -275,9 +329,66 @@ impl RigLink {
     }
 
     fn send(&mut self, frame: &CommandFrame) -> std::io::Result<()> {
-        let mut wire = Vec::with_capacity(64);
-        frame.encode(&mut wire);
+        let mut wire = Vec::with_capacity(96);
+        match &self.key {
+            Some(key) => {
+                let keyed = CommandFrame { controller_nonce: self.controller_nonce, link_nonce: self.link_nonce, ..*frame };
+                keyed.encode_keyed(key, &mut wire);
+            }
+            None => frame.encode(&mut wire),
+        }
         self.transport.send(&wire)
+    }
+
+    /// Decode a sensor frame as this link speaks them (keyed or not).
+    fn decode(&self, raw: &[u8]) -> Result<SensorFrame, FrameError> {
+        match &self.key {
+            Some(key) => SensorFrame::decode_keyed(raw, key),
+            None => SensorFrame::decode(raw),
+        }
+    }
+
+    /// Count and report a frame that is not valid; an unkeyed frame on a keyed link is an
+    /// authentication failure (it has no tag), not damage.
+    fn reject(&mut self, fe: &FrameError, ex: &mut Exchange) {
+        let keyed = self.key.is_some();
+        match fe {
+            FrameError::Tag => {
+                self.counters.auth_failures += 1;
+                ex.event(
+                    fault::AUTH,
+                    "sensor frame with a wrong authentication tag rejected (forged, or made with another key)".into(),
+                );
+            }
+            FrameError::Version(v) if keyed && *v == VERSION => {
+                self.counters.auth_failures += 1;
+                ex.event(
+                    fault::AUTH,
+                    "unauthenticated sensor frame (protocol version 1, no tag) rejected on a keyed link".into(),
+                );
+            }
+            _ => {
+                self.counters.corrupt_frames += 1;
+                ex.event(fault::CORRUPT, format!("corrupt frame from the rig: {fe}"));
+            }
+        }
+    }
+
+    /// A keyed frame whose tag verifies but that belongs to another session: replayed.
+    fn replayed(&mut self, f: &SensorFrame, ex: &mut Exchange) -> bool {
+        if self.key.is_none() || (f.controller_nonce == self.controller_nonce && f.link_nonce == self.link_nonce) {
+            return false;
+        }
+        self.counters.replayed_frames += 1;
+        ex.event(
+            fault::AUTH,
+            format!(
+                "replayed sensor frame rejected: correctly tagged but of another session (controller nonce \
+                 {:#010x}, link nonce {:#010x}; this session {:#010x}, {:#010x})",
+                f.controller_nonce, f.link_nonce, self.controller_nonce, self.link_nonce
+            ),
+        );
+        true
     }
 
     fn make_sample(&mut self, frame: SensorFrame, restarted: bool) -> Sample {
@@ -308,6 +419,13 @@ impl RigLink {
 
     /// First contact: ask for the encoders (SYNC) until a rig answers or `timeout` passes.
     /// Starts the real-time clock: simulated time `t` is now.
+    ///
+    /// Keyed or not, a key on one side only, or two different keys, end the wait at once with
+    /// [`OpenError::KeyMismatch`]: a keyed rig answers an unkeyed or wrongly keyed SYNC with a
+    /// keyed refusal (`AUTH_REJECTED`), which an unkeyed controller sees as protocol version 2
+    /// and a controller with another key as a tag that does not verify; a keyed controller whose
+    /// SYNC gets no answer in the first resend interval adds an unkeyed SYNC (it applies
+    /// nothing), which a version-1 rig answers in version 1.
     pub fn sync(&mut self, t: f64) -> Result<Sample, OpenError> {
         self.transport.discard_input();
         let start = Instant::now();
@@ -315,15 +433,26 @@ impl RigLink {
         let resend = secs(self.config.timeout.min(0.05));
         let mut reason = format!("no answer within io_timeout = {} s", self.config.timeout);
         let mut my_seqs = Vec::new();
+        let mut probe_seqs = Vec::new();
+        let mut round = 0;
+        self.link_nonce = 0;
         loop {
             let seq = self.next_seq();
             my_seqs.push(seq);
-            let frame =
-                CommandFrame { flags: command::SYNC, seq, echo: 0, sample_after_us: 0, current: 0.0, t, h: 0.0 };
+            let frame = CommandFrame { flags: command::SYNC, seq, t, ..Default::default() };
             let sent = Instant::now();
             if let Err(e) = self.send(&frame) {
                 reason = Self::no_answer_reason(&e, &self.url);
             }
+            if self.key.is_some() && round > 0 {
+                // Is an unkeyed (version-1) rig there? Its answer says so.
+                let probe = CommandFrame { seq: self.next_seq(), ..frame };
+                probe_seqs.push(probe.seq);
+                let mut wire = Vec::with_capacity(64);
+                probe.encode(&mut wire);
+                let _ = self.transport.send(&wire);
+            }
+            round += 1;
             let wait_until = (sent + resend).min(give_up);
             loop {
                 match self.transport.recv(Some(wait_until)) {
@@ -344,23 +473,26 @@ impl RigLink {
                         self.counters.corrupt_frames += 1;
                         reason = format!("frames arrive but are not valid: {fe}");
                     }
-                    Ok(Some(Ok(raw))) => match SensorFrame::decode(&raw) {
+                    Ok(Some(Ok(raw))) => match self.decode(&raw) {
                         Err(fe) => {
                             self.counters.corrupt_frames += 1;
                             reason = format!("frames arrive but are not valid: {fe}");
-                            if let FrameError::Version(v) = fe {
-                                return Err(OpenError::NoAnswer(format!(
-                                    "the rig speaks protocol version {v}, this controller version {}: update the \
-                                     rig firmware or the controller FMU so that both use the same version \
-                                     (docs/protocol.md)",
-                                    crate::protocol::VERSION
-                                )));
+                            if let Some(e) = self.sync_failure(&fe, &raw, &my_seqs, &probe_seqs) {
+                                return Err(e);
                             }
                         }
-                        Ok(f) if my_seqs.contains(&f.echo) => {
+                        Ok(f) if my_seqs.contains(&f.echo) && (self.key.is_none() || f.controller_nonce == self.controller_nonce) => {
+                            if f.flags & status::AUTH_REJECTED != 0 {
+                                return Err(key_mismatch(
+                                    "the rig rejected the SYNC's authentication tag although its own answer \
+                                     verifies under io_key_file: check the rig's key file"
+                                        .into(),
+                                ));
+                            }
                             self.last_sensor = Some((f.session, f.seq));
                             self.last_timestamp_us = None;
                             self.pending_dt = 0.0;
+                            self.link_nonce = f.link_nonce;
                             let s = self.make_sample(f, false);
                             self.counters.round_trip_last = sent.elapsed().as_secs_f64();
                             self.wall0 = Instant::now();
@@ -374,6 +506,38 @@ impl RigLink {
             if Instant::now() >= give_up {
                 return Err(OpenError::NoAnswer(reason));
             }
+        }
+    }
+
+    /// A frame during SYNC that shows the two sides' keys differ (an answer to one of this
+    /// session's SYNCs: its `echo` is read without trusting it, only to name the failure).
+    fn sync_failure(&self, fe: &FrameError, raw: &[u8], my_seqs: &[u32], probe_seqs: &[u32]) -> Option<OpenError> {
+        let echo = (raw.len() >= 12).then(|| u32::from_le_bytes([raw[8], raw[9], raw[10], raw[11]]));
+        let answers_mine = echo.is_some_and(|e| my_seqs.contains(&e) || probe_seqs.contains(&e));
+        match (fe, self.key.is_some()) {
+            (FrameError::Version(v), false) if *v == VERSION_KEYED => Some(key_mismatch(
+                "the rig is keyed (it answers in protocol version 2, with authentication tags) and this \
+                 controller has no key: set io_key_file to the rig's key file (docs/protocol.md, section 11)"
+                    .into(),
+            )),
+            (FrameError::Version(v), true) if *v == VERSION && answers_mine => Some(key_mismatch(
+                "the rig is not keyed (it answers in protocol version 1, without authentication tags) while \
+                 io_key_file is set: give the rig the same key file (ipc rig --key-file FILE), or leave \
+                 io_key_file empty for an unkeyed rig"
+                    .into(),
+            )),
+            (FrameError::Tag, true) if answers_mine => Some(key_mismatch(
+                "the rig answers with tags that do not verify under the key of io_key_file: the rig and the \
+                 controller have different keys (or a host without the key answers in the rig's place)"
+                    .into(),
+            )),
+            (FrameError::Version(v), _) => Some(OpenError::NoAnswer(format!(
+                "the rig speaks protocol version {v}, this controller version {} (or {VERSION_KEYED} with a \
+                 key): update the rig firmware or the controller FMU so that both use the same version \
+                 (docs/protocol.md)",
+                VERSION
+            ))),
+            _ => None,
         }
     }
 
@@ -404,6 +568,7 @@ impl RigLink {
             current: if enable { current } else { 0.0 },
             t,
             h,
+            ..Default::default()
         };
         self.pending_dt += h;
         let sent = Instant::now();
@@ -439,12 +604,18 @@ impl RigLink {
                         self.counters.corrupt_frames += 1;
                         ex.event(fault::CORRUPT, format!("corrupt frame from the rig: {fe}"));
                     }
-                    Ok(Some(Ok(raw))) => match SensorFrame::decode(&raw) {
-                        Err(fe) => {
-                            self.counters.corrupt_frames += 1;
-                            ex.event(fault::CORRUPT, format!("corrupt frame from the rig: {fe}"));
+                    Ok(Some(Ok(raw))) => match self.decode(&raw) {
+                        Err(fe) => self.reject(&fe, &mut ex),
+                        Ok(f) if f.flags & status::AUTH_REJECTED != 0 => {
+                            // A keyed rig's refusal of this controller's unkeyed SYNC probe
+                            // (sent when the rig was slow to answer at initialisation): never a
+                            // sample.
+                            self.counters.stale_frames += 1;
                         }
                         Ok(f) => {
+                            if self.replayed(&f, &mut ex) {
+                                continue;
+                            }
                             if let Some(s) = self.classify(f, seq, &mut ex) {
                                 accepted = Some(s);
                                 break;
@@ -540,15 +711,7 @@ impl RigLink {
         }
         self.closed = true;
         let seq = self.next_seq();
-        let frame = CommandFrame {
-            flags: command::BYE,
-            seq,
-            echo: self.last_sensor.map_or(0, |s| s.1),
-            sample_after_us: 0,
-            current: 0.0,
-            t: 0.0,
-            h: 0.0,
-        };
+        let frame = CommandFrame { flags: command::BYE, seq, echo: self.last_sensor.map_or(0, |s| s.1), ..Default::default() };
         let _ = self.send(&frame);
     }
 }

@@ -1,6 +1,8 @@
 //! Hardware I/O for the IPC controller FMU: everything between the control law and a real rig.
 //!
-//! * [`protocol`]: the versioned frame format (docs/protocol.md): COBS framing, CRC-32.
+//! * [`protocol`]: the versioned frame format (docs/protocol.md): COBS framing, CRC-32, keyed
+//!   frames (version 2).
+//! * [`auth`]: the pre-shared key of a keyed link and its HMAC-SHA-256 frame tags.
 //! * [`transport`]: UDP and serial (raw termios) transports, pseudo-terminal pairs.
 //! * [`backend`]: the controller's side of the link: open from a URL, one exchange per step,
 //!   real-time pacing, link fault detection and counters.
@@ -12,12 +14,14 @@
 //!
 //! Nothing here knows about FMI; `fmu-controller` glues it to the control law.
 
+pub mod auth;
 pub mod backend;
 pub mod estimator;
 pub mod protocol;
 pub mod safety;
 pub mod transport;
 
+pub use auth::{KeyError, RigKey};
 pub use backend::{fault, Counters, Exchange, ParameterError, RigConfig, RigLink, Sample};
 pub use estimator::VelocityEstimator;
 pub use safety::{Limits, Note, Supervisor};

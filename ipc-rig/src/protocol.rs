@@ -1,4 +1,4 @@
-//! The rig protocol, version 1 (specified in `docs/protocol.md`).
+//! The rig protocol, versions 1 and 2 (specified in `docs/protocol.md`).
 //!
 //! Two frame types, little endian, fixed length, each ending in a CRC-32 of everything before it:
 //! the *command frame* (controller -> rig) and the *sensor frame* (rig -> controller, one per
@@ -10,9 +10,17 @@
 //! the type. So a well-formed frame of another protocol version is reported as a version
 //! mismatch (whatever its length), damaged bytes as a CRC error, and a frame with a valid CRC
 //! but the wrong size for its type as a length error.
+//!
+//! Version 2 is the keyed form (a link with a pre-shared key, [`crate::auth`]): the version-1
+//! fields, then the controller's and the rig's nonces of the link, then a 16-byte truncated
+//! HMAC-SHA-256 tag of all bytes before it, then the CRC of all bytes before it (tag included).
+//! The tag is checked last, so damaged bytes still count as a CRC error and only an intact frame
+//! that was not made with the key is an authentication failure.
 
-/// Protocol version carried in byte 0 of every frame.
+/// Protocol version carried in byte 0 of every frame of an unkeyed link.
 pub const VERSION: u8 = 1;
+/// Protocol version of keyed frames (a link with a pre-shared key).
+pub const VERSION_KEYED: u8 = 2;
 /// Type byte of a sensor frame (`'S'`).
 pub const TYPE_SENSOR: u8 = b'S';
 /// Type byte of a command frame (`'C'`).
@@ -21,10 +29,16 @@ pub const TYPE_COMMAND: u8 = b'C';
 pub const SENSOR_LEN: usize = 36;
 /// Raw length of a command frame, CRC included.
 pub const COMMAND_LEN: usize = 44;
+/// Raw length of a keyed (version 2) sensor frame: the version-1 fields, two nonces, the tag, the CRC.
+pub const SENSOR_KEYED_LEN: usize = SENSOR_LEN + 8 + TAG_LEN;
+/// Raw length of a keyed (version 2) command frame.
+pub const COMMAND_KEYED_LEN: usize = COMMAND_LEN + 8 + TAG_LEN;
 /// Largest raw frame a receiver accepts before it declares the frame over-long.
-pub const MAX_RAW_LEN: usize = 64;
+pub const MAX_RAW_LEN: usize = 96;
 /// Largest encoded frame (COBS adds one byte per 254 and the delimiter).
 pub const MAX_WIRE_LEN: usize = MAX_RAW_LEN + MAX_RAW_LEN / 254 + 2;
+
+use crate::auth::{RigKey, TAG_LEN};
 
 /// Status flags of a sensor frame.
 pub mod status {
@@ -46,6 +60,9 @@ pub mod status {
     pub const ESTOP: u16 = 1 << 6;
     /// The rig is an emulator (not hardware).
     pub const EMULATED: u16 = 1 << 7;
+    /// Keyed rigs (version 2 only): the rig could not authenticate the SYNC this frame answers
+    /// (no tag, or a tag made with another key). The frame carries no measurement (counts 0).
+    pub const AUTH_REJECTED: u16 = 1 << 8;
 }
 
 /// Flags of a command frame.
@@ -78,6 +95,10 @@ pub struct SensorFrame {
     pub cart_counts: i32,
     /// Pendulum encoder, counts from the upright (positive with the bob towards +x).
     pub pendulum_counts: i32,
+    /// Keyed links only: the `controller_nonce` of the command answered.
+    pub controller_nonce: u32,
+    /// Keyed links only: the rig's nonce of the link, drawn at each accepted SYNC.
+    pub link_nonce: u32,
 }
 
 /// Controller -> rig.
@@ -98,6 +119,10 @@ pub struct CommandFrame {
     pub t: f64,
     /// Simulated time over which the command acts, s (used by a lockstep emulator).
     pub h: f64,
+    /// Keyed links only: random, non-zero, fixed for one controller session (one initialisation).
+    pub controller_nonce: u32,
+    /// Keyed links only: the rig's `link_nonce` from the SYNC answer (0 in the SYNC itself).
+    pub link_nonce: u32,
 }
 
 /// Why bytes received are not a valid frame.
@@ -115,6 +140,9 @@ pub enum FrameError {
     /// A valid frame of another protocol version.
     #[error("protocol version {0}, this side speaks version {VERSION}")]
     Version(u8),
+    /// An intact keyed frame whose tag was not made with this side's key (forged, or another key).
+    #[error("authentication tag does not verify (the frame was not made with this link's key)")]
+    Tag,
     /// A valid frame of a type this side does not expect.
     #[error("unexpected frame type {0:#04x}")]
     Type(u8),
@@ -271,13 +299,25 @@ fn f64_at(b: &[u8], i: usize) -> f64 {
     f64::from_bits(u64_at(b, i))
 }
 
-/// Check CRC, version, type and length of a raw (COBS-decoded) frame.
+fn frame_len(frame_type: u8, keyed: bool) -> usize {
+    match (frame_type == TYPE_SENSOR, keyed) {
+        (true, false) => SENSOR_LEN,
+        (false, false) => COMMAND_LEN,
+        (true, true) => SENSOR_KEYED_LEN,
+        (false, true) => COMMAND_KEYED_LEN,
+    }
+}
+
+/// Check CRC, version, type and length of a raw (COBS-decoded) version-1 frame.
 pub fn check_raw(raw: &[u8], expected_type: u8) -> Result<(), FrameError> {
+    check_raw_version(raw, expected_type, VERSION)
+}
+
+/// Check CRC, version (`version`), type and length of a raw (COBS-decoded) frame.
+pub fn check_raw_version(raw: &[u8], expected_type: u8, version: u8) -> Result<(), FrameError> {
+    let expected = frame_len(expected_type, version == VERSION_KEYED);
     if raw.len() < 6 {
-        return Err(FrameError::Length {
-            got: raw.len(),
-            expected: if expected_type == TYPE_SENSOR { SENSOR_LEN } else { COMMAND_LEN },
-        });
+        return Err(FrameError::Length { got: raw.len(), expected });
     }
     let (body, tail) = raw.split_at(raw.len() - 4);
     let received = u32::from_le_bytes(tail.try_into().unwrap());
@@ -285,20 +325,60 @@ pub fn check_raw(raw: &[u8], expected_type: u8) -> Result<(), FrameError> {
     if received != computed {
         return Err(FrameError::Crc { received, computed });
     }
-    if raw[0] != VERSION {
+    if raw[0] != version {
         return Err(FrameError::Version(raw[0]));
     }
     if raw[1] != expected_type {
         return Err(FrameError::Type(raw[1]));
     }
-    let expected = if expected_type == TYPE_SENSOR { SENSOR_LEN } else { COMMAND_LEN };
     if raw.len() != expected {
         return Err(FrameError::Length { got: raw.len(), expected });
     }
     Ok(())
 }
 
+/// Wire bytes of a keyed frame: `body` (version-1 fields with version byte 2, then the nonces),
+/// its tag, the CRC.
+fn finish_keyed(mut raw: Vec<u8>, key: &RigKey, out: &mut Vec<u8>) {
+    let tag = key.tag(&raw);
+    raw.extend_from_slice(&tag);
+    finish(raw, out);
+}
+
+/// Check a raw keyed frame (CRC, version 2, type, length, then the tag).
+fn check_keyed(raw: &[u8], expected_type: u8, key: &RigKey) -> Result<(), FrameError> {
+    check_raw_version(raw, expected_type, VERSION_KEYED)?;
+    let tag_at = raw.len() - 4 - TAG_LEN;
+    if !key.verify(&raw[..tag_at], &raw[tag_at..raw.len() - 4]) {
+        return Err(FrameError::Tag);
+    }
+    Ok(())
+}
+
 impl SensorFrame {
+    /// Keyed body without tag and CRC (for tests and fault injection).
+    pub fn keyed_body(&self) -> Vec<u8> {
+        let mut b = self.body();
+        b[0] = VERSION_KEYED;
+        b.extend_from_slice(&self.controller_nonce.to_le_bytes());
+        b.extend_from_slice(&self.link_nonce.to_le_bytes());
+        b
+    }
+
+    /// Append the keyed wire form (version 2: nonces, tag, CRC; COBS + delimiter) to `out`.
+    pub fn encode_keyed(&self, key: &RigKey, out: &mut Vec<u8>) {
+        finish_keyed(self.keyed_body(), key, out);
+    }
+
+    /// Decode a raw keyed frame; [`FrameError::Tag`] if it was not made with `key`.
+    pub fn decode_keyed(raw: &[u8], key: &RigKey) -> Result<SensorFrame, FrameError> {
+        check_keyed(raw, TYPE_SENSOR, key)?;
+        let mut f = Self::fields(raw);
+        f.controller_nonce = u32_at(raw, 32);
+        f.link_nonce = u32_at(raw, 36);
+        Ok(f)
+    }
+
     /// Raw bytes without the CRC (for tests and fault injection).
     pub fn body(&self) -> Vec<u8> {
         let mut b = Vec::with_capacity(SENSOR_LEN);
@@ -322,7 +402,12 @@ impl SensorFrame {
     /// Decode a raw (COBS-decoded) frame.
     pub fn decode(raw: &[u8]) -> Result<SensorFrame, FrameError> {
         check_raw(raw, TYPE_SENSOR)?;
-        Ok(SensorFrame {
+        Ok(Self::fields(raw))
+    }
+
+    /// The version-1 fields of a checked raw frame.
+    fn fields(raw: &[u8]) -> SensorFrame {
+        SensorFrame {
             flags: u16_at(raw, 2),
             seq: u32_at(raw, 4),
             echo: u32_at(raw, 8),
@@ -330,7 +415,9 @@ impl SensorFrame {
             timestamp_us: u64_at(raw, 16),
             cart_counts: u32_at(raw, 24) as i32,
             pendulum_counts: u32_at(raw, 28) as i32,
-        })
+            controller_nonce: 0,
+            link_nonce: 0,
+        }
     }
 }
 
@@ -355,7 +442,12 @@ impl CommandFrame {
 
     pub fn decode(raw: &[u8]) -> Result<CommandFrame, FrameError> {
         check_raw(raw, TYPE_COMMAND)?;
-        Ok(CommandFrame {
+        Ok(Self::fields(raw))
+    }
+
+    /// The version-1 fields of a raw frame of at least [`COMMAND_LEN`] - 4 bytes.
+    fn fields(raw: &[u8]) -> CommandFrame {
+        CommandFrame {
             flags: u16_at(raw, 2),
             seq: u32_at(raw, 4),
             echo: u32_at(raw, 8),
@@ -363,7 +455,44 @@ impl CommandFrame {
             current: f64_at(raw, 16),
             t: f64_at(raw, 24),
             h: f64_at(raw, 32),
-        })
+            controller_nonce: 0,
+            link_nonce: 0,
+        }
+    }
+
+    /// Keyed body without tag and CRC.
+    pub fn keyed_body(&self) -> Vec<u8> {
+        let mut b = self.body();
+        b[0] = VERSION_KEYED;
+        b.extend_from_slice(&self.controller_nonce.to_le_bytes());
+        b.extend_from_slice(&self.link_nonce.to_le_bytes());
+        b
+    }
+
+    /// Append the keyed wire form (version 2) to `out`.
+    pub fn encode_keyed(&self, key: &RigKey, out: &mut Vec<u8>) {
+        finish_keyed(self.keyed_body(), key, out);
+    }
+
+    /// Decode a raw keyed frame; [`FrameError::Tag`] if it was not made with `key`.
+    pub fn decode_keyed(raw: &[u8], key: &RigKey) -> Result<CommandFrame, FrameError> {
+        check_keyed(raw, TYPE_COMMAND, key)?;
+        let mut f = Self::fields(raw);
+        f.controller_nonce = u32_at(raw, 40);
+        f.link_nonce = u32_at(raw, 44);
+        Ok(f)
+    }
+
+    /// The fields of an intact (CRC-checked) keyed command whose tag did not verify, without
+    /// trusting them: a keyed rig uses only `flags`, `seq` and `controller_nonce` of it, to
+    /// answer a SYNC made with another key with a distinguishable refusal.
+    pub fn unverified_keyed(raw: &[u8]) -> Option<CommandFrame> {
+        if check_raw_version(raw, TYPE_COMMAND, VERSION_KEYED).is_err() {
+            return None;
+        }
+        let mut f = Self::fields(raw);
+        f.controller_nonce = u32_at(raw, 40);
+        Some(f)
     }
 }
 
@@ -376,6 +505,7 @@ pub fn encode_raw_with_crc(body: &[u8], out: &mut Vec<u8>) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::auth::RigKey;
 
     fn sensor(seq: u32) -> SensorFrame {
         SensorFrame {
@@ -386,6 +516,7 @@ mod tests {
             timestamp_us: 1_234_567_890_123,
             cart_counts: -70_000 + seq as i32,
             pendulum_counts: 91,
+            ..Default::default()
         }
     }
 
@@ -449,6 +580,7 @@ mod tests {
             current: -1.2345678901234567,
             t: 0.1 + 0.2,
             h: 1e-3,
+            ..Default::default()
         };
         let mut w = Vec::new();
         c.encode(&mut w);
@@ -492,6 +624,68 @@ mod tests {
         assert_eq!(SensorFrame::decode(&raw), Err(FrameError::Type(TYPE_COMMAND)));
         // invalid COBS
         assert_eq!(cobs_decode(&[5, 1, 2]), Err(FrameError::Framing));
+    }
+
+    fn key(byte: u8) -> RigKey {
+        RigKey::from_bytes(&[byte; 32], "test").unwrap()
+    }
+
+    fn raw_of(wire: &[u8]) -> Vec<u8> {
+        cobs_decode(&wire[..wire.len() - 1]).unwrap()
+    }
+
+    #[test]
+    fn keyed_frames_round_trip_and_carry_the_documented_layout() {
+        let k = key(7);
+        let s = SensorFrame { controller_nonce: 0x1122_3344, link_nonce: 0x5566_7788, ..sensor(42) };
+        let mut w = Vec::new();
+        s.encode_keyed(&k, &mut w);
+        let raw = raw_of(&w);
+        assert_eq!(raw.len(), SENSOR_KEYED_LEN);
+        assert_eq!(SENSOR_KEYED_LEN, 60);
+        assert_eq!(raw[0], VERSION_KEYED);
+        assert_eq!(&raw[..32], &s.body()[..32].iter().enumerate().map(|(i, b)| if i == 0 { 2 } else { *b }).collect::<Vec<u8>>()[..]);
+        assert_eq!(u32_at(&raw, 32), 0x1122_3344);
+        assert_eq!(u32_at(&raw, 36), 0x5566_7788);
+        assert_eq!(&raw[40..56], &k.tag(&raw[..40])[..]);
+        assert_eq!(u32_at(&raw, 56), crc32(&raw[..56]));
+        assert_eq!(SensorFrame::decode_keyed(&raw, &k).unwrap(), s);
+
+        let c = CommandFrame { flags: command::ENABLE, seq: 3, current: 0.5, controller_nonce: 9, link_nonce: 10, ..Default::default() };
+        let mut w = Vec::new();
+        c.encode_keyed(&k, &mut w);
+        let raw = raw_of(&w);
+        assert_eq!(raw.len(), COMMAND_KEYED_LEN);
+        assert_eq!(COMMAND_KEYED_LEN, 68);
+        assert_eq!((u32_at(&raw, 40), u32_at(&raw, 44)), (9, 10));
+        assert_eq!(CommandFrame::decode_keyed(&raw, &k).unwrap(), c);
+        assert_eq!(CommandFrame::unverified_keyed(&raw).unwrap().controller_nonce, 9);
+    }
+
+    #[test]
+    fn keyed_errors_are_classified() {
+        let (k, other) = (key(7), key(8));
+        let s = SensorFrame { controller_nonce: 1, link_nonce: 2, ..sensor(5) };
+        let mut w = Vec::new();
+        s.encode_keyed(&k, &mut w);
+        let raw = raw_of(&w);
+        // another key: intact frame, tag fails
+        assert_eq!(SensorFrame::decode_keyed(&raw, &other), Err(FrameError::Tag));
+        // a forged field with the CRC recomputed: tag fails
+        let mut forged = raw[..raw.len() - 4].to_vec();
+        forged[24] ^= 0x40;
+        let mut w = Vec::new();
+        encode_raw_with_crc(&forged, &mut w);
+        assert_eq!(SensorFrame::decode_keyed(&raw_of(&w), &k), Err(FrameError::Tag));
+        // a damaged byte: CRC error, not an authentication failure
+        let mut damaged = raw.clone();
+        damaged[24] ^= 0x40;
+        assert!(matches!(SensorFrame::decode_keyed(&damaged, &k), Err(FrameError::Crc { .. })));
+        // an unkeyed frame on a keyed link, and the reverse: version errors
+        let mut w = Vec::new();
+        sensor(5).encode(&mut w);
+        assert_eq!(SensorFrame::decode_keyed(&raw_of(&w), &k), Err(FrameError::Version(1)));
+        assert_eq!(SensorFrame::decode(&raw), Err(FrameError::Version(2)));
     }
 
     #[test]

@@ -31,6 +31,8 @@ pub enum OpenError {
     NoDevice(String),
     Permission(String),
     NoAnswer(String),
+    /// The rig answers, but one side has a key (io_key_file) the other does not share.
+    KeyMismatch(String),
     Io(String),
 }
 
@@ -44,6 +46,7 @@ impl OpenError {
             | OpenError::NoDevice(m)
             | OpenError::Permission(m)
             | OpenError::NoAnswer(m)
+            | OpenError::KeyMismatch(m)
             | OpenError::Io(m) => m,
         }
     }
@@ -56,6 +59,7 @@ impl OpenError {
             OpenError::NoDevice(_) => "no device",
             OpenError::Permission(_) => "permission denied",
             OpenError::NoAnswer(_) => "no answer from the rig",
+            OpenError::KeyMismatch(_) => "keys differ",
             OpenError::Io(_) => "I/O error",
         }
     }
@@ -377,8 +381,9 @@ pub type Block = Result<Vec<u8>, FrameError>;
 enum Kind {
     /// Controller side: connected to the rig's address.
     UdpClient(UdpSocket),
-    /// Rig side: bound, answers whoever sent the last datagram.
-    UdpServer { sock: UdpSocket, peer: Option<SocketAddr> },
+    /// Rig side: bound, answers whoever sent the last datagram (unless the peer is locked: then
+    /// only [`Transport::accept_sender`] moves it, after the frame was authenticated).
+    UdpServer { sock: UdpSocket, peer: Option<SocketAddr>, lock_peer: bool },
     /// A serial device or the master side of a pty.
     Stream(OwnedFd),
 }
@@ -388,6 +393,9 @@ pub struct Transport {
     kind: Kind,
     deframer: Deframer,
     pending: VecDeque<Block>,
+    /// UDP: the sender of each pending block; of the block last returned by `recv`.
+    senders: VecDeque<Option<SocketAddr>>,
+    last_sender: Option<SocketAddr>,
     description: String,
 }
 
@@ -422,7 +430,7 @@ impl Transport {
         let sock = UdpSocket::bind(listen)?;
         sock.set_nonblocking(true)?;
         let addr = sock.local_addr()?;
-        Ok(Transport::new(Kind::UdpServer { sock, peer: None }, format!("udp {addr}")))
+        Ok(Transport::new(Kind::UdpServer { sock, peer: None, lock_peer: false }, format!("udp {addr}")))
     }
 
     /// Controller side of a serial line.
@@ -437,7 +445,40 @@ impl Transport {
     }
 
     fn new(kind: Kind, description: String) -> Transport {
-        Transport { kind, deframer: Deframer::new(), pending: VecDeque::new(), description }
+        Transport {
+            kind,
+            deframer: Deframer::new(),
+            pending: VecDeque::new(),
+            senders: VecDeque::new(),
+            last_sender: None,
+            description,
+        }
+    }
+
+    /// UDP rig side: answer only the sender of the last frame accepted with
+    /// [`Transport::accept_sender`], not whoever sent the last datagram (a keyed rig: a forger's
+    /// datagram must not redirect the answers).
+    pub fn lock_peer(&mut self) {
+        if let Kind::UdpServer { lock_peer, .. } = &mut self.kind {
+            *lock_peer = true;
+        }
+    }
+
+    /// UDP rig side: the sender of the block last received becomes the peer answers go to.
+    pub fn accept_sender(&mut self) {
+        if let (Kind::UdpServer { peer, .. }, Some(from)) = (&mut self.kind, self.last_sender) {
+            *peer = Some(from);
+        }
+    }
+
+    /// Send to the sender of the block last received (UDP; the stream otherwise), whoever the
+    /// peer is: a keyed rig's refusal of a SYNC goes to the host that sent it.
+    pub fn reply_to_sender(&mut self, wire: &[u8]) -> io::Result<()> {
+        match (&self.kind, self.last_sender) {
+            (Kind::UdpServer { sock, .. }, Some(to)) => sock.send_to(wire, to).map(|_| ()),
+            (Kind::UdpServer { .. }, None) => Ok(()),
+            _ => self.send(wire),
+        }
     }
 
     pub fn description(&self) -> &str {
@@ -463,7 +504,7 @@ impl Transport {
     pub fn send(&mut self, wire: &[u8]) -> io::Result<()> {
         match &mut self.kind {
             Kind::UdpClient(s) => s.send(wire).map(|_| ()),
-            Kind::UdpServer { sock, peer } => match peer {
+            Kind::UdpServer { sock, peer, .. } => match peer {
                 Some(p) => sock.send_to(wire, *p).map(|_| ()),
                 None => Ok(()),
             },
@@ -500,15 +541,19 @@ impl Transport {
         let mut buf = [0u8; 2048];
         let mut got = false;
         loop {
+            let mut sender = None;
             let n = match &mut self.kind {
                 Kind::UdpClient(s) => match s.recv(&mut buf) {
                     Ok(n) => n,
                     Err(e) if e.kind() == io::ErrorKind::WouldBlock => return Ok(got),
                     Err(e) => return Err(e),
                 },
-                Kind::UdpServer { sock, peer } => match sock.recv_from(&mut buf) {
+                Kind::UdpServer { sock, peer, lock_peer } => match sock.recv_from(&mut buf) {
                     Ok((n, from)) => {
-                        *peer = Some(from);
+                        if !*lock_peer {
+                            *peer = Some(from);
+                        }
+                        sender = Some(from);
                         n
                     }
                     Err(e) if e.kind() == io::ErrorKind::WouldBlock => return Ok(got),
@@ -542,12 +587,18 @@ impl Transport {
                 }
             };
             got = true;
-            let pending = &mut self.pending;
-            self.deframer.push(&buf[..n], |b| pending.push_back(b));
+            let (pending, senders) = (&mut self.pending, &mut self.senders);
+            self.deframer.push(&buf[..n], |b| {
+                pending.push_back(b);
+                senders.push_back(sender);
+            });
             if !matches!(self.kind, Kind::Stream(_)) {
                 // A datagram is a whole frame: its end delimits it even without the 0x00.
                 if buf[n - 1] != 0 {
-                    self.deframer.push(&[0], |b| pending.push_back(b));
+                    self.deframer.push(&[0], |b| {
+                        pending.push_back(b);
+                        senders.push_back(sender);
+                    });
                 }
             }
         }
@@ -557,6 +608,7 @@ impl Transport {
     pub fn recv(&mut self, deadline: Option<Instant>) -> io::Result<Option<Block>> {
         loop {
             if let Some(b) = self.pending.pop_front() {
+                self.last_sender = self.senders.pop_front().flatten();
                 return Ok(Some(b));
             }
             if self.read_available()? {
@@ -569,7 +621,9 @@ impl Transport {
             if events == 0 {
                 // Timed out; one last non-blocking read.
                 self.read_available()?;
-                return Ok(self.pending.pop_front());
+                let b = self.pending.pop_front();
+                self.last_sender = self.senders.pop_front().flatten();
+                return Ok(b);
             }
             if events & (libc::POLLHUP | libc::POLLERR) != 0 && matches!(self.kind, Kind::Stream(_)) {
                 // Readable because the line is gone: drain what is left, then report it.
@@ -584,6 +638,7 @@ impl Transport {
     pub fn discard_input(&mut self) {
         while let Ok(true) = self.read_available() {}
         self.pending.clear();
+        self.senders.clear();
         self.deframer.clear();
     }
 }
