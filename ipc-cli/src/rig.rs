@@ -22,14 +22,15 @@ paper's start [0.7 m, 0, 8 deg, 0] pass --set x0=0.7 --set theta0=8deg.";
 const AFTER: &str = "\
 Faults: --fault KIND:AT[:COUNT] injects a fault on COUNT answers from answer number AT (0 is the
 answer to the controller's first contact, n the answer to its n-th step); repeatable. KIND:
-timeout, crc, length, version, garbage, gap, duplicate, restart, rail, angle, limit, drive,
+timeout, crc, length, version, garbage, forge, gap, duplicate, restart, rail, angle, limit, drive,
 estop, stall (COUNT = seconds), exit.
 
 While it runs, standard input takes `fault KIND [COUNT]` (from the next answer) and `quit`.
 
 Examples:
   ipc rig --listen udp://127.0.0.1:0 --set theta0=8deg --set x0=0.7
-  ipc rig --serial --baud 1000000 --realtime --fault crc:500:3";
+  ipc rig --serial --baud 1000000 --realtime --fault crc:500:3
+  openssl rand -hex 32 > rig.key; ipc rig --listen udp://0.0.0.0:5005 --key-file rig.key";
 
 #[derive(clap::Args)]
 #[command(about = ABOUT, after_help = AFTER)]
@@ -58,6 +59,10 @@ pub struct Args {
     /// Inject a fault (see below); repeatable
     #[arg(long = "fault", value_name = "KIND:AT[:COUNT]")]
     faults: Vec<String>,
+    /// Pre-shared key file (16 to 64 bytes as hex text): speak keyed frames only (protocol version 2,
+    /// HMAC-SHA-256 tags); give the controller FMU the same file in io_key_file
+    #[arg(long, value_name = "FILE")]
+    key_file: Option<PathBuf>,
     /// Write the true plant state at every answer (CSV)
     #[arg(long, value_name = "FILE")]
     record: Option<PathBuf>,
@@ -97,6 +102,8 @@ pub fn run(a: Args) -> Result<()> {
         Some(s) => return Err(anyhow!("--max-runtime {s} is not a positive number of seconds")),
         None => None,
     };
+    // The error names the file and what is wrong, never the key.
+    let key = a.key_file.as_deref().map(ipc_rig::RigKey::from_file).transpose().map_err(|e| anyhow!("--key-file: {e}"))?;
     let verbose = !a.quiet;
     let record = a.record;
     let (transport, url, _slave) = match a.listen {
@@ -120,6 +127,10 @@ pub fn run(a: Args) -> Result<()> {
     let start = config.initial;
     let mut emu = Emulator::new(config, transport).map_err(|e| anyhow!("{e}"))?;
     emu.verbose = verbose;
+    let keyed = key.is_some();
+    if let Some(k) = key {
+        emu.set_key(k);
+    }
     if let Some(path) = &record {
         emu.record_to(path).map_err(|e| anyhow!("cannot write {}: {e}", path.display()))?;
     }
@@ -130,9 +141,13 @@ pub fn run(a: Args) -> Result<()> {
     let _ = std::io::stdout().flush();
     if verbose {
         eprintln!(
-            "{} emulator at {url} (session {:#010x}); stdin: fault KIND [COUNT], quit",
+            "{} emulator at {url} (session {:#010x}, {}); stdin: fault KIND [COUNT], quit",
             if realtime { "real-time" } else { "lockstep" },
-            emu.session()
+            emu.session(),
+            match &a.key_file {
+                Some(p) if keyed => format!("keyed with {}", p.display()),
+                _ => "unkeyed".to_string(),
+            }
         );
         eprintln!(
             "start state: x0 = {} m, x_dot0 = {} m/s, theta0 = {} deg, theta_dot0 = {} deg/s{}",
@@ -172,7 +187,16 @@ pub fn run(a: Args) -> Result<()> {
         }
         end => {
             if verbose {
-                eprintln!("stopped ({end:?}); {} bad command frame(s)", emu.bad_commands);
+                let r = emu.rejections();
+                eprintln!(
+                    "stopped ({end:?}); {} bad command frame(s){}",
+                    r.bad_commands,
+                    if keyed {
+                        format!(", {} with a wrong tag, {} replayed", r.auth_failures, r.replayed_commands)
+                    } else {
+                        String::new()
+                    }
+                );
             }
             Ok(())
         }

@@ -15,7 +15,7 @@ use fmi2_export::variables::EnumItem;
 use ipc_control::{Algorithm, Command, Controller, ControllerConfig, PlantModel, Status};
 use ipc_rig::protocol::status;
 use ipc_rig::safety::conditions;
-use ipc_rig::{fault, Limits, Note, RigConfig, RigLink, Supervisor, VelocityEstimator};
+use ipc_rig::{fault, Limits, Note, OpenError, RigConfig, RigKey, RigLink, Supervisor, VelocityEstimator};
 
 const fn real(x: f64) -> Option<Start> {
     Some(Start::Real(x))
@@ -138,7 +138,7 @@ fmi2_export::declare_variables! {
     armed: Boolean { causality: Output, variability: Discrete,
         description: "Hardware: the law's command reaches the drive; false = safe state after a fault (F = 0, drive disabled) until re-armed. Always true with io_backend = fmi" },
     fault_code: Integer { causality: Output, variability: Discrete,
-        description: "Hardware: faults of the current episode, OR of 1 timeout, 2 corrupt frame, 4 sequence gap/duplicate, 8 rig restart, 16 rail limit, 32 angle limit, 64 drive fault/e-stop/watchdog, 128 link lost; 0 = none" },
+        description: "Hardware: faults of the current episode, OR of 1 timeout, 2 corrupt frame, 4 sequence gap/duplicate, 8 rig restart, 16 rail limit, 32 angle limit, 64 drive fault/e-stop/watchdog, 128 link lost, 256 authentication (keyed link: wrong tag or replayed frame); 0 = none" },
     io_exchanges: Integer { causality: Output, variability: Discrete,
         description: "Hardware: steps that received their sensor frame" },
     io_timeouts: Integer { causality: Output, variability: Discrete,
@@ -163,6 +163,13 @@ fmi2_export::declare_variables! {
         description: "Real time: worst lateness so far" },
     io_round_trip: Real { causality: Output, variability: Discrete, unit: Some("s"),
         description: "Hardware: time from sending the last command to its sensor frame (real time: includes the requested sampling delay)" },
+    // ---- Keyed rig links (issue 22). Declared last so that the value references above stay.
+    io_key_file: String { causality: Parameter, variability: Fixed, start: Some(Start::String("")),
+        description: "Hardware: path of the rig link's pre-shared key file (16 to 64 bytes as hex text, white space ignored; docs/protocol.md section 11): every frame is then tagged with HMAC-SHA-256 (protocol version 2) and frames without the right tag are rejected; empty = unkeyed link (version 1). The path may be logged, the key never" },
+    io_auth_failures: Integer { causality: Output, variability: Discrete,
+        description: "Keyed link: sensor frames whose authentication tag does not verify (forged, another key, or none), rejected (fault 256)" },
+    io_replayed_frames: Integer { causality: Output, variability: Discrete,
+        description: "Keyed link: correctly tagged sensor frames of another session (replayed), rejected (fault 256); replays within the session count as io_duplicate_frames" },
 }
 
 /// The items of the `algorithm` enumeration: ipc-control's list of control laws, so a new law
@@ -427,26 +434,37 @@ impl ControllerFmu {
             // Wake-ups to within microseconds instead of the default 50 us timer slack.
             ipc_rig::transport::set_precise_timers();
         }
-        let mut link = RigLink::open(&url, rig)
+        let key_file = v.string(var::io_key_file).to_string();
+        let key = if key_file.is_empty() {
+            None
+        } else {
+            // The error names the file and what is wrong with it, never its content.
+            Some(RigKey::from_file(std::path::Path::new(&key_file)).map_err(|e| SetupError::new("io_key_file", e.to_string()))?)
+        };
+        let mut link = RigLink::open_keyed(&url, rig, key)
             .map_err(|e| SetupError::new("io_backend", format!("\"{url}\": cannot open the back-end ({}): {}", e.kind(), e.message())))?;
-        let sample = link.sync(start_time).map_err(|e| {
-            SetupError::new("io_backend", format!(
+        let sample = link.sync(start_time).map_err(|e| match e {
+            OpenError::KeyMismatch(m) => SetupError::new("io_key_file", format!(
+                "\"{url}\": the rig answers, but the keys differ: {m} (io_key_file = \"{key_file}\")"
+            )),
+            e => SetupError::new("io_backend", format!(
                 "\"{url}\": the rig does not answer ({}): {}. Check the rig bridge (or start the \
                  emulator: ipc rig --listen udp://HOST:PORT, ipc rig --serial), the URL, and io_timeout = {} s",
                 e.kind(),
                 e.message(),
                 rig.timeout
-            ))
+            )),
         })?;
         let mut supervisor = Supervisor::new();
         let notes = supervisor.observe(0, &[], Some(conditions(&sample, &limits)));
         let flags = sample.frame.flags;
         log.event(&format!(
-            "io_backend = \"{url}\": rig answers (session {:#010x}{}{}), {}; first sample x = {:.5} m, theta = {:.3} deg",
+            "io_backend = \"{url}\": rig answers (session {:#010x}{}{}), {}, {}; first sample x = {:.5} m, theta = {:.3} deg",
             sample.frame.session,
             if flags & status::EMULATED != 0 { ", emulated" } else { "" },
             if flags & status::LOCKSTEP != 0 { ", lockstep" } else { "" },
             if rig.realtime { "real-time pacing" } else { "lockstep (no pacing)" },
+            if link.is_keyed() { format!("keyed link (protocol version 2, key file \"{key_file}\")") } else { "unkeyed link (protocol version 1)".into() },
             sample.x,
             sample.theta.to_degrees()
         ));
@@ -590,6 +608,8 @@ fn write_io_outputs(hw: &Hardware, v: &mut Values) {
         v.set_integer(var::io_sequence_gaps, sat_i32(c.sequence_gaps));
         v.set_integer(var::io_duplicate_frames, sat_i32(c.duplicate_frames));
         v.set_integer(var::io_rig_restarts, sat_i32(c.rig_restarts));
+        v.set_integer(var::io_auth_failures, sat_i32(c.auth_failures));
+        v.set_integer(var::io_replayed_frames, sat_i32(c.replayed_frames));
         v.set_integer(var::deadline_misses, sat_i32(c.deadline_misses));
         v.set_real(var::io_lateness, c.lateness_last);
         v.set_real(var::io_lateness_max, c.lateness_max);

@@ -72,6 +72,9 @@ pub enum FaultKind {
     Version,
     /// Send line noise before the answer.
     Garbage,
+    /// Send a forged copy of the answer before it: well formed, but tagged with another key
+    /// (a keyed rig) or, unkeyed, as a version-1 frame (what a forger without the key can send).
+    Forge,
     /// Skip a sensor sequence number.
     Gap,
     /// Send the answer twice.
@@ -100,7 +103,7 @@ fn syntax(message: String) -> EmulatorError {
 
 impl FaultKind {
     pub const NAMES: &'static str =
-        "timeout, crc, length, version, garbage, gap, duplicate, restart, rail, angle, limit, drive, estop, stall, exit";
+        "timeout, crc, length, version, garbage, forge, gap, duplicate, restart, rail, angle, limit, drive, estop, stall, exit";
 
     fn parse(name: &str, arg: Option<&str>) -> Result<FaultKind, EmulatorError> {
         Ok(match name {
@@ -109,6 +112,7 @@ impl FaultKind {
             "length" => FaultKind::Length,
             "version" => FaultKind::Version,
             "garbage" => FaultKind::Garbage,
+            "forge" => FaultKind::Forge,
             "gap" => FaultKind::Gap,
             "duplicate" => FaultKind::Duplicate,
             "restart" => FaultKind::Restart,
@@ -767,6 +771,13 @@ impl Emulator {
                     encode_raw_with_crc(&v2, &mut w);
                 }
                 FaultKind::Garbage => w.extend_from_slice(&[0x13, 0x37, 0xC0, 0xFF, 0xEE, 0x00]),
+                FaultKind::Forge => {
+                    let forged = SensorFrame { cart_counts: frame.cart_counts.wrapping_add(500), ..frame };
+                    match &self.key {
+                        Some(_) => forged.encode_keyed(&RigKey::from_bytes(&[0x5A; 32], "forger").expect("32 bytes"), &mut w),
+                        None => forged.encode(&mut w),
+                    }
+                }
                 _ => continue,
             }
             wires.push(w);
