@@ -482,7 +482,9 @@ impl Emulator {
         let Some(key) = &self.key else { return true };
         match CommandFrame::decode_keyed(raw, key) {
             Ok(cmd) => {
-                if cmd.flags & command::SYNC != 0 {
+                let newer = cmd.seq.wrapping_sub(self.last_command_seq).wrapping_sub(1) < 0x8000_0000;
+                let same_controller = self.link_nonce != 0 && cmd.controller_nonce == self.controller_nonce;
+                if cmd.flags & command::SYNC != 0 && !same_controller {
                     // A new controller session: it gets a fresh link nonce, so commands
                     // captured in an earlier session are stale in this one.
                     self.controller_nonce = cmd.controller_nonce;
@@ -491,10 +493,11 @@ impl Emulator {
                     self.transport.accept_sender();
                     return self.on_command(cmd);
                 }
-                let fresh = self.link_nonce != 0
-                    && cmd.controller_nonce == self.controller_nonce
-                    && cmd.link_nonce == self.link_nonce
-                    && cmd.seq.wrapping_sub(self.last_command_seq).wrapping_sub(1) < 0x8000_0000;
+                // A SYNC the same controller sent again (no answer in time) keeps the link
+                // nonce, so that whichever answer the controller takes fits the rig's link.
+                let fresh = same_controller
+                    && newer
+                    && (cmd.flags & command::SYNC != 0 || cmd.link_nonce == self.link_nonce);
                 if !fresh {
                     self.replayed_commands += 1;
                     self.say(&format!("replayed or stale command {} ignored", cmd.seq));
