@@ -15,7 +15,7 @@ use fmi2_export::variables::EnumItem;
 use ipc_control::{Algorithm, Command, Controller, ControllerConfig, PlantModel, Status};
 use ipc_rig::protocol::status;
 use ipc_rig::safety::conditions;
-use ipc_rig::{fault, Limits, Note, RigConfig, RigLink, Supervisor, VelocityEstimator};
+use ipc_rig::{fault, Limits, Note, OpenError, RigConfig, RigKey, RigLink, Supervisor, VelocityEstimator};
 
 const fn real(x: f64) -> Option<Start> {
     Some(Start::Real(x))
@@ -114,10 +114,10 @@ fmi2_export::declare_variables! {
         description: "Gear ratio K_g between motor and pulley (paper Table 3): F = K_t K_g I / R_p; must be > 0 (checked at initialisation)" },
     current_max: Real { causality: Parameter, variability: Fixed, unit: Some("A"), start: real(2.0),
         description: "Hardware: motor current limit; the force sent is clipped to +/- K_t K_g current_max / R_p (status 1); must be > 0 (checked at initialisation)" },
-    velocity_estimator: Enumeration("VelocityEstimator") { causality: Parameter, variability: Fixed, start: Some(Start::Integer(0)),
-        description: "Velocities the law uses: the inputs x_dot, theta_dot (none; fmi back-end only), or estimated from the positions x, theta (filtered_derivative; required by the hardware back-ends, which measure no velocities; in fmi mode the inputs x_dot, theta_dot are then ignored)" },
+    velocity_estimator: Enumeration("VelocityEstimator") { causality: Parameter, variability: Fixed, start: Some(Start::Integer(VELOCITY_AUTO)),
+        description: "Velocities the law uses: auto (default) = none with io_backend = fmi, filtered_derivative with a rig (the choice is logged); none = the inputs x_dot, theta_dot (fmi back-end only: a rig measures no velocities); filtered_derivative = estimated from the positions x, theta (in fmi mode the inputs x_dot, theta_dot are then ignored)" },
     estimator_cutoff: Real { causality: Parameter, variability: Fixed, unit: Some("Hz"), start: real(20.0),
-        description: "Cut-off frequency f_c of the filtered derivative; the estimate lags the true velocity by about 1/(2 pi f_c) (8 ms at 20 Hz); must be > 0 (checked at initialisation when velocity_estimator = filtered_derivative)" },
+        description: "Cut-off frequency f_c of the filtered derivative; the estimate lags the true velocity by about 1/(2 pi f_c) (8 ms at 20 Hz); must be > 0 (checked at initialisation when the estimator is used: filtered_derivative, or auto with a rig)" },
     x_limit: Real { causality: Parameter, variability: Fixed, unit: Some("m"), start: real(1.0),
         description: "Hardware: |x| beyond it (or a limit switch of the rig) is a rail-limit fault: safe state; must be > 0 (checked at initialisation)" },
     theta_limit: Real { causality: Parameter, variability: Fixed, unit: Some("rad"), display_unit: Some("deg"),
@@ -138,7 +138,7 @@ fmi2_export::declare_variables! {
     armed: Boolean { causality: Output, variability: Discrete,
         description: "Hardware: the law's command reaches the drive; false = safe state after a fault (F = 0, drive disabled) until re-armed. Always true with io_backend = fmi" },
     fault_code: Integer { causality: Output, variability: Discrete,
-        description: "Hardware: faults of the current episode, OR of 1 timeout, 2 corrupt frame, 4 sequence gap/duplicate, 8 rig restart, 16 rail limit, 32 angle limit, 64 drive fault/e-stop/watchdog, 128 link lost; 0 = none" },
+        description: "Hardware: faults of the current episode, OR of 1 timeout, 2 corrupt frame, 4 sequence gap/duplicate, 8 rig restart, 16 rail limit, 32 angle limit, 64 drive fault/e-stop/watchdog, 128 link lost, 256 authentication (keyed link: wrong tag or replayed frame); 0 = none" },
     io_exchanges: Integer { causality: Output, variability: Discrete,
         description: "Hardware: steps that received their sensor frame" },
     io_timeouts: Integer { causality: Output, variability: Discrete,
@@ -163,6 +163,13 @@ fmi2_export::declare_variables! {
         description: "Real time: worst lateness so far" },
     io_round_trip: Real { causality: Output, variability: Discrete, unit: Some("s"),
         description: "Hardware: time from sending the last command to its sensor frame (real time: includes the requested sampling delay)" },
+    // ---- Keyed rig links (issue 22). Declared last so that the value references above stay.
+    io_key_file: String { causality: Parameter, variability: Fixed, start: Some(Start::String("")),
+        description: "Hardware: path of the rig link's pre-shared key file (16 to 64 bytes as hex text, white space ignored; docs/protocol.md section 11): every frame is then tagged with HMAC-SHA-256 (protocol version 2) and frames without the right tag are rejected; empty = unkeyed link (version 1). The path may be logged, the key never" },
+    io_auth_failures: Integer { causality: Output, variability: Discrete,
+        description: "Keyed link: sensor frames whose authentication tag does not verify (forged, another key, or none), rejected (fault 256)" },
+    io_replayed_frames: Integer { causality: Output, variability: Discrete,
+        description: "Keyed link: correctly tagged sensor frames of another session (replayed), rejected (fault 256); replays within the session count as io_duplicate_frames" },
 }
 
 /// The items of the `algorithm` enumeration: ipc-control's list of control laws, so a new law
@@ -185,12 +192,17 @@ static VELOCITY_ESTIMATOR: EnumType = EnumType {
     name: "VelocityEstimator",
     description: "Where the law's velocities come from",
     items: &[
-        EnumItem { name: "none", value: 0, description: "The inputs x_dot and theta_dot (fmi back-end only)" },
+        EnumItem { name: "none", value: VELOCITY_NONE, description: "The inputs x_dot and theta_dot (fmi back-end only)" },
         EnumItem {
             name: "filtered_derivative",
-            value: 1,
+            value: VELOCITY_FILTERED_DERIVATIVE,
             description:
                 "Backward difference of the positions through a first-order low-pass of cut-off estimator_cutoff",
+        },
+        EnumItem {
+            name: "auto",
+            value: VELOCITY_AUTO,
+            description: "none with io_backend = fmi, filtered_derivative with a rig (which measures no velocities)",
         },
     ],
 };
@@ -266,8 +278,19 @@ fn rig_config(v: &Values) -> RigConfig {
     }
 }
 
+/// Items of the `velocity_estimator` enumeration. `auto` is the default so that a rig works with
+/// only `io_backend` set; the explicit items keep their values of before.
+const VELOCITY_NONE: i32 = 0;
+const VELOCITY_FILTERED_DERIVATIVE: i32 = 1;
+const VELOCITY_AUTO: i32 = 2;
+
+/// The law's velocities come from the estimator (explicitly, or `auto` with a rig).
 fn estimator_on(v: &Values) -> bool {
-    v.integer(var::velocity_estimator) == 1
+    match v.integer(var::velocity_estimator) {
+        VELOCITY_FILTERED_DERIVATIVE => true,
+        VELOCITY_AUTO => !is_fmi(v),
+        _ => false,
+    }
 }
 
 fn measured(v: &Values) -> [f64; 4] {
@@ -394,9 +417,16 @@ impl ControllerFmu {
         if !estimator_on(v) {
             return Err(SetupError::new("io_backend", format!(
                 "\"{url}\" with velocity_estimator = none: a rig measures no velocities; set \
-                 velocity_estimator = filtered_derivative (1)"
+                 velocity_estimator = filtered_derivative (1) or auto (2, the default)"
             )));
         }
+        let cutoff = v.real(var::estimator_cutoff);
+        log.event(&format!(
+            "io_backend = \"{url}\": velocities from the filtered derivative of the encoder positions \
+             (velocity_estimator = {}), cut-off estimator_cutoff = {cutoff} Hz (delay about {:.2} ms)",
+            if v.integer(var::velocity_estimator) == VELOCITY_AUTO { "auto" } else { "filtered_derivative" },
+            1e3 / (std::f64::consts::TAU * cutoff)
+        ));
         // The values themselves were checked at initialisation (check_parameters).
         let rig = rig_config(v);
         let limits = Limits { x_max: v.real(var::x_limit), theta_max: v.real(var::theta_limit) };
@@ -404,26 +434,37 @@ impl ControllerFmu {
             // Wake-ups to within microseconds instead of the default 50 us timer slack.
             ipc_rig::transport::set_precise_timers();
         }
-        let mut link = RigLink::open(&url, rig)
+        let key_file = v.string(var::io_key_file).to_string();
+        let key = if key_file.is_empty() {
+            None
+        } else {
+            // The error names the file and what is wrong with it, never its content.
+            Some(RigKey::from_file(std::path::Path::new(&key_file)).map_err(|e| SetupError::new("io_key_file", e.to_string()))?)
+        };
+        let mut link = RigLink::open_keyed(&url, rig, key)
             .map_err(|e| SetupError::new("io_backend", format!("\"{url}\": cannot open the back-end ({}): {}", e.kind(), e.message())))?;
-        let sample = link.sync(start_time).map_err(|e| {
-            SetupError::new("io_backend", format!(
+        let sample = link.sync(start_time).map_err(|e| match e {
+            OpenError::KeyMismatch(m) => SetupError::new("io_key_file", format!(
+                "\"{url}\": the rig answers, but the keys differ: {m} (io_key_file = \"{key_file}\")"
+            )),
+            e => SetupError::new("io_backend", format!(
                 "\"{url}\": the rig does not answer ({}): {}. Check the rig bridge (or start the \
                  emulator: ipc rig --listen udp://HOST:PORT, ipc rig --serial), the URL, and io_timeout = {} s",
                 e.kind(),
                 e.message(),
                 rig.timeout
-            ))
+            )),
         })?;
         let mut supervisor = Supervisor::new();
         let notes = supervisor.observe(0, &[], Some(conditions(&sample, &limits)));
         let flags = sample.frame.flags;
         log.event(&format!(
-            "io_backend = \"{url}\": rig answers (session {:#010x}{}{}), {}; first sample x = {:.5} m, theta = {:.3} deg",
+            "io_backend = \"{url}\": rig answers (session {:#010x}{}{}), {}, {}; first sample x = {:.5} m, theta = {:.3} deg",
             sample.frame.session,
             if flags & status::EMULATED != 0 { ", emulated" } else { "" },
             if flags & status::LOCKSTEP != 0 { ", lockstep" } else { "" },
             if rig.realtime { "real-time pacing" } else { "lockstep (no pacing)" },
+            if link.is_keyed() { format!("keyed link (protocol version 2, key file \"{key_file}\")") } else { "unkeyed link (protocol version 1)".into() },
             sample.x,
             sample.theta.to_degrees()
         ));
@@ -567,6 +608,8 @@ fn write_io_outputs(hw: &Hardware, v: &mut Values) {
         v.set_integer(var::io_sequence_gaps, sat_i32(c.sequence_gaps));
         v.set_integer(var::io_duplicate_frames, sat_i32(c.duplicate_frames));
         v.set_integer(var::io_rig_restarts, sat_i32(c.rig_restarts));
+        v.set_integer(var::io_auth_failures, sat_i32(c.auth_failures));
+        v.set_integer(var::io_replayed_frames, sat_i32(c.replayed_frames));
         v.set_integer(var::deadline_misses, sat_i32(c.deadline_misses));
         v.set_real(var::io_lateness, c.lateness_last);
         v.set_real(var::io_lateness_max, c.lateness_max);
