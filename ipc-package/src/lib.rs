@@ -3,6 +3,7 @@
 //! is written through a temporary file and renamed into place, so a failure leaves the old one.
 
 pub mod documentation;
+pub mod library;
 pub mod ssp;
 pub mod ssv;
 
@@ -104,7 +105,8 @@ const PLATFORMS: [(&str, &str); 6] = [
 
 /// The libraries in `dir` (laid out as an FMU's `binaries/`: `dir/<platform>/<modelIdentifier>.<ext>`,
 /// or `dir/binaries/<platform>/...`), checked against the FMI 2.0 platform names and suffixes and
-/// the project's model identifiers. `host_platform` is refused: its library is the one built here.
+/// the project's model identifiers, and each file's header against its platform (a PE x86-64 DLL
+/// in win64, ...: [`library::identify`]). `host_platform` is refused: its library is the one built here.
 pub fn extra_binaries(dir: &Path, host_platform: &str) -> Result<Vec<ExtraBinary>, PackageError> {
     let bad = |m: String| PackageError::ExtraBinaries(m);
     let root = if dir.join("binaries").is_dir() { dir.join("binaries") } else { dir.to_path_buf() };
@@ -149,6 +151,17 @@ pub fn extra_binaries(dir: &Path, host_platform: &str) -> Result<Vec<ExtraBinary
                     "{}: an FMI 2.0 {platform} library must be named <modelIdentifier>.{suffix}, here one of {}",
                     file.display(),
                     identifiers.iter().map(|i| format!("{i}.{suffix}")).collect::<Vec<_>>().join(", ")
+                )));
+            }
+            // Read whole: a PE header's offset may lie anywhere, and pack reads the file anyway.
+            let bytes = std::fs::read(&file).map_err(|source| PackageError::Read { path: file.clone(), source })?;
+            let found = library::identify(&bytes);
+            if !found.platforms.contains(&platform.as_str()) {
+                return Err(bad(format!(
+                    "{} is {}, not a {platform} library ({}); nothing was written",
+                    file.display(),
+                    found.what,
+                    library::expected(&platform)
                 )));
             }
             out.push(ExtraBinary {
@@ -261,9 +274,15 @@ mod tests {
         let extra = dir.join("extra");
         std::fs::create_dir_all(extra.join("binaries/win64")).unwrap();
         std::fs::create_dir_all(extra.join("binaries/darwin64")).unwrap();
-        std::fs::write(extra.join("binaries/win64/IPC_Plant.dll"), b"dummy win64 plant").unwrap();
-        std::fs::write(extra.join("binaries/win64/IPC_Controller.dll"), b"dummy win64 controller").unwrap();
-        std::fs::write(extra.join("binaries/darwin64/IPC_Plant.dylib"), b"dummy darwin64 plant").unwrap();
+        // Valid headers, each followed by a text that tells the files apart in the archive.
+        let with = |mut header: Vec<u8>, text: &str| {
+            header.extend_from_slice(text.as_bytes());
+            header
+        };
+        let (dll, dylib) = (library::headers::pe(0x8664, true), library::headers::mach_o(0x0100_0007, 6));
+        std::fs::write(extra.join("binaries/win64/IPC_Plant.dll"), with(dll.clone(), "win64 plant")).unwrap();
+        std::fs::write(extra.join("binaries/win64/IPC_Controller.dll"), with(dll.clone(), "win64 controller")).unwrap();
+        std::fs::write(extra.join("binaries/darwin64/IPC_Plant.dylib"), with(dylib, "darwin64 plant")).unwrap();
         let found = extra_binaries(&extra, "linux64").unwrap();
         assert_eq!(found.len(), 3);
         let lib = dir.join("libdummy.so");
@@ -278,16 +297,14 @@ mod tests {
             let id = xml.split("modelIdentifier=\"").nth(1).unwrap().split('"').next().unwrap().to_string();
             assert_eq!(id, spec.info.model_identifier);
             let mut read = |name: String| {
-                let mut s = String::new();
-                zip.by_name(&name).unwrap_or_else(|e| panic!("{name}: {e}")).read_to_string(&mut s).unwrap();
-                s
+                let mut s = Vec::new();
+                zip.by_name(&name).unwrap_or_else(|e| panic!("{name}: {e}")).read_to_end(&mut s).unwrap();
+                String::from_utf8_lossy(&s).into_owned()
             };
             assert_eq!(read(format!("binaries/linux64/{id}.so")), "dummy host library");
             let plant = id == "IPC_Plant";
-            assert_eq!(
-                read(format!("binaries/win64/{id}.dll")),
-                if plant { "dummy win64 plant" } else { "dummy win64 controller" }
-            );
+            let win64 = read(format!("binaries/win64/{id}.dll"));
+            assert!(win64.ends_with(if plant { "win64 plant" } else { "win64 controller" }), "{win64}");
             let index = read("documentation/index.html".into());
             assert!(index.contains("<code>binaries/win64/</code>"), "{index}");
             assert_eq!(index.contains("<code>binaries/darwin64/</code>"), plant);
@@ -313,6 +330,21 @@ mod tests {
         assert!(case("windows/IPC_Plant.dll").contains("no FMI 2.0 platform folder"));
         assert!(case("linux64/IPC_Plant.so").contains("the platform built here"));
         assert!(case("IPC_Plant.dll").contains("is not a platform folder"));
+        // Named right, but not a library of its folder: the file and what it is are named.
+        let wrong = |path: &str, bytes: Vec<u8>| {
+            let root = dir.join(format!("wrong_{}", path.replace('/', "_")));
+            std::fs::create_dir_all(root.join(path).parent().unwrap()).unwrap();
+            std::fs::write(root.join(path), bytes).unwrap();
+            extra_binaries(&root, "linux64").unwrap_err().to_string()
+        };
+        let e = wrong("win64/IPC_Plant.dll", b"12345678".to_vec());
+        assert!(e.contains("IPC_Plant.dll is a text file (8 bytes), not a win64 library (a PE (Windows) x86-64 DLL)"), "{e}");
+        let e = wrong("win64/IPC_Plant.dll", library::headers::pe(0x14c, true));
+        assert!(e.contains("is a PE (Windows) i386 DLL, not a win64 library"), "{e}");
+        let e = wrong("darwin64/IPC_Controller.dylib", library::headers::elf(64, 3, 0x3e));
+        assert!(e.contains("is an ELF 64-bit x86-64 shared object, not a darwin64 library"), "{e}");
+        let e = wrong("win64/IPC_Plant.dll", library::headers::pe(0x8664, false));
+        assert!(e.contains("x86-64 executable, not a win64 library"), "{e}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
