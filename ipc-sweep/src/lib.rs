@@ -8,6 +8,7 @@
 //! * [`rng`]: the value-stable random generator of the sampling.
 //! * [`plan`]: the sweep folder (manifest, runs, SPEC), written once the SPEC is accepted.
 //! * [`lock`]: one sweep at a time in a folder (DIR/sweep.lock).
+//! * [`scheduler`]: the `--scheduler` address, checked before anything is written.
 //! * [`batch`]: what a worker does with a batch of runs (`ipc sweep-batch`).
 //!
 //! The distribution on Dask is the Python package's job; `ipc sweep` writes the runs and starts it.
@@ -17,4 +18,5 @@ pub mod lock;
 pub mod model;
 pub mod plan;
 pub mod rng;
+pub mod scheduler;
 pub mod spec;

@@ -13,7 +13,8 @@ use std::path::{Path, PathBuf};
 /// What to prepare.
 pub struct Request {
     pub spec: PathBuf,
-    pub out: PathBuf,
+    /// The sweep folder; needed unless `dry_run`.
+    pub out: Option<PathBuf>,
     pub fmu_dir: PathBuf,
     pub resume: bool,
     /// Results format, "csv" or "parquet"; `None` keeps the sweep's own (csv for a new one).
@@ -49,18 +50,28 @@ pub fn prepare(req: &Request) -> Result<Prepared, String> {
         return Ok(Prepared::DryRun { summary, runs: runs.len(), columns });
     }
 
-    let out = absolute(&req.out)?;
+    let out = absolute(req.out.as_deref().ok_or("a sweep folder (--out DIR) is needed unless it is a dry run")?)?;
     // The lock first, so that a second sweep is refused before it reads or writes the folder;
-    // what the lock itself created goes again if the sweep is refused.
+    // what this run created (the lock among it) goes again if the sweep is refused.
     let created_dir = !out.exists();
     std::fs::create_dir_all(&out).map_err(|e| format!("cannot create {}: {e}", out.display()))?;
-    let lock_existed = out.join(LOCK_FILE).exists();
-    let lock = DirLock::acquire(&out)?;
+    let written = [LOCK_FILE, "spec.toml", "runs.jsonl", "runs.tmp", "sweep.json", "sweep.tmp"];
+    let created: Vec<PathBuf> = written.iter().map(|f| out.join(f)).filter(|p| !p.exists()).collect();
+    let lock = match DirLock::acquire(&out) {
+        Ok(lock) => lock,
+        Err(e) => {
+            // Another sweep may hold the lock file, which stays; the folder goes only if empty.
+            if created_dir {
+                let _ = std::fs::remove_dir(&out);
+            }
+            return Err(e);
+        }
+    };
     match write_folder(req, &out, &spec, &text, &runs, &columns, &lines, &hash, &plant, &controller) {
         Ok(manifest) => Ok(Prepared::Ready { summary, dir: out, manifest, lock }),
         Err(e) => {
-            if !lock_existed {
-                let _ = std::fs::remove_file(lock.path());
+            for p in &created {
+                let _ = std::fs::remove_file(p);
             }
             drop(lock);
             if created_dir {
