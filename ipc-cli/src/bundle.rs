@@ -5,8 +5,11 @@
 //! not only on hosts with this machine's glibc. They go to their own target folder
 //! (`target/fmu-build`): the zig linker environment would otherwise invalidate the artefacts of
 //! the ordinary `cargo build` of `ipc` and each build would redo the other's work.
+//!
+//! The checkout built is the one containing the current folder (else the one `ipc` was built
+//! in), so that a linked `ipc` from another clone builds and writes this clone's FMUs.
 
-use crate::paths::{fmu_dir, target_dir, workspace_root};
+use crate::paths::{self, target_dir};
 use anyhow::{bail, Context, Result};
 use ipc_package::{cargo_library_file, extra_binaries, pack, platform_folder, ssp, PackOptions, FMUS};
 use std::path::{Path, PathBuf};
@@ -21,7 +24,8 @@ const ZIG_TARGET: &str = "x86_64-unknown-linux-gnu";
   ipc bundle --out dist/    # dist/IPC_Plant.fmu, dist/IPC_Controller.fmu, dist/IPC_ClosedLoop.ssp
   ipc bundle --extra-binaries other/   # also other/win64/IPC_Plant.dll, other/darwin64/IPC_Controller.dylib, ...")]
 pub struct Args {
-    /// Output folder [default: target/fmu]
+    /// Output folder, relative to the current folder [default: target/fmu of the checkout built, where the
+    /// other commands look first]
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// Pack the libraries already built instead of building them first
@@ -46,10 +50,10 @@ enum Build {
 }
 
 impl Build {
-    fn library_dir(&self) -> PathBuf {
+    fn library_dir(&self, root: &Path) -> PathBuf {
         match self {
-            Build::Zig(_) => target_dir().join("fmu-build").join(ZIG_TARGET).join("release"),
-            Build::Native => target_dir().join("release"),
+            Build::Zig(_) => target_dir(root).join("fmu-build").join(ZIG_TARGET).join("release"),
+            Build::Native => target_dir(root).join("release"),
         }
     }
 
@@ -69,47 +73,47 @@ impl Build {
 }
 
 /// The project's Python environment, where `scripts/setup.sh` installs cargo-zigbuild and zig.
-fn venv_bin() -> PathBuf {
-    workspace_root().join(".venv").join("bin")
+fn venv_bin(root: &Path) -> PathBuf {
+    root.join(".venv").join("bin")
 }
 
-fn find_zigbuild() -> Option<PathBuf> {
+fn find_zigbuild(root: &Path) -> Option<PathBuf> {
     let path = std::env::var_os("PATH").unwrap_or_default();
-    std::env::split_paths(&path).chain([venv_bin()]).map(|d| d.join("cargo-zigbuild")).find(|p| p.is_file())
+    std::env::split_paths(&path).chain([venv_bin(root)]).map(|d| d.join("cargo-zigbuild")).find(|p| p.is_file())
 }
 
-fn choose(native: bool, build: bool) -> Result<Build> {
+fn choose(root: &Path, native: bool, build: bool) -> Result<Build> {
     if native || !(cfg!(target_os = "linux") && cfg!(target_arch = "x86_64")) {
         return Ok(Build::Native);
     }
-    match find_zigbuild() {
+    match find_zigbuild(root) {
         Some(p) => Ok(Build::Zig(Some(p))),
         None if !build => Ok(Build::Zig(None)),
         None => bail!(
             "cargo-zigbuild not found (looked in PATH and {}): it builds the FMU libraries for glibc \
              {GLIBC_BASELINE}. Install it with `bash scripts/setup.sh --install`, or pass --native to build \
              against this host's glibc (the FMUs then do not load on older Linux distributions)",
-            venv_bin().display()
+            venv_bin(root).display()
         ),
     }
 }
 
 /// Build all FMU libraries with cargo (release profile).
-fn build_libraries(build: &Build) -> Result<()> {
+fn build_libraries(root: &Path, build: &Build) -> Result<()> {
     let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
     let mut cmd = Command::new(cargo);
-    cmd.current_dir(workspace_root());
+    cmd.current_dir(root);
     match build {
         Build::Zig(None) => bail!("cargo-zigbuild is needed to build the libraries"),
         Build::Zig(Some(zigbuild)) => {
             // cargo-zigbuild runs zig as `python3 -m ziglang` when no `zig` is on PATH: the venv's
             // python3 has the pinned ziglang.
             let path = std::env::var_os("PATH").unwrap_or_default();
-            let dirs = [zigbuild.parent().map(Path::to_path_buf).unwrap_or_default(), venv_bin()];
+            let dirs = [zigbuild.parent().map(Path::to_path_buf).unwrap_or_default(), venv_bin(root)];
             let path = std::env::join_paths(dirs.into_iter().chain(std::env::split_paths(&path)))?;
             cmd.env("PATH", path).args(["zigbuild", "--release", "--lib"]);
             cmd.arg("--target").arg(format!("{ZIG_TARGET}.{GLIBC_BASELINE}"));
-            cmd.arg("--target-dir").arg(target_dir().join("fmu-build"));
+            cmd.arg("--target-dir").arg(target_dir(root).join("fmu-build"));
         }
         Build::Native => {
             cmd.args(["build", "--release", "--lib"]);
@@ -126,18 +130,23 @@ fn build_libraries(build: &Build) -> Result<()> {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let out_dir = args.out.unwrap_or_else(fmu_dir);
-    let build = choose(args.native, !args.no_build)?;
+    let root = paths::checkout()?;
+    let out_dir = match args.out {
+        Some(out) => paths::absolute(&out)?,
+        None => target_dir(&root).join("fmu"),
+    };
+    let build = choose(&root, args.native, !args.no_build)?;
     let extra = match &args.extra_binaries {
         Some(dir) => extra_binaries(dir, platform_folder()?)?,
         None => Vec::new(),
     };
     if !args.no_build {
-        build_libraries(&build)?;
+        eprintln!("ipc bundle: building the FMU libraries of {}", root.display());
+        build_libraries(&root, &build)?;
     }
     let options = PackOptions { host_note: build.host_note(), extra };
     for spec in FMUS {
-        let lib = build.library_dir().join(cargo_library_file(spec.library));
+        let lib = build.library_dir(&root).join(cargo_library_file(spec.library));
         if !lib.is_file() {
             bail!("{} does not exist: run `ipc bundle` without --no-build", lib.display());
         }

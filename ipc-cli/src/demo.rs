@@ -1,7 +1,7 @@
 //! `ipc demo`: the paper's simulation study through the FMUs (`ipc_sim::study`), written to a
 //! report folder.
 
-use crate::paths::{fmu_dir, target_dir};
+use crate::paths::{self, FMU_LOOKUP};
 use anyhow::{Context, Result};
 use ipc_sim::study::{self, claims, report, LONG_HORIZON};
 use ipc_sim::{LoopFmus, ALGORITHMS};
@@ -9,19 +9,21 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 #[derive(clap::Args)]
-#[command(after_help = "Example:\n  ipc demo --out report/ && xdg-open report/index.html")]
+#[command(after_help = format!("Example:\n  ipc demo --out report/ && xdg-open report/index.html\n\n{FMU_LOOKUP}"))]
 pub struct Args {
-    /// Where IPC_Plant.fmu and IPC_Controller.fmu are [default: target/fmu]
+    /// Where IPC_Plant.fmu and IPC_Controller.fmu are [default: see below]
     #[arg(long, value_name = "DIR")]
     fmu_dir: Option<PathBuf>,
-    /// Report folder [default: target/report]
+    /// Report folder, relative to the current folder [default: target/report]
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let fmu_dir = args.fmu_dir.unwrap_or_else(fmu_dir);
-    let out_dir = args.out.unwrap_or_else(|| target_dir().join("report"));
+    let found = paths::fmu_dir(args.fmu_dir.as_deref())?;
+    found.announce("demo");
+    let fmu_dir = found.path;
+    let out_dir = paths::output(args.out, "target/report")?;
     let started = Instant::now();
     let fmus = LoopFmus::load(&fmu_dir).map_err(anyhow::Error::msg).with_context(|| {
         format!(

@@ -2,16 +2,16 @@
 //! extended model as FMU parameters, and the gain on held-out data (`ipc_identify`), checked by
 //! re-simulating the held-out windows with the plant FMU itself.
 
-use crate::paths::fmu_dir;
+use crate::paths;
 use anyhow::{bail, Context, Result};
 use fmi2_export::variables::Kind;
 use ipc_identify::checks::{check_input, Check};
-use ipc_identify::data::{join, read_record, Note, Record};
+use ipc_identify::data::{join, read_record, Note, Record, EPISODE, SIGNALS};
 use ipc_identify::report::{
     episode_scores, episodes_html, episodes_json, fitted_parameters, fmu_values, report_html, result_json,
     start_values, EpisodeScore, FmuCheck,
 };
-use ipc_identify::{identify_with_progress, Identification, ModelConfig, Options, Progress, ReadOptions};
+use ipc_identify::{identify_with_progress, Identification, ModelConfig, Options, Progress, ReadError, ReadOptions};
 use ipc_report::format::sig;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -42,7 +42,7 @@ pub struct Args {
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
     /// The lab's column name of a signal
-    #[arg(long = "column", value_name = "SIGNAL=NAME", value_parser = pair)]
+    #[arg(long = "column", value_name = "SIGNAL=NAME", value_parser = column)]
     columns: Vec<(String, String)>,
     /// Factor that takes a signal to SI units (e.g. x=0.001 for mm)
     #[arg(long = "scale", value_name = "SIGNAL=FACTOR", value_parser = scale)]
@@ -66,7 +66,8 @@ pub struct Args {
     /// Threads that simulate prediction windows (default: one per core; results do not depend on it)
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     threads: Option<u32>,
-    /// The plant FMU to re-simulate the held-out windows with [default: target/fmu/IPC_Plant.fmu if present]
+    /// The plant FMU to re-simulate the held-out windows with [default: IPC_Plant.fmu of the FMU folder of
+    /// `ipc --help`, if present]
     #[arg(long, value_name = "IPC_Plant.fmu")]
     fmu: Option<PathBuf>,
     /// Skip one of the input checks run before fitting, when it is wrong for this rig (repeatable):
@@ -107,8 +108,23 @@ fn pair(v: &str) -> Result<(String, String), String> {
     v.split_once('=').map(|(a, b)| (a.to_string(), b.to_string())).ok_or(format!("needs SIGNAL=VALUE, got '{v}'"))
 }
 
+/// SIGNAL=NAME with SIGNAL one of the reader's signals (or the episode label).
+fn column(v: &str) -> Result<(String, String), String> {
+    let (signal, name) = pair(v)?;
+    if !SIGNALS.contains(&signal.as_str()) && signal != EPISODE {
+        return Err(format!(
+            "'{signal}' is no signal (SIGNAL=NAME: one of {}, {EPISODE}; NAME is the file's column)",
+            SIGNALS.join(", ")
+        ));
+    }
+    Ok((signal, name))
+}
+
 fn scale(v: &str) -> Result<(String, f64), String> {
     let (k, f) = pair(v)?;
+    if !SIGNALS.contains(&k.as_str()) {
+        return Err(format!("'{k}' is no signal (one of {})", SIGNALS.join(", ")));
+    }
     let x = f.parse().map_err(|_| format!("{k}: '{f}' is not a number"))?;
     Ok((k, x))
 }
@@ -192,7 +208,13 @@ pub fn run(a: Args) -> Result<()> {
     for path in &files {
         let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
         let name = episode_name(path, &files);
-        records.push(read_record(&text, &name, &read).map_err(|e| anyhow::anyhow!("{name}: {e}"))?);
+        // A column option that does not fit the file is the command line's mistake (exit 2).
+        let usage = |e: &ReadError| matches!(e, ReadError::ColumnNotInHeader { .. } | ReadError::RequiredLeftOut { .. });
+        let record = read_record(&text, &name, &read).map_err(|e| match usage(&e) {
+            true => crate::error::usage(format!("{name}: {e}")),
+            false => anyhow::anyhow!("{name}: {e}"),
+        })?;
+        records.push(record);
     }
     let record = join(records)?;
     print_input(&files, &record);
@@ -226,6 +248,20 @@ pub fn run(a: Args) -> Result<()> {
         }
         None => ModelConfig::nominal(),
     };
+    // The FMU to check with, before the fit (which takes a while): a given one must exist.
+    let fmu_path = match &a.fmu {
+        Some(p) if !p.is_file() => bail!("--fmu {}: no such file", p.display()),
+        Some(p) => paths::absolute(p)?,
+        None => paths::fmu_dir(None)?.path.join("IPC_Plant.fmu"),
+    };
+    let fmu_path = if fmu_path.exists() {
+        eprintln!("ipc identify: the held-out windows are re-simulated with {}", fmu_path.display());
+        Some(fmu_path)
+    } else {
+        eprintln!("ipc identify: no {} (see ipc --help): no re-simulation with the FMU", fmu_path.display());
+        None
+    };
+    let out = paths::absolute(&a.out)?;
     let started = std::time::Instant::now();
     // Progress on stderr: one updated line on a terminal, a line per candidate in a log.
     let terminal = std::io::stderr().is_terminal();
@@ -250,10 +286,6 @@ pub fn run(a: Args) -> Result<()> {
         eprintln!();
     }
     let elapsed = started.elapsed().as_secs_f64();
-    let fmu_path = a.fmu.clone().or_else(|| {
-        let p = fmu_dir().join("IPC_Plant.fmu");
-        p.exists().then_some(p)
-    });
     let fmu_check = match &fmu_path {
         Some(p) => Some(
             resimulate_with_fmu(p, &id)
@@ -290,10 +322,10 @@ pub fn run(a: Args) -> Result<()> {
         ("start_values.json".to_string(), serde_json::to_string_pretty(&start_values(&id))?),
         ("report.html".to_string(), html),
     ];
-    ipc_report::write_files(&a.out, &files)?;
+    ipc_report::write_files(&out, &files)?;
     print_result(&id, &scores, fmu_check.as_ref(), elapsed);
     for (name, _) in &files {
-        println!("wrote {}", a.out.join(name).display());
+        println!("wrote {}", out.join(name).display());
     }
     Ok(())
 }

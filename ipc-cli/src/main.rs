@@ -3,6 +3,7 @@
 
 mod bundle;
 mod demo;
+mod error;
 mod identify;
 mod paths;
 mod rig;
@@ -18,12 +19,18 @@ Examples:
   ipc identify swing.csv --out id/              what the model gets wrong, and the fitted extension
   ipc sweep python/ipc_sweep/specs/length_friction.toml --out sweep/
   ipc rig --listen udp://127.0.0.1:5005         a rig emulator for the controller FMU's io_backend
-  ipc completions bash > ~/.local/share/bash-completion/completions/ipc";
+  ipc completions bash > ~/.local/share/bash-completion/completions/ipc
+
+Exit status: 0 done, 1 failed (including a file whose content is wrong), 2 usage error (an
+argument that cannot be right: clap's own checks, an unknown parameter or fault name, a
+malformed address or column mapping).
+
+Outputs (--out) are relative to the current folder and printed as absolute paths.";
 
 /// The high-friction inverted pendulum on a cart as FMI 2.0 FMUs: build them, run the paper's
 /// study, identify a rig's model from measured data, sweep parameters, emulate a rig.
 #[derive(Parser)]
-#[command(name = "ipc", version, after_help = EXAMPLES)]
+#[command(name = "ipc", version, after_help = format!("{EXAMPLES}\n\n{}", paths::FMU_LOOKUP))]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -52,6 +59,13 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // A closed pipe (`ipc completions zsh | head`) ends the process quietly, as it does any Unix
+    // tool; Rust's default (SIGPIPE ignored) makes every later println! panic instead.
+    #[cfg(unix)]
+    // SAFETY: restoring a signal's default action before any thread is started.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     // Usage errors are clap's: a message naming the argument, exit status 2.
     let cli = Cli::parse();
     let (name, result) = match cli.command {
@@ -70,8 +84,10 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("ipc {name}: {e:#}");
-            ExitCode::FAILURE
+            let status = error::exit_status(&e);
+            let hint = if status == 2 { format!(" (see ipc {name} --help)") } else { String::new() };
+            eprintln!("ipc {name}: {}{hint}", error::message(&e));
+            ExitCode::from(status)
         }
     }
 }

@@ -1,6 +1,7 @@
 //! `ipc rig`: the rig emulator (`ipc_rig_emulator`), so that the controller FMU's hardware path
 //! runs without a rig.
 
+use crate::error::usage;
 use anyhow::{anyhow, Result};
 use ipc_rig_emulator::{Control, Emulator, EmulatorConfig, FaultPlan, RunEnd};
 use ipc_rig::transport::{open_pty, set_precise_timers, Transport};
@@ -81,20 +82,20 @@ fn parse_value(text: &str) -> Result<f64> {
 pub fn run(a: Args) -> Result<()> {
     let mut config = EmulatorConfig { realtime: a.realtime, ..EmulatorConfig::default() };
     if let Some(d) = &a.delay {
-        let v = parse_value(d).map_err(|e| anyhow!("--delay: {e}"))?;
-        config.set("input_delay", v).map_err(|e| anyhow!("--delay: {e}"))?;
+        let v = parse_value(d).map_err(|e| usage(format!("--delay: {e}")))?;
+        config.set("input_delay", v).map_err(|e| usage(format!("--delay: {e}")))?;
     }
     for s in &a.sets {
-        let (name, value) = s.split_once('=').ok_or_else(|| anyhow!("--set {s}: write NAME=VALUE"))?;
-        let value = parse_value(value).map_err(|e| anyhow!("--set {name}: {e}"))?;
-        config.set(name, value).map_err(|e| anyhow!("--set: {e}"))?;
+        let (name, value) = s.split_once('=').ok_or_else(|| usage(format!("--set {s}: write NAME=VALUE")))?;
+        let value = parse_value(value).map_err(|e| usage(format!("--set {name}: {e}")))?;
+        config.set(name, value).map_err(|e| usage(format!("--set: {e}")))?;
     }
     for f in &a.faults {
-        config.faults.push(FaultPlan::parse(f).map_err(anyhow::Error::msg)?);
+        config.faults.push(FaultPlan::parse(f).map_err(|e| usage(format!("--fault {f}: {e}")))?);
     }
     let max_runtime = match a.max_runtime {
         Some(s) if s > 0.0 && s.is_finite() => Some(Duration::from_secs_f64(s)),
-        Some(s) => return Err(anyhow!("--max-runtime {s} is not a positive number of seconds")),
+        Some(s) => return Err(usage(format!("--max-runtime {s} is not a positive number of seconds"))),
         None => None,
     };
     let verbose = !a.quiet;
@@ -103,9 +104,9 @@ pub fn run(a: Args) -> Result<()> {
         Some(l) => {
             let addr = l
                 .strip_prefix("udp://")
-                .ok_or_else(|| anyhow!("--listen {l}: only udp://IP:PORT is supported (serial: --serial)"))?;
+                .ok_or_else(|| usage(format!("--listen {l}: only udp://IP:PORT is supported (serial: --serial)")))?;
             let addr: SocketAddr =
-                addr.parse().map_err(|_| anyhow!("--listen {l}: \"{addr}\" is not IP:PORT"))?;
+                addr.parse().map_err(|_| usage(format!("--listen {l}: \"{addr}\" is not IP:PORT")))?;
             let t = Transport::udp_server(addr).map_err(|e| anyhow!("cannot listen on {addr}: {e}"))?;
             let local = t.local_addr().expect("UDP transport has an address");
             (t, format!("udp://{local}"), None)

@@ -8,7 +8,7 @@
 //! stream into DIR/results.csv (or results.parquet/), `--resume` skips the runs already there,
 //! and the driver writes DIR/report.html at the end.
 
-use crate::paths::{fmu_dir, workspace_root};
+use crate::paths::{self, FMU_LOOKUP};
 use anyhow::{anyhow, Result};
 use ipc_sweep::plan::{prepare, Prepared, Request};
 use std::path::PathBuf;
@@ -21,19 +21,21 @@ Examples:
 
 One sweep at a time per DIR: DIR/sweep.lock is held until the sweep ends, and a second sweep into
 the same DIR is refused with the PID of the one running. A parameter of one law (smc_*, afsmc_*)
-multiplies only that law's runs.";
+multiplies only that law's runs. --scheduler is checked (a TCP connection) before anything is
+written; a sweep refused before it starts leaves nothing in DIR.
+";
 
 /// Runs every point of SPEC with each controller through IPC_Plant.fmu and IPC_Controller.fmu,
 /// distributed on Dask, and writes DIR/results.csv and DIR/report.html.
 #[derive(clap::Args)]
-#[command(after_help = AFTER)]
+#[command(after_help = format!("{AFTER}\n{FMU_LOOKUP}"))]
 pub struct SweepArgs {
     /// The sweep specification (TOML)
     #[arg(value_name = "SPEC.toml")]
     spec: PathBuf,
-    /// Output directory
-    #[arg(long, value_name = "DIR")]
-    out: PathBuf,
+    /// Output directory, relative to the current folder (not needed with --dry-run)
+    #[arg(long, value_name = "DIR", required_unless_present = "dry_run")]
+    out: Option<PathBuf>,
     /// Continue the sweep in DIR: runs already in its results are not redone
     #[arg(long)]
     resume: bool,
@@ -53,7 +55,7 @@ pub struct SweepArgs {
     /// Target simulation time per batch [s] [default: 1.0]
     #[arg(long, value_name = "S", value_parser = positive)]
     batch_seconds: Option<f64>,
-    /// Where IPC_Plant.fmu and IPC_Controller.fmu are [default: target/fmu]
+    /// Where IPC_Plant.fmu and IPC_Controller.fmu are [default: see below]
     #[arg(long, value_name = "DIR")]
     fmu_dir: Option<PathBuf>,
     /// Python of the driver [default: .venv/bin/python, or $IPC_PYTHON]
@@ -92,22 +94,27 @@ pub struct BatchArgs {
 }
 
 pub fn run_batch(a: BatchArgs) -> Result<()> {
-    ipc_sweep::batch::run(&a.fmu_dir.unwrap_or_else(fmu_dir), a.input.as_deref()).map_err(anyhow::Error::msg)
+    let fmu_dir = paths::fmu_dir(a.fmu_dir.as_deref())?.path;
+    ipc_sweep::batch::run(&fmu_dir, a.input.as_deref()).map_err(anyhow::Error::msg)
 }
 
 pub fn run(a: SweepArgs) -> Result<()> {
-    // The driver's Python, checked before anything is written.
+    // The driver's Python (the checkout's .venv: the one containing the current folder), checked
+    // before anything is written.
+    let checkout = paths::checkout();
     let python = a
         .python
         .clone()
         .or_else(|| std::env::var_os("IPC_PYTHON").map(PathBuf::from))
-        .unwrap_or_else(|| workspace_root().join(".venv/bin/python"));
+        .or_else(|| checkout.as_ref().ok().map(|c| c.join(".venv/bin/python")))
+        .unwrap_or_else(|| PathBuf::from(".venv/bin/python"));
     let starts_driver = !(a.dry_run || a.prepare);
-    let fmu_dir = a.fmu_dir.clone().unwrap_or_else(fmu_dir);
+    let found = paths::fmu_dir(a.fmu_dir.as_deref())?;
+    found.announce("sweep");
     let request = Request {
         spec: a.spec.clone(),
-        out: a.out.clone(),
-        fmu_dir,
+        out: a.out.as_deref().map(paths::absolute).transpose()?,
+        fmu_dir: found.path,
         resume: a.resume,
         format: a.format.clone(),
         dry_run: a.dry_run,
@@ -120,9 +127,11 @@ pub fn run(a: SweepArgs) -> Result<()> {
     }
     // The checkout's ipc_sweep goes first (the driver matches this binary); a Python with
     // ipc_sweep installed (`pip install ./python`) works without it.
-    let mut pythonpath = std::ffi::OsString::from(workspace_root().join("python").as_os_str());
-    if let Some(old) = std::env::var_os("PYTHONPATH") {
-        pythonpath.push(":");
+    let mut pythonpath = checkout.map(|c| c.join("python").into_os_string()).unwrap_or_default();
+    if let Some(old) = std::env::var_os("PYTHONPATH").filter(|o| !o.is_empty()) {
+        if !pythonpath.is_empty() {
+            pythonpath.push(":");
+        }
         pythonpath.push(old);
     }
     if starts_driver && a.format.as_deref() == Some("parquet") {
@@ -142,6 +151,13 @@ pub fn run(a: SweepArgs) -> Result<()> {
                 python.display()
             ));
         }
+    }
+    if let Some(address) = a.scheduler.as_deref().filter(|_| starts_driver) {
+        // Before the folder exists: the driver would wait 30 s for it with results.csv open.
+        ipc_sweep::scheduler::check_reachable(address).map_err(|e| match e {
+            ipc_sweep::scheduler::SchedulerError::Malformed(m) => crate::error::usage(m),
+            e => anyhow!("{e}; nothing was written"),
+        })?;
     }
     let (dir, lock) = match prepare(&request).map_err(anyhow::Error::msg)? {
         Prepared::DryRun { summary, runs, columns } => {

@@ -207,6 +207,10 @@ fn apply(values: &[(String, Value)]) -> Result<Params> {
             }
             _ if params.config.get(name).is_some() => {
                 let x = number(&format!("a number [{unit}]"))?;
+                // The table's range, so that the error names the parameter, not "cannot be simulated".
+                if let Some(row) = ipc_physics::parameters::parameter(name) {
+                    row.check(x).map_err(|e| anyhow!("{e}"))?;
+                }
                 params.config.set(name, x).map_err(|e| anyhow!("{e}"))?;
             }
             _ if fmu.variables.iter().any(|v| v.name == name) => params.ignored.push(name.to_string()),
@@ -288,6 +292,10 @@ mod tests {
         assert!(e.contains("did you mean the effect 'cart_position_friction'") && e.contains("friction_F0"), "{e}");
         let e = err("cart_mass = true\n");
         assert!(e.contains("cart_mass must be a number [kg]"), "{e}");
+        let e = err("cart_mass = -2\n");
+        assert!(e.contains("cart_mass: must be a finite value > 0 kg, got -2"), "{e}");
+        let e = err("[plant]\npivot_damping = -0.5\n");
+        assert!(e.contains("pivot_damping") && e.contains("got -0.5"), "{e}");
         let e = err("friction_model = \"stribeck\"\n");
         assert!(e.contains("none (0), paper (1)"), "{e}");
         let e = err("[controller]\nk = 1\n");
