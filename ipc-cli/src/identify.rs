@@ -209,7 +209,11 @@ pub fn run(a: Args) -> Result<()> {
         let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
         let name = episode_name(path, &files);
         // A column option that does not fit the file is the command line's mistake (exit 2).
-        let usage = |e: &ReadError| matches!(e, ReadError::ColumnNotInHeader { .. } | ReadError::RequiredLeftOut { .. });
+        let usage = |e: &ReadError| match e {
+            ReadError::ColumnNotInHeader { .. } | ReadError::RequiredLeftOut { .. } => true,
+            ReadError::MissingColumn { signal, .. } => read.columns.contains_key(*signal),
+            _ => false,
+        };
         let record = read_record(&text, &name, &read).map_err(|e| match usage(&e) {
             true => crate::error::usage(format!("{name}: {e}")),
             false => anyhow::anyhow!("{name}: {e}"),

@@ -68,7 +68,9 @@ pub fn current_checkout() -> Option<PathBuf> {
 pub fn checkout() -> Result<PathBuf> {
     let built_in = Path::new(env!("CARGO_MANIFEST_DIR")).parent().map(Path::to_path_buf);
     current_checkout().or_else(|| built_in.filter(|d| is_ipc_workspace(d))).ok_or_else(|| {
-        anyhow!("the current folder is in no checkout of this project, and the one ipc was built in is gone: cd into one")
+        anyhow!(
+            "the current folder is in no checkout of this project, and the one ipc was built in is gone: cd into one"
+        )
     })
 }
 

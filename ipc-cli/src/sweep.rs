@@ -41,7 +41,7 @@ pub struct SweepArgs {
     resume: bool,
     /// Use an existing Dask cluster instead of a local one; the ipc binary, the FMUs and the task code are shipped
     /// to its workers, whose hosts need only python/cluster-requirements.txt (README)
-    #[arg(long, value_name = "tcp://HOST:PORT", conflicts_with = "in_process")]
+    #[arg(long, value_name = "tcp://HOST:PORT", conflicts_with = "in_process", value_parser = scheduler_address)]
     scheduler: Option<String>,
     /// Worker processes of the local cluster [default: one per core]
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..), conflicts_with_all = ["scheduler", "in_process"])]
@@ -73,6 +73,10 @@ pub struct SweepArgs {
     /// No progress bar
     #[arg(long)]
     no_progress: bool,
+}
+
+fn scheduler_address(v: &str) -> Result<String, String> {
+    ipc_sweep::scheduler::host_port(v).map(|_| v.to_string()).map_err(|e| e.to_string())
 }
 
 fn positive(v: &str) -> Result<f64, String> {
@@ -154,10 +158,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
     }
     if let Some(address) = a.scheduler.as_deref().filter(|_| starts_driver) {
         // Before the folder exists: the driver would wait 30 s for it with results.csv open.
-        ipc_sweep::scheduler::check_reachable(address).map_err(|e| match e {
-            ipc_sweep::scheduler::SchedulerError::Malformed(m) => crate::error::usage(m),
-            e => anyhow!("{e}; nothing was written"),
-        })?;
+        ipc_sweep::scheduler::check_reachable(address).map_err(|e| anyhow!("{e}; nothing was written"))?;
     }
     let (dir, lock) = match prepare(&request).map_err(anyhow::Error::msg)? {
         Prepared::DryRun { summary, runs, columns } => {

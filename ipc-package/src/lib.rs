@@ -338,7 +338,10 @@ mod tests {
             extra_binaries(&root, "linux64").unwrap_err().to_string()
         };
         let e = wrong("win64/IPC_Plant.dll", b"12345678".to_vec());
-        assert!(e.contains("IPC_Plant.dll is a text file (8 bytes), not a win64 library (a PE (Windows) x86-64 DLL)"), "{e}");
+        assert!(
+            e.contains("IPC_Plant.dll is a text file (8 bytes), not a win64 library (a PE (Windows) x86-64 DLL)"),
+            "{e}"
+        );
         let e = wrong("win64/IPC_Plant.dll", library::headers::pe(0x14c, true));
         assert!(e.contains("is a PE (Windows) i386 DLL, not a win64 library"), "{e}");
         let e = wrong("darwin64/IPC_Controller.dylib", library::headers::elf(64, 3, 0x3e));

@@ -21,8 +21,11 @@ fn fmus_and_spec(dir: &Path) -> (PathBuf, PathBuf) {
         ipc_package::pack(spec, &lib, &fmu_dir, &Default::default()).unwrap();
     }
     let spec = dir.join("spec.toml");
-    std::fs::write(&spec, "[plant]\npendulum_length = { range = [0.3, 0.5], points = 3 }\nfriction_scale = [0.0, 2.0]\n")
-        .unwrap();
+    std::fs::write(
+        &spec,
+        "[plant]\npendulum_length = { range = [0.3, 0.5], points = 3 }\nfriction_scale = [0.0, 2.0]\n",
+    )
+    .unwrap();
     (fmu_dir, spec)
 }
 
