@@ -52,7 +52,9 @@ else
 fi
 
 # The `ipc` binary, linked into the first of ~/.local/bin and ~/.cargo/bin that is on PATH, so
-# that `ipc` works as the README writes it; otherwise it stays target/release/ipc.
+# that `ipc` works as the README writes it; otherwise it stays target/release/ipc. One link
+# serves every clone: the binary works on the checkout containing the current folder (its FMUs,
+# its .venv), so relinking it to the clone that ran setup last is said, not silent.
 step "[3/4] ipc (cargo build --release -p ipc-cli)"
 cargo build --release -q -p ipc-cli
 ipc="$PWD/target/release/ipc"
@@ -62,6 +64,11 @@ for dir in "$HOME/.local/bin" "$HOME/.cargo/bin"; do
   if [ -e "$dir/ipc" ] && [ ! -L "$dir/ipc" ]; then
     step "  $dir/ipc exists and is not a link made by this script: left alone"
     continue
+  fi
+  previous="$(readlink "$dir/ipc" 2>/dev/null || true)"
+  if [ -n "$previous" ] && [ "$previous" != "$ipc" ]; then
+    step "  $dir/ipc pointed to $previous (another checkout); relinked here, and in that checkout's"
+    step "  folders ipc still uses that checkout's FMUs (ipc --help: where the FMUs are looked up)"
   fi
   mkdir -p "$dir" && ln -sfn "$ipc" "$dir/ipc" && linked="$dir/ipc" && break
 done
