@@ -74,6 +74,27 @@ pub fn checkout() -> Result<PathBuf> {
     })
 }
 
+/// The Python of the sweep driver: `given` (--python), `$IPC_PYTHON`, or the checkout's `.venv`.
+pub fn driver_python(given: Option<PathBuf>) -> PathBuf {
+    given
+        .or_else(|| std::env::var_os("IPC_PYTHON").map(PathBuf::from))
+        .or_else(|| checkout().ok().map(|c| c.join(".venv/bin/python")))
+        .unwrap_or_else(|| PathBuf::from(".venv/bin/python"))
+}
+
+/// PYTHONPATH for the driver: the checkout's `python/` first (the driver matches this binary; a
+/// Python with ipc_sweep installed, `pip install ./python`, works without it), then the caller's.
+pub fn driver_pythonpath() -> std::ffi::OsString {
+    let mut path = checkout().map(|c| c.join("python").into_os_string()).unwrap_or_default();
+    if let Some(old) = std::env::var_os("PYTHONPATH").filter(|o| !o.is_empty()) {
+        if !path.is_empty() {
+            path.push(":");
+        }
+        path.push(old);
+    }
+    path
+}
+
 /// A folder whose Cargo.toml is a workspace with the member `ipc-cli`.
 fn is_ipc_workspace(dir: &Path) -> bool {
     let Ok(text) = std::fs::read_to_string(dir.join("Cargo.toml")) else { return false };

@@ -103,15 +103,8 @@ pub fn run_batch(a: BatchArgs) -> Result<()> {
 }
 
 pub fn run(a: SweepArgs) -> Result<()> {
-    // The driver's Python (the checkout's .venv: the one containing the current folder), checked
-    // before anything is written.
-    let checkout = paths::checkout();
-    let python = a
-        .python
-        .clone()
-        .or_else(|| std::env::var_os("IPC_PYTHON").map(PathBuf::from))
-        .or_else(|| checkout.as_ref().ok().map(|c| c.join(".venv/bin/python")))
-        .unwrap_or_else(|| PathBuf::from(".venv/bin/python"));
+    // The driver's Python, checked before anything is written.
+    let python = paths::driver_python(a.python.clone());
     let starts_driver = !(a.dry_run || a.prepare);
     let found = paths::fmu_dir(a.fmu_dir.as_deref())?;
     found.announce("sweep");
@@ -129,15 +122,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
             python.display()
         ));
     }
-    // The checkout's ipc_sweep goes first (the driver matches this binary); a Python with
-    // ipc_sweep installed (`pip install ./python`) works without it.
-    let mut pythonpath = checkout.map(|c| c.join("python").into_os_string()).unwrap_or_default();
-    if let Some(old) = std::env::var_os("PYTHONPATH").filter(|o| !o.is_empty()) {
-        if !pythonpath.is_empty() {
-            pythonpath.push(":");
-        }
-        pythonpath.push(old);
-    }
+    let pythonpath = paths::driver_pythonpath();
     if starts_driver && a.format.as_deref() == Some("parquet") {
         // The driver would refuse too, but only after the folder is written.
         let probe = std::process::Command::new(&python)

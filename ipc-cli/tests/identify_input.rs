@@ -65,11 +65,12 @@ fn four_cartpole_episodes_from_a_folder_end_to_end() {
     let params = dir.join("rig.toml");
     std::fs::write(&params, "[plant]\ncart_mass = 0.25175\npendulum_mass = 0.06525\npendulum_length = 0.26333\n")
         .unwrap();
-    let out_dir = dir.join("out");
-    let mut args = vec![dir.to_str().unwrap(), "--out", out_dir.to_str().unwrap()];
+    // --out relative to the current folder, the files it wrote named absolute.
+    let out_dir = dir.canonicalize().unwrap().join("out");
+    let mut args = vec![dir.to_str().unwrap(), "--out", "out"];
     args.extend(CARTPOLE);
     args.extend(["--theta-sign", "-1", "--params", params.to_str().unwrap(), "--max-effects", "1"]);
-    let out = ipc(&args);
+    let out = Command::new(env!("CARGO_BIN_EXE_ipc")).arg("identify").args(&args).current_dir(&dir).output().unwrap();
     let (stdout, stderr) = (String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     assert!(out.status.success(), "{stdout}\n{stderr}");
     assert!(stdout.contains("read 4 files: 4 episodes"), "{stdout}");
