@@ -22,7 +22,10 @@ const ZIG_TARGET: &str = "x86_64-unknown-linux-gnu";
 #[derive(clap::Args)]
 #[command(after_help = "Examples:
   ipc bundle --out dist/    # dist/IPC_Plant.fmu, dist/IPC_Controller.fmu, dist/IPC_ClosedLoop.ssp
-  ipc bundle --extra-binaries other/   # also other/win64/IPC_Plant.dll, other/darwin64/IPC_Controller.dylib, ...")]
+  ipc bundle --extra-binaries other/   # also other/win64/IPC_Plant.dll, other/darwin64/IPC_Controller.dylib, ...
+
+Builds the checkout containing the current folder (outside any: the one this ipc was built in).
+Each --extra-binaries file must be a library of its folder's platform (its header is read).")]
 pub struct Args {
     /// Output folder, relative to the current folder [default: target/fmu of the checkout built, where the
     /// other commands look first]

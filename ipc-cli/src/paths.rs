@@ -17,7 +17,7 @@ FMUs (IPC_Plant.fmu, IPC_Controller.fmu) are taken from the first of:
   3. target/fmu of the checkout containing the current folder (the nearest folder upwards whose
      Cargo.toml is a workspace with ipc-cli); used even when not built, so that one checkout
      never runs another's FMUs
-  4. outside any checkout: target/fmu of the checkout this binary was built in (<exe>/../../fmu)
+  4. outside any checkout: the target/fmu beside this binary's target/release/ (its own checkout's)
 Every run prints the FMU folder it used, as an absolute path, on standard error.";
 
 /// The FMU folder a command uses, and which rule of [`FMU_LOOKUP`] chose it.
