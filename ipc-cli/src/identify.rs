@@ -5,7 +5,7 @@
 use crate::paths;
 use anyhow::{bail, Context, Result};
 use fmi2_export::variables::Kind;
-use ipc_identify::checks::{check_input, Check};
+use ipc_identify::checks::{failed_checks, Check};
 use ipc_identify::data::{join, read_record, Note, Record, EPISODE, SIGNALS};
 use ipc_identify::report::{
     episode_scores, episodes_html, episodes_json, fitted_parameters, fmu_values, report_html, result_json,
@@ -226,7 +226,12 @@ pub fn run(a: Args) -> Result<()> {
     if a.force_free {
         skip.push(Check::Force);
     }
-    check_input(&record, &read, &skip).context("the input looks mis-read (checked before fitting)")?;
+    // Every failed check at once, so that one run names every mistake.
+    let failed = failed_checks(&record, &read, &skip);
+    if !failed.is_empty() {
+        let each: Vec<String> = failed.iter().map(|e| format!("- {e}")).collect();
+        anyhow::bail!("the input looks mis-read (checked before fitting):\n{}", each.join("\n"));
+    }
     let nominal = match &a.params {
         Some(p) => {
             let params = params::read_params(p)?;

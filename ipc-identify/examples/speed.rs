@@ -1,15 +1,23 @@
-//! Wall time of `identify` on the two benchmark records (a benchmark, not a test: no thresholds).
+//! Wall time of `identify` on the benchmark records (a benchmark, not a test: no thresholds).
 //!
 //! `cargo run --release -p ipc-identify --example speed [-- --threads N] [-- --repeat N]`
 //!
-//! 1. 40 episodes of 6 s at 50 Hz of the forced experiment of the tests (clean: nominal truth,
-//!    so round 1 tries every candidate; with a hidden viscous rail friction, so two rounds run).
-//! 2. The 55 s real free swing `../shared/data/real/single_pendulum_free_swing.csv` (1 kHz,
-//!    theta and the published theta_dot), as `ipc identify` reads it by default.
+//! 1. A lab record: 30 episodes of 6 s at 50 Hz, encoders only, the command held between
+//!    samples (`tests/common::lab_episodes`), clean (nominal truth: round 1 tries every
+//!    candidate), and with a hidden viscous rail friction of 0.8 N s/m.
+//! 2. A 30 s forced record at 1 kHz (`lab_record`), clean; and 120 s of it, for the growth.
+//! 3. The 55 s real free swing `single_pendulum_free_swing.csv` (1 kHz, theta and the published
+//!    theta_dot), as `ipc identify` reads it by default.
+//! 4. The 40 real cart-pole episodes `cartpole-ini/episodes` with the lab's nominal model
+//!    (`docs/examples/cartpole-ini.toml`) and the README's options.
+//!
+//! The real recordings are read from `../shared/data/real` or `data/real`
+//! (`scripts/get-data.sh`); a missing one is said and skipped.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
 
+use ipc_identify::data::{join, read_record};
 use ipc_identify::{identify, parse_csv, Dataset, ModelConfig, Options, ReadOptions};
 use std::time::Instant;
 
@@ -23,13 +31,13 @@ fn cpu_seconds() -> Option<f64> {
     Some((fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?) / 100.0)
 }
 
-fn time(name: &str, data: &Dataset, opts: &Options, repeat: usize) {
+fn time(name: &str, data: &Dataset, nominal: &ModelConfig, opts: &Options, repeat: usize) {
     let mut best = f64::INFINITY;
     let mut cpu = f64::INFINITY;
     let mut last = None;
     for _ in 0..repeat {
         let (t0, c0) = (Instant::now(), cpu_seconds());
-        let id = identify(data.clone(), ModelConfig::nominal(), opts).expect("identify runs");
+        let id = identify(data.clone(), *nominal, opts).expect("identify runs");
         best = best.min(t0.elapsed().as_secs_f64());
         if let (Some(a), Some(b)) = (c0, cpu_seconds()) {
             cpu = cpu.min(b - a);
@@ -37,13 +45,15 @@ fn time(name: &str, data: &Dataset, opts: &Options, repeat: usize) {
         last = Some(id);
     }
     let id = last.unwrap();
+    let fitted = id.rounds.iter().flatten().filter(|c| c.screened.is_none()).count();
     let tried: usize = id.rounds.iter().map(|r| r.len()).sum();
     println!(
-        "{name}: {best:.2} s wall, {cpu:.2} s CPU (best of {repeat}); {} windows, {} candidate fits in {} rounds, cause {}",
+        "{name}: {best:.2} s wall, {cpu:.2} s CPU (best of {repeat}); {} windows, {tried} candidates ({fitted} fitted) \
+         in {} rounds, named {:?}, level {:.2}",
         id.experiment.windows.len(),
-        tried,
         id.rounds.len(),
-        id.cause()
+        id.accepted.iter().map(|a| a.effect.name).collect::<Vec<_>>(),
+        id.level
     );
 }
 
@@ -54,18 +64,54 @@ fn main() {
     let repeat = flag("--repeat").map_or(1, |s| s.parse().expect("--repeat takes a number"));
     let opts = Options { threads, ..Options::default() };
     println!("threads: {}", threads.map_or("one per core".to_string(), |n: usize| n.to_string()));
-    let clean = common::episodes(&ModelConfig::nominal(), 3.0, 1, 40, 6.0, 0.02);
-    time("40 x 6 s at 50 Hz, clean", &clean, &opts, repeat);
+    let nominal = ModelConfig::nominal();
+    let clean = common::lab_episodes(&nominal, 1, 30, 6.0, 0.02);
+    time("30 x 6 s at 50 Hz, clean", &clean, &nominal, &opts, repeat);
     let mut truth = ModelConfig::nominal();
-    truth.set("cart_viscous_friction", 5.0).unwrap();
-    let friction = common::episodes(&truth, 3.0, 1, 40, 6.0, 0.02);
-    time("40 x 6 s at 50 Hz, viscous rail friction", &friction, &opts, repeat);
-    let path = "../shared/data/real/single_pendulum_free_swing.csv";
-    match std::fs::read_to_string(path) {
-        Ok(text) => {
-            let data = parse_csv(&text, &ReadOptions::default()).expect("the free swing reads");
-            time("55 s real free swing at 1 kHz", &data, &opts, repeat);
-        }
-        Err(e) => println!("{path}: {e} (run from the repository root, with ../shared beside it)"),
+    truth.set("cart_viscous_friction", 0.8).unwrap();
+    let friction = common::lab_episodes(&truth, 1, 30, 6.0, 0.02);
+    time("30 x 6 s at 50 Hz, viscous rail friction", &friction, &nominal, &opts, repeat);
+    for seconds in [30.0, 120.0] {
+        let forced = common::lab_record(&nominal, 1, seconds, 1e-3);
+        time(&format!("{seconds} s forced at 1 kHz, clean"), &forced, &nominal, &opts, repeat);
     }
+    match real("single_pendulum_free_swing.csv") {
+        Some(path) => {
+            let text = std::fs::read_to_string(&path).expect("the free swing reads");
+            let data = parse_csv(&text, &ReadOptions::default()).expect("the free swing reads");
+            time("55 s real free swing at 1 kHz", &data, &nominal, &opts, repeat);
+        }
+        None => println!("single_pendulum_free_swing.csv: not found (bash scripts/get-data.sh)"),
+    }
+    match real("cartpole-ini/episodes") {
+        Some(dir) => {
+            let mut o = ReadOptions { theta_sign: -1.0, ..ReadOptions::default() };
+            for (signal, column) in [("theta", "angle"), ("x", "position"), ("F", "Q")] {
+                o.columns.insert(signal.into(), column.into());
+            }
+            o.scale.insert("F".into(), 6.21);
+            let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+            files.sort_by_key(|p| {
+                let stem = p.file_stem().unwrap().to_string_lossy().to_string();
+                stem.trim_start_matches("Experiment-").parse::<u32>().unwrap_or(u32::MAX)
+            });
+            let records = files
+                .iter()
+                .map(|p| read_record(&std::fs::read_to_string(p).unwrap(), &p.file_name().unwrap().to_string_lossy(), &o).unwrap())
+                .collect();
+            let data = join(records).unwrap().data;
+            let mut lab = ModelConfig::nominal();
+            for (name, v) in [("cart_mass", 0.25175), ("pendulum_mass", 0.06525), ("pendulum_length", 0.26333),
+                ("cart_viscous_friction", 6.34), ("pivot_damping", 2.5e-4)] {
+                lab.set(name, v).unwrap();
+            }
+            time("40 real cart-pole episodes at 50 Hz", &data, &lab, &opts, repeat);
+        }
+        None => println!("cartpole-ini/episodes: not found (bash scripts/get-data.sh)"),
+    }
+}
+
+/// A real recording in `../shared/data/real` or `data/real` (run from the repository root).
+fn real(relative: &str) -> Option<std::path::PathBuf> {
+    ["../shared/data/real", "data/real"].iter().map(|d| std::path::Path::new(d).join(relative)).find(|p| p.exists())
 }
