@@ -1,9 +1,23 @@
-//! The drive between the force command and the cart: gain, dead zone, saturation and a pure
-//! time delay.
+//! The drive between the force command and the cart: a pure time delay, the static map (gain,
+//! dead zone, saturation) and a first-order lag.
 //!
-//! Off by default (gain 1, no dead zone, no force limit, no delay). A delayed command takes effect exactly
-//! `delay` seconds after the communication point it was set at, so a communication step is
-//! integrated piecewise between the instants at which the applied force changes.
+//! ```text
+//! command -> delay -> static map (gain, dead zone, limit) = F_map -> tau dF/dt = F_map - F -> cart
+//! ```
+//!
+//! Off by default (gain 1, no dead zone, no force limit, no delay, no lag). A delayed command
+//! takes effect exactly `delay` seconds after the communication point it was set at, so a
+//! communication step is integrated piecewise between the instants at which `F_map` changes.
+//!
+//! The lag models the motor current and belt of a DC drive. The force limit acts on the lag's
+//! input: the drive's current limit clamps the commanded current, and the applied force then
+//! follows the clamped value (so it never exceeds the limit either). Between two changes of
+//! `F_map` the lag's input is constant, so its exact solution
+//! `F(s) = F_map + (F_start - F_map) exp(-s/tau)` ([`DriveForce`]) is handed to the integrator
+//! as a known function of time instead of being a fifth integrated state: the force is then
+//! exact (not within a tolerance) at every stage and at every trial point of the stick-slip
+//! event location, and a small `tau` makes nothing stiff (an explicit integrator of
+//! `dF/dt = (F_map - F)/tau` would need internal steps below ~3 tau for stability, for ever).
 
 use crate::plant::{Plant, StepError, StepStats};
 use std::collections::VecDeque;
@@ -20,12 +34,17 @@ pub struct ActuatorParams {
     /// Saturation of the drive: the force after gain and dead zone is clamped to
     /// `+-force_limit` [N]; 0 = no limit.
     pub force_limit: f64,
+    /// Time constant `tau` of the first-order lag from the static map's force to the applied
+    /// force, `tau dF/dt = F_map - F` [s]; 0 = no lag (the applied force is `F_map`).
+    pub time_constant: f64,
 }
 
 impl ActuatorParams {
-    pub const IDEAL: ActuatorParams = ActuatorParams { gain: 1.0, deadzone: 0.0, delay: 0.0, force_limit: 0.0 };
+    pub const IDEAL: ActuatorParams =
+        ActuatorParams { gain: 1.0, deadzone: 0.0, delay: 0.0, force_limit: 0.0, time_constant: 0.0 };
 
-    /// Static map from command to force (gain after dead zone, then the saturation) [N].
+    /// Static map from command to force (gain after dead zone, then the saturation) [N]: the
+    /// input of the lag.
     #[inline]
     pub fn force(&self, command: f64) -> f64 {
         let beyond = command.abs() - self.deadzone;
@@ -38,21 +57,63 @@ impl ActuatorParams {
     }
 }
 
-/// Actuator with its command history (for the delay).
+/// The drive force over one piece of a step, as a function of the time `s` since the piece
+/// began: the exact solution of `tau dF/dt = target - F` from `F(0) = start` (constant
+/// `target` when `time_constant` is 0).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DriveForce {
+    /// Applied force at the beginning of the piece [N].
+    pub start: f64,
+    /// The static map's force over the piece, the lag's input [N].
+    pub target: f64,
+    /// Lag time constant [s]; 0 = the force is `target` throughout.
+    pub time_constant: f64,
+}
+
+impl DriveForce {
+    /// A force held constant (no lag).
+    pub const fn constant(force: f64) -> DriveForce {
+        DriveForce { start: force, target: force, time_constant: 0.0 }
+    }
+
+    /// Force `s` seconds into the piece [N].
+    #[inline]
+    pub fn at(&self, s: f64) -> f64 {
+        // Without lag (or at the lag's rest) exactly `target`: the default drive computes as
+        // it did before the lag existed, bit for bit.
+        if self.time_constant == 0.0 || self.start == self.target {
+            self.target
+        } else {
+            self.target + (self.start - self.target) * (-s / self.time_constant).exp()
+        }
+    }
+
+    /// Whether every number is finite (and the time constant >= 0).
+    pub fn is_valid(&self) -> bool {
+        self.start.is_finite() && self.target.is_finite() && self.time_constant.is_finite() && self.time_constant >= 0.0
+    }
+}
+
+/// Actuator with its command history (for the delay) and its lag state (the applied force).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Actuator {
     pub params: ActuatorParams,
     /// `(time the command was set, force it produces)`, oldest first; the first entry is the
     /// one in effect now.
     history: VecDeque<(f64, f64)>,
+    /// Force on the cart now, the state of the lag [N]; with no lag the static map's force of
+    /// the command in effect.
+    applied: f64,
 }
 
 impl Actuator {
-    /// `initial_command` is in effect from the start (before any delayed command arrives).
+    /// `initial_command` is in effect from the start (before any delayed command arrives), and
+    /// the lag is at rest with it: the applied force starts at its static map.
     pub fn new(params: ActuatorParams, start_time: f64, initial_command: f64) -> Actuator {
         let mut history = VecDeque::new();
-        history.push_back((start_time - params.delay, params.force(initial_command)));
-        Actuator { params, history }
+        let applied = params.force(initial_command);
+        history.push_back((start_time - params.delay, applied));
+        Actuator { params, history, applied }
     }
 
     /// Record a command set at time `t` without advancing anything: used to give a delayed
@@ -61,8 +122,14 @@ impl Actuator {
         self.history.push_back((t, self.params.force(command)));
     }
 
-    /// Force on the cart now (the last one applied) [N].
+    /// Force on the cart now [N]: the lag's state (the static map's force in effect when there
+    /// is no lag).
     pub fn applied_force(&self) -> f64 {
+        self.applied
+    }
+
+    /// The static map's force in effect now, the lag's input [N].
+    pub fn mapped_force(&self) -> f64 {
         self.history.front().map_or(0.0, |e| e.1)
     }
 
@@ -75,11 +142,12 @@ impl Actuator {
             return Err(StepError::InvalidForce(command));
         }
         let history_before = self.history.clone();
-        let plant_before = plant.clone();
+        let (applied_before, plant_before) = (self.applied, plant.clone());
         self.history.push_back((t, self.params.force(command)));
         let result = self.drive_pieces(plant, t, h);
         if result.is_err() {
             self.history = history_before;
+            self.applied = applied_before;
             *plant = plant_before;
         }
         result
@@ -98,7 +166,14 @@ impl Actuator {
             }
             let next_change = if self.history.len() > 1 { self.history[1].0 + delay } else { f64::INFINITY };
             let piece_end = if next_change < end - eps { next_change } else { end };
-            let stats = plant.step(self.applied_force(), piece_end - now)?;
+            // The lag's input is constant over the piece: its exact solution drives the plant.
+            let force = DriveForce {
+                start: self.applied,
+                target: self.mapped_force(),
+                time_constant: self.params.time_constant,
+            };
+            let stats = plant.step_with(force, piece_end - now)?;
+            self.applied = force.at(piece_end - now);
             total.internal_steps += stats.internal_steps;
             total.rejected_steps += stats.rejected_steps;
             total.events += stats.events;
@@ -115,11 +190,16 @@ impl Actuator {
         self.history.iter().copied()
     }
 
-    pub fn restore_history(&mut self, entries: Vec<(f64, f64)>) -> Result<(), String> {
+    /// Restore the command history and the lag state (the applied force) of a saved drive.
+    pub fn restore(&mut self, entries: Vec<(f64, f64)>, applied_force: f64) -> Result<(), String> {
         if entries.is_empty() || entries.iter().any(|(a, b)| !a.is_finite() || !b.is_finite()) {
             return Err("invalid actuator history".into());
         }
+        if !applied_force.is_finite() {
+            return Err(format!("invalid applied force {applied_force} of the drive lag"));
+        }
         self.history = entries.into();
+        self.applied = applied_force;
         Ok(())
     }
 }

@@ -2,6 +2,8 @@
 //!
 //! Error control is what lets a master pick any communication step: the plant takes as many
 //! internal steps as the tolerance needs, and always ends exactly on the communication point.
+//! The derivative may depend on time (the lagged drive force is a known function of time), so
+//! each stage is evaluated at its own time `c_i h` into the step.
 
 pub type Vec4 = [f64; 4];
 
@@ -26,34 +28,41 @@ pub struct Trial {
     pub error: f64,
 }
 
-/// One Dormand-Prince step of size `h` from `y0` with derivative `k1 = f(y0)`.
+/// One Dormand-Prince step of size `h` from `y0` with derivative `k1 = f(0, y0)`; `f(s, y)` is
+/// the derivative at `s` seconds into the step.
 #[inline]
-pub fn dopri5_step<F: Fn(&Vec4) -> Vec4>(f: &F, y0: &Vec4, k1: &Vec4, h: f64, tol: f64) -> Trial {
-    let k2 = f(&axpy(y0, &[(1.0 / 5.0, k1)], h));
-    let k3 = f(&axpy(y0, &[(3.0 / 40.0, k1), (9.0 / 40.0, &k2)], h));
-    let k4 = f(&axpy(y0, &[(44.0 / 45.0, k1), (-56.0 / 15.0, &k2), (32.0 / 9.0, &k3)], h));
-    let k5 = f(&axpy(
-        y0,
-        &[(19372.0 / 6561.0, k1), (-25360.0 / 2187.0, &k2), (64448.0 / 6561.0, &k3), (-212.0 / 729.0, &k4)],
+pub fn dopri5_step<F: Fn(f64, &Vec4) -> Vec4>(f: &F, y0: &Vec4, k1: &Vec4, h: f64, tol: f64) -> Trial {
+    let k2 = f(h / 5.0, &axpy(y0, &[(1.0 / 5.0, k1)], h));
+    let k3 = f(0.3 * h, &axpy(y0, &[(3.0 / 40.0, k1), (9.0 / 40.0, &k2)], h));
+    let k4 = f(0.8 * h, &axpy(y0, &[(44.0 / 45.0, k1), (-56.0 / 15.0, &k2), (32.0 / 9.0, &k3)], h));
+    let k5 = f(
+        8.0 / 9.0 * h,
+        &axpy(
+            y0,
+            &[(19372.0 / 6561.0, k1), (-25360.0 / 2187.0, &k2), (64448.0 / 6561.0, &k3), (-212.0 / 729.0, &k4)],
+            h,
+        ),
+    );
+    let k6 = f(
         h,
-    ));
-    let k6 = f(&axpy(
-        y0,
-        &[
-            (9017.0 / 3168.0, k1),
-            (-355.0 / 33.0, &k2),
-            (46732.0 / 5247.0, &k3),
-            (49.0 / 176.0, &k4),
-            (-5103.0 / 18656.0, &k5),
-        ],
-        h,
-    ));
+        &axpy(
+            y0,
+            &[
+                (9017.0 / 3168.0, k1),
+                (-355.0 / 33.0, &k2),
+                (46732.0 / 5247.0, &k3),
+                (49.0 / 176.0, &k4),
+                (-5103.0 / 18656.0, &k5),
+            ],
+            h,
+        ),
+    );
     let y = axpy(
         y0,
         &[(35.0 / 384.0, k1), (500.0 / 1113.0, &k3), (125.0 / 192.0, &k4), (-2187.0 / 6784.0, &k5), (11.0 / 84.0, &k6)],
         h,
     );
-    let k7 = f(&y);
+    let k7 = f(h, &y);
     // Difference between the 5th- and the embedded 4th-order solutions.
     let (e1, e3, e4, e5, e6, e7) =
         (71.0 / 57600.0, -71.0 / 16695.0, 71.0 / 1920.0, -17253.0 / 339200.0, 22.0 / 525.0, -1.0 / 40.0);
@@ -93,11 +102,11 @@ mod tests {
     /// Harmonic oscillator pair: the exact solution is known, the order must be 5.
     #[test]
     fn local_error_is_fifth_order() {
-        let f = |y: &Vec4| [y[1], -y[0], y[3], -4.0 * y[2]];
+        let f = |_: f64, y: &Vec4| [y[1], -y[0], y[3], -4.0 * y[2]];
         let y0 = [1.0, 0.0, 0.0, 2.0];
         let exact = |t: f64| [t.cos(), -t.sin(), (2.0 * t).sin(), 2.0 * (2.0 * t).cos()];
         let err = |h: f64| {
-            let t = dopri5_step(&f, &y0, &f(&y0), h, 1.0);
+            let t = dopri5_step(&f, &y0, &f(0.0, &y0), h, 1.0);
             let e = exact(h);
             (0..4).map(|i| (t.y[i] - e[i]).abs()).fold(0.0, f64::max)
         };
@@ -112,15 +121,15 @@ mod tests {
     fn non_finite_trials_are_rejected() {
         let y0 = [1.0, 0.0, 0.0, 0.0];
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-            let f = move |y: &Vec4| if y[0] != 1.0 { [bad, 0.0, 0.0, 0.0] } else { [1.0, 0.0, 0.0, 0.0] };
-            let t = dopri5_step(&f, &y0, &f(&y0), 1e-3, 1e-10);
+            let f = move |_: f64, y: &Vec4| if y[0] != 1.0 { [bad, 0.0, 0.0, 0.0] } else { [1.0, 0.0, 0.0, 0.0] };
+            let t = dopri5_step(&f, &y0, &f(0.0, &y0), 1e-3, 1e-10);
             assert_eq!(t.error, f64::INFINITY, "derivative {bad}");
             assert_eq!(step_factor(t.error), 0.2);
         }
         assert_eq!(step_factor(f64::NAN), 0.2);
         // A finite but overflowing solution (|y| = inf from finite derivatives) as well.
-        let f = |_: &Vec4| [f64::MAX, 0.0, 0.0, 0.0];
-        let t = dopri5_step(&f, &y0, &f(&y0), 1e10, 1e-10);
+        let f = |_: f64, _: &Vec4| [f64::MAX, 0.0, 0.0, 0.0];
+        let t = dopri5_step(&f, &y0, &f(0.0, &y0), 1e10, 1e-10);
         assert_eq!(t.error, f64::INFINITY);
     }
 }

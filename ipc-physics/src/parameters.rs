@@ -350,6 +350,16 @@ pub static PARAMETERS: &[Parameter] = &[
         description: "Transport delay from the command to the force on the cart",
         field: actuator!(delay),
     },
+    // Drive chain: command -> delay -> gain, dead zone, limit -> lag -> cart. The limit acts on
+    // the lag's input (a drive's current limit clamps the commanded current).
+    Parameter {
+        name: "actuator_time_constant",
+        unit: "s",
+        range: Range { min: Bound::Closed(0.0), max: Bound::Closed(10.0) },
+        description: "Time constant tau of the first-order drive lag tau dF_drive/dt = F_map - F_drive, F_map the \
+                      force after delay, gain, dead zone and force limit; 0 = no lag",
+        field: actuator!(time_constant),
+    },
 ];
 
 /// The row called `name`, `None` if `name` is not a physical parameter.
@@ -536,6 +546,7 @@ mod tests {
             ("actuator_deadzone", a.deadzone),
             ("actuator_force_limit", a.force_limit),
             ("input_delay", a.delay),
+            ("actuator_time_constant", a.time_constant),
         ];
         assert_eq!(by_hand.len(), PARAMETERS.len(), "a row is missing from this test (or the table)");
         for (name, value) in by_hand {
@@ -597,6 +608,8 @@ mod tests {
         assert_eq!(bad(ActuatorParams { gain: f64::NAN, ..ActuatorParams::IDEAL }), "actuator_gain");
         assert_eq!(bad(ActuatorParams { deadzone: -0.1, ..ActuatorParams::IDEAL }), "actuator_deadzone");
         assert_eq!(bad(ActuatorParams { delay: 20.0, ..ActuatorParams::IDEAL }), "input_delay");
+        assert_eq!(bad(ActuatorParams { time_constant: -1e-3, ..ActuatorParams::IDEAL }), "actuator_time_constant");
+        assert_eq!(bad(ActuatorParams { time_constant: f64::INFINITY, ..ActuatorParams::IDEAL }), "actuator_time_constant");
     }
 
     /// `check_plant` accepts and refuses exactly what `Plant::new` does for the table's

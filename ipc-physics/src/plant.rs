@@ -18,9 +18,10 @@
 //! chattering, no `sign()` at zero velocity), and it needs no stiffness or velocity band that would
 //! bias the result or force tiny steps. Every transition is located in time to ~1e-13 s.
 
+use crate::actuator::DriveForce;
 use crate::dynamics::{PlantParams, State};
-use crate::parameters::{check_plant, ParameterError};
 use crate::integrator::{dopri5_step, step_factor, Vec4};
+use crate::parameters::{check_plant, ParameterError};
 
 /// Rail end stops: inelastic (or partially elastic) impact at `|x| = half_length`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -73,6 +74,8 @@ pub struct StepStats {
 pub enum StepError {
     InvalidStepSize(f64),
     InvalidForce(f64),
+    /// The drive lag's time constant is negative or not finite.
+    InvalidTimeConstant(f64),
     /// The integrator could not meet its tolerance (step size underflow) or hit the event limit.
     Stalled(String),
     /// The step would need more internal steps than its work bound ([`work_bound`]): a shorter
@@ -89,6 +92,7 @@ impl std::fmt::Display for StepError {
         match self {
             StepError::InvalidStepSize(h) => write!(f, "step size {h} s must be finite and > 0"),
             StepError::InvalidForce(v) => write!(f, "force {v} N must be finite"),
+            StepError::InvalidTimeConstant(v) => write!(f, "drive time constant {v} s must be finite and >= 0"),
             StepError::Stalled(m) => write!(f, "integration stalled: {m}"),
             StepError::WorkLimit { h, projected, bound } => write!(
                 f,
@@ -143,7 +147,7 @@ pub struct Plant {
     mode: Mode,
     /// Step size proposed by the error control for the next internal step [s].
     h_next: f64,
-    /// Force applied during the last step (friction output refers to it) [N].
+    /// Drive force at the end of the last step (friction output refers to it) [N].
     last_force: f64,
 }
 
@@ -319,23 +323,36 @@ impl Plant {
     /// Advance by `h` seconds with the drive force `force` held constant (zero-order hold).
     /// On an error the plant is left as it was before the call.
     pub fn step(&mut self, force: f64, h: f64) -> Result<StepStats, StepError> {
+        self.step_with(DriveForce::constant(force), h)
+    }
+
+    /// Advance by `h` seconds under the drive force `drive.at(s)`, `s` the time into the step
+    /// (the lagged drive). Every stage, event function and event-location trial sees the force
+    /// at its own time. On an error the plant is left as it was before the call.
+    pub fn step_with(&mut self, drive: DriveForce, h: f64) -> Result<StepStats, StepError> {
         let before = (self.y, self.mode, self.h_next, self.last_force);
-        let result = self.advance(force, h);
+        let result = self.advance(drive, h);
         if result.is_err() {
             (self.y, self.mode, self.h_next, self.last_force) = before;
         }
         result
     }
 
-    fn advance(&mut self, force: f64, h: f64) -> Result<StepStats, StepError> {
+    fn advance(&mut self, drive: DriveForce, h: f64) -> Result<StepStats, StepError> {
         if !(h.is_finite() && h > 0.0) {
             return Err(StepError::InvalidStepSize(h));
         }
-        if !force.is_finite() {
-            return Err(StepError::InvalidForce(force));
+        for force in [drive.start, drive.target] {
+            if !force.is_finite() {
+                return Err(StepError::InvalidForce(force));
+            }
+        }
+        if !drive.is_valid() {
+            return Err(StepError::InvalidTimeConstant(drive.time_constant));
         }
         let mut stats = StepStats::default();
-        self.last_force = force;
+        let force = drive.at(0.0);
+        self.last_force = drive.at(h);
         // A new force may break a stuck cart loose at once.
         if let Mode::Stuck { stop } = self.mode {
             let (_, r) = self.holding(self.y[0], self.y[2], self.y[3], force);
@@ -346,6 +363,8 @@ impl Plant {
         }
         let mut t = 0.0;
         let mut dy = self.derivative(self.mode, &self.y, force);
+        // The force of stage `s` of an internal step from `t` (exact for the lag).
+        let force_at = |t: f64, s: f64| drive.at(t + s);
         let mut ev0 = [(Event::Breakaway, 0.0); 3];
         let mut ev1 = [(Event::Breakaway, 0.0); 3];
         let bound = work_bound(h);
@@ -365,7 +384,8 @@ impl Plant {
             // Take the rest in one go rather than leaving a sliver below 1e-3 of a step.
             let mut hs = if self.h_next * 1.001 >= remaining { remaining } else { self.h_next };
             let mode = self.mode;
-            let f = |y: &Vec4| self.derivative(mode, y, force);
+            let t0 = t;
+            let f = |s: f64, y: &Vec4| self.derivative(mode, y, force_at(t0, s));
             let trial = loop {
                 let trial = dopri5_step(&f, &self.y, &dy, hs, self.tolerance);
                 if trial.error <= 1.0 {
@@ -376,8 +396,9 @@ impl Plant {
                 if hs < 1e-14 * (1.0 + h) {
                     if !trial.error.is_finite() {
                         return Err(StepError::Stalled(format!(
-                            "the solution turns NaN or infinite at t+{t} s (force {force} N, state {:?}): the \
+                            "the solution turns NaN or infinite at t+{t} s (force {} N, state {:?}): the \
                              force or the state is beyond what f64 arithmetic of the model can represent",
+                            force_at(t0, 0.0),
                             self.y
                         )));
                     }
@@ -387,13 +408,13 @@ impl Plant {
             stats.internal_steps += 1;
             let proposal = hs * step_factor(trial.error);
             // Events: earliest sign change of any event function over this internal step.
-            let n = self.event_values(mode, &self.y, force, &mut ev0);
-            self.event_values(mode, &trial.y, force, &mut ev1);
+            let n = self.event_values(mode, &self.y, force_at(t0, 0.0), &mut ev0);
+            self.event_values(mode, &trial.y, force_at(t0, hs), &mut ev1);
             let mut first: Option<(f64, Event, Vec4)> = None;
             for i in 0..n {
                 let (event, g1) = ev1[i];
                 if g1 < 0.0 {
-                    let (te, ye) = self.locate(&f, &dy, hs, i, ev0[i].1, g1, force, mode);
+                    let (te, ye) = self.locate(&f, &dy, hs, i, ev0[i].1, g1, |s| force_at(t0, s), mode);
                     if first.as_ref().map_or(true, |(t0, _, _)| te < *t0) {
                         first = Some((te, event, ye));
                     }
@@ -419,6 +440,7 @@ impl Plant {
                     }
                     t += te;
                     self.y = ye;
+                    let force = force_at(t0, te);
                     self.apply_event(event, force);
                     dy = self.derivative(self.mode, &self.y, force);
                     // Restart the error control gently after a discontinuity.
@@ -431,8 +453,9 @@ impl Plant {
 
     /// Locate the event `index` inside `(0, hs]` by the Illinois method on re-integrated states,
     /// returning the first time at which it has happened (the right end of the final bracket).
+    /// `force(s)` is the drive force `s` seconds into the internal step.
     #[allow(clippy::too_many_arguments)]
-    fn locate<F: Fn(&Vec4) -> Vec4>(
+    fn locate<F: Fn(f64, &Vec4) -> Vec4, D: Fn(f64) -> f64>(
         &self,
         f: &F,
         dy: &Vec4,
@@ -440,13 +463,13 @@ impl Plant {
         index: usize,
         g0: f64,
         g1: f64,
-        force: f64,
+        force: D,
         mode: Mode,
     ) -> (f64, Vec4) {
         let mut buf = [(Event::Breakaway, 0.0); 3];
         let eval = |tau: f64, buf: &mut [(Event, f64); 3]| {
             let y = dopri5_step(f, &self.y, dy, tau, self.tolerance).y;
-            self.event_values(mode, &y, force, buf);
+            self.event_values(mode, &y, force(tau), buf);
             (buf[index].1, y)
         };
         let (mut a, mut ga) = (0.0, g0.max(0.0));

@@ -414,7 +414,7 @@ fn run_with_every_effect_converges_to_a_tight_reference() {
     let mut p = Physics::all_on().params();
     p.rail_friction = RailFriction { coulomb: 0.5, ..RailFriction::PAPER };
     let stops = Some(EndStops { half_length: 0.4, restitution: 0.3 });
-    let drive = ActuatorParams { gain: 0.9, deadzone: 0.3, delay: 0.004, force_limit: 18.0 };
+    let drive = ActuatorParams { gain: 0.9, deadzone: 0.3, delay: 0.004, force_limit: 18.0, time_constant: 0.0 };
     let run = |tol: f64| {
         let mut plant = Plant::new(p, stops, tol, State { theta: 0.3, ..State::default() }, 0.0).unwrap();
         let mut act = Actuator::new(drive, 0.0, 0.0);
