@@ -32,7 +32,7 @@ fmi2_export::declare_variables! {
     F_friction: Real { causality: Output, variability: Continuous, unit: Some("N"),
         description: "Horizontal force of the rail on the cart (dry, Stribeck and viscous friction; end-stop reaction, drag, spring and constant force excluded)" },
     F_drive: Real { causality: Output, variability: Continuous, unit: Some("N"),
-        description: "Force the drive applies to the cart now: F through the actuator model (gain, dead zone, force limit, delay)" },
+        description: "Force the drive applies to the cart now: F through the actuator model (delay, gain, dead zone, force limit, then the first-order lag of actuator_time_constant)" },
     cart_stuck: Boolean { causality: Output, variability: Discrete,
         description: "True while static friction (or an end stop) holds the cart at rest" },
     // Initial state
@@ -130,6 +130,10 @@ fmi2_export::declare_variables! {
         description: "Constant force on the cart towards +x (tilted rail, cable drag); static friction must hold it too" },
     actuator_force_limit: Real { causality: Parameter, variability: Fixed, unit: Some("N"), start: real(0.0), min: Some(0.0),
         description: "Drive saturation: the force after gain and dead zone is clamped to +/- actuator_force_limit; 0 = no limit" },
+    // ---- Drive lag (issue 20). The force limit acts on the lag's input, as a drive's current
+    // limit clamps the commanded current; F_drive is the lag's state, saved with the FMU state.
+    actuator_time_constant: Real { causality: Parameter, variability: Fixed, unit: Some("s"), start: real(0.0), min: Some(0.0), max: Some(10.0),
+        description: "Time constant tau of the first-order drive lag (motor current and belt): tau dF_drive/dt = F_map - F_drive, F_map = F after input_delay, actuator_gain, actuator_deadzone and actuator_force_limit; the lag starts at rest at the initial F; 0 = no lag" },
 }
 
 static FRICTION_MODEL: EnumType = EnumType {
@@ -162,7 +166,7 @@ pub static INFO: ModelInfo = ModelInfo {
     description: "High-friction inverted pendulum on a cart: nonlinear point-mass cart-pendulum (paper eq. 3) with \
                   position-dependent rail friction and exact stick-slip, optional viscous friction, pivot damping, \
                   end stops, sensor noise and encoder quantisation; optionally a physical pendulum, Stribeck \
-                  friction, a cart spring, quadratic drag, a constant force and drive saturation",
+                  friction, a cart spring, quadratic drag, a constant force, drive saturation and a first-order drive lag",
     author: "IPC reference implementation",
     version: env!("CARGO_PKG_VERSION"),
     copyright: "IPC reference implementation contributors",
@@ -377,6 +381,10 @@ impl Model for PlantFmu {
                     w.f64(t);
                     w.f64(f);
                 }
+                // The lag's state. A state saved before the lag existed is refused earlier, by
+                // its GUID (the declaration of actuator_time_constant changed it), so the
+                // layout needs no version of its own.
+                w.f64(r.actuator.applied_force());
             }
         }
     }
@@ -401,9 +409,10 @@ impl Model for PlantFmu {
         for _ in 0..n {
             history.push((r.f64()?, r.f64()?));
         }
+        let applied_force = r.f64()?;
         let mut running = configure(v).start(v, 0.0).map_err(|e| e.to_string())?;
         running.plant.restore(y, code, d, h_next, last_force)?;
-        running.actuator.restore_history(history)?;
+        running.actuator.restore(history, applied_force)?;
         self.running = Some(running);
         Ok(())
     }

@@ -73,7 +73,7 @@ fn each_new_parameter_changes_the_fmu_trajectory_as_the_library_does() {
     // are compared against the companion alone.
     let spring = ("cart_spring_stiffness", 40.0);
     let stribeck = ("cart_stribeck_friction", 4.0);
-    let cases: [(&[(&str, f64)], &[(&str, f64)]); 9] = [
+    let cases: [(&[(&str, f64)], &[(&str, f64)]); 11] = [
         (&[("pendulum_inertia", 0.01)], &[]),
         (&[spring], &[]),
         (&[spring, ("cart_spring_rest_position", 0.5)], &[spring]),
@@ -83,6 +83,8 @@ fn each_new_parameter_changes_the_fmu_trajectory_as_the_library_does() {
         (&[("pendulum_quadratic_drag", 0.05)], &[]),
         (&[("cart_constant_force", 6.0)], &[]),
         (&[("actuator_force_limit", 18.0)], &[]),
+        (&[("actuator_time_constant", 0.05)], &[]),
+        (&[("actuator_time_constant", 0.05), ("input_delay", 0.013)], &[("input_delay", 0.013)]),
     ];
     for (set, without) in cases {
         let lib = through_library(set);
