@@ -115,6 +115,22 @@ mod tests {
         assert!(ratio > 50.0 && ratio < 80.0, "ratio {ratio}");
     }
 
+    /// A right-hand side that depends on time only (`y' = e^{-s/tau}`, the lag's shape, and
+    /// `y' = cos(3 s)`): every stage must see its own time for the order to stay 5.
+    #[test]
+    fn time_dependent_derivative_keeps_fifth_order() {
+        let f = |s: f64, _: &Vec4| [(-s / 0.05).exp(), (3.0 * s).cos(), 0.0, 0.0];
+        let y0 = [0.0; 4];
+        let exact = |h: f64| [0.05 * (1.0 - (-h / 0.05).exp()), (3.0 * h).sin() / 3.0];
+        let err = |h: f64| {
+            let t = dopri5_step(&f, &y0, &f(0.0, &y0), h, 1.0);
+            let e = exact(h);
+            (t.y[0] - e[0]).abs().max((t.y[1] - e[1]).abs())
+        };
+        let ratio = err(0.02) / err(0.01);
+        assert!(ratio > 50.0 && ratio < 80.0, "ratio {ratio}");
+    }
+
     /// A derivative that turns NaN or infinite must reject the step (error = inf, strongest
     /// step reduction), never pass as a zero error.
     #[test]
