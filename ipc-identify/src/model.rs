@@ -157,6 +157,13 @@ pub const CATALOGUE: &[Effect] = &[
         needs: Needs::Force,
     },
     Effect {
+        name: "actuator_time_constant",
+        description: "the force follows the command with a first-order lag (motor current, belt): \
+                      tau dF/dt = F_cmd - F",
+        params: &[spec("actuator_time_constant", Some(0.02), 0.01, 0.0, 0.5)],
+        needs: Needs::Force,
+    },
+    Effect {
         name: "theta_sensor_offset",
         description: "the angle sensor's zero is offset from the true vertical",
         params: &[spec("theta_sensor_offset", Some(0.0), 0.01, -0.5, 0.5)],

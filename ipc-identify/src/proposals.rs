@@ -29,6 +29,9 @@ pub struct Instant {
     /// Force the current drive model delivers for the logged commands [N], averaged as the
     /// accelerations are.
     pub drive: f64,
+    /// Rate of change of that force [N/s], averaged the same way: a drive lag `tau` leaves
+    /// the missing force `-tau dF/dt` to first order (`F_applied ~ F_cmd - tau dF_cmd/dt`).
+    pub drive_rate: f64,
     /// Missing horizontal force on the cart [N] (0 for a fixed cart).
     pub force: f64,
     /// Missing torque about the pivot [N.m].
@@ -71,16 +74,9 @@ pub fn implied_forces(exp: &Experiment, cfg: &ModelConfig, which: &[usize]) -> O
         let gap_theta: Vec<f64> = (0..w.samples.len()).map(|j| -r[j * per] * exp.theta_scale).collect();
         let gap_x: Vec<f64> =
             if per == 2 { (0..w.samples.len()).map(|j| -r[2 * j + 1] * exp.x_scale).collect() } else { vec![] };
-        // The drive force integrated twice: its curvature under the same local fit is the drive
-        // averaged as the missing acceleration is.
-        let (mut pos, mut vel) = (vec![0.0; w.end - w.start + 1], 0.0);
-        for i in w.start..w.end {
-            let f = d.force.as_ref().map_or(0.0, |f| cfg.actuator.force(f[i]));
-            let h = d.time[i + 1] - d.time[i];
-            pos[i + 1 - w.start] = pos[i - w.start] + vel * h + 0.5 * f * h * h;
-            vel += f * h;
-        }
+        let (pos, vel) = integrated_drive(d, cfg, w.start, w.end);
         let integrated: Vec<f64> = w.samples.iter().map(|&i| pos[i - w.start]).collect();
+        let integrated_once: Vec<f64> = w.samples.iter().map(|&i| vel[i - w.start]).collect();
         let th_meas: Vec<f64> = w.samples.iter().map(|&i| d.theta[i]).collect();
         let x_meas: Vec<f64> = match &d.x {
             Some(x) => w.samples.iter().map(|&i| x[i]).collect(),
@@ -121,6 +117,7 @@ pub fn implied_forces(exp: &Experiment, cfg: &ModelConfig, which: &[usize]) -> O
                 theta_dot: th.slope,
                 theta_ddot: th.curvature - d_theta_ddot,
                 drive: fit(&integrated, 1.0).curvature,
+                drive_rate: fit(&integrated_once, 1.0).curvature,
                 force,
                 torque,
             });
@@ -128,6 +125,22 @@ pub fn implied_forces(exp: &Experiment, cfg: &ModelConfig, which: &[usize]) -> O
         }
     }
     (instants.len() >= 12).then_some(Implied { instants, cart_moves })
+}
+
+/// The current model's drive force for the logged commands (zero-order hold) over the samples
+/// `start..=end`, integrated twice and once from 0 at `start`, indexed from `start`. Under the
+/// local fit of the missing accelerations the curvature of the first is the drive force and that
+/// of the second its rate of change, both averaged as the missing acceleration is.
+fn integrated_drive(d: &crate::data::Dataset, cfg: &ModelConfig, start: usize, end: usize) -> (Vec<f64>, Vec<f64>) {
+    let (mut pos, mut vel) = (vec![0.0; end - start + 1], vec![0.0; end - start + 1]);
+    for i in start..end {
+        let f = d.force.as_ref().map_or(0.0, |f| cfg.actuator.force(f[i]));
+        let h = d.time[i + 1] - d.time[i];
+        let v = vel[i - start];
+        pos[i + 1 - start] = pos[i - start] + v * h + 0.5 * f * h * h;
+        vel[i + 1 - start] = v + f * h;
+    }
+    (pos, vel)
 }
 
 /// A term of the library: a physically named function of the measured motion, and the
@@ -180,6 +193,12 @@ pub const LIBRARY: &[Term] = &[
         effect: "cart_position_friction",
     },
     Term { name: "drive force", torque: false, value: |s| s.drive, effect: "actuator_gain" },
+    Term {
+        name: "rate of the drive force dF/dt (drive lag)",
+        torque: false,
+        value: |s| s.drive_rate,
+        effect: "actuator_time_constant",
+    },
     Term { name: "cart acceleration", torque: false, value: |s| s.x_ddot, effect: "cart_mass" },
     Term { name: "angular velocity", torque: true, value: |s| s.theta_dot, effect: "pivot_viscous_damping" },
     Term {
@@ -218,7 +237,7 @@ pub struct Proposals {
 }
 
 /// Smallest |t| (coefficient over its standard error) a term keeps in the sparse regression.
-/// Large because the instants are few hundred and the library spans 16 terms: a term has to
+/// Large because the instants are few hundred and the library spans 17 terms: a term has to
 /// stand well out of the estimation noise to be worth a full fit.
 pub const T_THRESHOLD: f64 = 4.0;
 
@@ -291,7 +310,11 @@ pub fn propose(implied: &Implied, applicable: &[&'static Effect]) -> Proposals {
         let terms: Vec<&Term> = LIBRARY
             .iter()
             .filter(|t| t.torque == torque && applicable.iter().any(|e| e.name == t.effect))
-            .filter(|t| torque || implied.instants.iter().any(|s| s.drive != 0.0) || t.effect != "actuator_gain")
+            .filter(|t| {
+                torque
+                    || implied.instants.iter().any(|s| s.drive != 0.0)
+                    || !matches!(t.effect, "actuator_gain" | "actuator_time_constant")
+            })
             .collect();
         if terms.is_empty() {
             continue;
@@ -410,6 +433,78 @@ mod tests {
         let idx: Vec<usize> = kept.iter().map(|k| k.0).collect();
         assert_eq!(idx, vec![0, 2], "{kept:?}");
         assert!((kept[0].1 - 3.0).abs() < 0.05 && (kept[1].1 + 2.0).abs() < 0.05, "{kept:?}");
+    }
+
+    fn commanded(time: Vec<f64>, force: Vec<f64>) -> crate::data::Dataset {
+        let n = time.len();
+        crate::data::Dataset {
+            time,
+            theta: vec![0.0; n],
+            x: None,
+            force: Some(force),
+            x_dot: None,
+            theta_dot: None,
+            segments: Vec::new(),
+        }
+    }
+
+    /// The drive-lag regressor: under the local fit, the curvature of the once-integrated
+    /// command is its rate of change, for a ramp (the slope) and a step (a bump whose area is
+    /// the step), and the twice-integrated one's curvature is the command.
+    #[test]
+    fn drive_rate_regressor_is_the_rate_of_the_command() {
+        let dt = 1e-3;
+        let n = 400;
+        let time: Vec<f64> = (0..n).map(|i| i as f64 * dt).collect();
+        let cfg = ModelConfig::nominal();
+        let (k, mid) = (25, 200);
+        // A ramp of 40 N/s, held over each sample.
+        let ramp = commanded(time.clone(), time.iter().map(|t| 40.0 * t).collect());
+        let (pos, vel) = integrated_drive(&ramp, &cfg, 0, n - 1);
+        let rate = local_fit(&time, &vel, mid, k, 1.0).curvature;
+        assert!((rate - 40.0).abs() < 1e-6, "ramp: rate {rate}");
+        let drive = local_fit(&time, &pos, mid, k, 1.0).curvature;
+        assert!((drive - 40.0 * time[mid]).abs() < 0.05, "ramp: drive {drive}");
+        // A step of 6 N at sample 200: the averaged rate integrates to the step.
+        let step = commanded(time.clone(), (0..n).map(|i| if i >= 200 { 6.0 } else { 0.0 }).collect());
+        let (_, vel) = integrated_drive(&step, &cfg, 0, n - 1);
+        let rates: Vec<f64> = (k..n - k).map(|i| local_fit(&time, &vel, i, k, 1.0).curvature).collect();
+        let area: f64 = rates.iter().sum::<f64>() * dt;
+        assert!((area - 6.0).abs() < 0.05, "step: area of the rate {area}");
+        assert!(rates[..200 - 2 * k - 1].iter().all(|r| r.abs() < 1e-9), "rate before the step");
+    }
+
+    /// A missing cart force of `-tau dF/dt` is proposed as the drive lag, with the coefficient
+    /// `-tau`, among the other cart-force terms.
+    #[test]
+    fn a_lag_shaped_residual_proposes_the_time_constant() {
+        let tau = 0.03;
+        let instants: Vec<Instant> = (0..300)
+            .map(|i| {
+                let t = i as f64 * 0.01;
+                let (rate, v) = (60.0 * (7.0 * t).cos(), 0.4 * (2.3 * t).sin());
+                let noise = 0.01 * ((i * 7919 % 101) as f64 / 50.0 - 1.0);
+                Instant {
+                    window: 0,
+                    x: 0.1 * (1.1 * t).cos(),
+                    x_dot: v,
+                    x_ddot: 0.9 * (2.3 * t).cos(),
+                    theta: 0.1,
+                    theta_dot: 0.0,
+                    theta_ddot: 0.0,
+                    drive: 60.0 / 7.0 * (7.0 * t).sin(),
+                    drive_rate: rate,
+                    force: -tau * rate + noise,
+                    torque: 0.0,
+                }
+            })
+            .collect();
+        let implied = Implied { instants, cart_moves: true };
+        let applicable: Vec<&'static Effect> = CATALOGUE.iter().collect();
+        let p = propose(&implied, &applicable);
+        assert_eq!(p.effects.first(), Some(&"actuator_time_constant"), "{p:?}");
+        let c = p.terms.iter().find(|t| t.effect == "actuator_time_constant").unwrap().coefficient;
+        assert!((c + tau).abs() < 1e-3, "coefficient {c} vs -tau = {}", -tau);
     }
 
     #[test]
