@@ -5,7 +5,7 @@
 //! true stick-slip, optional viscous cart friction, viscous pivot damping, rail end stops and a
 //! sensor model, and, each off by default, a physical pendulum (inertia about its centre of
 //! mass), Stribeck friction, a cart spring, quadratic drag of cart and pendulum, a constant cart
-//! force and drive saturation. `theta = 0` is upright; positive `theta` tilts the bob towards `+x`.
+//! force, drive saturation and a first-order drive lag. `theta = 0` is upright; positive `theta` tilts the bob towards `+x`.
 //!
 //! Nothing here knows about FMI: the FMU crates wrap [`Plant`].
 
@@ -17,7 +17,7 @@ pub mod parameters;
 pub mod plant;
 pub mod sensor;
 
-pub use actuator::{Actuator, ActuatorParams};
+pub use actuator::{Actuator, ActuatorParams, DriveForce};
 pub use dynamics::{PlantParams, State};
 pub use friction::RailFriction;
 pub use parameters::{check_range, ParameterError, PhysicalParams, PARAMETERS};

@@ -18,7 +18,7 @@ def test_defaults_switch_every_new_effect_off(plant):
     starts = {n: plant.start(n) for n in (
         "pendulum_inertia", "cart_spring_stiffness", "cart_spring_rest_position",
         "cart_stribeck_friction", "cart_quadratic_drag", "pendulum_quadratic_drag",
-        "cart_constant_force", "actuator_force_limit")}
+        "cart_constant_force", "actuator_force_limit", "actuator_time_constant")}
     assert all(float(v) == 0.0 for v in starts.values()), starts
     assert float(plant.start("cart_stribeck_velocity")) == 0.01
 
@@ -56,6 +56,32 @@ def test_force_limit_saturates_the_drive(new_instance):
     traj = inst.run(1.0, 1e-2, force=1000.0)
     assert np.all(traj.F_drive[1:] == 5.0), traj.F_drive[:5]
     want = 5.0 * traj.t ** 2 / (2.0 * (CART_MASS + 1e-9))
+    assert np.abs(traj.x - want).max() < 1e-9
+
+
+def test_drive_lag_follows_a_step_of_f_with_its_time_constant(new_instance):
+    """tau dF_drive/dt = F - F_drive from rest at 0: F_drive = F (1 - exp(-t/tau)), and the
+    block moves by its double integral, x = F/M (t^2/2 - tau (t - tau (1 - exp(-t/tau))))."""
+    tau, step = 0.05, 6.0
+    inst = new_instance()
+    inst.initialize({**BLOCK, "actuator_time_constant": tau})
+    traj = inst.run(0.5, 1e-2, force=step)
+    decay = np.exp(-traj.t / tau)
+    err_f = np.abs(traj.F_drive - step * (1.0 - decay)).max()
+    assert err_f < 1e-12, f"max |F_drive - closed form| {err_f:.2e} N"
+    want_x = step / (CART_MASS + 1e-9) * (traj.t ** 2 / 2 - tau * (traj.t - tau * (1.0 - decay)))
+    err_x = np.abs(traj.x - want_x).max()
+    assert err_x < 1e-9, f"max |x - closed form| {err_x:.2e} m"
+    # Half-way to the step after tau ln 2, not at once: the lag is there.
+    assert abs(np.interp(tau * math.log(2.0), traj.t, traj.F_drive) - step / 2) < 0.1
+
+
+def test_drive_lag_starts_at_rest_at_the_initial_command(new_instance):
+    inst = new_instance()
+    inst.initialize({**BLOCK, "actuator_time_constant": 0.05, "F": 4.0})
+    traj = inst.run(0.3, 1e-2, force=4.0)
+    assert np.all(traj.F_drive == 4.0), traj.F_drive[:5]
+    want = 4.0 * traj.t ** 2 / (2.0 * (CART_MASS + 1e-9))
     assert np.abs(traj.x - want).max() < 1e-9
 
 
