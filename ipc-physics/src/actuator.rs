@@ -144,7 +144,7 @@ impl Actuator {
         let history_before = self.history.clone();
         let (applied_before, plant_before) = (self.applied, plant.clone());
         self.history.push_back((t, self.params.force(command)));
-        let result = self.drive_pieces(plant, t, h);
+        let result = self.drive_pieces(Some(plant), t, h);
         if result.is_err() {
             self.history = history_before;
             self.applied = applied_before;
@@ -153,7 +153,21 @@ impl Actuator {
         result
     }
 
-    fn drive_pieces(&mut self, plant: &mut Plant, t: f64, h: f64) -> Result<StepStats, StepError> {
+    /// Advance the drive alone (delay and lag, no plant) over `[t, t + h]` with `command` set at
+    /// `t`: to bring the lag's state to what the commands before a simulation left, as `drive`
+    /// would have, where the plant's motion before it is not simulated (a window of a record).
+    pub fn warm_up(&mut self, t: f64, h: f64, command: f64) -> Result<(), StepError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(StepError::InvalidStepSize(h));
+        }
+        if !command.is_finite() {
+            return Err(StepError::InvalidForce(command));
+        }
+        self.history.push_back((t, self.params.force(command)));
+        self.drive_pieces(None, t, h).map(|_| ())
+    }
+
+    fn drive_pieces(&mut self, mut plant: Option<&mut Plant>, t: f64, h: f64) -> Result<StepStats, StepError> {
         let eps = 1e-12 * (1.0 + t.abs());
         let delay = self.params.delay;
         let end = t + h;
@@ -172,11 +186,13 @@ impl Actuator {
                 target: self.mapped_force(),
                 time_constant: self.params.time_constant,
             };
-            let stats = plant.step_with(force, piece_end - now)?;
+            if let Some(plant) = plant.as_deref_mut() {
+                let stats = plant.step_with(force, piece_end - now)?;
+                total.internal_steps += stats.internal_steps;
+                total.rejected_steps += stats.rejected_steps;
+                total.events += stats.events;
+            }
             self.applied = force.at(piece_end - now);
-            total.internal_steps += stats.internal_steps;
-            total.rejected_steps += stats.rejected_steps;
-            total.events += stats.events;
             now = piece_end;
             if piece_end >= end {
                 break;

@@ -304,3 +304,30 @@ fn the_lag_starts_exactly_after_the_delay() {
         }
     }
 }
+
+/// The drive alone (`warm_up`, no plant) ends with the lag and the pending commands exactly
+/// where `drive` leaves them: a simulation started after a warm-up continues as one driven
+/// from the start (the force on the cart and the plant afterwards bit for bit).
+#[test]
+fn warm_up_leaves_the_drive_as_driving_the_plant_does() {
+    let params = ActuatorParams { delay: 0.0123, time_constant: 0.04, gain: 0.9, ..ActuatorParams::IDEAL };
+    let command = |k: usize| 10.0 * (k as f64 * 0.11).sin() + if k % 9 < 3 { 4.0 } else { 0.0 };
+    let h = 5e-3;
+    let p = PlantParams { cart_viscous_friction: 0.5, ..PlantParams::PAPER };
+    let mut plant = Plant::new(p, None, 1e-10, State::default(), 0.0).unwrap();
+    let mut driven = Actuator::new(params, 0.0, 1.0);
+    let mut warmed = Actuator::new(params, 0.0, 1.0);
+    for k in 0..80 {
+        driven.drive(&mut plant, k as f64 * h, h, command(k)).unwrap();
+        warmed.warm_up(k as f64 * h, h, command(k)).unwrap();
+        assert_eq!(warmed.applied_force(), driven.applied_force(), "step {k}");
+    }
+    assert_eq!(warmed, driven);
+    // From here both drive a copy of the same plant.
+    let mut other = plant.clone();
+    for k in 80..120 {
+        driven.drive(&mut plant, k as f64 * h, h, command(k)).unwrap();
+        warmed.drive(&mut other, k as f64 * h, h, command(k)).unwrap();
+    }
+    assert_eq!((plant, driven.applied_force()), (other, warmed.applied_force()));
+}
