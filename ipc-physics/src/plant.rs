@@ -361,6 +361,12 @@ impl Plant {
                 stats.events += 1;
             }
         }
+        // A lag away from its rest starts with a transient on the scale of its time constant:
+        // starting there saves the rejected steps of a proposal carried over from smoother
+        // motion (nothing changes without lag).
+        if drive.time_constant > 0.0 && drive.start != drive.target {
+            self.h_next = self.h_next.min(drive.time_constant);
+        }
         let mut t = 0.0;
         let mut dy = self.derivative(self.mode, &self.y, force);
         // The force of stage `s` of an internal step from `t` (exact for the lag).
