@@ -76,6 +76,7 @@ pub fn long_replay(exp: &Experiment, cfg: &ModelConfig) -> Option<(Vec<f64>, Vec
         start: first.start,
         end: last.end,
         segment: episode,
+        episode_start: first.episode_start,
         samples: (first.start + 10..=last.end).step_by(10).collect(),
         state: first.state,
         free: Vec::new(),

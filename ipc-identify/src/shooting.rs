@@ -52,6 +52,8 @@ pub struct Window {
     pub end: usize,
     /// The episode it lies in (index into [`Dataset::episodes`]).
     pub segment: usize,
+    /// The first sample of that episode (commands before it belong to another episode).
+    pub episode_start: usize,
     /// Sample indices at which residuals are taken (after the start).
     pub samples: Vec<usize>,
     /// Measured state at the start (smoothed).
@@ -282,6 +284,7 @@ impl Experiment {
                 start,
                 end,
                 segment,
+                episode_start: seg.start,
                 // The start sample itself is a residual: it ties the start state's positions to
                 // their measurement.
                 samples: (start..=end).step_by(stride).collect(),
@@ -408,15 +411,30 @@ impl Experiment {
         let force_at = |i: usize| d.force.as_ref().map_or(0.0, |f| f[i]);
         cfg.actuator.check().ok()?;
         let t0 = d.time[w.start];
-        let delay = cfg.actuator.delay;
-        // Commands set before the window that still act inside it (delay).
+        let (delay, lag) = (cfg.actuator.delay, cfg.actuator.time_constant);
+        // Commands set before the window that still act inside it: those of the delay, and with
+        // a drive lag those of twelve time constants before (the lag's state at the window's start
+        // is what they left, to e^-12; the episode's first samples start it at rest).
         let mut first = w.start;
-        while first > 0 && d.time[first] > t0 - delay - 1e-12 {
+        while first > w.episode_start && d.time[first] > t0 - delay - 12.0 * lag - 1e-12 {
             first -= 1;
         }
-        let mut actuator = Actuator::new(cfg.actuator, d.time[first], force_at(first));
-        for i in first + 1..w.start {
-            actuator.record(d.time[i], force_at(i));
+        // With a lag reaching back to the episode's first sample, the drive is taken as idle
+        // before it (a lab starts a run with the motor off): the lag starts at rest at zero
+        // force. Taken at rest with the first command instead, the first window of each episode
+        // of a lagged record was 4 noise units off with the true model.
+        let idle_before = lag > 0.0 && first == w.episode_start;
+        let initial = if idle_before { 0.0 } else { force_at(first) };
+        let mut actuator = Actuator::new(cfg.actuator, d.time[first], initial);
+        if lag > 0.0 {
+            // The drive alone, sample by sample up to the window's start.
+            for i in first + 1..=w.start {
+                actuator.warm_up(d.time[i - 1], d.time[i] - d.time[i - 1], force_at(i - 1)).ok()?;
+            }
+        } else {
+            for i in first + 1..w.start {
+                actuator.record(d.time[i], force_at(i));
+            }
         }
         let mut plant = Plant::new(params, None, self.tolerance, s0, actuator.applied_force()).ok()?;
         let has_force = d.force.is_some();
@@ -425,11 +443,11 @@ impl Experiment {
             if has_force {
                 // Zero-order hold of each measured force sample.
                 while i < k {
-                    actuator.drive(&mut plant, d.time[i], d.time[i + 1] - d.time[i], force_at(i)).ok()?;
+                    actuator.drive_or_discard(&mut plant, d.time[i], d.time[i + 1] - d.time[i], force_at(i)).ok()?;
                     i += 1;
                 }
             } else if k > i {
-                actuator.drive(&mut plant, d.time[i], d.time[k] - d.time[i], 0.0).ok()?;
+                actuator.drive_or_discard(&mut plant, d.time[i], d.time[k] - d.time[i], 0.0).ok()?;
                 i = k;
             }
             let s = plant.state();

@@ -123,3 +123,26 @@ fn a_far_off_nominal_period_is_found_on_short_free_swings() {
         }
     }
 }
+
+/// A first-order drive lag and a transport delay are different physics, and a record that
+/// resolves them tells them apart: each hidden alone is named as itself, with an interval around
+/// the hidden value.
+#[test]
+fn a_drive_lag_is_told_from_a_delay() {
+    for (effect, parameter, value) in [
+        ("actuator_time_constant", "actuator_time_constant", 0.03),
+        ("input_delay", "input_delay", 0.02),
+    ] {
+        let mut truth = ModelConfig::nominal();
+        truth.set(parameter, value).unwrap();
+        let id = identify(lab_episodes(&truth, 11, 10, 6.0, 0.005), ModelConfig::nominal(), &Options::default()).unwrap();
+        let named: Vec<&str> = id.accepted.iter().map(|a| a.effect.name).collect();
+        println!("{effect}: named {named:?}; {}", id.statement);
+        assert_eq!(named.first(), Some(&effect), "{}", id.statement);
+        assert!(id.unexplained.is_none(), "{effect}: {}", id.statement);
+        let fit = &id.accepted[0].fit;
+        let i = fit.names.iter().position(|n| *n == parameter).unwrap();
+        let (lo, hi) = fit.ci95[i];
+        assert!((lo..=hi).contains(&value), "{effect}: {} [{lo}, {hi}] for {value}", fit.values[i]);
+    }
+}

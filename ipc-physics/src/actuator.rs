@@ -153,6 +153,20 @@ impl Actuator {
         result
     }
 
+    /// [`Actuator::drive`] for a caller that discards the plant and the actuator when a step
+    /// fails (identification abandons the window): no copy of either is kept to restore them,
+    /// which is a fifth of the cost of a 1 ms step. After an error both are unusable.
+    pub fn drive_or_discard(&mut self, plant: &mut Plant, t: f64, h: f64, command: f64) -> Result<StepStats, StepError> {
+        if !(h.is_finite() && h > 0.0) {
+            return Err(StepError::InvalidStepSize(h));
+        }
+        if !command.is_finite() {
+            return Err(StepError::InvalidForce(command));
+        }
+        self.history.push_back((t, self.params.force(command)));
+        self.drive_pieces(Some(plant), t, h)
+    }
+
     /// Advance the drive alone (delay and lag, no plant) over `[t, t + h]` with `command` set at
     /// `t`: to bring the lag's state to what the commands before a simulation left, as `drive`
     /// would have, where the plant's motion before it is not simulated (a window of a record).
