@@ -69,6 +69,23 @@ fn main() {
                 // The horizon `identify` chooses for a hanging pendulum.
                 let exp = Experiment::new(data, 1.0).unwrap();
                 let train: Vec<usize> = (0..exp.windows.len()).step_by(2).collect();
+                // As `identify` starts a one-parameter effect: from the best of a coarse scan.
+                let mut start = start.clone();
+                if effect.params.len() == 1 {
+                    let zero: Vec<Vec<f64>> = train.iter().map(|&w| vec![0.0; exp.windows[w].free.len()]).collect();
+                    let offsets = exp.refined_offsets_of(&base, &train).unwrap_or(zero);
+                    let mut best = (f64::INFINITY, start[0]);
+                    for v in ipc_identify::scan_values(&effect.params[0], start[0]) {
+                        let mut c = base;
+                        c.set(effect.params[0].name, v).unwrap();
+                        if let Some(cost) = exp.cost_at_offsets(&c, &train, &offsets) {
+                            if cost < best.0 {
+                                best = (cost, v);
+                            }
+                        }
+                    }
+                    start[0] = best.1;
+                }
                 let Some(fit) = levenberg_marquardt(&exp, &base, effect.params, &start, &train) else {
                     eprintln!("{name} {rate} Hz seed {seed}: the fit failed");
                     total += 1;

@@ -179,8 +179,9 @@ pub fn channel_rmse(exp: &Experiment, cfg: &ModelConfig, which: &[usize]) -> Opt
 }
 
 /// Values tried before the local fit of a one-parameter effect (the cost can have several
-/// minima, e.g. a length that is wrong by a whole swing over the horizon).
-fn scan_values(spec: &ParamSpec, current: f64) -> Vec<f64> {
+/// minima, e.g. a length that is wrong by a whole swing over the horizon; a force limit of 0 is
+/// no limit, where the cost has no slope).
+pub fn scan_values(spec: &ParamSpec, current: f64) -> Vec<f64> {
     let v: Vec<f64> = match spec.start {
         None => [0.25, 0.35, 0.5, 0.7, 0.85, 1.0, 1.2, 1.4, 2.0, 2.8, 4.0].iter().map(|f| current * f).collect(),
         Some(s) if spec.min >= 0.0 => {

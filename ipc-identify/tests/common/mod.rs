@@ -134,7 +134,8 @@ pub fn lab_record(truth: &ModelConfig, seed: u64, duration: f64, dt: f64) -> Dat
         seed,
         x_resolution: LAB_X_RESOLUTION,
         theta_resolution: LAB_THETA_RESOLUTION,
-        theta_offset: 0.0,
+        // The angle sensor's zero, as the model's `theta_sensor_offset` describes it.
+        theta_offset: truth.theta_offset,
     };
     let pi = std::f64::consts::PI;
     let start = State { x: 0.0, x_dot: 0.0, theta: pi + 0.4 * (uniform(seed, 99) - 0.5), theta_dot: 0.0 };
