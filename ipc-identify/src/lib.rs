@@ -223,12 +223,76 @@ fn applicable(effect: &Effect, data: &Dataset) -> Result<(), String> {
 }
 
 /// Least relative decrease of the training cost that some scanned value of a candidate's
-/// parameters must give before the candidate is fitted. A candidate that the held-out test could
+/// parameter, or the score test at the base model ([`linearised_decrease`]), must give before
+/// the candidate is fitted. A candidate that the held-out test could
 /// accept must predict at least `min_gain` (1.1) better, some 17 % of the cost; one whose best
 /// scanned value gains under 1 % on the training windows (their start states held at the base
 /// model's) is not worth a fit. The screen is far below the test's bar on purpose: the scan
 /// holds the start states and the other parameters, so it understates what a fit can reach.
 pub const SCREEN_DECREASE: f64 = 0.01;
+
+/// The base model linearised on the training windows, once per round, for the screen's score
+/// test: each window's residuals and their derivatives with respect to its start state.
+struct BaseLinearisation {
+    residuals: Vec<Vec<f64>>,
+    offset_jacobians: Vec<nalgebra::DMatrix<f64>>,
+}
+
+fn linearise_base(exp: &Experiment, base: &ModelConfig, train: &[usize], offsets: &[Vec<f64>]) -> Option<BaseLinearisation> {
+    let idx: Vec<usize> = (0..train.len()).collect();
+    let per: Vec<(Vec<f64>, nalgebra::DMatrix<f64>)> = shooting::par_map(exp.threads, &idx, |k| {
+        let w = &exp.windows[train[k]];
+        let mut r = Vec::new();
+        exp.simulate_offsets(base, w, &offsets[k], &mut r)?;
+        let ju = exp.offset_jacobian(base, w, &offsets[k], &r)?;
+        Some((r, ju))
+    })
+    .into_iter()
+    .collect::<Option<_>>()?;
+    let (residuals, offset_jacobians) = per.into_iter().unzip();
+    Some(BaseLinearisation { residuals, offset_jacobians })
+}
+
+/// The score test of one parameter at the base model: the decrease of the training cost that
+/// one Gauss-Newton step in `spec` would give, the windows' start states re-fitted with it
+/// (eliminated, as in the fit), over the base cost. Unlike the scan it sees a parameter whose
+/// effect the base model's start states had leaned against (a drive gain that the base model's
+/// fitted start velocities partly imitate).
+fn linearised_decrease(
+    exp: &Experiment,
+    cfg: &ModelConfig,
+    spec: &ParamSpec,
+    train: &[usize],
+    offsets: &[Vec<f64>],
+    lin: &BaseLinearisation,
+    base_cost: f64,
+) -> Option<f64> {
+    let p0 = cfg.get(spec.name)?;
+    let h = 1e-4 * spec.scale.max(p0.abs() * 1e-2);
+    let h = if p0 + h > spec.max { -h } else { h };
+    let mut stepped = *cfg;
+    stepped.set(spec.name, p0 + h).ok()?;
+    let idx: Vec<usize> = (0..train.len()).collect();
+    let shares: Vec<(f64, f64)> = shooting::par_map(exp.threads, &idx, |k| {
+        let w = &exp.windows[train[k]];
+        let r = &lin.residuals[k];
+        let mut rq = Vec::with_capacity(r.len());
+        exp.simulate_offsets(&stepped, w, &offsets[k], &mut rq)?;
+        let jp = nalgebra::DMatrix::from_iterator(r.len(), 1, rq.iter().zip(r).map(|(a, b)| (a - b) / h));
+        let block = lsq::Block {
+            r: nalgebra::DVector::from_column_slice(r),
+            jp,
+            ju: lin.offset_jacobians[k].clone(),
+            u: nalgebra::DVector::from_column_slice(&offsets[k]),
+        };
+        let reduced = block.reduce(exp.prior_weight(), 0.0)?;
+        Some((reduced.information()[(0, 0)], reduced.score()[0]))
+    })
+    .into_iter()
+    .collect::<Option<_>>()?;
+    let (information, score) = shares.iter().fold((0.0, 0.0), |(a, b), (i, s)| (a + i, b + s));
+    (information > 0.0).then(|| score * score / information / base_cost)
+}
 
 /// What became of a candidate before the held-out test.
 enum Tried {
@@ -250,7 +314,7 @@ fn try_effect(
     train: &[usize],
     offsets: &[Vec<f64>],
     base_cost: f64,
-    screen: bool,
+    screen: Option<&BaseLinearisation>,
 ) -> Tried {
     let mut specs: Vec<ParamSpec> = accepted.iter().flat_map(|a| a.effect.params.iter().copied()).collect();
     let mut start: Vec<f64> = specs.iter().map(|s| base.get(s.name).unwrap()).collect();
@@ -292,9 +356,14 @@ fn try_effect(
             own_start[i] = best.1;
         }
     }
-    let decrease = 1.0 - best_overall / base_cost;
-    if screen && !(decrease >= SCREEN_DECREASE) {
-        return Tried::Screened(decrease.max(0.0));
+    let mut decrease = 1.0 - best_overall / base_cost;
+    if let Some(lin) = screen.filter(|_| !(decrease >= SCREEN_DECREASE)) {
+        // The scan held the base model's start states; the score test lets them move.
+        let linear = linearised_decrease(exp, &cfg, &own[0], train, offsets, lin, base_cost).unwrap_or(0.0);
+        decrease = decrease.max(linear);
+        if !(decrease >= SCREEN_DECREASE) {
+            return Tried::Screened(decrease.max(0.0));
+        }
     }
     specs.extend(own);
     start.extend(own_start);
@@ -531,6 +600,8 @@ pub fn identify_with_progress(
         let proposed_now: Vec<&'static str> = proposed.effects.clone();
         round_proposals.push(proposed);
         let base_train_cost = exp.cost_at_offsets(&current, &train, &train_offsets).unwrap_or(f64::INFINITY);
+        // Without it (the base cannot be linearised) nothing is screened.
+        let base_linearisation = linearise_base(&exp, &current, &train, &train_offsets);
         let mut alpha = opts.alpha;
         let mut round_pairs = Vec::new();
         let mut queue = if tried.is_empty() && base_rmse > lack_of_fit::NOISE_LEVEL_LIMIT {
@@ -554,9 +625,11 @@ pub fn identify_with_progress(
                 // What the residual proposes (and joint proposals) is fitted whatever the scan says.
                 // A one-parameter effect only: the coordinate scan of a joint effect (a spring's
                 // stiffness with its rest position at zero) can miss what only both together do.
-                let screen = effect.params.len() == 1
+                let screen = (effect.params.len() == 1
                     && proposals::parts_of(effect).len() == 1
-                    && !proposed_now.contains(&effect.name);
+                    && !proposed_now.contains(&effect.name))
+                .then_some(base_linearisation.as_ref())
+                .flatten();
                 let (fit, screened) =
                     match try_effect(&exp, &current, &accepted, effect, &train, &train_offsets, base_train_cost, screen) {
                         Tried::Fitted(fit) => (fit, None),
