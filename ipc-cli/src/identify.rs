@@ -522,7 +522,7 @@ fn resimulate_with_fmu(path: &Path, id: &Identification) -> Result<FmuCheck, Str
                     s.do_step(d.time[i], d.time[i + 1] - d.time[i])?;
                     i += 1;
                 }
-            } else {
+            } else if k > i {
                 s.do_step(d.time[i], d.time[k] - d.time[i])?;
                 i = k;
             }
