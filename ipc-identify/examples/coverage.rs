@@ -33,7 +33,7 @@ pub const HIDDEN: &[(&str, &[f64])] = &[
     ("cart_stribeck_friction", &[1.0, 0.05]),
     ("pendulum_quadratic_drag", &[2e-3]),
     ("pendulum_inertia", &[0.3729, 0.005]),
-    ("actuator_force_limit", &[8.0]),
+    ("actuator_force_limit", &[3.0]),
 ];
 
 fn main() {
@@ -72,13 +72,13 @@ fn main() {
                 // As `identify` starts a one-parameter effect: from the best of a coarse scan.
                 let mut start = start.clone();
                 if effect.params.len() == 1 {
-                    let zero: Vec<Vec<f64>> = train.iter().map(|&w| vec![0.0; exp.windows[w].free.len()]).collect();
-                    let offsets = exp.refined_offsets_of(&base, &train).unwrap_or(zero);
+                    let zero = ipc_identify::zero_offsets(&exp, &train);
+                    let offsets = exp.refined_offsets_of(&base, &train).unwrap_or(zero.clone());
                     let mut best = (f64::INFINITY, start[0]);
-                    for v in ipc_identify::scan_values(&effect.params[0], start[0]) {
+                    for v in ipc_identify::scan_values_for(&exp, &base, &effect.params[0], start[0]) {
                         let mut c = base;
                         c.set(effect.params[0].name, v).unwrap();
-                        if let Some(cost) = exp.cost_at_offsets(&c, &train, &offsets) {
+                        if let Some(cost) = ipc_identify::scan_cost(&exp, &c, &train, &offsets, &zero) {
                             if cost < best.0 {
                                 best = (cost, v);
                             }

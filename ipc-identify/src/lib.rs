@@ -211,6 +211,33 @@ pub fn length_from_period(exp: &Experiment, gravity: f64) -> Option<f64> {
     (length.is_finite() && length > 0.0).then_some(length)
 }
 
+/// The values a candidate's parameter `spec` is scanned over, from `current`: [`scan_values`],
+/// and what the record itself suggests: for a force limit the record's force levels (a limit
+/// acts only below the largest force, and a fixed grid of 2.5, 5, 10, 20 N falls between a limit
+/// and the forces that reach it), for a pendulum length the one the measured period of a free
+/// swing implies ([`length_from_period`]).
+pub fn scan_values_for(exp: &Experiment, cfg: &ModelConfig, spec: &ParamSpec, current: f64) -> Vec<f64> {
+    let mut values = scan_values(spec, current);
+    if spec.name == "actuator_force_limit" {
+        if let Some(f) = &exp.data.force {
+            let mut mapped: Vec<f64> = f.iter().map(|c| cfg.actuator.force(*c).abs()).collect();
+            mapped.sort_by(f64::total_cmp);
+            for q in [0.5, 0.7, 0.8, 0.9, 0.95, 0.99] {
+                let v = mapped[((mapped.len() - 1) as f64 * q) as usize];
+                if v > 0.0 {
+                    values.push(v.clamp(spec.min, spec.max));
+                }
+            }
+        }
+    }
+    if spec.name == "pendulum_length" {
+        if let Some(l) = length_from_period(exp, cfg.plant.gravity) {
+            values.extend([0.9, 1.0, 1.1].iter().map(|f| (f * l).clamp(spec.min, spec.max)));
+        }
+    }
+    values
+}
+
 fn applicable(effect: &Effect, data: &Dataset) -> Result<(), String> {
     let moving = data.x.as_ref().is_some_and(|x| x.iter().any(|v| (v - x[0]).abs() > 1e-9));
     let forced = data.force.as_ref().is_some_and(|f| f.iter().any(|v| *v != 0.0));
@@ -294,6 +321,17 @@ fn linearised_decrease(
     (information > 0.0).then(|| score * score / information / base_cost)
 }
 
+/// The training cost of `cfg` for the scan: from the start states fitted for the base model, or
+/// from the windows' first-guess start states, whichever is lower. The base model's start states
+/// suit models near it; where the base is far off (a drive that saturates at 3 N while the base
+/// has no limit) they suit no other model, and the first guess tells the values apart.
+pub fn scan_cost(exp: &Experiment, cfg: &ModelConfig, train: &[usize], offsets: &[Vec<f64>], first_guess: &[Vec<f64>]) -> Option<f64> {
+    match (exp.cost_at_offsets(cfg, train, offsets), exp.cost_at_offsets(cfg, train, first_guess)) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
+    }
+}
+
 /// What became of a candidate before the held-out test.
 enum Tried {
     /// Fitted (`None`: the fit or its simulation failed).
@@ -330,21 +368,16 @@ fn try_effect(
     // Coarse scan of each own parameter, the others at their start, the window start states held
     // at those refined for the base model (cheap: one simulation per window and value).
     let mut best_overall = f64::INFINITY;
+    let first_guess = zero_offsets(exp, train);
     for i in 0..own.len() {
         let mut best = (f64::INFINITY, own_start[i]);
-        let mut values = scan_values(&own[i], own_start[i]);
-        if own[i].name == "pendulum_length" {
-            // Also around the length the measured period implies (see [`length_from_period`]).
-            if let Some(l) = length_from_period(exp, cfg.plant.gravity) {
-                values.extend([0.9, 1.0, 1.1].iter().map(|f| (f * l).clamp(own[i].min, own[i].max)));
-            }
-        }
+        let values = scan_values_for(exp, &cfg, &own[i], own_start[i]);
         for v in values {
             let mut c = cfg;
             for (j, (spec, value)) in own.iter().zip(&own_start).enumerate() {
                 let _ = c.set(spec.name, if j == i { v } else { *value });
             }
-            if let Some(cost) = exp.cost_at_offsets(&c, train, offsets) {
+            if let Some(cost) = scan_cost(exp, &c, train, offsets, &first_guess) {
                 if cost < best.0 {
                     best = (cost, v);
                 }
@@ -414,7 +447,7 @@ fn split(exp: &Experiment) -> (Vec<usize>, Vec<usize>, bool) {
 }
 
 /// No start-state offsets, for each window of `which`.
-fn zero_offsets(exp: &Experiment, which: &[usize]) -> Vec<Vec<f64>> {
+pub fn zero_offsets(exp: &Experiment, which: &[usize]) -> Vec<Vec<f64>> {
     which.iter().map(|&w| vec![0.0; exp.windows[w].free.len()]).collect()
 }
 
