@@ -457,7 +457,8 @@ fn mean_square(r: &[Vec<f64>]) -> f64 {
 }
 
 /// Why nothing (more) was accepted in a round, from its candidates; `alpha` is the round's
-/// significance level (the option's, divided by the candidates tested on held-out data).
+/// significance level (the option's, divided by the candidates that reach the gain threshold on
+/// held-out data).
 fn why_none(round: &[Candidate], opts: &Options, alpha: f64, accepted: usize) -> String {
     let what = if accepted == 0 { "no effect is named" } else { "no further effect is accepted" };
     let Some(best) = round.iter().filter(|c| c.comparison.is_some()).max_by(|a, b| a.gain.total_cmp(&b.gain)) else {
@@ -503,7 +504,7 @@ fn why_none(round: &[Candidate], opts: &Options, alpha: f64, accepted: usize) ->
         };
         return format!(
             "{what}: the best candidate, {}, gains {:.2}x {on} but p = {:.2e} is not below {:.1e} ({} divided by the \
-             {:.0} candidates tested on the held-out data): {more}",
+             {:.0} candidates that reach the gain threshold on the held-out data): {more}",
             best.effect.name,
             best.gain,
             best.p_value,
@@ -703,11 +704,14 @@ pub fn identify_with_progress(
                     confounded,
                 });
             }
-            // Bonferroni over the candidates tested on the held-out data: the screen looked only at
-            // training windows, so a screened candidate is no test. An effect whose parameters the
-            // record cannot separate (from each other or from an accepted one) is not confirmed as
-            // it is: the pair is reported instead.
-            let tested = round.iter().filter(|c| c.comparison.is_some()).count().max(1);
+            // Bonferroni over the candidates that could be named: tested on the held-out data (a
+            // screened one, judged on training windows only, is no test) and predicting at least
+            // `min_gain` better there (below it a candidate is not named whatever its p, so its p
+            // decides nothing). On clean records hardly any candidate reaches the gain, and the
+            // lab-rate calibration names nothing; a record where several effects would each help
+            // pays for each. An effect whose parameters the record cannot separate (from each
+            // other or from an accepted one) is not confirmed as it is: the pair is reported.
+            let tested = round.iter().filter(|c| c.comparison.is_some() && c.gain >= opts.min_gain).count().max(1);
             alpha = opts.alpha / tested as f64;
             round_pairs.clear();
             for c in round.iter_mut() {
