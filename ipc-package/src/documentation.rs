@@ -208,7 +208,7 @@ mod tests {
     #[test]
     fn the_protocol_page_renders_the_markdown_tables() {
         let html = protocol_html();
-        assert!(html.contains("<h1>IPC rig protocol, version 1</h1>"), "{html}");
+        assert!(html.contains("<h1>IPC rig protocol, versions 1 and 2</h1>"), "{html}");
         assert!(html.contains("<table>") && html.contains("<td>sample_after_us</td>"), "{html}");
         assert!(!html.contains("|---"), "a table was left as markdown");
     }
