@@ -196,5 +196,5 @@ def test_controller_documentation_has_the_rig_protocol(controller_fmu):
     assert "protocol.html" in index.links
     page = parse_page(pages["protocol.html"], "documentation/protocol.html")
     text = " ".join(page.text)
-    assert "IPC rig protocol, version 1" in text and "Command frame" in text and "sample_after_us" in text
+    assert "IPC rig protocol, versions 1 and 2" in text and "Command frame" in text and "sample_after_us" in text
     assert "table" in page.tags and "|---" not in pages["protocol.html"]
