@@ -33,7 +33,20 @@ fn description_only_fmus(dir: &Path) -> PathBuf {
     fmu_dir
 }
 
-const FREE_SWING: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../shared/data/real/single_pendulum_free_swing.csv");
+/// A free swing's CSV (time, theta, theta_dot; hanging at pi, 1 s period) written into `dir`:
+/// what these tests need is a well-formed log, not a real one (a clone has no ../shared).
+fn free_swing(dir: &Path) -> String {
+    let mut text = String::from("time,theta,theta_dot\n");
+    for i in 0..3000 {
+        let t = i as f64 * 1e-3;
+        let w = std::f64::consts::TAU;
+        let decay = (-0.05 * t).exp();
+        text += &format!("{t},{},{}\n", std::f64::consts::PI + 0.5 * (w * t).cos() * decay, -0.5 * w * (w * t).sin() * decay);
+    }
+    let path = dir.join("free_swing.csv");
+    std::fs::write(&path, text).unwrap();
+    path.to_str().unwrap().to_string()
+}
 
 #[test]
 fn usage_errors_exit_2_and_name_the_argument() {
@@ -54,7 +67,8 @@ fn usage_errors_exit_2_and_name_the_argument() {
 
 #[test]
 fn a_column_option_that_does_not_fit_the_file_is_a_usage_error() {
-    let out = ipc(&["identify", FREE_SWING, "--out", "x", "--column", "theta=angle"]);
+    let swing = free_swing(&scratch("column"));
+    let out = ipc(&["identify", &swing, "--out", "x", "--column", "theta=angle"]);
     let e = stderr(&out);
     assert_eq!(out.status.code(), Some(2), "{e}");
     assert!(e.contains("'angle'") && e.contains("time, theta, theta_dot"), "{e}");
@@ -86,7 +100,7 @@ fn a_params_value_out_of_range_names_the_parameter_and_its_range() {
     let params = dir.join("P.toml");
     std::fs::write(&params, "cart_mass = -2\n").unwrap();
     let out =
-        ipc(&["identify", FREE_SWING, "--out", dir.join("id").to_str().unwrap(), "--params", params.to_str().unwrap()]);
+        ipc(&["identify", &free_swing(&dir), "--out", dir.join("id").to_str().unwrap(), "--params", params.to_str().unwrap()]);
     let e = stderr(&out);
     assert_eq!(out.status.code(), Some(1), "{e}");
     assert!(e.contains("P.toml: cart_mass: must be a finite value > 0 kg, got -2"), "{e}");
