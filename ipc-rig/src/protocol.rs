@@ -355,14 +355,19 @@ fn check_keyed(raw: &[u8], expected_type: u8, key: &RigKey) -> Result<(), FrameE
     Ok(())
 }
 
+/// A version-1 body made keyed (version 2): the version byte, then both nonces appended (the tag
+/// and the CRC follow in [`finish_keyed`]).
+fn keyed(mut body: Vec<u8>, controller_nonce: u32, link_nonce: u32) -> Vec<u8> {
+    body[0] = VERSION_KEYED;
+    body.extend_from_slice(&controller_nonce.to_le_bytes());
+    body.extend_from_slice(&link_nonce.to_le_bytes());
+    body
+}
+
 impl SensorFrame {
     /// Keyed body without tag and CRC (for tests and fault injection).
     pub fn keyed_body(&self) -> Vec<u8> {
-        let mut b = self.body();
-        b[0] = VERSION_KEYED;
-        b.extend_from_slice(&self.controller_nonce.to_le_bytes());
-        b.extend_from_slice(&self.link_nonce.to_le_bytes());
-        b
+        keyed(self.body(), self.controller_nonce, self.link_nonce)
     }
 
     /// Append the keyed wire form (version 2: nonces, tag, CRC; COBS + delimiter) to `out`.
@@ -462,11 +467,7 @@ impl CommandFrame {
 
     /// Keyed body without tag and CRC.
     pub fn keyed_body(&self) -> Vec<u8> {
-        let mut b = self.body();
-        b[0] = VERSION_KEYED;
-        b.extend_from_slice(&self.controller_nonce.to_le_bytes());
-        b.extend_from_slice(&self.link_nonce.to_le_bytes());
-        b
+        keyed(self.body(), self.controller_nonce, self.link_nonce)
     }
 
     /// Append the keyed wire form (version 2) to `out`.
