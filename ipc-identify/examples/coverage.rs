@@ -74,16 +74,7 @@ fn main() {
                 if effect.params.len() == 1 {
                     let zero = ipc_identify::zero_offsets(&exp, &train);
                     let offsets = exp.refined_offsets_of(&base, &train).unwrap_or(zero.clone());
-                    let mut best = (f64::INFINITY, start[0]);
-                    for v in ipc_identify::scan_values_for(&exp, &base, &effect.params[0], start[0]) {
-                        let mut c = base;
-                        c.set(effect.params[0].name, v).unwrap();
-                        if let Some(cost) = ipc_identify::scan_cost(&exp, &c, &train, &offsets, &zero) {
-                            if cost < best.0 {
-                                best = (cost, v);
-                            }
-                        }
-                    }
+                    let best = ipc_identify::scan_parameter(&exp, &base, &effect.params[0], start[0], &train, &offsets, &zero);
                     start[0] = best.1;
                 }
                 let Some(fit) = levenberg_marquardt(&exp, &base, effect.params, &start, &train) else {

@@ -100,10 +100,12 @@ fn main() {
                 .map(|p| read_record(&std::fs::read_to_string(p).unwrap(), &p.file_name().unwrap().to_string_lossy(), &o).unwrap())
                 .collect();
             let data = join(records).unwrap().data;
+            // The lab's nominal model as shipped for users (docs/examples/cartpole-ini.toml).
+            let text = std::fs::read_to_string("docs/examples/cartpole-ini.toml").expect("run from the repository root");
+            let table: toml::Table = text.parse().expect("docs/examples/cartpole-ini.toml is TOML");
             let mut lab = ModelConfig::nominal();
-            for (name, v) in [("cart_mass", 0.25175), ("pendulum_mass", 0.06525), ("pendulum_length", 0.26333),
-                ("cart_viscous_friction", 6.34), ("pivot_damping", 2.5e-4)] {
-                lab.set(name, v).unwrap();
+            for (name, v) in &table {
+                lab.set(name, v.as_float().expect("numbers")).unwrap();
             }
             time("40 real cart-pole episodes at 50 Hz", &data, &lab, &opts, repeat);
         }

@@ -332,6 +332,33 @@ pub fn scan_cost(exp: &Experiment, cfg: &ModelConfig, train: &[usize], offsets: 
     }
 }
 
+/// The coarse scan of one parameter `spec` from `current` ([`scan_values_for`]), the rest of
+/// `cfg` held, each value's cost by [`scan_cost`]: the lowest `(cost, value)`; the cost is
+/// infinite when no value could be simulated.
+pub fn scan_parameter(
+    exp: &Experiment,
+    cfg: &ModelConfig,
+    spec: &ParamSpec,
+    current: f64,
+    train: &[usize],
+    offsets: &[Vec<f64>],
+    first_guess: &[Vec<f64>],
+) -> (f64, f64) {
+    let mut best = (f64::INFINITY, current);
+    for v in scan_values_for(exp, cfg, spec, current) {
+        let mut c = *cfg;
+        if c.set(spec.name, v).is_err() {
+            continue;
+        }
+        if let Some(cost) = scan_cost(exp, &c, train, offsets, first_guess) {
+            if cost < best.0 {
+                best = (cost, v);
+            }
+        }
+    }
+    best
+}
+
 /// What became of a candidate before the held-out test.
 enum Tried {
     /// Fitted (`None`: the fit or its simulation failed).
@@ -370,19 +397,11 @@ fn try_effect(
     let mut best_overall = f64::INFINITY;
     let first_guess = zero_offsets(exp, train);
     for i in 0..own.len() {
-        let mut best = (f64::INFINITY, own_start[i]);
-        let values = scan_values_for(exp, &cfg, &own[i], own_start[i]);
-        for v in values {
-            let mut c = cfg;
-            for (j, (spec, value)) in own.iter().zip(&own_start).enumerate() {
-                let _ = c.set(spec.name, if j == i { v } else { *value });
-            }
-            if let Some(cost) = scan_cost(exp, &c, train, offsets, &first_guess) {
-                if cost < best.0 {
-                    best = (cost, v);
-                }
-            }
+        let mut others = cfg;
+        for (spec, value) in own.iter().zip(&own_start) {
+            let _ = others.set(spec.name, *value);
         }
+        let best = scan_parameter(exp, &others, &own[i], own_start[i], train, offsets, &first_guess);
         best_overall = best_overall.min(best.0);
         // Coordinate by coordinate: the next parameter is scanned from this one's best value.
         if best.0.is_finite() {

@@ -91,11 +91,18 @@ pub fn record_through(
 /// one after the other in time, as a lab logs repeated runs.
 #[allow(dead_code)]
 pub fn episodes(truth: &ModelConfig, amplitude: f64, seed: u64, count: usize, duration: f64, dt: f64) -> Dataset {
+    one_after_another(count, dt, |k| record_with(truth, amplitude, seed + k as u64, duration, dt))
+}
+
+#[allow(dead_code)]
+/// `count` records of `make(k)` joined into one record with one segment each, each starting
+/// `gap` seconds after the previous one ends.
+fn one_after_another(count: usize, gap: f64, make: impl Fn(usize) -> Dataset) -> Dataset {
     let mut all = Dataset { x: Some(Vec::new()), force: Some(Vec::new()), ..Default::default() };
     for k in 0..count {
-        let e = record_with(truth, amplitude, seed + k as u64, duration, dt);
+        let e = make(k);
         let start = all.time.len();
-        let t0 = all.time.last().map_or(0.0, |t| t + dt);
+        let t0 = all.time.last().map_or(0.0, |t| t + gap);
         all.time.extend(e.time.iter().map(|t| t + t0));
         all.theta.extend(e.theta);
         all.x.as_mut().unwrap().extend(e.x.unwrap());
@@ -174,16 +181,6 @@ pub fn lab_record(truth: &ModelConfig, seed: u64, duration: f64, dt: f64) -> Dat
 /// `count` episodes of [`lab_record`] (seeds `1000 seed + k`), one after the other in time.
 #[allow(dead_code)]
 pub fn lab_episodes(truth: &ModelConfig, seed: u64, count: usize, duration: f64, dt: f64) -> Dataset {
-    let mut all = Dataset { x: Some(Vec::new()), force: Some(Vec::new()), ..Default::default() };
-    for k in 0..count {
-        let e = lab_record(truth, 1000 * seed + k as u64, duration, dt);
-        let start = all.time.len();
-        let t0 = all.time.last().map_or(0.0, |t| t + 10.0);
-        all.time.extend(e.time.iter().map(|t| t + t0));
-        all.theta.extend(e.theta);
-        all.x.as_mut().unwrap().extend(e.x.unwrap());
-        all.force.as_mut().unwrap().extend(e.force.unwrap());
-        all.segments.push(ipc_identify::Segment { name: format!("episode {}", k + 1), start, end: all.time.len() });
-    }
-    all
+    // Ten seconds between episodes, as between a lab's runs.
+    one_after_another(count, 10.0, |k| lab_record(truth, 1000 * seed + k as u64, duration, dt))
 }
