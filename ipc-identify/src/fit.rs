@@ -30,6 +30,22 @@ pub struct FitResult {
     pub information: DMatrix<f64>,
 }
 
+impl FitResult {
+    /// No parameter fitted: the model `cfg` as it is (an accepted effect that adds none, such as
+    /// the episodes' sensor zeros, before any physics was fitted).
+    pub fn unchanged(cfg: &ModelConfig) -> FitResult {
+        FitResult {
+            config: *cfg,
+            names: Vec::new(),
+            values: Vec::new(),
+            ci95: Vec::new(),
+            cost: f64::NAN,
+            iterations: 0,
+            information: DMatrix::zeros(0, 0),
+        }
+    }
+}
+
 fn configured(base: &ModelConfig, specs: &[ParamSpec], values: &[f64]) -> ModelConfig {
     let mut c = *base;
     for (s, v) in specs.iter().zip(values) {

@@ -13,6 +13,7 @@ pub mod checks;
 pub mod data;
 pub mod decision;
 pub mod describe;
+pub mod episodes;
 pub mod error;
 pub mod fit;
 pub mod identifiability;
@@ -150,6 +151,9 @@ pub struct Identification {
     pub proposals: Vec<proposals::Proposals>,
     /// Why the search stopped adding effects.
     pub stop_reason: String,
+    /// Each episode's own sensor zeros, when the search accepted them ([`episodes`]); the
+    /// record in [`Identification::experiment`] is then corrected to the shared zero.
+    pub episode_offsets: Vec<episodes::EpisodeOffset>,
     /// The held-out data are whole episodes the fit never saw (else every other window).
     pub held_out_episodes: bool,
     /// The options it ran with.
@@ -422,6 +426,59 @@ fn try_effect(
     Tried::Fitted(levenberg_marquardt_from(exp, &cfg, &specs, &start, train, Some(offsets)))
 }
 
+/// The per-episode zeros as a candidate: fitted per episode ([`episodes::fit`]), screened like
+/// a one-parameter effect (their training cost must fall by [`SCREEN_DECREASE`]), then judged on
+/// the held-out windows of the corrected record like every candidate. Returns the candidate and,
+/// when it was tested, the zeros with the corrected record.
+#[allow(clippy::too_many_arguments)]
+fn try_episode_offsets(
+    exp: &Experiment,
+    current: &ModelConfig,
+    train: &[usize],
+    validation: &[usize],
+    train_offsets: &[Vec<f64>],
+    base_train_cost: f64,
+    (current_r, current_u): (&[Vec<f64>], &[Vec<f64>]),
+    channels: usize,
+) -> (Candidate, Option<(Vec<episodes::EpisodeOffset>, Experiment)>) {
+    let untested = Candidate {
+        effect: &episodes::EFFECT,
+        screened: None,
+        fit: None,
+        rmse: f64::INFINITY,
+        gain: 0.0,
+        p_value: 1.0,
+        comparison: None,
+        score: f64::INFINITY,
+        significant: false,
+        identifiable: true,
+        confounded: false,
+    };
+    let Some((offsets, train_cost)) = episodes::fit(exp, current, train, validation) else { return (untested, None) };
+    // The base cost over the same training windows (episodes with a fitted zero).
+    let fitted: Vec<usize> = (0..train.len())
+        .filter(|&k| offsets.iter().any(|o| !o.from_held_out && o.segment == exp.windows[train[k]].segment))
+        .collect();
+    let windows: Vec<usize> = fitted.iter().map(|&k| train[k]).collect();
+    let start: Vec<Vec<f64>> = fitted.iter().map(|&k| train_offsets[k].clone()).collect();
+    let base = exp.cost_at_offsets(current, &windows, &start).unwrap_or(f64::INFINITY);
+    let decrease = (base - train_cost).max(0.0) / base_train_cost;
+    if offsets.is_empty() || !(decrease >= SCREEN_DECREASE) {
+        return (Candidate { screened: Some(decrease.max(0.0)), ..untested }, None);
+    }
+    let corrected = episodes::corrected(exp, current, &offsets);
+    let Some((r, _)) = corrected.residuals_from(current, validation, current_u) else { return (untested, None) };
+    let c = decision::compare(current_r, &r, channels);
+    let candidate = Candidate {
+        rmse: mean_square(&r).sqrt(),
+        gain: c.gain,
+        p_value: c.p_value,
+        comparison: Some(c),
+        ..untested
+    };
+    (candidate, Some((offsets, corrected)))
+}
+
 /// Windows wanted at least when the horizon is chosen automatically: fewer leave the fit too
 /// few training windows for its intervals and the test too few held-out ones.
 const MIN_WINDOWS: usize = 16;
@@ -598,6 +655,7 @@ pub fn identify_with_progress(
     let mut round_proposals = Vec::new();
     let mut unresolved: Vec<identifiability::Confounded> = Vec::new();
     let mut stop_reason = None;
+    let mut episode_offsets: Vec<episodes::EpisodeOffset> = Vec::new();
     while accepted.len() < opts.max_effects {
         let base_mse = mean_square(&current_r);
         let base_params: usize = accepted.iter().map(|a| a.effect.params.len()).sum();
@@ -663,6 +721,26 @@ pub fn identify_with_progress(
             tried
         };
         let mut round = Vec::new();
+        // The episodes' own sensor zeros, once per round until accepted: nuisance parameters
+        // of each episode, fitted with the physics held ([`episodes`]).
+        let mut offsets_tried = None;
+        if episode_offsets.is_empty() && episodes::applicable(&exp) {
+            progress(&Progress { round: rounds.len() + 1, candidate: 0, candidates: 0, effect: episodes::EFFECT.name });
+            let (candidate, offsets) = try_episode_offsets(
+                &exp,
+                &current,
+                &train,
+                &validation,
+                &train_offsets,
+                base_train_cost,
+                (&current_r, &current_u),
+                channels,
+            );
+            let k = base_params + offsets.as_ref().map_or(0, |(o, _)| o.iter().map(|e| 1 + usize::from(e.x.is_some())).sum());
+            let score = if candidate.comparison.is_some() { score_of(candidate.rmse.powi(2), k) } else { f64::INFINITY };
+            round.push(Candidate { score, ..candidate });
+            offsets_tried = offsets;
+        }
         let mut done = 0;
         while !queue.is_empty() {
             let todo = std::mem::take(&mut queue);
@@ -757,6 +835,16 @@ pub fn identify_with_progress(
         }
         rounds.push(round);
         match best {
+            Some(c) if std::ptr::eq(c.effect, &episodes::EFFECT) => {
+                let (offsets, corrected) = offsets_tried.take().expect("the episode zeros were fitted this round");
+                exp = corrected;
+                let (_, u) = exp.residuals_from(&current, &validation, &current_u).unwrap();
+                (current_r, current_u) = exp.residuals_from(&current, &validation, &u).unwrap();
+                // The physics of the joint fit so far, unchanged (the zeros are not its parameters).
+                let fit = accepted.last().map_or_else(|| fit::FitResult::unchanged(&current), |a| a.fit.clone());
+                accepted.push(Accepted { effect: c.effect, fit, gain: c.gain, identifiable: true });
+                episode_offsets = offsets;
+            }
             Some(c) => {
                 let fit = c.fit.unwrap();
                 current = fit.config;
@@ -794,6 +882,7 @@ pub fn identify_with_progress(
     for c in rounds.iter().flatten().filter(|c| !c.significant) {
         let richer = accepted.iter().any(|a| {
             a.effect.name != c.effect.name
+                && !a.effect.params.is_empty()
                 && a.effect.params.iter().all(|p| c.effect.params.iter().any(|q| q.name == p.name))
         });
         if let (true, Some(fit)) = (richer, &c.fit) {
@@ -809,6 +898,10 @@ pub fn identify_with_progress(
     if !confounded.is_empty() {
         statement += " ";
         statement += &identifiability::sentence(&confounded);
+    }
+    if !episode_offsets.is_empty() {
+        statement += " ";
+        statement += &episodes::sentence(&episode_offsets);
     }
     statement += " ";
     statement += &describe::describe(&exp, &nominal, &current, horizon, channel_rmse_nominal, best_first);
@@ -834,6 +927,7 @@ pub fn identify_with_progress(
         skipped,
         statement,
         stop_reason,
+        episode_offsets,
         held_out_episodes,
         options: *opts,
         unexplained,

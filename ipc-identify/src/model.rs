@@ -11,18 +11,23 @@ pub struct ModelConfig {
     pub plant: PlantParams,
     pub actuator: ActuatorParams,
     pub theta_offset: f64,
+    /// The cart position sensor's zero [m] (measured = true + offset). Not a plant-FMU variable:
+    /// only fitted per episode ([`crate::episodes`]), where the model depends on the cart's
+    /// position; a record's shared zero is the free start positions' business.
+    pub x_offset: f64,
 }
 
 impl ModelConfig {
     /// The paper's Table 3 plant, no friction, ideal drive and sensor.
     pub fn nominal() -> ModelConfig {
-        ModelConfig { plant: PlantParams::PAPER, actuator: ActuatorParams::IDEAL, theta_offset: 0.0 }
+        ModelConfig { plant: PlantParams::PAPER, actuator: ActuatorParams::IDEAL, theta_offset: 0.0, x_offset: 0.0 }
     }
 
     /// Set a parameter by its plant-FMU variable name.
     pub fn set(&mut self, name: &str, value: f64) -> Result<(), UnknownParameter> {
         let field = match name {
             "theta_sensor_offset" => Some(&mut self.theta_offset),
+            X_SENSOR_OFFSET => Some(&mut self.x_offset),
             _ => self.plant.field_mut(name).or_else(|| self.actuator.field_mut(name)),
         };
         *field.ok_or_else(|| UnknownParameter { name: name.to_string() })? = value;
@@ -32,6 +37,9 @@ impl ModelConfig {
     pub fn get(&self, name: &str) -> Option<f64> {
         if name == "theta_sensor_offset" {
             return Some(self.theta_offset);
+        }
+        if name == X_SENSOR_OFFSET {
+            return Some(self.x_offset);
         }
         let mut copy = *self;
         copy.plant.field_mut(name).or_else(|| copy.actuator.field_mut(name)).map(|v| *v)
@@ -55,6 +63,15 @@ impl ModelConfig {
         }
         out
     }
+}
+
+/// Name of [`ModelConfig::x_offset`] (fitted per episode only).
+pub const X_SENSOR_OFFSET: &str = "x_sensor_offset";
+
+/// Whether the model's dynamics depend on where the cart is (rail friction along the rail, a
+/// spring): only then can a cart position zero be told from the cart's free start position.
+pub fn depends_on_cart_position(cfg: &ModelConfig) -> bool {
+    cfg.plant.rail_friction.position_dependent || cfg.plant.cart_spring_stiffness != 0.0
 }
 
 /// The parameters a fitted model is reported in (plant-FMU variable names): the physical

@@ -98,6 +98,10 @@ pub struct Experiment {
     /// Threads that simulate windows in parallel (windows are independent; the results do not
     /// depend on the number).
     pub threads: usize,
+    /// Numbers fitted to held-out windows besides their start states, per episode
+    /// `(segment, count)`: an episode's own sensor zeros when it is held out whole
+    /// ([`crate::episodes`]). [`Experiment::residual_dof`] counts them.
+    pub held_out_nuisance: Vec<(usize, usize)>,
 }
 
 /// `f` over `items`, in order, on up to `threads` threads (contiguous chunks).
@@ -296,7 +300,16 @@ impl Experiment {
         // samples can show, and no tighter (a 50 Hz log with 4096 counts needs no 1e-9).
         let finest = if cart_fixed { theta_scale } else { theta_scale.min(x_scale) };
         let tolerance = (1e-3 * finest).clamp(1e-10, 1e-7);
-        Ok(Experiment { data, cart_fixed, windows, theta_scale, x_scale, tolerance, threads: default_threads() })
+        Ok(Experiment {
+            data,
+            cart_fixed,
+            windows,
+            theta_scale,
+            x_scale,
+            tolerance,
+            threads: default_threads(),
+            held_out_nuisance: Vec::new(),
+        })
     }
 
     /// Normalised residuals of one window: `(theta_model - theta_meas)/theta_scale` and, with a
@@ -405,6 +418,7 @@ impl Experiment {
         params.cart_fixed = self.cart_fixed;
         let mut s0 = start;
         s0.theta -= cfg.theta_offset;
+        s0.x -= cfg.x_offset;
         if self.cart_fixed {
             s0.x_dot = 0.0;
         }
@@ -456,17 +470,28 @@ impl Experiment {
             }
             out.push((s.theta + cfg.theta_offset - d.theta[k]) / self.theta_scale);
             if let Some(x) = &d.x {
-                out.push((s.x - x[k]) / self.x_scale);
+                out.push((s.x + cfg.x_offset - x[k]) / self.x_scale);
             }
         }
         Some(())
     }
 
     /// Degrees of freedom of the residuals of the windows `which`: residuals less the start-state
-    /// components each window fits (see [`PRIOR_WEIGHT`]).
+    /// components each window fits (see [`PRIOR_WEIGHT`]), less the episode zeros fitted to
+    /// held-out windows of an episode among them ([`Experiment::held_out_nuisance`]).
     pub fn residual_dof(&self, which: &[usize]) -> usize {
         let per = if self.data.x.is_some() { 2 } else { 1 };
-        which.iter().map(|&wi| (self.windows[wi].samples.len() * per).saturating_sub(self.windows[wi].free.len())).sum()
+        let residuals: usize = which
+            .iter()
+            .map(|&wi| (self.windows[wi].samples.len() * per).saturating_sub(self.windows[wi].free.len()))
+            .sum();
+        let spent: usize = self
+            .held_out_nuisance
+            .iter()
+            .filter(|(segment, _)| which.iter().any(|&wi| self.windows[wi].segment == *segment))
+            .map(|(_, count)| count)
+            .sum();
+        residuals.saturating_sub(spent)
     }
 
     /// Residuals of the windows `which`, concatenated, with the block length of each window.

@@ -146,3 +146,32 @@ fn a_drive_lag_is_told_from_a_delay() {
         assert!((lo..=hi).contains(&value), "{effect}: {} [{lo}, {hi}] for {value}", fit.values[i]);
     }
 }
+
+/// A lab that re-zeroes its angle encoder at every start: each of 12 episodes has its own zero
+/// (up to 15 mrad, ten counts). The tool names the per-episode zeros, recovers each within its
+/// interval, and the record then sits at the noise floor; no physics is bent to absorb them.
+#[test]
+fn an_encoder_zero_per_episode_is_named_per_episode() {
+    let zero = |k: usize| 0.03 * (common::uniform(77, k as u64) - 0.5);
+    let data = common::one_after_another(12, 10.0, |k| {
+        let mut truth = ModelConfig::nominal();
+        truth.theta_offset = zero(k);
+        lab_record(&truth, 7700 + k as u64, 6.0, 0.02)
+    });
+    let id = identify(data, ModelConfig::nominal(), &Options::default()).unwrap();
+    let named: Vec<&str> = id.accepted.iter().map(|a| a.effect.name).collect();
+    println!("named {named:?}, level {:.2}; {}", id.level, id.statement);
+    assert_eq!(named, ["episode_sensor_offsets"], "{}", id.statement);
+    assert_eq!(id.episode_offsets.len(), 12);
+    let mut covered = 0;
+    for o in &id.episode_offsets {
+        let truth = zero(o.segment);
+        let (lo, hi) = o.theta_ci95;
+        println!("{}: {:.5} [{lo:.5}, {hi:.5}] for {truth:.5}", o.name, o.theta);
+        assert!((o.theta - truth).abs() < 2e-3, "{}: {} for {truth}", o.name, o.theta);
+        covered += usize::from((lo..=hi).contains(&truth));
+    }
+    assert!(covered >= 10, "{covered} of 12 intervals cover the zero");
+    assert!(id.level <= LIMIT, "level {:.3} after the zeros: {}", id.level, id.statement);
+    assert!(id.statement.contains("differs from episode to episode"), "{}", id.statement);
+}

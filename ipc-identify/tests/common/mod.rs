@@ -97,7 +97,8 @@ pub fn episodes(truth: &ModelConfig, amplitude: f64, seed: u64, count: usize, du
 #[allow(dead_code)]
 /// `count` records of `make(k)` joined into one record with one segment each, each starting
 /// `gap` seconds after the previous one ends.
-fn one_after_another(count: usize, gap: f64, make: impl Fn(usize) -> Dataset) -> Dataset {
+#[allow(dead_code)]
+pub fn one_after_another(count: usize, gap: f64, make: impl Fn(usize) -> Dataset) -> Dataset {
     let mut all = Dataset { x: Some(Vec::new()), force: Some(Vec::new()), ..Default::default() };
     for k in 0..count {
         let e = make(k);
