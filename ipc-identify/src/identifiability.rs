@@ -51,6 +51,8 @@ pub struct Confounded {
     pub determined: String,
     /// The experiment that would separate them.
     pub separate_by: String,
+    /// The fitted model the pair comes from (its values for a joint statement).
+    pub config: ModelConfig,
 }
 
 /// The parameters' correlation matrix from the information matrix (`None` when a parameter has
@@ -159,6 +161,7 @@ pub fn assess(fit: &FitResult, cfg: &ModelConfig) -> Vec<Confounded> {
                     correlation,
                     determined,
                     separate_by,
+                    config: fit.config,
                 });
             }
         }
@@ -166,23 +169,176 @@ pub fn assess(fit: &FitResult, cfg: &ModelConfig) -> Vec<Confounded> {
     out
 }
 
-/// One sentence per confounded pair.
+/// The drive's gain, the cart's mass and the rail's friction terms: in the cart's equation of
+/// motion, `(M + m) x'' + m l (...) = gain u - friction(v)`, the record shows each of them only
+/// per unit of moving mass, so where they are confounded they are one structure.
+const DRIVE_AND_FRICTION: [&str; 7] = [
+    "actuator_gain",
+    "cart_mass",
+    "cart_viscous_friction",
+    "cart_coulomb_friction",
+    "cart_quadratic_drag",
+    "cart_stribeck_friction",
+    "friction_F0",
+];
+
+/// What one drive-or-friction parameter contributes per unit of moving mass, in words.
+fn per_mass(name: &str, value: f64, mass: f64) -> Option<String> {
+    let r = ipc_report::format::short(value / mass, 4);
+    Some(match name {
+        "actuator_gain" => format!("the drive delivers {r} m/s² per unit command"),
+        "cart_viscous_friction" => format!("viscous friction decelerates the cart by {r} (m/s²) per m/s"),
+        "cart_coulomb_friction" => format!("dry friction decelerates it by {r} m/s²"),
+        "cart_quadratic_drag" => format!("drag decelerates it by {r} (m/s²) per (m/s)²"),
+        "cart_stribeck_friction" => format!("the static friction excess is {r} m/s²"),
+        "friction_F0" => format!("the rail friction's mean level is {r} m/s²"),
+        _ => return None,
+    })
+}
+
+/// The groups of parameters that the pairs connect (each pair's two names in one group), in the
+/// order they first appear.
+fn groups(pairs: &[Confounded]) -> Vec<Vec<usize>> {
+    let mut group_of: Vec<usize> = (0..pairs.len()).collect();
+    let shares = |a: &Confounded, b: &Confounded| {
+        let (x, y) = (&a.parameters, &b.parameters);
+        x.0 == y.0 || x.0 == y.1 || x.1 == y.0 || x.1 == y.1
+    };
+    // Few pairs: merge to a fixed point.
+    loop {
+        let mut changed = false;
+        for i in 0..pairs.len() {
+            for j in 0..pairs.len() {
+                if group_of[i] != group_of[j] && shares(&pairs[i], &pairs[j]) {
+                    let (keep, drop) = (group_of[i].min(group_of[j]), group_of[i].max(group_of[j]));
+                    group_of.iter_mut().filter(|g| **g == drop).for_each(|g| *g = keep);
+                    changed = true;
+                }
+            }
+        }
+        if !changed {
+            break;
+        }
+    }
+    let mut out: Vec<(usize, Vec<usize>)> = Vec::new();
+    for (i, g) in group_of.iter().enumerate() {
+        match out.iter_mut().find(|(k, _)| k == g) {
+            Some((_, members)) => members.push(i),
+            None => out.push((*g, vec![i])),
+        }
+    }
+    out.into_iter().map(|(_, m)| m).collect()
+}
+
+/// One statement for a confounded drive-and-friction group of three or more parameters, or of
+/// the drive's gain (or the mass) with a friction term: what the record determines per unit of
+/// moving mass, and what would separate them. `None` for any other group.
+pub fn drive_and_friction(pairs: &[&Confounded]) -> Option<String> {
+    let mut names: Vec<&str> = Vec::new();
+    for p in pairs {
+        for n in [p.parameters.0.as_str(), p.parameters.1.as_str()] {
+            if !names.contains(&n) {
+                names.push(n);
+            }
+        }
+    }
+    if !names.iter().all(|n| DRIVE_AND_FRICTION.contains(n)) {
+        return None;
+    }
+    // Only with the mass among them is it the scaling of the whole equation; the drive's gain
+    // and a friction term at a known mass trade off through the record's excitation, and the
+    // pair's own combination says more.
+    if !names.contains(&"cart_mass") || names.len() < 2 {
+        return None;
+    }
+    names.sort_by_key(|n| DRIVE_AND_FRICTION.iter().position(|d| d == n));
+    // The values of the fit the strongest pair comes from.
+    let strongest = pairs.iter().max_by(|a, b| a.correlation.abs().total_cmp(&b.correlation.abs())).unwrap();
+    let cfg = &strongest.config;
+    let mass = cfg.plant.cart_mass + cfg.plant.pendulum_mass;
+    let determined: Vec<String> = names.iter().filter_map(|n| per_mass(n, cfg.get(n)?, mass)).collect();
+    let listed = match names.len() {
+        2 => format!("{} and {}", names[0], names[1]),
+        k => format!("{} and {}", names[..k - 1].join(", "), names[k - 1]),
+    };
+    let friction_terms = names.iter().filter(|n| !["actuator_gain", "cart_mass"].contains(n)).count();
+    let mut separate = "give the cart's weighed mass with --params, or add a known mass to the cart for one run"
+        .to_string();
+    if friction_terms >= 2 {
+        separate += "; a run at another amplitude or with slower, stepped commands separates the friction terms from each other";
+    }
+    Some(format!(
+        "The record does not separate {listed} (largest correlation {:+.4}): the cart's motion shows the drive and \
+         the friction only per unit of moving mass (M + m = {} kg in this fit), so they are fitted jointly and what is \
+         determined is: {}. To separate them, {separate}.",
+        strongest.correlation,
+        ipc_report::format::short(mass, 4),
+        determined.join("; ")
+    ))
+}
+
+/// The record's identifiability in words: one statement per drive-and-friction group
+/// ([`drive_and_friction`]), one sentence per other confounded pair.
 pub fn sentence(pairs: &[Confounded]) -> String {
-    pairs
-        .iter()
-        .map(|p| {
-            format!(
+    let mut out = Vec::new();
+    for group in groups(pairs) {
+        let members: Vec<&Confounded> = group.iter().map(|&i| &pairs[i]).collect();
+        if let Some(s) = drive_and_friction(&members) {
+            out.push(s);
+            continue;
+        }
+        for p in members {
+            out.push(format!(
                 "The record does not separate {} and {} (correlation {:+.4}): {}; to separate them, {}.",
                 p.parameters.0, p.parameters.1, p.correlation, p.determined, p.separate_by
-            )
-        })
-        .collect::<Vec<_>>()
-        .join(" ")
+            ));
+        }
+    }
+    out.join(" ")
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn pair(a: &str, b: &str, correlation: f64, config: ModelConfig) -> Confounded {
+        Confounded {
+            parameters: (a.into(), b.into()),
+            correlation,
+            determined: format!("pairwise {a} {b}"),
+            separate_by: "x".into(),
+            config,
+        }
+    }
+
+    /// Drive gain, mass and viscous friction confounded pairwise are one statement with the
+    /// ratios per moving mass; a pair outside that structure keeps its own sentence.
+    #[test]
+    fn a_drive_and_friction_group_is_one_statement_per_unit_mass() {
+        let mut cfg = ModelConfig::nominal();
+        cfg.set("actuator_gain", 2.0).unwrap();
+        cfg.set("cart_mass", 1.5).unwrap();
+        cfg.set("cart_viscous_friction", 20.0).unwrap();
+        let mass = 1.5 + cfg.plant.pendulum_mass;
+        let pairs = vec![
+            pair("actuator_gain", "cart_mass", 0.999, cfg),
+            pair("cart_viscous_friction", "cart_mass", 0.998, cfg),
+            pair("actuator_gain", "cart_viscous_friction", 0.997, cfg),
+            pair("pendulum_length", "pendulum_inertia", -0.9995, cfg),
+        ];
+        let s = sentence(&pairs);
+        assert_eq!(s.matches("The record does not separate").count(), 2, "{s}");
+        assert!(s.contains("actuator_gain, cart_mass and cart_viscous_friction"), "{s}");
+        let gain = ipc_report::format::short(2.0 / mass, 4);
+        let viscous = ipc_report::format::short(20.0 / mass, 4);
+        assert!(s.contains(&format!("the drive delivers {gain} m/s² per unit command")), "{s}");
+        assert!(s.contains(&format!("decelerates the cart by {viscous} (m/s²) per m/s")), "{s}");
+        assert!(!s.contains("pairwise actuator_gain"), "{s}");
+        assert!(s.contains("pairwise pendulum_length pendulum_inertia"), "{s}");
+        // Without the mass, the drive's gain and a friction term keep their pair's combination.
+        let s = sentence(&pairs[2..3]);
+        assert!(s.contains("pairwise actuator_gain cart_viscous_friction"), "{s}");
+    }
 
     #[test]
     fn a_singular_information_matrix_gives_correlation_one() {

@@ -72,7 +72,7 @@ pub struct Candidate {
     /// Held-out RMSE of the round's base model divided by this candidate's.
     pub gain: f64,
     /// One-sided p value of "no better than the base model on the held-out data"
-    /// ([`decision::compare`], every held-out residual sample, autocorrelation accounted for).
+    /// ([`decision::compare`]: a t test over the held-out windows of the log MSE ratio).
     pub p_value: f64,
     /// The held-out comparison (`None` when the candidate could not be fitted or simulated).
     pub comparison: Option<decision::Comparison>,

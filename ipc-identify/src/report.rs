@@ -97,6 +97,10 @@ pub fn result_json(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
             "round": r + 1, "effects": p.effects,
             "terms": p.terms.iter().map(|t| json!({"term": t.term, "effect": t.effect, "coefficient": t.coefficient, "t": t.t})).collect::<Vec<_>>() })).collect::<Vec<_>>(),
         "candidates": candidates,
+        "episode_offsets": id.episode_offsets.iter().map(|o| json!({
+            "episode": o.name, "theta_sensor_offset_rad": o.theta, "theta_ci95": [o.theta_ci95.0, o.theta_ci95.1],
+            "x_sensor_offset_m": o.x.map(|x| x.0), "x_ci95": o.x.map(|x| [x.1 .0, x.1 .1]),
+            "windows": o.windows, "from_held_out": o.from_held_out })).collect::<Vec<_>>(),
         "skipped": id.skipped.iter().map(|(n, why)| json!({"name": n, "reason": why})).collect::<Vec<_>>(),
         "seconds": elapsed,
     })
@@ -367,6 +371,27 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
          parameter set <code>parameters.ssv</code>):</p><pre>{}</pre>",
         serde_json::to_string_pretty(&start_values(id)).unwrap()
     );
+    if !id.episode_offsets.is_empty() {
+        h.push_str(
+            "<h2>Sensor zeros per episode</h2><p>Nuisance parameters of each episode, fitted with the shared physics \
+             held; an FMU run of one episode takes its zero as <code>theta_sensor_offset</code>.</p><table><tr>\
+             <th>episode</th><th>angle zero [rad]</th><th>95 % interval</th><th>cart zero [mm]</th><th>windows</th></tr>",
+        );
+        for o in &id.episode_offsets {
+            let cart = o.x.map_or("-".to_string(), |(x, (lo, hi))| format!("{:.3} [{:.3}, {:.3}]", 1e3 * x, 1e3 * lo, 1e3 * hi));
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td>{:.5}</td><td>[{:.5}, {:.5}]</td><td>{cart}</td><td>{}{}</td></tr>",
+                escape_html(&o.name),
+                o.theta,
+                o.theta_ci95.0,
+                o.theta_ci95.1,
+                o.windows,
+                if o.from_held_out { " (held out)" } else { "" }
+            );
+        }
+        h.push_str("</table>");
+    }
     if let Some(f) = fmu {
         let _ = write!(
             h,
@@ -381,10 +406,12 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
     let _ = write!(
         h,
         "<p>Selection rule: an effect is named only if its held-out RMSE gain is at least 1.1, it improves \
-         the held-out error significantly (one-sided Diebold-Mariano test on every held-out residual sample, its \
-         variance from the samples' autocorrelation, p &lt; {alpha}) and it lowers the penalised score \
-         n ln(MSE) + k ln(n), n the held-out samples' worth in independent ones. {stop}. Confidence intervals: cluster-robust (sandwich) \
-         covariance with the windows as clusters. Identification took {elapsed:.2} s.</p></body></html>",
+         the held-out error significantly (one-sided Student t test over the held-out windows of the log ratio of \
+         the two models' mean squared errors, p &lt; {alpha} divided by the candidates of the round that reach the \
+         gain) and it lowers the penalised score n ln(MSE) + k ln(n), n the held-out samples' worth in independent \
+         ones. {stop}. Confidence intervals: Student t with the larger of the classical variance and the \
+         window jackknife (windows as clusters), the start states profiled out. Identification took \
+         {elapsed:.2} s.</p></body></html>",
         alpha = id.options.alpha,
         stop = id.stop_reason,
     );
