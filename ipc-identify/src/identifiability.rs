@@ -186,7 +186,7 @@ const DRIVE_AND_FRICTION: [&str; 7] = [
 fn per_mass(name: &str, value: f64, mass: f64) -> Option<String> {
     let r = ipc_report::format::short(value / mass, 4);
     Some(match name {
-        "actuator_gain" => format!("the drive delivers {r} m/s² per unit command"),
+        "actuator_gain" => format!("the drive delivers {r} m/s² per newton commanded"),
         "cart_viscous_friction" => format!("viscous friction decelerates the cart by {r} (m/s²) per m/s"),
         "cart_coulomb_friction" => format!("dry friction decelerates it by {r} m/s²"),
         "cart_quadratic_drag" => format!("drag decelerates it by {r} (m/s²) per (m/s)²"),
@@ -331,7 +331,7 @@ mod tests {
         assert!(s.contains("actuator_gain, cart_mass and cart_viscous_friction"), "{s}");
         let gain = ipc_report::format::short(2.0 / mass, 4);
         let viscous = ipc_report::format::short(20.0 / mass, 4);
-        assert!(s.contains(&format!("the drive delivers {gain} m/s² per unit command")), "{s}");
+        assert!(s.contains(&format!("the drive delivers {gain} m/s² per newton commanded")), "{s}");
         assert!(s.contains(&format!("decelerates the cart by {viscous} (m/s²) per m/s")), "{s}");
         assert!(!s.contains("pairwise actuator_gain"), "{s}");
         assert!(s.contains("pairwise pendulum_length pendulum_inertia"), "{s}");

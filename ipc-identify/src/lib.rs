@@ -20,10 +20,12 @@ pub mod identifiability;
 pub mod lack_of_fit;
 pub mod lsq;
 pub mod model;
+pub mod pipeline;
 pub mod proposals;
 pub mod report;
 pub mod shooting;
 pub mod stats;
+pub mod summary;
 
 pub use data::{parse_csv, Dataset, ReadOptions, Segment};
 pub use describe::{long_replay, swing_peaks};

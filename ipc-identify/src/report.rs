@@ -162,7 +162,15 @@ fn finite(x: f64) -> serde_json::Value {
     }
 }
 
-pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) -> String {
+/// The whole page: findings, plots, rounds, the extended model, then the input's episodes
+/// (`scores` and the reader's `notes`) at the end.
+pub fn report_html(
+    id: &Identification,
+    fmu: Option<&FmuCheck>,
+    elapsed: f64,
+    scores: &[EpisodeScore],
+    notes: &[crate::data::Note],
+) -> String {
     let exp = &id.experiment;
     let mut h = String::new();
     let _ = write!(
@@ -411,10 +419,12 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
          gain) and it lowers the penalised score n ln(MSE) + k ln(n), n the held-out samples' worth in independent \
          ones. {stop}. Confidence intervals: Student t with the larger of the classical variance and the \
          window jackknife (windows as clusters), the start states profiled out. Identification took \
-         {elapsed:.2} s.</p></body></html>",
+         {elapsed:.2} s.</p>",
         alpha = id.options.alpha,
         stop = id.stop_reason,
     );
+    h.push_str(&episodes_html(id, scores, notes));
+    h.push_str("</body></html>");
     h
 }
 
@@ -531,7 +541,7 @@ fn left_out_reason(horizon: f64) -> String {
 
 /// The HTML section on the input: the episodes with their scores, the reader's notes, and the
 /// extended model's parameters with units.
-pub fn episodes_html(id: &Identification, scores: &[EpisodeScore], notes: &[crate::data::Note]) -> String {
+fn episodes_html(id: &Identification, scores: &[EpisodeScore], notes: &[crate::data::Note]) -> String {
     let mut h = String::from(
         "<h2>Episodes</h2><p>Parameters are shared; each episode has its own windows and start states. \
          RMSE over all of an episode's windows.</p><table><tr><th>episode</th><th>samples</th><th>duration [s]</th>\

@@ -6,6 +6,7 @@ pub mod cases;
 pub mod closed_loop;
 pub mod master;
 pub mod metrics;
+pub mod replay;
 pub mod study;
 
 pub use cases::{extra_cases, paper_cases, Case, ALGORITHMS};

@@ -31,6 +31,11 @@ impl Fmu {
             .map_err(|_| format!("{} has no variable {name}", self.import.model_description().model_name))
     }
 
+    /// The importer, for what this master does not wrap (the model description's variables).
+    pub fn import(&self) -> &Fmi2Import {
+        &self.import
+    }
+
     pub fn instantiate(&self, name: &str) -> Result<Slave, String> {
         let instance =
             self.import.instantiate_cs(name, false, false).map_err(|e| format!("fmi2Instantiate {name}: {e}"))?;
