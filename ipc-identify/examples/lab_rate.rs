@@ -31,7 +31,7 @@ fn main() {
                 if !id.accepted.is_empty() {
                     named.push(id.accepted.iter().map(|a| a.effect.name).collect::<Vec<_>>().join("+"));
                 }
-                eprintln!("{name} seed {seed}: level {:.3} unexplained {:?} named {:?} | {}", id.level, id.unexplained.as_ref().map(|u| &u.correlates_with), named.last(), id.stop_reason);
+                eprintln!("{name} seed {seed}: level {:.3} unexplained {:?} named {:?} | {}", id.level, id.unexplained.as_ref().map(|u| &u.correlates_with), named.last(), id.stop);
             }
             levels.sort_by(f64::total_cmp);
             println!(

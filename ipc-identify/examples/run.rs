@@ -20,7 +20,7 @@ fn main() {
             );
         }
     }
-    println!("stopped: {}", id.stop_reason);
+    println!("stopped: {}", id.stop);
     println!(
         "cause {}; rmse {} -> {}; theta rad {:?} -> {:?}",
         id.cause(),

@@ -25,6 +25,7 @@ pub mod proposals;
 pub mod report;
 pub mod shooting;
 pub mod stats;
+pub mod stop;
 pub mod summary;
 
 pub use data::{parse_csv, Dataset, ReadOptions, Segment};
@@ -32,6 +33,7 @@ pub use describe::{long_replay, swing_peaks};
 pub use error::{IdentifyError, ReadError, UnknownParameter};
 pub use model::{Effect, ModelConfig, Needs, ParamSpec, CATALOGUE};
 pub use shooting::Experiment;
+pub use stop::{Stop, StopReason};
 
 use fit::{levenberg_marquardt_from, FitResult};
 
@@ -151,8 +153,8 @@ pub struct Identification {
     pub confounded: Vec<identifiability::Confounded>,
     /// What the residual proposed in each round (before the candidates were fitted).
     pub proposals: Vec<proposals::Proposals>,
-    /// Why the search stopped adding effects.
-    pub stop_reason: String,
+    /// Why the search stopped adding effects (its sentence: `stop.to_string()`).
+    pub stop: Stop,
     /// Each episode's own sensor zeros, when the search accepted them ([`episodes`]); the
     /// record in [`Identification::experiment`] is then corrected to the shared zero.
     pub episode_offsets: Vec<episodes::EpisodeOffset>,
@@ -537,72 +539,29 @@ fn mean_square(r: &[Vec<f64>]) -> f64 {
 /// Why nothing (more) was accepted in a round, from its candidates; `alpha` is the round's
 /// significance level (the option's, divided by the candidates that reach the gain threshold on
 /// held-out data).
-fn why_none(round: &[Candidate], opts: &Options, alpha: f64, accepted: usize) -> String {
-    let what = if accepted == 0 { "no effect is named" } else { "no further effect is accepted" };
+fn why_none(round: &[Candidate], opts: &Options, alpha: f64, accepted: usize) -> Stop {
+    let screened = round.iter().filter(|c| c.screened.is_some()).count();
+    let stop = |reason| Stop { reason, accepted, screened };
     let Some(best) = round.iter().filter(|c| c.comparison.is_some()).max_by(|a, b| a.gain.total_cmp(&b.gain)) else {
-        let screened = round.iter().filter(|c| c.screened.is_some()).count();
         if screened > 0 {
-            let most = round.iter().filter_map(|c| c.screened).fold(0.0, f64::max);
-            return format!(
-                "{what}: none of the {screened} candidates lowers the training error by {:.0} % at any scanned value \
-                 (the most: {:.2} %), far below the {}x a named effect must predict better",
-                100.0 * SCREEN_DECREASE,
-                100.0 * most,
-                opts.min_gain
-            );
+            let largest = round.iter().filter_map(|c| c.screened).fold(0.0, f64::max);
+            return stop(StopReason::AllScreened { largest, min_gain: opts.min_gain });
         }
-        return format!("{what}: no candidate could be fitted and simulated");
+        return stop(StopReason::NoneFitted);
     };
     let c = best.comparison.unwrap();
-    let screened = round.iter().filter(|c| c.screened.is_some()).count();
-    let what = &if screened > 0 {
-        format!(
-            "{what} ({screened} candidates were not fitted: none of them lowers the training error by {:.0} % at any \
-             scanned value)",
-            100.0 * SCREEN_DECREASE
-        )
-    } else {
-        what.to_string()
-    };
-    let on = format!(
-        "on the held-out windows (the geometric mean of the RMSE ratios; better in {} of {} windows)",
-        c.better, c.windows
-    );
+    let b = stop::Best { effect: best.effect.name, gain: best.gain, p_value: best.p_value, better: c.better, windows: c.windows };
     if best.gain < opts.min_gain {
-        return format!(
-            "{what}: the best candidate, {}, improves the held-out error only {:.3}x {on} (at least {} counts); more \
-             data would not raise a gain that small",
-            best.effect.name, best.gain, opts.min_gain
-        );
+        return stop(StopReason::GainTooSmall { best: b, min_gain: opts.min_gain });
     }
     if best.p_value >= alpha {
-        let more = match c.data_factor_for(alpha) {
-            Some(f) => format!("about {f:.1} times as many held-out windows with the same improvement would make it significant"),
-            None => "it does not improve the held-out error".into(),
-        };
-        return format!(
-            "{what}: the best candidate, {}, gains {:.2}x {on} but p = {:.2e} is not below {:.1e} ({} divided by the \
-             {:.0} candidates that reach the gain threshold on the held-out data): {more}",
-            best.effect.name,
-            best.gain,
-            best.p_value,
-            alpha,
-            opts.alpha,
-            opts.alpha / alpha
-        );
+        let data_factor = c.data_factor_for(alpha);
+        return stop(StopReason::NotSignificant { best: b, alpha, option_alpha: opts.alpha, data_factor });
     }
     if best.confounded {
-        return format!(
-            "{what}: the best candidate, {}, gains {:.2}x {on} (p = {:.2e}) but this record does not separate its \
-             parameters (see the identifiability statement)",
-            best.effect.name, best.gain, best.p_value
-        );
+        return stop(StopReason::Confounded { best: b });
     }
-    format!(
-        "{what}: the best candidate, {}, gains {:.2}x {on} (p = {:.2e}) but does not lower the penalised held-out \
-         score (its extra parameters cost more than they gain)",
-        best.effect.name, best.gain, best.p_value
-    )
+    stop(StopReason::ScoreNotLowered { best: b })
 }
 
 /// The held-out residual in noise units with the start states' degrees of freedom counted:
@@ -683,13 +642,13 @@ pub fn identify_with_progress(
         let open: Vec<&'static Effect> =
             candidates.iter().copied().filter(|e| !accepted.iter().any(|a| a.effect.name == e.name)).collect();
         if open.is_empty() {
-            stop_reason = Some("every applicable catalogue effect is accepted".to_string());
+            stop_reason = Some(Stop { reason: StopReason::AllAccepted, accepted: accepted.len(), screened: 0 });
             break;
         }
         // The base model's refined training offsets: the one-parameter scans' fixed states and
         // every fit's starting point (computed once per round, not once per candidate).
         let Some(train_offsets) = exp.refined_offsets_of(&current, &train) else {
-            stop_reason = Some("the base model cannot be simulated on the training windows".to_string());
+            stop_reason = Some(Stop { reason: StopReason::BaseNotSimulable, accepted: accepted.len(), screened: 0 });
             break;
         };
         // In noise units with the start states' degrees of freedom counted (the lack-of-fit level).
@@ -860,8 +819,10 @@ pub fn identify_with_progress(
             None => break,
         }
     }
-    let stop_reason = stop_reason.unwrap_or_else(|| {
-        format!("stopped at --max-effects {}: the search accepts at most that many effects", opts.max_effects)
+    let stop = stop_reason.unwrap_or(Stop {
+        reason: StopReason::MaxEffects { max: opts.max_effects },
+        accepted: accepted.len(),
+        screened: 0,
     });
     let rmse_extended = rmse(&exp, &current, &validation).unwrap();
     let channel_rmse_extended = channel_rmse(&exp, &current, &validation).unwrap();
@@ -908,7 +869,7 @@ pub fn identify_with_progress(
     statement += " ";
     statement += &describe::describe(&exp, &nominal, &current, horizon, channel_rmse_nominal, best_first);
     if accepted.is_empty() {
-        let mut why = stop_reason.clone();
+        let mut why = stop.to_string();
         why[..1].make_ascii_uppercase();
         statement += &format!(" {why}.");
     }
@@ -928,7 +889,7 @@ pub fn identify_with_progress(
         accepted,
         skipped,
         statement,
-        stop_reason,
+        stop,
         episode_offsets,
         held_out_episodes,
         options: *opts,

@@ -88,7 +88,8 @@ pub fn result_json(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
         },
         "fmu_parameters": start_values(id),
         "statement": id.statement,
-        "stop_reason": id.stop_reason,
+        "stop_reason": id.stop.to_string(),
+        "stop": id.stop.json(),
         "unexplained": unexplained_json(id),
         "identifiability": id.confounded.iter().map(|c| json!({
             "parameters": [c.parameters.0, c.parameters.1], "correlation": c.correlation,
@@ -178,7 +179,8 @@ pub fn report_html(
         "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>ipc identify</title>\
          <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto;line-height:1.4}}\
          table{{border-collapse:collapse}}td,th{{border:1px solid #bbb;padding:.2em .5em;text-align:right}}\
-         th{{background:#eee}} td:first-child{{text-align:left}}</style></head><body>"
+         th{{background:#eee}} td:first-child{{text-align:left}}td{{white-space:nowrap}}td.wrap{{white-space:normal}}\
+         .scroll{{overflow-x:auto;max-width:100%}}</style></head><body>"
     );
     let _ = write!(h, "<h1>Model identification</h1>");
     let _ = write!(
@@ -198,6 +200,26 @@ pub fn report_html(
             _ => String::new(),
         }
     );
+    let fitted = fitted_parameters(id);
+    if !fitted.is_empty() {
+        h.push_str(
+            "<h2>Fitted parameters</h2><table><tr><th>effect</th><th>parameter</th><th>value</th>\
+             <th>95 % interval</th><th>unit</th></tr>",
+        );
+        for p in fitted {
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>[{}, {}]</td><td>{}</td></tr>",
+                p.effect,
+                p.name,
+                sig(p.value, 4),
+                sig(p.ci95.0, 4),
+                sig(p.ci95.1, 4),
+                p.unit
+            );
+        }
+        h.push_str("</table>");
+    }
     h.push_str(&beyond_catalogue_html(id));
     let _ = write!(h, "<h2>What the nominal model gets wrong</h2><p>{}</p>", id.statement);
     let _ = write!(
@@ -243,8 +265,8 @@ pub fn report_html(
             "theta over the first held-out windows",
             "t [s]",
             "theta [deg]",
-            // The measurement drawn last, on top of the model that matches it.
-            &[("nominal", RED, nominal), ("extended", BLUE, extended), ("measured", BLACK, measured)]
+            // The measurement drawn first: the extended model that matches it stays visible on top.
+            &[("measured", BLACK, measured), ("nominal", RED, nominal), ("extended", BLUE, extended)]
         )
     );
     if let Some(e) = crate::describe::free_swing_episode(exp).map(|k| exp.data.episodes()[k].clone()) {
@@ -263,9 +285,9 @@ pub fn report_html(
                     "t [s]",
                     "theta [deg]",
                     &[
+                        ("measured", BLACK, m),
                         ("nominal", RED, t.iter().copied().zip(a.iter().map(|v| v.to_degrees())).collect()),
-                        ("extended", BLUE, t.iter().copied().zip(b.iter().map(|v| v.to_degrees())).collect()),
-                        ("measured", BLACK, m)
+                        ("extended", BLUE, t.iter().copied().zip(b.iter().map(|v| v.to_degrees())).collect())
                     ]
                 )
             );
@@ -315,7 +337,7 @@ pub fn report_html(
     for (r, round) in id.rounds.iter().enumerate() {
         let _ = write!(
             h,
-            "<h2>Round {}: candidates {}</h2><table><tr><th>effect</th><th>gain</th><th>p</th>\
+            "<h2>Round {}: candidates {}</h2><div class=\"scroll\"><table><tr><th>effect</th><th>gain</th><th>p</th>\
              <th>penalised score</th><th>significant</th><th>fitted parameters (95 % CI)</th></tr>",
             r + 1,
             if r == 0 {
@@ -333,11 +355,11 @@ pub fn report_html(
                     (0..f.names.len())
                         .map(|i| {
                             format!(
-                                "{} = {:.5e} [{:.5e}, {:.5e}] {}",
+                                "{} = {} [{}, {}] {}",
                                 f.names[i],
-                                f.values[i],
-                                f.ci95[i].0,
-                                f.ci95[i].1,
+                                sig(f.values[i], 4),
+                                sig(f.ci95[i].0, 4),
+                                sig(f.ci95[i].1, 4),
                                 unit_of(f.names[i])
                             )
                         })
@@ -355,7 +377,7 @@ pub fn report_html(
                 });
             let _ = write!(
                 h,
-                "<tr><td>{}</td><td>{:.3}</td><td>{:.1e}</td><td>{:.1}</td><td>{}</td><td style=\"text-align:left\">{}</td></tr>",
+                "<tr><td>{}</td><td>{:.3}</td><td>{:.1e}</td><td>{:.1}</td><td>{}</td><td class=\"wrap\" style=\"text-align:left\">{}</td></tr>",
                 c.effect.name,
                 c.gain,
                 c.p_value,
@@ -364,7 +386,7 @@ pub fn report_html(
                 params
             );
         }
-        h.push_str("</table>");
+        h.push_str("</table></div>");
     }
     if !id.skipped.is_empty() {
         h.push_str("<h2>Not tried</h2><ul>");
@@ -390,7 +412,7 @@ pub fn report_html(
             let _ = write!(
                 h,
                 "<tr><td>{}</td><td>{:.5}</td><td>[{:.5}, {:.5}]</td><td>{cart}</td><td>{}{}</td></tr>",
-                escape_html(&o.name),
+                ipc_report::doc::escape(&o.name),
                 o.theta,
                 o.theta_ci95.0,
                 o.theta_ci95.1,
@@ -421,7 +443,7 @@ pub fn report_html(
          window jackknife (windows as clusters), the start states profiled out. Identification took \
          {elapsed:.2} s.</p>",
         alpha = id.options.alpha,
-        stop = id.stop_reason,
+        stop = id.stop,
     );
     h.push_str(&episodes_html(id, scores, notes));
     h.push_str("</body></html>");
@@ -562,7 +584,7 @@ fn episodes_html(id: &Identification, scores: &[EpisodeScore], notes: &[crate::d
         let _ = write!(
             h,
             "<tr><td>{}</td><td>{}</td><td>{:.2}</td><td>{} ({})</td><td>{theta}</td><td>{x}</td></tr>",
-            escape_html(&s.name),
+            ipc_report::doc::escape(&s.name),
             s.samples,
             s.duration,
             s.windows,
@@ -573,7 +595,7 @@ fn episodes_html(id: &Identification, scores: &[EpisodeScore], notes: &[crate::d
     if !notes.is_empty() {
         h.push_str("<h3>What the reader did</h3><ul>");
         for n in notes {
-            let _ = write!(h, "<li>{}</li>", escape_html(&n.to_string()));
+            let _ = write!(h, "<li>{}</li>", ipc_report::doc::escape(&n.to_string()));
         }
         h.push_str("</ul>");
     }
@@ -585,24 +607,6 @@ fn episodes_html(id: &Identification, scores: &[EpisodeScore], notes: &[crate::d
         let _ = write!(h, "<tr><td>{name}</td><td>{value}</td><td>{}</td></tr>", unit_of(&name));
     }
     h.push_str("</table>");
-    let fitted = fitted_parameters(id);
-    if !fitted.is_empty() {
-        h.push_str(
-            "<h3>Fitted parameters</h3><table><tr><th>effect</th><th>parameter</th><th>value</th>\
-             <th>95 % interval</th><th>unit</th></tr>",
-        );
-        for p in fitted {
-            let _ = write!(
-                h,
-                "<tr><td>{}</td><td>{}</td><td>{:.5e}</td><td>[{:.5e}, {:.5e}]</td><td>{}</td></tr>",
-                p.effect, p.name, p.value, p.ci95.0, p.ci95.1, p.unit
-            );
-        }
-        h.push_str("</table>");
-    }
     h
 }
 
-fn escape_html(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
-}

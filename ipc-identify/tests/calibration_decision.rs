@@ -6,7 +6,7 @@
 mod common;
 
 use common::{episodes, record_with};
-use ipc_identify::{identify, identify_with_progress, ModelConfig, Options, Progress};
+use ipc_identify::{identify, identify_with_progress, ModelConfig, Options, Progress, StopReason};
 use std::cell::RefCell;
 
 const RATE_50HZ: f64 = 0.02;
@@ -22,16 +22,18 @@ fn clean_short_records_name_nothing_and_say_why() {
     for seed in 1..=3 {
         let data = record_with(&ModelConfig::nominal(), 3.0, seed, 5.0, RATE_50HZ);
         let id = identify(data, ModelConfig::nominal(), &Options::default()).unwrap();
-        assert_eq!(id.cause(), "none", "seed {seed}: {}", id.stop_reason);
+        assert_eq!(id.cause(), "none", "seed {seed}: {}", id.stop);
         // The shorter automatic horizon leaves enough windows for the fit and the test.
         assert!(id.experiment.windows.len() >= 16, "seed {seed}: {} windows", id.experiment.windows.len());
-        assert!(id.stop_reason.starts_with("no effect is named"), "{}", id.stop_reason);
         // Why, in numbers: the screen's best decrease, or the best candidate's gain over windows.
-        assert!(
-            id.stop_reason.contains("at any scanned value") || id.stop_reason.contains("held-out windows"),
-            "{}",
-            id.stop_reason
-        );
+        assert_eq!(id.stop.accepted, 0, "{}", id.stop);
+        match &id.stop.reason {
+            StopReason::AllScreened { largest, .. } => assert!(*largest < ipc_identify::SCREEN_DECREASE, "{}", id.stop),
+            StopReason::GainTooSmall { best, min_gain } => assert!(best.gain < *min_gain && best.windows > 0, "{}", id.stop),
+            StopReason::NotSignificant { best, alpha, .. } => assert!(best.p_value >= *alpha, "{}", id.stop),
+            other => panic!("seed {seed}: stopped for {}: {}", other.kind(), id.stop),
+        }
+        assert!(id.stop.to_string().starts_with("no effect is named"), "{}", id.stop);
         assert!(id.statement.contains("No effect is named"), "{}", id.statement);
     }
 }
@@ -44,7 +46,7 @@ fn a_severalfold_effect_is_named_on_a_7_s_record() {
         let calls = RefCell::new(Vec::<Progress>::new());
         let opts = Options { max_effects: 1, ..Options::default() };
         let id = identify_with_progress(data, ModelConfig::nominal(), &opts, &|p| calls.borrow_mut().push(*p)).unwrap();
-        assert_eq!(id.cause(), "cart_viscous_friction", "seed {seed}: {}", id.stop_reason);
+        assert_eq!(id.cause(), "cart_viscous_friction", "seed {seed}: {}", id.stop);
         let a = &id.accepted[0];
         assert!(a.gain >= 5.0 && a.identifiable, "seed {seed}: gain {} identifiable {}", a.gain, a.identifiable);
         let (lo, hi) = a.fit.ci95[0];
@@ -56,7 +58,7 @@ fn a_severalfold_effect_is_named_on_a_7_s_record() {
             .iter()
             .enumerate()
             .all(|(k, p)| p.round == 1 && p.candidate == k + 1 && p.candidates == calls.len()));
-        assert!(id.stop_reason.contains("--max-effects 1"), "{}", id.stop_reason);
+        assert_eq!(id.stop.reason, StopReason::MaxEffects { max: 1 }, "{}", id.stop);
         seen.push(a.fit.values[0]);
     }
     println!("fitted viscous friction: {seen:?}");
@@ -71,5 +73,5 @@ fn with_episodes_whole_episodes_are_held_out_and_clean_data_name_nothing() {
     let held: Vec<usize> = id.validation.iter().map(|&w| id.experiment.windows[w].segment).collect();
     assert!(held.iter().all(|s| !train.contains(s)), "an episode is in both: {train:?} {held:?}");
     assert!(held.iter().all(|s| s % 2 == 1) && train.iter().all(|s| s % 2 == 0));
-    assert_eq!(id.cause(), "none", "{}", id.stop_reason);
+    assert_eq!(id.cause(), "none", "{}", id.stop);
 }

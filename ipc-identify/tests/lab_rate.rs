@@ -111,7 +111,7 @@ fn a_far_off_nominal_period_is_found_on_short_free_swings() {
             let name = format!("{seconds} s at {} Hz, nominal period x{period_factor:.2}", 1.0 / dt);
             let id = identify(data, nominal, &Options::default()).unwrap();
             let length = id.extended.plant.pendulum_length;
-            println!("{name}: length {length:.4} (true {true_length}); {}", id.stop_reason);
+            println!("{name}: length {length:.4} (true {true_length}); {}", id.stop);
             assert!(
                 id.accepted.iter().any(|a| a.effect.params.iter().any(|p| p.name == "pendulum_length")),
                 "{name}: no length named: {}",
