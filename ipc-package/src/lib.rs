@@ -4,6 +4,7 @@
 
 pub mod documentation;
 pub mod library;
+pub mod reference;
 pub mod ssp;
 pub mod ssv;
 
