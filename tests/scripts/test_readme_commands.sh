@@ -19,7 +19,9 @@
 # - A fresh clone has no outputs yet: before a block runs, each `--out DIR` it names inside
 #   target/ is removed (ipc sweep refuses a DIR holding a finished sweep).
 # - IPC_DATA_MIRROR=../shared/data/real when that folder exists and the variable is unset, so
-#   `bash scripts/get-data.sh` needs no network where a local copy exists.
+#   `bash scripts/get-data.sh` needs no network where a local copy exists. Without any copy the
+#   blocks that name data/real or get-data.sh are skipped and listed (they run, and fail, under
+#   CI=true).
 # Commands must leave the tracked files as they were: `git status` before and after must agree.
 #
 # Last line: "N passed, N failed, N skipped"; exit 0 if none failed, 1 otherwise.
@@ -112,6 +114,14 @@ if [ -z "${IPC_DATA_MIRROR:-}" ] && [ -d "$REPO/../shared/data/real" ]; then
     echo "readme-test: IPC_DATA_MIRROR=$IPC_DATA_MIRROR (get-data.sh copies from there)"
 fi
 
+# Without a copy of the recordings (data/real incomplete, no ../shared) the blocks that need them
+# are skipped, said so, as the other tests do; under CI (CI=true) they run, and fail.
+NO_DATA=""
+if [ -z "${IPC_DATA_MIRROR:-}" ] && [ "${CI:-}" != true ] \
+    && ! bash scripts/get-data.sh --check >/dev/null 2>&1; then
+    NO_DATA="the recordings are not in data/real and there is no ../shared/data/real (run bash scripts/get-data.sh)"
+fi
+
 passed=0 failed=0 skipped=0
 skips=()
 failures=()
@@ -142,7 +152,11 @@ run_blocks() {
                     continue
                 fi ;;
         esac
-        [ -z "$note" ] || { skips+=("$where: $note"); }
+        # a run block's note says which of its lines were left out
+        if [ "$kind" = run ] && [ -n "$note" ]; then skips+=("$where: $note"); fi
+        if [ -n "$NO_DATA" ] && grep -qE 'data/real|get-data\.sh' "$script"; then
+            skipped=$((skipped + 1)); skips+=("$where: $NO_DATA"); continue
+        fi
         fresh_outputs "$script"
         t0=$SECONDS
         rc=0
