@@ -74,11 +74,12 @@ fn fmu_section(info: &ModelInfo) -> String {
     s.push_str("| name | causality | variability | type | unit | start | min | max | description |\n");
     s.push_str("|---|---|---|---|---|---|---|---|---|\n");
     for v in info.variables {
+        let variability = format!("{:?}", v.variability).to_lowercase();
         s.push_str(&format!(
             "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             v.name,
             causality_text(v.causality),
-            format!("{:?}", v.variability).to_lowercase(),
+            variability,
             type_text(v.kind),
             v.unit.unwrap_or(""),
             start_text(v, info),
