@@ -2,7 +2,7 @@
 //! near the upright (a balancing trajectory's typical range).
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use ipc_control::{Algorithm, Controller, ControllerConfig};
+use ipc_control::{Controller, ControllerConfig, ALGORITHMS};
 use std::hint::black_box;
 
 fn states() -> Vec<[f64; 4]> {
@@ -15,14 +15,14 @@ fn states() -> Vec<[f64; 4]> {
 }
 
 fn bench(c: &mut Criterion) {
-    for alg in [Algorithm::Smc, Algorithm::Afsmc] {
-        let mut ctl = Controller::new(ControllerConfig { algorithm: alg, ..ControllerConfig::PAPER });
+    for alg in ALGORITHMS {
+        let mut ctl = Controller::paper(ControllerConfig::PAPER, alg);
         let states = states();
         let mut i = 0;
-        c.bench_function(&format!("{alg:?}: evaluate + adapt"), |b| {
+        c.bench_function(&format!("{}: evaluate + adapt", alg.name), |b| {
             b.iter(|| {
                 let cmd = ctl.evaluate(black_box(states[i & 255]));
-                ctl.adapt(&cmd, 1e-3);
+                ctl.advance(&cmd, 1e-3);
                 i += 1;
                 black_box(cmd.force)
             })

@@ -1,9 +1,9 @@
 //! Development aid: the paper's four cases with the physics and control crates directly
 //! (no FMI), to explore design choices quickly. The demo (`ipc demo`) runs through the FMUs.
-use ipc_control::{Algorithm, Controller, ControllerConfig};
+use ipc_control::{AlgorithmInfo, Controller, ControllerConfig, ALGORITHMS};
 use ipc_physics::{Plant, PlantParams, RailFriction, SensorModel, State};
 
-fn run(alg: Algorithm, case: usize, s_scale: f64, width: f64, comp: f64) -> String {
+fn run(alg: &'static AlgorithmInfo, case: usize, s_scale: f64, width: f64, comp: f64) -> String {
     let mut params = PlantParams::PAPER;
     let mut sensor = SensorModel::default();
     match case {
@@ -12,12 +12,17 @@ fn run(alg: Algorithm, case: usize, s_scale: f64, width: f64, comp: f64) -> Stri
         3 => params.pendulum_length = 0.5,
         _ => {}
     }
-    let mut cfg = ControllerConfig::PAPER;
-    cfg.algorithm = alg;
-    cfg.afsmc.s_scale = s_scale;
-    cfg.afsmc.width = width;
-    cfg.friction_compensation = comp;
-    let mut ctl = Controller::new(cfg);
+    let cfg = ControllerConfig { friction_compensation: comp, ..ControllerConfig::PAPER };
+    // The fuzzy-set choices are AFSMC gains; SMC runs with its paper gains.
+    let mut gains = alg.paper_gains();
+    for (g, value) in alg.gains.iter().zip(&mut gains) {
+        match g.name {
+            "afsmc_s_scale" => *value = s_scale,
+            "afsmc_width" => *value = width,
+            _ => {}
+        }
+    }
+    let mut ctl = Controller::new(cfg, alg, &gains).unwrap();
     let s0 = State { x: 0.7, x_dot: 0.0, theta: 8f64.to_radians(), theta_dot: 0.0 };
     let mut plant = Plant::new(params, None, 1e-10, s0, 0.0).unwrap();
     let h = 1e-3;
@@ -43,13 +48,13 @@ fn run(alg: Algorithm, case: usize, s_scale: f64, width: f64, comp: f64) -> Stri
             late_x = late_x.max(s.x.abs());
             late_th = late_th.max(s.theta.abs());
         }
-        ctl.adapt(&cmd, h);
+        ctl.advance(&cmd, h);
         if plant.step(cmd.force, h).is_err() || s.theta.abs() > 1.5 {
             return format!("FELL at {t:.2}");
         }
     }
-    format!("late|x| {late_x:.4} late|th| {late_th:.4} peakF {peak:6.1} TV {tv:8.1} IAEx {iae_x:.3} notok {sat} psi {:.2} B {:?}",
-        ctl.adaptation.psi_hat, ctl.adaptation.b_hat.map(|b| (b * 10.0).round() / 10.0))
+    let state: Vec<f64> = ctl.state().iter().map(|b| (b * 100.0).round() / 100.0).collect();
+    format!("late|x| {late_x:.4} late|th| {late_th:.4} peakF {peak:6.1} TV {tv:8.1} IAEx {iae_x:.3} notok {sat} state {state:?}")
 }
 
 fn main() {
@@ -60,8 +65,8 @@ fn main() {
         args.get(2).copied().unwrap_or(0.0),
     );
     for case in 0..4 {
-        for alg in [Algorithm::Smc, Algorithm::Afsmc] {
-            println!("case {case} {alg:?}: {}", run(alg, case, s_scale, width, comp));
+        for alg in ALGORITHMS {
+            println!("case {case} {}: {}", alg.name, run(alg, case, s_scale, width, comp));
         }
     }
 }

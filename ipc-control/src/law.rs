@@ -2,11 +2,11 @@
 //!
 //! A law maps a measured state `[x, x_dot, theta, theta_dot]` to a [`Command`] without side
 //! effects ([`ControlLaw::evaluate`]) and, over a communication step with the command held,
-//! advances whatever state it carries ([`ControlLaw::advance`]). The angle limit, the force
+//! advances whatever state it carries ([`ControlLaw::advance`], saved and restored through
+//! [`ControlLaw::state`]). The angle limit, the force
 //! limit and the mapping of the virtual input `v` to the force (eq. 28/49) are shared by the
 //! laws built on the flat-like output; [`command_for_virtual_input`] does that part.
 
-use crate::afsmc::Adaptation;
 use crate::lie::{lie_terms, LieTerms};
 use crate::ControllerConfig;
 
@@ -54,27 +54,32 @@ impl Command {
     };
 }
 
-/// A control law of the cart-pendulum.
-pub trait ControlLaw: Send {
+/// A control law of the cart-pendulum: its gains, its own state (if any) and how it advances.
+/// The settings every law shares (the model it believes in, the limits) come with each call.
+pub trait ControlLaw: Send + std::fmt::Debug {
     /// The command at the measured state `[x, x_dot, theta, theta_dot]` (no side effects).
-    fn evaluate(&self, state: [f64; 4]) -> Command;
+    fn evaluate(&self, config: &ControllerConfig, state: [f64; 4]) -> Command;
 
     /// Advance the law's own state over `h` seconds with `cmd` held (as the inputs are held
     /// over a communication step). Laws without state do nothing.
     fn advance(&mut self, _cmd: &Command, _h: f64) {}
 
-    /// Back to the state the configuration starts from.
+    /// Back to the state the gains start it from.
     fn reset(&mut self) {}
 
-    /// The adaptive estimates (`B_hat`, `Psi_hat`) of an adaptive law, `None` otherwise.
-    fn adaptation(&self) -> Option<&Adaptation> {
-        None
+    /// The law's own state, in the order of its row's [`crate::AlgorithmInfo::state`] (empty for
+    /// a law without). This is what a saved controller state holds of the law.
+    fn state(&self) -> &[f64] {
+        &[]
     }
 
-    /// The adaptive estimates for restoring a saved state, `None` for a law without them.
-    fn adaptation_mut(&mut self) -> Option<&mut Adaptation> {
-        None
+    /// The same values, to restore a saved state.
+    fn state_mut(&mut self) -> &mut [f64] {
+        &mut []
     }
+
+    /// A copy behind a new box (a controller is copied whole for an FMU state).
+    fn boxed_clone(&self) -> Box<dyn ControlLaw>;
 }
 
 /// Smooth sign of eq. 25.

@@ -12,10 +12,10 @@
 //! `sgn` is the smooth sign `s / sqrt(s^2 + gamma)` (eq. 25). The force follows from eq. 28/49:
 //! `F = (M + m sin^2 th) v + m g cos th sin th - m L th'^2 sin th` plus friction compensation.
 //!
-//! Every law implements [`ControlLaw`]; [`ALGORITHMS`] lists them once, with the name and value
-//! of the controller FMU's `algorithm` enumeration item. A new law is a module with a
-//! [`ControlLaw`], an [`Algorithm`] variant (the compiler then asks for its arms in
-//! [`Controller`]) and an [`ALGORITHMS`] row.
+//! Each law is a module with its gains, its state and a [`ControlLaw`] impl, and one
+//! [`AlgorithmInfo`] row (name and value of the controller FMU's `algorithm` enumeration item,
+//! its gains as the FMU names them, its state values) listed in [`ALGORITHMS`]. A [`Controller`]
+//! runs whichever law it was built with; there is no other dispatch on the algorithm.
 
 pub mod afsmc;
 pub mod law;
@@ -27,65 +27,106 @@ pub use law::{smooth_sign, Command, ControlLaw, Status};
 pub use lie::{lie_terms, LieTerms, PlantModel};
 pub use smc::{Smc, SmcGains};
 
-/// Which control law; the value is the controller FMU's `algorithm` enumeration value.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Algorithm {
-    Smc = 1,
-    Afsmc = 2,
+/// The control laws, in the order the FMU enumeration, the cases and the demo list them.
+pub const ALGORITHMS: &[AlgorithmInfo] = &[smc::ALGORITHM, afsmc::ALGORITHM];
+
+/// The law named `name` (the FMU enumeration item), `None` if there is none.
+pub fn algorithm(name: &str) -> Option<&'static AlgorithmInfo> {
+    ALGORITHMS.iter().find(|a| a.name == name)
 }
 
-impl Algorithm {
-    /// The algorithm with the enumeration value `value`, `None` if there is none.
-    pub fn from_value(value: i32) -> Option<Algorithm> {
-        ALGORITHMS.iter().find(|a| a.value() == value).map(|a| a.algorithm)
-    }
+/// The law with the FMU enumeration value `value`, `None` if there is none.
+pub fn algorithm_with_value(value: i32) -> Option<&'static AlgorithmInfo> {
+    ALGORITHMS.iter().find(|a| a.value == value)
+}
 
-    /// Its row of [`ALGORITHMS`].
-    pub fn info(self) -> &'static AlgorithmInfo {
-        ALGORITHMS.iter().find(|a| a.algorithm == self).expect("every algorithm has a row in ALGORITHMS (tested)")
+/// One gain of a law, as the controller FMU declares it (a Real parameter of this name, unit and
+/// start value; `ipc-controller-fmu`'s tests hold the declarations to this).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gain {
+    /// The FMU's parameter name: the law's name in lower case, `_`, the gain (the sweep tells
+    /// a law's own parameters by that prefix).
+    pub name: &'static str,
+    /// The FMU's unit string ("1" for dimensionless).
+    pub unit: &'static str,
+    /// The paper's value (this project's choice where the paper leaves it open): the FMU's start.
+    pub paper: f64,
+    /// Must be a finite value > 0; otherwise any value is accepted.
+    pub positive: bool,
+}
+
+impl Gain {
+    /// `Ok` if `value` is admissible, else the error naming the gain.
+    pub fn check(&self, value: f64) -> Result<(), ParameterError> {
+        if self.positive && !(value.is_finite() && value > 0.0) {
+            return Err(ParameterError { parameter: self.name, message: format!("must be a finite value > 0, got {value}") });
+        }
+        Ok(())
     }
+}
+
+/// One value of a law's own state, shown by the controller FMU's output of this name and unit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StateValue {
+    pub name: &'static str,
+    pub unit: &'static str,
 }
 
 /// One control law as the controller FMU offers it.
 #[derive(Clone, Copy)]
 pub struct AlgorithmInfo {
-    pub algorithm: Algorithm,
     /// Name of the FMU enumeration item.
     pub name: &'static str,
+    /// Value of the FMU enumeration item.
+    pub value: i32,
     /// Description of the FMU enumeration item.
     pub description: &'static str,
-    /// The law, set up from a configuration.
-    pub build: fn(&ControllerConfig) -> Box<dyn ControlLaw>,
+    /// Its gains, in the order `build` takes them.
+    pub gains: &'static [Gain],
+    /// Its own state, in the order [`ControlLaw::state`] gives it.
+    pub state: &'static [StateValue],
+    /// The law from the values of `gains`, `None` for a wrong number of values (use
+    /// [`AlgorithmInfo::law`], which says so).
+    pub build: fn(&[f64]) -> Option<Box<dyn ControlLaw>>,
 }
 
 impl AlgorithmInfo {
     /// Value of the FMU enumeration item.
     pub const fn value(&self) -> i32 {
-        self.algorithm as i32
+        self.value
+    }
+
+    /// The paper's gains, in `gains` order.
+    pub fn paper_gains(&self) -> Vec<f64> {
+        self.gains.iter().map(|g| g.paper).collect()
+    }
+
+    /// The law with these gains (in `gains` order; their values are not checked, see
+    /// [`AlgorithmInfo::check_gains`]).
+    pub fn law(&self, gains: &[f64]) -> Result<Box<dyn ControlLaw>, ParameterError> {
+        (self.build)(gains).filter(|_| gains.len() == self.gains.len()).ok_or_else(|| ParameterError {
+            parameter: "algorithm",
+            message: format!(
+                "{} takes {} gains ({}), got {} values",
+                self.name,
+                self.gains.len(),
+                self.gains.iter().map(|g| g.name).collect::<Vec<_>>().join(", "),
+                gains.len()
+            ),
+        })
+    }
+
+    /// Check gain values (in `gains` order); the error names the first gain at fault.
+    pub fn check_gains(&self, gains: &[f64]) -> Result<(), ParameterError> {
+        self.gains.iter().zip(gains).try_for_each(|(g, &x)| g.check(x))
     }
 }
 
 impl std::fmt::Debug for AlgorithmInfo {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("AlgorithmInfo").field("name", &self.name).field("value", &self.value()).finish_non_exhaustive()
+        f.debug_struct("AlgorithmInfo").field("name", &self.name).field("value", &self.value).finish_non_exhaustive()
     }
 }
-
-/// The control laws, in the order the FMU enumeration, the cases and the demo list them.
-pub const ALGORITHMS: &[AlgorithmInfo] = &[
-    AlgorithmInfo {
-        algorithm: Algorithm::Smc,
-        name: "SMC",
-        description: "Sliding mode control with approximate feedback linearisation (eq. 24, 28)",
-        build: |c| Box::new(Smc::new(*c)),
-    },
-    AlgorithmInfo {
-        algorithm: Algorithm::Afsmc,
-        name: "AFSMC",
-        description: "Direct adaptive fuzzy sliding mode control (eq. 41-49)",
-        build: |c| Box::new(Afsmc::new(*c)),
-    },
-];
 
 /// A configuration value that makes no sense, with what is wrong (mirrors
 /// `ipc_physics::ParameterError`; this crate does not depend on the plant physics).
@@ -97,12 +138,9 @@ pub struct ParameterError {
     pub message: String,
 }
 
-/// Everything the controller is configured with.
+/// What every law is configured with besides its own gains.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControllerConfig {
-    pub algorithm: Algorithm,
-    pub smc: SmcGains,
-    pub afsmc: AfsmcGains,
     /// Smooth-sign constant `gamma` of eq. 25.
     pub gamma: f64,
     /// The plant the controller believes in.
@@ -120,17 +158,6 @@ pub struct ControllerConfig {
 impl ControllerConfig {
     /// The paper's settings, with this project's choice for what the paper leaves open.
     pub const PAPER: ControllerConfig = ControllerConfig {
-        algorithm: Algorithm::Smc,
-        smc: SmcGains { lambda: 6.0, q: 8.0 },
-        afsmc: AfsmcGains {
-            lambda: 4.0,
-            alpha1: 2.0,
-            alpha2: 4.0,
-            s_scale: 10.0,
-            width: 1.0,
-            b0: [-1.0, 0.0, 1.0],
-            psi0: -0.1,
-        },
         gamma: 20.0,
         model: PlantModel::PAPER,
         friction_compensation: 0.0,
@@ -143,13 +170,6 @@ impl ControllerConfig {
     pub fn check(&self) -> Result<(), ParameterError> {
         let err = |parameter, message| Err(ParameterError { parameter, message });
         let positive = [
-            ("smc_lambda", self.smc.lambda),
-            ("smc_Q", self.smc.q),
-            ("afsmc_lambda", self.afsmc.lambda),
-            ("afsmc_alpha1", self.afsmc.alpha1),
-            ("afsmc_alpha2", self.afsmc.alpha2),
-            ("afsmc_s_scale", self.afsmc.s_scale),
-            ("afsmc_width", self.afsmc.width),
             ("gamma", self.gamma),
             ("cart_mass", self.model.cart_mass),
             ("pendulum_mass", self.model.pendulum_mass),
@@ -173,77 +193,64 @@ impl ControllerConfig {
     }
 }
 
-/// The controller: configuration plus adaptive state, running the law `config.algorithm`.
-///
-/// It keeps the AFSMC estimates in `adaptation` whatever the algorithm (SMC leaves them at
-/// `B(0)`, `Psi(0)`), so that the FMU's outputs and saved states are the same for every law.
-#[derive(Clone, Debug, PartialEq)]
+/// The controller: the shared configuration and one law with its gains and state.
+#[derive(Debug)]
 pub struct Controller {
     pub config: ControllerConfig,
-    pub adaptation: Adaptation,
+    pub algorithm: &'static AlgorithmInfo,
+    law: Box<dyn ControlLaw>,
+}
+
+impl Clone for Controller {
+    fn clone(&self) -> Controller {
+        Controller { config: self.config, algorithm: self.algorithm, law: self.law.boxed_clone() }
+    }
 }
 
 impl Controller {
-    pub fn new(config: ControllerConfig) -> Controller {
-        Controller { config, adaptation: Adaptation::initial(&config.afsmc) }
+    /// The law `algorithm` with `gains` (in its `gains` order). Neither the configuration nor
+    /// the gains are checked (`ControllerConfig::check`, `AlgorithmInfo::check_gains`); only
+    /// their number, which must be the law's.
+    pub fn new(
+        config: ControllerConfig,
+        algorithm: &'static AlgorithmInfo,
+        gains: &[f64],
+    ) -> Result<Controller, ParameterError> {
+        Ok(Controller { config, algorithm, law: algorithm.law(gains)? })
     }
 
-    fn lambda(&self) -> f64 {
-        match self.config.algorithm {
-            Algorithm::Smc => self.config.smc.lambda,
-            Algorithm::Afsmc => self.config.afsmc.lambda,
-        }
-    }
-
-    /// Sliding variable of eq. 22 for the lie terms of a state.
-    pub fn sliding_variable(&self, lie: &LieTerms) -> f64 {
-        law::sliding_variable(self.lambda(), lie)
+    /// The law `algorithm` with the paper's gains.
+    pub fn paper(config: ControllerConfig, algorithm: &'static AlgorithmInfo) -> Controller {
+        Controller::new(config, algorithm, &algorithm.paper_gains()).expect("the paper gains fit their law (tested)")
     }
 
     /// Evaluate the law at the measured state (no side effects). Never panics, whatever the
-    /// configuration: one that `check` refuses may give nonsense, or no force.
+    /// configuration: one that the checks refuse may give nonsense, or no force.
+    #[inline]
     pub fn evaluate(&self, state: [f64; 4]) -> Command {
-        // The shared terms once, then the law's own part (as fast as one law alone).
-        let c = &self.config;
-        if !law::in_range(c, state) {
-            return Command::OUT_OF_RANGE;
-        }
-        // A select, not a branch: a second branch on the algorithm makes the compiler copy
-        // the shared terms into each law's path (measurably slower).
-        let lambda = if c.algorithm == Algorithm::Afsmc { c.afsmc.lambda } else { c.smc.lambda };
-        let t = law::sliding_terms(c, lambda, state);
-        let (v, w) = match c.algorithm {
-            Algorithm::Smc => smc::virtual_input(c, &t),
-            Algorithm::Afsmc => afsmc::virtual_input(c, &self.adaptation, &t),
-        };
-        law::command_for_virtual_input(c, state, v, t.s, w, t.sign_gz)
+        self.law.evaluate(&self.config, state)
     }
 
-    /// Advance the adaptation laws (eq. 46, 48) over `h` seconds with the command held, as the
-    /// inputs are held over a communication step. Frozen when the law is out of range.
-    pub fn adapt(&mut self, cmd: &Command, h: f64) {
-        match self.config.algorithm {
-            Algorithm::Smc => {}
-            Algorithm::Afsmc => afsmc::adapt(&self.config.afsmc, &mut self.adaptation, cmd, h),
-        }
+    /// Advance the law's state over `h` seconds with the command held, as the inputs are held
+    /// over a communication step (the AFSMC's adaptation laws, eq. 46, 48; frozen when the law
+    /// is out of range).
+    pub fn advance(&mut self, cmd: &Command, h: f64) {
+        self.law.advance(cmd, h);
     }
-}
 
-impl ControlLaw for Controller {
-    fn evaluate(&self, state: [f64; 4]) -> Command {
-        Controller::evaluate(self, state)
+    /// The law back to its initial state.
+    pub fn reset(&mut self) {
+        self.law.reset();
     }
-    fn advance(&mut self, cmd: &Command, h: f64) {
-        self.adapt(cmd, h);
+
+    /// The law's own state, in the order of `algorithm.state`.
+    pub fn state(&self) -> &[f64] {
+        self.law.state()
     }
-    fn reset(&mut self) {
-        self.adaptation = Adaptation::initial(&self.config.afsmc);
-    }
-    fn adaptation(&self) -> Option<&Adaptation> {
-        (self.config.algorithm == Algorithm::Afsmc).then_some(&self.adaptation)
-    }
-    fn adaptation_mut(&mut self) -> Option<&mut Adaptation> {
-        (self.config.algorithm == Algorithm::Afsmc).then_some(&mut self.adaptation)
+
+    /// The same, to restore a saved state.
+    pub fn state_mut(&mut self) -> &mut [f64] {
+        self.law.state_mut()
     }
 }
 
@@ -252,7 +259,19 @@ mod tests {
     use super::*;
 
     fn afsmc() -> Controller {
-        Controller::new(ControllerConfig { algorithm: Algorithm::Afsmc, ..ControllerConfig::PAPER })
+        Controller::paper(ControllerConfig::PAPER, &afsmc::ALGORITHM)
+    }
+
+    fn smc() -> Controller {
+        Controller::paper(ControllerConfig::PAPER, &smc::ALGORITHM)
+    }
+
+    /// The gains of `row` with gain `name` set to `value`.
+    fn gains_with(row: &AlgorithmInfo, name: &str, value: f64) -> Vec<f64> {
+        let i = row.gains.iter().position(|g| g.name == name).unwrap_or_else(|| panic!("{}: no gain {name}", row.name));
+        let mut g = row.paper_gains();
+        g[i] = value;
+        g
     }
 
     #[test]
@@ -269,20 +288,23 @@ mod tests {
     fn adaptation_integrates_eq_46_and_48_with_the_command_held() {
         let mut c = afsmc();
         let cmd = c.evaluate([0.2, 0.0, 0.05, 0.0]);
-        let (b0, p0) = (c.adaptation.b_hat, c.adaptation.psi_hat);
+        let start = c.state().to_vec();
+        assert_eq!(start, [-1.0, 0.0, 1.0, -0.1], "B(0), Psi(0) of the paper");
         for _ in 0..100 {
-            c.adapt(&cmd, 1e-3);
+            c.advance(&cmd, 1e-3);
         }
         for i in 0..3 {
-            let expected = b0[i] + 0.1 * 2.0 * cmd.s * cmd.w[i];
-            assert!((c.adaptation.b_hat[i] - expected).abs() < 1e-12);
+            let expected = start[i] + 0.1 * 2.0 * cmd.s * cmd.w[i];
+            assert!((c.state()[i] - expected).abs() < 1e-12);
         }
-        assert!((c.adaptation.psi_hat - (p0 - 0.1 * 4.0 * cmd.s.abs())).abs() < 1e-12);
+        assert!((c.state()[3] - (start[3] - 0.1 * 4.0 * cmd.s.abs())).abs() < 1e-12);
+        c.reset();
+        assert_eq!(c.state(), &start[..]);
     }
 
     #[test]
     fn saturation_and_out_of_range_never_give_nan() {
-        let c = Controller::new(ControllerConfig::PAPER);
+        let c = smc();
         let big = c.evaluate([5.0, 0.0, 0.5, 8.0]);
         assert_eq!(big.status, Status::Saturated);
         assert_eq!(big.force.abs(), 100.0);
@@ -290,16 +312,17 @@ mod tests {
             let cmd = c.evaluate([0.0, 0.0, th, 0.0]);
             assert_eq!((cmd.status, cmd.force), (Status::OutOfRange, 0.0), "theta {th}");
         }
-        let negative_limit = Controller::new(ControllerConfig { force_max: -5.0, ..ControllerConfig::PAPER });
-        assert!(negative_limit.config.check().is_err());
-        assert!(negative_limit.evaluate([0.0, 0.0, 0.1, 0.0]).force.is_finite(), "no panic, a finite force");
+        let negative_limit = ControllerConfig { force_max: -5.0, ..ControllerConfig::PAPER };
+        assert!(negative_limit.check().is_err());
+        let c2 = Controller::paper(negative_limit, &smc::ALGORITHM);
+        assert!(c2.evaluate([0.0, 0.0, 0.1, 0.0]).force.is_finite(), "no panic, a finite force");
         let nan = c.evaluate([f64::NAN, 0.0, 0.1, 0.0]);
         assert_eq!((nan.status, nan.force), (Status::OutOfRange, 0.0));
         let mut a = afsmc();
-        let before = a.adaptation;
+        let before = a.state().to_vec();
         let cmd = a.evaluate([0.0, 0.0, 1.5, 0.0]);
-        a.adapt(&cmd, 1e-3);
-        assert_eq!(a.adaptation, before, "adaptation frozen out of range");
+        a.advance(&cmd, 1e-3);
+        assert_eq!(a.state(), &before[..], "adaptation frozen out of range");
     }
 
     /// Near the upright, SMC's equivalent control with a perfect model makes s decay as
@@ -307,8 +330,10 @@ mod tests {
     /// frictionless dynamics of eq. 3, which ties the whole law (eq. 22-28) together.
     #[test]
     fn smc_sliding_variable_decays_at_the_reaching_rate() {
-        let c = Controller::new(ControllerConfig::PAPER);
+        let c = smc();
         let m = c.config.model;
+        let (lambda, q) = (6.0, 8.0);
+        assert_eq!(smc::ALGORITHM.paper_gains(), [lambda, q]);
         let x = [0.3, -0.1, 0.05, 0.2];
         let cmd = c.evaluate(x);
         let deriv = |x: [f64; 4]| {
@@ -322,73 +347,117 @@ mod tests {
         let e = 1e-7;
         let d = deriv(x);
         let shifted = |k: f64| [0, 1, 2, 3].map(|i| x[i] + k * e * d[i]);
-        let s_of = |x| c.sliding_variable(&lie_terms(&m, x));
+        let s_of = |x| law::sliding_variable(lambda, &lie_terms(&m, x));
+        assert_eq!(s_of(x), cmd.s);
         let ds = (s_of(shifted(1.0)) - s_of(shifted(-1.0))) / (2.0 * e);
         let lie = lie_terms(&m, x);
         // The only difference from the ideal rate is the term eq. 11 neglects: it enters y''' and
         // so s through 3 lambda y''', giving 3 lambda L_g L_f^2 h v.
-        let lambda = c.config.smc.lambda;
-        let expected =
-            lie.g_z * c.config.smc.q * smooth_sign(cmd.s, c.config.gamma) + 3.0 * lambda * lie.lg_lf2_h * cmd.v;
+        let expected = lie.g_z * q * smooth_sign(cmd.s, c.config.gamma) + 3.0 * lambda * lie.lg_lf2_h * cmd.v;
         assert!((ds - expected).abs() < 1e-5 * (1.0 + expected.abs()), "ds/dt {ds} vs {expected}");
     }
 
-    /// Every algorithm, listed by hand: a new variant fails to compile here until it is added.
-    fn every_algorithm() -> Vec<Algorithm> {
-        let all = vec![Algorithm::Smc, Algorithm::Afsmc];
-        for a in &all {
-            match a {
-                Algorithm::Smc | Algorithm::Afsmc => {}
+    #[test]
+    fn algorithms_are_listed_once_with_distinct_names_values_gains_and_state() {
+        let mut gain_names = Vec::new();
+        let mut state_names = Vec::new();
+        for (i, r) in ALGORITHMS.iter().enumerate() {
+            assert!(ALGORITHMS[i + 1..].iter().all(|o| o.name != r.name && o.value != r.value), "{r:?}");
+            assert!(!r.description.is_empty() && r.value != 0, "{r:?}");
+            assert_eq!(algorithm(r.name).map(|a| a.value), Some(r.value));
+            assert_eq!(algorithm_with_value(r.value).map(|a| a.name), Some(r.name));
+            let prefix = format!("{}_", r.name.to_lowercase());
+            for g in r.gains {
+                assert!(g.name.starts_with(&prefix), "{}: gain {} does not start with {prefix}", r.name, g.name);
+                assert!(g.check(g.paper).is_ok(), "{}: the paper value of {} is refused", r.name, g.name);
+                gain_names.push(g.name);
+            }
+            state_names.extend(r.state.iter().map(|s| s.name));
+            let law = Controller::paper(ControllerConfig::PAPER, r);
+            assert_eq!(law.state().len(), r.state.len(), "{}: state values against its row", r.name);
+        }
+        for names in [&gain_names, &state_names] {
+            let mut sorted = names.clone();
+            sorted.sort();
+            sorted.dedup();
+            assert_eq!(sorted.len(), names.len(), "a name twice: {names:?}");
+        }
+        assert!(algorithm_with_value(0).is_none() && algorithm_with_value(99).is_none() && algorithm("PID").is_none());
+    }
+
+    #[test]
+    fn a_wrong_number_of_gains_is_refused_with_the_gains_named() {
+        for r in ALGORITHMS {
+            let mut g = r.paper_gains();
+            g.push(1.0);
+            let e = Controller::new(ControllerConfig::PAPER, r, &g).unwrap_err();
+            assert_eq!(e.parameter, "algorithm");
+            assert!(e.message.contains(r.gains[0].name) && e.message.contains(&format!("got {}", g.len())), "{e}");
+            assert!(Controller::new(ControllerConfig::PAPER, r, &g[..g.len() - 2]).is_err());
+        }
+    }
+
+    /// Every gain reaches its law: changing it alone changes the command or the state along a
+    /// short trajectory (a gain read from the wrong place, or not at all, fails here).
+    #[test]
+    fn every_gain_changes_what_its_law_does() {
+        let states: Vec<[f64; 4]> = (0..200)
+            .map(|i| {
+                let a = i as f64 * 0.05;
+                [0.5 * a.cos(), 0.3 * a.sin(), 0.3 * (0.7 * a).sin(), 0.8 * (1.3 * a).cos()]
+            })
+            .collect();
+        let run = |r: &'static AlgorithmInfo, gains: &[f64]| {
+            let mut c = Controller::new(ControllerConfig::PAPER, r, gains).unwrap();
+            let mut out = Vec::new();
+            for &x in &states {
+                let cmd = c.evaluate(x);
+                c.advance(&cmd, 1e-2);
+                out.push((cmd, c.state().to_vec()));
+            }
+            out
+        };
+        for r in ALGORITHMS {
+            let base = run(r, &r.paper_gains());
+            for g in r.gains {
+                let changed = run(r, &gains_with(r, g.name, g.paper * 1.5 + 0.25));
+                assert_ne!(base, changed, "{}: {} changes nothing", r.name, g.name);
             }
         }
-        all
     }
 
+    /// Along a trajectory that saturates and leaves the angle range, an adaptive law's state
+    /// moves, a law without state has none, and `reset` returns to the start; a clone runs on
+    /// by itself.
     #[test]
-    fn algorithms_are_listed_once_with_distinct_names_and_values() {
-        for a in every_algorithm() {
-            let rows: Vec<_> = ALGORITHMS.iter().filter(|r| r.algorithm == a).collect();
-            assert_eq!(rows.len(), 1, "{a:?} has {} rows in ALGORITHMS", rows.len());
-            assert_eq!(Algorithm::from_value(a as i32), Some(a));
-            assert_eq!(a.info().value(), a as i32);
-        }
-        for (i, r) in ALGORITHMS.iter().enumerate() {
-            assert!(ALGORITHMS[i + 1..].iter().all(|o| o.name != r.name && o.value() != r.value()), "{r:?}");
-            assert!(!r.description.is_empty());
-        }
-        assert_eq!(Algorithm::from_value(0), None);
-        assert_eq!(Algorithm::from_value(99), None);
-    }
-
-    /// The law each row builds is the one `Controller` runs, bit for bit, along a trajectory
-    /// that saturates and leaves the angle range, and `reset` returns it to its start.
-    #[test]
-    fn built_laws_run_as_the_controller_does() {
+    fn laws_advance_reset_and_clone() {
         for row in ALGORITHMS {
-            let config = ControllerConfig { algorithm: row.algorithm, force_max: 30.0, ..ControllerConfig::PAPER };
-            let mut law = (row.build)(&config);
-            let mut ctl = Controller::new(config);
-            let start = law.adaptation().copied();
+            let config = ControllerConfig { force_max: 30.0, ..ControllerConfig::PAPER };
+            let mut ctl = Controller::paper(config, row);
+            let start = ctl.state().to_vec();
             let mut statuses = Vec::new();
+            let mut copy = None;
             for i in 0..3000 {
                 let a = i as f64 * 0.002;
                 let state = [0.8 * a.cos(), 0.4 * (1.3 * a).sin(), 1.5 * (0.7 * a).sin(), 2.0 * (2.1 * a).cos()];
-                let (c1, c2) = (law.evaluate(state), ctl.evaluate(state));
-                assert_eq!(c1, c2, "{} at {state:?}", row.name);
-                statuses.push(c1.status);
-                law.advance(&c1, 1e-3);
-                ctl.adapt(&c2, 1e-3);
-                assert_eq!(law.adaptation(), ControlLaw::adaptation(&ctl), "{}", row.name);
+                let cmd = ctl.evaluate(state);
+                statuses.push(cmd.status);
+                ctl.advance(&cmd, 1e-3);
+                if i == 1500 {
+                    copy = Some(ctl.clone());
+                }
             }
             for s in [Status::Ok, Status::Saturated, Status::OutOfRange] {
                 assert!(statuses.contains(&s), "{}: the trajectory never gives {s:?}", row.name);
             }
-            match row.algorithm {
-                Algorithm::Afsmc => assert_ne!(law.adaptation().copied(), start, "AFSMC adapted nothing"),
-                Algorithm::Smc => assert!(law.adaptation().is_none()),
+            if row.state.is_empty() {
+                assert!(ctl.state().is_empty());
+            } else {
+                assert_ne!(ctl.state(), &start[..], "{} adapted nothing", row.name);
+                assert_ne!(copy.as_ref().unwrap().state(), ctl.state(), "{}: the clone moved with the original", row.name);
             }
-            law.reset();
-            assert_eq!(law.adaptation().copied(), start);
+            ctl.reset();
+            assert_eq!(ctl.state(), &start[..]);
         }
     }
 
@@ -397,28 +466,27 @@ mod tests {
     #[test]
     fn evaluate_never_panics_and_a_bad_force_limit_gives_no_force() {
         let state = [0.3, -0.2, 0.1, 0.5];
-        for alg in every_algorithm() {
+        for alg in ALGORITHMS {
             for force_max in [-1.0, -1e-300, f64::NAN, f64::NEG_INFINITY] {
-                let c = Controller::new(ControllerConfig { algorithm: alg, force_max, ..ControllerConfig::PAPER });
-                let cmd = c.evaluate(state);
+                let cfg = ControllerConfig { force_max, ..ControllerConfig::PAPER };
+                let cmd = Controller::paper(cfg, alg).evaluate(state);
                 assert_eq!(cmd.force, 0.0, "{alg:?} F_max {force_max}");
                 assert_eq!(cmd.status, Status::Saturated, "{alg:?} F_max {force_max}");
-                assert!(c.config.check().is_err());
+                assert!(cfg.check().is_err());
             }
-            let zero = Controller::new(ControllerConfig { algorithm: alg, force_max: 0.0, ..ControllerConfig::PAPER });
-            assert_eq!(zero.evaluate(state).force, 0.0);
-            let odd = [f64::NAN, -1.0, 0.0, f64::INFINITY];
-            for x in odd {
-                let mut cfg = ControllerConfig { algorithm: alg, ..ControllerConfig::PAPER };
+            let zero = ControllerConfig { force_max: 0.0, ..ControllerConfig::PAPER };
+            assert_eq!(Controller::paper(zero, alg).evaluate(state).force, 0.0);
+            for x in [f64::NAN, -1.0, 0.0, f64::INFINITY] {
+                let mut cfg = ControllerConfig::PAPER;
                 cfg.gamma = x;
                 cfg.angle_limit = x;
-                cfg.afsmc.width = x;
-                cfg.afsmc.s_scale = x;
                 cfg.model.pendulum_length = x;
                 cfg.friction_compensation_velocity = x;
-                let mut c = Controller::new(cfg);
+                let gains: Vec<f64> = alg.gains.iter().map(|g| if g.positive { x } else { g.paper }).collect();
+                assert!(alg.gains.iter().all(|g| !g.positive) || alg.check_gains(&gains).is_err());
+                let mut c = Controller::new(cfg, alg, &gains).unwrap();
                 let cmd = c.evaluate(state);
-                c.adapt(&cmd, 1e-3);
+                c.advance(&cmd, 1e-3);
                 assert!(cmd.force.abs() <= cfg.force_max, "{alg:?} {x}: {cmd:?}");
             }
         }
@@ -431,5 +499,10 @@ mod tests {
         assert_eq!(e.to_string(), "F_max: must be a finite value > 0, got -1");
         let e = ControllerConfig { angle_limit: 2.0, ..ControllerConfig::PAPER }.check().unwrap_err();
         assert_eq!(e.parameter, "angle_limit");
+        let e = smc::ALGORITHM.check_gains(&gains_with(&smc::ALGORITHM, "smc_Q", 0.0)).unwrap_err();
+        assert_eq!(e.to_string(), "smc_Q: must be a finite value > 0, got 0");
+        let a = &afsmc::ALGORITHM;
+        assert!(a.check_gains(&gains_with(a, "afsmc_Psi0", 3.0)).is_ok(), "the initial estimates may be anything");
+        assert_eq!(a.check_gains(&gains_with(a, "afsmc_width", f64::NAN)).unwrap_err().parameter, "afsmc_width");
     }
 }

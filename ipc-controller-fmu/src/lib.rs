@@ -11,8 +11,9 @@
 #![allow(non_snake_case)]
 
 use fmi2_export::prelude::*;
+use fmi2_export::values::{types::Real, Var};
 use fmi2_export::variables::EnumItem;
-use ipc_control::{Algorithm, Command, Controller, ControllerConfig, PlantModel, Status};
+use ipc_control::{AlgorithmInfo, Command, Controller, ControllerConfig, PlantModel, Status, ALGORITHMS};
 use ipc_rig::protocol::status;
 use ipc_rig::safety::conditions;
 use ipc_rig::{fault, Limits, Note, OpenError, RigConfig, RigKey, RigLink, Supervisor, VelocityEstimator};
@@ -180,7 +181,7 @@ const ALGORITHM_ITEMS: [EnumItem; ipc_control::ALGORITHMS.len()] = {
     let mut i = 0;
     while i < items.len() {
         let law = &ipc_control::ALGORITHMS[i];
-        items[i] = EnumItem { name: law.name, value: law.value(), description: law.description };
+        items[i] = EnumItem { name: law.name, value: law.value, description: law.description };
         i += 1;
     }
     items
@@ -235,20 +236,9 @@ pub const DOCUMENTATION: &str = include_str!("../doc/model.html");
 /// `status` output in the hardware safe state.
 const STATUS_SAFE_STATE: i32 = 3;
 
+/// The settings every law shares.
 fn configure(v: &Values) -> ControllerConfig {
     ControllerConfig {
-        // The master can only set items of the enumeration (checked by the export layer).
-        algorithm: Algorithm::from_value(v.integer(var::algorithm)).unwrap_or(Algorithm::Smc),
-        smc: ipc_control::SmcGains { lambda: v.real(var::smc_lambda), q: v.real(var::smc_Q) },
-        afsmc: ipc_control::AfsmcGains {
-            lambda: v.real(var::afsmc_lambda),
-            alpha1: v.real(var::afsmc_alpha1),
-            alpha2: v.real(var::afsmc_alpha2),
-            s_scale: v.real(var::afsmc_s_scale),
-            width: v.real(var::afsmc_width),
-            b0: [v.real(var::afsmc_B0_1), v.real(var::afsmc_B0_2), v.real(var::afsmc_B0_3)],
-            psi0: v.real(var::afsmc_Psi0),
-        },
         gamma: v.real(var::gamma),
         model: PlantModel {
             cart_mass: v.real(var::cart_mass),
@@ -261,6 +251,102 @@ fn configure(v: &Values) -> ControllerConfig {
         force_max: v.real(var::F_max),
         angle_limit: v.real(var::angle_limit),
     }
+}
+
+/// The law `algorithm` selects.
+fn algorithm(v: &Values) -> &'static AlgorithmInfo {
+    // The master can only set items of the enumeration (checked by the export layer), and
+    // the items are ALGORITHMS.
+    ipc_control::algorithm_with_value(v.integer(var::algorithm)).unwrap_or(&ALGORITHMS[0])
+}
+
+/// The values of a law's gains, read by name from their parameters (the tests check that each
+/// gain is declared as a Real parameter; one that is not would read as NaN and be refused).
+fn gains(v: &Values, law: &AlgorithmInfo) -> Vec<f64> {
+    law.gains
+        .iter()
+        .map(|g| INFO.by_name(g.name).and_then(|d| v.real_at(d.vr)).unwrap_or(f64::NAN))
+        .collect()
+}
+
+/// The controller the parameters describe (the values unchecked: `check_parameters` does that).
+fn controller(v: &Values) -> Result<Controller, SetupError> {
+    let law = algorithm(v);
+    Controller::new(configure(v), law, &gains(v, law)).map_err(|e| SetupError::new(e.parameter, e.message))
+}
+
+/// The outputs that show the laws' own state, by the state value's name (`AlgorithmInfo::state`;
+/// the tests check that every law's state has its output here).
+const LAW_STATE_OUTPUTS: [(&str, Var<Real>); 4] =
+    [("B_hat_1", var::B_hat_1), ("B_hat_2", var::B_hat_2), ("B_hat_3", var::B_hat_3), ("Psi_hat", var::Psi_hat)];
+
+/// The outputs of `law`'s state values, in their order.
+fn state_outputs(law: &AlgorithmInfo) -> Vec<Var<Real>> {
+    law.state.iter().filter_map(|s| LAW_STATE_OUTPUTS.iter().find(|(n, _)| *n == s.name).map(|(_, o)| *o)).collect()
+}
+
+/// Every law's state outputs at the law's initial state (from its gains as set), so that the
+/// outputs of a law that does not run show where it would start (SMC runs: the AFSMC's
+/// `B_hat`, `Psi_hat` show `B(0)`, `Psi(0)`).
+fn show_initial_law_states(v: &mut Values) {
+    for law in ALGORITHMS {
+        if let Ok(c) = Controller::new(configure(v), law, &gains(v, law)) {
+            for (out, x) in state_outputs(law).into_iter().zip(c.state()) {
+                v.set_real(out, *x);
+            }
+        }
+    }
+}
+
+/// The law's part of a saved state: its number of state values, then the values. Layout 1
+/// (before the laws owned their state) held the AFSMC's four estimates whatever the law.
+const LAYOUT_LAW_STATE: u8 = 2;
+const LAYOUT_AFSMC_ESTIMATES: u8 = 1;
+
+fn save_law_state(c: &Controller, w: &mut StateWriter) {
+    w.u32(c.state().len() as u32);
+    for &x in c.state() {
+        w.f64(x);
+    }
+}
+
+/// The controller of the parameters `v` with its law's state read from a saved state of
+/// `layout` (after the layout byte).
+fn restore_law_state(layout: u8, r: &mut StateReader, v: &Values) -> Result<Controller, String> {
+    let mut ctl = controller(v).map_err(|e| e.to_string())?;
+    let name = ctl.algorithm.name;
+    match layout {
+        LAYOUT_AFSMC_ESTIMATES => {
+            let mut estimates = [0.0; 4];
+            for x in &mut estimates {
+                *x = r.f64()?;
+            }
+            // Written for every law; only the AFSMC's moved (SMC's were its initial values).
+            if name == ipc_control::afsmc::ALGORITHM.name {
+                ctl.state_mut().copy_from_slice(&estimates);
+            }
+        }
+        LAYOUT_LAW_STATE => {
+            let n = r.u32()? as usize;
+            if n != ctl.state().len() {
+                return Err(format!(
+                    "the saved state holds {n} values of the control law; {name} (algorithm = {}) has {}",
+                    ctl.algorithm.value,
+                    ctl.state().len()
+                ));
+            }
+            for x in ctl.state_mut() {
+                *x = r.f64()?;
+            }
+        }
+        _ => {
+            return Err(format!(
+                "controller state layout {layout}: this FMU reads layouts 0 (not initialised), \
+                 {LAYOUT_AFSMC_ESTIMATES} and {LAYOUT_LAW_STATE}"
+            ))
+        }
+    }
+    Ok(ctl)
 }
 
 /// Link settings and unit conversions from the parameters.
@@ -329,6 +415,8 @@ struct Hardware {
 #[derive(Clone)]
 pub struct ControllerFmu {
     controller: Option<Controller>,
+    /// The outputs of the running law's state values (`state_outputs`).
+    law_outputs: Vec<Var<Real>>,
     /// Command for the state currently used (what the outputs show).
     command: Option<Command>,
     /// Status last reported in the log, so a saturation episode is logged once.
@@ -384,7 +472,7 @@ impl ControllerFmu {
             hw.current = current;
         }
         let safe_state = self.hw.as_ref().is_some_and(|hw| !hw.supervisor.armed);
-        write_outputs(ctl, &cmd, state, current, safe_state, v);
+        write_outputs(ctl, &self.law_outputs, &cmd, state, current, safe_state, v);
         if let Some(hw) = &self.hw {
             write_io_outputs(hw, v);
         }
@@ -504,7 +592,7 @@ impl ControllerFmu {
         let ex = link.exchange(hw.current, armed, time, h);
         if armed {
             if let Some(cmd) = &self.command {
-                ctl.adapt(cmd, h);
+                ctl.advance(cmd, h);
             }
         }
         let est = self.estimator.get_or_insert_with(|| VelocityEstimator::new(v.real(var::estimator_cutoff)));
@@ -580,13 +668,20 @@ fn sat_i32(x: u64) -> i32 {
     x.min(i32::MAX as u64) as i32
 }
 
-fn write_outputs(ctl: &Controller, cmd: &Command, state: [f64; 4], current: f64, safe_state: bool, v: &mut Values) {
+fn write_outputs(
+    ctl: &Controller,
+    law_outputs: &[Var<Real>],
+    cmd: &Command,
+    state: [f64; 4],
+    current: f64,
+    safe_state: bool,
+    v: &mut Values,
+) {
     v.set_real(var::F, cmd.force);
     v.set_real(var::s, cmd.s);
-    v.set_real(var::Psi_hat, ctl.adaptation.psi_hat);
-    v.set_real(var::B_hat_1, ctl.adaptation.b_hat[0]);
-    v.set_real(var::B_hat_2, ctl.adaptation.b_hat[1]);
-    v.set_real(var::B_hat_3, ctl.adaptation.b_hat[2]);
+    for (out, x) in law_outputs.iter().zip(ctl.state()) {
+        v.set_real(*out, *x);
+    }
     v.set_integer(var::status, if safe_state { STATUS_SAFE_STATE } else { cmd.status as i32 });
     v.set_real(var::x_used, state[0]);
     v.set_real(var::x_dot_used, state[1]);
@@ -625,6 +720,7 @@ impl Model for ControllerFmu {
     fn new() -> Self {
         ControllerFmu {
             controller: None,
+            law_outputs: Vec::new(),
             command: None,
             logged_status: Status::Ok,
             estimator: None,
@@ -635,8 +731,11 @@ impl Model for ControllerFmu {
     }
 
     fn check_parameters(&self, v: &Values) -> Result<(), SetupError> {
-        let config = configure(v);
-        config.check().map_err(|e| SetupError::new(e.parameter, e.message))?;
+        // Every law's gains, not only the running one's: each is a parameter of the FMU.
+        for law in ALGORITHMS {
+            law.check_gains(&gains(v, law)).map_err(|e| SetupError::new(e.parameter, e.message))?;
+        }
+        configure(v).check().map_err(|e| SetupError::new(e.parameter, e.message))?;
         if estimator_on(v) {
             let fc = v.real(var::estimator_cutoff);
             if !(fc.is_finite() && fc > 0.0) {
@@ -668,10 +767,7 @@ impl Model for ControllerFmu {
     /// Parameters not valid (yet): no law is evaluated (F = 0); the adaptive parameters show
     /// their initial values and the used state the inputs.
     fn outputs_as_set(&self, v: &mut Values) {
-        v.set_real(var::Psi_hat, v.real(var::afsmc_Psi0));
-        v.set_real(var::B_hat_1, v.real(var::afsmc_B0_1));
-        v.set_real(var::B_hat_2, v.real(var::afsmc_B0_2));
-        v.set_real(var::B_hat_3, v.real(var::afsmc_B0_3));
+        show_initial_law_states(v);
         let [x, x_dot, theta, theta_dot] = measured(v);
         v.set_real(var::x_used, x);
         v.set_real(var::x_dot_used, x_dot);
@@ -681,18 +777,21 @@ impl Model for ControllerFmu {
     }
 
     fn initial_outputs(&self, v: &mut Values) {
-        let ctl = Controller::new(configure(v));
+        show_initial_law_states(v);
+        let Ok(ctl) = controller(v) else { return };
         let state = measured(v);
         let state = if estimator_on(v) { [state[0], 0.0, state[2], 0.0] } else { state };
         let cmd = ctl.evaluate(state);
         let current = cmd.force / rig_config(v).newton_per_amp();
-        write_outputs(&ctl, &cmd, state, current, false, v);
+        write_outputs(&ctl, &state_outputs(ctl.algorithm), &cmd, state, current, false, v);
     }
 
     fn initialize(&mut self, v: &mut Values, start_time: f64, log: &Logger) -> Result<(), SetupError> {
         // The export layer has run check_parameters.
-        let config = configure(v);
-        self.controller = Some(Controller::new(config));
+        let ctl = controller(v)?;
+        self.law_outputs = state_outputs(ctl.algorithm);
+        self.controller = Some(ctl);
+        show_initial_law_states(v);
         self.logged_status = Status::Ok;
         self.estimator = estimator_on(v).then(|| VelocityEstimator::new(v.real(var::estimator_cutoff)));
         self.estimator_dt = 0.0;
@@ -722,7 +821,7 @@ impl Model for ControllerFmu {
             Some(c) => c,
             None => ctl.evaluate(state),
         };
-        ctl.adapt(&cmd, h);
+        ctl.advance(&cmd, h);
         if let Some(e) = &mut self.estimator {
             // The sample at `time` becomes the one the next estimate starts from.
             e.commit(state[0], state[2], state[1], state[3]);
@@ -763,11 +862,8 @@ impl Model for ControllerFmu {
         match &self.controller {
             None => w.u8(0),
             Some(c) => {
-                w.u8(1);
-                for b in c.adaptation.b_hat {
-                    w.f64(b);
-                }
-                w.f64(c.adaptation.psi_hat);
+                w.u8(LAYOUT_LAW_STATE);
+                save_law_state(c, w);
                 w.u8(self.logged_status as u8);
                 match &self.estimator {
                     None => w.u8(0),
@@ -785,15 +881,12 @@ impl Model for ControllerFmu {
     }
 
     fn load(&mut self, r: &mut StateReader, v: &Values) -> Result<(), String> {
-        if r.u8()? == 0 {
+        let layout = r.u8()?;
+        if layout == 0 {
             *self = Self::new();
             return Ok(());
         }
-        let mut ctl = Controller::new(configure(v));
-        for b in &mut ctl.adaptation.b_hat {
-            *b = r.f64()?;
-        }
-        ctl.adaptation.psi_hat = r.f64()?;
+        let ctl = restore_law_state(layout, r, v)?;
         self.logged_status = match r.u8()? {
             0 => Status::Ok,
             1 => Status::Saturated,
@@ -815,9 +908,64 @@ impl Model for ControllerFmu {
         self.rearm_before = r.u8()? != 0;
         // A saved hardware instance comes back without its rig link (do_step then says why).
         self.hw = None;
+        self.law_outputs = state_outputs(ctl.algorithm);
         self.controller = Some(ctl);
         self.command = Some(self.controller.as_ref().unwrap().evaluate(self.used_state(v)));
         Ok(())
     }
 }
 
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn values(algorithm: &AlgorithmInfo) -> Values {
+        let mut v = Values::from_start(&INFO);
+        v.set_integer(var::algorithm, algorithm.value);
+        v
+    }
+
+    fn reader_of(w: &StateWriter) -> StateReader<'_> {
+        StateReader::new(&w.bytes)
+    }
+
+    /// A state saved before the laws owned their state (layout 1: four AFSMC estimates for
+    /// every law) restores the AFSMC's estimates and leaves SMC as it starts.
+    #[test]
+    fn layout_1_states_still_restore() {
+        let mut w = StateWriter::default();
+        w.u8(LAYOUT_AFSMC_ESTIMATES);
+        for x in [0.5, -0.25, 2.0, 1.5] {
+            w.f64(x);
+        }
+        let ctl = restore_law_state(w.bytes[0], &mut StateReader::new(&w.bytes[1..]), &values(&ipc_control::afsmc::ALGORITHM)).unwrap();
+        assert_eq!(ctl.state(), [0.5, -0.25, 2.0, 1.5]);
+        let ctl = restore_law_state(w.bytes[0], &mut StateReader::new(&w.bytes[1..]), &values(&ipc_control::smc::ALGORITHM)).unwrap();
+        assert!(ctl.state().is_empty());
+    }
+
+    #[test]
+    fn layout_2_round_trips_and_a_wrong_count_or_layout_is_refused() {
+        for law in ALGORITHMS {
+            let v = values(law);
+            let mut ctl = controller(&v).unwrap();
+            for (i, x) in ctl.state_mut().iter_mut().enumerate() {
+                *x = 0.125 * (i as f64 + 1.0);
+            }
+            let mut w = StateWriter::default();
+            save_law_state(&ctl, &mut w);
+            let back = restore_law_state(LAYOUT_LAW_STATE, &mut reader_of(&w), &v).unwrap();
+            assert_eq!(back.state(), ctl.state(), "{}", law.name);
+            let mut wrong = StateWriter::default();
+            wrong.u32(ctl.state().len() as u32 + 1);
+            for _ in 0..=ctl.state().len() {
+                wrong.f64(1.0);
+            }
+            let e = restore_law_state(LAYOUT_LAW_STATE, &mut reader_of(&wrong), &v).unwrap_err();
+            assert!(e.contains(law.name) && e.contains(&format!("holds {} values", ctl.state().len() + 1)), "{e}");
+        }
+        let e = restore_law_state(7, &mut StateReader::new(&[]), &values(&ALGORITHMS[0])).unwrap_err();
+        assert!(e.contains("layout 7"), "{e}");
+    }
+}
