@@ -369,7 +369,38 @@ class _Bins:
         self.grid = list(range(nb))
 
 
-def cost_map(rows, xa, ya, controller, metric, lo, hi, log):
+# The two kinds of cell a cost map cannot colour, each with its own pattern and key text: a cell
+# where every run failed, and one whose runs stayed up but have no value of the metric (SMC's
+# runs that stay up without settling have no settling time; they did not fail).
+NO_VALUE = {
+    "failed": ("hatch-failed", "#f3d6d6", "#c62828", "every run failed (fell, left the rail or an error)"),
+    "no_value": ("hatch-novalue", "#eeeeee", "#9a9a9a", "stayed up, but no {metric} (e.g. never settled)"),
+}
+
+
+def hatch_defs() -> str:
+    out = []
+    for pid, bg, fg, _ in NO_VALUE.values():
+        angle = 45 if pid == "hatch-failed" else -45
+        out.append(f'<pattern id="{pid}" width="6" height="6" patternUnits="userSpaceOnUse" '
+                   f'patternTransform="rotate({angle})"><rect width="6" height="6" fill="{bg}"/>'
+                   f'<line x1="0" y1="0" x2="0" y2="6" stroke="{fg}" stroke-width="2"/></pattern>')
+    return "<defs>" + "".join(out) + "</defs>"
+
+
+def no_value_kind(runs, metric, log):
+    """None if the runs give the metric a value to colour, else which kind of empty cell."""
+    if all(not ok(r) for r in runs):
+        return "failed"
+    vals = [r.get(metric) for r in runs if ok(r) and _num(r.get(metric))]
+    if not vals or (log and quantile(vals, 0.5) <= 0):
+        return "no_value"
+    return None
+
+
+def cost_map(rows, xa, ya, controller, metric, lo, hi, log, used=None):
+    """One controller's map of a metric; `used` (a set) collects the kinds of empty cell drawn."""
+    used = set() if used is None else used
     svg = Svg(ML + PLOT_W + MR, MT + PLOT_H + MB)
     x0, y0 = frame(svg, xa, ya, controller)
     mine = [r for r in rows if r["controller"] == controller]
@@ -383,10 +414,7 @@ def cost_map(rows, xa, ya, controller, metric, lo, hi, log):
             f = (v - lo) / (hi - lo) if hi > lo else 0.5
         return scale_color(f)
 
-    hatch = ('<defs><pattern id="hatch" width="6" height="6" patternUnits="userSpaceOnUse" '
-             'patternTransform="rotate(45)"><rect width="6" height="6" fill="#eee"/>'
-             '<line x1="0" y1="0" x2="0" y2="6" stroke="#bbb" stroke-width="2"/></pattern></defs>')
-    svg.add(hatch)
+    svg.add(hatch_defs())
     if xa.categorical and ya.categorical:
         cells = defaultdict(list)
         for r in mine:
@@ -396,51 +424,71 @@ def cost_map(rows, xa, ya, controller, metric, lo, hi, log):
             cells[(int(i), int(j))].append(r)
         for (i, j), rs in cells.items():
             bx, by, w, h = cell_box(xa, ya, i, j, x0, y0)
-            vals = [r.get(metric) for r in rs if ok(r) and r.get(metric) is not None]
-            v = quantile(vals, 0.5) if vals else None
-            if v is None or (log and v <= 0):
-                svg.rect(bx, by, w + 0.3, h + 0.3, "url(#hatch)")
+            kind = no_value_kind(rs, metric, log)
+            if kind:
+                used.add(kind)
+                svg.rect(bx, by, w + 0.3, h + 0.3, f"url(#{NO_VALUE[kind][0]})")
             else:
-                svg.rect(bx, by, w + 0.3, h + 0.3, colour(v))
+                vals = [r.get(metric) for r in rs if ok(r) and _num(r.get(metric))]
+                svg.rect(bx, by, w + 0.3, h + 0.3, colour(quantile(vals, 0.5)))
         draw_boundaries(svg, xa, ya, {k: [r["outcome"] for r in v] for k, v in cells.items()}, x0, y0)
     else:
         for r in mine:
             fx, fy = xa.frac(r[xa.field]), ya.frac(r[ya.field])
             if fx is None or fy is None:
                 continue
-            v = r.get(metric) if ok(r) else None
-            c = colour(v) if v is not None and not (log and v <= 0) else "#bbb"
-            svg.add(f'<circle cx="{x0 + fx * PLOT_W:.2f}" cy="{y0 + PLOT_H - fy * PLOT_H:.2f}" r="3" fill="{c}"/>')
+            kind = no_value_kind([r], metric, log)
+            if kind:
+                used.add(kind)
+                _, bg, fg, _ = NO_VALUE[kind]
+                fill, stroke = bg, fg
+            else:
+                fill, stroke = colour(r[metric]), "none"
+            svg.add(f'<circle cx="{x0 + fx * PLOT_W:.2f}" cy="{y0 + PLOT_H - fy * PLOT_H:.2f}" r="3" '
+                    f'fill="{fill}" stroke="{stroke}"/>')
     return svg.render()
 
 
-def colour_bar(lo, hi, log, label):
-    w, h = 330, 44
-    svg = Svg(w + 400, h)
+def colour_bar(lo, hi, log, label, metric_name, used=()):
+    """The colour scale of a metric's maps, its caption on a line of its own (so that nothing is
+    cut off at the right), and a key of the patterns the maps use for cells without a colour."""
+    w = 330
+    caption = f"{label}: median of the runs that did not fail" + (", log scale" if log else "")
+    keys = [NO_VALUE[k] for k in ("failed", "no_value") if k in used]
+    # DejaVu Sans at 11 px averages about 6 px per character: 7 leaves room, nothing is clipped
+    width = max(30 + w + 40, 30 + 7 * len(caption), *(56 + 7 * len(k[3].format(metric=metric_name)) for k in keys))
+    height = 62 + 20 * len(keys)
+    svg = Svg(math.ceil(width), height)
+    svg.add(hatch_defs())
+    svg.text(30, 14, caption, size=11)
     n = 60
     for k in range(n):
-        svg.rect(30 + k * w / n, 4, w / n + 0.5, 14, scale_color(k / (n - 1)))
-    svg.rect(30, 4, w, 14, "none", "#444")
-    svg.text(30, 32, fmt(lo), size=10, anchor="middle")
-    svg.text(30 + w, 32, fmt(hi), size=10, anchor="middle")
+        svg.rect(30 + k * w / n, 22, w / n + 0.5, 14, scale_color(k / (n - 1)))
+    svg.rect(30, 22, w, 14, "none", "#444")
     if log and lo > 0 and hi > lo:
         mid = math.sqrt(lo * hi)
     else:
         mid = (lo + hi) / 2
-    svg.text(30 + w / 2, 32, fmt(mid), size=10, anchor="middle")
-    svg.text(30 + w + 16, 16, f"{label} (median of the runs that did not fail; hatched: none)" + (", log scale" if log else ""),
-             size=10)
+    for x, v in ((30, lo), (30 + w / 2, mid), (30 + w, hi)):
+        svg.text(x, 50, fmt(v), size=10, anchor="middle")
+    for i, (pid, _, fg, text) in enumerate(keys):
+        y = 60 + 20 * i
+        svg.rect(30, y, 18, 14, f"url(#{pid})", fg)
+        svg.text(56, y + 11, text.format(metric=metric_name), size=11)
     return svg.render()
 
 
-def legend():
+def legend(outcomes_only=False):
+    """The outcome colours, and (for the maps) the boundaries and the case markers."""
     items = [(OUTCOME_COLOR[o], OUTCOME_TEXT[o]) for o in OUTCOMES]
-    svg = Svg(860, 42)
+    svg = Svg(860, 24 if outcomes_only else 42)
     x = 4
     for col, text in items:
         svg.rect(x, 6, 14, 14, col)
         svg.text(x + 19, 17, text, size=11)
         x += 24 + 6.4 * len(text)
+    if outcomes_only:
+        return svg.render()
     svg.line(4, 32, 34, 32, "#000", 2.6)
     svg.text(40, 36, "failure boundary", size=11)
     svg.line(160, 32, 190, 32, "#000", 1.4, "4,3")
@@ -758,8 +806,9 @@ def build(m: dict, rows: list[dict]) -> str:
 
             # Cost maps
             h.append("<h2>Cost maps</h2><p class='note'>Median over the runs of a cell that did not fail (settled, or "
-                     "stayed up on the rail); hatched: every run of the cell failed. One colour scale for all "
-                     "controllers of a metric.</p>")
+                     "stayed up on the rail). Red hatching: every run of the cell failed; grey hatching: its runs stayed "
+                     "up but have no value of the metric (a run that never settles has no settling time). One colour "
+                     "scale for all controllers of a metric.</p>")
             for metric, label in COST_METRICS:
                 if metric not in m["metrics"]:
                     continue
@@ -769,9 +818,11 @@ def build(m: dict, rows: list[dict]) -> str:
                 lo, hi = min(vals), max(vals)
                 log = lo > 0 and hi / lo > 50
                 h.append(f"<h3>{E(label)}</h3><div class='row'>")
+                used = set()
                 for c in controllers:
-                    h.append(f"<div>{cost_map(rows, xa, ya, c, metric, lo, hi, log)}</div>")
-                h.append(f"</div><div>{colour_bar(lo, hi, log, label)}</div>")
+                    h.append(f"<div>{cost_map(rows, xa, ya, c, metric, lo, hi, log, used)}</div>")
+                metric_name = label.split(" [")[0]
+                h.append(f"</div><div>{colour_bar(lo, hi, log, label, metric_name, used)}</div>")
 
     # Margins
     if axes:
@@ -803,7 +854,8 @@ def build(m: dict, rows: list[dict]) -> str:
             h.append("</table>")
 
         h.append("<h2>Outcomes along each parameter</h2><p class='note'>Share of the runs in each outcome, "
-                 "over all values of the other parameters.</p><div class='row'>")
+                 "over all values of the other parameters.</p>"
+                 f"<div>{legend(outcomes_only=True)}</div><div class='row'>")
         for a in axes:
             h.append(f"<div>{fraction_bars(rows, a, controllers)}</div>")
         h.append("</div>")

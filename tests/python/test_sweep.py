@@ -157,6 +157,53 @@ def test_report_has_maps_for_both_controllers_and_the_paper_cases(small_in_proce
     assert "nominal, noise" in html  # the two coincide on a length x friction map
 
 
+def test_report_outcome_bars_have_the_outcome_legend(small_in_process):
+    _, out = small_in_process
+    html = (out / "report.html").read_text()
+    section = html.split("<h2>Outcomes along each parameter</h2>", 1)[1].split("<h2>", 1)[0]
+    sys.path.insert(0, str(REPO_ROOT / "python"))
+    from ipc_sweep import report as R
+
+    for o in R.OUTCOMES:
+        assert f">{R.E(R.OUTCOME_TEXT[o])}</text>" in section, o
+
+
+def test_cost_maps_tell_failed_cells_from_cells_without_a_value():
+    """A cell whose runs all failed and one whose runs stayed up without settling are drawn with
+    different patterns, each named in the key under the colour bar (only the kinds drawn); the
+    caption, "log scale" included, ends inside its SVG."""
+    import re
+
+    sys.path.insert(0, str(REPO_ROOT / "python"))
+    from ipc_sweep import report as R
+
+    xa = R.Axis({"field": "a", "kind": "real", "grid": [1.0, 2.0, 3.0]}, [])
+    ya = R.Axis({"field": "b", "kind": "real", "grid": [0.0, 1.0]}, [])
+
+    def row(a, b, outcome, settling):
+        return {"controller": "SMC", "a": a, "b": b, "outcome": outcome, "settling_time": settling}
+
+    rows = [row(1.0, 0.0, "settled", 2.0), row(2.0, 0.0, "up", None), row(3.0, 0.0, "fell", None),
+            row(1.0, 1.0, "settled", 3.0), row(2.0, 1.0, "off_rail", None), row(3.0, 1.0, "error", None),
+            row(2.0, 1.0, "fell", None)]
+    used = set()
+    svg = R.cost_map(rows, xa, ya, "SMC", "settling_time", 2.0, 3.0, False, used)
+    assert used == {"failed", "no_value"}
+    assert svg.count('fill="url(#hatch-failed)"') == 3, svg
+    assert svg.count('fill="url(#hatch-novalue)"') == 1, svg
+    bar = R.colour_bar(2.0, 300.0, True, "settling time [s]", "settling time", used)
+    assert "log scale" in bar and "every run failed" in bar and "no settling time" in bar, bar
+    width = float(re.search(r'<svg[^>]* width="([\d.]+)"', bar).group(1))
+    texts = re.findall(r'<text x="([\d.]+)" y="[\d.]+" font-size="(\d+)" text-anchor="start"[^>]*>([^<]*)</text>', bar)
+    assert len(texts) == 3, texts
+    for x, size, text in texts:
+        # DejaVu Sans: under 0.62 em per character on average
+        assert float(x) + 0.62 * int(size) * len(text) <= width, f"{text!r} is cut off at {width} px"
+    only_failed = R.colour_bar(2.0, 3.0, False, "settling time [s]", "settling time", {"failed"})
+    assert "every run failed" in only_failed and "no settling time" not in only_failed
+    assert "hatched: none" not in bar + only_failed
+
+
 def test_existing_cluster_via_scheduler_option(ipc_bin, small_in_process, tmp_path):
     """A scheduler and a worker started here (127.0.0.1) stand for an existing cluster; the worker
     gets the ipc binary and the FMUs shipped, and the results equal the in-process ones."""
