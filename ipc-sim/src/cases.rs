@@ -118,14 +118,48 @@ pub fn extra_cases() -> Vec<Case> {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
+    /// The hand-written table: ids unique and fit for file names, a whole number of steps, no
+    /// parameter set twice in a case (the second would silently win), finite values, and the
+    /// paper's initial state in every paper case.
     #[test]
-    fn algorithms_are_the_control_crates_list() {
-        // The paper compares these two; the list has every law of ipc-control.
-        let names: Vec<_> = super::ALGORITHMS.iter().map(|(n, _)| *n).collect();
-        assert!(names.contains(&"SMC") && names.contains(&"AFSMC"), "{names:?}");
-        assert_eq!(names.len(), ipc_control::ALGORITHMS.len());
-        for (name, value) in super::ALGORITHMS {
-            assert_eq!(ipc_control::Algorithm::from_value(value).map(|a| a.info().name), Some(name));
+    fn the_case_table_is_consistent() {
+        let cases: Vec<Case> = paper_cases().into_iter().chain(extra_cases()).collect();
+        for (i, c) in cases.iter().enumerate() {
+            assert!(cases[i + 1..].iter().all(|o| o.id != c.id), "case id {} twice", c.id);
+            assert!(!c.id.is_empty() && c.id.chars().all(|ch| ch.is_ascii_lowercase() || ch == '_'), "id {:?}", c.id);
+            assert!(c.step > 0.0 && c.stop_time > c.step, "{}: stop {} step {}", c.id, c.stop_time, c.step);
+            let steps = c.stop_time / c.step;
+            assert!((steps - steps.round()).abs() < 1e-9, "{}: {} s is not a whole number of {} s steps", c.id, c.stop_time, c.step);
+            for (k, (comp, name, value)) in c.parameters.iter().enumerate() {
+                assert!(
+                    c.parameters[k + 1..].iter().all(|(oc, on, _)| (oc, on) != (comp, name)),
+                    "{}: {comp:?}.{name} set twice",
+                    c.id
+                );
+                if let Value::Real(x) = value {
+                    assert!(x.is_finite(), "{}: {name} = {x}", c.id);
+                }
+            }
         }
+        for c in paper_cases() {
+            let get = |n: &str| c.parameters.iter().find(|(comp, name, _)| *comp == Component::Plant && *name == n);
+            assert_eq!(get("x0").map(|p| p.2), Some(Value::Real(0.7)), "{}", c.id);
+            assert_eq!(get("theta0").map(|p| p.2), Some(Value::Real(8f64.to_radians())), "{}", c.id);
+            assert_eq!((c.stop_time, c.step), (10.0, 1e-3), "{}: the paper's horizon and step", c.id);
+        }
+    }
+
+    /// The connections feed every controller input once, from a plant output, and the force back.
+    #[test]
+    fn the_connections_close_the_loop_once() {
+        for input in ["x", "x_dot", "theta", "theta_dot"] {
+            let n = CONNECTIONS.iter().filter(|c| c.2 == Component::Controller && c.3 == input).count();
+            assert_eq!(n, 1, "controller input {input} is fed {n} times");
+        }
+        let force: Vec<_> = CONNECTIONS.iter().filter(|c| c.2 == Component::Plant).collect();
+        assert_eq!(force.len(), 1);
+        assert_eq!((force[0].0, force[0].1, force[0].3), (Component::Controller, "F", "F"));
     }
 }
