@@ -416,10 +416,22 @@ def test_io_backend_other_than_fmi_refused(new_controller, controller):
 
 
 def test_io_backend_fmi_accepted(new_controller, controller):
+    """io_backend = "fmi" set explicitly is the FMI back-end: the law acts on the inputs (F and s
+    as eq. 22-28 give them at each state set), the state used is the inputs, and the controller
+    is armed without faults."""
+    law = Law(controller)
     inst = new_controller()
     inst.slave.setString([controller.vr("io_backend")], ["fmi"])
     inst.slave.setupExperiment(startTime=0.0)
     inst.slave.enterInitializationMode()
     inst.slave.exitInitializationMode()
-    set_state(inst, STATES[0])
-    assert outputs(inst)["status"] == 0
+    for state in STATES:
+        set_state(inst, state)
+        out = outputs(inst)
+        F, s = law.smc(state)
+        assert rel_close(out["s"], s), (state, out["s"], s)
+        expected_F = max(-law.F_max, min(law.F_max, F))
+        assert rel_close(out["F"], expected_F), (state, out["F"], F)
+        assert out["status"] == (0 if abs(F) <= law.F_max else 1), (state, F, out)
+        assert inst.reals(["x_used", "x_dot_used", "theta_used", "theta_dot_used"]) == list(state)
+    assert inst.get("armed") is True and inst.get("fault_code") == 0
