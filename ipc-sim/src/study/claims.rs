@@ -3,7 +3,7 @@
 
 use super::{Run, SensRun};
 use crate::Metrics;
-use ipc_report::format::{deg, mm, ratio, sig};
+use ipc_report::format::{deg, mm, ratio, short, sig};
 use ipc_report::Doc;
 
 /// Two values closer than this fraction of the larger one (or the indicator's absolute
@@ -17,8 +17,12 @@ const TOL_SETTLE: f64 = 0.05;
 const TOL_LATE_X: f64 = 0.0005;
 const TOL_LATE_THETA: f64 = 0.0005;
 /// Psi_hat counts as converged when, in the long-horizon run, it moved by less than this
-/// fraction of its magnitude over the last 10 s.
+/// fraction of its magnitude over the last [`PSI_WINDOW`] seconds.
 pub const PSI_MOVED: f64 = 0.01;
+/// The closing window of the long-horizon run over which convergence is judged [s].
+pub const PSI_WINDOW: f64 = 10.0;
+/// The claim judged on the long-horizon runs.
+pub const PSI_CLAIM: &str = "The estimated bound Psi_hat converges (stays bounded)";
 
 #[derive(Clone, Copy, PartialEq, Eq, Debug)]
 pub enum Verdict {
@@ -224,7 +228,7 @@ pub fn psi_stats(paper: &Run, long: &Run) -> PsiStats {
     let l_end = *lt.last().unwrap_or(&0.0);
     let at_long_end = *lp.last().unwrap_or(&f64::NAN);
     let tail: Vec<f64> =
-        lt.iter().zip(&long.trace.s).filter(|(ti, _)| **ti >= l_end - 10.0).map(|(_, s)| s.abs()).collect();
+        lt.iter().zip(&long.trace.s).filter(|(ti, _)| **ti >= l_end - PSI_WINDOW).map(|(_, s)| s.abs()).collect();
     PsiStats {
         initial: *p.first().unwrap_or(&f64::NAN),
         at_paper_end: *p.last().unwrap_or(&f64::NAN),
@@ -232,8 +236,8 @@ pub fn psi_stats(paper: &Run, long: &Run) -> PsiStats {
         long_horizon: l_end,
         at_long_end,
         rate_long_early: rate(lt, lp, 10.0, 20.0),
-        rate_long_end: rate(lt, lp, l_end - 10.0, l_end),
-        moved_last_frac: (at_long_end - value_at(lt, lp, l_end - 10.0)).abs() / at_long_end.abs().max(1e-12),
+        rate_long_end: rate(lt, lp, l_end - PSI_WINDOW, l_end),
+        moved_last_frac: (at_long_end - value_at(lt, lp, l_end - PSI_WINDOW)).abs() / at_long_end.abs().max(1e-12),
         mean_abs_s_end: tail.iter().sum::<f64>() / tail.len().max(1) as f64,
         finite: p.iter().chain(lp).all(|v| v.is_finite()),
     }
@@ -342,7 +346,7 @@ pub fn claims_section(doc: &mut Doc, runs: &[Run], long_runs: &[Run], paper_ids:
 
     // 5. Psi_hat converges / stays bounded.
     {
-        let claim = "The estimated bound Psi_hat converges (stays bounded)";
+        let claim = PSI_CLAIM;
         let mut parts = Vec::new();
         let (mut converged, mut drifting, mut non_finite, mut n) = (Vec::new(), Vec::new(), Vec::new(), 0);
         let mut horizon = 0.0;
@@ -413,12 +417,15 @@ pub fn claims_section(doc: &mut Doc, runs: &[Run], long_runs: &[Run], paper_ids:
         doc.h(3, claim);
         doc.p(format!(
             "**{}** — {head}. Each AFSMC paper case is re-run for {} s to tell convergence from slow drift (converged = moved \
-             less than {} % of |Psi_hat| over the last 10 s). {}. Eq. 48 makes Psi_hat monotone (Psi_hat' = α2 |s| sign(g_z)), so it can \
+             less than {} % of |Psi_hat| over the last {} s: right of the grey line in the figure \"Psi_hat over {} s\"). {}. Eq. 48 makes Psi_hat monotone (Psi_hat' = α2 |s| sign(g_z)), so it can \
              only settle if s goes to 0; it runs negative because g_z < 0 near the upright, and the switching term \
              Psi_hat sgn(s) sign(g_z) then acts with gain |Psi_hat|.",
             verdict.word(),
             sig(horizon, 3),
             PSI_MOVED * 100.0,
+            short(PSI_WINDOW, 3),
+            // as the figure's caption writes it
+            short(horizon, 3),
             parts.join("; ")
         ));
         results.push(ClaimResult { claim: claim.into(), verdict });

@@ -100,8 +100,10 @@ fn case_svg(case: &Case, runs: &[&Run], figure: Option<usize>) -> Result<String,
     plot::panels_svg(&title, case.stop_time, &panels)
 }
 
-fn psi_svg(runs: &[&Run], t_end: f64, title: &str) -> Result<String, PlotError> {
-    let series = runs
+/// Psi_hat of the runs over [0, t_end]; `marker` draws a vertical grey line at its time with
+/// its label in the legend (the start of the window a verdict is judged on).
+fn psi_svg(runs: &[&Run], t_end: f64, title: &str, marker: Option<(f64, String)>) -> Result<String, PlotError> {
+    let mut series: Vec<plot::Series> = runs
         .iter()
         .enumerate()
         .map(|(i, r)| plot::Series {
@@ -111,6 +113,18 @@ fn psi_svg(runs: &[&Run], t_end: f64, title: &str) -> Result<String, PlotError> 
             points: plot::decimate(&r.trace.t, &r.trace.psi_hat, plot::MAX_POINTS),
         })
         .collect();
+    if let Some((at, label)) = marker {
+        let values = series.iter().flat_map(|s| s.points.iter().map(|p| p.1)).filter(|v| v.is_finite());
+        let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        if lo <= hi {
+            series.push(plot::Series {
+                label,
+                color: plot::RGBColor(150, 150, 150),
+                dashed: false,
+                points: vec![(at, lo), (at, hi)],
+            });
+        }
+    }
     let panels = [plot::Panel { y_label: "Psi_hat [m/s²]".into(), series }];
     plot::panels_svg(title, t_end, &panels)
 }
@@ -359,19 +373,40 @@ pub fn build_outputs(
     let t_end = psi_runs.first().map(|r| r.case.stop_time).unwrap_or(10.0);
     files.push((
         "psi_hat.svg".into(),
-        psi_svg(&psi_runs, t_end, "AFSMC estimated uncertainty bound Psi_hat, paper cases (cf. paper Fig. 7)")?,
+        psi_svg(
+            &psi_runs,
+            t_end,
+            &format!("AFSMC Psi_hat, paper cases over the paper's {} s (cf. paper Fig. 7)", short(t_end, 3)),
+            None,
+        )?,
     ));
     let long_refs: Vec<&Run> = long_runs.iter().collect();
     files.push((
         "psi_hat_long.svg".into(),
-        psi_svg(&long_refs, LONG_HORIZON, &format!("AFSMC Psi_hat of the paper cases over {LONG_HORIZON} s"))?,
+        psi_svg(
+            &long_refs,
+            LONG_HORIZON,
+            &format!("AFSMC Psi_hat of the paper cases over {LONG_HORIZON} s: the verdict's runs"),
+            Some((
+                LONG_HORIZON - claims::PSI_WINDOW,
+                format!("judged: the last {} s", short(claims::PSI_WINDOW, 3)),
+            )),
+        )?,
     ));
     d.h(2, "Estimated uncertainty bound Psi_hat (AFSMC)");
-    d.p("Paper Figure 7: the AFSMC estimate Psi_hat (eq. 48) in the four paper cases.");
-    d.img("psi_hat.svg", "Psi_hat over time for the four paper cases");
+    d.p(format!(
+        "Paper Figure 7: the AFSMC estimate Psi_hat (eq. 48) in the four paper cases over the paper's {} s. The \
+         verdict on its convergence is not judged here but on the runs of the next figure.",
+        short(t_end, 3)
+    ));
+    d.img("psi_hat.svg", format!("Psi_hat over the paper's {} s for the four paper cases", short(t_end, 3)));
     d.p(format!(
         "The same AFSMC runs continued to {LONG_HORIZON} s, to tell a converged Psi_hat from a slowly drifting one \
-         (not in the paper)."
+         (not in the paper): the verdict \"{}\" is judged on the last {} s of these runs, right of the grey line \
+         (converged: moved less than {} % of |Psi_hat| there).",
+        claims::PSI_CLAIM,
+        short(claims::PSI_WINDOW, 3),
+        short(claims::PSI_MOVED * 100.0, 3)
     ));
     d.img("psi_hat_long.svg", format!("Psi_hat over {LONG_HORIZON} s for the four paper cases"));
     let mut psi_rows = Vec::new();
@@ -398,7 +433,7 @@ pub fn build_outputs(
             "rate 8–10 s [m/s³]",
             &format!("Psi_hat({LONG_HORIZON} s)"),
             "rate 10–20 s [m/s³]",
-            &format!("rate {}–{LONG_HORIZON} s [m/s³]", LONG_HORIZON - 10.0),
+            &format!("rate {}–{LONG_HORIZON} s [m/s³]", LONG_HORIZON - claims::PSI_WINDOW),
             "state",
         ],
         psi_rows,
@@ -512,6 +547,24 @@ mod tests {
         }
         // the same verdicts, with their evidence, still close the report
         assert!(md.find("## What the numbers say about the paper's claims").unwrap() > md.find("## All runs").unwrap());
+    }
+
+    /// The Psi_hat verdict is judged on the long runs: its paragraph names their figure, which
+    /// is on the page, spans the verdict's horizon and marks the judged window.
+    #[test]
+    fn the_psi_hat_verdict_points_at_the_figure_of_its_runs() {
+        let (files, _) = outputs();
+        let md = file(&files, "report.md");
+        let figure = format!("Psi_hat over {} s", short(LONG_HORIZON, 3));
+        let verdict = md.lines().find(|l| l.contains("to tell convergence from slow drift")).expect("the Psi_hat verdict");
+        assert!(verdict.contains(&format!("\"{figure}\"")), "{verdict}");
+        assert!(md.contains(&format!("![{figure} for the four paper cases](psi_hat_long.svg)")), "{md}");
+        let long = file(&files, "psi_hat_long.svg");
+        assert!(long.contains(&format!("judged: the last {} s", short(claims::PSI_WINDOW, 3))), "no window marker");
+        let texts: Vec<&str> = long.split("</text>").filter_map(|p| p.rsplit('>').next()).map(str::trim).collect();
+        assert!(texts.contains(&short(LONG_HORIZON, 3).as_str()), "the time axis reaches the horizon: {texts:?}");
+        let paper = file(&files, "psi_hat.svg");
+        assert!(!paper.contains("judged"), "the paper-length figure is not the verdict's");
     }
 
     #[test]
