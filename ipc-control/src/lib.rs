@@ -59,7 +59,10 @@ impl Gain {
     /// `Ok` if `value` is admissible, else the error naming the gain.
     pub fn check(&self, value: f64) -> Result<(), ParameterError> {
         if self.positive && !(value.is_finite() && value > 0.0) {
-            return Err(ParameterError { parameter: self.name, message: format!("must be a finite value > 0, got {value}") });
+            return Err(ParameterError {
+                parameter: self.name,
+                message: format!("must be a finite value > 0, got {value}"),
+            });
         }
         Ok(())
     }
@@ -454,7 +457,12 @@ mod tests {
                 assert!(ctl.state().is_empty());
             } else {
                 assert_ne!(ctl.state(), &start[..], "{} adapted nothing", row.name);
-                assert_ne!(copy.as_ref().unwrap().state(), ctl.state(), "{}: the clone moved with the original", row.name);
+                assert_ne!(
+                    copy.as_ref().unwrap().state(),
+                    ctl.state(),
+                    "{}: the clone moved with the original",
+                    row.name
+                );
             }
             ctl.reset();
             assert_eq!(ctl.state(), &start[..]);

@@ -41,7 +41,13 @@ fn every_gain_is_a_real_parameter_with_its_unit_and_paper_value() {
             let d = INFO.by_name(g.name).unwrap_or_else(|| panic!("{}: gain {} is not declared", law.name, g.name));
             assert!(matches!(d.kind, Kind::Real) && d.causality == Causality::Parameter, "{}: {d:?}", g.name);
             assert_eq!(d.unit, Some(g.unit), "{}: unit", g.name);
-            assert!(matches!(d.start, Some(Start::Real(x)) if x == g.paper), "{}: start {:?}, paper {}", g.name, d.start, g.paper);
+            assert!(
+                matches!(d.start, Some(Start::Real(x)) if x == g.paper),
+                "{}: start {:?}, paper {}",
+                g.name,
+                d.start,
+                g.paper
+            );
         }
     }
 }
@@ -59,7 +65,8 @@ fn every_real_parameter_is_a_gain_of_one_law_or_shared() {
 fn every_state_value_is_a_real_output_with_its_unit() {
     for law in ALGORITHMS {
         for s in law.state {
-            let d = INFO.by_name(s.name).unwrap_or_else(|| panic!("{}: state value {} is not declared", law.name, s.name));
+            let d =
+                INFO.by_name(s.name).unwrap_or_else(|| panic!("{}: state value {} is not declared", law.name, s.name));
             assert!(matches!(d.kind, Kind::Real) && d.causality == Causality::Output, "{}: {d:?}", s.name);
             assert_eq!(d.unit, Some(s.unit), "{}: unit", s.name);
         }
@@ -113,7 +120,14 @@ fn each_law_state_shows_on_its_outputs_as_the_law_computes_it() {
             }
             for (o, init) in others.iter().zip(&initial) {
                 for (s, want) in o.state.iter().zip(init) {
-                    assert_eq!(real(&mut inst, s.name), *want, "{} runs: {} of {} not at its start", law.name, s.name, o.name);
+                    assert_eq!(
+                        real(&mut inst, s.name),
+                        *want,
+                        "{} runs: {} of {} not at its start",
+                        law.name,
+                        s.name,
+                        o.name
+                    );
                 }
             }
         }

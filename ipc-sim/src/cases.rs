@@ -131,7 +131,13 @@ mod tests {
             assert!(!c.id.is_empty() && c.id.chars().all(|ch| ch.is_ascii_lowercase() || ch == '_'), "id {:?}", c.id);
             assert!(c.step > 0.0 && c.stop_time > c.step, "{}: stop {} step {}", c.id, c.stop_time, c.step);
             let steps = c.stop_time / c.step;
-            assert!((steps - steps.round()).abs() < 1e-9, "{}: {} s is not a whole number of {} s steps", c.id, c.stop_time, c.step);
+            assert!(
+                (steps - steps.round()).abs() < 1e-9,
+                "{}: {} s is not a whole number of {} s steps",
+                c.id,
+                c.stop_time,
+                c.step
+            );
             for (k, (comp, name, value)) in c.parameters.iter().enumerate() {
                 assert!(
                     c.parameters[k + 1..].iter().all(|(oc, on, _)| (oc, on) != (comp, name)),
