@@ -87,27 +87,6 @@ fn a_correct_model_leaves_noise_only() {
     assert!(id.unexplained.is_none(), "free swing: {:?}", id.unexplained);
 }
 
-/// Calibration of the noise-level limit: many seeds of clean records (run with
-/// `cargo test --release -p ipc-identify --test beyond_catalogue -- --ignored --nocapture`).
-#[test]
-#[ignore]
-fn calibration_of_the_lack_of_fit_test_on_clean_records() {
-    let mut flagged = 0;
-    let seeds = 1..=12u64;
-    for seed in seeds.clone() {
-        let id = run(forced(&ModelConfig::nominal(), seed, 8.0));
-        flagged += id.unexplained.is_some() as usize;
-        let z: Vec<String> = ipc_identify::proposals::implied_forces(&id.experiment, &id.extended, &id.validation)
-            .map(|i| ipc_identify::lack_of_fit::correlations(&i))
-            .unwrap_or_default()
-            .iter()
-            .map(|d| format!("{:.1}", d.2))
-            .collect();
-        println!("seed {seed}: level {:.3}, z {z:?}", id.rmse_extended);
-    }
-    println!("{flagged} of {} clean records flagged", seeds.count());
-}
-
 fn with(values: &[(&str, f64)]) -> ModelConfig {
     let mut truth = ModelConfig::nominal();
     for (name, v) in values {
@@ -156,52 +135,6 @@ fn fitted(id: &ipc_identify::Identification, name: &str) -> f64 {
     id.extended.get(name).unwrap()
 }
 
-/// The table: hidden effect -> what identify says (printed; run with --nocapture).
-#[test]
-#[ignore]
-fn hidden_effect_table() {
-    let cases: Vec<(&str, Dataset)> = vec![
-        ("6 N/m cart spring", forced(&with(&[("cart_spring_stiffness", 6.0)]), 7, 10.0)),
-        ("quadratic pendulum air drag", free_swing(&with(&[("pendulum_quadratic_drag", 2e-3)]), 0.8, 7, 15.0)),
-        (
-            "Stribeck 3 N static over 1.5 N kinetic",
-            forced(
-                &with(&[
-                    ("cart_coulomb_friction", 1.5),
-                    ("cart_stribeck_friction", 1.5),
-                    ("cart_stribeck_velocity", 0.05),
-                ]),
-                7,
-                10.0,
-            ),
-        ),
-        ("uniform rod 0.75 m on a moving cart", forced(&uniform_rod(0.75), 7, 10.0)),
-        ("compliant belt", belt_record(7, 10.0, 1500.0, 3.0, 0.5)),
-        ("force periodic in x, 2 N, wavelength 5 cm", periodic_record(7, 10.0, 2.0, 0.05)),
-    ];
-    for (name, data) in cases {
-        let t0 = std::time::Instant::now();
-        let id = run(data);
-        let fit = id.accepted.last().map(|a| {
-            a.fit
-                .names
-                .iter()
-                .zip(&a.fit.values)
-                .zip(&a.fit.ci95)
-                .map(|((n, v), ci)| format!("{n} = {v:.4} [{:.4}, {:.4}]", ci.0, ci.1))
-                .collect::<Vec<_>>()
-        });
-        println!(
-            "| {name} | {:?} | {:?} | {:?} | {:.1} s |",
-            id.accepted.iter().map(|a| a.effect.name).collect::<Vec<_>>(),
-            fit,
-            id.unexplained.as_ref().map(|u| (format!("{:.2}", u.level), u.correlates_with.clone())),
-            t0.elapsed().as_secs_f64()
-        );
-        println!("   confounded {:?}", id.confounded);
-    }
-}
-
 /// The effect's parameters are found within `tolerance` (relative) of the truth, and the final
 /// model leaves noise only.
 fn finds(data: Dataset, effects: &[&str], truth: &[(&str, f64)], tolerance: f64) {
@@ -210,7 +143,9 @@ fn finds(data: Dataset, effects: &[&str], truth: &[(&str, f64)], tolerance: f64)
     for e in effects {
         assert!(names.contains(e), "{e} not named: {names:?}; {}", id.statement);
     }
-    assert!(names.len() <= effects.len() + 1, "spurious effects: {names:?}");
+    // Nothing else: an effect named beyond the hidden ones is a spurious finding.
+    let spurious: Vec<&&str> = names.iter().filter(|n| !effects.contains(n)).collect();
+    assert!(spurious.is_empty(), "spurious effects {spurious:?} besides {effects:?}; {}", id.statement);
     for (name, v) in truth {
         let got = fitted(&id, name);
         assert!((got - v).abs() <= tolerance * v.abs(), "{name}: {got} for {v}; {names:?}");
