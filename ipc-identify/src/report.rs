@@ -180,6 +180,7 @@ pub fn report_html(
          <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto;line-height:1.4}}\
          table{{border-collapse:collapse}}td,th{{border:1px solid #bbb;padding:.2em .5em;text-align:right}}\
          th{{background:#eee}} td:first-child{{text-align:left}}td{{white-space:nowrap}}td.wrap{{white-space:normal}}\
+         td.params{{white-space:normal;text-align:left;min-width:24em}}\
          .scroll{{overflow-x:auto;max-width:100%}}</style></head><body>"
     );
     let _ = write!(h, "<h1>Model identification</h1>");
@@ -377,8 +378,9 @@ pub fn report_html(
                 });
             let _ = write!(
                 h,
-                "<tr><td>{}</td><td>{:.3}</td><td>{:.1e}</td><td>{:.1}</td><td>{}</td><td class=\"wrap\" style=\"text-align:left\">{}</td></tr>",
-                c.effect.name,
+                "<tr><td class=\"wrap\">{}</td><td>{:.3}</td><td>{:.1e}</td><td>{:.1}</td><td>{}</td><td class=\"params\">{}</td></tr>",
+                // A joint effect's long name breaks after each '+', not the parameters' column.
+                c.effect.name.replace('+', "+<wbr>"),
                 c.gain,
                 c.p_value,
                 c.score,
