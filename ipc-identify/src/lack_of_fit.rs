@@ -28,26 +28,121 @@ pub const Z_LIMIT: f64 = 4.0;
 pub struct Unexplained {
     /// Held-out RMSE in noise units.
     pub level: f64,
-    /// The signals the remaining residual follows (e.g. "cart velocity" of the cart force).
-    pub correlates_with: Vec<String>,
-    /// Each signal's correlation and z, for the report.
-    pub details: Vec<(String, f64, f64)>,
+    /// The signals the remaining residual follows (|z| above [`Z_LIMIT`]), strongest first.
+    pub correlates_with: Vec<Finding>,
+    /// Every tested signal's correlation and z, for the report.
+    pub details: Vec<Finding>,
 }
 
-/// The signals a missing effect would follow.
-/// A named signal of the motion.
-type Signal = (&'static str, fn(&Instant) -> f64);
+/// Which implied quantity a finding is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Channel {
+    /// The force on the cart the measured motion needs beyond the model's.
+    CartForce,
+    /// The torque at the pivot the measured swing needs beyond the model's.
+    PivotTorque,
+}
 
-const SIGNALS: &[Signal] = &[
-    ("cart position", |s| s.x),
-    ("cart velocity", |s| s.x_dot),
-    ("sign of the cart velocity", |s| if s.x_dot == 0.0 { 0.0 } else { s.x_dot.signum() }),
-    ("cart acceleration", |s| s.x_ddot),
-    ("angle", |s| s.theta.sin()),
-    ("angular velocity", |s| s.theta_dot),
-    ("square of the angular velocity", |s| s.theta_dot * s.theta_dot),
-    ("sign of the angular velocity", |s| if s.theta_dot == 0.0 { 0.0 } else { s.theta_dot.signum() }),
-    ("drive force", |s| s.drive),
+/// A signal of the motion a missing effect would follow.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Signal {
+    CartPosition,
+    CartVelocity,
+    CartVelocitySign,
+    CartAcceleration,
+    Angle,
+    AngularVelocity,
+    AngularVelocitySquared,
+    AngularVelocitySign,
+    DriveForce,
+}
+
+impl Channel {
+    /// Stable name in result.json.
+    pub fn code(self) -> &'static str {
+        match self {
+            Channel::CartForce => "cart_force",
+            Channel::PivotTorque => "pivot_torque",
+        }
+    }
+    fn words(self) -> &'static str {
+        match self {
+            Channel::CartForce => "cart force",
+            Channel::PivotTorque => "pivot torque",
+        }
+    }
+}
+
+impl Signal {
+    /// Stable name in result.json.
+    pub fn code(self) -> &'static str {
+        match self {
+            Signal::CartPosition => "cart_position",
+            Signal::CartVelocity => "cart_velocity",
+            Signal::CartVelocitySign => "cart_velocity_sign",
+            Signal::CartAcceleration => "cart_acceleration",
+            Signal::Angle => "angle",
+            Signal::AngularVelocity => "angular_velocity",
+            Signal::AngularVelocitySquared => "angular_velocity_squared",
+            Signal::AngularVelocitySign => "angular_velocity_sign",
+            Signal::DriveForce => "drive_force",
+        }
+    }
+    fn words(self) -> &'static str {
+        match self {
+            Signal::CartPosition => "cart position",
+            Signal::CartVelocity => "cart velocity",
+            Signal::CartVelocitySign => "sign of the cart velocity",
+            Signal::CartAcceleration => "cart acceleration",
+            Signal::Angle => "angle",
+            Signal::AngularVelocity => "angular velocity",
+            Signal::AngularVelocitySquared => "square of the angular velocity",
+            Signal::AngularVelocitySign => "sign of the angular velocity",
+            Signal::DriveForce => "drive force",
+        }
+    }
+    /// A signal of the cart's motion (tested only where the cart moves).
+    fn of_cart(self) -> bool {
+        matches!(self, Signal::CartPosition | Signal::CartVelocity | Signal::CartVelocitySign | Signal::CartAcceleration)
+    }
+}
+
+/// The residual of one channel follows one signal: their correlation and its z.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Finding {
+    pub channel: Channel,
+    pub signal: Signal,
+    pub correlation: f64,
+    /// `correlation * sqrt(n_eff)`, the effective sample size from both series' lag-1
+    /// autocorrelation.
+    pub z: f64,
+}
+
+impl std::fmt::Display for Finding {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} follows the {}", self.channel.words(), self.signal.words())
+    }
+}
+
+impl Finding {
+    /// result.json's form: the codes, the numbers and the sentence.
+    pub fn json(&self) -> serde_json::Value {
+        serde_json::json!({ "channel": self.channel.code(), "signal": self.signal.code(),
+                            "correlation": self.correlation, "z": self.z, "text": self.to_string() })
+    }
+}
+
+/// Each signal's value at an instant.
+const SIGNALS: &[(Signal, fn(&Instant) -> f64)] = &[
+    (Signal::CartPosition, |s| s.x),
+    (Signal::CartVelocity, |s| s.x_dot),
+    (Signal::CartVelocitySign, |s| if s.x_dot == 0.0 { 0.0 } else { s.x_dot.signum() }),
+    (Signal::CartAcceleration, |s| s.x_ddot),
+    (Signal::Angle, |s| s.theta.sin()),
+    (Signal::AngularVelocity, |s| s.theta_dot),
+    (Signal::AngularVelocitySquared, |s| s.theta_dot * s.theta_dot),
+    (Signal::AngularVelocitySign, |s| if s.theta_dot == 0.0 { 0.0 } else { s.theta_dot.signum() }),
+    (Signal::DriveForce, |s| s.drive),
 ];
 
 fn correlation(a: &[f64], b: &[f64]) -> f64 {
@@ -65,27 +160,28 @@ fn correlation(a: &[f64], b: &[f64]) -> f64 {
     sab / (saa * sbb).sqrt()
 }
 
-/// Correlations of the implied cart force and pivot torque with the signals: (name, r, z),
-/// z = r sqrt(n_eff).
-pub fn correlations(implied: &Implied) -> Vec<(String, f64, f64)> {
+/// Correlations of the implied cart force and pivot torque with the signals, with their z.
+pub fn correlations(implied: &Implied) -> Vec<Finding> {
     let mut out = Vec::new();
     let n = implied.instants.len();
-    for (channel, torque) in [("cart force", false), ("pivot torque", true)] {
+    for channel in [Channel::CartForce, Channel::PivotTorque] {
+        let torque = channel == Channel::PivotTorque;
         if !torque && !implied.cart_moves {
             continue;
         }
         let y: Vec<f64> = implied.instants.iter().map(|s| if torque { s.torque } else { s.force }).collect();
         let ry = lag1(&y);
-        for (name, f) in SIGNALS {
+        for (signal, f) in SIGNALS {
             let x: Vec<f64> = implied.instants.iter().map(f).collect();
-            if name.contains("cart") && !implied.cart_moves || name.starts_with("drive") && x.iter().all(|v| *v == 0.0)
+            if signal.of_cart() && !implied.cart_moves
+                || *signal == Signal::DriveForce && x.iter().all(|v| *v == 0.0)
             {
                 continue;
             }
             let r = correlation(&x, &y);
             let rho = (lag1(&x) * ry).clamp(0.0, 0.95);
             let n_eff = n as f64 * (1.0 - rho) / (1.0 + rho);
-            out.push((format!("{channel} follows the {name}"), r, r * n_eff.sqrt()));
+            out.push(Finding { channel, signal: *signal, correlation: r, z: r * n_eff.sqrt() });
         }
     }
     out
@@ -95,9 +191,8 @@ pub fn correlations(implied: &Implied) -> Vec<(String, f64, f64)> {
 /// is `level`: `None` when the residual is at the noise level and follows none of the signals.
 pub fn assess(exp: &Experiment, cfg: &ModelConfig, validation: &[usize], level: f64) -> Option<Unexplained> {
     let details = implied_forces(exp, cfg, validation).map(|i| correlations(&i)).unwrap_or_default();
-    let mut sorted: Vec<&(String, f64, f64)> = details.iter().filter(|d| d.2.abs() > Z_LIMIT).collect();
-    sorted.sort_by(|a, b| b.2.abs().total_cmp(&a.2.abs()));
-    let correlates_with: Vec<String> = sorted.iter().map(|d| d.0.clone()).collect();
+    let mut correlates_with: Vec<Finding> = details.iter().copied().filter(|d| d.z.abs() > Z_LIMIT).collect();
+    correlates_with.sort_by(|a, b| b.z.abs().total_cmp(&a.z.abs()));
     (level > NOISE_LEVEL_LIMIT || !correlates_with.is_empty()).then_some(Unexplained {
         level,
         correlates_with,
@@ -116,7 +211,8 @@ pub fn sentence(u: Option<&Unexplained>, level: f64) -> String {
             let follows = if u.correlates_with.is_empty() {
                 "it follows none of the tested signals".to_string()
             } else {
-                format!("the remaining residual: {}", u.correlates_with.join(", "))
+                let each: Vec<String> = u.correlates_with.iter().map(|f| f.to_string()).collect();
+                format!("the remaining residual: {}", each.join(", "))
             };
             format!(
                 "Something is still missing: the final model's held-out residual is {:.2} times the measurement noise \

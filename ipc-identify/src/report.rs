@@ -121,7 +121,9 @@ fn held_out_text(id: &Identification) -> &'static str {
 pub fn unexplained_json(id: &Identification) -> serde_json::Value {
     match &id.unexplained {
         None => serde_json::Value::Null,
-        Some(u) => json!({ "level": u.level, "correlates_with": u.correlates_with }),
+        Some(u) => json!({ "level": u.level,
+                           "correlates_with": u.correlates_with.iter().map(|f| f.to_string()).collect::<Vec<_>>(),
+                           "findings": u.correlates_with.iter().map(|f| f.json()).collect::<Vec<_>>() }),
     }
 }
 
@@ -133,8 +135,8 @@ fn beyond_catalogue_html(id: &Identification) -> String {
         h.push_str(
             "<table><tr><th>remaining residual follows</th><th>correlation</th><th>z (effective sample size)</th></tr>",
         );
-        for (name, r, z) in &u.details {
-            let _ = write!(h, "<tr><td>{name}</td><td>{r:+.3}</td><td>{z:+.1}</td></tr>");
+        for f in &u.details {
+            let _ = write!(h, "<tr><td>{f}</td><td>{:+.3}</td><td>{:+.1}</td></tr>", f.correlation, f.z);
         }
         let _ = write!(h, "</table><p>A signal is named when |z| &gt; {}.</p>", crate::lack_of_fit::Z_LIMIT);
     }

@@ -78,7 +78,8 @@ pub fn result(id: &Identification, scores: &[EpisodeScore], fmu: Option<&FmuChec
             if u.correlates_with.is_empty() {
                 String::new()
             } else {
-                format!("; it follows: {}", u.correlates_with.join(", "))
+                let each: Vec<String> = u.correlates_with.iter().map(|f| f.to_string()).collect();
+                format!("; it follows: {}", each.join(", "))
             }
         ),
         None => w!("the final model's held-out residual is at the measurement-noise level"),

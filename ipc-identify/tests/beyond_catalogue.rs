@@ -278,6 +278,12 @@ fn the_real_free_swing_reports_what_remains() {
         Some(u) => {
             assert_eq!(u.level, id.level);
             assert!(id.statement.starts_with("Something is still missing"), "{}", id.statement);
+            // What remains on this rig is dry pivot friction: the pivot torque the swing needs
+            // follows the sign of the angular velocity, most strongly of all signals.
+            use ipc_identify::lack_of_fit::{Channel, Signal};
+            let strongest = u.correlates_with.first().expect("a signal the residual follows");
+            assert_eq!((strongest.channel, strongest.signal), (Channel::PivotTorque, Signal::AngularVelocitySign), "{u:?}");
+            assert!(strongest.z.abs() > ipc_identify::lack_of_fit::Z_LIMIT, "{strongest:?}");
         }
     }
 }
