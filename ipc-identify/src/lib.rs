@@ -142,7 +142,7 @@ pub struct Identification {
     pub rounds: Vec<Vec<Candidate>>,
     pub accepted: Vec<Accepted>,
     /// Effects not tried, with the reason.
-    pub skipped: Vec<(&'static str, String)>,
+    pub skipped: Vec<(&'static str, NotApplicable)>,
     /// The disagreement of the nominal model in physical terms.
     /// (led by the lack-of-fit sentence).
     pub statement: String,
@@ -246,13 +246,31 @@ pub fn scan_values_for(exp: &Experiment, cfg: &ModelConfig, spec: &ParamSpec, cu
     values
 }
 
-fn applicable(effect: &Effect, data: &Dataset) -> Result<(), String> {
+/// Why a catalogue effect is not tried on a record.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NotApplicable {
+    /// It acts through the cart's motion, and the cart does not move.
+    NeedsCartMotion,
+    /// It acts through the drive, and there is no force input or no cart motion.
+    NeedsForce,
+}
+
+impl std::fmt::Display for NotApplicable {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            NotApplicable::NeedsCartMotion => "needs a moving cart (no x column, or x constant)",
+            NotApplicable::NeedsForce => "needs a force input F and a moving cart",
+        })
+    }
+}
+
+fn applicable(effect: &Effect, data: &Dataset) -> Result<(), NotApplicable> {
     let moving = data.x.as_ref().is_some_and(|x| x.iter().any(|v| (v - x[0]).abs() > 1e-9));
     let forced = data.force.as_ref().is_some_and(|f| f.iter().any(|v| *v != 0.0));
     match effect.needs {
         Needs::Angle => Ok(()),
-        Needs::CartMotion if !moving => Err("needs a moving cart (no x column, or x constant)".into()),
-        Needs::Force if !moving || !forced => Err("needs a force input F and a moving cart".into()),
+        Needs::CartMotion if !moving => Err(NotApplicable::NeedsCartMotion),
+        Needs::Force if !moving || !forced => Err(NotApplicable::NeedsForce),
         _ => Ok(()),
     }
 }

@@ -102,7 +102,7 @@ pub fn result_json(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
             "episode": o.name, "theta_sensor_offset_rad": o.theta, "theta_ci95": [o.theta_ci95.0, o.theta_ci95.1],
             "x_sensor_offset_m": o.x.map(|x| x.0), "x_ci95": o.x.map(|x| [x.1 .0, x.1 .1]),
             "windows": o.windows, "from_held_out": o.from_held_out })).collect::<Vec<_>>(),
-        "skipped": id.skipped.iter().map(|(n, why)| json!({"name": n, "reason": why})).collect::<Vec<_>>(),
+        "skipped": id.skipped.iter().map(|(n, why)| json!({"name": n, "reason": why.to_string()})).collect::<Vec<_>>(),
         "seconds": elapsed,
     })
 }

@@ -91,35 +91,47 @@ impl SkipCheck {
     }
 }
 
-fn pair(v: &str) -> Result<(String, String), String> {
-    v.split_once('=').map(|(a, b)| (a.to_string(), b.to_string())).ok_or(format!("needs SIGNAL=VALUE, got '{v}'"))
+/// A `--column`, `--scale` or `--theta-sign` value that does not parse (clap prints it).
+#[derive(Debug, thiserror::Error)]
+pub(super) enum ArgError {
+    #[error("needs SIGNAL=VALUE, got '{0}'")]
+    NoPair(String),
+    #[error("'{0}' is no signal (SIGNAL=NAME: one of {signals}, {EPISODE}; NAME is the file's column)", signals = SIGNALS.join(", "))]
+    ColumnSignal(String),
+    #[error("'{0}' is no signal (one of {signals})", signals = SIGNALS.join(", "))]
+    ScaleSignal(String),
+    #[error("{0}: '{1}' is not a number")]
+    NotANumber(String, String),
+    #[error("must be 1 or -1, got {0}")]
+    Sign(String),
+}
+
+fn pair(v: &str) -> Result<(String, String), ArgError> {
+    v.split_once('=').map(|(a, b)| (a.to_string(), b.to_string())).ok_or_else(|| ArgError::NoPair(v.to_string()))
 }
 
 /// SIGNAL=NAME with SIGNAL one of the reader's signals (or the episode label).
-fn column(v: &str) -> Result<(String, String), String> {
+fn column(v: &str) -> Result<(String, String), ArgError> {
     let (signal, name) = pair(v)?;
     if !SIGNALS.contains(&signal.as_str()) && signal != EPISODE {
-        return Err(format!(
-            "'{signal}' is no signal (SIGNAL=NAME: one of {}, {EPISODE}; NAME is the file's column)",
-            SIGNALS.join(", ")
-        ));
+        return Err(ArgError::ColumnSignal(signal));
     }
     Ok((signal, name))
 }
 
-fn scale(v: &str) -> Result<(String, f64), String> {
+fn scale(v: &str) -> Result<(String, f64), ArgError> {
     let (k, f) = pair(v)?;
     if !SIGNALS.contains(&k.as_str()) {
-        return Err(format!("'{k}' is no signal (one of {})", SIGNALS.join(", ")));
+        return Err(ArgError::ScaleSignal(k));
     }
-    let x = f.parse().map_err(|_| format!("{k}: '{f}' is not a number"))?;
+    let x = f.parse().map_err(|_| ArgError::NotANumber(k.clone(), f.clone()))?;
     Ok((k, x))
 }
 
-fn sign(v: &str) -> Result<f64, String> {
+fn sign(v: &str) -> Result<f64, ArgError> {
     match v.parse::<f64>() {
         Ok(s) if s == 1.0 || s == -1.0 => Ok(s),
-        _ => Err(format!("must be 1 or -1, got {v}")),
+        _ => Err(ArgError::Sign(v.to_string())),
     }
 }
 
