@@ -1,4 +1,4 @@
-//! The FMI 2.0 co-simulation C functions, generic over the model. [`export_fmi2!`] instantiates
+//! The FMI 2.0 C functions (Co-Simulation and Model Exchange), generic over the model. [`export_fmi2!`] instantiates
 //! them under the standard's symbol names in an FMU crate.
 //!
 //! Every function: rejects a null or foreign instance pointer, checks the state machine, checks
@@ -12,7 +12,7 @@
 
 use crate::binding::*;
 use crate::description::guid;
-use crate::instance::{allowed, Failure, Instance, Model, Phase, Snapshot};
+use crate::instance::{allowed, Failure, Instance, Interface, Model, Phase, Snapshot};
 use crate::logger::Logger;
 use std::cell::{Cell, RefCell};
 use std::ffi::{c_char, CStr};
@@ -90,6 +90,21 @@ unsafe fn with_instance<M: Model>(
     allowed: u16,
     body: impl FnOnce(&mut Instance<M>) -> Result<fmi2Status, Failure>,
 ) -> fmi2Status {
+    unsafe { with_instance_of::<M>(c, function, None, allowed, body) }
+}
+
+/// [`with_instance`] for a function of one interface only: refused, with a logged error, on an
+/// instance of the other.
+///
+/// # Safety
+/// As [`with_instance`].
+unsafe fn with_instance_of<M: Model>(
+    c: fmi2Component,
+    function: &'static str,
+    interface: Option<Interface>,
+    allowed: u16,
+    body: impl FnOnce(&mut Instance<M>) -> Result<fmi2Status, Failure>,
+) -> fmi2Status {
     if c.is_null() {
         return ERROR;
     }
@@ -103,6 +118,9 @@ unsafe fn with_instance<M: Model>(
         let inst = unsafe { &mut *inst };
         inst.logger.begin_call();
         inst.logger.call(function);
+        if let Some(interface) = interface {
+            inst.check_interface(function, interface)?;
+        }
         inst.check_phase(function, allowed)?;
         body(inst)
     });
@@ -199,13 +217,23 @@ pub unsafe fn instantiate<M: Model>(
             }
         };
         let _ = name;
-        if fmu_type != fmi2Type_fmi2CoSimulation {
-            logger.error(&format!(
-                "fmi2Instantiate: {} supports only fmi2CoSimulation (fmuType = {fmu_type} requested)",
-                info.model_identifier
-            ));
-            return std::ptr::null_mut();
-        }
+        let interface = match fmu_type {
+            fmi2Type_fmi2CoSimulation => Interface::CoSimulation,
+            fmi2Type_fmi2ModelExchange if info.model_exchange.is_some() => Interface::ModelExchange,
+            fmi2Type_fmi2ModelExchange => {
+                logger.error(&format!(
+                    "fmi2Instantiate: {} supports only fmi2CoSimulation (fmi2ModelExchange requested)",
+                    info.model_identifier
+                ));
+                return std::ptr::null_mut();
+            }
+            other => {
+                logger.error(&format!(
+                    "fmi2Instantiate: fmuType = {other} is neither fmi2ModelExchange (0) nor fmi2CoSimulation (1)"
+                ));
+                return std::ptr::null_mut();
+            }
+        };
         let expected = guid(info);
         match unsafe { string_arg(fmu_guid) } {
             Some(g) if g == expected => {}
@@ -217,7 +245,7 @@ pub unsafe fn instantiate<M: Model>(
                 return std::ptr::null_mut();
             }
         }
-        let instance = Instance::<M>::new(logger, unsafe { string_arg(resource_location) });
+        let instance = Instance::<M>::new(logger, unsafe { string_arg(resource_location) }, interface);
         instance.logger.call("fmi2Instantiate");
         Box::into_raw(Box::new(instance)) as fmi2Component
     });
@@ -453,7 +481,7 @@ pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> 
     unsafe {
         with_instance::<M>(c, "fmi2SetFMUstate", allowed::FMU_STATE, |inst| {
             let s = state_ref::<M>(state, "fmi2SetFMUstate")?;
-            inst.set_state(s);
+            inst.set_state(s)?;
             Ok(OK)
         })
     }
@@ -549,13 +577,17 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
 /// # Safety
 /// FMI 2.0 arguments.
 pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_set_prior: fmi2Boolean) -> fmi2Status {
-    unsafe { with_instance::<M>(c, "fmi2DoStep", allowed::DO_STEP, |inst| inst.do_step(t, h).map(|_| OK)) }
+    unsafe {
+        with_instance_of::<M>(c, "fmi2DoStep", Some(Interface::CoSimulation), allowed::DO_STEP, |inst| {
+            inst.do_step(t, h).map(|_| OK)
+        })
+    }
 }
 
 /// # Safety
 /// FMI 2.0 arguments.
 pub unsafe fn cancel_step<M: Model>(c: fmi2Component) -> fmi2Status {
-    unsafe { with_instance::<M>(c, "fmi2CancelStep", allowed::CANCEL_STEP, |_| Ok(OK)) }
+    unsafe { with_instance_of::<M>(c, "fmi2CancelStep", Some(Interface::CoSimulation), allowed::CANCEL_STEP, |_| Ok(OK)) }
 }
 
 /// Functions for capabilities the model description declares absent.
@@ -576,7 +608,7 @@ pub unsafe fn unsupported<M: Model>(
 /// FMI 2.0 arguments.
 pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut fmi2Status) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2GetStatus", allowed::GET_STATUS, |_| {
+        with_instance_of::<M>(c, "fmi2GetStatus", Some(Interface::CoSimulation), allowed::GET_STATUS, |_| {
             if value.is_null() {
                 return Err(Failure::error("fmi2GetStatus: value is a null pointer"));
             }
@@ -594,7 +626,7 @@ pub unsafe fn get_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value
 /// FMI 2.0 arguments.
 pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, value: *mut f64) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2GetRealStatus", allowed::GET_STATUS, |inst| {
+        with_instance_of::<M>(c, "fmi2GetRealStatus", Some(Interface::CoSimulation), allowed::GET_STATUS, |inst| {
             if value.is_null() {
                 return Err(Failure::error("fmi2GetRealStatus: value is a null pointer"));
             }
@@ -611,7 +643,7 @@ pub unsafe fn get_real_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, 
 /// FMI 2.0 arguments.
 pub unsafe fn get_integer_status<M: Model>(c: fmi2Component, kind: fmi2StatusKind, _value: *mut i32) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2GetIntegerStatus", allowed::GET_STATUS, |_| {
+        with_instance_of::<M>(c, "fmi2GetIntegerStatus", Some(Interface::CoSimulation), allowed::GET_STATUS, |_| {
             Err(Failure::discard(format!("fmi2GetIntegerStatus: status kind {kind} is not provided")))
         })
     }
@@ -625,7 +657,7 @@ pub unsafe fn get_boolean_status<M: Model>(
     value: *mut fmi2Boolean,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2GetBooleanStatus", allowed::GET_STATUS, |inst| {
+        with_instance_of::<M>(c, "fmi2GetBooleanStatus", Some(Interface::CoSimulation), allowed::GET_STATUS, |inst| {
             if value.is_null() {
                 return Err(Failure::error("fmi2GetBooleanStatus: value is a null pointer"));
             }
@@ -646,7 +678,7 @@ pub unsafe fn get_string_status<M: Model>(
     value: *mut fmi2String,
 ) -> fmi2Status {
     unsafe {
-        with_instance::<M>(c, "fmi2GetStringStatus", allowed::GET_STATUS, |_| {
+        with_instance_of::<M>(c, "fmi2GetStringStatus", Some(Interface::CoSimulation), allowed::GET_STATUS, |_| {
             if value.is_null() {
                 return Err(Failure::error("fmi2GetStringStatus: value is a null pointer"));
             }
@@ -659,7 +691,137 @@ pub unsafe fn get_string_status<M: Model>(
     }
 }
 
-/// Export the FMI 2.0 co-simulation C functions for model type `$model`.
+// ---- Model Exchange. Each is refused on a co-simulation instance.
+
+const ME: Option<Interface> = Some(Interface::ModelExchange);
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn set_time<M: Model>(c: fmi2Component, time: f64) -> fmi2Status {
+    unsafe { with_instance_of::<M>(c, "fmi2SetTime", ME, allowed::SET_TIME, |inst| inst.set_time(time).map(|_| OK)) }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn set_continuous_states<M: Model>(c: fmi2Component, x: *const f64, nx: usize) -> fmi2Status {
+    unsafe {
+        with_instance_of::<M>(c, "fmi2SetContinuousStates", ME, allowed::SET_CONTINUOUS_STATES, |inst| {
+            let x = slice(x, nx, "x", "fmi2SetContinuousStates")?;
+            inst.set_continuous_states(x).map(|_| OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn enter_event_mode<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        with_instance_of::<M>(c, "fmi2EnterEventMode", ME, allowed::ENTER_EVENT_MODE, |inst| {
+            inst.enter_event_mode().map(|_| OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn new_discrete_states<M: Model>(c: fmi2Component, info: *mut fmi2EventInfo) -> fmi2Status {
+    unsafe {
+        with_instance_of::<M>(c, "fmi2NewDiscreteStates", ME, allowed::NEW_DISCRETE_STATES, |inst| {
+            if info.is_null() {
+                return Err(Failure::error("fmi2NewDiscreteStates: fmi2EventInfo* is a null pointer"));
+            }
+            let e = inst.new_discrete_states()?;
+            *info = fmi2EventInfo {
+                newDiscreteStatesNeeded: e.new_discrete_states_needed as fmi2Boolean,
+                terminateSimulation: e.terminate_simulation as fmi2Boolean,
+                nominalsOfContinuousStatesChanged: e.nominals_changed as fmi2Boolean,
+                valuesOfContinuousStatesChanged: e.values_of_continuous_states_changed as fmi2Boolean,
+                nextEventTimeDefined: e.next_event_time.is_some() as fmi2Boolean,
+                nextEventTime: e.next_event_time.unwrap_or(0.0),
+            };
+            Ok(OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn enter_continuous_time_mode<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        with_instance_of::<M>(c, "fmi2EnterContinuousTimeMode", ME, allowed::ENTER_CONTINUOUS_TIME_MODE, |inst| {
+            inst.enter_continuous_time_mode().map(|_| OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn completed_integrator_step<M: Model>(
+    c: fmi2Component,
+    _no_set_prior: fmi2Boolean,
+    enter_event_mode: *mut fmi2Boolean,
+    terminate_simulation: *mut fmi2Boolean,
+) -> fmi2Status {
+    unsafe {
+        with_instance_of::<M>(c, "fmi2CompletedIntegratorStep", ME, allowed::COMPLETED_INTEGRATOR_STEP, |inst| {
+            if enter_event_mode.is_null() || terminate_simulation.is_null() {
+                return Err(Failure::error(
+                    "fmi2CompletedIntegratorStep: enterEventMode or terminateSimulation is a null pointer",
+                ));
+            }
+            let (enter, terminate) = inst.completed_integrator_step()?;
+            *enter_event_mode = enter as fmi2Boolean;
+            *terminate_simulation = terminate as fmi2Boolean;
+            Ok(OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn get_derivatives<M: Model>(c: fmi2Component, dx: *mut f64, nx: usize) -> fmi2Status {
+    unsafe {
+        with_instance_of::<M>(c, "fmi2GetDerivatives", ME, allowed::GET_DERIVATIVES, |inst| {
+            let dx = slice_mut(dx, nx, "derivatives", "fmi2GetDerivatives")?;
+            inst.get_derivatives(dx).map(|_| OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn get_event_indicators<M: Model>(c: fmi2Component, z: *mut f64, ni: usize) -> fmi2Status {
+    unsafe {
+        with_instance_of::<M>(c, "fmi2GetEventIndicators", ME, allowed::GET_EVENT_INDICATORS, |inst| {
+            let z = slice_mut(z, ni, "eventIndicators", "fmi2GetEventIndicators")?;
+            inst.get_event_indicators(z).map(|_| OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn get_continuous_states<M: Model>(c: fmi2Component, x: *mut f64, nx: usize) -> fmi2Status {
+    unsafe {
+        with_instance_of::<M>(c, "fmi2GetContinuousStates", ME, allowed::GET_CONTINUOUS_STATES, |inst| {
+            let x = slice_mut(x, nx, "x", "fmi2GetContinuousStates")?;
+            inst.get_continuous_states(x).map(|_| OK)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 arguments.
+pub unsafe fn get_nominals_of_continuous_states<M: Model>(c: fmi2Component, x: *mut f64, nx: usize) -> fmi2Status {
+    unsafe {
+        with_instance_of::<M>(c, "fmi2GetNominalsOfContinuousStates", ME, allowed::GET_NOMINALS, |inst| {
+            let x = slice_mut(x, nx, "x_nominal", "fmi2GetNominalsOfContinuousStates")?;
+            inst.get_nominals(x).map(|_| OK)
+        })
+    }
+}
+
+/// Export the FMI 2.0 C functions for model type `$model`.
 #[macro_export]
 macro_rules! export_fmi2 {
     ($model:ty) => {
@@ -893,6 +1055,67 @@ macro_rules! export_fmi2 {
                         "maxOutputDerivativeOrder is 0",
                     )
                 }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetTime(c: fmi2Component, t: fmi2Real) -> fmi2Status {
+                unsafe { abi::set_time::<M>(c, t) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2SetContinuousStates(
+                c: fmi2Component,
+                x: *const fmi2Real,
+                nx: usize,
+            ) -> fmi2Status {
+                unsafe { abi::set_continuous_states::<M>(c, x, nx) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2EnterEventMode(c: fmi2Component) -> fmi2Status {
+                unsafe { abi::enter_event_mode::<M>(c) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2NewDiscreteStates(c: fmi2Component, info: *mut fmi2EventInfo) -> fmi2Status {
+                unsafe { abi::new_discrete_states::<M>(c, info) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2EnterContinuousTimeMode(c: fmi2Component) -> fmi2Status {
+                unsafe { abi::enter_continuous_time_mode::<M>(c) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2CompletedIntegratorStep(
+                c: fmi2Component,
+                no_prior: fmi2Boolean,
+                enter: *mut fmi2Boolean,
+                term: *mut fmi2Boolean,
+            ) -> fmi2Status {
+                unsafe { abi::completed_integrator_step::<M>(c, no_prior, enter, term) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetDerivatives(c: fmi2Component, dx: *mut fmi2Real, nx: usize) -> fmi2Status {
+                unsafe { abi::get_derivatives::<M>(c, dx, nx) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetEventIndicators(
+                c: fmi2Component,
+                z: *mut fmi2Real,
+                ni: usize,
+            ) -> fmi2Status {
+                unsafe { abi::get_event_indicators::<M>(c, z, ni) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetContinuousStates(
+                c: fmi2Component,
+                x: *mut fmi2Real,
+                nx: usize,
+            ) -> fmi2Status {
+                unsafe { abi::get_continuous_states::<M>(c, x, nx) }
+            }
+            #[no_mangle]
+            pub unsafe extern "C" fn fmi2GetNominalsOfContinuousStates(
+                c: fmi2Component,
+                x: *mut fmi2Real,
+                nx: usize,
+            ) -> fmi2Status {
+                unsafe { abi::get_nominals_of_continuous_states::<M>(c, x, nx) }
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi2DoStep(

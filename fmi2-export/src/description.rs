@@ -61,7 +61,7 @@ fn render(info: &ModelInfo, guid: Option<&str>) -> String {
     let _ = writeln!(w, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
     let _ = writeln!(
         w,
-        r#"<fmiModelDescription fmiVersion="2.0" modelName="{}" guid="{}" description="{}" author="{}" version="{}" copyright="{}" license="{}" generationTool="ipc fmi2-export {}" variableNamingConvention="flat" numberOfEventIndicators="0">"#,
+        r#"<fmiModelDescription fmiVersion="2.0" modelName="{}" guid="{}" description="{}" author="{}" version="{}" copyright="{}" license="{}" generationTool="ipc fmi2-export {}" variableNamingConvention="flat" numberOfEventIndicators="{}">"#,
         escape(info.model_name),
         guid.unwrap_or("{00000000-0000-0000-0000-000000000000}"),
         escape(info.description),
@@ -70,7 +70,17 @@ fn render(info: &ModelInfo, guid: Option<&str>) -> String {
         escape(info.copyright),
         escape(info.license),
         env!("CARGO_PKG_VERSION"),
+        info.model_exchange.map_or(0, |m| m.event_indicators),
     );
+    if info.model_exchange.is_some() {
+        // One library serves both interfaces, under the same identifier. The model needs no
+        // call at each accepted integrator step.
+        let _ = writeln!(
+            w,
+            r#"  <ModelExchange modelIdentifier="{}" needsExecutionTool="false" completedIntegratorStepNotNeeded="true" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>"#,
+            escape(info.model_identifier)
+        );
+    }
     let _ = writeln!(
         w,
         r#"  <CoSimulation modelIdentifier="{}" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>"#,
@@ -128,6 +138,7 @@ fn render(info: &ModelInfo, guid: Option<&str>) -> String {
         fmt_real(d.step_size)
     );
     let _ = writeln!(w, "  <ModelVariables>");
+    let index_of = |name: &str| info.variables.iter().position(|v| v.name == name).map(|i| i + 1);
     for (i, v) in info.variables.iter().enumerate() {
         let _ = writeln!(w, "    <!-- index {} -->", i + 1);
         let _ = write!(
@@ -152,6 +163,10 @@ fn render(info: &ModelInfo, guid: Option<&str>) -> String {
         }
         if let Some(u) = v.unit {
             let _ = write!(attrs, r#" unit="{}""#, escape(u));
+        }
+        if let Some(state) = v.derivative_of {
+            let state = index_of(state).unwrap_or_else(|| panic!("{} is the derivative of unknown {state}", v.name));
+            let _ = write!(attrs, r#" derivative="{state}""#);
         }
         if let Some(u) = v.display_unit {
             let _ = write!(attrs, r#" displayUnit="{}""#, escape(u));
@@ -191,7 +206,6 @@ fn render(info: &ModelInfo, guid: Option<&str>) -> String {
     }
     let _ = writeln!(w, "  </ModelVariables>");
     let _ = writeln!(w, "  <ModelStructure>");
-    let index_of = |name: &str| info.variables.iter().position(|v| v.name == name).map(|i| i + 1);
     let outputs: Vec<(usize, &Variable)> =
         info.variables.iter().enumerate().filter(|(_, v)| v.causality == Causality::Output).collect();
     if !outputs.is_empty() {
@@ -206,6 +220,16 @@ fn render(info: &ModelInfo, guid: Option<&str>) -> String {
         }
         let _ = writeln!(w, "    </Outputs>");
     }
+    // The derivatives depend on every state and input (no dependencies attribute).
+    let derivatives = info.derivatives();
+    if !derivatives.is_empty() {
+        let _ = writeln!(w, "    <Derivatives>");
+        for d in &derivatives {
+            let _ = writeln!(w, r#"      <Unknown index="{}"/>"#, d + 1);
+        }
+        let _ = writeln!(w, "    </Derivatives>");
+    }
+    let states = if derivatives.is_empty() { Vec::new() } else { info.continuous_states() };
     let initial_unknowns: Vec<usize> = info
         .variables
         .iter()
@@ -213,6 +237,8 @@ fn render(info: &ModelInfo, guid: Option<&str>) -> String {
         .filter(|(_, v)| {
             (v.causality == Causality::Output && v.initial != Some(Initial::Exact))
                 || v.causality == Causality::CalculatedParameter
+                // ME: the states and their derivatives that are computed at initialisation.
+                || ((v.derivative_of.is_some() || states.contains(&v.vr)) && v.initial != Some(Initial::Exact))
         })
         .map(|(i, _)| i + 1)
         .collect();

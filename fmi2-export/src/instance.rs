@@ -1,5 +1,6 @@
-//! One FMU instance: the FMI 2.0 co-simulation state machine around a [`Model`], in safe Rust.
-//! The C ABI in [`crate::abi`] only converts pointers and delegates here.
+//! One FMU instance: the FMI 2.0 state machines (co-simulation here, Model Exchange in
+//! [`crate::model_exchange`]) around a [`Model`], in safe Rust. The C ABI in [`crate::abi`] only
+//! converts pointers and delegates here.
 
 use crate::binding::*;
 use crate::description::{fnv1a, guid};
@@ -9,8 +10,9 @@ use crate::values::{Value, Values};
 use crate::variables::{Causality, Kind, ModelInfo, Variable};
 use std::ffi::c_char;
 
-/// States of the FMI 2.0 co-simulation state machine (section 4.2.4). `StepInProgress` never
-/// occurs: `fmi2DoStep` completes before it returns.
+/// States of the FMI 2.0 state machines: co-simulation (section 4.2.4; `StepInProgress` never
+/// occurs: `fmi2DoStep` completes before it returns) and Model Exchange (section 3.2.3:
+/// `EventMode`, `ContinuousTimeMode`). An instance only ever enters the states of its interface.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Phase {
     Instantiated = 1 << 0,
@@ -21,6 +23,24 @@ pub enum Phase {
     Terminated = 1 << 5,
     Error = 1 << 6,
     Fatal = 1 << 7,
+    EventMode = 1 << 8,
+    ContinuousTimeMode = 1 << 9,
+}
+
+/// The interface an instance was instantiated for (`fmuType` of `fmi2Instantiate`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interface {
+    CoSimulation,
+    ModelExchange,
+}
+
+impl Interface {
+    pub fn name(self) -> &'static str {
+        match self {
+            Interface::CoSimulation => "CoSimulation",
+            Interface::ModelExchange => "ModelExchange",
+        }
+    }
 }
 
 impl Phase {
@@ -34,10 +54,12 @@ impl Phase {
             Phase::Terminated => "Terminated",
             Phase::Error => "Error",
             Phase::Fatal => "Fatal",
+            Phase::EventMode => "EventMode",
+            Phase::ContinuousTimeMode => "ContinuousTimeMode",
         }
     }
     /// The states an instance can be saved in (all but Fatal).
-    const RECOVERABLE: [Phase; 7] = [
+    const RECOVERABLE: [Phase; 9] = [
         Phase::Instantiated,
         Phase::InitializationMode,
         Phase::StepComplete,
@@ -45,14 +67,28 @@ impl Phase {
         Phase::StepCanceled,
         Phase::Terminated,
         Phase::Error,
+        Phase::EventMode,
+        Phase::ContinuousTimeMode,
     ];
 
-    fn from_bits(b: u8) -> Option<Phase> {
-        Self::RECOVERABLE.into_iter().find(|p| *p as u8 == b)
+    fn from_bits(b: u32) -> Option<Phase> {
+        Self::RECOVERABLE.into_iter().find(|p| *p as u32 == b)
+    }
+
+    /// Whether an instance of `interface` can be in this state.
+    pub fn belongs_to(self, interface: Interface) -> bool {
+        match self {
+            Phase::StepComplete | Phase::StepFailed | Phase::StepCanceled => interface == Interface::CoSimulation,
+            Phase::EventMode | Phase::ContinuousTimeMode => interface == Interface::ModelExchange,
+            _ => true,
+        }
     }
 }
 
-/// Sets of states in which each FMI function may be called (the standard's table for CS).
+/// Sets of states in which each FMI function may be called: the standard's tables for CS
+/// (section 4.2.4) and ME (section 3.2.3). A function of both interfaces has the union of its
+/// two sets (an instance is only ever in the states of its own interface); a function of one
+/// interface is refused on an instance of the other before these sets are looked at.
 pub mod allowed {
     use super::Phase::*;
     const fn m(p: super::Phase) -> u16 {
@@ -64,16 +100,26 @@ pub mod allowed {
         | m(StepFailed)
         | m(StepCanceled)
         | m(Terminated)
-        | m(Error);
+        | m(Error)
+        | m(EventMode)
+        | m(ContinuousTimeMode);
     pub const FREE_INSTANCE: u16 = SET_DEBUG_LOGGING;
     pub const SETUP_EXPERIMENT: u16 = m(Instantiated);
     pub const ENTER_INITIALIZATION_MODE: u16 = m(Instantiated);
     pub const EXIT_INITIALIZATION_MODE: u16 = m(InitializationMode);
-    pub const TERMINATE: u16 = m(StepComplete) | m(StepFailed);
+    pub const TERMINATE: u16 = m(StepComplete) | m(StepFailed) | m(EventMode) | m(ContinuousTimeMode);
     pub const RESET: u16 = SET_DEBUG_LOGGING;
-    pub const GET_VALUES: u16 =
-        m(InitializationMode) | m(StepComplete) | m(StepFailed) | m(StepCanceled) | m(Terminated) | m(Error);
-    pub const SET_VALUES: u16 = m(Instantiated) | m(InitializationMode) | m(StepComplete);
+    pub const GET_VALUES: u16 = m(InitializationMode)
+        | m(StepComplete)
+        | m(StepFailed)
+        | m(StepCanceled)
+        | m(Terminated)
+        | m(Error)
+        | m(EventMode)
+        | m(ContinuousTimeMode);
+    /// Which variables may be set in which of these states is `Variable::settable_in`'s.
+    pub const SET_VALUES: u16 =
+        m(Instantiated) | m(InitializationMode) | m(StepComplete) | m(EventMode) | m(ContinuousTimeMode);
     pub const FMU_STATE: u16 = SET_DEBUG_LOGGING;
     pub const DIRECTIONAL_DERIVATIVE: u16 = GET_VALUES;
     pub const SET_INPUT_DERIVATIVES: u16 = m(Instantiated) | m(InitializationMode) | m(StepComplete);
@@ -82,6 +128,19 @@ pub mod allowed {
     pub const DO_STEP: u16 = m(StepComplete);
     pub const CANCEL_STEP: u16 = 0; // only in StepInProgress, which never occurs
     pub const GET_STATUS: u16 = m(StepComplete) | m(StepFailed) | m(StepCanceled) | m(Terminated);
+
+    // Model Exchange only.
+    pub const SET_TIME: u16 = m(EventMode) | m(ContinuousTimeMode);
+    pub const SET_CONTINUOUS_STATES: u16 = m(ContinuousTimeMode);
+    pub const ENTER_EVENT_MODE: u16 = m(EventMode) | m(ContinuousTimeMode);
+    pub const NEW_DISCRETE_STATES: u16 = m(EventMode);
+    pub const ENTER_CONTINUOUS_TIME_MODE: u16 = m(EventMode);
+    pub const COMPLETED_INTEGRATOR_STEP: u16 = m(ContinuousTimeMode);
+    pub const GET_DERIVATIVES: u16 =
+        m(InitializationMode) | m(EventMode) | m(ContinuousTimeMode) | m(Terminated) | m(Error);
+    pub const GET_EVENT_INDICATORS: u16 = GET_DERIVATIVES;
+    pub const GET_CONTINUOUS_STATES: u16 = GET_DERIVATIVES;
+    pub const GET_NOMINALS: u16 = m(Instantiated) | m(EventMode) | m(ContinuousTimeMode) | m(Terminated) | m(Error);
 }
 
 /// A failed call: the status to return and what to tell the master.
@@ -182,22 +241,67 @@ pub trait Model: Clone + Send + 'static {
     /// `fmi2Terminate`: release what the model holds outside the process (connections,
     /// devices). Dropping the model (`fmi2Reset`, `fmi2FreeInstance`) must release them too.
     fn terminate(&mut self, _values: &mut Values, _log: &Logger) {}
+
+    // ---- Model Exchange. Used only when `ModelInfo::model_exchange` is declared; the export
+    // layer checks the calls (state machine, array sizes) and the model computes.
+
+    /// Refuse, naming the parameter, what Model Exchange cannot compute exactly with these
+    /// values (an option that is not piecewise continuous in time, say). Runs with
+    /// [`Model::check_parameters`] on an ME instance.
+    fn check_model_exchange(&self, _values: &Values) -> Result<(), SetupError> {
+        Ok(())
+    }
+    /// The continuous states, in the order of `ModelInfo::continuous_states`. Before
+    /// initialisation (Initialization Mode) from the values as set.
+    fn continuous_states(&self, _values: &Values, _x: &mut [f64]) {}
+    /// Take the master's continuous states (Continuous-Time Mode).
+    fn set_continuous_states(&mut self, _x: &[f64]) {}
+    /// Nominal magnitudes of the continuous states.
+    fn nominals(&self, x: &mut [f64]) {
+        x.fill(1.0);
+    }
+    /// State derivatives at `time` with the inputs in `values`, in the discrete state (mode) of
+    /// the last event: never re-derive it here (relations are frozen between events).
+    fn derivatives(&self, _values: &Values, _time: f64, _dx: &mut [f64]) {}
+    /// Event indicators at `time`: an event happens where one changes sign.
+    fn event_indicators(&self, _values: &Values, _time: f64, _z: &mut [f64]) {}
+    /// Event Mode (`fmi2NewDiscreteStates`): update the discrete states to the current
+    /// continuous states, inputs and time, reset continuous states where the physics jumps, and
+    /// write the outputs. Must be idempotent: a second call at the same point changes nothing.
+    fn event_update(&mut self, _values: &mut Values, _time: f64, _log: &Logger) -> Result<EventUpdate, String> {
+        Ok(EventUpdate::default())
+    }
+    /// Outputs from the current continuous states, time and inputs, in the frozen discrete
+    /// state (after `fmi2SetTime`, `fmi2SetContinuousStates` or an input changed).
+    fn continuous_outputs(&mut self, _values: &mut Values, _time: f64) {}
+}
+
+/// What an event update did, for the master's `fmi2EventInfo`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EventUpdate {
+    /// A continuous state was reset: the master must re-read them.
+    pub states_changed: bool,
+    /// The next time event, if one is scheduled.
+    pub next_time_event: Option<f64>,
+    /// The model asks the master to end the simulation.
+    pub terminate: bool,
 }
 
 const INSTANCE_MAGIC: u64 = 0x4950_435f_464d_4932; // "IPC_FMI2"
 const STATE_MAGIC: u64 = 0x4950_435f_5354_4154; // "IPC_STAT"
 /// Leading bytes and format version of a serialized FMU state.
 const SERIAL_MAGIC: &[u8; 8] = b"IPCFMUS\0";
-const SERIAL_VERSION: u32 = 1;
+/// Version 2: the phase is a u32 (Model Exchange's states are beyond a byte's bits).
+const SERIAL_VERSION: u32 = 2;
 
 /// Everything that makes up an FMU state (`fmi2GetFMUstate`).
 #[derive(Clone)]
 pub struct Snapshot<M: Model> {
     magic: u64,
-    phase: Phase,
-    values: Values,
-    model: M,
-    time: f64,
+    pub(crate) phase: Phase,
+    pub(crate) values: Values,
+    pub(crate) model: M,
+    pub(crate) time: f64,
     start_time: f64,
     stop_time: Option<f64>,
     last_successful_time: f64,
@@ -218,7 +322,11 @@ pub struct Instance<M: Model> {
     magic: u64,
     pub phase: Phase,
     pub logger: Logger,
-    snapshot: Snapshot<M>,
+    /// The interface of `fmi2Instantiate`'s `fmuType`.
+    pub interface: Interface,
+    pub(crate) snapshot: Snapshot<M>,
+    /// Model Exchange: time, states or inputs changed since the outputs were last computed.
+    pub(crate) outputs_stale: bool,
     resource_location: Option<String>,
     /// Outputs and model before the current step or input change (kept allocated between calls).
     backup: Option<Backup<M>>,
@@ -238,11 +346,13 @@ struct Backup<M> {
 }
 
 impl<M: Model> Instance<M> {
-    pub fn new(logger: Logger, resource_location: Option<String>) -> Instance<M> {
+    pub fn new(logger: Logger, resource_location: Option<String>, interface: Interface) -> Instance<M> {
         Instance {
             magic: INSTANCE_MAGIC,
             phase: Phase::Instantiated,
             logger,
+            interface,
+            outputs_stale: false,
             snapshot: Self::fresh(),
             resource_location,
             backup: None,
@@ -291,6 +401,18 @@ impl<M: Model> Instance<M> {
     /// Mark the instance unusable (after an error or a caught panic).
     pub fn invalidate(&mut self) {
         self.magic = 0;
+    }
+
+    /// Check that `function`, a function of `interface` only, is called on such an instance.
+    pub fn check_interface(&self, function: &str, interface: Interface) -> Result<(), Failure> {
+        if self.interface == interface {
+            return Ok(());
+        }
+        Err(Failure::error(format!(
+            "{function} is a {} function; this instance was instantiated for {} (fmuType of fmi2Instantiate)",
+            interface.name(),
+            self.interface.name()
+        )))
     }
 
     /// Check that `function` may be called now.
@@ -369,7 +491,11 @@ impl<M: Model> Instance<M> {
     /// The whole set-up check: declared ranges, then the model's own parameter checks.
     fn check_setup(&self) -> Result<(), SetupError> {
         self.check_ranges()?;
-        self.snapshot.model.check_parameters(&self.snapshot.values)
+        self.snapshot.model.check_parameters(&self.snapshot.values)?;
+        if self.interface == Interface::ModelExchange {
+            self.snapshot.model.check_model_exchange(&self.snapshot.values)?;
+        }
+        Ok(())
     }
 
     pub fn exit_initialization_mode(&mut self) -> Result<(), Failure> {
@@ -387,7 +513,11 @@ impl<M: Model> Instance<M> {
                 v.name, s.start_time
             )));
         }
-        self.phase = Phase::StepComplete;
+        self.phase = match self.interface {
+            Interface::CoSimulation => Phase::StepComplete,
+            Interface::ModelExchange => Phase::EventMode,
+        };
+        self.outputs_stale = false;
         Ok(())
     }
 
@@ -424,7 +554,7 @@ impl<M: Model> Instance<M> {
 
     /// Outputs in Initialization Mode: computed only from a set-up that passes its checks, and
     /// never non-finite; otherwise the values as set ([`Model::outputs_as_set`]).
-    fn refresh_initial_outputs(&mut self) {
+    pub(crate) fn refresh_initial_outputs(&mut self) {
         if self.phase != Phase::InitializationMode {
             return;
         }
@@ -451,6 +581,7 @@ impl<M: Model> Instance<M> {
             self.variable(*vr, access, function)?;
         }
         self.refresh_initial_outputs();
+        self.refresh_continuous_outputs();
         for (vr, o) in vrs.iter().zip(out.iter_mut()) {
             *o = read(&self.snapshot.values.slots()[*vr as usize]);
         }
@@ -501,7 +632,7 @@ impl<M: Model> Instance<M> {
                 )));
             }
             let converted = convert(value.clone());
-            if self.phase == Phase::StepComplete && v.causality == Causality::Parameter {
+            if matches!(self.phase, Phase::StepComplete | Phase::EventMode) && v.causality == Causality::Parameter {
                 // Tunable parameters change during the run: check their range now, as
                 // fmi2ExitInitializationMode does for the others.
                 let x = match converted {
@@ -542,6 +673,14 @@ impl<M: Model> Instance<M> {
                 }
                 _ => {}
             }
+        }
+        if matches!(self.phase, Phase::EventMode | Phase::ContinuousTimeMode) {
+            // Model Exchange: the outputs follow the new inputs when next read.
+            for (vr, value) in vrs.iter().zip(values) {
+                *self.snapshot.values.slot_mut(*vr) = convert(value.clone());
+            }
+            self.outputs_stale = true;
+            return Ok(());
         }
         let input_changed = self.phase == Phase::StepComplete
             && vrs.iter().any(|vr| info.variables[*vr as usize].causality == Causality::Input);
@@ -679,15 +818,24 @@ impl<M: Model> Instance<M> {
         s
     }
 
-    pub fn set_state(&mut self, state: &Snapshot<M>) {
+    pub fn set_state(&mut self, state: &Snapshot<M>) -> Result<(), Failure> {
+        if !state.phase.belongs_to(self.interface) {
+            return Err(Failure::error(format!(
+                "fmi2SetFMUstate: the state was taken in state {} of another interface; this instance is {}",
+                state.phase.name(),
+                self.interface.name()
+            )));
+        }
         self.snapshot = state.clone();
         self.phase = state.phase;
+        self.outputs_stale = matches!(self.phase, Phase::EventMode | Phase::ContinuousTimeMode);
+        Ok(())
     }
 
     /// Serialized form: magic, format version, GUID, payload, FNV-1a checksum.
     pub fn serialize(state: &Snapshot<M>) -> Vec<u8> {
         let mut payload = StateWriter::default();
-        payload.u8(state.phase as u8);
+        payload.u32(state.phase as u32);
         payload.f64(state.time);
         payload.f64(state.start_time);
         payload.u8(state.stop_time.is_some() as u8);
@@ -744,7 +892,7 @@ impl<M: Model> Instance<M> {
         }
         let mut p = StateReader::new(payload);
         let mut s = Self::fresh();
-        let phase = p.u8()?;
+        let phase = p.u32()?;
         s.phase = Phase::from_bits(phase).ok_or_else(|| format!("serialized state: invalid phase {phase}"))?;
         s.time = p.f64()?;
         s.start_time = p.f64()?;

@@ -1,4 +1,4 @@
-//! Generic FMI 2.0 co-simulation export layer.
+//! Generic FMI 2.0 export layer: Co-Simulation, and Model Exchange for models that declare it.
 //!
 //! An FMU crate declares its variables once ([`declare_variables!`]), implements [`Model`]
 //! (physics and variable handling only), and calls [`export_fmi2!`] to get every C function of
@@ -11,11 +11,12 @@ pub mod description;
 pub mod documentation;
 pub mod instance;
 pub mod logger;
+pub mod model_exchange;
 pub mod state;
 pub mod values;
 pub mod variables;
 
-pub use instance::{Model, Phase, SetupError, StepFailure};
+pub use instance::{EventUpdate, Interface, Model, Phase, SetupError, StepFailure};
 pub use logger::Logger;
 pub use state::{StateReader, StateWriter};
 pub use values::Values;
@@ -23,8 +24,8 @@ pub use values::Values;
 /// What an FMU crate needs in scope to declare variables and its model info.
 pub mod prelude {
     pub use crate::variables::{
-        Causality::*, DefaultExperiment, EnumItem, EnumType, Initial, Kind, ModelInfo, Start, Unit, Variability::*,
-        Variable,
+        Causality::*, DefaultExperiment, EnumItem, EnumType, Initial, Kind, ModelExchange, ModelInfo, Start, Unit,
+        Variability::*, Variable,
     };
-    pub use crate::{Logger, Model, SetupError, StateReader, StateWriter, StepFailure, Values};
+    pub use crate::{EventUpdate, Logger, Model, SetupError, StateReader, StateWriter, StepFailure, Values};
 }

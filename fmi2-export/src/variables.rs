@@ -81,6 +81,9 @@ pub struct Variable {
     pub max: Option<f64>,
     /// For outputs: the inputs they depend on directly (names); empty = on no input.
     pub depends_on: &'static [&'static str],
+    /// Model Exchange: this variable is the time derivative of the named continuous state
+    /// (`derivative` attribute). The states are ordered as their derivatives are declared.
+    pub derivative_of: Option<&'static str>,
 }
 
 impl Variable {
@@ -99,6 +102,7 @@ impl Variable {
         min: None,
         max: None,
         depends_on: &[],
+        derivative_of: None,
     };
 
     /// May this variable be set in the given phase (FMI 2.0 section 4.2.4, CS state machine)?
@@ -113,9 +117,14 @@ impl Variable {
                         && self.variability != Variability::Constant
                         && matches!(self.initial, None | Some(Initial::Exact)))
             }
-            Phase::StepComplete => {
+            Phase::StepComplete | Phase::EventMode => {
                 self.causality == Causality::Input
                     || (self.causality == Causality::Parameter && self.variability == Variability::Tunable)
+            }
+            // Between events only continuous inputs change (FMI 2.0 section 3.2.3): a
+            // discrete input or a tunable parameter would change the equations without an event.
+            Phase::ContinuousTimeMode => {
+                self.causality == Causality::Input && self.variability == Variability::Continuous
             }
             _ => false,
         }
@@ -192,13 +201,32 @@ pub struct ModelInfo {
     pub enumerations: &'static [EnumType],
     pub units: &'static [Unit],
     pub default_experiment: DefaultExperiment,
+    /// Model Exchange beside Co-Simulation, if the model provides it.
+    pub model_exchange: Option<ModelExchange>,
     /// Whether the FMU uses its `resources/` folder.
     pub needs_resources: bool,
     /// Filled on first use by [`crate::description::guid`]; declare as `OnceLock::new()`.
     pub guid_cache: std::sync::OnceLock<String>,
 }
 
+/// What the model description declares of the Model Exchange interface beyond the variables.
+#[derive(Clone, Copy, Debug)]
+pub struct ModelExchange {
+    /// `numberOfEventIndicators`.
+    pub event_indicators: usize,
+}
+
 impl ModelInfo {
+    /// The continuous states (value references), in the order of the state vector: the
+    /// variables the `derivative_of` declarations name, in their order.
+    pub fn continuous_states(&self) -> Vec<u32> {
+        self.derivatives().iter().map(|d| self.by_name(self.variables[*d as usize].derivative_of.unwrap()).map(|v| v.vr).unwrap_or_else(|| panic!("{} is the derivative of an undeclared variable", self.variables[*d as usize].name))).collect()
+    }
+    /// The state derivatives (value references), in the order of the state vector.
+    pub fn derivatives(&self) -> Vec<u32> {
+        self.variables.iter().filter(|v| v.derivative_of.is_some()).map(|v| v.vr).collect()
+    }
+
     /// Variable by value reference (value references are the declaration indices).
     #[inline]
     pub fn variable(&self, vr: u32) -> Option<&'static Variable> {

@@ -225,6 +225,7 @@ pub static INFO: ModelInfo = ModelInfo {
     enumerations: &ENUMERATIONS,
     units: UNITS,
     default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, tolerance: 1e-6, step_size: 1e-3 },
+    model_exchange: None,
     needs_resources: false,
     guid_cache: std::sync::OnceLock::new(),
 };

@@ -21,5 +21,5 @@ pub use actuator::{Actuator, ActuatorParams, DriveForce};
 pub use dynamics::{PlantParams, State};
 pub use friction::RailFriction;
 pub use parameters::{check_range, ParameterError, PhysicalParams, PARAMETERS};
-pub use plant::{EndStops, Mode, Plant, StepError, StepStats};
+pub use plant::{EndStops, Mode, ModeUpdate, Plant, StepError, StepStats};
 pub use sensor::SensorModel;

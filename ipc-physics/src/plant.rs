@@ -567,6 +567,133 @@ impl Plant {
     }
 }
 
+/// What [`Plant::update_mode`] did in one Event Mode.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ModeUpdate {
+    /// A continuous state was reset (velocity clamped, impact): the master must re-read the
+    /// states (`valuesOfContinuousStatesChanged`).
+    pub state_reset: bool,
+    /// The contact mode changed.
+    pub mode_changed: bool,
+}
+
+/// Number of event indicators of the plant in Model Exchange, always present whatever the mode
+/// (one that does not apply in the current mode is held at +1).
+pub const EVENT_INDICATORS: usize = 4;
+
+/// Model Exchange: the plant as the master integrates it. The master owns the continuous states
+/// between events; the mode is a discrete state that changes only in [`Plant::update_mode`]
+/// (Event Mode), and the right-hand side and indicators use the mode fixed there (relations
+/// frozen between events, FMI 2.0 section 3.1). Co-simulation (`step`) uses the same
+/// `derivative`, `hold_margin` and impact physics.
+impl Plant {
+    /// The continuous states x, x_dot, theta, theta_dot.
+    pub fn continuous_states(&self) -> [f64; 4] {
+        self.y
+    }
+
+    /// Take the master's continuous states. While the cart is stuck its velocity is 0 by the
+    /// mode's constraint, whatever an integrator's round-off made of it, so a stuck cart stays
+    /// bitwise still under any master.
+    pub fn set_continuous_states(&mut self, y: [f64; 4]) {
+        self.y = y;
+        if self.is_stuck() {
+            self.y[1] = 0.0;
+        }
+    }
+
+    /// Set the drive force the outputs refer to (the friction force needed to hold a stuck cart
+    /// depends on it).
+    pub fn set_drive_force(&mut self, force: f64) {
+        self.last_force = force;
+    }
+
+    /// Time derivatives of the continuous states in the current (frozen) mode.
+    pub fn rates(&self, force: f64) -> [f64; 4] {
+        self.derivative(self.mode, &self.y, force)
+    }
+
+    /// The event indicators: `[d x_dot` (sliding, slip to stick)`, Fs - |R|` (stuck, stick to
+    /// slip; one-sided at a stop)`, L - x, x + L` (sliding towards an end stop)`]`. An indicator
+    /// that does not apply in the current mode is +1, so its sign never changes in it.
+    pub fn event_indicators(&self, force: f64) -> [f64; EVENT_INDICATORS] {
+        let mut z = [1.0; EVENT_INDICATORS];
+        match self.mode {
+            Mode::Sliding(d) => {
+                if d != 0.0 {
+                    z[0] = d * self.y[1];
+                }
+                if let Some(e) = self.end_stops {
+                    z[2] = e.half_length - self.y[0];
+                    z[3] = self.y[0] + e.half_length;
+                }
+            }
+            Mode::Stuck { stop } => {
+                let (_, r) = self.holding(self.y[0], self.y[2], self.y[3], force);
+                let margin = self.hold_margin(self.y[0], r, stop);
+                // The margin of a fixed cart is infinite: keep the indicator finite.
+                z[1] = if margin.is_finite() { margin } else { 1.0 };
+            }
+        }
+        z
+    }
+
+    /// Event Mode: bring the mode (and the states it constrains) in line with the physics at the
+    /// current state and force. Decided from the state alone, not from which indicator fired,
+    /// so a master that fires on a touch of zero, or twice, changes nothing more: calling it
+    /// again right after is a no-op (idempotent). A jump of the force that broke a stuck cart
+    /// loose without a zero crossing is caught here too, as `advance` does in co-simulation.
+    pub fn update_mode(&mut self, force: f64) -> ModeUpdate {
+        let mut update = ModeUpdate::default();
+        let mode_before = self.mode;
+        // Each pass settles one transition; a chain (impact, then rest at the stop, then
+        // breakaway) takes a few. More than that would be a cycle.
+        for _ in 0..8 {
+            let (y, mode) = (self.y, self.mode);
+            match self.mode {
+                Mode::Sliding(d) => {
+                    let [x, v, ..] = self.y;
+                    let stop = self.end_stops.and_then(|e| {
+                        [1.0, -1.0].into_iter().find(|s| s * x > e.half_length || (s * x >= e.half_length && s * v > 0.0))
+                    });
+                    if let Some(side) = stop {
+                        if side * v > 0.0 {
+                            // An impact; an integrator that overshot the stop (Euler) is put
+                            // back on it by the impact.
+                            self.apply_event(Event::Stop(side), force);
+                        } else {
+                            // Beyond the stop but already leaving it: only put it back on.
+                            self.y[0] = side * self.end_stops.map_or(0.0, |e| e.half_length);
+                            self.mode = self.mode_at_rest_or_moving(force);
+                        }
+                    } else if d != 0.0 && d * v <= 0.0 {
+                        // Slip to stick (or an Euler step past zero velocity): clamp, then rest
+                        // or reverse as the forces decide.
+                        self.apply_event(Event::VelocityZero, force);
+                    }
+                }
+                Mode::Stuck { stop } => {
+                    let (_, r) = self.holding(self.y[0], self.y[2], self.y[3], force);
+                    if self.hold_margin(self.y[0], r, stop) < 0.0 {
+                        self.apply_event(Event::Breakaway, force);
+                    } else if self.y[1] != 0.0 {
+                        self.y[1] = 0.0;
+                    }
+                }
+            }
+            if self.y != y {
+                update.state_reset = true;
+            }
+            if self.y == y && self.mode == mode {
+                break;
+            }
+        }
+        self.last_force = force;
+        update.mode_changed = self.mode != mode_before;
+        update
+    }
+}
+
 fn validate(p: &PlantParams, stops: Option<&EndStops>, tol: f64, s: &State) -> Result<(), ParameterError> {
     let err = |parameter, message: String| Err(ParameterError { parameter, message });
     // Every physical parameter against its range in the table, and the friction curve.

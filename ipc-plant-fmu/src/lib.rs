@@ -1,12 +1,16 @@
-//! `IPC_Plant`: the cart-pendulum of `ipc-physics` behind the FMI 2.0 co-simulation interface.
-//! This file is the whole FMU: its variables (declared once), and how they map onto the model.
+//! `IPC_Plant`: the cart-pendulum of `ipc-physics` behind the FMI 2.0 interfaces, Co-Simulation
+//! (its own error-controlled integrator with event location) and Model Exchange (the master
+//! integrates; the contact mode is a discrete state). This file is the whole FMU: its variables
+//! (declared once), and how they map onto the model.
 #![allow(non_snake_case)]
 
 use fmi2_export::prelude::*;
+use fmi2_export::values::{types, Var};
 use fmi2_export::variables::EnumItem;
 use ipc_physics::{
     Actuator, ActuatorParams, EndStops, PhysicalParams, Plant, PlantParams, ParameterError, SensorModel, State, StepError, PARAMETERS,
 };
+use ipc_physics::plant::EVENT_INDICATORS;
 
 const fn real(x: f64) -> Option<Start> {
     Some(Start::Real(x))
@@ -133,7 +137,18 @@ fmi2_export::declare_variables! {
     // ---- Drive lag (issue 20). The force limit acts on the lag's input, as a drive's current
     // limit clamps the commanded current; F_drive is the lag's state, saved with the FMU state.
     actuator_time_constant: Real { causality: Parameter, variability: Fixed, unit: Some("s"), start: real(0.0), min: Some(0.0), max: Some(10.0),
-        description: "Time constant tau of the first-order drive lag (motor current and belt): tau dF_drive/dt = F_map - F_drive, F_map = F after input_delay, actuator_gain, actuator_deadzone and actuator_force_limit; the lag starts at rest at the initial F; 0 = no lag" },
+        description: "Time constant tau of the first-order drive lag (motor current and belt): tau dF_drive/dt = F_map - F_drive, F_map = F after input_delay, actuator_gain, actuator_deadzone and actuator_force_limit; the lag starts at rest at the initial F; 0 = no lag (must be 0 in Model Exchange)" },
+    // ---- Model Exchange (issue 19): the derivatives of the continuous states x, x_dot, theta,
+    // theta_dot, in the contact mode of the last event. In co-simulation they are written at each
+    // communication point too.
+    der_x: Real { causality: Local, variability: Continuous, unit: Some("m/s"), derivative_of: Some("x"),
+        description: "Time derivative of x (0 while the cart is stuck)" },
+    der_x_dot: Real { causality: Local, variability: Continuous, unit: Some("m/s2"), derivative_of: Some("x_dot"),
+        description: "Time derivative of x_dot, the cart acceleration (0 while the cart is stuck)" },
+    der_theta: Real { causality: Local, variability: Continuous, unit: Some("rad/s"), derivative_of: Some("theta"),
+        description: "Time derivative of theta" },
+    der_theta_dot: Real { causality: Local, variability: Continuous, unit: Some("rad/s2"), derivative_of: Some("theta_dot"),
+        description: "Time derivative of theta_dot, the pendulum's angular acceleration" },
 }
 
 static FRICTION_MODEL: EnumType = EnumType {
@@ -155,9 +170,11 @@ const KG_M2: Unit = Unit { name: "kg.m2", base: [1, 2, 0, 0, 0, 0, 0, 0], displa
 const N_PER_M: Unit = Unit { name: "N/m", base: [1, 0, -2, 0, 0, 0, 0, 0], display: &[] };
 const N_S2_PER_M2: Unit = Unit { name: "N.s2/m2", base: [1, -1, 0, 0, 0, 0, 0, 0], display: &[] };
 const N_M_S2: Unit = Unit { name: "N.m.s2", base: [1, 2, 0, 0, 0, 0, 0, 0], display: &[] };
+// The pendulum's angular acceleration (Model Exchange's der_theta_dot).
+const RAD_PER_S2: Unit = Unit { name: "rad/s2", base: [0, 0, -2, 0, 0, 0, 0, 1], display: &[] };
 static UNITS: &[Unit] = &[
     ONE, S, M, M_PER_S, M_PER_S2, RAD, RAD_PER_S, RAD_PER_M, KG, N, N_M, N_S_PER_M, N_M_S_PER_RAD, KG_M2, N_PER_M,
-    N_S2_PER_M2, N_M_S2,
+    N_S2_PER_M2, N_M_S2, RAD_PER_S2,
 ];
 
 pub static INFO: ModelInfo = ModelInfo {
@@ -175,6 +192,7 @@ pub static INFO: ModelInfo = ModelInfo {
     enumerations: std::slice::from_ref(&FRICTION_MODEL),
     units: UNITS,
     default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, tolerance: 1e-6, step_size: 1e-3 },
+    model_exchange: Some(ModelExchange { event_indicators: EVENT_INDICATORS }),
     needs_resources: false,
     guid_cache: std::sync::OnceLock::new(),
 };
@@ -288,7 +306,14 @@ impl Setup {
 }
 
 impl Running {
+    /// Outputs after a communication step (or at initialisation): the drive force is the
+    /// actuator's (after delay and lag).
     fn write_outputs(&self, v: &mut Values, time: f64) {
+        self.write_outputs_with(v, time, self.actuator.applied_force());
+    }
+
+    /// Outputs with `drive_force` on the cart now.
+    fn write_outputs_with(&self, v: &mut Values, time: f64, drive_force: f64) {
         let s = self.plant.state();
         v.set_real(var::x, s.x);
         v.set_real(var::x_dot, s.x_dot);
@@ -298,10 +323,36 @@ impl Running {
         v.set_real(var::x_meas, xm);
         v.set_real(var::theta_meas, thm);
         v.set_real(var::F_friction, self.plant.friction_force());
-        v.set_real(var::F_drive, self.actuator.applied_force());
+        v.set_real(var::F_drive, drive_force);
         v.set_boolean(var::cart_stuck, self.plant.is_stuck());
+        let [dx, dv, dth, dw] = self.plant.rates(drive_force);
+        v.set_real(var::der_x, dx);
+        v.set_real(var::der_x_dot, dv);
+        v.set_real(var::der_theta, dth);
+        v.set_real(var::der_theta_dot, dw);
+    }
+
+    /// Model Exchange: the force on the cart is the static map of the input F now (delay and
+    /// lag are refused in ME, see `check_model_exchange`).
+    fn me_drive_force(&self, v: &Values) -> f64 {
+        self.actuator.params.force(v.real(var::F))
     }
 }
+
+/// Options that are not piecewise continuous in time, or need a state this FMU does not declare
+/// in Model Exchange: each must be 0 there. Co-simulation computes them all.
+const NOT_IN_MODEL_EXCHANGE: [(Var<types::Real>, &str, &str); 6] = [
+    (var::input_delay, "input_delay", "a transport delay needs the history of F between the master's calls"),
+    (
+        var::actuator_time_constant,
+        "actuator_time_constant",
+        "the drive lag would be a fifth continuous state, which IPC_Plant does not declare in Model Exchange",
+    ),
+    (var::x_noise_std, "x_noise_std", "white noise is not piecewise continuous in time"),
+    (var::theta_noise_std, "theta_noise_std", "white noise is not piecewise continuous in time"),
+    (var::x_resolution, "x_resolution", "quantisation makes x_meas jump between events"),
+    (var::theta_resolution, "theta_resolution", "quantisation makes theta_meas jump between events"),
+];
 
 impl Model for PlantFmu {
     fn info() -> &'static ModelInfo {
@@ -360,6 +411,81 @@ impl Model for PlantFmu {
         }
         r.write_outputs(v, time + h);
         Ok(())
+    }
+
+    fn check_model_exchange(&self, v: &Values) -> Result<(), SetupError> {
+        for (var, name, why) in NOT_IN_MODEL_EXCHANGE {
+            let x = v.real(var);
+            if x != 0.0 {
+                return Err(SetupError::new(
+                    name,
+                    format!("must be 0 in Model Exchange, got {x}: {why} (Co-Simulation supports it)"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn continuous_states(&self, v: &Values, x: &mut [f64]) {
+        match &self.running {
+            Some(r) => x.copy_from_slice(&r.plant.continuous_states()),
+            // Initialization Mode: the states as the outputs show them.
+            None => {
+                for (out, state) in x.iter_mut().zip([var::x, var::x_dot, var::theta, var::theta_dot]) {
+                    *out = v.real(state);
+                }
+            }
+        }
+    }
+
+    fn set_continuous_states(&mut self, x: &[f64]) {
+        if let Some(r) = &mut self.running {
+            r.plant.set_continuous_states([x[0], x[1], x[2], x[3]]);
+        }
+    }
+
+    fn derivatives(&self, v: &Values, _time: f64, dx: &mut [f64]) {
+        let compute = |r: &Running, dx: &mut [f64]| dx.copy_from_slice(&r.plant.rates(r.me_drive_force(v)));
+        match &self.running {
+            Some(r) => compute(r, dx),
+            // Initialization Mode: from the plant the values would start.
+            None => match configure(v).start(v, 0.0) {
+                Ok(r) => compute(&r, dx),
+                Err(_) => dx.fill(0.0),
+            },
+        }
+    }
+
+    fn event_indicators(&self, v: &Values, _time: f64, z: &mut [f64]) {
+        let compute =
+            |r: &Running, z: &mut [f64]| z.copy_from_slice(&r.plant.event_indicators(r.me_drive_force(v)));
+        match &self.running {
+            Some(r) => compute(r, z),
+            None => match configure(v).start(v, 0.0) {
+                Ok(r) => compute(&r, z),
+                Err(_) => z.fill(1.0),
+            },
+        }
+    }
+
+    fn event_update(&mut self, v: &mut Values, time: f64, log: &Logger) -> Result<EventUpdate, String> {
+        let r = self.running.as_mut().ok_or("plant is not initialised")?;
+        let force = r.me_drive_force(v);
+        let mode_before = r.plant.mode();
+        let update = r.plant.update_mode(force);
+        if update.mode_changed && log.events_enabled() {
+            log.event(&format!("t = {time} s: contact mode {mode_before:?} -> {:?}", r.plant.mode()));
+        }
+        r.write_outputs_with(v, time, force);
+        Ok(EventUpdate { states_changed: update.state_reset, ..EventUpdate::default() })
+    }
+
+    fn continuous_outputs(&mut self, v: &mut Values, time: f64) {
+        if let Some(r) = &mut self.running {
+            let force = r.me_drive_force(v);
+            r.plant.set_drive_force(force);
+            r.write_outputs_with(v, time, force);
+        }
     }
 
     fn save(&self, w: &mut StateWriter) {

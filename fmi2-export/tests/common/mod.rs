@@ -107,6 +107,7 @@ pub static INFO: ModelInfo = ModelInfo {
     enumerations: std::slice::from_ref(&METHOD),
     units: UNITS,
     default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 1.0, tolerance: 1e-6, step_size: 0.01 },
+    model_exchange: None,
     needs_resources: false,
     guid_cache: std::sync::OnceLock::new(),
 };
@@ -125,6 +126,7 @@ pub fn copy_info(i: &ModelInfo) -> ModelInfo {
         enumerations: i.enumerations,
         units: i.units,
         default_experiment: i.default_experiment,
+        model_exchange: i.model_exchange,
         needs_resources: i.needs_resources,
         guid_cache: std::sync::OnceLock::new(),
     }
