@@ -669,7 +669,21 @@ impl Plant {
                     } else if d != 0.0 && d * v <= 0.0 {
                         // Slip to stick (or an Euler step past zero velocity): clamp, then rest
                         // or reverse as the forces decide.
+                        let before = self.derivative(self.mode, &self.y, force);
                         self.apply_event(Event::VelocityZero, force);
+                        // A fixed step (Euler) that overshot zero velocity by `v`: the zero was
+                        // `v / a` ago, and since then the cart has been in the new mode (at rest,
+                        // or moving back under friction the other way). Advance the velocities
+                        // by the difference of the two modes' accelerations over that time;
+                        // otherwise the error depends on where in the step the zero fell, which
+                        // makes a fixed-step master's error erratic in h (first order still).
+                        // With a located root `v` is ~0 and this changes nothing.
+                        let since = v / before[1];
+                        if v != 0.0 && since.is_finite() && since > 0.0 {
+                            let after = self.derivative(self.mode, &self.y, force);
+                            self.y[1] = after[1] * since;
+                            self.y[3] += (after[3] - before[3]) * since;
+                        }
                     }
                 }
                 Mode::Stuck { stop } => {
