@@ -245,7 +245,7 @@ pub unsafe fn instantiate<M: Model>(
                 return std::ptr::null_mut();
             }
         }
-        let instance = Instance::<M>::new(logger, unsafe { string_arg(resource_location) }, interface);
+        let instance = Instance::<M>::new_for(logger, unsafe { string_arg(resource_location) }, interface);
         instance.logger.call("fmi2Instantiate");
         Box::into_raw(Box::new(instance)) as fmi2Component
     });

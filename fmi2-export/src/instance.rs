@@ -346,7 +346,13 @@ struct Backup<M> {
 }
 
 impl<M: Model> Instance<M> {
-    pub fn new(logger: Logger, resource_location: Option<String>, interface: Interface) -> Instance<M> {
+    /// A co-simulation instance.
+    pub fn new(logger: Logger, resource_location: Option<String>) -> Instance<M> {
+        Self::new_for(logger, resource_location, Interface::CoSimulation)
+    }
+
+    /// An instance of `interface` (the caller has checked that the model provides it).
+    pub fn new_for(logger: Logger, resource_location: Option<String>, interface: Interface) -> Instance<M> {
         Instance {
             magic: INSTANCE_MAGIC,
             phase: Phase::Instantiated,

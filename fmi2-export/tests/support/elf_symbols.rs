@@ -89,6 +89,27 @@ pub const FMI2_CS_FUNCTIONS: &[&str] = &[
     "fmi2Terminate",
 ];
 
+/// The FMI 2.0 Model Exchange functions, which the same libraries export beside the CS ones.
+pub const FMI2_ME_FUNCTIONS: &[&str] = &[
+    "fmi2CompletedIntegratorStep",
+    "fmi2EnterContinuousTimeMode",
+    "fmi2EnterEventMode",
+    "fmi2GetContinuousStates",
+    "fmi2GetDerivatives",
+    "fmi2GetEventIndicators",
+    "fmi2GetNominalsOfContinuousStates",
+    "fmi2NewDiscreteStates",
+    "fmi2SetContinuousStates",
+    "fmi2SetTime",
+];
+
+/// Every FMI 2.0 function (CS, ME and the common ones), sorted as the symbol list is.
+pub fn fmi2_functions() -> Vec<String> {
+    let mut all: Vec<String> = FMI2_CS_FUNCTIONS.iter().chain(FMI2_ME_FUNCTIONS).map(|s| s.to_string()).collect();
+    all.sort();
+    all
+}
+
 /// The shared library `lib{name}.so` that `cargo test` built with the rlib the test links (in
 /// the test executable's own `deps/` folder), else the one `cargo build` put one folder up.
 pub fn cdylib(name: &str) -> std::path::PathBuf {
