@@ -2,6 +2,11 @@
 //! step through the FMI 2.0 C functions as a master calls them (set F, fmi2DoStep, get the four
 //! state outputs). Scenario: the paper's rail friction, the pendulum swinging from 3.0 rad and a
 //! 15 N, 1.5 Hz drive force, so both sliding and sticking occur.
+//!
+//! Model Exchange: one right-hand side evaluation in the sliding mode, bare
+//! (`Plant::rates` plus `Plant::event_indicators`) against `fmi2GetDerivatives` plus
+//! `fmi2GetEventIndicators` through the C functions, as a master calls them once per stage.
+//! Target: the C ABI costs at most 2x the bare evaluation.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use fmi2_export::binding::*;
@@ -84,5 +89,74 @@ fn fmi(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bare, fmi);
+/// States a master hands over between stages: a sliding cart, the pendulum near hanging.
+fn me_state(i: usize) -> [f64; 4] {
+    let s = (i % 97) as f64 * 1e-4;
+    [0.01 + s, 0.3 + s, 3.0 - s, 0.2 + s]
+}
+
+fn me_bare(c: &mut Criterion) {
+    let params = PlantParams { rail_friction: RailFriction::PAPER, ..PlantParams::PAPER };
+    let initial = State { x_dot: 0.3, theta: 3.0, ..State::default() };
+    let mut plant = Plant::new(params, None, 1e-10, initial, 0.0).unwrap();
+    c.bench_function("plant ME rates + event indicators, bare model", |b| {
+        let mut i = 0;
+        b.iter(|| {
+            plant.set_continuous_states(me_state(i));
+            i += 1;
+            let f = black_box(5.0);
+            black_box((plant.rates(f), plant.event_indicators(f)))
+        })
+    });
+}
+
+fn me_fmi(c: &mut Criterion) {
+    let guid = std::ffi::CString::new(fmi2_export::description::guid(&INFO)).unwrap();
+    let callbacks = fmi2CallbackFunctions {
+        logger: None,
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: std::ptr::null_mut(),
+    };
+    let inst = unsafe {
+        let inst = c_abi::fmi2Instantiate(
+            c"bench-me".as_ptr(),
+            fmi2Type_fmi2ModelExchange,
+            guid.as_ptr(),
+            std::ptr::null(),
+            &callbacks,
+            0,
+            0,
+        );
+        assert!(!inst.is_null());
+        c_abi::fmi2SetupExperiment(inst, 0, 0.0, 0.0, 0, 0.0);
+        c_abi::fmi2SetInteger(inst, &vr::friction_model, 1, &1);
+        c_abi::fmi2SetReal(inst, &vr::theta0, 1, &3.0);
+        c_abi::fmi2SetReal(inst, &vr::x_dot0, 1, &0.3);
+        c_abi::fmi2SetReal(inst, &vr::F, 1, &5.0);
+        c_abi::fmi2EnterInitializationMode(inst);
+        assert_eq!(c_abi::fmi2ExitInitializationMode(inst), fmi2Status_fmi2OK);
+        let mut info = fmi2EventInfo::default();
+        assert_eq!(c_abi::fmi2NewDiscreteStates(inst, &mut info), fmi2Status_fmi2OK);
+        assert_eq!(c_abi::fmi2EnterContinuousTimeMode(inst), fmi2Status_fmi2OK);
+        inst
+    };
+    c.bench_function("plant ME fmi2SetContinuousStates + fmi2GetDerivatives + fmi2GetEventIndicators", |b| {
+        let mut i = 0;
+        let (mut dx, mut z) = ([0.0; 4], [0.0; 4]);
+        b.iter(|| unsafe {
+            let x = me_state(i);
+            i += 1;
+            c_abi::fmi2SetContinuousStates(inst, x.as_ptr(), 4);
+            let s1 = c_abi::fmi2GetDerivatives(inst, dx.as_mut_ptr(), 4);
+            let s2 = c_abi::fmi2GetEventIndicators(inst, z.as_mut_ptr(), 4);
+            debug_assert_eq!((s1, s2), (fmi2Status_fmi2OK, fmi2Status_fmi2OK));
+            black_box((dx, z))
+        })
+    });
+    unsafe { c_abi::fmi2FreeInstance(inst) };
+}
+
+criterion_group!(benches, bare, fmi, me_bare, me_fmi);
 criterion_main!(benches);
