@@ -427,7 +427,7 @@ impl<M: Model> Instance<M> {
             return Ok(());
         }
         let names: Vec<&str> =
-            Phase::RECOVERABLE.into_iter().filter(|p| *p as u16 & allowed != 0).map(Phase::name).collect();
+            Phase::RECOVERABLE.into_iter().filter(|p| *p as u16 & allowed != 0 && p.belongs_to(self.interface)).map(Phase::name).collect();
         Err(Failure::error(format!(
             "{function} is not allowed in state {} (allowed in: {})",
             self.phase.name(),

@@ -1,6 +1,8 @@
-//! `IPC_Controller`: the SMC and AFSMC laws of `ipc-control` behind the FMI 2.0 co-simulation
-//! interface. `F` is a direct function of the inputs set at a communication point (recomputed
-//! whenever they change); `fmi2DoStep(t, h)` advances the adaptation laws over `[t, t+h]`.
+//! `IPC_Controller`: the SMC and AFSMC laws of `ipc-control` behind the FMI 2.0 interfaces. In
+//! co-simulation `F` is a direct function of the inputs set at a communication point
+//! (recomputed whenever they change); `fmi2DoStep(t, h)` advances the adaptation laws over
+//! `[t, t+h]`. In Model Exchange it is a sampled-data block: time events every `sample_period`,
+//! at which the adaptation advances and `F` is computed from the inputs, held in between.
 //!
 //! With a hardware back-end (`io_backend = udp://...` or `serial://...`, issue 5) the inputs
 //! `x..theta_dot` are ignored: `fmi2ExitInitializationMode` opens the rig link (`ipc-rig`) and
@@ -170,6 +172,9 @@ fmi2_export::declare_variables! {
         description: "Keyed link: sensor frames whose authentication tag does not verify (forged, another key, or none), rejected (fault 256)" },
     io_replayed_frames: Integer { causality: Output, variability: Discrete,
         description: "Keyed link: correctly tagged sensor frames of another session (replayed), rejected (fault 256); replays within the session count as io_duplicate_frames" },
+    // ---- Model Exchange (issue 19): the controller as a sampled-data block.
+    sample_period: Real { causality: Parameter, variability: Fixed, unit: Some("s"), start: real(1e-3),
+        description: "Model Exchange only: the inputs are read and F computed at time events every sample_period from the start time, and held in between (the adaptation advances at the events); equal to the co-simulation step it gives the same F. Co-simulation samples at its communication points instead; must be > 0 (checked at initialisation in Model Exchange)" },
 }
 
 /// The items of the `algorithm` enumeration: ipc-control's list of control laws, so a new law
@@ -225,7 +230,8 @@ pub static INFO: ModelInfo = ModelInfo {
     enumerations: &ENUMERATIONS,
     units: UNITS,
     default_experiment: DefaultExperiment { start_time: 0.0, stop_time: 10.0, tolerance: 1e-6, step_size: 1e-3 },
-    model_exchange: None,
+    // A sampled-data block: no continuous state, no state event, only time events.
+    model_exchange: Some(ModelExchange { event_indicators: 0 }),
     needs_resources: false,
     guid_cache: std::sync::OnceLock::new(),
 };
@@ -342,6 +348,23 @@ pub struct ControllerFmu {
     hw: Option<Hardware>,
     /// `rearm` at the previous fmi2DoStep (re-arming is on its false -> true edge).
     rearm_before: bool,
+    /// Model Exchange: the sampling clock, from the first event on.
+    sampling: Option<Sampling>,
+}
+
+/// The sampling clock of the controller in Model Exchange: sample `k` is at `start + k T`
+/// (computed from the index, so the times do not drift).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Sampling {
+    start: f64,
+    /// The next sample to take.
+    next: u64,
+}
+
+impl Sampling {
+    fn time_of(&self, k: u64, period: f64) -> f64 {
+        self.start + k as f64 * period
+    }
 }
 
 impl ControllerFmu {
@@ -632,6 +655,7 @@ impl Model for ControllerFmu {
             estimator_dt: 0.0,
             hw: None,
             rearm_before: false,
+            sampling: None,
         }
     }
 
@@ -735,6 +759,55 @@ impl Model for ControllerFmu {
         Ok(())
     }
 
+    fn check_model_exchange(&self, v: &Values) -> Result<(), SetupError> {
+        let period = v.real(var::sample_period);
+        if !(period.is_finite() && period > 0.0) {
+            return Err(SetupError::new("sample_period", format!("must be a finite time > 0 s, got {period}")));
+        }
+        if !is_fmi(v) {
+            return Err(SetupError::new(
+                "io_backend",
+                format!(
+                    "\"{}\" in Model Exchange: a rig runs in real time at its own pace, which a Model Exchange \
+                     master does not follow; use Co-Simulation with a rig",
+                    v.string(var::io_backend)
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// A time event: at sample `k > 0` the adaptation advances over the period with the force
+    /// held since sample `k - 1`, the estimator takes the state used then, and the inputs now
+    /// give the next force, held until sample `k + 1`; this is co-simulation's `fmi2DoStep`
+    /// followed by its input update at the next communication point. Sample 0 (the first
+    /// event, at the start) only reads the inputs. Any other event changes nothing.
+    fn event_update(&mut self, v: &mut Values, time: f64, log: &Logger) -> Result<EventUpdate, String> {
+        if self.controller.is_none() {
+            return Err("controller is not initialised".into());
+        }
+        let period = v.real(var::sample_period);
+        let sampling = *self.sampling.get_or_insert(Sampling { start: time, next: 0 });
+        let due = sampling.time_of(sampling.next, period);
+        // A master's event time may differ from the sample's in the last bits.
+        if time >= due - 1e-9 * period {
+            if sampling.next > 0 {
+                if let (Some(ctl), Some(cmd)) = (self.controller.as_mut(), self.command) {
+                    ctl.adapt(&cmd, period);
+                }
+                if let Some(e) = &mut self.estimator {
+                    let used = [v.real(var::x_used), v.real(var::x_dot_used), v.real(var::theta_used), v.real(var::theta_dot_used)];
+                    e.commit(used[0], used[2], used[1], used[3]);
+                    self.estimator_dt = period;
+                }
+            }
+            self.update(v, time, log);
+            self.sampling = Some(Sampling { next: sampling.next + 1, ..sampling });
+        }
+        let next = self.sampling.map(|s| s.time_of(s.next, period));
+        Ok(EventUpdate { next_time_event: next, ..EventUpdate::default() })
+    }
+
     fn check_state_access(&self, v: &Values) -> Result<(), String> {
         match &self.hw {
             Some(hw) if hw.link.0.is_some() => Err(format!(
@@ -781,6 +854,14 @@ impl Model for ControllerFmu {
                 }
                 w.f64(self.estimator_dt);
                 w.u8(self.rearm_before as u8);
+                match self.sampling {
+                    None => w.u8(0),
+                    Some(s) => {
+                        w.u8(1);
+                        w.f64(s.start);
+                        w.u64(s.next);
+                    }
+                }
             }
         }
     }
@@ -814,6 +895,11 @@ impl Model for ControllerFmu {
         };
         self.estimator_dt = r.f64()?;
         self.rearm_before = r.u8()? != 0;
+        self.sampling = match r.u8()? {
+            0 => None,
+            1 => Some(Sampling { start: r.f64()?, next: r.u64()? }),
+            f => return Err(format!("invalid sampling flag {f} in the saved state")),
+        };
         // A saved hardware instance comes back without its rig link (do_step then says why).
         self.hw = None;
         self.controller = Some(ctl);

@@ -81,11 +81,11 @@ fn the_lag_state_is_saved_restored_and_serialised() {
     let after = run(&mut inst, 15..60);
     assert_eq!(after[..], reference[15..], "an uninterrupted continuation");
 
-    inst.set_state(&state);
+    inst.set_state(&state).unwrap();
     assert_eq!(run(&mut inst, 15..60)[..], reference[15..], "after set_state");
 
     let mut fresh = started(set);
-    fresh.set_state(&Instance::<PlantFmu>::deserialize(&bytes).unwrap());
+    fresh.set_state(&Instance::<PlantFmu>::deserialize(&bytes).unwrap()).unwrap();
     assert_eq!(run(&mut fresh, 15..60)[..], reference[15..], "after serialise/deserialise in a fresh instance");
 
     // A buffer cut before the lag state is refused with a message (the checksum catches it

@@ -260,13 +260,26 @@ def test_wrong_guid_returns_null(plant):
     assert_fresh_instance_works(plant)
 
 
-def test_model_exchange_type_refused(plant):
+def test_model_exchange_type_is_instantiated(plant):
+    """Model Exchange sits beside Co-Simulation (test_model_exchange.py runs it)."""
     name = plant.next_name("me")
     slave, cb, comp = _raw_instantiate(plant, name, plant.guid, fmi2ModelExchange)
     try:
-        assert comp is None, "fmi2Instantiate(fmi2ModelExchange) must return NULL"
-        assert_error_logged(None, [r"model ?exchange", r"type", r"co-?simulation"], name=name,
-                            what="fmi2Instantiate(ModelExchange)")
+        assert comp is not None, "fmi2Instantiate(fmi2ModelExchange) returned NULL:\n" + \
+            format_logs(LOGS_BY_INSTANCE[name])
+    finally:
+        if comp is not None:
+            slave.fmi2FreeInstance(comp)
+        slave.freeLibrary()
+
+
+def test_unknown_fmu_type_refused(plant):
+    name = plant.next_name("badtype")
+    slave, cb, comp = _raw_instantiate(plant, name, plant.guid, 2)
+    try:
+        assert comp is None, "fmi2Instantiate(fmuType = 2) must return NULL"
+        assert_error_logged(None, [r"fmuType = 2.*model ?exchange.*co-?simulation"], name=name,
+                            what="fmi2Instantiate(fmuType = 2)")
     finally:
         if comp is not None:
             slave.fmi2FreeInstance(comp)

@@ -50,9 +50,10 @@ def test_validate_fmu_reports_no_problems(plant_fmu):
 def test_fmi_version_and_capabilities(plant):
     md = plant.md
     assert md.fmiVersion == "2.0"
-    assert md.modelExchange is None, "the FMU must offer CoSimulation only"
-    cs = md.coSimulation
-    assert cs is not None
+    cs, me = md.coSimulation, md.modelExchange
+    assert cs is not None and me is not None, "the FMU offers Co-Simulation and Model Exchange"
+    assert me.modelIdentifier == cs.modelIdentifier, "one library serves both interfaces"
+    assert me.canGetAndSetFMUstate is True and me.canSerializeFMUstate is True
     assert cs.canGetAndSetFMUstate is True
     assert cs.canSerializeFMUstate is True
     assert md.guid and md.modelName
