@@ -327,6 +327,10 @@ pub struct Instance<M: Model> {
     pub(crate) snapshot: Snapshot<M>,
     /// Model Exchange: time, states or inputs changed since the outputs were last computed.
     pub(crate) outputs_stale: bool,
+    /// Model Exchange: the declared numbers of continuous states and event indicators (what
+    /// every array size is checked against, kept here off the declarations' hot path).
+    pub(crate) states: usize,
+    pub(crate) event_indicators: usize,
     resource_location: Option<String>,
     /// Outputs and model before the current step or input change (kept allocated between calls).
     backup: Option<Backup<M>>,
@@ -359,6 +363,8 @@ impl<M: Model> Instance<M> {
             logger,
             interface,
             outputs_stale: false,
+            states: M::info().variables.iter().filter(|v| v.derivative_of.is_some()).count(),
+            event_indicators: M::info().model_exchange.map_or(0, |m| m.event_indicators),
             snapshot: Self::fresh(),
             resource_location,
             backup: None,

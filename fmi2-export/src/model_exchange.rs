@@ -19,12 +19,12 @@ pub struct EventInfo {
 impl<M: Model> Instance<M> {
     /// Number of continuous states the model declares.
     pub fn state_count(&self) -> usize {
-        M::info().variables.iter().filter(|v| v.derivative_of.is_some()).count()
+        self.states
     }
 
     /// Number of event indicators the model declares.
     pub fn event_indicator_count(&self) -> usize {
-        M::info().model_exchange.map_or(0, |m| m.event_indicators)
+        self.event_indicators
     }
 
     fn check_count(&self, function: &str, what: &str, given: usize, declared: usize) -> Result<(), Failure> {
