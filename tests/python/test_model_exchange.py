@@ -171,3 +171,23 @@ def test_do_step_on_a_model_exchange_instance_is_refused_with_a_logged_error(pla
         assert any("fmi2DoStep" in r.message and "CoSimulation" in r.message for r in logs), format_logs(logs)
     finally:
         fmu.freeInstance()
+
+
+def test_the_controller_in_model_exchange_is_a_sampled_data_block(plant_fmu):
+    """IPC_Controller beside it: valid, and under fmpy's CVode its F changes only at the time
+    events every sample_period (held in between while the inputs move)."""
+    controller = plant_fmu.parent / "IPC_Controller.fmu"
+    assert validate_fmu(str(controller)) == []
+    period = 2e-3
+    t = np.arange(0.0, 0.2 + 1e-12, 2.5e-4)
+    rows = [(ti, 0.02 * np.sin(5 * ti), 0.1 * np.cos(5 * ti), 0.05 * np.sin(7 * ti), 0.35 * np.cos(7 * ti)) for ti in t]
+    signal = np.array(rows, dtype=[("time", float), ("x", float), ("x_dot", float), ("theta", float),
+                                   ("theta_dot", float)])
+    me = fmpy.simulate_fmu(str(controller), fmi_type="ModelExchange", solver="CVode", stop_time=0.2,
+                           output_interval=2.5e-4, input=signal, start_values={"sample_period": period},
+                           output=["F"])
+    time, force = me["time"], me["F"]
+    changes = time[1:][np.diff(force) != 0.0]
+    assert len(changes) > 50, "the law acts on the moving inputs"
+    off_sample = [c for c in changes if abs(c / period - round(c / period)) > 1e-6]
+    assert off_sample == [], f"F changed between samples at {off_sample[:5]}"
