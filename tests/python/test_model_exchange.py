@@ -80,12 +80,18 @@ def test_the_scenario_covers_rest_breakaway_reversal_and_a_second_stick(cs_run):
     assert np.ptp(cs_run["theta"]) > 0.1, "the pendulum swings"
 
 
-def test_cvode_model_exchange_matches_co_simulation(plant_fmu, cs_run):
-    me = run_me(plant_fmu, "CVode")
+@pytest.mark.parametrize("extra", [{}, {"cart_stribeck_friction": 3.0, "cart_stribeck_velocity": 0.05}],
+                         ids=["paper", "paper+stribeck"])
+def test_cvode_model_exchange_matches_co_simulation(plant_fmu, cs_run, extra):
+    """With Stribeck friction the cart sticks while the holding force is below the static
+    level F_k + F_s, which the stick-to-slip indicator uses."""
+    start = dict(SCENARIO, **extra)
+    cs = run_cs(plant_fmu, start=start) if extra else cs_run
+    me = run_me(plant_fmu, "CVode", start=start)
     for name in ("x", "theta"):
-        d = deviation(me, cs_run, name)
+        d = deviation(me, cs, name)
         assert d < 1e-6, f"|d{name}| = {d:.3e}"
-    assert stuck_sequence(me) == stuck_sequence(cs_run)
+    assert stuck_sequence(me) == stuck_sequence(cs) == [True, False, True]
 
 
 def test_euler_model_exchange_converges_at_first_order(plant_fmu, cs_run):
