@@ -587,7 +587,9 @@ pub unsafe fn do_step<M: Model>(c: fmi2Component, t: f64, h: f64, _no_set_prior:
 /// # Safety
 /// FMI 2.0 arguments.
 pub unsafe fn cancel_step<M: Model>(c: fmi2Component) -> fmi2Status {
-    unsafe { with_instance_of::<M>(c, "fmi2CancelStep", Some(Interface::CoSimulation), allowed::CANCEL_STEP, |_| Ok(OK)) }
+    unsafe {
+        with_instance_of::<M>(c, "fmi2CancelStep", Some(Interface::CoSimulation), allowed::CANCEL_STEP, |_| Ok(OK))
+    }
 }
 
 /// Functions for capabilities the model description declares absent.

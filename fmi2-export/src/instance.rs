@@ -432,8 +432,11 @@ impl<M: Model> Instance<M> {
         if self.phase as u16 & allowed != 0 {
             return Ok(());
         }
-        let names: Vec<&str> =
-            Phase::RECOVERABLE.into_iter().filter(|p| *p as u16 & allowed != 0 && p.belongs_to(self.interface)).map(Phase::name).collect();
+        let names: Vec<&str> = Phase::RECOVERABLE
+            .into_iter()
+            .filter(|p| *p as u16 & allowed != 0 && p.belongs_to(self.interface))
+            .map(Phase::name)
+            .collect();
         Err(Failure::error(format!(
             "{function} is not allowed in state {} (allowed in: {})",
             self.phase.name(),

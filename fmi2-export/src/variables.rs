@@ -220,7 +220,16 @@ impl ModelInfo {
     /// The continuous states (value references), in the order of the state vector: the
     /// variables the `derivative_of` declarations name, in their order.
     pub fn continuous_states(&self) -> Vec<u32> {
-        self.derivatives().iter().map(|d| self.by_name(self.variables[*d as usize].derivative_of.unwrap()).map(|v| v.vr).unwrap_or_else(|| panic!("{} is the derivative of an undeclared variable", self.variables[*d as usize].name))).collect()
+        self.derivatives()
+            .iter()
+            .map(|d| {
+                let der = &self.variables[*d as usize];
+                let state = der.derivative_of.expect("derivatives() lists only derivatives");
+                self.by_name(state)
+                    .unwrap_or_else(|| panic!("{} is the derivative of {state}, which is not declared", der.name))
+                    .vr
+            })
+            .collect()
     }
     /// The state derivatives (value references), in the order of the state vector.
     pub fn derivatives(&self) -> Vec<u32> {

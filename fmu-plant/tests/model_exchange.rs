@@ -129,7 +129,8 @@ fn the_model_description_declares_both_interfaces_with_one_identifier() {
     assert!(xml.contains(r#"<CoSimulation modelIdentifier="IPC_Plant""#));
     assert!(xml.contains(r#"numberOfEventIndicators="4""#));
     let index = |name: &str| INFO.variables.iter().position(|v| v.name == name).unwrap() + 1;
-    for (der, state) in [("der_x", "x"), ("der_x_dot", "x_dot"), ("der_theta", "theta"), ("der_theta_dot", "theta_dot")] {
+    for (der, state) in [("der_x", "x"), ("der_x_dot", "x_dot"), ("der_theta", "theta"), ("der_theta_dot", "theta_dot")]
+    {
         assert!(xml.contains(&format!(r#"name="{der}""#)), "{der} declared");
         assert!(xml.contains(&format!(r#"derivative="{}""#, index(state))), "{der} is the derivative of {state}");
     }

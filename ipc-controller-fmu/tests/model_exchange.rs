@@ -89,7 +89,12 @@ fn model_exchange_gives_co_simulations_force_at_every_sample() {
             let (cs, me) = (co_simulation(law.value(), estimator), model_exchange(law.value(), estimator));
             assert!(cs.iter().any(|f| f.abs() > 1.0), "{}: the law acts", law.name);
             for (k, (a, b)) in cs.iter().zip(&me).enumerate() {
-                assert_eq!(a.to_bits(), b.to_bits(), "{} estimator {estimator}, sample {k}: CS {a} N, ME {b} N", law.name);
+                assert_eq!(
+                    a.to_bits(),
+                    b.to_bits(),
+                    "{} estimator {estimator}, sample {k}: CS {a} N, ME {b} N",
+                    law.name
+                );
             }
         }
     }
