@@ -614,8 +614,9 @@ impl Plant {
     }
 
     /// The event indicators: `[d x_dot` (sliding, slip to stick)`, Fs - |R|` (stuck, stick to
-    /// slip; one-sided at a stop)`, L - x, x + L` (sliding towards an end stop)`]`. An indicator
-    /// that does not apply in the current mode is +1, so its sign never changes in it.
+    /// slip; one-sided at a stop)`, L - x, x + L` (sliding towards that end stop, or either on a
+    /// frictionless rail)`]`. An indicator that does not apply in the current mode is +1, so its
+    /// sign never changes in it.
     pub fn event_indicators(&self, force: f64) -> [f64; EVENT_INDICATORS] {
         let mut z = [1.0; EVENT_INDICATORS];
         match self.mode {
@@ -624,8 +625,16 @@ impl Plant {
                     z[0] = d * self.y[1];
                 }
                 if let Some(e) = self.end_stops {
-                    z[2] = e.half_length - self.y[0];
-                    z[3] = self.y[0] + e.half_length;
+                    // Sliding away from a stop the cart cannot reach it before its velocity
+                    // event: that indicator is held, which also keeps it off the zero it starts
+                    // from after a rebound (a master would report its leaving zero as an event,
+                    // once per bounce of a Zeno sequence).
+                    if d >= 0.0 {
+                        z[2] = e.half_length - self.y[0];
+                    }
+                    if d <= 0.0 {
+                        z[3] = self.y[0] + e.half_length;
+                    }
                 }
             }
             Mode::Stuck { stop } => {

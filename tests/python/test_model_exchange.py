@@ -129,7 +129,12 @@ def test_end_stops_end_the_zeno_sequence_and_agree_with_co_simulation(plant_fmu)
              "end_stop_restitution": 0.5, "cart_coulomb_friction": 1.0}
     rows = [(0.0, 8.0), (2.0, 8.0)]
     cs = run_cs(plant_fmu, start=start, stop=2.0, rows=rows)
-    me = run_me(plant_fmu, "CVode", start=start, stop=2.0, rows=rows)
+    me = run_me(plant_fmu, "CVode", start=start, stop=2.0, rows=rows, record_events=True)
+    t = me["time"]
+    events = int(np.sum(np.diff(t) == 0))
+    # Bounces shrink by the restitution: the sequence ends after some tens of impacts, two
+    # events each at most (impact, velocity zero), not thousands of touches of zero.
+    assert events < 100, f"{events} events"
     assert cs["x"][-1] == pytest.approx(0.2) and cs["cart_stuck"][-1]
     assert me["x"][-1] == pytest.approx(cs["x"][-1], abs=1e-9)
     assert me["cart_stuck"][-1], "the bounces end with the cart resting on the stop"
