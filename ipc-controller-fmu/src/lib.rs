@@ -892,7 +892,7 @@ impl Model for ControllerFmu {
         if time >= due - 1e-9 * period {
             if sampling.next > 0 {
                 if let (Some(ctl), Some(cmd)) = (self.controller.as_mut(), self.command) {
-                    ctl.adapt(&cmd, period);
+                    ctl.advance(&cmd, period);
                 }
                 if let Some(e) = &mut self.estimator {
                     let used = [v.real(var::x_used), v.real(var::x_dot_used), v.real(var::theta_used), v.real(var::theta_dot_used)];
