@@ -7,7 +7,7 @@
 //! controller with a zero-order hold.
 
 use crate::cases::{Case, Component, Value, CONNECTIONS};
-use crate::master::{Fmu, Slave};
+use crate::master::{Fmu, MasterError, Slave};
 use std::path::Path;
 use std::sync::Mutex;
 
@@ -54,7 +54,7 @@ pub struct LoopFmus {
 
 impl LoopFmus {
     /// Load `IPC_Plant.fmu` and `IPC_Controller.fmu` from `dir`.
-    pub fn load(dir: &Path) -> Result<LoopFmus, String> {
+    pub fn load(dir: &Path) -> Result<LoopFmus, MasterError> {
         Ok(LoopFmus {
             plant: Fmu::load(&dir.join("IPC_Plant.fmu"))?,
             controller: Fmu::load(&dir.join("IPC_Controller.fmu"))?,
@@ -70,7 +70,7 @@ impl LoopFmus {
     }
 
     /// Run `case` with the controller's `algorithm` (1 = SMC, 2 = AFSMC).
-    pub fn run(&self, case: &Case, algorithm: i32) -> Result<Trace, String> {
+    pub fn run(&self, case: &Case, algorithm: i32) -> Result<Trace, MasterError> {
         self.run_with_flags(case, algorithm, &[])
     }
 
@@ -81,7 +81,7 @@ impl LoopFmus {
         case: &Case,
         algorithm: i32,
         flags: &[(Component, &str, bool)],
-    ) -> Result<Trace, String> {
+    ) -> Result<Trace, MasterError> {
         let spare = self.spare.lock().map(|mut v| v.pop()).unwrap_or(None);
         let (mut plant, mut ctl) = match spare {
             Some((mut p, mut c)) => {
@@ -105,7 +105,7 @@ impl LoopFmus {
         case: &Case,
         algorithm: i32,
         flags: &[(Component, &str, bool)],
-    ) -> Result<Trace, String> {
+    ) -> Result<Trace, MasterError> {
         let n = (case.stop_time / case.step).round() as usize;
         for s in [&mut *plant, &mut *ctl] {
             s.setup(0.0, case.stop_time)?;

@@ -93,7 +93,7 @@ pub fn run_study(fmus: &LoopFmus) -> Result<Study, StudyError> {
 
 fn simulate(fmus: &LoopFmus, case: &Case, algorithm: i32, controller: &str) -> Result<Trace, StudyError> {
     let fail = |message: String| StudyError { case: case.id, controller: controller.to_string(), message };
-    let trace = fmus.run(case, algorithm).map_err(fail)?;
+    let trace = fmus.run(case, algorithm).map_err(|e| fail(e.to_string()))?;
     let n = trace.t.len();
     if n < 2 || [&trace.x, &trace.theta, &trace.force, &trace.psi_hat].iter().any(|v| v.len() != n) {
         return Err(fail("the co-simulation returned a malformed trace".into()));
