@@ -75,14 +75,19 @@ pub struct SweepArgs {
     no_progress: bool,
 }
 
-fn scheduler_address(v: &str) -> Result<String, String> {
-    ipc_sweep::scheduler::host_port(v).map(|_| v.to_string()).map_err(|e| e.to_string())
+fn scheduler_address(v: &str) -> Result<String, ipc_sweep::scheduler::SchedulerError> {
+    ipc_sweep::scheduler::host_port(v).map(|_| v.to_string())
 }
 
-fn positive(v: &str) -> Result<f64, String> {
+/// A `--batch-seconds` value that is not a positive number.
+#[derive(Debug, thiserror::Error)]
+#[error("{0} is not a positive number")]
+struct NotPositive(String);
+
+fn positive(v: &str) -> Result<f64, NotPositive> {
     match v.parse::<f64>() {
         Ok(x) if x > 0.0 && x.is_finite() => Ok(x),
-        _ => Err(format!("{v} is not a positive number")),
+        _ => Err(NotPositive(v.to_string())),
     }
 }
 
@@ -99,7 +104,7 @@ pub struct BatchArgs {
 
 pub fn run_batch(a: BatchArgs) -> Result<()> {
     let fmu_dir = paths::fmu_dir(a.fmu_dir.as_deref())?.path;
-    ipc_sweep::batch::run(&fmu_dir, a.input.as_deref()).map_err(anyhow::Error::msg)
+    Ok(ipc_sweep::batch::run(&fmu_dir, a.input.as_deref())?)
 }
 
 pub fn run(a: SweepArgs) -> Result<()> {
@@ -145,7 +150,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
         // Before the folder exists: the driver would wait 30 s for it with results.csv open.
         ipc_sweep::scheduler::check_reachable(address).map_err(|e| anyhow!("{e}; nothing was written"))?;
     }
-    let (dir, lock) = match prepare(&request).map_err(anyhow::Error::msg)? {
+    let (dir, lock) = match prepare(&request)? {
         Prepared::DryRun { summary, runs, columns } => {
             eprintln!("sweep: {summary}");
             println!("{runs} runs; columns: {}", columns.join(","));
@@ -183,7 +188,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
     {
         use std::os::unix::process::CommandExt;
         // The driver holds DIR's lock from here on, without a moment in which it is free.
-        lock.hand_over(&mut cmd).map_err(anyhow::Error::msg)?;
+        lock.hand_over(&mut cmd)?;
         // The driver takes this process's place: signals (Ctrl-C) and the exit status are its own.
         let e = cmd.exec();
         Err(anyhow!("cannot start {}: {e}", python.display()))

@@ -2,10 +2,12 @@
 //! an SSP 1.0 package with one SSV parameter set per case and controller ([`ssp`]). Every archive
 //! is written through a temporary file and renamed into place, so a failure leaves the old one.
 
+pub mod description;
 pub mod documentation;
 pub mod library;
 pub mod ssp;
 pub mod ssv;
+pub mod xml;
 
 /// Why an archive could not be written; the old archive, if any, is left as it was.
 #[derive(Debug, thiserror::Error)]
@@ -16,7 +18,10 @@ pub enum PackageError {
     Read { path: PathBuf, source: std::io::Error },
     #[error("cannot write {}: {message}", .path.display())]
     Write { path: PathBuf, message: String },
-    /// The closed-loop package does not match the FMUs or the case table (the message says how).
+    /// The closed-loop package does not match the FMUs or the case table.
+    #[error(transparent)]
+    ClosedLoop(#[from] ssp::SspError),
+    /// A parameter set's value cannot be written (the message says which and why).
     #[error("{0}")]
     Ssp(String),
     /// A folder given with `--extra-binaries` holds something that cannot go into the FMUs.

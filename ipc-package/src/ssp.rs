@@ -77,10 +77,59 @@ use fmi2_export::description::{escape, guid};
 use fmi2_export::variables::{Causality, EnumType, Kind, ModelInfo, Start, Unit, Variable};
 use ipc_sim::cases::{extra_cases, paper_cases, Case, Component, Value, ALGORITHMS, CONNECTIONS};
 use std::fmt::Write as _;
-use std::io::{Read, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use crate::{ssv, PackageError};
+use crate::{description, ssv, PackageError};
+
+/// Why the closed-loop package could not be made: an FMU in the folder is missing or not built
+/// from these declarations, or the declarations and the case table disagree.
+#[derive(Debug, thiserror::Error)]
+pub enum SspError {
+    #[error("cannot read {}: {source}", path.display())]
+    ReadFmu { path: PathBuf, source: std::io::Error },
+    #[error(transparent)]
+    Description(#[from] description::FmuError),
+    #[error("{} was not built from this source (its GUID is not {expected}): run `ipc bundle` again", path.display())]
+    OtherBuild { path: PathBuf, expected: String },
+    #[error("{model} has no variable '{name}' (component '{component}')")]
+    NoVariable { model: &'static str, name: String, component: &'static str },
+    #[error("{model} declares no enumeration type '{type_name}'")]
+    NoEnumeration { model: &'static str, type_name: String },
+    #[error("{component}.{name} is not a parameter or input, it cannot be parameterised")]
+    NotParameter { component: &'static str, name: String },
+    #[error("{component}.{name} is {kind:?}, the case gives {value:?}")]
+    WrongType { component: &'static str, name: String, kind: Kind, value: Value },
+    #[error("{component}.{name} = {value} is not an item of the enumeration {type_name}")]
+    NotAnItem { component: &'static str, name: String, value: i32, type_name: &'static str },
+    #[error("{what}: {value} is not a finite number")]
+    NotFinite { what: String, value: f64 },
+    #[error("{component}.{name} is set twice")]
+    SetTwice { component: &'static str, name: String },
+    #[error("parameter set {set}: {source}")]
+    InSet { set: String, source: Box<SspError> },
+    #[error("two parameter sets are named {0}")]
+    DuplicateSet(String),
+    #[error("no case '{case}' with algorithm {algorithm} for the default set")]
+    NoDefaultSet { case: &'static str, algorithm: &'static str },
+    #[error(
+        "default parameter set {set}: {component}.{name} = {value:?} differs from its start value {start:?}; the \
+         inline component bindings cannot carry Enumeration values (libcosim), so the default set must keep them at \
+         their start values"
+    )]
+    DefaultEnumeration { set: String, component: &'static str, name: &'static str, value: Value, start: Option<i32> },
+    #[error(
+        "parameter set {set} runs {stop_time} s with step {step} s, the default set {default_stop_time} s with step \
+         {default_step} s: an SSD has one DefaultExperiment"
+    )]
+    Experiment { set: String, stop_time: f64, step: f64, default_stop_time: f64, default_step: f64 },
+    #[error("connection {from}.{output} -> {to}.{input}: needs an output and an input of the same type")]
+    Connection { from: &'static str, output: &'static str, to: &'static str, input: &'static str },
+    #[error("the FMUs declare different {what} named {name}")]
+    Conflicting { what: &'static str, name: &'static str },
+    #[error("{0}")]
+    Write(String),
+}
 
 pub const SSP_FILE: &str = "IPC_ClosedLoop.ssp";
 const SYSTEM_NAME: &str = "IPC_ClosedLoop";
@@ -107,26 +156,28 @@ fn fmu_file(c: Component) -> String {
 }
 
 /// Real value as a valid xs:double that reads back to the same bits.
-fn real(v: f64) -> Result<String, String> {
+fn real(v: f64, what: impl FnOnce() -> String) -> Result<String, SspError> {
     if v.is_finite() {
         Ok(format!("{v:?}"))
     } else {
-        Err(format!("{v} is not a finite number"))
+        Err(SspError::NotFinite { what: what(), value: v })
     }
 }
 
-fn variable(c: Component, name: &str) -> Result<&'static Variable, String> {
-    info(c).variables.iter().find(|v| v.name == name).ok_or_else(|| {
-        format!("{} has no variable '{name}' (component '{}')", info(c).model_identifier, c.instance_name())
+fn variable(c: Component, name: &str) -> Result<&'static Variable, SspError> {
+    info(c).variables.iter().find(|v| v.name == name).ok_or_else(|| SspError::NoVariable {
+        model: info(c).model_identifier,
+        name: name.to_string(),
+        component: c.instance_name(),
     })
 }
 
-fn enumeration(c: Component, type_name: &str) -> Result<&'static EnumType, String> {
+fn enumeration(c: Component, type_name: &str) -> Result<&'static EnumType, SspError> {
     info(c)
         .enumerations
         .iter()
         .find(|e| e.name == type_name)
-        .ok_or_else(|| format!("{} declares no enumeration type '{type_name}'", info(c).model_identifier))
+        .ok_or_else(|| SspError::NoEnumeration { model: info(c).model_identifier, type_name: type_name.to_string() })
 }
 
 /// One parameter of a set, checked against the FMU's declaration.
@@ -137,13 +188,11 @@ struct Param {
 }
 
 impl Param {
-    fn new(component: Component, name: &str, value: Value) -> Result<Param, String> {
+    fn new(component: Component, name: &str, value: Value) -> Result<Param, SspError> {
         let var = variable(component, name)?;
+        let instance = component.instance_name();
         if !matches!(var.causality, Causality::Parameter | Causality::Input) {
-            return Err(format!(
-                "{}.{name} is not a parameter or input, it cannot be parameterised",
-                component.instance_name()
-            ));
+            return Err(SspError::NotParameter { component: instance, name: name.to_string() });
         }
         let ok = matches!(
             (var.kind, value),
@@ -152,19 +201,21 @@ impl Param {
                 | (Kind::Enumeration(_), Value::Integer(_))
         );
         if !ok {
-            return Err(format!("{}.{name} is {:?}, the case gives {value:?}", component.instance_name(), var.kind));
+            return Err(SspError::WrongType { component: instance, name: name.to_string(), kind: var.kind, value });
         }
         if let (Kind::Enumeration(t), Value::Integer(i)) = (var.kind, value) {
             let e = enumeration(component, t)?;
             if !e.items.iter().any(|item| item.value == i) {
-                return Err(format!(
-                    "{}.{name} = {i} is not an item of the enumeration {t}",
-                    component.instance_name()
-                ));
+                return Err(SspError::NotAnItem {
+                    component: instance,
+                    name: name.to_string(),
+                    value: i,
+                    type_name: t,
+                });
             }
         }
         if let Value::Real(x) = value {
-            real(x).map_err(|e| format!("{}.{name}: {e}", component.instance_name()))?;
+            real(x, || format!("{instance}.{name}"))?;
         }
         Ok(Param { component, var, value })
     }
@@ -199,14 +250,15 @@ struct ParamSet {
 }
 
 impl ParamSet {
-    fn new(case: &Case, algorithm: (&str, i32)) -> Result<ParamSet, String> {
+    fn new(case: &Case, algorithm: (&str, i32)) -> Result<ParamSet, SspError> {
         let name = format!("{}_{}", case.id, algorithm.0);
-        let mut params = vec![Param::new(Component::Controller, "algorithm", Value::Integer(algorithm.1))
-            .map_err(|e| format!("parameter set {name}: {e}"))?];
+        let in_set = |e: SspError| SspError::InSet { set: name.clone(), source: Box::new(e) };
+        let mut params =
+            vec![Param::new(Component::Controller, "algorithm", Value::Integer(algorithm.1)).map_err(in_set)?];
         for (component, var, value) in &case.parameters {
-            let p = Param::new(*component, var, *value).map_err(|e| format!("parameter set {name}: {e}"))?;
+            let p = Param::new(*component, var, *value).map_err(in_set)?;
             if params.iter().any(|q| q.component == p.component && q.var.name == p.var.name) {
-                return Err(format!("parameter set {name}: {}.{var} is set twice", component.instance_name()));
+                return Err(in_set(SspError::SetTwice { component: component.instance_name(), name: var.to_string() }));
             }
             params.push(p);
         }
@@ -292,7 +344,7 @@ fn write_connectors(w: &mut String, c: Component) {
 
 /// Enumeration values of the default set must be the start values: the inline component
 /// bindings (read by libcosim) leave them out.
-fn check_default_enumerations(default: &ParamSet) -> Result<(), String> {
+fn check_default_enumerations(default: &ParamSet) -> Result<(), SspError> {
     for p in default.params.iter().filter(|p| p.is_enumeration()) {
         let start = match p.var.start {
             Some(Start::Integer(i)) => Some(i),
@@ -304,21 +356,19 @@ fn check_default_enumerations(default: &ParamSet) -> Result<(), String> {
                 Value::Real(_) => unreachable!("checked in Param::new"),
             })
         {
-            return Err(format!(
-                "default parameter set {}: {}.{} = {:?} differs from its start value {start:?}; the inline \
-                 component bindings cannot carry Enumeration values (libcosim), so the default set must keep them \
-                 at their start values",
-                default.name,
-                p.component.instance_name(),
-                p.var.name,
-                p.value
-            ));
+            return Err(SspError::DefaultEnumeration {
+                set: default.name.clone(),
+                component: p.component.instance_name(),
+                name: p.var.name,
+                value: p.value,
+                start,
+            });
         }
     }
     Ok(())
 }
 
-fn ssd(sets: &[ParamSet], default: &ParamSet) -> Result<String, String> {
+fn ssd(sets: &[ParamSet], default: &ParamSet) -> Result<String, SspError> {
     let mut w = String::new();
     w.push_str("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     let _ = writeln!(
@@ -371,11 +421,12 @@ fn ssd(sets: &[ParamSet], default: &ParamSet) -> Result<String, String> {
     for (from, out, to, inp) in CONNECTIONS {
         let (vo, vi) = (variable(from, out)?, variable(to, inp)?);
         if vo.causality != Causality::Output || vi.causality != Causality::Input || vo.kind != vi.kind {
-            return Err(format!(
-                "connection {}.{out} -> {}.{inp}: needs an output and an input of the same type",
-                from.instance_name(),
-                to.instance_name()
-            ));
+            return Err(SspError::Connection {
+                from: from.instance_name(),
+                output: out,
+                to: to.instance_name(),
+                input: inp,
+            });
         }
         let _ = writeln!(
             w,
@@ -397,14 +448,14 @@ fn ssd(sets: &[ParamSet], default: &ParamSet) -> Result<String, String> {
             match enums.iter().find(|x| x.name == e.name) {
                 None => enums.push(e),
                 Some(x) if x.items.iter().map(|i| (i.name, i.value)).eq(e.items.iter().map(|i| (i.name, i.value))) => {}
-                Some(_) => return Err(format!("the FMUs declare different enumerations named {}", e.name)),
+                Some(_) => return Err(SspError::Conflicting { what: "enumerations", name: e.name }),
             }
         }
         for u in info(c).units {
             match units.iter().find(|x| x.name == u.name) {
                 None => units.push(u),
                 Some(x) if x.base == u.base => {}
-                Some(_) => return Err(format!("the FMUs declare different units named {}", u.name)),
+                Some(_) => return Err(SspError::Conflicting { what: "units", name: u.name }),
             }
         }
     }
@@ -418,13 +469,17 @@ fn ssd(sets: &[ParamSet], default: &ParamSet) -> Result<String, String> {
         write_unit(&mut w, u, "    ");
     }
     w.push_str("  </ssd:Units>\n");
-    let _ = writeln!(w, r#"  <ssd:DefaultExperiment startTime="0.0" stopTime="{}">"#, real(default.stop_time)?);
+    let _ = writeln!(
+        w,
+        r#"  <ssd:DefaultExperiment startTime="0.0" stopTime="{}">"#,
+        real(default.stop_time, || "the default stop time".into())?
+    );
     w.push_str("    <ssd:Annotations>\n");
     let _ = writeln!(w, r#"      <ssc:Annotation type="{OSP_ANNOTATION}">"#);
     let _ = writeln!(
         w,
         r#"        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{}"/></osp:Algorithm>"#,
-        real(default.step)?
+        real(default.step, || "the default step".into())?
     );
     w.push_str("      </ssc:Annotation>\n");
     w.push_str("    </ssd:Annotations>\n");
@@ -434,36 +489,25 @@ fn ssd(sets: &[ParamSet], default: &ParamSet) -> Result<String, String> {
 }
 
 /// The FMU archive in `fmu_dir` for `c`, checked to be built from the declarations used here.
-fn read_fmu(fmu_dir: &Path, c: Component) -> Result<Vec<u8>, String> {
+fn read_fmu(fmu_dir: &Path, c: Component) -> Result<Vec<u8>, SspError> {
     let path = fmu_dir.join(fmu_file(c));
-    let bytes = std::fs::read(&path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    let mut archive = zip::ZipArchive::new(std::io::Cursor::new(&bytes))
-        .map_err(|e| format!("{} is not a zip archive: {e}", path.display()))?;
-    let mut xml = String::new();
-    archive
-        .by_name("modelDescription.xml")
-        .map_err(|e| format!("{} has no modelDescription.xml: {e}", path.display()))?
-        .read_to_string(&mut xml)
-        .map_err(|e| format!("cannot read modelDescription.xml of {}: {e}", path.display()))?;
-    let expected = format!(r#"guid="{}""#, guid(info(c)));
-    if !xml.contains(&expected) {
-        return Err(format!(
-            "{} was not built from this source (its GUID is not {}): run `ipc bundle` again",
-            path.display(),
-            guid(info(c))
-        ));
+    let bytes = std::fs::read(&path).map_err(|source| SspError::ReadFmu { path: path.clone(), source })?;
+    let model = description::read_fmu(&path)?;
+    let expected = guid(info(c));
+    if model.guid != expected {
+        return Err(SspError::OtherBuild { path, expected });
     }
     Ok(bytes)
 }
 
 /// All parameter sets: every case of `paper_cases()` and `extra_cases()` with every algorithm.
-fn parameter_sets() -> Result<Vec<ParamSet>, String> {
+fn parameter_sets() -> Result<Vec<ParamSet>, SspError> {
     let mut sets = Vec::new();
     for case in paper_cases().iter().chain(extra_cases().iter()) {
         for alg in ALGORITHMS {
             let set = ParamSet::new(case, alg)?;
             if sets.iter().any(|s: &ParamSet| s.name == set.name) {
-                return Err(format!("two parameter sets are named {}", set.name));
+                return Err(SspError::DuplicateSet(set.name));
             }
             sets.push(set);
         }
@@ -474,22 +518,24 @@ fn parameter_sets() -> Result<Vec<ParamSet>, String> {
 /// Write `out_dir/IPC_ClosedLoop.ssp` with the FMUs from `fmu_dir`, through a temporary file so
 /// that a failure leaves no half-written archive.
 pub fn write_closed_loop(fmu_dir: &Path, out_dir: &Path) -> Result<PathBuf, PackageError> {
-    write_closed_loop_checked(fmu_dir, out_dir).map_err(PackageError::Ssp)
+    write_closed_loop_checked(fmu_dir, out_dir).map_err(PackageError::ClosedLoop)
 }
 
-fn write_closed_loop_checked(fmu_dir: &Path, out_dir: &Path) -> Result<PathBuf, String> {
+fn write_closed_loop_checked(fmu_dir: &Path, out_dir: &Path) -> Result<PathBuf, SspError> {
     let sets = parameter_sets()?;
     let default = sets
         .iter()
         .find(|s| s.name == format!("{}_{}", DEFAULT_SET.0, DEFAULT_SET.1))
-        .ok_or_else(|| format!("no case '{}' with algorithm {} for the default set", DEFAULT_SET.0, DEFAULT_SET.1))?;
+        .ok_or(SspError::NoDefaultSet { case: DEFAULT_SET.0, algorithm: DEFAULT_SET.1 })?;
     check_default_enumerations(default)?;
     if let Some(s) = sets.iter().find(|s| s.stop_time != default.stop_time || s.step != default.step) {
-        return Err(format!(
-            "parameter set {} runs {} s with step {} s, the default set {} s with step {} s: an SSD has one \
-             DefaultExperiment",
-            s.name, s.stop_time, s.step, default.stop_time, default.step
-        ));
+        return Err(SspError::Experiment {
+            set: s.name.clone(),
+            stop_time: s.stop_time,
+            step: s.step,
+            default_stop_time: default.stop_time,
+            default_step: default.step,
+        });
     }
     let ssd = ssd(&sets, default)?;
     let fmus = COMPONENTS.map(|c| read_fmu(fmu_dir, c).map(|b| (c, b)));
@@ -513,7 +559,7 @@ fn write_closed_loop_checked(fmu_dir: &Path, out_dir: &Path) -> Result<PathBuf, 
         }
         Ok(())
     })
-    .map_err(|e| e.to_string())?;
+    .map_err(|e| SspError::Write(e.to_string()))?;
     Ok(path)
 }
 

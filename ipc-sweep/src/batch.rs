@@ -10,11 +10,41 @@
 //! reported with outcome "error" and the message; the batch goes on.
 
 use ipc_sim::cases::{Case, Component, Value};
+use ipc_sim::master::MasterError;
 use ipc_sim::{metrics, LoopFmus, Trace};
 use serde_json::{json, Value as Json};
 use std::collections::HashMap;
 use std::io::{BufRead, Write};
 use std::path::Path;
+
+/// Why a batch stopped (a run the FMUs reject does not stop it: it is an "error" outcome).
+#[derive(Debug, thiserror::Error)]
+pub enum BatchError {
+    #[error("cannot open {}: {source}", path.display())]
+    Open { path: std::path::PathBuf, source: std::io::Error },
+    #[error("cannot load the FMUs from {}: {source}", dir.display())]
+    Load { dir: std::path::PathBuf, source: MasterError },
+    #[error("reading the input: {0}")]
+    Input(std::io::Error),
+    #[error("input line {line}: {source}")]
+    Line { line: usize, source: LineError },
+}
+
+/// What is wrong with one input line.
+#[derive(Debug, thiserror::Error)]
+pub enum LineError {
+    #[error("not a JSON object: {0}")]
+    NotJson(#[from] serde_json::Error),
+    #[error("missing {0}")]
+    Missing(&'static str),
+    /// An entry of "set" (the problem says which part).
+    #[error("set: {0}")]
+    Assignment(String),
+}
+
+fn assignment(problem: impl Into<String>) -> LineError {
+    LineError::Assignment(problem.into())
+}
 
 /// One parsed input line.
 pub struct BatchRun {
@@ -44,34 +74,44 @@ impl Names {
     }
 }
 
-pub fn parse_line(line: &str, names: &mut Names) -> Result<BatchRun, String> {
-    let v: Json = serde_json::from_str(line).map_err(|e| format!("not a JSON object: {e}"))?;
-    let num = |k: &str| v.get(k).and_then(Json::as_f64).ok_or_else(|| format!("missing number {k}"));
-    let id = v.get("id").and_then(Json::as_u64).ok_or("missing run id")?;
-    let algorithm = v.get("algorithm").and_then(Json::as_i64).ok_or("missing algorithm")? as i32;
+pub fn parse_line(line: &str, names: &mut Names) -> Result<BatchRun, LineError> {
+    let v: Json = serde_json::from_str(line)?;
+    let num = |k: &str, what: &'static str| v.get(k).and_then(Json::as_f64).ok_or(LineError::Missing(what));
+    let id = v.get("id").and_then(Json::as_u64).ok_or(LineError::Missing("run id"))?;
+    let algorithm = v.get("algorithm").and_then(Json::as_i64).ok_or(LineError::Missing("algorithm"))? as i32;
     let x_limit = v.get("x_limit").and_then(Json::as_f64);
     let mut parameters = Vec::new();
     let mut flags = Vec::new();
-    for a in v.get("set").and_then(Json::as_array).ok_or("missing set")? {
-        let a = a.as_array().filter(|a| a.len() == 4).ok_or("set: expected [component, name, type, value]")?;
+    for a in v.get("set").and_then(Json::as_array).ok_or(LineError::Missing("set"))? {
+        let a = a
+            .as_array()
+            .filter(|a| a.len() == 4)
+            .ok_or_else(|| assignment("expected [component, name, type, value]"))?;
         let component = match a[0].as_str() {
             Some("plant") => Component::Plant,
             Some("controller") => Component::Controller,
-            _ => return Err(format!("set: unknown component {}", a[0])),
+            _ => return Err(assignment(format!("unknown component {}", a[0]))),
         };
-        let name = names.get(a[1].as_str().ok_or("set: name is not a string")?);
+        let name = names.get(a[1].as_str().ok_or_else(|| assignment("name is not a string"))?);
         if a[2].as_str() == Some("boolean") {
-            flags.push((component, name, a[3].as_bool().ok_or("set: boolean value is not true or false")?));
+            flags.push((
+                component,
+                name,
+                a[3].as_bool().ok_or_else(|| assignment("boolean value is not true or false"))?,
+            ));
             continue;
         }
         let value = match a[2].as_str() {
-            Some("real") => Value::Real(a[3].as_f64().ok_or("set: real value is not a number")?),
-            Some("integer") => Value::Integer(a[3].as_i64().ok_or("set: integer value is not an integer")? as i32),
-            _ => return Err(format!("set: unknown type {}", a[2])),
+            Some("real") => Value::Real(a[3].as_f64().ok_or_else(|| assignment("real value is not a number"))?),
+            Some("integer") => {
+                Value::Integer(a[3].as_i64().ok_or_else(|| assignment("integer value is not an integer"))? as i32)
+            }
+            _ => return Err(assignment(format!("unknown type {}", a[2]))),
         };
         parameters.push((component, name, value));
     }
-    Ok(BatchRun { id, algorithm, stop_time: num("stop_time")?, step: num("step")?, x_limit, parameters, flags })
+    let (stop_time, step) = (num("stop_time", "number stop_time")?, num("step", "number step")?);
+    Ok(BatchRun { id, algorithm, stop_time, step, x_limit, parameters, flags })
 }
 
 fn finite_or_null(x: f64) -> Json {
@@ -87,12 +127,14 @@ fn max_abs(v: &[f64]) -> f64 {
 }
 
 /// The result line of a run.
-pub fn result(run: &BatchRun, trace: Result<Trace, String>) -> Json {
-    let trace =
-        trace.and_then(|t| match t.x.iter().zip(&t.theta).position(|(x, th)| !x.is_finite() || !th.is_finite()) {
+pub fn result(run: &BatchRun, trace: Result<Trace, MasterError>) -> Json {
+    // The "error" column holds the message: the results are a table, not a program's input.
+    let trace = trace.map_err(|e| e.to_string()).and_then(|t| {
+        match t.x.iter().zip(&t.theta).position(|(x, th)| !x.is_finite() || !th.is_finite()) {
             Some(k) => Err(format!("the state is not finite from t = {} s on", t.t[k])),
             None => Ok(t),
-        });
+        }
+    });
     match trace {
         Err(e) => json!({
             "id": run.id, "outcome": "error", "stayed_up": Json::Null, "settled": Json::Null,
@@ -127,7 +169,7 @@ pub fn result(run: &BatchRun, trace: Result<Trace, String>) -> Json {
     }
 }
 
-pub fn simulate(fmus: &LoopFmus, run: &BatchRun) -> Result<Trace, String> {
+pub fn simulate(fmus: &LoopFmus, run: &BatchRun) -> Result<Trace, MasterError> {
     let case = Case {
         id: "sweep",
         title: "sweep run",
@@ -140,24 +182,23 @@ pub fn simulate(fmus: &LoopFmus, run: &BatchRun) -> Result<Trace, String> {
 
 /// Run the batch of runs in `input` (JSON lines; standard input when `None`) through the FMUs in
 /// `fmu_dir`, writing one JSON line of metrics per run to standard output.
-pub fn run(fmu_dir: &Path, input: Option<&Path>) -> Result<(), String> {
+pub fn run(fmu_dir: &Path, input: Option<&Path>) -> Result<(), BatchError> {
     let reader: Box<dyn BufRead> = match input {
         Some(p) => Box::new(std::io::BufReader::new(
-            std::fs::File::open(p).map_err(|e| format!("cannot open {}: {e}", p.display()))?,
+            std::fs::File::open(p).map_err(|source| BatchError::Open { path: p.to_path_buf(), source })?,
         )),
         None => Box::new(std::io::stdin().lock()),
     };
-    let fmus = LoopFmus::load(&fmu_dir)
-        .map_err(|e| format!("cannot load the FMUs from {}: {e}", fmu_dir.display()))?;
+    let fmus = LoopFmus::load(fmu_dir).map_err(|source| BatchError::Load { dir: fmu_dir.to_path_buf(), source })?;
     let mut names = Names::default();
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
     for (n, line) in reader.lines().enumerate() {
-        let line = line.map_err(|e| format!("reading the input: {e}"))?;
+        let line = line.map_err(BatchError::Input)?;
         if line.trim().is_empty() {
             continue;
         }
-        let run = parse_line(&line, &mut names).map_err(|e| format!("input line {}: {e}", n + 1))?;
+        let run = parse_line(&line, &mut names).map_err(|source| BatchError::Line { line: n + 1, source })?;
         let r = result(&run, simulate(&fmus, &run));
         // A closed pipe (the driver or worker went away) ends the batch quietly.
         if writeln!(out, "{r}").is_err() {
@@ -188,9 +229,10 @@ mod tests {
         assert_eq!(r.parameters[0], (Component::Plant, "pendulum_length", Value::Real(0.5)));
         assert_eq!(r.parameters[1], (Component::Plant, "friction_model", Value::Integer(1)));
         assert_eq!(r.flags, vec![(Component::Plant, "end_stops", true)]);
-        assert!(parse_line(r#"{"id":1}"#, &mut names).is_err());
+        assert!(matches!(parse_line(r#"{"id":1}"#, &mut names), Err(LineError::Missing("algorithm"))));
         let bad = r#"{"id":1,"algorithm":1,"stop_time":1.0,"step":0.5,"set":[["plant","end_stops","boolean",1]]}"#;
-        assert!(parse_line(bad, &mut names).err().unwrap().contains("not true or false"));
+        let e = parse_line(bad, &mut names).err().unwrap();
+        assert_eq!(e.to_string(), "set: boolean value is not true or false");
     }
 
     #[test]
@@ -204,9 +246,10 @@ mod tests {
             parameters: vec![],
             flags: vec![],
         };
-        let r = result(&run, Err("fmi2SetReal failed".into()));
+        let missing = MasterError::NoVariable { model: "IPC_Plant".into(), name: "q".into() };
+        let r = result(&run, Err(missing));
         assert_eq!(r["outcome"], "error");
-        assert_eq!(r["error"], "fmi2SetReal failed");
+        assert_eq!(r["error"], "IPC_Plant has no variable q");
         let t = Trace {
             t: vec![0.0, 0.5, 1.0],
             x: vec![0.0, f64::NAN, 0.0],

@@ -14,6 +14,27 @@ pub const LOCK_FILE: &str = "sweep.lock";
 /// number of the open file descriptor, which the exec keeps (so the lock never lapses).
 pub const LOCK_FD_ENV: &str = "IPC_SWEEP_LOCK_FD";
 
+/// Why a sweep folder could not be locked for this process.
+#[derive(Debug, thiserror::Error)]
+pub enum LockError {
+    #[error("cannot open the lock file {}: {source}", path.display())]
+    Open { path: PathBuf, source: std::io::Error },
+    /// Another process holds the lock; `pid` is what the lock file says ("unknown" if empty).
+    #[error(
+        "another sweep is running in {} (it holds the lock {}, PID {pid}); two sweeps into one directory would run \
+         every pending run twice: wait for it to finish (or stop it: kill {pid}), or choose another --out",
+        dir.display(),
+        path.display()
+    )]
+    Held { dir: PathBuf, path: PathBuf, pid: String },
+    #[error("cannot lock {}: {source}", path.display())]
+    Lock { path: PathBuf, source: std::io::Error },
+    #[error("cannot write {}: {source}", path.display())]
+    Write { path: PathBuf, source: std::io::Error },
+    #[error("cannot keep the lock {} for the driver: {source}", path.display())]
+    HandOver { path: PathBuf, source: std::io::Error },
+}
+
 /// The held lock of a sweep folder; released when dropped (or when the process exits).
 #[derive(Debug)]
 pub struct DirLock {
@@ -23,7 +44,7 @@ pub struct DirLock {
 
 impl DirLock {
     /// Lock `dir` (which must exist) for this process, or say who holds it.
-    pub fn acquire(dir: &Path) -> Result<DirLock, String> {
+    pub fn acquire(dir: &Path) -> Result<DirLock, LockError> {
         let path = dir.join(LOCK_FILE);
         let mut file = OpenOptions::new()
             .read(true)
@@ -31,7 +52,7 @@ impl DirLock {
             .create(true)
             .truncate(false)
             .open(&path)
-            .map_err(|e| format!("cannot open the lock file {}: {e}", path.display()))?;
+            .map_err(|source| LockError::Open { path: path.clone(), source })?;
         match file.try_lock() {
             Ok(()) => {}
             Err(TryLockError::WouldBlock) => {
@@ -39,21 +60,15 @@ impl DirLock {
                 let _ = file.read_to_string(&mut pid);
                 let pid = pid.trim();
                 let pid = if pid.is_empty() { "unknown".to_string() } else { pid.to_string() };
-                return Err(format!(
-                    "another sweep is running in {} (it holds the lock {}, PID {pid}); two sweeps into one \
-                     directory would run every pending run twice: wait for it to finish (or stop it: kill {pid}), \
-                     or choose another --out",
-                    dir.display(),
-                    path.display()
-                ));
+                return Err(LockError::Held { dir: dir.to_path_buf(), path, pid });
             }
-            Err(TryLockError::Error(e)) => return Err(format!("cannot lock {}: {e}", path.display())),
+            Err(TryLockError::Error(source)) => return Err(LockError::Lock { path, source }),
         }
         let pid = format!("{}\n", std::process::id());
         file.set_len(0)
             .and_then(|_| file.rewind())
             .and_then(|_| file.write_all(pid.as_bytes()))
-            .map_err(|e| format!("cannot write {}: {e}", path.display()))?;
+            .map_err(|source| LockError::Write { path: path.clone(), source })?;
         Ok(DirLock { file, path })
     }
 
@@ -65,7 +80,7 @@ impl DirLock {
     /// its number goes into [`LOCK_FD_ENV`] of `cmd`. The PID in the file stays right, since an
     /// exec keeps the process.
     #[cfg(unix)]
-    pub fn hand_over(&self, cmd: &mut std::process::Command) -> Result<(), String> {
+    pub fn hand_over(&self, cmd: &mut std::process::Command) -> Result<(), LockError> {
         use std::os::fd::AsRawFd;
         let fd = self.file.as_raw_fd();
         // SAFETY: F_GETFD/F_SETFD on a descriptor this struct owns; no memory is involved.
@@ -74,11 +89,7 @@ impl DirLock {
             flags >= 0 && libc::fcntl(fd, libc::F_SETFD, flags & !libc::FD_CLOEXEC) == 0
         };
         if !ok {
-            return Err(format!(
-                "cannot keep the lock {} for the driver: {}",
-                self.path.display(),
-                std::io::Error::last_os_error()
-            ));
+            return Err(LockError::HandOver { path: self.path.clone(), source: std::io::Error::last_os_error() });
         }
         cmd.env(LOCK_FD_ENV, fd.to_string());
         Ok(())
@@ -97,7 +108,9 @@ mod tests {
         let pid = std::process::id().to_string();
         assert_eq!(std::fs::read_to_string(dir.join(LOCK_FILE)).unwrap().trim(), pid);
         // flock belongs to the open file, so a second open in this process conflicts like another sweep
-        let e = DirLock::acquire(&dir).expect_err("the folder is locked");
+        let held = DirLock::acquire(&dir).expect_err("the folder is locked");
+        assert!(matches!(&held, LockError::Held { pid: p, .. } if *p == pid), "{held}");
+        let e = held.to_string();
         assert!(e.contains(&dir.join(LOCK_FILE).display().to_string()), "{e}");
         assert!(e.contains(&format!("PID {pid}")) && e.contains("another sweep"), "{e}");
         drop(first);

@@ -182,88 +182,129 @@ fn component_word(c: Component) -> &'static str {
     c.instance_name()
 }
 
-fn levenshtein(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut cur = vec![i + 1];
-        for (j, cb) in b.iter().enumerate() {
-            cur.push((prev[j] + (ca != *cb) as usize).min(prev[j + 1] + 1).min(cur[j] + 1));
+/// Why a SPEC is refused. Every variant but [`SpecError::Toml`] names the field (`plant.cart_mass`,
+/// `sweep.controllers[1]`, `[metrics]`) that [`SpecError::field`] returns.
+#[derive(Debug, thiserror::Error)]
+pub enum SpecError {
+    #[error("not valid TOML: {0}")]
+    Toml(#[from] toml::de::Error),
+    #[error("{field}: unknown key{} (expected one of: {})", did_you_mean(.suggestion), .expected.join(", "))]
+    UnknownKey { field: String, suggestion: Option<String>, expected: Vec<String> },
+    #[error("{field}: unknown parameter: {model} has no parameter {name}{}", did_you_mean(.suggestion))]
+    UnknownParameter { field: String, model: String, name: String, suggestion: Option<String> },
+    #[error("{field}: expected {expected}, found {found}")]
+    WrongType { field: String, expected: &'static str, found: &'static str },
+    /// A value the field cannot take, or keys that do not go together (the problem says which).
+    #[error("{field}: {problem}")]
+    Invalid { field: String, problem: String },
+    #[error("{model} has no enumeration parameter algorithm")]
+    NoAlgorithm { model: String },
+    #[error("the sweep has {runs} runs, more than the {max} one sweep may hold; split it")]
+    TooManyRuns { runs: usize, max: usize },
+}
+
+impl SpecError {
+    /// The SPEC field the error is about (`None` for a TOML syntax error or a whole-sweep limit).
+    pub fn field(&self) -> Option<&str> {
+        match self {
+            SpecError::Toml(_) | SpecError::TooManyRuns { .. } | SpecError::NoAlgorithm { .. } => None,
+            SpecError::UnknownKey { field, .. }
+            | SpecError::UnknownParameter { field, .. }
+            | SpecError::WrongType { field, .. }
+            | SpecError::Invalid { field, .. } => Some(field),
         }
-        prev = cur;
     }
-    prev[b.len()]
+}
+
+fn did_you_mean(suggestion: &Option<String>) -> String {
+    suggestion.as_ref().map(|s| format!(" (did you mean {s}?)")).unwrap_or_default()
+}
+
+fn invalid(field: &str, problem: impl Into<String>) -> SpecError {
+    SpecError::Invalid { field: field.to_string(), problem: problem.into() }
+}
+
+fn wrong_type(field: &str, expected: &'static str, found: &toml::Value) -> SpecError {
+    SpecError::WrongType { field: field.to_string(), expected, found: found.type_str() }
+}
+
+/// The closest of `candidates` to `name` (edit distance), when close enough to be a typo.
+fn closest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Option<String> {
+    let best = candidates.into_iter().map(|c| (strsim::levenshtein(name, c), c)).min();
+    match best {
+        Some((d, c)) if d <= 3.max(name.len() / 3) => Some(c.to_string()),
+        _ => None,
+    }
 }
 
 /// " (did you mean X?)" for the closest of `candidates`, when close enough.
 fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> String {
-    let best = candidates.into_iter().map(|c| (levenshtein(name, c), c)).min();
-    match best {
-        Some((d, c)) if d <= 3.max(name.len() / 3) => format!(" (did you mean {c}?)"),
-        _ => String::new(),
-    }
+    did_you_mean(&closest(name, candidates))
 }
 
-fn expect_keys(table: &toml::Table, where_: &str, allowed: &[&str]) -> Result<(), String> {
+fn expect_keys(table: &toml::Table, where_: &str, allowed: &[&str]) -> Result<(), SpecError> {
     for k in table.keys() {
         if !allowed.contains(&k.as_str()) {
             let prefix = if where_.is_empty() { String::new() } else { format!("{where_}.") };
-            return Err(format!(
-                "{prefix}{k}: unknown key{} (expected one of: {})",
-                suggest(k, allowed.iter().copied()),
-                allowed.join(", ")
-            ));
+            return Err(SpecError::UnknownKey {
+                field: format!("{prefix}{k}"),
+                suggestion: closest(k, allowed.iter().copied()),
+                expected: allowed.iter().map(|a| a.to_string()).collect(),
+            });
         }
     }
     Ok(())
 }
 
-fn number(v: &toml::Value, field: &str) -> Result<f64, String> {
+fn number(v: &toml::Value, field: &str) -> Result<f64, SpecError> {
     let x = match v {
         toml::Value::Integer(i) => *i as f64,
         toml::Value::Float(f) => *f,
-        other => return Err(format!("{field}: expected a number, found {}", other.type_str())),
+        other => return Err(wrong_type(&field, "a number", other)),
     };
     if !x.is_finite() {
-        return Err(format!("{field}: {x} is not a finite number"));
+        return Err(invalid(&field, format!("{x} is not a finite number")));
     }
     Ok(x)
 }
 
-fn positive_int(v: &toml::Value, field: &str) -> Result<usize, String> {
+fn positive_int(v: &toml::Value, field: &str) -> Result<usize, SpecError> {
     match v {
         toml::Value::Integer(i) if *i >= 1 => Ok(*i as usize),
-        toml::Value::Integer(i) => Err(format!("{field}: must be at least 1, found {i}")),
-        other => Err(format!("{field}: expected an integer, found {}", other.type_str())),
+        toml::Value::Integer(i) => Err(invalid(&field, format!("must be at least 1, found {i}"))),
+        other => Err(wrong_type(&field, "an integer", other)),
     }
 }
 
-fn pair(v: &toml::Value, field: &str) -> Result<(f64, f64), String> {
+fn pair(v: &toml::Value, field: &str) -> Result<(f64, f64), SpecError> {
     match v {
         toml::Value::Array(a) if a.len() == 2 => Ok((number(&a[0], field)?, number(&a[1], field)?)),
-        toml::Value::Array(a) => Err(format!("{field}: expected [low, high], found {} numbers", a.len())),
-        other => Err(format!("{field}: expected [low, high], found {}", other.type_str())),
+        toml::Value::Array(a) => Err(invalid(&field, format!("expected [low, high], found {} numbers", a.len()))),
+        other => Err(wrong_type(&field, "[low, high]", other)),
     }
 }
 
-fn string<'a>(v: &'a toml::Value, field: &str) -> Result<&'a str, String> {
-    v.as_str().ok_or_else(|| format!("{field}: expected a string, found {}", v.type_str()))
+fn string<'a>(v: &'a toml::Value, field: &str) -> Result<&'a str, SpecError> {
+    v.as_str().ok_or_else(|| wrong_type(&field, "a string", v))
 }
 
-fn table<'a>(v: &'a toml::Value, field: &str) -> Result<&'a toml::Table, String> {
-    v.as_table().ok_or_else(|| format!("[{field}]: expected a table, found {}", v.type_str()))
+fn table<'a>(v: &'a toml::Value, field: &str) -> Result<&'a toml::Table, SpecError> {
+    v.as_table().ok_or_else(|| wrong_type(&format!("[{field}]"), "a table", v))
 }
 
 /// The enumeration item named or numbered by `v`.
-fn item(v: &toml::Value, items: &[(String, i32)], field: &str) -> Result<AxisValue, String> {
+fn item(v: &toml::Value, items: &[(String, i32)], field: &str) -> Result<AxisValue, SpecError> {
     let names = || items.iter().map(|(n, v)| format!("\"{n}\" ({v})")).collect::<Vec<_>>().join(", ");
     match v {
         toml::Value::String(s) => {
             items.iter().find(|(n, _)| n == s).map(|(n, v)| AxisValue::Item(n.clone(), *v)).ok_or_else(|| {
-                format!(
-                    "{field}: \"{s}\" is not an item{} (items: {})",
-                    suggest(s, items.iter().map(|(n, _)| n.as_str())),
-                    names()
+                invalid(
+                    field,
+                    format!(
+                        "\"{s}\" is not an item{} (items: {})",
+                        suggest(s, items.iter().map(|(n, _)| n.as_str())),
+                        names()
+                    ),
                 )
             })
         }
@@ -271,8 +312,8 @@ fn item(v: &toml::Value, items: &[(String, i32)], field: &str) -> Result<AxisVal
             .iter()
             .find(|(_, v)| *v as i64 == *i)
             .map(|(n, v)| AxisValue::Item(n.clone(), *v))
-            .ok_or_else(|| format!("{field}: {i} is not an item value (items: {})", names())),
-        other => Err(format!("{field}: expected an item name, found {}", other.type_str())),
+            .ok_or_else(|| invalid(&field, format!("{i} is not an item value (items: {})", names()))),
+        other => Err(wrong_type(&field, "an item name", other)),
     }
 }
 
@@ -281,20 +322,20 @@ fn boolean_item(b: bool) -> AxisValue {
 }
 
 /// A single value of an entry whose target has kind `kind`.
-fn scalar(v: &toml::Value, target: &Target, field: &str) -> Result<AxisValue, String> {
+fn scalar(v: &toml::Value, target: &Target, field: &str) -> Result<AxisValue, SpecError> {
     match target {
         Target::FrictionScale => Ok(AxisValue::Num(number(v, field)?)),
         Target::Var { var, .. } => match &var.kind {
             Kind::Real => Ok(AxisValue::Num(number(v, field)?)),
             Kind::Integer => match v {
                 toml::Value::Integer(i) if i32::try_from(*i).is_ok() => Ok(AxisValue::Num(*i as f64)),
-                other => Err(format!("{field}: expected a 32-bit integer, found {other:?}")),
+                other => Err(invalid(&field, format!("expected a 32-bit integer, found {other:?}"))),
             },
             Kind::Enumeration(items) => item(v, items, field),
             // A Boolean is an axis of two items, "false" (0) and "true" (1).
             Kind::Boolean => match v {
                 toml::Value::Boolean(b) => Ok(boolean_item(*b)),
-                other => Err(format!("{field}: expected true or false, found {}", other.type_str())),
+                other => Err(wrong_type(&field, "true or false", other)),
             },
             Kind::String => unreachable!("refused when the entry is made"),
         },
@@ -314,7 +355,7 @@ impl Entry {
     }
 
     /// Check one value the entry can take; `what` says where it comes from.
-    fn check(&self, v: &AxisValue, what: &str) -> Result<(), String> {
+    fn check(&self, v: &AxisValue, what: &str) -> Result<(), SpecError> {
         let field = &self.field;
         let x = v.number();
         let unit = self.unit.as_deref().map(|u| format!(" {u}")).unwrap_or_default();
@@ -322,34 +363,32 @@ impl Entry {
         match &self.target {
             Target::FrictionScale => {
                 if x < 0.0 {
-                    return Err(format!("{field}: {x}{at} is negative: a friction level cannot be below 0"));
+                    return Err(invalid(&field, format!("{x}{at} is negative: a friction level cannot be below 0")));
                 }
             }
             Target::Var { var, factor, .. } => {
                 if matches!(v, AxisValue::Num(_)) && var.kind == Kind::Integer && x.fract() != 0.0 {
-                    return Err(format!("{field}: {x}{at} is not an integer"));
+                    return Err(invalid(&field, format!("{x}{at} is not an integer")));
                 }
                 let y = x * factor;
                 let positive =
                     STRICTLY_POSITIVE.contains(&var.name.as_str()) || var.description.contains("must be > 0");
                 if positive && y <= 0.0 {
-                    return Err(format!("{field}: {x}{unit}{at} is not allowed: {} must be > 0", var.name));
+                    return Err(invalid(&field, format!("{x}{unit}{at} is not allowed: {} must be > 0", var.name)));
                 }
                 if let Some(min) = var.min {
                     if y < min {
-                        return Err(format!(
-                            "{field}: {x}{unit}{at} is below the minimum {}{unit} of {}",
-                            min / factor,
-                            var.name
+                        return Err(invalid(
+                            &field,
+                            format!("{x}{unit}{at} is below the minimum {}{unit} of {}", min / factor, var.name),
                         ));
                     }
                 }
                 if let Some(max) = var.max {
                     if y > max {
-                        return Err(format!(
-                            "{field}: {x}{unit}{at} is above the maximum {}{unit} of {}",
-                            max / factor,
-                            var.name
+                        return Err(invalid(
+                            &field,
+                            format!("{x}{unit}{at} is above the maximum {}{unit} of {}", max / factor, var.name),
                         ));
                     }
                 }
@@ -384,7 +423,7 @@ impl Entry {
     }
 
     /// `n` samples from the entry's generator.
-    fn samples(&self, seed: u64, n: usize) -> Result<Vec<AxisValue>, String> {
+    fn samples(&self, seed: u64, n: usize) -> Result<Vec<AxisValue>, SpecError> {
         let mut rng = Rng::new(seed, &self.field);
         let round = |x: f64| AxisValue::Num(if self.is_integer() { x.round() } else { x });
         let mut out = Vec::with_capacity(n);
@@ -401,10 +440,7 @@ impl Entry {
                             Some((lo, hi)) if x < *lo || x > *hi => {
                                 tries += 1;
                                 if tries > 10_000 {
-                                    return Err(format!(
-                                        "{}: truncate = [{lo}, {hi}] keeps almost nothing of normal(mean {mean}, std {std})",
-                                        self.field
-                                    ));
+                                    return Err(invalid(&self.field, format!("truncate = [{lo}, {hi}] keeps almost nothing of normal(mean {mean}, std {std})")));
                                 }
                             }
                             _ => break round(x),
@@ -451,7 +487,7 @@ fn make_entry(
     v: &toml::Value,
     sampling: &Sampling,
     scenario: Option<(f64, &str)>,
-) -> Result<Entry, String> {
+) -> Result<Entry, SpecError> {
     let (target, unit) = if component == Component::Plant && name == "friction_scale" && scenario.is_none() {
         (Target::FrictionScale, None)
     } else {
@@ -462,20 +498,24 @@ fn make_entry(
             if component == Component::Plant {
                 names.push("friction_scale");
             }
-            format!(
-                "{field}: unknown parameter: {} has no parameter {var_name}{}",
-                model.name,
-                suggest(var_name, names.iter().copied())
-            )
+            SpecError::UnknownParameter {
+                field: field.clone(),
+                model: model.name.clone(),
+                name: var_name.to_string(),
+                suggestion: closest(var_name, names.iter().copied()),
+            }
         })?;
         if var.causality != "parameter" {
-            return Err(format!("{field}: {} is an {} of {}, not a parameter", var_name, var.causality, model.name));
+            return Err(invalid(
+                &field,
+                format!("{} is an {} of {}, not a parameter", var_name, var.causality, model.name),
+            ));
         }
         if component == Component::Controller && var_name == "algorithm" {
-            return Err(format!("{field}: the controller is chosen with [sweep] controllers = [\"SMC\", \"AFSMC\"]"));
+            return Err(invalid(&field, "the controller is chosen with [sweep] controllers = [\"SMC\", \"AFSMC\"]"));
         }
         if var.kind == Kind::String {
-            return Err(format!("{field}: {var_name} is a String parameter; the sweep cannot set it"));
+            return Err(invalid(&field, format!("{var_name} is a String parameter; the sweep cannot set it")));
         }
         let (factor, unit) = match scenario {
             Some((f, u)) => (f, Some(u.to_string())),
@@ -492,7 +532,7 @@ fn make_entry(
     entry.gen = match v {
         toml::Value::Array(list) => {
             if list.is_empty() {
-                return Err(format!("{field}: empty list of values"));
+                return Err(invalid(&field, "empty list of values"));
             }
             let vals = list
                 .iter()
@@ -523,22 +563,23 @@ fn make_entry(
             let sub = |k: &str| format!("{field}.{k}");
             if let Some(same) = get("same_as") {
                 if t.len() > 1 {
-                    return Err(format!("{field}: same_as takes no other keys"));
+                    return Err(invalid(&field, "same_as takes no other keys"));
                 }
                 Gen::SameAs(string(same, &sub("same_as"))?.to_string())
             } else if let Some(vals) = get("values") {
                 if t.len() > 1 {
-                    return Err(format!("{field}: values takes no other keys"));
+                    return Err(invalid(&field, "values takes no other keys"));
                 }
                 return make_entry(models, component, name, field, vals, sampling, scenario);
             } else {
                 if !entry.is_real() && !entry.is_integer() {
                     if matches!(&entry.target, Target::Var { var, .. } if var.kind == Kind::Boolean) {
-                        return Err(format!(
-                            "{field}: a Boolean takes true, false or [false, true], not a range or distribution"
+                        return Err(invalid(
+                            &field,
+                            "a Boolean takes true, false or [false, true], not a range or distribution",
                         ));
                     }
-                    return Err(format!("{field}: an enumeration takes a list of items, not a range or distribution"));
+                    return Err(invalid(&field, "an enumeration takes a list of items, not a range or distribution"));
                 }
                 let spacing = match get("spacing") {
                     None => false,
@@ -546,32 +587,35 @@ fn make_entry(
                         "linear" => false,
                         "log" => true,
                         other => {
-                            return Err(format!("{}: unknown spacing \"{other}\" (linear or log)", sub("spacing")))
+                            return Err(invalid(
+                                &sub("spacing"),
+                                format!("unknown spacing \"{other}\" (linear or log)"),
+                            ))
                         }
                     },
                 };
                 let dist = get("distribution").map(|d| string(d, &sub("distribution"))).transpose()?;
-                let forbid = |keys: &[&str], why: &str| -> Result<(), String> {
+                let forbid = |keys: &[&str], why: &str| -> Result<(), SpecError> {
                     for k in keys {
                         if t.contains_key(*k) {
-                            return Err(format!("{}: not used {why}", sub(k)));
+                            return Err(invalid(&sub(k), format!("not used {why}")));
                         }
                     }
                     Ok(())
                 };
-                let range = || -> Result<(f64, f64), String> {
-                    let r = get("range").ok_or_else(|| format!("{field}: needs range = [low, high]"))?;
+                let range = || -> Result<(f64, f64), SpecError> {
+                    let r = get("range").ok_or_else(|| invalid(&field, "needs range = [low, high]"))?;
                     let (lo, hi) = pair(r, &sub("range"))?;
                     if lo >= hi {
-                        return Err(format!(
-                            "{}: empty range [{lo}, {hi}]: the low bound must be below the high bound",
-                            sub("range")
+                        return Err(invalid(
+                            &sub("range"),
+                            format!("empty range [{lo}, {hi}]: the low bound must be below the high bound"),
                         ));
                     }
                     if spacing && lo <= 0.0 {
-                        return Err(format!(
-                            "{}: log spacing needs a positive range, found [{lo}, {hi}]",
-                            sub("range")
+                        return Err(invalid(
+                            &sub("range"),
+                            format!("log spacing needs a positive range, found [{lo}, {hi}]"),
                         ));
                     }
                     Ok((lo, hi))
@@ -581,21 +625,21 @@ fn make_entry(
                         forbid(&["mean", "std", "median", "sigma", "truncate"], "without a distribution")?;
                         let (lo, hi) = range()?;
                         let points = positive_int(
-                            get("points").ok_or_else(|| format!("{field}: a grid range needs points = N"))?,
+                            get("points").ok_or_else(|| invalid(&field, "a grid range needs points = N"))?,
                             &sub("points"),
                         )?;
                         if points < 2 {
-                            return Err(format!(
-                                "{}: a range needs at least 2 points (use a single value instead)",
-                                sub("points")
+                            return Err(invalid(
+                                &sub("points"),
+                                "a range needs at least 2 points (use a single value instead)",
                             ));
                         }
                         Gen::Range { lo, hi, points, log: spacing }
                     }
                     Some(d) if !random => {
-                        return Err(format!(
-                            "{}: distribution \"{d}\" needs [sweep] sampling = \"random\"",
-                            sub("distribution")
+                        return Err(invalid(
+                            &sub("distribution"),
+                            format!("distribution \"{d}\" needs [sweep] sampling = \"random\""),
                         ))
                     }
                     None | Some("uniform") | Some("loguniform") => {
@@ -604,9 +648,9 @@ fn make_entry(
                         let log = spacing || dist == Some("loguniform");
                         let (lo, hi) = range()?;
                         if log && lo <= 0.0 {
-                            return Err(format!(
-                                "{}: loguniform needs a positive range, found [{lo}, {hi}]",
-                                sub("range")
+                            return Err(invalid(
+                                &sub("range"),
+                                format!("loguniform needs a positive range, found [{lo}, {hi}]"),
                             ));
                         }
                         Gen::Uniform { lo, hi, log }
@@ -614,15 +658,15 @@ fn make_entry(
                     Some("normal") => {
                         forbid(&["range", "points", "spacing", "median", "sigma"], "by a normal distribution")?;
                         let mean =
-                            number(get("mean").ok_or_else(|| format!("{field}: normal needs mean"))?, &sub("mean"))?;
-                        let std = number(get("std").ok_or_else(|| format!("{field}: normal needs std"))?, &sub("std"))?;
+                            number(get("mean").ok_or_else(|| invalid(&field, "normal needs mean"))?, &sub("mean"))?;
+                        let std = number(get("std").ok_or_else(|| invalid(&field, "normal needs std"))?, &sub("std"))?;
                         if std <= 0.0 {
-                            return Err(format!("{}: must be > 0, found {std}", sub("std")));
+                            return Err(invalid(&sub("std"), format!("must be > 0, found {std}")));
                         }
                         let truncate = get("truncate").map(|t| pair(t, &sub("truncate"))).transpose()?;
                         if let Some((lo, hi)) = truncate {
                             if lo >= hi {
-                                return Err(format!("{}: empty range [{lo}, {hi}]", sub("truncate")));
+                                return Err(invalid(&sub("truncate"), format!("empty range [{lo}, {hi}]")));
                             }
                         }
                         Gen::Normal { mean, std, truncate }
@@ -633,26 +677,28 @@ fn make_entry(
                             "by a lognormal distribution",
                         )?;
                         let median = number(
-                            get("median").ok_or_else(|| format!("{field}: lognormal needs median"))?,
+                            get("median").ok_or_else(|| invalid(&field, "lognormal needs median"))?,
                             &sub("median"),
                         )?;
                         let sigma = number(
-                            get("sigma").ok_or_else(|| format!("{field}: lognormal needs sigma"))?,
+                            get("sigma").ok_or_else(|| invalid(&field, "lognormal needs sigma"))?,
                             &sub("sigma"),
                         )?;
                         if median <= 0.0 {
-                            return Err(format!("{}: must be > 0, found {median}", sub("median")));
+                            return Err(invalid(&sub("median"), format!("must be > 0, found {median}")));
                         }
                         if sigma <= 0.0 {
-                            return Err(format!("{}: must be > 0, found {sigma}", sub("sigma")));
+                            return Err(invalid(&sub("sigma"), format!("must be > 0, found {sigma}")));
                         }
                         Gen::LogNormal { median, sigma }
                     }
                     Some(other) => {
-                        return Err(format!(
-                            "{}: unknown distribution \"{other}\"{} (uniform, loguniform, normal, lognormal)",
-                            sub("distribution"),
-                            suggest(other, ["uniform", "loguniform", "normal", "lognormal"])
+                        return Err(invalid(
+                            &sub("distribution"),
+                            format!(
+                                "unknown distribution \"{other}\"{} (uniform, loguniform, normal, lognormal)",
+                                suggest(other, ["uniform", "loguniform", "normal", "lognormal"])
+                            ),
                         ))
                     }
                 }
@@ -701,13 +747,13 @@ fn key_positions(text: &str, section: &str) -> std::collections::HashMap<String,
 
 impl Spec {
     /// Parse and check `text` against the two model descriptions.
-    pub fn parse(text: &str, plant: &Model, controller: &Model) -> Result<Spec, String> {
-        let doc: toml::Table = text.parse().map_err(|e| format!("not valid TOML: {e}"))?;
+    pub fn parse(text: &str, plant: &Model, controller: &Model) -> Result<Spec, SpecError> {
+        let doc: toml::Table = text.parse()?;
         expect_keys(&doc, "", &["sweep", "scenario", "plant", "controller", "metrics", "report"])?;
         let models = Models { plant, controller };
         let empty = toml::Table::new();
         let section =
-            |k: &str| -> Result<&toml::Table, String> { doc.get(k).map(|v| table(v, k)).unwrap_or(Ok(&empty)) };
+            |k: &str| -> Result<&toml::Table, SpecError> { doc.get(k).map(|v| table(v, k)).unwrap_or(Ok(&empty)) };
 
         // [sweep]
         let sw = section("sweep")?;
@@ -715,18 +761,23 @@ impl Spec {
         let name = sw.get("name").map(|v| string(v, "sweep.name")).transpose()?.unwrap_or("sweep").to_string();
         let alg_items = match controller.var("algorithm").map(|v| &v.kind) {
             Some(Kind::Enumeration(items)) => items.clone(),
-            _ => return Err(format!("{} has no enumeration parameter algorithm", controller.name)),
+            _ => return Err(SpecError::NoAlgorithm { model: controller.name.clone() }),
         };
         let controllers = match sw.get("controllers") {
             None => ipc_sim::ALGORITHMS.iter().map(|(n, v)| (n.to_string(), *v)).collect::<Vec<_>>(),
-            Some(toml::Value::Array(list)) if list.is_empty() => return Err("sweep.controllers: empty list".into()),
+            Some(toml::Value::Array(list)) if list.is_empty() => {
+                return Err(invalid("sweep.controllers", "empty list"))
+            }
             Some(toml::Value::Array(list)) => {
                 let mut out = Vec::new();
                 for (i, c) in list.iter().enumerate() {
                     match item(c, &alg_items, &format!("sweep.controllers[{i}]"))? {
                         AxisValue::Item(n, v) => {
                             if out.iter().any(|(m, _): &(String, i32)| *m == n) {
-                                return Err(format!("sweep.controllers[{i}]: {n} is listed twice"));
+                                return Err(invalid(
+                                    &format!("sweep.controllers[{i}]"),
+                                    format!("{n} is listed twice"),
+                                ));
                             }
                             out.push((n, v))
                         }
@@ -735,38 +786,38 @@ impl Spec {
                 }
                 out
             }
-            Some(other) => return Err(format!("sweep.controllers: expected a list, found {}", other.type_str())),
+            Some(other) => return Err(wrong_type("sweep.controllers", "a list", other)),
         };
         let sampling = match sw.get("sampling").map(|v| string(v, "sweep.sampling")).transpose()? {
             None | Some("grid") => {
                 for k in ["samples", "seed"] {
                     if sw.contains_key(k) {
-                        return Err(format!("sweep.{k}: only used with sampling = \"random\""));
+                        return Err(invalid(&format!("sweep.{k}"), "only used with sampling = \"random\""));
                     }
                 }
                 Sampling::Grid
             }
             Some("random") => {
                 let samples = positive_int(
-                    sw.get("samples").ok_or("sweep.samples: random sampling needs samples = N")?,
+                    sw.get("samples").ok_or_else(|| invalid("sweep.samples", "random sampling needs samples = N"))?,
                     "sweep.samples",
                 )?;
                 let seed = match sw.get("seed") {
                     None => {
-                        return Err(
-                            "sweep.seed: random sampling needs a seed (an integer), so that the sweep can be repeated"
-                                .into(),
-                        )
+                        return Err(invalid(
+                            "sweep.seed",
+                            "random sampling needs a seed (an integer), so that the sweep can be repeated",
+                        ))
                     }
                     Some(toml::Value::Integer(s)) => *s as u64,
-                    Some(other) => return Err(format!("sweep.seed: expected an integer, found {}", other.type_str())),
+                    Some(other) => return Err(wrong_type("sweep.seed", "an integer", other)),
                 };
                 Sampling::Random { samples, seed }
             }
             Some(other) => {
-                return Err(format!(
-                    "sweep.sampling: unknown sampling \"{other}\"{} (grid or random)",
-                    suggest(other, ["grid", "random"])
+                return Err(invalid(
+                    "sweep.sampling",
+                    format!("unknown sampling \"{other}\"{} (grid or random)", suggest(other, ["grid", "random"])),
                 ))
             }
         };
@@ -779,20 +830,21 @@ impl Spec {
         let stop_time = sc.get("stop_time").map(|v| number(v, "scenario.stop_time")).transpose()?.unwrap_or(PAPER_STOP);
         let step = sc.get("step").map(|v| number(v, "scenario.step")).transpose()?.unwrap_or(PAPER_STEP);
         if step <= 0.0 {
-            return Err(format!("scenario.step: must be > 0, found {step}"));
+            return Err(invalid("scenario.step", format!("must be > 0, found {step}")));
         }
         if stop_time <= LATE_WINDOW {
-            return Err(format!(
-                "scenario.stop_time: must be longer than {LATE_WINDOW} s (settling is judged on the last {LATE_WINDOW} s), found {stop_time}"
-            ));
+            return Err(invalid("scenario.stop_time", format!("must be longer than {LATE_WINDOW} s (settling is judged on the last {LATE_WINDOW} s), found {stop_time}")));
         }
         let steps_f = stop_time / step;
         let steps = steps_f.round() as usize;
         if (steps_f - steps as f64).abs() > 1e-6 * steps_f.max(1.0) {
-            return Err(format!("scenario.step: {step} s does not divide stop_time = {stop_time} s into whole steps"));
+            return Err(invalid(
+                "scenario.step",
+                format!("{step} s does not divide stop_time = {stop_time} s into whole steps"),
+            ));
         }
         if steps > 100_000_000 {
-            return Err(format!("scenario.step: {steps} steps per run is too many"));
+            return Err(invalid("scenario.step", format!("{steps} steps per run is too many")));
         }
 
         // Entries: scenario state, plant, controller.
@@ -826,12 +878,9 @@ impl Spec {
                     (&a.target, &b.target)
                 {
                     if ca == cb && va.name == vb.name {
-                        return Err(format!(
-                            "{}: sets {}.{} which {} sets already",
-                            a.field,
-                            component_word(*ca),
-                            va.name,
-                            b.field
+                        return Err(invalid(
+                            &a.field,
+                            format!("sets {}.{} which {} sets already", component_word(*ca), va.name, b.field),
                         ));
                     }
                 }
@@ -866,28 +915,30 @@ impl Spec {
                         "controller" => Some((Component::Controller, n)),
                         _ => None,
                     })
-                    .ok_or_else(|| format!("{field}.same_as: \"{other}\" is not plant.NAME or controller.NAME"))?;
-                let var = models
-                    .of(comp)
-                    .var(name)
-                    .filter(|v| v.causality == "parameter")
-                    .ok_or_else(|| format!("{field}.same_as: {} has no parameter {name}", models.of(comp).name))?;
+                    .ok_or_else(|| {
+                        invalid(
+                            &format!("{field}.same_as"),
+                            format!("\"{other}\" is not plant.NAME or controller.NAME"),
+                        )
+                    })?;
+                let var = models.of(comp).var(name).filter(|v| v.causality == "parameter").ok_or_else(|| {
+                    invalid(&format!("{field}.same_as"), format!("{} has no parameter {name}", models.of(comp).name))
+                })?;
                 let Target::Var { var: mine, .. } = &entries[i].target else {
-                    return Err(format!("{field}: same_as applies to FMU parameters only"));
+                    return Err(invalid(&field, "same_as applies to FMU parameters only"));
                 };
                 if mine.kind != var.kind {
-                    return Err(format!(
-                        "{field}.same_as: {other} is {}, {field} is {}",
-                        var.kind.word(),
-                        mine.kind.word()
+                    return Err(invalid(
+                        &format!("{field}.same_as"),
+                        format!("{other} is {}, {field} is {}", var.kind.word(), mine.kind.word()),
                     ));
                 }
                 if entries[i].field == *other {
-                    return Err(format!("{field}.same_as: refers to itself"));
+                    return Err(invalid(&format!("{field}.same_as"), "refers to itself"));
                 }
                 if let Some(j) = entries.iter().position(|e| e.field == *other) {
                     if matches!(entries[j].gen, Gen::SameAs(_)) {
-                        return Err(format!("{field}.same_as: {other} is itself a same_as"));
+                        return Err(invalid(&format!("{field}.same_as"), format!("{other} is itself a same_as")));
                     }
                 }
             }
@@ -904,9 +955,12 @@ impl Spec {
                         match &e.gen {
                             Gen::Values(v) if v.len() == 1 => friction_base[k] = v[0].number(),
                             _ => {
-                                return Err(format!(
-                                    "{}: cannot vary together with {} (which multiplies it); give it a single value",
-                                    e.field, fs.field
+                                return Err(invalid(
+                                    &e.field,
+                                    format!(
+                                        "cannot vary together with {} (which multiplies it); give it a single value",
+                                        fs.field
+                                    ),
                                 ))
                             }
                         }
@@ -917,9 +971,12 @@ impl Spec {
                             _ => false,
                         };
                         if none {
-                            return Err(format!(
-                                "{}: {} needs the paper friction curve; remove {} or set it to \"paper\"",
-                                e.field, fs.field, e.field
+                            return Err(invalid(
+                                &e.field,
+                                format!(
+                                    "{} needs the paper friction curve; remove {} or set it to \"paper\"",
+                                    fs.field, e.field
+                                ),
                             ));
                         }
                     }
@@ -938,7 +995,10 @@ impl Spec {
                     let f = format!("metrics.record[{i}]");
                     let s = string(m, &f)?;
                     let known = METRICS.iter().find(|k| **k == s).ok_or_else(|| {
-                        format!("{f}: unknown metric \"{s}\"{} (known: {})", suggest(s, METRICS), METRICS.join(", "))
+                        invalid(
+                            &f,
+                            format!("unknown metric \"{s}\"{} (known: {})", suggest(s, METRICS), METRICS.join(", ")),
+                        )
                     })?;
                     if !out.contains(known) {
                         out.push(*known);
@@ -947,14 +1007,12 @@ impl Spec {
                 // keep column order
                 METRICS.iter().copied().filter(|m| out.contains(m)).collect()
             }
-            Some(other) => {
-                return Err(format!("metrics.record: expected a list of metric names, found {}", other.type_str()))
-            }
+            Some(other) => return Err(wrong_type("metrics.record", "a list of metric names", other)),
         };
         let x_limit = me.get("x_limit").map(|v| number(v, "metrics.x_limit")).transpose()?;
         if let Some(x) = x_limit {
             if x <= 0.0 {
-                return Err(format!("metrics.x_limit: must be > 0, found {x}"));
+                return Err(invalid("metrics.x_limit", format!("must be > 0, found {x}")));
             }
         }
 
@@ -969,21 +1027,26 @@ impl Spec {
                 for (i, f) in [&x, &y].into_iter().enumerate() {
                     match entries.iter().find(|e| e.field == *f) {
                         Some(e) if e.varies() => {}
-                        Some(_) => return Err(format!("report.map[{i}]: {f} is not varied by the sweep")),
+                        Some(_) => {
+                            return Err(invalid(&format!("report.map[{i}]"), format!("{f} is not varied by the sweep")))
+                        }
                         None => {
-                            return Err(format!(
-                                "report.map[{i}]: {f} is not a parameter of the sweep{}",
-                                suggest(f, entries.iter().map(|e| e.field.as_str()))
+                            return Err(invalid(
+                                &format!("report.map[{i}]"),
+                                format!(
+                                    "{f} is not a parameter of the sweep{}",
+                                    suggest(f, entries.iter().map(|e| e.field.as_str()))
+                                ),
                             ))
                         }
                     }
                 }
                 if x == y {
-                    return Err("report.map: the two axes are the same".into());
+                    return Err(invalid("report.map", "the two axes are the same"));
                 }
                 Some((x, y))
             }
-            Some(_) => return Err("report.map: expected two parameter names, [\"plant.X\", \"plant.Y\"]".into()),
+            Some(_) => return Err(invalid("report.map", "expected two parameter names, [\"plant.X\", \"plant.Y\"]")),
         };
 
         let spec =
@@ -991,19 +1054,21 @@ impl Spec {
         for e in spec.varied() {
             if let Some(law) = e.law {
                 if !spec.controllers.iter().any(|(c, _)| c == law) {
-                    return Err(format!(
-                        "{}: only {law} uses it, and the sweep runs {} only: add {law} to [sweep] controllers, or \
+                    return Err(invalid(
+                        &e.field,
+                        format!(
+                            "only {law} uses it, and the sweep runs {} only: add {law} to [sweep] controllers, or \
                          hold {} at one value",
-                        e.field,
-                        spec.controllers.iter().map(|c| c.0.as_str()).collect::<Vec<_>>().join(", "),
-                        e.field
+                            spec.controllers.iter().map(|c| c.0.as_str()).collect::<Vec<_>>().join(", "),
+                            e.field
+                        ),
                     ));
                 }
             }
         }
         let runs = spec.run_count();
         if runs > MAX_RUNS {
-            return Err(format!("the sweep has {runs} runs, more than the {MAX_RUNS} one sweep may hold; split it"));
+            return Err(SpecError::TooManyRuns { runs, max: MAX_RUNS });
         }
         Ok(spec)
     }
@@ -1057,7 +1122,7 @@ impl Spec {
     }
 
     /// The value of every entry at every point (entries x points), checked.
-    fn entry_values(&self, plant: &Model, controller: &Model) -> Result<Vec<Vec<AxisValue>>, String> {
+    fn entry_values(&self, plant: &Model, controller: &Model) -> Result<Vec<Vec<AxisValue>>, SpecError> {
         let n = self.point_count();
         let mut cols: Vec<Vec<AxisValue>> = Vec::new();
         match self.sampling {
@@ -1097,9 +1162,9 @@ impl Spec {
                     None => {
                         let (c, name) = other.split_once('.').unwrap_or(("", ""));
                         let model = if c == "plant" { plant } else { controller };
-                        let var = model
-                            .var(name)
-                            .ok_or_else(|| format!("{}.same_as: no variable {other}", self.entries[i].field))?;
+                        let var = model.var(name).ok_or_else(|| {
+                            invalid(&format!("{}.same_as", self.entries[i].field), format!("no variable {other}"))
+                        })?;
                         let x = var.start_number().unwrap_or(0.0);
                         let v = match &var.kind {
                             Kind::Boolean => boolean_item(x != 0.0),
@@ -1131,7 +1196,7 @@ impl Spec {
     /// without gaps; a grid point that would repeat a law's run (it differs only in another
     /// law's parameter) has no run of that law.
     #[allow(clippy::needless_range_loop)] // cols[entry][point]
-    pub fn expand(&self, plant: &Model, controller: &Model) -> Result<Vec<Run>, String> {
+    pub fn expand(&self, plant: &Model, controller: &Model) -> Result<Vec<Run>, SpecError> {
         let n = self.point_count();
         let cols = self.entry_values(plant, controller)?;
         let varied: Vec<usize> = (0..self.entries.len()).filter(|&i| self.entries[i].varies()).collect();

@@ -49,7 +49,8 @@ fn a_dry_run_needs_no_folder_and_a_sweep_does() {
         Prepared::Ready { .. } => panic!("a dry run prepared a folder"),
     }
     let e = prepare(&request(&spec, None, &fmu_dir, false)).err().unwrap();
-    assert!(e.contains("--out DIR"), "{e}");
+    assert!(matches!(e, ipc_sweep::plan::PlanError::NoFolder), "{e}");
+    assert!(e.to_string().contains("--out DIR"), "{e}");
     let out = dir.join("sweep");
     match prepare(&request(&spec, Some(out.clone()), &fmu_dir, false)).unwrap() {
         Prepared::Ready { lock, .. } => drop(lock),
@@ -67,7 +68,7 @@ fn a_sweep_that_fails_half_way_removes_what_it_wrote_and_its_lock() {
     // runs.jsonl goes through runs.tmp: a folder of that name fails the write after spec.toml.
     std::fs::create_dir_all(out.join("runs.tmp")).unwrap();
     let e = prepare(&request(&spec, Some(out.clone()), &fmu_dir, false)).err().unwrap();
-    assert!(e.contains("runs.tmp"), "{e}");
+    assert!(e.to_string().contains("runs.tmp"), "{e}");
     assert_eq!(names(&out), ["runs.tmp"], "only what was there before stays");
     // The lock is released: the next sweep into the folder is not refused for it.
     std::fs::remove_dir(out.join("runs.tmp")).unwrap();

@@ -3,7 +3,7 @@
 //! sampling expand as specified, Boolean parameters are axes of two items.
 
 use ipc_sweep::model::{self, Model};
-use ipc_sweep::spec::{self, Spec};
+use ipc_sweep::spec::{self, Spec, SpecError};
 
 /// The model descriptions the bundled FMUs carry, generated from the FMU crates (no
 /// target/fmu needed).
@@ -17,13 +17,13 @@ fn models() -> (Model, Model) {
     (p, c)
 }
 
-fn parse(text: &str) -> Result<Spec, String> {
+fn parse(text: &str) -> Result<Spec, SpecError> {
     let (p, c) = models();
     Spec::parse(text, &p, &c)
 }
 
 /// Parse and expand: the checks `ipc sweep` makes before anything is written.
-fn check(text: &str) -> Result<usize, String> {
+fn check(text: &str) -> Result<usize, SpecError> {
     let (p, c) = models();
     let s = Spec::parse(text, &p, &c)?;
     Ok(s.expand(&p, &c)?.len())
@@ -53,9 +53,35 @@ fn bad_specs_name_the_field() {
     for (text, want) in cases {
         match check(text) {
             Ok(_) => panic!("accepted: {text}"),
-            Err(e) => assert!(e.contains(want), "{text}: error {e:?} does not name {want:?}"),
+            Err(e) => {
+                let message = e.to_string();
+                assert!(message.contains(want), "{text}: error {message:?} does not name {want:?}");
+                // The field a refusal names is the one the message starts with.
+                if let Some(field) = e.field() {
+                    assert!(message.starts_with(&format!("{field}: ")), "{message:?} vs field {field}");
+                }
+            }
         }
     }
+}
+
+#[test]
+fn typos_are_typed_with_their_closest_name() {
+    match check("[plant]\npendulum_lenght = 0.5\n") {
+        Err(SpecError::UnknownParameter { field, model, suggestion, .. }) => {
+            assert_eq!((field.as_str(), model.as_str()), ("plant.pendulum_lenght", "IPC_Plant"));
+            assert_eq!(suggestion.as_deref(), Some("pendulum_length"));
+        }
+        other => panic!("{:?}", other.err()),
+    }
+    match check("[sweep]\nsampels = 5\n") {
+        Err(e @ SpecError::UnknownKey { .. }) => {
+            assert_eq!(e.field(), Some("sweep.sampels"));
+            assert!(e.to_string().contains("(did you mean samples?)"), "{e}");
+        }
+        other => panic!("{:?}", other.err()),
+    }
+    assert!(matches!(check("[sweep\n"), Err(SpecError::Toml(_))));
 }
 
 #[test]
@@ -201,5 +227,6 @@ fn the_law_of_a_parameter_comes_from_the_algorithm_names() {
     assert!(owned.contains(&"smc_Q") && owned.contains(&"afsmc_width"), "{owned:?}");
     // a law's own parameter in a sweep that does not run the law is refused
     let e = parse("[sweep]\ncontrollers = [\"AFSMC\"]\n[controller]\nsmc_Q = [4.0, 8.0]\n").err().unwrap();
-    assert!(e.contains("controller.smc_Q") && e.contains("only SMC uses it"), "{e}");
+    assert_eq!(e.field(), Some("controller.smc_Q"));
+    assert!(e.to_string().contains("only SMC uses it"), "{e}");
 }

@@ -93,66 +93,37 @@ fn json_values(text: &str) -> Result<Vec<(String, Value)>> {
 }
 
 /// The `ssv:Parameter` elements of an SSV document: name and the value of its one typed child
-/// (`ssv:Real`, `ssv:Integer`, `ssv:Boolean`, `ssv:Enumeration`), read with `xmlparser` (already
-/// in the tree through rust-fmi's schema). Other elements (units, enumerations) are skipped.
+/// (`ssv:Real`, `ssv:Integer`, `ssv:Boolean`, `ssv:Enumeration`), read with the workspace's XML
+/// reader (`ipc_package::xml`). Other elements (units, enumerations) are skipped.
 fn ssv_values(text: &str) -> Result<Vec<(String, Value)>> {
-    use xmlparser::{ElementEnd, Token, Tokenizer};
-    let unescape = |s: &str| {
-        s.replace("&lt;", "<").replace("&gt;", ">").replace("&quot;", "\"").replace("&apos;", "'").replace("&amp;", "&")
-    };
-    let mut out = Vec::new();
-    // The element being read, its attributes so far, and the name of the open Parameter.
-    let mut element = String::new();
-    let mut attributes: Vec<(String, String)> = Vec::new();
-    let mut parameter: Option<String> = None;
-    let mut found_set = false;
-    for token in Tokenizer::from(text) {
-        let token = token.map_err(|e| anyhow!("not a well-formed SSV file: {e}"))?;
-        match token {
-            Token::ElementStart { local, .. } => {
-                element = local.as_str().to_string();
-                attributes.clear();
-                found_set |= element == "ParameterSet";
-            }
-            Token::Attribute { local, value, .. } => attributes.push((local.as_str().into(), unescape(value.as_str()))),
-            Token::ElementEnd { end: ElementEnd::Open | ElementEnd::Empty, .. } => {
-                let attr = |n: &str| attributes.iter().find(|(k, _)| k == n).map(|(_, v)| v.clone());
-                match element.as_str() {
-                    "Parameter" => {
-                        parameter = Some(attr("name").ok_or_else(|| anyhow!("an ssv:Parameter without a name"))?)
-                    }
-                    kind @ ("Real" | "Integer" | "Boolean" | "Enumeration") => {
-                        if let Some(name) = parameter.take() {
-                            let raw = attr("value").ok_or_else(|| anyhow!("{name}: ssv:{kind} without a value"))?;
-                            let value = match kind {
-                                "Real" | "Integer" => Value::Number(
-                                    raw.trim().parse().map_err(|_| anyhow!("{name}: '{raw}' is not a number"))?,
-                                ),
-                                "Boolean" => match raw.trim() {
-                                    "true" | "1" => Value::Boolean(true),
-                                    "false" | "0" => Value::Boolean(false),
-                                    _ => bail!("{name}: '{raw}' is not a boolean"),
-                                },
-                                _ => Value::Item(raw),
-                            };
-                            out.push((name, value));
-                        }
-                    }
-                    _ => {}
-                }
-            }
-            Token::ElementEnd { end: ElementEnd::Close(_, local), .. } if local.as_str() == "Parameter" => {
-                if let Some(name) = parameter.take() {
-                    bail!(
-                        "{name}: ssv:Parameter without a value (ssv:Real, ssv:Integer, ssv:Boolean or ssv:Enumeration)"
-                    );
-                }
-            }
-            _ => {}
-        }
-    }
-    if !found_set {
+    let root = ipc_package::xml::parse(text).map_err(|e| anyhow!("not a well-formed SSV file: {e}"))?;
+    if root.descendants_named("ParameterSet").is_empty() {
         bail!("not an SSV parameter set (no ssv:ParameterSet element)");
+    }
+    let mut out = Vec::new();
+    for parameter in root.descendants_named("Parameter") {
+        let name = parameter.attr("name").ok_or_else(|| anyhow!("an ssv:Parameter without a name"))?.to_string();
+        let typed = parameter
+            .children
+            .iter()
+            .find(|c| matches!(c.name.as_str(), "Real" | "Integer" | "Boolean" | "Enumeration"))
+            .ok_or_else(|| {
+                anyhow!("{name}: ssv:Parameter without a value (ssv:Real, ssv:Integer, ssv:Boolean or ssv:Enumeration)")
+            })?;
+        let kind = typed.name.as_str();
+        let raw = typed.attr("value").ok_or_else(|| anyhow!("{name}: ssv:{kind} without a value"))?;
+        let value = match kind {
+            "Real" | "Integer" => {
+                Value::Number(raw.trim().parse().map_err(|_| anyhow!("{name}: '{raw}' is not a number"))?)
+            }
+            "Boolean" => match raw.trim() {
+                "true" | "1" => Value::Boolean(true),
+                "false" | "0" => Value::Boolean(false),
+                _ => bail!("{name}: '{raw}' is not a boolean"),
+            },
+            _ => Value::Item(raw.to_string()),
+        };
+        out.push((name, value));
     }
     Ok(out)
 }
