@@ -1,61 +1,14 @@
-//! Student's t distribution: its tail probability from the regularised incomplete beta
-//! function, and its quantile, exact in closed form for 1 and 2 degrees of freedom and by
-//! inverting the tail numerically for the rest (the intervals of a fit with few windows need
-//! the exact quantile: an expansion around the normal one is 3 % too small at 2 degrees of
-//! freedom).
+//! Student's t distribution for the held-out decision and the fit's intervals: its tail
+//! probability and its quantile for any real degrees of freedom (the intervals of a fit with few
+//! windows need the exact quantile: an expansion around the normal one is 3 % too small at 2
+//! degrees of freedom). The distribution is `statrs`'s; this module keeps the names and
+//! conventions the callers use (NaN for arguments outside the domain).
 
-use std::f64::consts::PI;
+use statrs::distribution::{ContinuousCDF, StudentsT};
 
-/// `ln Gamma(x)` for `x > 0` (Lanczos approximation, g = 7, 9 terms; relative error about
-/// 1e-15), with the reflection formula below 1/2.
-fn ln_gamma(x: f64) -> f64 {
-    const G: f64 = 7.0;
-    const C: [f64; 9] = [
-        0.999_999_999_999_809_9,
-        676.520_368_121_885_1,
-        -1_259.139_216_722_402_8,
-        771.323_428_777_653_1,
-        -176.615_029_162_140_6,
-        12.507_343_278_686_905,
-        -0.138_571_095_265_720_12,
-        9.984_369_578_019_572e-6,
-        1.505_632_735_149_311_6e-7,
-    ];
-    if x < 0.5 {
-        return (PI / (PI * x).sin().abs()).ln() - ln_gamma(1.0 - x);
-    }
-    let x = x - 1.0;
-    let series = C[0] + (1..9).map(|i| C[i] / (x + i as f64)).sum::<f64>();
-    let t = x + G + 0.5;
-    0.5 * (2.0 * PI).ln() + (x + 0.5) * t.ln() - t + series.ln()
-}
-
-/// The continued fraction of the incomplete beta function (modified Lentz), converging fast
-/// for `x < (a + 1) / (a + b + 2)`.
-fn beta_fraction(a: f64, b: f64, x: f64) -> f64 {
-    const TINY: f64 = 1e-300;
-    let mut c = 1.0;
-    let mut d = 1.0 - (a + b) * x / (a + 1.0);
-    d = 1.0 / if d.abs() < TINY { TINY } else { d };
-    let mut f = d;
-    for m in 1..=500 {
-        let m = m as f64;
-        let even = m * (b - m) * x / ((a + 2.0 * m - 1.0) * (a + 2.0 * m));
-        let odd = -(a + m) * (a + b + m) * x / ((a + 2.0 * m) * (a + 2.0 * m + 1.0));
-        for coefficient in [even, odd] {
-            d = 1.0 + coefficient * d;
-            d = 1.0 / if d.abs() < TINY { TINY } else { d };
-            c = 1.0 + coefficient / c;
-            if c.abs() < TINY {
-                c = TINY;
-            }
-            f *= c * d;
-        }
-        if (c * d - 1.0).abs() < 1e-16 {
-            break;
-        }
-    }
-    f
+/// Student's t with `dof` degrees of freedom, centred at 0 with scale 1; `None` unless `dof > 0`.
+fn standard_t(dof: f64) -> Option<StudentsT> {
+    StudentsT::new(0.0, 1.0, dof).ok()
 }
 
 /// The regularised incomplete beta function `I_x(a, b)`, `a, b > 0`, `0 <= x <= 1`.
@@ -66,76 +19,21 @@ pub fn incomplete_beta(a: f64, b: f64, x: f64) -> f64 {
     if x >= 1.0 {
         return 1.0;
     }
-    let ln_front = ln_gamma(a + b) - ln_gamma(a) - ln_gamma(b) + a * x.ln() + b * (1.0 - x).ln();
-    if x < (a + 1.0) / (a + b + 2.0) {
-        ln_front.exp() * beta_fraction(a, b, x) / a
-    } else {
-        1.0 - ln_front.exp() * beta_fraction(b, a, 1.0 - x) / b
-    }
+    statrs::function::beta::beta_reg(a, b, x)
 }
 
-/// `P(T > t)` for Student's t with `dof > 0` degrees of freedom.
+/// `P(T > t)` for Student's t with `dof > 0` degrees of freedom; NaN for `dof <= 0`.
 pub fn student_t_tail(t: f64, dof: f64) -> f64 {
-    let half = 0.5 * incomplete_beta(0.5 * dof, 0.5, dof / (dof + t * t));
-    if t >= 0.0 {
-        half
-    } else {
-        1.0 - half
-    }
-}
-
-/// Density of Student's t.
-fn student_t_density(t: f64, dof: f64) -> f64 {
-    (ln_gamma(0.5 * (dof + 1.0))
-        - ln_gamma(0.5 * dof)
-        - 0.5 * (dof * PI).ln()
-        - 0.5 * (dof + 1.0) * (t * t / dof).ln_1p())
-    .exp()
+    standard_t(dof).map_or(f64::NAN, |d| d.sf(t))
 }
 
 /// The `p` quantile of Student's t with `dof > 0` degrees of freedom (any real `dof`); NaN for
 /// `p` outside (0, 1) or `dof <= 0`.
 pub fn student_t_quantile(p: f64, dof: f64) -> f64 {
-    if !(p > 0.0 && p < 1.0 && dof > 0.0) {
+    if !(p > 0.0 && p < 1.0) {
         return f64::NAN;
     }
-    if p < 0.5 {
-        return -student_t_quantile(1.0 - p, dof);
-    }
-    if dof == 1.0 {
-        return (PI * (p - 0.5)).tan();
-    }
-    if dof == 2.0 {
-        return (2.0 * p - 1.0) / (2.0 * p * (1.0 - p)).sqrt();
-    }
-    let q = 1.0 - p;
-    // Bracket the root of tail(t) = q, then Newton steps (the tail is convex for t > 0, so
-    // from the left they approach the root monotonically), bisecting whenever a step leaves
-    // the bracket.
-    let (mut lo, mut hi) = (0.0, 1.0);
-    while student_t_tail(hi, dof) > q {
-        lo = hi;
-        hi *= 2.0;
-        if !hi.is_finite() {
-            return f64::INFINITY;
-        }
-    }
-    let mut t = lo;
-    for _ in 0..200 {
-        let excess = student_t_tail(t, dof) - q;
-        if excess > 0.0 {
-            lo = t;
-        } else {
-            hi = t;
-        }
-        let newton = t + excess / student_t_density(t, dof);
-        let next = if newton > lo && newton < hi { newton } else { 0.5 * (lo + hi) };
-        if (next - t).abs() <= 4.0 * f64::EPSILON * next || hi - lo <= 4.0 * f64::EPSILON * hi {
-            return next;
-        }
-        t = next;
-    }
-    t
+    standard_t(dof).map_or(f64::NAN, |d| d.inverse_cdf(p))
 }
 
 /// The 97.5 % quantile of Student's t (the half-width factor of a two-sided 95 % interval).
@@ -146,6 +44,23 @@ pub fn student_t_975(dof: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
+
+    #[test]
+    fn tails_match_the_published_tables() {
+        // One-sided critical values of the tables: P(T > t) = alpha.
+        for (t, dof, alpha) in [(1.812_461, 10.0, 0.05), (2.845_340, 20.0, 0.005), (6.313_752, 1.0, 0.05)] {
+            let got = student_t_tail(t, dof);
+            assert!((got - alpha).abs() < 1e-6 * alpha.max(0.01), "t {t}, dof {dof}: {got} vs {alpha}");
+            assert!((student_t_tail(-t, dof) - (1.0 - alpha)).abs() < 1e-6);
+        }
+        assert_eq!(student_t_tail(0.0, 3.0), 0.5);
+        assert!(student_t_tail(1.0, 0.0).is_nan());
+        // I_x(a, b) at known points: I_x(1, 1) = x, I_x(2, 1) = x^2; the ends of the interval.
+        assert!((incomplete_beta(1.0, 1.0, 0.3) - 0.3).abs() < 1e-14);
+        assert!((incomplete_beta(2.0, 1.0, 0.3) - 0.09).abs() < 1e-14);
+        assert_eq!((incomplete_beta(2.0, 3.0, 0.0), incomplete_beta(2.0, 3.0, 1.0)), (0.0, 1.0));
+    }
 
     #[test]
     fn quantiles_match_the_published_tables() {
