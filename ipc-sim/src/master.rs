@@ -6,8 +6,8 @@ use crate::cases::Value;
 use fmi::fmi2::import::Fmi2Import;
 use fmi::fmi2::instance::Instance;
 use fmi::fmi2::instance::{CoSimulation, Common};
-use fmi::traits::FmiImport;
 use fmi::fmi2::Fmi2Error;
+use fmi::traits::FmiImport;
 use fmi::CS;
 use std::path::{Path, PathBuf};
 
@@ -46,14 +46,12 @@ impl Fmu {
 
     /// Value reference of a variable, by name.
     pub fn vr(&self, name: &str) -> Result<u32, MasterError> {
-        self.import
-            .model_description()
-            .model_variable_by_name(name)
-            .map(|v| v.value_reference)
-            .map_err(|_| MasterError::NoVariable {
+        self.import.model_description().model_variable_by_name(name).map(|v| v.value_reference).map_err(|_| {
+            MasterError::NoVariable {
                 model: self.import.model_description().model_name.clone(),
                 name: name.to_string(),
-            })
+            }
+        })
     }
 
     pub fn instantiate(&self, name: &str) -> Result<Slave, MasterError> {
