@@ -71,13 +71,21 @@ fn install_panic_hook() {
     });
 }
 
+/// What a panic inside an FMI call left: the hook's report (message, location), or the payload's
+/// text; it goes into the master's log.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+struct PanicReport(String);
+
 /// Run `body` as an FMI call: panics caught, their report (from the hook) returned.
-fn guarded<T>(body: impl FnOnce() -> T) -> Result<T, String> {
+fn guarded<T>(body: impl FnOnce() -> T) -> Result<T, PanicReport> {
     install_panic_hook();
     IN_FMI_CALL.with(|d| d.set(d.get() + 1));
     let result = catch_unwind(AssertUnwindSafe(body));
     IN_FMI_CALL.with(|d| d.set(d.get() - 1));
-    result.map_err(|payload| PANIC_REPORT.with(|r| r.borrow_mut().take()).unwrap_or_else(|| panic_text(&*payload)))
+    result.map_err(|payload| {
+        PanicReport(PANIC_REPORT.with(|r| r.borrow_mut().take()).unwrap_or_else(|| panic_text(&*payload)))
+    })
 }
 
 /// Run `body` on the instance behind `c`: checks, panic guard, logging of failures.
@@ -535,7 +543,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
                 return Err(Failure::error("fmi2DeSerializeFMUstate: FMUstate* is a null pointer"));
             }
             let bytes = slice(data as *const u8, size, "serializedState", "fmi2DeSerializeFMUstate")?;
-            let snapshot = Instance::<M>::deserialize(bytes).map_err(Failure::error)?;
+            let snapshot = Instance::<M>::deserialize(bytes).map_err(|e| Failure::error(e.to_string()))?;
             if (*state).is_null() {
                 *state = Box::into_raw(Box::new(snapshot)) as fmi2FMUstate;
             } else {

@@ -4,7 +4,7 @@
 use crate::binding::*;
 use crate::description::{fnv1a, guid};
 use crate::logger::Logger;
-use crate::state::{StateReader, StateWriter};
+use crate::state::{StateError, StateReader, StateWriter};
 use crate::values::{Value, Values};
 use crate::variables::{Causality, Kind, ModelInfo, Variable};
 use std::ffi::c_char;
@@ -83,6 +83,11 @@ pub mod allowed {
     pub const CANCEL_STEP: u16 = 0; // only in StepInProgress, which never occurs
     pub const GET_STATUS: u16 = m(StepComplete) | m(StepFailed) | m(StepCanceled) | m(Terminated);
 }
+
+/// Why a model refuses `fmi2GetFMUstate` now (see [`Model::check_state_access`]).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct StateAccessRefused(pub String);
 
 /// A failed call: the status to return and what to tell the master.
 #[derive(Debug)]
@@ -173,10 +178,10 @@ pub trait Model: Clone + Send + 'static {
     /// Internal state that is not in `values`, for FMU state save and restore.
     fn save(&self, w: &mut StateWriter);
     /// Restore what `save` wrote; `values` are the restored variable values (parameters included).
-    fn load(&mut self, r: &mut StateReader, values: &Values) -> Result<(), String>;
+    fn load(&mut self, r: &mut StateReader, values: &Values) -> Result<(), StateError>;
     /// May the current state be taken (`fmi2GetFMUstate`)? A model coupled to the world
     /// outside the process (hardware I/O) cannot be rewound to it and refuses, saying why.
-    fn check_state_access(&self, _values: &Values) -> Result<(), String> {
+    fn check_state_access(&self, _values: &Values) -> Result<(), StateAccessRefused> {
         Ok(())
     }
     /// `fmi2Terminate`: release what the model holds outside the process (connections,
@@ -308,7 +313,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn set_debug_logging(&mut self, on: bool, categories: &[String]) -> Result<(), Failure> {
-        self.logger.set_debug_logging(on, categories).map_err(Failure::error)
+        self.logger.set_debug_logging(on, categories).map_err(|e| Failure::error(e.to_string()))
     }
 
     pub fn setup_experiment(&mut self, tolerance: Option<f64>, start: f64, stop: Option<f64>) -> Result<(), Failure> {
@@ -354,12 +359,18 @@ impl<M: Model> Instance<M> {
             let unit = v.unit.map(|u| format!(" {u}")).unwrap_or_default();
             if let Some(min) = v.min {
                 if x < min {
-                    return Err(SetupError::new(v.name, format!("{x}{unit} is below its minimum {min}{unit} ({})", v.description)));
+                    return Err(SetupError::new(
+                        v.name,
+                        format!("{x}{unit} is below its minimum {min}{unit} ({})", v.description),
+                    ));
                 }
             }
             if let Some(max) = v.max {
                 if x > max {
-                    return Err(SetupError::new(v.name, format!("{x}{unit} is above its maximum {max}{unit} ({})", v.description)));
+                    return Err(SetupError::new(
+                        v.name,
+                        format!("{x}{unit} is above its maximum {max}{unit} ({})", v.description),
+                    ));
                 }
             }
         }
@@ -709,43 +720,34 @@ impl<M: Model> Instance<M> {
         w.bytes
     }
 
-    pub fn deserialize(data: &[u8]) -> Result<Snapshot<M>, String> {
+    pub fn deserialize(data: &[u8]) -> Result<Snapshot<M>, StateError> {
         let info = M::info();
         if data.len() < SERIAL_MAGIC.len() + 4 + 8 || &data[..8] != SERIAL_MAGIC {
-            return Err(format!(
-                "fmi2DeSerializeFMUstate: the {} bytes given are not a serialized state of {} (no header)",
-                data.len(),
-                info.model_identifier
-            ));
+            return Err(StateError::NoHeader { len: data.len(), model: info.model_identifier });
         }
         let (body, tail) = data.split_at(data.len() - 8);
         let mut r = StateReader::new(&data[8..]);
         let version = r.u32()?;
         if version != SERIAL_VERSION {
-            return Err(format!(
-                "fmi2DeSerializeFMUstate: state format version {version}, this FMU reads version {SERIAL_VERSION}"
-            ));
+            return Err(StateError::Version { found: version, expected: SERIAL_VERSION });
         }
         let their_guid = r.string()?;
         let our_guid = guid(info);
         if their_guid != our_guid {
-            return Err(format!(
-                "fmi2DeSerializeFMUstate: state was saved by an FMU with GUID {their_guid}, this is {} {our_guid}",
-                info.model_identifier
-            ));
+            return Err(StateError::OtherFmu { theirs: their_guid, model: info.model_identifier, ours: our_guid });
         }
         let checksum = u64::from_le_bytes(tail.try_into().unwrap());
         if fnv1a(body, 0) != checksum {
-            return Err("fmi2DeSerializeFMUstate: checksum mismatch: the buffer is truncated or corrupted".into());
+            return Err(StateError::Checksum);
         }
         let payload = r.bytes()?;
         if r.remaining() != 8 {
-            return Err("fmi2DeSerializeFMUstate: trailing bytes after the state".into());
+            return Err(StateError::TrailingBytes);
         }
         let mut p = StateReader::new(payload);
         let mut s = Self::fresh();
         let phase = p.u8()?;
-        s.phase = Phase::from_bits(phase).ok_or_else(|| format!("serialized state: invalid phase {phase}"))?;
+        s.phase = Phase::from_bits(phase).ok_or(StateError::Phase(phase))?;
         s.time = p.f64()?;
         s.start_time = p.f64()?;
         let has_stop = p.u8()? != 0;
@@ -758,7 +760,7 @@ impl<M: Model> Instance<M> {
         let mut mr = StateReader::new(model);
         s.model.load(&mut mr, &s.values)?;
         if mr.remaining() != 0 || p.remaining() != 0 {
-            return Err("serialized state: unexpected trailing bytes in the model state".into());
+            return Err(StateError::TrailingModelBytes);
         }
         Ok(s)
     }

@@ -15,9 +15,9 @@ pub mod state;
 pub mod values;
 pub mod variables;
 
-pub use instance::{Model, Phase, SetupError, StepFailure};
+pub use instance::{Model, Phase, SetupError, StateAccessRefused, StepFailure};
 pub use logger::Logger;
-pub use state::{StateReader, StateWriter};
+pub use state::{StateError, StateReader, StateWriter};
 pub use values::Values;
 
 /// What an FMU crate needs in scope to declare variables and its model info.
@@ -26,5 +26,7 @@ pub mod prelude {
         Causality::*, DefaultExperiment, EnumItem, EnumType, Initial, Kind, ModelInfo, Start, Unit, Variability::*,
         Variable,
     };
-    pub use crate::{Logger, Model, SetupError, StateReader, StateWriter, StepFailure, Values};
+    pub use crate::{
+        Logger, Model, SetupError, StateAccessRefused, StateError, StateReader, StateWriter, StepFailure, Values,
+    };
 }

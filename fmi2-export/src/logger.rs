@@ -5,6 +5,17 @@ use crate::variables::LOG_CATEGORIES;
 use std::cell::Cell;
 use std::ffi::CString;
 
+/// A category given to `fmi2SetDebugLogging` that the FMU does not declare.
+#[derive(Debug, thiserror::Error)]
+#[error("unknown log category \"{name}\" (known: {known})", known = known_categories())]
+pub struct UnknownCategory {
+    pub name: String,
+}
+
+fn known_categories() -> String {
+    LOG_CATEGORIES.iter().map(|d| d.name).collect::<Vec<_>>().join(", ")
+}
+
 /// Index of a category in [`LOG_CATEGORIES`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Category {
@@ -63,7 +74,7 @@ impl Logger {
     }
 
     /// `fmi2SetDebugLogging`: with no categories, applies to all of them.
-    pub fn set_debug_logging(&mut self, logging_on: bool, categories: &[String]) -> Result<(), String> {
+    pub fn set_debug_logging(&mut self, logging_on: bool, categories: &[String]) -> Result<(), UnknownCategory> {
         if categories.is_empty() {
             // Same meaning as loggingOn at instantiation: switching "everything" off keeps
             // errors and fatal errors (name those categories to silence them).
@@ -77,10 +88,7 @@ impl Logger {
         for c in categories {
             match LOG_CATEGORIES.iter().position(|d| d.name == c.as_str()) {
                 Some(i) => indices.push(i),
-                None => {
-                    let known: Vec<&str> = LOG_CATEGORIES.iter().map(|d| d.name).collect();
-                    return Err(format!("unknown log category \"{c}\" (known: {})", known.join(", ")));
-                }
+                None => return Err(UnknownCategory { name: c.clone() }),
             }
         }
         for i in indices {

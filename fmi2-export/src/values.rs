@@ -220,10 +220,11 @@ impl Values {
         }
     }
 
-    pub(crate) fn load(&mut self, r: &mut crate::state::StateReader) -> Result<(), String> {
+    pub(crate) fn load(&mut self, r: &mut crate::state::StateReader) -> Result<(), crate::state::StateError> {
+        use crate::state::StateError;
         let n = r.u32()? as usize;
         if n != self.slots.len() {
-            return Err(format!("serialized state has {n} variables, this FMU has {}", self.slots.len()));
+            return Err(StateError::VariableCount { saved: n, declared: self.slots.len() });
         }
         let mut slots = Vec::with_capacity(n);
         for (i, old) in self.slots.iter().enumerate() {
@@ -232,10 +233,10 @@ impl Values {
                 1 => Value::Integer(r.i32()?),
                 2 => Value::Boolean(r.u8()? != 0),
                 3 => Value::string(&r.string()?),
-                t => return Err(format!("serialized state: unknown value tag {t} for variable {i}")),
+                tag => return Err(StateError::ValueTag { tag, index: i }),
             };
             if std::mem::discriminant(&v) != std::mem::discriminant(old) {
-                return Err(format!("serialized state: variable {i} has the wrong type"));
+                return Err(StateError::ValueType(i));
             }
             slots.push(v);
         }

@@ -39,9 +39,9 @@ struct Reader<'a> {
 }
 
 impl<'a> Reader<'a> {
-    fn err<T>(&self, what: &str) -> Result<T, String> {
+    fn err<T>(&self, what: &str) -> Result<T, Box<dyn std::error::Error>> {
         let ctx: String = self.s[self.pos..].chars().take(40).collect();
-        Err(format!("{what} at byte {}: {ctx:?}", self.pos))
+        Err(format!("{what} at byte {}: {ctx:?}", self.pos).into())
     }
     fn rest(&self) -> &'a str {
         &self.s[self.pos..]
@@ -63,7 +63,7 @@ impl<'a> Reader<'a> {
             false
         }
     }
-    fn name(&mut self) -> Result<String, String> {
+    fn name(&mut self) -> Result<String, Box<dyn std::error::Error>> {
         let start = self.pos;
         for (i, c) in self.rest().char_indices() {
             let ok = if i == 0 {
@@ -82,7 +82,7 @@ impl<'a> Reader<'a> {
         Ok(self.s[start..self.pos].to_string())
     }
     /// Skip whitespace and comments.
-    fn misc(&mut self) -> Result<(), String> {
+    fn misc(&mut self) -> Result<(), Box<dyn std::error::Error>> {
         loop {
             self.skip_ws();
             if self.eat("<!--") {
@@ -96,7 +96,7 @@ impl<'a> Reader<'a> {
             }
         }
     }
-    fn attr_value(&mut self) -> Result<String, String> {
+    fn attr_value(&mut self) -> Result<String, Box<dyn std::error::Error>> {
         let q = match self.rest().chars().next() {
             Some(q @ ('"' | '\'')) => q,
             _ => return self.err("attribute value not quoted"),
@@ -110,7 +110,7 @@ impl<'a> Reader<'a> {
         while let Some(i) = rest.find(['&', '<']) {
             out.push_str(&rest[..i]);
             if rest[i..].starts_with('<') {
-                return Err(format!("'<' in attribute value {raw:?}"));
+                return Err(format!("'<' in attribute value {raw:?}").into());
             }
             let semi = rest[i..].find(';').ok_or_else(|| format!("bare '&' in {raw:?}"))?;
             let ent = &rest[i + 1..i + semi];
@@ -129,7 +129,7 @@ impl<'a> Reader<'a> {
                     .ok()
                     .and_then(char::from_u32)
                     .ok_or_else(|| format!("bad character reference &{ent};"))?,
-                _ => return Err(format!("unknown entity &{ent}; in {raw:?}")),
+                _ => return Err(format!("unknown entity &{ent}; in {raw:?}").into()),
             };
             out.push(c);
             rest = &rest[i + semi + 1..];
@@ -137,7 +137,7 @@ impl<'a> Reader<'a> {
         out.push_str(rest);
         Ok(out)
     }
-    fn element(&mut self) -> Result<El, String> {
+    fn element(&mut self) -> Result<El, Box<dyn std::error::Error>> {
         if !self.eat("<") {
             return self.err("expected '<'");
         }
@@ -187,7 +187,7 @@ impl<'a> Reader<'a> {
     }
 }
 
-fn parse(xml: &str) -> Result<El, String> {
+fn parse(xml: &str) -> Result<El, Box<dyn std::error::Error>> {
     let mut r = Reader { s: xml, pos: 0 };
     if !r.eat("<?xml ") {
         return r.err("no XML declaration at the very start");

@@ -156,7 +156,13 @@ impl Actuator {
     /// [`Actuator::drive`] for a caller that discards the plant and the actuator when a step
     /// fails (identification abandons the window): no copy of either is kept to restore them,
     /// which is a fifth of the cost of a 1 ms step. After an error both are unusable.
-    pub fn drive_or_discard(&mut self, plant: &mut Plant, t: f64, h: f64, command: f64) -> Result<StepStats, StepError> {
+    pub fn drive_or_discard(
+        &mut self,
+        plant: &mut Plant,
+        t: f64,
+        h: f64,
+        command: f64,
+    ) -> Result<StepStats, StepError> {
         if !(h.is_finite() && h > 0.0) {
             return Err(StepError::InvalidStepSize(h));
         }
@@ -221,12 +227,13 @@ impl Actuator {
     }
 
     /// Restore the command history and the lag state (the applied force) of a saved drive.
-    pub fn restore(&mut self, entries: Vec<(f64, f64)>, applied_force: f64) -> Result<(), String> {
+    pub fn restore(&mut self, entries: Vec<(f64, f64)>, applied_force: f64) -> Result<(), crate::plant::RestoreError> {
+        use crate::plant::RestoreError;
         if entries.is_empty() || entries.iter().any(|(a, b)| !a.is_finite() || !b.is_finite()) {
-            return Err("invalid actuator history".into());
+            return Err(RestoreError::ActuatorHistory);
         }
         if !applied_force.is_finite() {
-            return Err(format!("invalid applied force {applied_force} of the drive lag"));
+            return Err(RestoreError::AppliedForce(applied_force));
         }
         self.history = entries.into();
         self.applied = applied_force;

@@ -69,6 +69,19 @@ pub struct StepStats {
     pub events: u32,
 }
 
+/// Why a saved plant or drive state (an FMU state being restored) cannot be taken back.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum RestoreError {
+    #[error("invalid contact mode code {0}")]
+    ModeCode(u8),
+    #[error("non-finite or invalid plant state")]
+    PlantState,
+    #[error("invalid actuator history")]
+    ActuatorHistory,
+    #[error("invalid applied force {0} of the drive lag")]
+    AppliedForce(f64),
+}
+
 /// Error of a step that could not be completed.
 #[derive(Clone, Debug, PartialEq)]
 pub enum StepError {
@@ -214,10 +227,10 @@ impl Plant {
     }
 
     /// Restore what [`Plant::snapshot`] returned; parameters stay as they are.
-    pub fn restore(&mut self, y: [f64; 4], code: u8, d: f64, h_next: f64, last_force: f64) -> Result<(), String> {
-        let mode = Mode::from_code(code, d).ok_or_else(|| format!("invalid contact mode code {code}"))?;
+    pub fn restore(&mut self, y: [f64; 4], code: u8, d: f64, h_next: f64, last_force: f64) -> Result<(), RestoreError> {
+        let mode = Mode::from_code(code, d).ok_or(RestoreError::ModeCode(code))?;
         if !(y.iter().all(|v| v.is_finite()) && h_next.is_finite() && h_next > 0.0 && last_force.is_finite()) {
-            return Err("non-finite or invalid plant state".into());
+            return Err(RestoreError::PlantState);
         }
         self.y = y;
         self.mode = mode;

@@ -18,8 +18,8 @@ use ipc_physics::{
 };
 use ipc_rig::backend::RigConfig;
 use ipc_rig::protocol::{command, encode_raw_with_crc, status, CommandFrame, FrameError, SensorFrame};
-use ipc_rig::RigKey;
 use ipc_rig::transport::{sleep_until, Transport};
+use ipc_rig::RigKey;
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Receiver;
@@ -50,13 +50,6 @@ pub enum EmulatorError {
     /// A local rig's transport could not be set up.
     #[error("{0}")]
     Transport(String),
-}
-
-/// For callers that report errors as text (`?` into `Result<_, String>`).
-impl From<EmulatorError> for String {
-    fn from(e: EmulatorError) -> String {
-        e.to_string()
-    }
 }
 
 /// A fault the emulator can inject.
@@ -495,9 +488,8 @@ impl Emulator {
                 }
                 // A SYNC the same controller sent again (no answer in time) keeps the link
                 // nonce, so that whichever answer the controller takes fits the rig's link.
-                let fresh = same_controller
-                    && newer
-                    && (cmd.flags & command::SYNC != 0 || cmd.link_nonce == self.link_nonce);
+                let fresh =
+                    same_controller && newer && (cmd.flags & command::SYNC != 0 || cmd.link_nonce == self.link_nonce);
                 if !fresh {
                     self.replayed_commands += 1;
                     self.say(&format!("replayed or stale command {} ignored", cmd.seq));
@@ -777,7 +769,9 @@ impl Emulator {
                 FaultKind::Forge => {
                     let forged = SensorFrame { cart_counts: frame.cart_counts.wrapping_add(500), ..frame };
                     match &self.key {
-                        Some(_) => forged.encode_keyed(&RigKey::from_bytes(&[0x5A; 32], "forger").expect("32 bytes"), &mut w),
+                        Some(_) => {
+                            forged.encode_keyed(&RigKey::from_bytes(&[0x5A; 32], "forger").expect("32 bytes"), &mut w)
+                        }
                         None => forged.encode(&mut w),
                     }
                 }

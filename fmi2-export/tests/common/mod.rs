@@ -268,7 +268,7 @@ impl Model for Toy {
         w.u8(self.initialized as u8);
     }
 
-    fn load(&mut self, r: &mut StateReader, _values: &Values) -> Result<(), String> {
+    fn load(&mut self, r: &mut StateReader, _values: &Values) -> Result<(), StateError> {
         self.y = r.f64()?;
         self.steps = r.i32()?;
         self.initialized = r.u8()? != 0;
@@ -308,7 +308,7 @@ impl Model for ToyV2 {
     fn save(&self, w: &mut StateWriter) {
         self.0.save(w)
     }
-    fn load(&mut self, r: &mut StateReader, v: &Values) -> Result<(), String> {
+    fn load(&mut self, r: &mut StateReader, v: &Values) -> Result<(), StateError> {
         self.0.load(r, v)
     }
 }
