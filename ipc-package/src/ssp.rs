@@ -127,8 +127,6 @@ pub enum SspError {
     Connection { from: &'static str, output: &'static str, to: &'static str, input: &'static str },
     #[error("the FMUs declare different {what} named {name}")]
     Conflicting { what: &'static str, name: &'static str },
-    #[error("{0}")]
-    Write(String),
 }
 
 pub const SSP_FILE: &str = "IPC_ClosedLoop.ssp";
@@ -518,10 +516,31 @@ fn parameter_sets() -> Result<Vec<ParamSet>, SspError> {
 /// Write `out_dir/IPC_ClosedLoop.ssp` with the FMUs from `fmu_dir`, through a temporary file so
 /// that a failure leaves no half-written archive.
 pub fn write_closed_loop(fmu_dir: &Path, out_dir: &Path) -> Result<PathBuf, PackageError> {
-    write_closed_loop_checked(fmu_dir, out_dir).map_err(PackageError::ClosedLoop)
+    let (sets, ssd, fmus) = checked_contents(fmu_dir)?;
+    let path = out_dir.join(SSP_FILE);
+    crate::write_archive(&path, |zip| {
+        let deflated = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
+        // The FMUs are compressed archives already.
+        let stored = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
+        zip.start_file("SystemStructure.ssd", deflated)?;
+        zip.write_all(ssd.as_bytes())?;
+        zip.add_directory("resources/", deflated)?;
+        for (c, bytes) in &fmus {
+            zip.start_file(format!("resources/{}", fmu_file(*c)), stored)?;
+            zip.write_all(bytes)?;
+        }
+        for s in &sets {
+            zip.start_file(s.file(), deflated)?;
+            zip.write_all(s.ssv().as_bytes())?;
+        }
+        Ok(())
+    })?;
+    Ok(path)
 }
 
-fn write_closed_loop_checked(fmu_dir: &Path, out_dir: &Path) -> Result<PathBuf, SspError> {
+/// What the package holds, checked: the parameter sets, the SSD and the two FMU archives.
+#[allow(clippy::type_complexity)]
+fn checked_contents(fmu_dir: &Path) -> Result<(Vec<ParamSet>, String, Vec<(Component, Vec<u8>)>), SspError> {
     let sets = parameter_sets()?;
     let default = sets
         .iter()
@@ -540,27 +559,7 @@ fn write_closed_loop_checked(fmu_dir: &Path, out_dir: &Path) -> Result<PathBuf, 
     let ssd = ssd(&sets, default)?;
     let fmus = COMPONENTS.map(|c| read_fmu(fmu_dir, c).map(|b| (c, b)));
     let fmus = fmus.into_iter().collect::<Result<Vec<_>, _>>()?;
-
-    let path = out_dir.join(SSP_FILE);
-    crate::write_archive(&path, |zip| {
-        let deflated = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Deflated);
-        // The FMUs are compressed archives already.
-        let stored = zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
-        zip.start_file("SystemStructure.ssd", deflated)?;
-        zip.write_all(ssd.as_bytes())?;
-        zip.add_directory("resources/", deflated)?;
-        for (c, bytes) in &fmus {
-            zip.start_file(format!("resources/{}", fmu_file(*c)), stored)?;
-            zip.write_all(bytes)?;
-        }
-        for s in &sets {
-            zip.start_file(s.file(), deflated)?;
-            zip.write_all(s.ssv().as_bytes())?;
-        }
-        Ok(())
-    })
-    .map_err(|e| SspError::Write(e.to_string()))?;
-    Ok(path)
+    Ok((sets, ssd, fmus))
 }
 
 #[cfg(test)]
@@ -612,9 +611,30 @@ mod tests {
     fn missing_fmu_is_an_error_and_leaves_nothing() {
         let dir = std::env::temp_dir().join(format!("ipc-ssp-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let err = write_closed_loop(&dir, &dir).unwrap_err().to_string();
+        let err = write_closed_loop(&dir, &dir).unwrap_err();
+        assert!(matches!(err, PackageError::ClosedLoop(SspError::ReadFmu { .. })), "{err:?}");
+        let err = err.to_string();
         assert!(err.contains("cannot read") && err.contains("IPC_Plant.fmu"), "{err}");
         assert!(!dir.join(SSP_FILE).exists() && !dir.join(format!(".{SSP_FILE}.partial")).exists());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn an_fmu_of_another_build_is_refused_by_the_guid_its_description_declares() {
+        let dir = std::env::temp_dir().join(format!("ipc-ssp-guid-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let info = &ipc_plant_fmu::INFO;
+        let ours = guid(info);
+        let xml = fmi2_export::description::model_description(info).replace(&ours, "{another-build}");
+        let mut zip = zip::ZipWriter::new(std::fs::File::create(dir.join("IPC_Plant.fmu")).unwrap());
+        zip.start_file("modelDescription.xml", zip::write::SimpleFileOptions::default()).unwrap();
+        zip.write_all(xml.as_bytes()).unwrap();
+        zip.finish().unwrap();
+        match write_closed_loop(&dir, &dir) {
+            Err(PackageError::ClosedLoop(SspError::OtherBuild { expected, .. })) => assert_eq!(expected, ours),
+            other => panic!("{other:?}"),
+        }
+        assert!(!dir.join(SSP_FILE).exists());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }
