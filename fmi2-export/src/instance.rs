@@ -359,18 +359,12 @@ impl<M: Model> Instance<M> {
             let unit = v.unit.map(|u| format!(" {u}")).unwrap_or_default();
             if let Some(min) = v.min {
                 if x < min {
-                    return Err(SetupError::new(
-                        v.name,
-                        format!("{x}{unit} is below its minimum {min}{unit} ({})", v.description),
-                    ));
+                    return Err(SetupError::new(v.name, format!("{x}{unit} is below its minimum {min}{unit} ({})", v.description)));
                 }
             }
             if let Some(max) = v.max {
                 if x > max {
-                    return Err(SetupError::new(
-                        v.name,
-                        format!("{x}{unit} is above its maximum {max}{unit} ({})", v.description),
-                    ));
+                    return Err(SetupError::new(v.name, format!("{x}{unit} is above its maximum {max}{unit} ({})", v.description)));
                 }
             }
         }

@@ -192,11 +192,7 @@ static VELOCITY_ESTIMATOR: EnumType = EnumType {
     name: "VelocityEstimator",
     description: "Where the law's velocities come from",
     items: &[
-        EnumItem {
-            name: "none",
-            value: VELOCITY_NONE,
-            description: "The inputs x_dot and theta_dot (fmi back-end only)",
-        },
+        EnumItem { name: "none", value: VELOCITY_NONE, description: "The inputs x_dot and theta_dot (fmi back-end only)" },
         EnumItem {
             name: "filtered_derivative",
             value: VELOCITY_FILTERED_DERIVATIVE,
@@ -214,8 +210,7 @@ static VELOCITY_ESTIMATOR: EnumType = EnumType {
 static ENUMERATIONS: [EnumType; 2] = [ALGORITHM, VELOCITY_ESTIMATOR];
 
 use fmi2_export::variables::units::*;
-static UNITS: &[Unit] =
-    &[ONE, S, PER_S, M, M_PER_S, M_PER_S2, M_PER_S3, M2_PER_S6, RAD, RAD_PER_S, KG, N, A, HZ, N_M_PER_A];
+static UNITS: &[Unit] = &[ONE, S, PER_S, M, M_PER_S, M_PER_S2, M_PER_S3, M2_PER_S6, RAD, RAD_PER_S, KG, N, A, HZ, N_M_PER_A];
 
 pub static INFO: ModelInfo = ModelInfo {
     model_name: "IPC_Controller",
@@ -420,13 +415,10 @@ impl ControllerFmu {
     fn open_hardware(&mut self, v: &Values, start_time: f64, log: &Logger) -> Result<(), SetupError> {
         let url = v.string(var::io_backend).to_string();
         if !estimator_on(v) {
-            return Err(SetupError::new(
-                "io_backend",
-                format!(
-                    "\"{url}\" with velocity_estimator = none: a rig measures no velocities; set \
+            return Err(SetupError::new("io_backend", format!(
+                "\"{url}\" with velocity_estimator = none: a rig measures no velocities; set \
                  velocity_estimator = filtered_derivative (1) or auto (2, the default)"
-                ),
-            ));
+            )));
         }
         let cutoff = v.real(var::estimator_cutoff);
         log.event(&format!(
@@ -447,32 +439,21 @@ impl ControllerFmu {
             None
         } else {
             // The error names the file and what is wrong with it, never its content.
-            Some(
-                RigKey::from_file(std::path::Path::new(&key_file))
-                    .map_err(|e| SetupError::new("io_key_file", e.to_string()))?,
-            )
+            Some(RigKey::from_file(std::path::Path::new(&key_file)).map_err(|e| SetupError::new("io_key_file", e.to_string()))?)
         };
-        let mut link = RigLink::open_keyed(&url, rig, key).map_err(|e| {
-            SetupError::new(
-                "io_backend",
-                format!("\"{url}\": cannot open the back-end ({}): {}", e.kind(), e.message()),
-            )
-        })?;
+        let mut link = RigLink::open_keyed(&url, rig, key)
+            .map_err(|e| SetupError::new("io_backend", format!("\"{url}\": cannot open the back-end ({}): {}", e.kind(), e.message())))?;
         let sample = link.sync(start_time).map_err(|e| match e {
-            OpenError::KeyMismatch(m) => SetupError::new(
-                "io_key_file",
-                format!("\"{url}\": the rig answers, but the keys differ: {m} (io_key_file = \"{key_file}\")"),
-            ),
-            e => SetupError::new(
-                "io_backend",
-                format!(
-                    "\"{url}\": the rig does not answer ({}): {}. Check the rig bridge (or start the \
+            OpenError::KeyMismatch(m) => SetupError::new("io_key_file", format!(
+                "\"{url}\": the rig answers, but the keys differ: {m} (io_key_file = \"{key_file}\")"
+            )),
+            e => SetupError::new("io_backend", format!(
+                "\"{url}\": the rig does not answer ({}): {}. Check the rig bridge (or start the \
                  emulator: ipc rig --listen udp://HOST:PORT, ipc rig --serial), the URL, and io_timeout = {} s",
-                    e.kind(),
-                    e.message(),
-                    rig.timeout
-                ),
-            ),
+                e.kind(),
+                e.message(),
+                rig.timeout
+            )),
         })?;
         let mut supervisor = Supervisor::new();
         let notes = supervisor.observe(0, &[], Some(conditions(&sample, &limits)));
@@ -659,10 +640,7 @@ impl Model for ControllerFmu {
         if estimator_on(v) {
             let fc = v.real(var::estimator_cutoff);
             if !(fc.is_finite() && fc > 0.0) {
-                return Err(SetupError::new(
-                    "estimator_cutoff",
-                    format!("must be a finite frequency > 0 Hz, got {fc}"),
-                ));
+                return Err(SetupError::new("estimator_cutoff", format!("must be a finite frequency > 0 Hz, got {fc}")));
             }
         }
         // The hardware values are checked in every mode, so that a model description copied
@@ -842,3 +820,4 @@ impl Model for ControllerFmu {
         Ok(())
     }
 }
+

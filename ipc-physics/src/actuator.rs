@@ -156,13 +156,7 @@ impl Actuator {
     /// [`Actuator::drive`] for a caller that discards the plant and the actuator when a step
     /// fails (identification abandons the window): no copy of either is kept to restore them,
     /// which is a fifth of the cost of a 1 ms step. After an error both are unusable.
-    pub fn drive_or_discard(
-        &mut self,
-        plant: &mut Plant,
-        t: f64,
-        h: f64,
-        command: f64,
-    ) -> Result<StepStats, StepError> {
+    pub fn drive_or_discard(&mut self, plant: &mut Plant, t: f64, h: f64, command: f64) -> Result<StepStats, StepError> {
         if !(h.is_finite() && h > 0.0) {
             return Err(StepError::InvalidStepSize(h));
         }

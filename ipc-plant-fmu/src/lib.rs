@@ -5,8 +5,7 @@
 use fmi2_export::prelude::*;
 use fmi2_export::variables::EnumItem;
 use ipc_physics::{
-    Actuator, ActuatorParams, EndStops, ParameterError, PhysicalParams, Plant, PlantParams, SensorModel, State,
-    StepError, PARAMETERS,
+    Actuator, ActuatorParams, EndStops, PhysicalParams, Plant, PlantParams, ParameterError, SensorModel, State, StepError, PARAMETERS,
 };
 
 const fn real(x: f64) -> Option<Start> {
@@ -157,23 +156,8 @@ const N_PER_M: Unit = Unit { name: "N/m", base: [1, 0, -2, 0, 0, 0, 0, 0], displ
 const N_S2_PER_M2: Unit = Unit { name: "N.s2/m2", base: [1, -1, 0, 0, 0, 0, 0, 0], display: &[] };
 const N_M_S2: Unit = Unit { name: "N.m.s2", base: [1, 2, 0, 0, 0, 0, 0, 0], display: &[] };
 static UNITS: &[Unit] = &[
-    ONE,
-    S,
-    M,
-    M_PER_S,
-    M_PER_S2,
-    RAD,
-    RAD_PER_S,
-    RAD_PER_M,
-    KG,
-    N,
-    N_M,
-    N_S_PER_M,
-    N_M_S_PER_RAD,
-    KG_M2,
-    N_PER_M,
-    N_S2_PER_M2,
-    N_M_S2,
+    ONE, S, M, M_PER_S, M_PER_S2, RAD, RAD_PER_S, RAD_PER_M, KG, N, N_M, N_S_PER_M, N_M_S_PER_RAD, KG_M2, N_PER_M,
+    N_S2_PER_M2, N_M_S2,
 ];
 
 pub static INFO: ModelInfo = ModelInfo {
@@ -240,10 +224,9 @@ fn configure(v: &Values) -> Setup {
     let PhysicalParams { plant: mut params, actuator } = physical_parameters(v);
     params.cart_fixed = v.boolean(var::cart_fixed);
     params.rail_friction.position_dependent = v.integer(var::friction_model) == 1;
-    let stops = v.boolean(var::end_stops).then(|| EndStops {
-        half_length: v.real(var::rail_half_length),
-        restitution: v.real(var::end_stop_restitution),
-    });
+    let stops = v
+        .boolean(var::end_stops)
+        .then(|| EndStops { half_length: v.real(var::rail_half_length), restitution: v.real(var::end_stop_restitution) });
     let initial = State {
         x: v.real(var::x0),
         x_dot: v.real(var::x_dot0),
@@ -293,10 +276,7 @@ impl Setup {
             [("x_resolution", self.sensor.x_resolution, "m"), ("theta_resolution", self.sensor.theta_resolution, "rad")]
         {
             if r != 0.0 && (r.is_nan() || r < MIN_RESOLUTION) {
-                return Err(SetupError::new(
-                    name,
-                    format!("must be 0 (off) or at least {MIN_RESOLUTION} {unit}, got {r}"),
-                ));
+                return Err(SetupError::new(name, format!("must be 0 (off) or at least {MIN_RESOLUTION} {unit}, got {r}")));
             }
         }
         let command = v.real(var::F);
@@ -437,6 +417,7 @@ impl Model for PlantFmu {
         Ok(())
     }
 }
+
 
 /// Model text for `documentation/index.html` (the variable table is generated).
 pub const DOCUMENTATION: &str = include_str!("../doc/model.html");

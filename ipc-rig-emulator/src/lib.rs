@@ -18,8 +18,8 @@ use ipc_physics::{
 };
 use ipc_rig::backend::RigConfig;
 use ipc_rig::protocol::{command, encode_raw_with_crc, status, CommandFrame, FrameError, SensorFrame};
-use ipc_rig::transport::{sleep_until, Transport};
 use ipc_rig::RigKey;
+use ipc_rig::transport::{sleep_until, Transport};
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Receiver;
@@ -488,8 +488,9 @@ impl Emulator {
                 }
                 // A SYNC the same controller sent again (no answer in time) keeps the link
                 // nonce, so that whichever answer the controller takes fits the rig's link.
-                let fresh =
-                    same_controller && newer && (cmd.flags & command::SYNC != 0 || cmd.link_nonce == self.link_nonce);
+                let fresh = same_controller
+                    && newer
+                    && (cmd.flags & command::SYNC != 0 || cmd.link_nonce == self.link_nonce);
                 if !fresh {
                     self.replayed_commands += 1;
                     self.say(&format!("replayed or stale command {} ignored", cmd.seq));
@@ -769,9 +770,7 @@ impl Emulator {
                 FaultKind::Forge => {
                     let forged = SensorFrame { cart_counts: frame.cart_counts.wrapping_add(500), ..frame };
                     match &self.key {
-                        Some(_) => {
-                            forged.encode_keyed(&RigKey::from_bytes(&[0x5A; 32], "forger").expect("32 bytes"), &mut w)
-                        }
+                        Some(_) => forged.encode_keyed(&RigKey::from_bytes(&[0x5A; 32], "forger").expect("32 bytes"), &mut w),
                         None => forged.encode(&mut w),
                     }
                 }
