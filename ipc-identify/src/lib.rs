@@ -13,22 +13,27 @@ pub mod checks;
 pub mod data;
 pub mod decision;
 pub mod describe;
+pub mod episodes;
 pub mod error;
 pub mod fit;
 pub mod identifiability;
 pub mod lack_of_fit;
 pub mod lsq;
 pub mod model;
+pub mod pipeline;
 pub mod proposals;
 pub mod report;
 pub mod shooting;
 pub mod stats;
+pub mod stop;
+pub mod summary;
 
 pub use data::{parse_csv, Dataset, ReadOptions, Segment};
 pub use describe::{long_replay, swing_peaks};
 pub use error::{IdentifyError, ReadError, UnknownParameter};
 pub use model::{Effect, ModelConfig, Needs, ParamSpec, CATALOGUE};
 pub use shooting::Experiment;
+pub use stop::{Stop, StopReason};
 
 use fit::{levenberg_marquardt_from, FitResult};
 
@@ -71,7 +76,7 @@ pub struct Candidate {
     /// Held-out RMSE of the round's base model divided by this candidate's.
     pub gain: f64,
     /// One-sided p value of "no better than the base model on the held-out data"
-    /// ([`decision::compare`], every held-out residual sample, autocorrelation accounted for).
+    /// ([`decision::compare`]: a t test over the held-out windows of the log MSE ratio).
     pub p_value: f64,
     /// The held-out comparison (`None` when the candidate could not be fitted or simulated).
     pub comparison: Option<decision::Comparison>,
@@ -148,8 +153,11 @@ pub struct Identification {
     pub confounded: Vec<identifiability::Confounded>,
     /// What the residual proposed in each round (before the candidates were fitted).
     pub proposals: Vec<proposals::Proposals>,
-    /// Why the search stopped adding effects.
-    pub stop_reason: String,
+    /// Why the search stopped adding effects (its sentence: `stop.to_string()`).
+    pub stop: Stop,
+    /// Each episode's own sensor zeros, when the search accepted them ([`episodes`]); the
+    /// record in [`Identification::experiment`] is then corrected to the shared zero.
+    pub episode_offsets: Vec<episodes::EpisodeOffset>,
     /// The held-out data are whole episodes the fit never saw (else every other window).
     pub held_out_episodes: bool,
     /// The options it ran with.
@@ -422,6 +430,59 @@ fn try_effect(
     Tried::Fitted(levenberg_marquardt_from(exp, &cfg, &specs, &start, train, Some(offsets)))
 }
 
+/// The per-episode zeros as a candidate: fitted per episode ([`episodes::fit`]), screened like
+/// a one-parameter effect (their training cost must fall by [`SCREEN_DECREASE`]), then judged on
+/// the held-out windows of the corrected record like every candidate. Returns the candidate and,
+/// when it was tested, the zeros with the corrected record.
+#[allow(clippy::too_many_arguments)]
+fn try_episode_offsets(
+    exp: &Experiment,
+    current: &ModelConfig,
+    train: &[usize],
+    validation: &[usize],
+    train_offsets: &[Vec<f64>],
+    base_train_cost: f64,
+    (current_r, current_u): (&[Vec<f64>], &[Vec<f64>]),
+    channels: usize,
+) -> (Candidate, Option<(Vec<episodes::EpisodeOffset>, Experiment)>) {
+    let untested = Candidate {
+        effect: &episodes::EFFECT,
+        screened: None,
+        fit: None,
+        rmse: f64::INFINITY,
+        gain: 0.0,
+        p_value: 1.0,
+        comparison: None,
+        score: f64::INFINITY,
+        significant: false,
+        identifiable: true,
+        confounded: false,
+    };
+    let Some((offsets, train_cost)) = episodes::fit(exp, current, train, validation) else { return (untested, None) };
+    // The base cost over the same training windows (episodes with a fitted zero).
+    let fitted: Vec<usize> = (0..train.len())
+        .filter(|&k| offsets.iter().any(|o| !o.from_held_out && o.segment == exp.windows[train[k]].segment))
+        .collect();
+    let windows: Vec<usize> = fitted.iter().map(|&k| train[k]).collect();
+    let start: Vec<Vec<f64>> = fitted.iter().map(|&k| train_offsets[k].clone()).collect();
+    let base = exp.cost_at_offsets(current, &windows, &start).unwrap_or(f64::INFINITY);
+    let decrease = (base - train_cost).max(0.0) / base_train_cost;
+    if offsets.is_empty() || !(decrease >= SCREEN_DECREASE) {
+        return (Candidate { screened: Some(decrease.max(0.0)), ..untested }, None);
+    }
+    let corrected = episodes::corrected(exp, current, &offsets);
+    let Some((r, _)) = corrected.residuals_from(current, validation, current_u) else { return (untested, None) };
+    let c = decision::compare(current_r, &r, channels);
+    let candidate = Candidate {
+        rmse: mean_square(&r).sqrt(),
+        gain: c.gain,
+        p_value: c.p_value,
+        comparison: Some(c),
+        ..untested
+    };
+    (candidate, Some((offsets, corrected)))
+}
+
 /// Windows wanted at least when the horizon is chosen automatically: fewer leave the fit too
 /// few training windows for its intervals and the test too few held-out ones.
 const MIN_WINDOWS: usize = 16;
@@ -478,72 +539,29 @@ fn mean_square(r: &[Vec<f64>]) -> f64 {
 /// Why nothing (more) was accepted in a round, from its candidates; `alpha` is the round's
 /// significance level (the option's, divided by the candidates that reach the gain threshold on
 /// held-out data).
-fn why_none(round: &[Candidate], opts: &Options, alpha: f64, accepted: usize) -> String {
-    let what = if accepted == 0 { "no effect is named" } else { "no further effect is accepted" };
+fn why_none(round: &[Candidate], opts: &Options, alpha: f64, accepted: usize) -> Stop {
+    let screened = round.iter().filter(|c| c.screened.is_some()).count();
+    let stop = |reason| Stop { reason, accepted, screened };
     let Some(best) = round.iter().filter(|c| c.comparison.is_some()).max_by(|a, b| a.gain.total_cmp(&b.gain)) else {
-        let screened = round.iter().filter(|c| c.screened.is_some()).count();
         if screened > 0 {
-            let most = round.iter().filter_map(|c| c.screened).fold(0.0, f64::max);
-            return format!(
-                "{what}: none of the {screened} candidates lowers the training error by {:.0} % at any scanned value \
-                 (the most: {:.2} %), far below the {}x a named effect must predict better",
-                100.0 * SCREEN_DECREASE,
-                100.0 * most,
-                opts.min_gain
-            );
+            let largest = round.iter().filter_map(|c| c.screened).fold(0.0, f64::max);
+            return stop(StopReason::AllScreened { largest, min_gain: opts.min_gain });
         }
-        return format!("{what}: no candidate could be fitted and simulated");
+        return stop(StopReason::NoneFitted);
     };
     let c = best.comparison.unwrap();
-    let screened = round.iter().filter(|c| c.screened.is_some()).count();
-    let what = &if screened > 0 {
-        format!(
-            "{what} ({screened} candidates were not fitted: none of them lowers the training error by {:.0} % at any \
-             scanned value)",
-            100.0 * SCREEN_DECREASE
-        )
-    } else {
-        what.to_string()
-    };
-    let on = format!(
-        "on the held-out windows (the geometric mean of the RMSE ratios; better in {} of {} windows)",
-        c.better, c.windows
-    );
+    let b = stop::Best { effect: best.effect.name, gain: best.gain, p_value: best.p_value, better: c.better, windows: c.windows };
     if best.gain < opts.min_gain {
-        return format!(
-            "{what}: the best candidate, {}, improves the held-out error only {:.3}x {on} (at least {} counts); more \
-             data would not raise a gain that small",
-            best.effect.name, best.gain, opts.min_gain
-        );
+        return stop(StopReason::GainTooSmall { best: b, min_gain: opts.min_gain });
     }
     if best.p_value >= alpha {
-        let more = match c.data_factor_for(alpha) {
-            Some(f) => format!("about {f:.1} times as many held-out windows with the same improvement would make it significant"),
-            None => "it does not improve the held-out error".into(),
-        };
-        return format!(
-            "{what}: the best candidate, {}, gains {:.2}x {on} but p = {:.2e} is not below {:.1e} ({} divided by the \
-             {:.0} candidates that reach the gain threshold on the held-out data): {more}",
-            best.effect.name,
-            best.gain,
-            best.p_value,
-            alpha,
-            opts.alpha,
-            opts.alpha / alpha
-        );
+        let data_factor = c.data_factor_for(alpha);
+        return stop(StopReason::NotSignificant { best: b, alpha, option_alpha: opts.alpha, data_factor });
     }
     if best.confounded {
-        return format!(
-            "{what}: the best candidate, {}, gains {:.2}x {on} (p = {:.2e}) but this record does not separate its \
-             parameters (see the identifiability statement)",
-            best.effect.name, best.gain, best.p_value
-        );
+        return stop(StopReason::Confounded { best: b });
     }
-    format!(
-        "{what}: the best candidate, {}, gains {:.2}x {on} (p = {:.2e}) but does not lower the penalised held-out \
-         score (its extra parameters cost more than they gain)",
-        best.effect.name, best.gain, best.p_value
-    )
+    stop(StopReason::ScoreNotLowered { best: b })
 }
 
 /// The held-out residual in noise units with the start states' degrees of freedom counted:
@@ -598,6 +616,7 @@ pub fn identify_with_progress(
     let mut round_proposals = Vec::new();
     let mut unresolved: Vec<identifiability::Confounded> = Vec::new();
     let mut stop_reason = None;
+    let mut episode_offsets: Vec<episodes::EpisodeOffset> = Vec::new();
     while accepted.len() < opts.max_effects {
         let base_mse = mean_square(&current_r);
         let base_params: usize = accepted.iter().map(|a| a.effect.params.len()).sum();
@@ -623,13 +642,13 @@ pub fn identify_with_progress(
         let open: Vec<&'static Effect> =
             candidates.iter().copied().filter(|e| !accepted.iter().any(|a| a.effect.name == e.name)).collect();
         if open.is_empty() {
-            stop_reason = Some("every applicable catalogue effect is accepted".to_string());
+            stop_reason = Some(Stop { reason: StopReason::AllAccepted, accepted: accepted.len(), screened: 0 });
             break;
         }
         // The base model's refined training offsets: the one-parameter scans' fixed states and
         // every fit's starting point (computed once per round, not once per candidate).
         let Some(train_offsets) = exp.refined_offsets_of(&current, &train) else {
-            stop_reason = Some("the base model cannot be simulated on the training windows".to_string());
+            stop_reason = Some(Stop { reason: StopReason::BaseNotSimulable, accepted: accepted.len(), screened: 0 });
             break;
         };
         // In noise units with the start states' degrees of freedom counted (the lack-of-fit level).
@@ -663,6 +682,26 @@ pub fn identify_with_progress(
             tried
         };
         let mut round = Vec::new();
+        // The episodes' own sensor zeros, once per round until accepted: nuisance parameters
+        // of each episode, fitted with the physics held ([`episodes`]).
+        let mut offsets_tried = None;
+        if episode_offsets.is_empty() && episodes::applicable(&exp) {
+            progress(&Progress { round: rounds.len() + 1, candidate: 0, candidates: 0, effect: episodes::EFFECT.name });
+            let (candidate, offsets) = try_episode_offsets(
+                &exp,
+                &current,
+                &train,
+                &validation,
+                &train_offsets,
+                base_train_cost,
+                (&current_r, &current_u),
+                channels,
+            );
+            let k = base_params + offsets.as_ref().map_or(0, |(o, _)| o.iter().map(|e| 1 + usize::from(e.x.is_some())).sum());
+            let score = if candidate.comparison.is_some() { score_of(candidate.rmse.powi(2), k) } else { f64::INFINITY };
+            round.push(Candidate { score, ..candidate });
+            offsets_tried = offsets;
+        }
         let mut done = 0;
         while !queue.is_empty() {
             let todo = std::mem::take(&mut queue);
@@ -757,6 +796,16 @@ pub fn identify_with_progress(
         }
         rounds.push(round);
         match best {
+            Some(c) if std::ptr::eq(c.effect, &episodes::EFFECT) => {
+                let (offsets, corrected) = offsets_tried.take().expect("the episode zeros were fitted this round");
+                exp = corrected;
+                let (_, u) = exp.residuals_from(&current, &validation, &current_u).unwrap();
+                (current_r, current_u) = exp.residuals_from(&current, &validation, &u).unwrap();
+                // The physics of the joint fit so far, unchanged (the zeros are not its parameters).
+                let fit = accepted.last().map_or_else(|| fit::FitResult::unchanged(&current), |a| a.fit.clone());
+                accepted.push(Accepted { effect: c.effect, fit, gain: c.gain, identifiable: true });
+                episode_offsets = offsets;
+            }
             Some(c) => {
                 let fit = c.fit.unwrap();
                 current = fit.config;
@@ -770,8 +819,10 @@ pub fn identify_with_progress(
             None => break,
         }
     }
-    let stop_reason = stop_reason.unwrap_or_else(|| {
-        format!("stopped at --max-effects {}: the search accepts at most that many effects", opts.max_effects)
+    let stop = stop_reason.unwrap_or(Stop {
+        reason: StopReason::MaxEffects { max: opts.max_effects },
+        accepted: accepted.len(),
+        screened: 0,
     });
     let rmse_extended = rmse(&exp, &current, &validation).unwrap();
     let channel_rmse_extended = channel_rmse(&exp, &current, &validation).unwrap();
@@ -794,6 +845,7 @@ pub fn identify_with_progress(
     for c in rounds.iter().flatten().filter(|c| !c.significant) {
         let richer = accepted.iter().any(|a| {
             a.effect.name != c.effect.name
+                && !a.effect.params.is_empty()
                 && a.effect.params.iter().all(|p| c.effect.params.iter().any(|q| q.name == p.name))
         });
         if let (true, Some(fit)) = (richer, &c.fit) {
@@ -810,10 +862,14 @@ pub fn identify_with_progress(
         statement += " ";
         statement += &identifiability::sentence(&confounded);
     }
+    if !episode_offsets.is_empty() {
+        statement += " ";
+        statement += &episodes::sentence(&episode_offsets);
+    }
     statement += " ";
     statement += &describe::describe(&exp, &nominal, &current, horizon, channel_rmse_nominal, best_first);
     if accepted.is_empty() {
-        let mut why = stop_reason.clone();
+        let mut why = stop.to_string();
         why[..1].make_ascii_uppercase();
         statement += &format!(" {why}.");
     }
@@ -833,7 +889,8 @@ pub fn identify_with_progress(
         accepted,
         skipped,
         statement,
-        stop_reason,
+        stop,
+        episode_offsets,
         held_out_episodes,
         options: *opts,
         unexplained,

@@ -88,7 +88,8 @@ pub fn result_json(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
         },
         "fmu_parameters": start_values(id),
         "statement": id.statement,
-        "stop_reason": id.stop_reason,
+        "stop_reason": id.stop.to_string(),
+        "stop": id.stop.json(),
         "unexplained": unexplained_json(id),
         "identifiability": id.confounded.iter().map(|c| json!({
             "parameters": [c.parameters.0, c.parameters.1], "correlation": c.correlation,
@@ -97,6 +98,10 @@ pub fn result_json(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
             "round": r + 1, "effects": p.effects,
             "terms": p.terms.iter().map(|t| json!({"term": t.term, "effect": t.effect, "coefficient": t.coefficient, "t": t.t})).collect::<Vec<_>>() })).collect::<Vec<_>>(),
         "candidates": candidates,
+        "episode_offsets": id.episode_offsets.iter().map(|o| json!({
+            "episode": o.name, "theta_sensor_offset_rad": o.theta, "theta_ci95": [o.theta_ci95.0, o.theta_ci95.1],
+            "x_sensor_offset_m": o.x.map(|x| x.0), "x_ci95": o.x.map(|x| [x.1 .0, x.1 .1]),
+            "windows": o.windows, "from_held_out": o.from_held_out })).collect::<Vec<_>>(),
         "skipped": id.skipped.iter().map(|(n, why)| json!({"name": n, "reason": why})).collect::<Vec<_>>(),
         "seconds": elapsed,
     })
@@ -158,7 +163,15 @@ fn finite(x: f64) -> serde_json::Value {
     }
 }
 
-pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) -> String {
+/// The whole page: findings, plots, rounds, the extended model, then the input's episodes
+/// (`scores` and the reader's `notes`) at the end.
+pub fn report_html(
+    id: &Identification,
+    fmu: Option<&FmuCheck>,
+    elapsed: f64,
+    scores: &[EpisodeScore],
+    notes: &[crate::data::Note],
+) -> String {
     let exp = &id.experiment;
     let mut h = String::new();
     let _ = write!(
@@ -166,7 +179,9 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
         "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>ipc identify</title>\
          <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto;line-height:1.4}}\
          table{{border-collapse:collapse}}td,th{{border:1px solid #bbb;padding:.2em .5em;text-align:right}}\
-         th{{background:#eee}} td:first-child{{text-align:left}}</style></head><body>"
+         th{{background:#eee}} td:first-child{{text-align:left}}td{{white-space:nowrap}}td.wrap{{white-space:normal}}\
+         td.params{{white-space:normal;text-align:left;min-width:24em}}\
+         .scroll{{overflow-x:auto;max-width:100%}}</style></head><body>"
     );
     let _ = write!(h, "<h1>Model identification</h1>");
     let _ = write!(
@@ -186,6 +201,26 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
             _ => String::new(),
         }
     );
+    let fitted = fitted_parameters(id);
+    if !fitted.is_empty() {
+        h.push_str(
+            "<h2>Fitted parameters</h2><table><tr><th>effect</th><th>parameter</th><th>value</th>\
+             <th>95 % interval</th><th>unit</th></tr>",
+        );
+        for p in fitted {
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td>{}</td><td>{}</td><td>[{}, {}]</td><td>{}</td></tr>",
+                p.effect,
+                p.name,
+                sig(p.value, 4),
+                sig(p.ci95.0, 4),
+                sig(p.ci95.1, 4),
+                p.unit
+            );
+        }
+        h.push_str("</table>");
+    }
     h.push_str(&beyond_catalogue_html(id));
     let _ = write!(h, "<h2>What the nominal model gets wrong</h2><p>{}</p>", id.statement);
     let _ = write!(
@@ -231,8 +266,8 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
             "theta over the first held-out windows",
             "t [s]",
             "theta [deg]",
-            // The measurement drawn last, on top of the model that matches it.
-            &[("nominal", RED, nominal), ("extended", BLUE, extended), ("measured", BLACK, measured)]
+            // The measurement drawn first: the extended model that matches it stays visible on top.
+            &[("measured", BLACK, measured), ("nominal", RED, nominal), ("extended", BLUE, extended)]
         )
     );
     if let Some(e) = crate::describe::free_swing_episode(exp).map(|k| exp.data.episodes()[k].clone()) {
@@ -251,9 +286,9 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
                     "t [s]",
                     "theta [deg]",
                     &[
+                        ("measured", BLACK, m),
                         ("nominal", RED, t.iter().copied().zip(a.iter().map(|v| v.to_degrees())).collect()),
-                        ("extended", BLUE, t.iter().copied().zip(b.iter().map(|v| v.to_degrees())).collect()),
-                        ("measured", BLACK, m)
+                        ("extended", BLUE, t.iter().copied().zip(b.iter().map(|v| v.to_degrees())).collect())
                     ]
                 )
             );
@@ -303,7 +338,7 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
     for (r, round) in id.rounds.iter().enumerate() {
         let _ = write!(
             h,
-            "<h2>Round {}: candidates {}</h2><table><tr><th>effect</th><th>gain</th><th>p</th>\
+            "<h2>Round {}: candidates {}</h2><div class=\"scroll\"><table><tr><th>effect</th><th>gain</th><th>p</th>\
              <th>penalised score</th><th>significant</th><th>fitted parameters (95 % CI)</th></tr>",
             r + 1,
             if r == 0 {
@@ -321,11 +356,11 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
                     (0..f.names.len())
                         .map(|i| {
                             format!(
-                                "{} = {:.5e} [{:.5e}, {:.5e}] {}",
+                                "{} = {} [{}, {}] {}",
                                 f.names[i],
-                                f.values[i],
-                                f.ci95[i].0,
-                                f.ci95[i].1,
+                                sig(f.values[i], 4),
+                                sig(f.ci95[i].0, 4),
+                                sig(f.ci95[i].1, 4),
                                 unit_of(f.names[i])
                             )
                         })
@@ -343,8 +378,9 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
                 });
             let _ = write!(
                 h,
-                "<tr><td>{}</td><td>{:.3}</td><td>{:.1e}</td><td>{:.1}</td><td>{}</td><td style=\"text-align:left\">{}</td></tr>",
-                c.effect.name,
+                "<tr><td class=\"wrap\">{}</td><td>{:.3}</td><td>{:.1e}</td><td>{:.1}</td><td>{}</td><td class=\"params\">{}</td></tr>",
+                // A joint effect's long name breaks after each '+', not the parameters' column.
+                c.effect.name.replace('+', "+<wbr>"),
                 c.gain,
                 c.p_value,
                 c.score,
@@ -352,7 +388,7 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
                 params
             );
         }
-        h.push_str("</table>");
+        h.push_str("</table></div>");
     }
     if !id.skipped.is_empty() {
         h.push_str("<h2>Not tried</h2><ul>");
@@ -367,6 +403,27 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
          parameter set <code>parameters.ssv</code>):</p><pre>{}</pre>",
         serde_json::to_string_pretty(&start_values(id)).unwrap()
     );
+    if !id.episode_offsets.is_empty() {
+        h.push_str(
+            "<h2>Sensor zeros per episode</h2><p>Nuisance parameters of each episode, fitted with the shared physics \
+             held; an FMU run of one episode takes its zero as <code>theta_sensor_offset</code>.</p><table><tr>\
+             <th>episode</th><th>angle zero [rad]</th><th>95 % interval</th><th>cart zero [mm]</th><th>windows</th></tr>",
+        );
+        for o in &id.episode_offsets {
+            let cart = o.x.map_or("-".to_string(), |(x, (lo, hi))| format!("{:.3} [{:.3}, {:.3}]", 1e3 * x, 1e3 * lo, 1e3 * hi));
+            let _ = write!(
+                h,
+                "<tr><td>{}</td><td>{:.5}</td><td>[{:.5}, {:.5}]</td><td>{cart}</td><td>{}{}</td></tr>",
+                ipc_report::doc::escape(&o.name),
+                o.theta,
+                o.theta_ci95.0,
+                o.theta_ci95.1,
+                o.windows,
+                if o.from_held_out { " (held out)" } else { "" }
+            );
+        }
+        h.push_str("</table>");
+    }
     if let Some(f) = fmu {
         let _ = write!(
             h,
@@ -381,13 +438,17 @@ pub fn report_html(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
     let _ = write!(
         h,
         "<p>Selection rule: an effect is named only if its held-out RMSE gain is at least 1.1, it improves \
-         the held-out error significantly (one-sided Diebold-Mariano test on every held-out residual sample, its \
-         variance from the samples' autocorrelation, p &lt; {alpha}) and it lowers the penalised score \
-         n ln(MSE) + k ln(n), n the held-out samples' worth in independent ones. {stop}. Confidence intervals: cluster-robust (sandwich) \
-         covariance with the windows as clusters. Identification took {elapsed:.2} s.</p></body></html>",
+         the held-out error significantly (one-sided Student t test over the held-out windows of the log ratio of \
+         the two models' mean squared errors, p &lt; {alpha} divided by the candidates of the round that reach the \
+         gain) and it lowers the penalised score n ln(MSE) + k ln(n), n the held-out samples' worth in independent \
+         ones. {stop}. Confidence intervals: Student t with the larger of the classical variance and the \
+         window jackknife (windows as clusters), the start states profiled out. Identification took \
+         {elapsed:.2} s.</p>",
         alpha = id.options.alpha,
-        stop = id.stop_reason,
+        stop = id.stop,
     );
+    h.push_str(&episodes_html(id, scores, notes));
+    h.push_str("</body></html>");
     h
 }
 
@@ -504,7 +565,7 @@ fn left_out_reason(horizon: f64) -> String {
 
 /// The HTML section on the input: the episodes with their scores, the reader's notes, and the
 /// extended model's parameters with units.
-pub fn episodes_html(id: &Identification, scores: &[EpisodeScore], notes: &[crate::data::Note]) -> String {
+fn episodes_html(id: &Identification, scores: &[EpisodeScore], notes: &[crate::data::Note]) -> String {
     let mut h = String::from(
         "<h2>Episodes</h2><p>Parameters are shared; each episode has its own windows and start states. \
          RMSE over all of an episode's windows.</p><table><tr><th>episode</th><th>samples</th><th>duration [s]</th>\
@@ -525,7 +586,7 @@ pub fn episodes_html(id: &Identification, scores: &[EpisodeScore], notes: &[crat
         let _ = write!(
             h,
             "<tr><td>{}</td><td>{}</td><td>{:.2}</td><td>{} ({})</td><td>{theta}</td><td>{x}</td></tr>",
-            escape_html(&s.name),
+            ipc_report::doc::escape(&s.name),
             s.samples,
             s.duration,
             s.windows,
@@ -536,7 +597,7 @@ pub fn episodes_html(id: &Identification, scores: &[EpisodeScore], notes: &[crat
     if !notes.is_empty() {
         h.push_str("<h3>What the reader did</h3><ul>");
         for n in notes {
-            let _ = write!(h, "<li>{}</li>", escape_html(&n.to_string()));
+            let _ = write!(h, "<li>{}</li>", ipc_report::doc::escape(&n.to_string()));
         }
         h.push_str("</ul>");
     }
@@ -548,24 +609,6 @@ pub fn episodes_html(id: &Identification, scores: &[EpisodeScore], notes: &[crat
         let _ = write!(h, "<tr><td>{name}</td><td>{value}</td><td>{}</td></tr>", unit_of(&name));
     }
     h.push_str("</table>");
-    let fitted = fitted_parameters(id);
-    if !fitted.is_empty() {
-        h.push_str(
-            "<h3>Fitted parameters</h3><table><tr><th>effect</th><th>parameter</th><th>value</th>\
-             <th>95 % interval</th><th>unit</th></tr>",
-        );
-        for p in fitted {
-            let _ = write!(
-                h,
-                "<tr><td>{}</td><td>{}</td><td>{:.5e}</td><td>[{:.5e}, {:.5e}]</td><td>{}</td></tr>",
-                p.effect, p.name, p.value, p.ci95.0, p.ci95.1, p.unit
-            );
-        }
-        h.push_str("</table>");
-    }
     h
 }
 
-fn escape_html(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
-}

@@ -25,13 +25,6 @@ pub enum MasterError {
     Call { instance: String, call: &'static str, source: Fmi2Error },
 }
 
-/// For callers that still report errors as text (`ipc identify`'s re-simulation).
-impl From<MasterError> for String {
-    fn from(e: MasterError) -> String {
-        e.to_string()
-    }
-}
-
 /// A loaded FMU (unpacked into a temporary directory that lives as long as this value).
 pub struct Fmu {
     import: Fmi2Import,
@@ -52,6 +45,11 @@ impl Fmu {
                 name: name.to_string(),
             }
         })
+    }
+
+    /// The importer, for what this master does not wrap (the model description's variables).
+    pub fn import(&self) -> &Fmi2Import {
+        &self.import
     }
 
     pub fn instantiate(&self, name: &str) -> Result<Slave, MasterError> {
