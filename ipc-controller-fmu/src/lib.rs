@@ -319,8 +319,8 @@ fn save_law_state(c: &Controller, w: &mut StateWriter) {
 
 /// The controller of the parameters `v` with its law's state read from a saved state of
 /// `layout` (after the layout byte).
-fn restore_law_state(layout: u8, r: &mut StateReader, v: &Values) -> Result<Controller, String> {
-    let mut ctl = controller(v).map_err(|e| e.to_string())?;
+fn restore_law_state(layout: u8, r: &mut StateReader, v: &Values) -> Result<Controller, StateError> {
+    let mut ctl = controller(v).map_err(StateError::model)?;
     let name = ctl.algorithm.name;
     match layout {
         LAYOUT_AFSMC_ESTIMATES => {
@@ -336,21 +336,21 @@ fn restore_law_state(layout: u8, r: &mut StateReader, v: &Values) -> Result<Cont
         LAYOUT_LAW_STATE => {
             let n = r.u32()? as usize;
             if n != ctl.state().len() {
-                return Err(format!(
+                return Err(StateError::model(format!(
                     "the saved state holds {n} values of the control law; {name} (algorithm = {}) has {}",
                     ctl.algorithm.value,
                     ctl.state().len()
-                ));
+                )));
             }
             for x in ctl.state_mut() {
                 *x = r.f64()?;
             }
         }
         _ => {
-            return Err(format!(
+            return Err(StateError::model(format!(
                 "controller state layout {layout}: this FMU reads layouts 0 (not initialised), \
                  {LAYOUT_AFSMC_ESTIMATES} and {LAYOUT_LAW_STATE}"
-            ))
+            )))
         }
     }
     Ok(ctl)
@@ -907,13 +907,13 @@ impl Model for ControllerFmu {
         Ok(EventUpdate { next_time_event: next, ..EventUpdate::default() })
     }
 
-    fn check_state_access(&self, v: &Values) -> Result<(), String> {
+    fn check_state_access(&self, v: &Values) -> Result<(), StateAccessRefused> {
         match &self.hw {
-            Some(hw) if hw.link.0.is_some() => Err(format!(
+            Some(hw) if hw.link.0.is_some() => Err(StateAccessRefused(format!(
                 "io_backend = \"{}\": the FMU state cannot be saved while a rig is attached: a real rig cannot be \
                  rewound to it. Save and restore work with io_backend = \"fmi\" (and after fmi2Terminate)",
                 v.string(var::io_backend)
-            )),
+            ))),
             _ => Ok(()),
         }
     }
@@ -962,7 +962,7 @@ impl Model for ControllerFmu {
         }
     }
 
-    fn load(&mut self, r: &mut StateReader, v: &Values) -> Result<(), String> {
+    fn load(&mut self, r: &mut StateReader, v: &Values) -> Result<(), StateError> {
         let layout = r.u8()?;
         if layout == 0 {
             *self = Self::new();
@@ -973,7 +973,7 @@ impl Model for ControllerFmu {
             0 => Status::Ok,
             1 => Status::Saturated,
             2 => Status::OutOfRange,
-            s => return Err(format!("invalid controller status {s} in the saved state")),
+            s => return Err(StateError::model(format!("invalid controller status {s} in the saved state"))),
         };
         self.estimator = match r.u8()? {
             0 => None,
@@ -984,14 +984,14 @@ impl Model for ControllerFmu {
                 }
                 Some(VelocityEstimator::from_array(v.real(var::estimator_cutoff), a))
             }
-            e => return Err(format!("invalid estimator flag {e} in the saved state")),
+            e => return Err(StateError::model(format!("invalid estimator flag {e} in the saved state"))),
         };
         self.estimator_dt = r.f64()?;
         self.rearm_before = r.u8()? != 0;
         self.sampling = match r.u8()? {
             0 => None,
             1 => Some(Sampling { start: r.f64()?, next: r.u64()? }),
-            f => return Err(format!("invalid sampling flag {f} in the saved state")),
+            f => return Err(StateError::model(format!("invalid sampling flag {f} in the saved state"))),
         };
         // A saved hardware instance comes back without its rig link (do_step then says why).
         self.hw = None;
@@ -1049,10 +1049,10 @@ mod tests {
             for _ in 0..=ctl.state().len() {
                 wrong.f64(1.0);
             }
-            let e = restore_law_state(LAYOUT_LAW_STATE, &mut reader_of(&wrong), &v).unwrap_err();
+            let e = restore_law_state(LAYOUT_LAW_STATE, &mut reader_of(&wrong), &v).unwrap_err().to_string();
             assert!(e.contains(law.name) && e.contains(&format!("holds {} values", ctl.state().len() + 1)), "{e}");
         }
-        let e = restore_law_state(7, &mut StateReader::new(&[]), &values(&ALGORITHMS[0])).unwrap_err();
+        let e = restore_law_state(7, &mut StateReader::new(&[]), &values(&ALGORITHMS[0])).unwrap_err().to_string();
         assert!(e.contains("layout 7"), "{e}");
     }
 }

@@ -158,7 +158,7 @@ fn a_serialized_state_continues_identically_for_every_law() {
         let blob = Instance::<ControllerFmu>::serialize(&a.get_state());
         let mut b = instance();
         b.exit_initialization_mode().unwrap();
-        b.set_state(&Instance::<ControllerFmu>::deserialize(&blob).unwrap());
+        b.set_state(&Instance::<ControllerFmu>::deserialize(&blob).unwrap()).unwrap();
         for k in 150..300 {
             assert_eq!(step(&mut a, k), step(&mut b, k), "{} step {k}", law.name);
         }

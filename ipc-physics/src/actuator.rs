@@ -221,12 +221,13 @@ impl Actuator {
     }
 
     /// Restore the command history and the lag state (the applied force) of a saved drive.
-    pub fn restore(&mut self, entries: Vec<(f64, f64)>, applied_force: f64) -> Result<(), String> {
+    pub fn restore(&mut self, entries: Vec<(f64, f64)>, applied_force: f64) -> Result<(), crate::plant::RestoreError> {
+        use crate::plant::RestoreError;
         if entries.is_empty() || entries.iter().any(|(a, b)| !a.is_finite() || !b.is_finite()) {
-            return Err("invalid actuator history".into());
+            return Err(RestoreError::ActuatorHistory);
         }
         if !applied_force.is_finite() {
-            return Err(format!("invalid applied force {applied_force} of the drive lag"));
+            return Err(RestoreError::AppliedForce(applied_force));
         }
         self.history = entries.into();
         self.applied = applied_force;

@@ -517,7 +517,7 @@ impl Model for PlantFmu {
 
     /// Parameters are fixed after initialisation and are part of the saved values, so the plant
     /// is rebuilt from them and then given the saved dynamic state.
-    fn load(&mut self, r: &mut StateReader, v: &Values) -> Result<(), String> {
+    fn load(&mut self, r: &mut StateReader, v: &Values) -> Result<(), StateError> {
         if r.u8()? == 0 {
             self.running = None;
             return Ok(());
@@ -529,16 +529,16 @@ impl Model for PlantFmu {
         let (code, d, h_next, last_force) = (r.u8()?, r.f64()?, r.f64()?, r.f64()?);
         let n = r.u32()? as usize;
         if n > r.remaining() / 16 {
-            return Err(format!("saved actuator history of {n} entries does not fit in the state"));
+            return Err(StateError::model(format!("saved actuator history of {n} entries does not fit in the state")));
         }
         let mut history = Vec::with_capacity(n);
         for _ in 0..n {
             history.push((r.f64()?, r.f64()?));
         }
         let applied_force = r.f64()?;
-        let mut running = configure(v).start(v, 0.0).map_err(|e| e.to_string())?;
-        running.plant.restore(y, code, d, h_next, last_force)?;
-        running.actuator.restore(history, applied_force)?;
+        let mut running = configure(v).start(v, 0.0).map_err(StateError::model)?;
+        running.plant.restore(y, code, d, h_next, last_force).map_err(StateError::model)?;
+        running.actuator.restore(history, applied_force).map_err(StateError::model)?;
         self.running = Some(running);
         Ok(())
     }

@@ -52,13 +52,6 @@ pub enum EmulatorError {
     Transport(String),
 }
 
-/// For callers that report errors as text (`?` into `Result<_, String>`).
-impl From<EmulatorError> for String {
-    fn from(e: EmulatorError) -> String {
-        e.to_string()
-    }
-}
-
 /// A fault the emulator can inject.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum FaultKind {
