@@ -106,7 +106,7 @@ pub fn markdown(fmus: &[FmuSpec]) -> String {
          by hand. After changing a declaration, rewrite it with\n`{REGENERATE}`.\n\n"
     ));
     s.push_str(
-        "FMI 2.0 co-simulation. Units are SI as declared; `min` and `max` are FMI's inclusive \
+        "FMI 2.0, co-simulation and model exchange. Units are SI as declared; `min` and `max` are FMI's inclusive \
          bounds, and a value that must be strictly positive declares none (its description says \
          \"must be > 0\", checked at `fmi2ExitInitializationMode`). Each FMU's \
          `documentation/index.html` carries the same table with the value references.\n\n",
