@@ -273,6 +273,8 @@ pub trait Model: Clone + Send + 'static {
     /// Event Mode (`fmi2NewDiscreteStates`): update the discrete states to the current
     /// continuous states, inputs and time, reset continuous states where the physics jumps, and
     /// write the outputs. Must be idempotent: a second call at the same point changes nothing.
+    /// The error is the model's reason as text on purpose: the layer only logs it with
+    /// fmi2Error and ends the instance, and acts on no variant.
     fn event_update(&mut self, _values: &mut Values, _time: f64, _log: &Logger) -> Result<EventUpdate, String> {
         Ok(EventUpdate::default())
     }

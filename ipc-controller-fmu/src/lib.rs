@@ -881,6 +881,7 @@ impl Model for ControllerFmu {
     /// give the next force, held until sample `k + 1`; this is co-simulation's `fmi2DoStep`
     /// followed by its input update at the next communication point. Sample 0 (the first
     /// event, at the start) only reads the inputs. Any other event changes nothing.
+    // Result<_, String>: the trait's (fmi2-export logs the text with fmi2Error, no variant to act on).
     fn event_update(&mut self, v: &mut Values, time: f64, log: &Logger) -> Result<EventUpdate, String> {
         if self.controller.is_none() {
             return Err("controller is not initialised".into());

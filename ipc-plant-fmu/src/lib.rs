@@ -468,6 +468,7 @@ impl Model for PlantFmu {
         }
     }
 
+    // Result<_, String>: the trait's (fmi2-export logs the text with fmi2Error, no variant to act on).
     fn event_update(&mut self, v: &mut Values, time: f64, log: &Logger) -> Result<EventUpdate, String> {
         let r = self.running.as_mut().ok_or("plant is not initialised")?;
         let force = r.me_drive_force(v);
