@@ -168,8 +168,9 @@ pub struct LogCategory {
 pub const LOG_CATEGORIES: &[LogCategory] = &[
     LogCategory {
         name: "logEvents",
-        description: "Mode changes and discrete events inside the model (those to notice, such as a fault the model \
-                      has handled, are sent with status fmi2Warning; the call still returns fmi2OK)",
+        description: "Mode changes and discrete events inside the model, sent with message status fmi2OK (stick-slip, \
+                      saturation, the angle guard); a hardware fault answered by the safe state and a re-arm are sent \
+                      with message status fmi2Warning, even with logging off; the call itself returns fmi2OK",
     },
     LogCategory { name: "logStatusWarning", description: "Calls that returned fmi2Warning" },
     LogCategory { name: "logStatusDiscard", description: "Calls that returned fmi2Discard" },

@@ -394,6 +394,13 @@ impl Model for PlantFmu {
 
     fn do_step(&mut self, v: &mut Values, time: f64, h: f64, log: &Logger) -> Result<(), StepFailure> {
         let r = self.running.as_mut().ok_or_else(|| StepFailure::Error("plant is not initialised".into()))?;
+        if time + h == time {
+            // A step below the time resolution at `time` (h > 0, which the standard allows, but
+            // t + h == t in f64): no time passes, so nothing moves and the call succeeds, as the
+            // controller's does.
+            r.write_outputs(v, time);
+            return Ok(());
+        }
         let mode_before = r.plant.mode();
         let stats = r.actuator.drive(&mut r.plant, time, h, v.real(var::F)).map_err(|e| match e {
             // A shorter step would be accepted: fmi2Discard, the state stays at `time`.

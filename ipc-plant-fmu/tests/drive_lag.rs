@@ -93,3 +93,20 @@ fn the_lag_state_is_saved_restored_and_serialised() {
     let cut = Instance::<PlantFmu>::deserialize(&bytes[..bytes.len() - 9]);
     assert!(cut.is_err());
 }
+
+/// A step below the time resolution (h > 0 but t + h == t, as an outside fuzzer called it):
+/// fmi2OK, nothing moves, and the run goes on as if it had not been made.
+#[test]
+fn a_step_below_the_time_resolution_moves_nothing_and_succeeds() {
+    let (mut a, mut b) = (started(&[]), started(&[]));
+    let first = run(&mut a, 0..20);
+    assert_eq!(first, run(&mut b, 0..20));
+    let t = 20.0 * H;
+    assert!(t + 1e-18 == t);
+    b.do_step(t, 1e-18).expect("a step of 1e-18 s at 0.2 s is accepted");
+    let outputs = [vr("x"), vr("x_dot"), vr("theta"), vr("theta_dot"), vr("F_drive")];
+    let mut y = [0.0; 5];
+    b.get_real(&outputs, &mut y).unwrap();
+    assert_eq!(y, first[19], "the tiny step moved the plant");
+    assert_eq!(run(&mut a, 20..40), run(&mut b, 20..40));
+}
