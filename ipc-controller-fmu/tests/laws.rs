@@ -23,6 +23,8 @@ const NOT_GAINS: &[&str] = &[
     "io_timeout",
     "io_lateness_tolerance",
     "io_discard_after",
+    // Model Exchange: the period of the sampled-data block's time events.
+    "sample_period",
     "x_counts_per_rev",
     "theta_counts_per_rev",
     "pulley_radius",
