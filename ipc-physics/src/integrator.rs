@@ -82,8 +82,9 @@ pub fn dopri5_step<F: Fn(f64, &Vec4) -> Vec4>(f: &F, y0: &Vec4, k1: &Vec4, h: f6
     Trial { y, dy: k7, error }
 }
 
-/// Step-size factor from a normalised error (safety 0.9, growth limited to [0.2, 5]). A
-/// non-finite error (a rejected, non-finite trial) gives the strongest reduction, 0.2.
+/// Step-size factor from a normalised error (safety 0.9, growth limited to [0.2, 5]) for
+/// Dormand-Prince, whose error estimate is of order 5 in `h`. A non-finite error (a rejected,
+/// non-finite trial) gives the strongest reduction, 0.2.
 #[inline]
 pub fn step_factor(error: f64) -> f64 {
     if error == 0.0 {
@@ -93,6 +94,83 @@ pub fn step_factor(error: f64) -> f64 {
     } else {
         (0.9 * error.powf(-0.2)).clamp(0.2, 5.0)
     }
+}
+
+/// The embedded Runge-Kutta pair a [`crate::Plant`] steps with. Both control the same
+/// tolerance; they differ in cost. Dormand-Prince 5(4) takes 6 new derivatives per step and long
+/// steps; Bogacki-Shampine 3(2) takes 3 and shorter steps. Where something else bounds the step
+/// (a force held over each 1 ms sample of a 1 kHz record ends every step at the next sample,
+/// far below what the tolerance would allow), the cheaper pair reaches the same tolerance at half
+/// the cost.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Method {
+    /// The plant's default (the FMUs step with it).
+    #[default]
+    DormandPrince54,
+    BogackiShampine32,
+}
+
+impl Method {
+    /// One trial step of this pair (see [`dopri5_step`]).
+    #[inline]
+    pub fn step<F: Fn(f64, &Vec4) -> Vec4>(self, f: &F, y0: &Vec4, k1: &Vec4, h: f64, tol: f64) -> Trial {
+        match self {
+            Method::DormandPrince54 => dopri5_step(f, y0, k1, h, tol),
+            Method::BogackiShampine32 => bs23_step(f, y0, k1, h, tol),
+        }
+    }
+
+    /// New derivatives one trial step costs (the first stage is the last one of the step
+    /// before: FSAL).
+    pub fn derivatives_per_step(self) -> u64 {
+        match self {
+            Method::DormandPrince54 => 6,
+            Method::BogackiShampine32 => 3,
+        }
+    }
+
+    /// Step-size factor from a normalised error: `0.9 error^(-1/q)`, `q` the order in `h` of the
+    /// pair's error estimate (5 for Dormand-Prince, 3 for Bogacki-Shampine), limited to [0.2, 5].
+    #[inline]
+    pub fn step_factor(self, error: f64) -> f64 {
+        match self {
+            Method::DormandPrince54 => step_factor(error),
+            Method::BogackiShampine32 => {
+                if error == 0.0 {
+                    5.0
+                } else if !error.is_finite() {
+                    0.2
+                } else {
+                    (0.9 * error.cbrt().recip()).clamp(0.2, 5.0)
+                }
+            }
+        }
+    }
+}
+
+/// One Bogacki-Shampine 3(2) step of size `h` from `y0` with `k1 = f(0, y0)`: the third-order
+/// solution, the derivative there (FSAL) and the normalised difference from the embedded
+/// second-order solution (Bogacki and Shampine 1989, the pair of MATLAB's ode23).
+#[inline]
+pub fn bs23_step<F: Fn(f64, &Vec4) -> Vec4>(f: &F, y0: &Vec4, k1: &Vec4, h: f64, tol: f64) -> Trial {
+    let k2 = f(0.5 * h, &axpy(y0, &[(0.5, k1)], h));
+    let k3 = f(0.75 * h, &axpy(y0, &[(0.75, &k2)], h));
+    let y = axpy(y0, &[(2.0 / 9.0, k1), (1.0 / 3.0, &k2), (4.0 / 9.0, &k3)], h);
+    let k4 = f(h, &y);
+    // y minus the second-order z = y0 + h (7/24 k1 + 1/4 k2 + 1/3 k3 + 1/8 k4).
+    let (e1, e2, e3, e4) = (-5.0 / 72.0, 1.0 / 12.0, 1.0 / 9.0, -1.0 / 8.0);
+    let mut error: f64 = 0.0;
+    for i in 0..4 {
+        let e = h * (e1 * k1[i] + e2 * k2[i] + e3 * k3[i] + e4 * k4[i]);
+        let scale = tol * (1.0 + y0[i].abs().max(y[i].abs()));
+        let ratio = e.abs() / scale;
+        if !(ratio.is_finite() && y[i].is_finite() && k4[i].is_finite()) {
+            error = f64::INFINITY;
+            break;
+        }
+        error = error.max(ratio);
+    }
+    Trial { y, dy: k4, error }
 }
 
 #[cfg(test)]
@@ -147,5 +225,38 @@ mod tests {
         let f = |_: f64, _: &Vec4| [f64::MAX, 0.0, 0.0, 0.0];
         let t = dopri5_step(&f, &y0, &f(0.0, &y0), 1e10, 1e-10);
         assert_eq!(t.error, f64::INFINITY);
+    }
+
+    /// Bogacki-Shampine: local error ~ h^4 (third order), its estimate ~ h^3 (the embedded
+    /// second-order solution), and each stage at its own time.
+    #[test]
+    fn bogacki_shampine_has_third_order_and_a_second_order_estimate() {
+        let f = |s: f64, y: &Vec4| [y[1], -y[0], (3.0 * s).cos(), -4.0 * y[2]];
+        let y0 = [1.0, 0.0, 0.0, 0.0];
+        // Components 0, 1: the oscillator; 2: the time-only integral sin(3h)/3.
+        let err = |h: f64| {
+            let t = bs23_step(&f, &y0, &f(0.0, &y0), h, 1.0);
+            let e = [h.cos(), -h.sin(), (3.0 * h).sin() / 3.0];
+            (0..3).map(|i| (t.y[i] - e[i]).abs()).fold(0.0, f64::max)
+        };
+        let ratio = err(0.02) / err(0.01);
+        assert!(ratio > 13.0 && ratio < 19.0, "local error ratio {ratio} (16 for third order)");
+        let estimate = |h: f64| bs23_step(&f, &y0, &f(0.0, &y0), h, 1.0).error;
+        let ratio = estimate(0.02) / estimate(0.01);
+        assert!(ratio > 6.5 && ratio < 9.5, "estimate ratio {ratio} (8 for an h^3 estimate)");
+        // The estimate bounds the true error at these steps (it is the lower-order solution's).
+        assert!(estimate(0.01) > err(0.01));
+    }
+
+    #[test]
+    fn bogacki_shampine_rejects_non_finite_trials() {
+        let y0 = [1.0, 0.0, 0.0, 0.0];
+        let f = |_: f64, y: &Vec4| if y[0] != 1.0 { [f64::NAN, 0.0, 0.0, 0.0] } else { [1.0, 0.0, 0.0, 0.0] };
+        let t = bs23_step(&f, &y0, &f(0.0, &y0), 1e-3, 1e-10);
+        assert_eq!(t.error, f64::INFINITY);
+        assert_eq!(Method::BogackiShampine32.step_factor(t.error), 0.2);
+        // The step factor follows the estimate's order: an error 8 times the limit asks for half
+        // the step (times the safety factor).
+        assert!((Method::BogackiShampine32.step_factor(8.0) - 0.45).abs() < 1e-12);
     }
 }

@@ -20,6 +20,7 @@ pub mod sensor;
 pub use actuator::{Actuator, ActuatorParams, DriveForce};
 pub use dynamics::{PlantParams, State};
 pub use friction::RailFriction;
+pub use integrator::Method;
 pub use parameters::{check_range, ParameterError, PhysicalParams, PARAMETERS};
 pub use plant::{EndStops, Mode, ModeUpdate, Plant, StepError, StepStats};
 pub use sensor::SensorModel;

@@ -20,7 +20,7 @@
 
 use crate::actuator::DriveForce;
 use crate::dynamics::{PlantParams, State};
-use crate::integrator::{dopri5_step, step_factor, Vec4};
+use crate::integrator::{Method, Vec4};
 use crate::parameters::{check_plant, ParameterError};
 
 /// Rail end stops: inelastic (or partially elastic) impact at `|x| = half_length`.
@@ -162,6 +162,8 @@ pub struct Plant {
     h_next: f64,
     /// Drive force at the end of the last step (friction output refers to it) [N].
     last_force: f64,
+    /// The Runge-Kutta pair of the internal steps (Dormand-Prince unless set).
+    method: Method,
 }
 
 impl Plant {
@@ -182,9 +184,15 @@ impl Plant {
             mode: Mode::Sliding(0.0),
             h_next: 1e-3,
             last_force: force,
+            method: Method::default(),
         };
         plant.mode = plant.mode_at_rest_or_moving(force);
         Ok(plant)
+    }
+
+    /// Step with `method` from now on (both pairs control the same tolerance; see [`Method`]).
+    pub fn set_method(&mut self, method: Method) {
+        self.method = method;
     }
 
     pub fn params(&self) -> &PlantParams {
@@ -406,12 +414,12 @@ impl Plant {
             let t0 = t;
             let f = |s: f64, y: &Vec4| self.derivative(mode, y, force_at(t0, s));
             let trial = loop {
-                let trial = dopri5_step(&f, &self.y, &dy, hs, self.tolerance);
+                let trial = self.method.step(&f, &self.y, &dy, hs, self.tolerance);
                 if trial.error <= 1.0 {
                     break trial;
                 }
                 stats.rejected_steps += 1;
-                hs *= step_factor(trial.error);
+                hs *= self.method.step_factor(trial.error);
                 if hs < 1e-14 * (1.0 + h) {
                     if !trial.error.is_finite() {
                         return Err(StepError::Stalled(format!(
@@ -425,7 +433,7 @@ impl Plant {
                 }
             };
             stats.internal_steps += 1;
-            let proposal = hs * step_factor(trial.error);
+            let proposal = hs * self.method.step_factor(trial.error);
             // Events: earliest sign change of any event function over this internal step.
             let n = self.event_values(mode, &self.y, force_at(t0, 0.0), &mut ev0);
             self.event_values(mode, &trial.y, force_at(t0, hs), &mut ev1);
@@ -487,13 +495,13 @@ impl Plant {
     ) -> (f64, Vec4) {
         let mut buf = [(Event::Breakaway, 0.0); 3];
         let eval = |tau: f64, buf: &mut [(Event, f64); 3]| {
-            let y = dopri5_step(f, &self.y, dy, tau, self.tolerance).y;
+            let y = self.method.step(f, &self.y, dy, tau, self.tolerance).y;
             self.event_values(mode, &y, force(tau), buf);
             (buf[index].1, y)
         };
         let (mut a, mut ga) = (0.0, g0.max(0.0));
         let (mut b, mut gb) = (hs, g1);
-        let mut yb = dopri5_step(f, &self.y, dy, hs, self.tolerance).y;
+        let mut yb = self.method.step(f, &self.y, dy, hs, self.tolerance).y;
         let mut side = 0i8;
         for _ in 0..200 {
             if b - a <= 1e-15 * (1.0 + hs) {
@@ -676,7 +684,9 @@ impl Plant {
                 Mode::Sliding(d) => {
                     let [x, v, ..] = self.y;
                     let stop = self.end_stops.and_then(|e| {
-                        [1.0, -1.0].into_iter().find(|s| s * x > e.half_length || (s * x >= e.half_length && s * v > 0.0))
+                        [1.0, -1.0]
+                            .into_iter()
+                            .find(|s| s * x > e.half_length || (s * x >= e.half_length && s * v > 0.0))
                     });
                     if let Some(side) = stop {
                         if side * v > 0.0 {
