@@ -67,7 +67,9 @@ fn main() {
             for seed in 1..=seeds {
                 let data = common::lab_episodes(&truth, seed, episodes, 6.0, 1.0 / rate);
                 // The horizon `identify` chooses for a hanging pendulum.
-                let exp = Experiment::new(data, 1.0).unwrap();
+                let mut exp = Experiment::new(data, 1.0).unwrap();
+                // The Runge-Kutta pair `identify` would choose for this record.
+                exp.choose_method(&base);
                 let train: Vec<usize> = (0..exp.windows.len()).step_by(2).collect();
                 // As `identify` starts a one-parameter effect: from the best of a coarse scan.
                 let mut start = start.clone();

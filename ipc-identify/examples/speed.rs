@@ -1,6 +1,7 @@
 //! Wall time of `identify` on the benchmark records (a benchmark, not a test: no thresholds).
 //!
-//! `cargo run --release -p ipc-identify --example speed [-- --threads N] [-- --repeat N]`
+//! `cargo run --release -p ipc-identify --example speed [-- --threads N] [--repeat N] [--only TEXT]`
+//! (`--only` runs the cases whose name contains TEXT, e.g. `1 kHz`).
 //!
 //! 1. A lab record: 30 episodes of 6 s at 50 Hz, encoders only, the command held between
 //!    samples (`tests/common::lab_episodes`), clean (nominal truth: round 1 tries every
@@ -19,7 +20,11 @@ mod common;
 
 use ipc_identify::data::{join, read_record};
 use ipc_identify::{identify, parse_csv, Dataset, ModelConfig, Options, ReadOptions};
+use std::sync::OnceLock;
 use std::time::Instant;
+
+/// `--only TEXT`: run the cases whose name contains TEXT.
+static ONLY: OnceLock<Option<String>> = OnceLock::new();
 
 /// CPU seconds this process has used (all threads; Linux `/proc/self/stat`, clock ticks of
 /// 1/100 s), `None` elsewhere: on a shared machine the wall time depends on the others' load.
@@ -32,6 +37,11 @@ fn cpu_seconds() -> Option<f64> {
 }
 
 fn time(name: &str, data: &Dataset, nominal: &ModelConfig, opts: &Options, repeat: usize) {
+    if let Some(only) = ONLY.get().and_then(|o| o.as_deref()) {
+        if !name.contains(only) {
+            return;
+        }
+    }
     let mut best = f64::INFINITY;
     let mut cpu = f64::INFINITY;
     let mut last = None;
@@ -62,6 +72,7 @@ fn main() {
     let flag = |name: &str| args.iter().position(|a| a == name).and_then(|i| args.get(i + 1)).cloned();
     let threads = flag("--threads").map(|s| s.parse().expect("--threads takes a number"));
     let repeat = flag("--repeat").map_or(1, |s| s.parse().expect("--repeat takes a number"));
+    ONLY.set(flag("--only")).expect("set once");
     let opts = Options { threads, ..Options::default() };
     println!("threads: {}", threads.map_or("one per core".to_string(), |n: usize| n.to_string()));
     let nominal = ModelConfig::nominal();

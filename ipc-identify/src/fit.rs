@@ -171,12 +171,24 @@ pub fn levenberg_marquardt_from(
         iterations = it + 1;
         let (blocks, free): (Vec<Block>, Vec<Vec<usize>>) =
             linearise_all(&p, &u, &r)?.iter().zip(&u).map(|(lin, uk)| without_held(lin, uk, prior)).unzip();
+        // Parameters held at their bound for this step (projected Levenberg-Marquardt): the
+        // step is solved for the others only.
+        let moving = parameters_free_to_move(&blocks, &p, specs, prior);
+        let blocks: Vec<Block> = if moving.len() == n {
+            blocks
+        } else {
+            blocks.into_iter().map(|b| Block { jp: b.jp.select_columns(&moving), ..b }).collect()
+        };
         let mut improved = false;
         for _ in 0..12 {
-            let Some((dp, du)) = damped_step(&blocks, n, prior, lambda) else {
+            let Some((dp_moving, du)) = damped_step(&blocks, moving.len(), prior, lambda) else {
                 lambda *= 10.0;
                 continue;
             };
+            let mut dp = vec![0.0; n];
+            for (k, &i) in moving.iter().enumerate() {
+                dp[i] = dp_moving[k];
+            }
             let q: Vec<f64> = p.iter().zip(&dp).enumerate().map(|(i, (a, d))| clamp(i, a + d)).collect();
             let uq: Vec<Vec<f64>> = du
                 .iter()
@@ -230,6 +242,30 @@ pub fn levenberg_marquardt_from(
         iterations,
         information,
     })
+}
+
+/// The parameters the next step may move: all but those at a bound whose descent direction (the
+/// reduced gradient, window offsets eliminated) points further out. A step that moved them would
+/// be clamped back to the bound every time, and the other parameters' step, solved as if it were
+/// not, would be cut short: the fit crept along the bound (a clean record's pendulum inertia at 0
+/// took 16 iterations) instead of converging in the free subspace.
+fn parameters_free_to_move(blocks: &[Block], p: &[f64], specs: &[ParamSpec], prior: f64) -> Vec<usize> {
+    let mut score = DVector::zeros(p.len());
+    for block in blocks {
+        match block.reduce(prior, 0.0) {
+            Some(reduced) => score += reduced.score(),
+            // Not reducible here: hold nothing (the damped step decides).
+            None => return (0..p.len()).collect(),
+        }
+    }
+    (0..p.len())
+        .filter(|&i| {
+            // The cost falls along -score.
+            let at_min = p[i] <= specs[i].min && score[i] > 0.0;
+            let at_max = p[i] >= specs[i].max && score[i] < 0.0;
+            !(at_min || at_max)
+        })
+        .collect()
 }
 
 /// The sum of the windows' reduced information matrices (zero where a window cannot be reduced).

@@ -170,20 +170,26 @@ impl Identification {
     }
 }
 
-fn rmse(exp: &Experiment, cfg: &ModelConfig, which: &[usize]) -> Option<f64> {
-    let (r, _) = exp.residuals(cfg, which)?;
-    Some((r.iter().map(|x| x * x).sum::<f64>() / r.len().max(1) as f64).sqrt())
+/// RMS of residuals given one vector per window (in noise units).
+fn rms_of(r: &[Vec<f64>]) -> f64 {
+    let n: usize = r.iter().map(|w| w.len()).sum();
+    (r.iter().flatten().map(|x| x * x).sum::<f64>() / n.max(1) as f64).sqrt()
 }
 
 /// Held-out RMSE per channel in physical units.
 pub fn channel_rmse(exp: &Experiment, cfg: &ModelConfig, which: &[usize]) -> Option<(f64, Option<f64>)> {
     let (r, _) = exp.residuals(cfg, which)?;
+    Some(channel_rms_of(exp, &r))
+}
+
+/// [`channel_rmse`] of residuals already simulated (concatenated over windows, in noise units).
+fn channel_rms_of(exp: &Experiment, r: &[f64]) -> (f64, Option<f64>) {
     let per = if exp.data.x.is_some() { 2 } else { 1 };
     let ch = |c: usize, scale: f64| {
         let v: Vec<f64> = r.iter().skip(c).step_by(per).map(|x| x * scale).collect();
         (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
     };
-    Some((ch(0, exp.theta_scale), (per == 2).then(|| ch(1, exp.x_scale))))
+    (ch(0, exp.theta_scale), (per == 2).then(|| ch(1, exp.x_scale)))
 }
 
 /// Values tried before the local fit of a one-parameter effect (the cost can have several
@@ -192,9 +198,14 @@ pub fn channel_rmse(exp: &Experiment, cfg: &ModelConfig, which: &[usize]) -> Opt
 pub fn scan_values(spec: &ParamSpec, current: f64) -> Vec<f64> {
     let v: Vec<f64> = match spec.start {
         None => [0.25, 0.35, 0.5, 0.7, 0.85, 1.0, 1.2, 1.4, 2.0, 2.8, 4.0].iter().map(|f| current * f).collect(),
-        Some(s) if spec.min >= 0.0 => {
-            [0.0, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0].iter().map(|f| s + f * spec.scale).collect()
-        }
+        // From the lower bound up: for a level that cannot be negative the bound is the effect
+        // absent (a dry friction of 0), so the scan holds a value no worse than the base model. A
+        // position-dependent friction scanned from its start of 5 N up stuck a frictionless
+        // record's cart at every value, and its fit started 45 000 times above the base's cost.
+        Some(s) if spec.min >= 0.0 => std::iter::once(spec.min)
+            .filter(|m| *m < s)
+            .chain([0.0, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0].iter().map(|f| s + f * spec.scale))
+            .collect(),
         Some(s) => [-8.0, -4.0, -2.0, -1.0, 0.0, 1.0, 2.0, 4.0, 8.0].iter().map(|f| s + f * spec.scale).collect(),
     };
     v.into_iter().map(|x| x.clamp(spec.min, spec.max)).collect()
@@ -587,7 +598,12 @@ fn why_none(round: &[Candidate], opts: &Options, alpha: f64, accepted: usize) ->
 /// that explains the record ([`shooting`]'s rule).
 pub fn noise_units(exp: &Experiment, cfg: &ModelConfig, which: &[usize]) -> Option<f64> {
     let (r, _) = exp.residuals(cfg, which)?;
-    Some((r.iter().map(|x| x * x).sum::<f64>() / exp.residual_dof(which).max(1) as f64).sqrt())
+    Some(noise_units_of(exp, &r, which))
+}
+
+/// [`noise_units`] of residuals already simulated for the windows `which`.
+fn noise_units_of(exp: &Experiment, r: &[f64], which: &[usize]) -> f64 {
+    (r.iter().map(|x| x * x).sum::<f64>() / exp.residual_dof(which).max(1) as f64).sqrt()
 }
 
 /// Run the whole identification (no progress display).
@@ -611,10 +627,9 @@ pub fn identify_with_progress(
     if let Some(n) = opts.threads {
         exp.threads = n.max(1);
     }
+    exp.choose_method(&nominal);
     let (train, validation, held_out_episodes) = split(&exp);
     let channels = if exp.data.x.is_some() { 2 } else { 1 };
-    let rmse_nominal = rmse(&exp, &nominal, &validation).ok_or(IdentifyError::NominalNotSimulable)?;
-    let channel_rmse_nominal = channel_rmse(&exp, &nominal, &validation).unwrap();
     let mut skipped = Vec::new();
     let mut candidates: Vec<&'static Effect> = Vec::new();
     for e in CATALOGUE {
@@ -625,11 +640,15 @@ pub fn identify_with_progress(
     }
     let mut accepted: Vec<Accepted> = Vec::new();
     let mut current = nominal;
-    let (_, first_u) = exp.residuals_from(&nominal, &validation, &zero_offsets(&exp, &validation)).unwrap();
+    let (_, first_u) = exp.residuals_from(&nominal, &validation, &zero_offsets(&exp, &validation)).ok_or(IdentifyError::NominalNotSimulable)?;
     // Refined once more from its own optimum, as each candidate's are refined from it: the
     // base gets the same head start as the candidates, so an unfinished refinement cannot
     // favour a candidate.
-    let (mut current_r, mut current_u) = exp.residuals_from(&nominal, &validation, &first_u).unwrap();
+    let (mut current_r, mut current_u) =
+        exp.residuals_from(&nominal, &validation, &first_u).ok_or(IdentifyError::NominalNotSimulable)?;
+    // The nominal model's held-out errors, from these residuals (not simulated again).
+    let rmse_nominal = rms_of(&current_r);
+    let channel_rmse_nominal = channel_rms_of(&exp, &current_r.concat());
     let mut rounds = Vec::new();
     let mut round_proposals = Vec::new();
     let mut unresolved: Vec<identifiability::Confounded> = Vec::new();
@@ -842,15 +861,17 @@ pub fn identify_with_progress(
         accepted: accepted.len(),
         screened: 0,
     });
-    let rmse_extended = rmse(&exp, &current, &validation).unwrap();
-    let channel_rmse_extended = channel_rmse(&exp, &current, &validation).unwrap();
+    // The final model's held-out errors and level, from the residuals refined for it when it
+    // was accepted (not simulated again).
+    let rmse_extended = rms_of(&current_r);
+    let channel_rmse_extended = channel_rms_of(&exp, &current_r.concat());
     // The best held-out gain of any first-round candidate: the statement may not call the
     // nominal model complete when some candidate predicts severalfold better.
     let best_first = rounds
         .first()
         .and_then(|r| r.iter().filter(|c| c.gain.is_finite()).max_by(|a, b| a.gain.total_cmp(&b.gain)))
         .map(|c| (c.effect.name, c.gain));
-    let level = noise_units(&exp, &current, &validation).unwrap();
+    let level = noise_units_of(&exp, &current_r.concat(), &validation);
     let unexplained = lack_of_fit::assess(&exp, &current, &validation, level);
     let mut confounded = accepted.last().map_or_else(Vec::new, |a| identifiability::assess(&a.fit, &current));
     // A richer effect that was tried but not accepted may not be separable from an accepted

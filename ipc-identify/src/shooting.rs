@@ -6,7 +6,7 @@ use crate::data::Dataset;
 use crate::error::IdentifyError;
 use crate::lsq::{damped_step, Block};
 use crate::model::ModelConfig;
-use ipc_physics::{Actuator, Plant, State};
+use ipc_physics::{Actuator, Method, Plant, State};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 /// Half-width [s] of the local quadratic fit that estimates the state at a window start, and
@@ -37,6 +37,10 @@ const PRIOR_WEIGHT: f64 = 0.0;
 pub const MAX_OFFSET: f64 = 1e4;
 /// Gauss-Newton iterations of the start-state refinement at most.
 const REFINE_ITERATIONS: usize = 20;
+/// Largest change of a residual [noise units] that the choice of the cheaper Runge-Kutta pair
+/// may make ([`Experiment::choose_method`]): a hundredth of the noise changes a lack-of-fit
+/// level of 1 by 5e-5.
+pub const METHOD_RESIDUAL_LIMIT: f64 = 0.01;
 /// Finite-difference step of the start-state derivatives, in standard deviations.
 pub const OFFSET_STEP: f64 = 0.1;
 
@@ -102,6 +106,8 @@ pub struct Experiment {
     /// `(segment, count)`: an episode's own sensor zeros when it is held out whole
     /// ([`crate::episodes`]). [`Experiment::residual_dof`] counts them.
     pub held_out_nuisance: Vec<(usize, usize)>,
+    /// The Runge-Kutta pair the windows are simulated with ([`Experiment::choose_method`]).
+    pub method: Method,
 }
 
 /// `f` over `items`, in order, on up to `threads` threads (contiguous chunks).
@@ -309,6 +315,7 @@ impl Experiment {
             tolerance,
             threads: default_threads(),
             held_out_nuisance: Vec::new(),
+            method: Method::default(),
         })
     }
 
@@ -413,6 +420,15 @@ impl Experiment {
     }
 
     fn simulate(&self, cfg: &ModelConfig, w: &Window, start: State, out: &mut Vec<f64>) -> Option<()> {
+        self.simulate_with(cfg, w, start, self.method, out).map(|_| ())
+    }
+
+    /// [`Experiment::simulate`] with the Runge-Kutta pair `method`: the derivatives it spent.
+    fn simulate_with(&self, cfg: &ModelConfig, w: &Window, start: State, method: Method, out: &mut Vec<f64>) -> Option<u64> {
+        let mut derivatives = 0;
+        let mut spend = |stats: ipc_physics::plant::StepStats| {
+            derivatives += method.derivatives_per_step() * u64::from(stats.internal_steps + stats.rejected_steps)
+        };
         let d = &self.data;
         let mut params = cfg.plant;
         params.cart_fixed = self.cart_fixed;
@@ -451,17 +467,18 @@ impl Experiment {
             }
         }
         let mut plant = Plant::new(params, None, self.tolerance, s0, actuator.applied_force()).ok()?;
+        plant.set_method(method);
         let has_force = d.force.is_some();
         let mut i = w.start;
         for &k in &w.samples {
             if has_force {
                 // Zero-order hold of each measured force sample.
                 while i < k {
-                    actuator.drive_or_discard(&mut plant, d.time[i], d.time[i + 1] - d.time[i], force_at(i)).ok()?;
+                    spend(actuator.drive_or_discard(&mut plant, d.time[i], d.time[i + 1] - d.time[i], force_at(i)).ok()?);
                     i += 1;
                 }
             } else if k > i {
-                actuator.drive_or_discard(&mut plant, d.time[i], d.time[k] - d.time[i], 0.0).ok()?;
+                spend(actuator.drive_or_discard(&mut plant, d.time[i], d.time[k] - d.time[i], 0.0).ok()?);
                 i = k;
             }
             let s = plant.state();
@@ -473,7 +490,40 @@ impl Experiment {
                 out.push((s.x + cfg.x_offset - x[k]) / self.x_scale);
             }
         }
-        Some(())
+        Some(derivatives)
+    }
+
+    /// Step with the Runge-Kutta pair that spends fewer derivatives on this record with the
+    /// model `cfg`, where it changes nothing the residuals can show. Both pairs control the same
+    /// tolerance ([`Method`]), but a tolerance bounds each step's local error, not the window's
+    /// global one, so the choice is checked on the residuals themselves: up to 8 windows spread
+    /// over the record are simulated with each pair, and Bogacki-Shampine is taken only if it
+    /// needs less than 0.8 of Dormand-Prince's derivatives (a margin for candidate models
+    /// stiffer than `cfg`) and moves no residual by more than [`METHOD_RESIDUAL_LIMIT`] noise
+    /// units. A 1 kHz record, whose samples end every step, takes it (half the derivatives); a
+    /// 50 Hz record, whose 20 ms steps it would cut into several, does not (three times as many).
+    pub fn choose_method(&mut self, cfg: &ModelConfig) -> Method {
+        let n = self.windows.len();
+        let probe: Vec<usize> = (0..n.min(8)).map(|k| k * n / n.min(8)).collect();
+        let run = |method: Method| -> Option<(u64, Vec<f64>)> {
+            let mut residuals = Vec::new();
+            let mut spent = 0;
+            for &wi in &probe {
+                let w = &self.windows[wi];
+                spent += self.simulate_with(cfg, w, w.state, method, &mut residuals)?;
+            }
+            Some((spent, residuals))
+        };
+        self.method = match (run(Method::DormandPrince54), run(Method::BogackiShampine32)) {
+            (Some((dp, r_dp)), Some((bs, r_bs)))
+                if (bs as f64) < 0.8 * dp as f64
+                    && r_dp.iter().zip(&r_bs).all(|(a, b)| (a - b).abs() <= METHOD_RESIDUAL_LIMIT) =>
+            {
+                Method::BogackiShampine32
+            }
+            _ => Method::DormandPrince54,
+        };
+        self.method
     }
 
     /// Degrees of freedom of the residuals of the windows `which`: residuals less the start-state
