@@ -2,7 +2,7 @@
 
 use crate::lsq::{damped_step, solve_spd, Block};
 use crate::model::{ModelConfig, ParamSpec};
-use crate::shooting::{par_map, sum_of_squares, Experiment, MAX_OFFSET};
+use crate::shooting::{par_map, par_map_below, sum_of_squares, Experiment, MAX_OFFSET};
 use crate::stats::student_t_975;
 use nalgebra::{DMatrix, DVector};
 
@@ -130,6 +130,17 @@ pub fn levenberg_marquardt_from(
         .into_iter()
         .collect()
     };
+    // A trial step's residuals, unless their cost reaches `bound` (the step is then rejected;
+    // the windows past the bound are not simulated).
+    let simulate_below = |cfg: &ModelConfig, u: &[Vec<f64>], bound: f64| -> Option<Vec<Vec<f64>>> {
+        let per = par_map_below(exp.threads, &windows, bound, |k| {
+            let mut r = Vec::new();
+            exp.simulate_offsets(cfg, window(k), &u[k], &mut r)?;
+            let cost = sum_of_squares(&r);
+            Some((r, cost))
+        })?;
+        Some(per.into_iter().map(|(r, _)| r).collect())
+    };
     let total = |r: &[Vec<f64>], u: &[Vec<f64>]| -> f64 {
         r.iter().map(|x| sum_of_squares(x)).sum::<f64>() + prior * u.iter().map(|x| sum_of_squares(x)).sum::<f64>()
     };
@@ -202,7 +213,7 @@ pub fn levenberg_marquardt_from(
                     next
                 })
                 .collect();
-            match simulate_all(&configured(base, specs, &q), &uq) {
+            match simulate_below(&configured(base, specs, &q), &uq, cost - prior * uq.iter().map(|x| sum_of_squares(x)).sum::<f64>()) {
                 Some(rq) if total(&rq, &uq) < cost => {
                     let new_cost = total(&rq, &uq);
                     improved = (cost - new_cost) / cost.max(1e-300) > MIN_IMPROVEMENT;

@@ -361,12 +361,19 @@ fn linearised_decrease(
 /// The training cost of `cfg` for the scan: from the start states fitted for the base model, or
 /// from the windows' first-guess start states, whichever is lower. The base model's start states
 /// suit models near it; where the base is far off (a drive that saturates at 3 N while the base
-/// has no limit) they suit no other model, and the first guess tells the values apart.
-pub fn scan_cost(exp: &Experiment, cfg: &ModelConfig, train: &[usize], offsets: &[Vec<f64>], first_guess: &[Vec<f64>]) -> Option<f64> {
-    match (exp.cost_at_offsets(cfg, train, offsets), exp.cost_at_offsets(cfg, train, first_guess)) {
-        (Some(a), Some(b)) => Some(a.min(b)),
-        (a, b) => a.or(b),
-    }
+/// has no limit) they suit no other model, and the first guess tells the values apart. `None`
+/// when neither is below `bound` (the best cost so far: the windows past it are not simulated).
+pub fn scan_cost(
+    exp: &Experiment,
+    cfg: &ModelConfig,
+    train: &[usize],
+    offsets: &[Vec<f64>],
+    first_guess: &[Vec<f64>],
+    bound: f64,
+) -> Option<f64> {
+    let held = exp.cost_at_offsets_below(cfg, train, offsets, bound);
+    let first = exp.cost_at_offsets_below(cfg, train, first_guess, held.unwrap_or(bound));
+    first.or(held)
 }
 
 /// The coarse scan of one parameter `spec` from `current` ([`scan_values_for`]), the rest of
@@ -387,7 +394,8 @@ pub fn scan_parameter(
         if c.set(spec.name, v).is_err() {
             continue;
         }
-        if let Some(cost) = scan_cost(exp, &c, train, offsets, first_guess) {
+        // Only a value below the best so far can change the outcome.
+        if let Some(cost) = scan_cost(exp, &c, train, offsets, first_guess, best.0) {
             if cost < best.0 {
                 best = (cost, v);
             }

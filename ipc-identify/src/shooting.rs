@@ -125,6 +125,52 @@ pub fn par_map<T: Send>(threads: usize, items: &[usize], f: impl Fn(usize) -> T 
     })
 }
 
+/// The costs `f` of `items` (each with what else it computes), in order, on up to `threads`
+/// threads, when their sum stays below `bound`; `None` as soon as it reaches the bound, or when
+/// one item fails. Costs are sums of squares (never negative), so once the running sum reaches
+/// the bound the remaining items cannot bring it back: they are not computed. A cost that is
+/// only compared with the best so far (a rejected trial step, a scanned value worse than the
+/// best) then costs the windows up to the bound instead of all of them, and every decision is
+/// the same as with the whole sum.
+pub fn par_map_below<T: Send>(
+    threads: usize,
+    items: &[usize],
+    bound: f64,
+    f: impl Fn(usize) -> Option<(T, f64)> + Sync,
+) -> Option<Vec<(T, f64)>> {
+    use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+    if !(bound > 0.0) {
+        return None;
+    }
+    let total = AtomicU64::new(0f64.to_bits());
+    let stopped = AtomicBool::new(false);
+    let add = |cost: f64| {
+        let mut now = total.load(Ordering::Relaxed);
+        loop {
+            let next = (f64::from_bits(now) + cost).to_bits();
+            match total.compare_exchange_weak(now, next, Ordering::Relaxed, Ordering::Relaxed) {
+                Ok(_) => return f64::from_bits(next),
+                Err(seen) => now = seen,
+            }
+        }
+    };
+    let results = par_map(threads, items, |i| {
+        if stopped.load(Ordering::Relaxed) {
+            return None;
+        }
+        let out = f(i);
+        match &out {
+            Some((_, cost)) if cost.is_finite() && add(*cost) < bound => {}
+            _ => stopped.store(true, Ordering::Relaxed),
+        }
+        out
+    });
+    if stopped.load(Ordering::Relaxed) {
+        return None;
+    }
+    results.into_iter().collect()
+}
+
 /// Threads to use by default: the machine's available parallelism.
 pub fn default_threads() -> usize {
     std::thread::available_parallelism().map_or(1, |n| n.get())
@@ -601,6 +647,19 @@ impl Experiment {
         .sum()
     }
 
+    /// [`Experiment::cost_at_offsets`] when it is below `bound`, else `None` (also when a window
+    /// cannot be simulated); the windows beyond the bound are not simulated ([`par_map_below`]).
+    pub fn cost_at_offsets_below(&self, cfg: &ModelConfig, which: &[usize], offsets: &[Vec<f64>], bound: f64) -> Option<f64> {
+        let idx: Vec<usize> = (0..which.len()).collect();
+        let prior = self.prior_weight();
+        let costs = par_map_below(self.threads, &idx, bound, |k| {
+            let mut r = Vec::new();
+            self.simulate_offsets(cfg, &self.windows[which[k]], &offsets[k], &mut r)?;
+            Some(((), sum_of_squares(&r) + prior * sum_of_squares(&offsets[k])))
+        })?;
+        Some(costs.iter().map(|(_, c)| c).sum())
+    }
+
     /// Mean squared residual of each window in `which`.
     pub fn window_mse(&self, cfg: &ModelConfig, which: &[usize]) -> Option<Vec<f64>> {
         let (r, blocks) = self.residuals(cfg, which)?;
@@ -629,5 +688,35 @@ impl Experiment {
                 })
                 .collect(),
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::par_map_below;
+
+    #[test]
+    fn a_bounded_sum_is_whole_below_its_bound_and_stops_at_it() {
+        let items: Vec<usize> = (0..40).collect();
+        for threads in [1, 2, 3] {
+            let evaluated = std::sync::atomic::AtomicUsize::new(0);
+            let f = |i: usize| {
+                evaluated.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                Some((i, i as f64))
+            };
+            // The sum 0 + 1 + ... + 39 = 780.
+            let all = par_map_below(threads, &items, 781.0, f).expect("below the bound");
+            assert_eq!(all.iter().map(|(i, _)| *i).collect::<Vec<_>>(), items, "in order");
+            evaluated.store(0, std::sync::atomic::Ordering::Relaxed);
+            assert!(par_map_below(threads, &items, 780.0, f).is_none(), "reaching the bound is not below it");
+            evaluated.store(0, std::sync::atomic::Ordering::Relaxed);
+            // A bound the first items pass: the rest of each thread's chunk is skipped.
+            assert!(par_map_below(threads, &items, 10.0, f).is_none());
+            let done = evaluated.load(std::sync::atomic::Ordering::Relaxed);
+            assert!(done < 40, "{threads} threads evaluated {done} of 40 past the bound");
+            // A failed item fails the whole, whatever the bound.
+            let failing = |i: usize| (i != 7).then_some(((), 0.0));
+            assert!(par_map_below(threads, &items, f64::INFINITY, failing).is_none());
+        }
     }
 }
