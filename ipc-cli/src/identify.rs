@@ -13,7 +13,6 @@ use std::path::Path;
 
 mod args;
 mod files;
-mod params;
 
 pub use args::Args;
 use files::{episode_name, input_files};
@@ -117,7 +116,7 @@ pub fn run(a: Args) -> Result<()> {
 
 /// The nominal model of `--params`, checked against the data's cart (fixed exactly when no x).
 fn nominal_from(path: &Path, fixed: bool) -> Result<ModelConfig> {
-    let params = params::read_params(path)?;
+    let params = ipc_package::plant_params::read(path)?;
     if let Some(given) = params.cart_fixed.filter(|&c| c != fixed) {
         bail!(
             "{}: cart_fixed = {given}, but the data {}: the cart is fixed exactly when no x is read \

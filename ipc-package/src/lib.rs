@@ -5,6 +5,7 @@
 pub mod description;
 pub mod documentation;
 pub mod library;
+pub mod plant_params;
 pub mod reference;
 pub mod ssp;
 pub mod ssv;
