@@ -108,7 +108,10 @@ pub enum Problem {
 pub enum Suggestion {
     Parameter(&'static str),
     /// An effect of the catalogue, and the parameters to set instead.
-    Effect { name: &'static str, parameters: Vec<&'static str> },
+    Effect {
+        name: &'static str,
+        parameters: Vec<&'static str>,
+    },
 }
 
 fn hint(suggestion: &Option<Suggestion>) -> String {
@@ -374,7 +377,9 @@ mod tests {
         }
         assert!(matches!(problem("e.toml", "zzz = 1\n"), Problem::Unknown { suggestion: None, .. }));
         let e = problem("e.toml", "cart_mass = true\n");
-        assert!(matches!(&e, Problem::NotANumber { name, unit: "kg", value: Value::Boolean(true) } if name == "cart_mass"));
+        assert!(
+            matches!(&e, Problem::NotANumber { name, unit: "kg", value: Value::Boolean(true) } if name == "cart_mass")
+        );
         let e = problem("e.toml", "cart_mass = -2\n");
         assert!(matches!(&e, Problem::Range(r) if r.parameter == "cart_mass"), "{e:?}");
         let e = problem("e.toml", "[plant]\npivot_damping = -0.5\n");
@@ -393,7 +398,8 @@ mod tests {
         let set = |body: &str| format!("<ssv:ParameterSet><ssv:Parameters>{body}</ssv:Parameters></ssv:ParameterSet>");
         let e = problem("e.ssv", &set(r#"<ssv:Parameter name="cart_mass"><ssv:Real value="heavy"/></ssv:Parameter>"#));
         assert!(matches!(&e, Problem::SsvNotANumber { name, text } if name == "cart_mass" && text == "heavy"));
-        let e = problem("e.ssv", &set(r#"<ssv:Parameter name="cart_fixed"><ssv:Boolean value="yes"/></ssv:Parameter>"#));
+        let e =
+            problem("e.ssv", &set(r#"<ssv:Parameter name="cart_fixed"><ssv:Boolean value="yes"/></ssv:Parameter>"#));
         assert!(matches!(&e, Problem::SsvNotABoolean { .. }), "{e:?}");
         let e = problem("e.ssv", &set(r#"<ssv:Parameter name="cart_mass"/>"#));
         assert!(matches!(&e, Problem::SsvNoTypedValue(n) if n == "cart_mass"), "{e:?}");
@@ -411,7 +417,10 @@ mod tests {
     fn messages_name_the_file_the_parameter_and_the_fix() {
         let text = |name: &str, body: &str| read(&write(name, body)).err().unwrap().to_string();
         let e = text("m.toml", "pendulum_lenght = 0.3\n");
-        assert!(e.contains("m.toml: unknown plant parameter 'pendulum_lenght'; did you mean 'pendulum_length'?"), "{e}");
+        assert!(
+            e.contains("m.toml: unknown plant parameter 'pendulum_lenght'; did you mean 'pendulum_length'?"),
+            "{e}"
+        );
         assert!(e.contains("(known: ") && e.contains("cart_fixed, friction_model)"), "{e}");
         let e = text("m.toml", "cart_position_frcition = 3\n");
         assert!(e.contains("did you mean the effect 'cart_position_friction'? (its parameters: friction_F0"), "{e}");
