@@ -3,10 +3,10 @@
 
 use crate::error::usage;
 use anyhow::{anyhow, Result};
+use ipc_rig::listen::{parse_listen_address, ListenAddressError, RigEnd};
+use ipc_rig::transport::set_precise_timers;
 use ipc_rig_emulator::{Control, Emulator, EmulatorConfig, FaultPlan, RunEnd};
-use ipc_rig::transport::{open_pty, set_precise_timers, Transport};
 use std::io::{BufRead, Write};
-use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
 
@@ -104,25 +104,20 @@ pub fn run(a: Args) -> Result<()> {
         None => None,
     };
     // The error names the file and what is wrong, never the key.
-    let key = a.key_file.as_deref().map(ipc_rig::RigKey::from_file).transpose().map_err(|e| anyhow!("--key-file: {e}"))?;
+    let key =
+        a.key_file.as_deref().map(ipc_rig::RigKey::from_file).transpose().map_err(|e| anyhow!("--key-file: {e}"))?;
     let verbose = !a.quiet;
     let record = a.record;
-    let (transport, url, _slave) = match a.listen {
+    // The pty's other side (`_line`) stays open while the emulator runs.
+    let RigEnd { transport, url, keep_open: _line } = match a.listen {
         Some(l) => {
-            let addr = l
-                .strip_prefix("udp://")
-                .ok_or_else(|| usage(format!("--listen {l}: only udp://IP:PORT is supported (serial: --serial)")))?;
-            let addr: SocketAddr =
-                addr.parse().map_err(|_| usage(format!("--listen {l}: \"{addr}\" is not IP:PORT")))?;
-            let t = Transport::udp_server(addr).map_err(|e| anyhow!("cannot listen on {addr}: {e}"))?;
-            let local = t.local_addr().expect("UDP transport has an address");
-            (t, format!("udp://{local}"), None)
+            let addr = parse_listen_address(&l).map_err(|e| match e {
+                ListenAddressError::NotUdp => usage(format!("--listen {l}: {e} (serial: --serial)")),
+                ListenAddressError::NotIpPort(_) => usage(format!("--listen {l}: {e}")),
+            })?;
+            RigEnd::udp(addr)?
         }
-        None => {
-            let pty = open_pty().map_err(|e| anyhow!("cannot create a pseudo-terminal pair: {e}"))?;
-            let url = format!("serial://{}?baud={}", pty.path, a.baud);
-            (Transport::stream(pty.master, &format!("pty {}", pty.path)), url, Some(pty.slave))
-        }
+        None => RigEnd::pty(a.baud)?,
     };
     let realtime = config.realtime;
     let start = config.initial;

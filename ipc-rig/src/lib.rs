@@ -4,6 +4,7 @@
 //!   frames (version 2).
 //! * [`auth`]: the pre-shared key of a keyed link and its HMAC-SHA-256 frame tags.
 //! * [`transport`]: UDP and serial (raw termios) transports, pseudo-terminal pairs.
+//! * [`listen`]: the rig's end of a link (UDP or a pty pair) and the URL a controller opens.
 //! * [`backend`]: the controller's side of the link: open from a URL, one exchange per step,
 //!   real-time pacing, link fault detection and counters.
 //! * [`safety`]: the supervisor that latches faults into the safe state and re-arms on request.
@@ -17,6 +18,7 @@
 pub mod auth;
 pub mod backend;
 pub mod estimator;
+pub mod listen;
 pub mod protocol;
 pub mod safety;
 pub mod transport;
