@@ -10,6 +10,7 @@
 
 use crate::paths::{self, FMU_LOOKUP};
 use anyhow::{anyhow, Result};
+use ipc_sweep::driver::{Driver, DriverOptions};
 use ipc_sweep::plan::{prepare, Prepared, Request};
 use std::path::PathBuf;
 
@@ -109,7 +110,7 @@ pub fn run_batch(a: BatchArgs) -> Result<()> {
 
 pub fn run(a: SweepArgs) -> Result<()> {
     // The driver's Python, checked before anything is written.
-    let python = paths::driver_python(a.python.clone());
+    let driver = Driver { python: paths::driver_python(a.python.clone()), pythonpath: paths::driver_pythonpath() };
     let starts_driver = !(a.dry_run || a.prepare);
     let found = paths::fmu_dir(a.fmu_dir.as_deref())?;
     found.announce("sweep");
@@ -121,34 +122,15 @@ pub fn run(a: SweepArgs) -> Result<()> {
         format: a.format.clone(),
         dry_run: a.dry_run,
     };
-    if starts_driver && !python.exists() {
-        return Err(anyhow!(
-            "no Python at {} for the Dask driver; run `bash scripts/setup.sh --install` (or give --python / $IPC_PYTHON)",
-            python.display()
-        ));
-    }
-    let pythonpath = paths::driver_pythonpath();
-    if starts_driver && a.format.as_deref() == Some("parquet") {
-        // The driver would refuse too, but only after the folder is written.
-        let probe = std::process::Command::new(&python)
-            .args(["-c", "import pyarrow, pyarrow.parquet"])
-            .env("PYTHONPATH", &pythonpath)
-            .output()
-            .map_err(|e| anyhow!("cannot start {}: {e}", python.display()))?;
-        if !probe.status.success() {
-            let why = String::from_utf8_lossy(&probe.stderr);
-            let why = why.trim().lines().last().unwrap_or("import failed");
-            return Err(anyhow!(
-                "--format parquet needs pyarrow in the driver's Python {} ({why}); install it there \
-                 (pip install \"./python[parquet]\", the version pinned in tests/python/requirements.txt), \
-                 or leave out --format for CSV; nothing was written",
-                python.display()
-            ));
+    if starts_driver {
+        driver.check_python()?;
+        if a.format.as_deref() == Some("parquet") {
+            driver.check_parquet()?;
         }
-    }
-    if let Some(address) = a.scheduler.as_deref().filter(|_| starts_driver) {
-        // Before the folder exists: the driver would wait 30 s for it with results.csv open.
-        ipc_sweep::scheduler::check_reachable(address).map_err(|e| anyhow!("{e}; nothing was written"))?;
+        if let Some(address) = a.scheduler.as_deref() {
+            // Before the folder exists: the driver would wait 30 s for it with results.csv open.
+            ipc_sweep::scheduler::check_reachable(address).map_err(|e| anyhow!("{e}; nothing was written"))?;
+        }
     }
     let (dir, lock) = match prepare(&request)? {
         Prepared::DryRun { summary, runs, columns } => {
@@ -165,40 +147,16 @@ pub fn run(a: SweepArgs) -> Result<()> {
             (dir, lock)
         }
     };
-
-    let mut driver: Vec<String> = Vec::new();
-    if let Some(s) = &a.scheduler {
-        driver.extend(["--scheduler".into(), s.clone()]);
-    }
-    if let Some(n) = a.workers {
-        driver.extend(["--workers".into(), n.to_string()]);
-    }
-    if let Some(s) = a.batch_seconds {
-        driver.extend(["--batch-seconds".into(), s.to_string()]);
-    }
-    for (on, flag) in [(a.in_process, "--in-process"), (a.no_report, "--no-report"), (a.no_progress, "--no-progress")] {
-        if on {
-            driver.push(flag.into());
-        }
-    }
+    let options = DriverOptions {
+        scheduler: a.scheduler,
+        workers: a.workers,
+        batch_seconds: a.batch_seconds,
+        in_process: a.in_process,
+        no_report: a.no_report,
+        no_progress: a.no_progress,
+    };
     let exe = std::env::current_exe().map_err(|e| anyhow!("cannot locate the ipc binary: {e}"))?;
-    let mut cmd = std::process::Command::new(&python);
-    cmd.args(["-m", "ipc_sweep", "run"]).arg(&dir).arg("--ipc").arg(&exe).args(&driver).env("PYTHONPATH", pythonpath);
-    #[cfg(unix)]
-    {
-        use std::os::unix::process::CommandExt;
-        // The driver holds DIR's lock from here on, without a moment in which it is free.
-        lock.hand_over(&mut cmd)?;
-        // The driver takes this process's place: signals (Ctrl-C) and the exit status are its own.
-        let e = cmd.exec();
-        Err(anyhow!("cannot start {}: {e}", python.display()))
-    }
-    #[cfg(not(unix))]
-    {
-        // No exec to hand the lock over: the driver takes it itself (a short gap in which
-        // another sweep could start first; the driver then refuses).
-        drop(lock);
-        let status = cmd.status().map_err(|e| anyhow!("cannot start {}: {e}", python.display()))?;
-        std::process::exit(status.code().unwrap_or(1));
-    }
+    // On Unix the driver takes this process's place: signals (Ctrl-C) and the exit status are its own.
+    let code = driver.run(&dir, &exe, &options, lock)?;
+    std::process::exit(code);
 }

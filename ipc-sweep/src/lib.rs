@@ -10,10 +10,12 @@
 //! * [`lock`]: one sweep at a time in a folder (DIR/sweep.lock).
 //! * [`scheduler`]: the `--scheduler` address, checked before anything is written.
 //! * [`batch`]: what a worker does with a batch of runs (`ipc sweep-batch`).
+//! * [`driver`]: the Python driver's checks, its command line and the hand-over of the lock.
 //!
 //! The distribution on Dask is the Python package's job; `ipc sweep` writes the runs and starts it.
 
 pub mod batch;
+pub mod driver;
 pub mod lock;
 pub mod model;
 pub mod plan;
