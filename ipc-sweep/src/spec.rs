@@ -34,10 +34,21 @@
 //! Random sampling: `range = [lo, hi]` is uniform (`spacing = "log"`: log-uniform),
 //! `distribution = "normal"` with `mean`, `std` (optionally `truncate = [lo, hi]`),
 //! `distribution = "lognormal"` with `median`, `sigma`; a list of values is drawn from uniformly.
+//!
+//! The shape of a SPEC (its tables, their keys and the types of their values) is serde's: the
+//! derived structs of `file` refuse unknown keys (`deny_unknown_fields`), read through `path_de`
+//! so that every such error names its field and an unknown key its closest known one. What the
+//! values mean (the FMUs' parameters and bounds, enumeration items, a law's own parameters,
+//! which keys a range or a distribution takes) is checked here, over those structs.
+
+mod file;
+mod path_de;
 
 use super::model::{Kind, Model, Var};
 use super::rng::Rng;
+use file::{Bounds, EntryTable, EntryValue, MetricsTable, ReportTable, Scalar, ScenarioTable, SpecFile, SweepTable};
 use ipc_sim::cases::{Component, Value};
+use path_de::{DeError, DeErrorKind};
 use std::collections::BTreeSet;
 use std::fmt::Write as _;
 
@@ -193,7 +204,7 @@ pub enum SpecError {
     #[error("{field}: unknown parameter: {model} has no parameter {name}{}", did_you_mean(.suggestion))]
     UnknownParameter { field: String, model: String, name: String, suggestion: Option<String> },
     #[error("{field}: expected {expected}, found {found}")]
-    WrongType { field: String, expected: &'static str, found: &'static str },
+    WrongType { field: String, expected: String, found: &'static str },
     /// A value the field cannot take, or keys that do not go together (the problem says which).
     #[error("{field}: {problem}")]
     Invalid { field: String, problem: String },
@@ -224,8 +235,28 @@ fn invalid(field: &str, problem: impl Into<String>) -> SpecError {
     SpecError::Invalid { field: field.to_string(), problem: problem.into() }
 }
 
-fn wrong_type(field: &str, expected: &'static str, found: &toml::Value) -> SpecError {
-    SpecError::WrongType { field: field.to_string(), expected, found: found.type_str() }
+fn wrong_type(field: &str, expected: &str, found: &Scalar) -> SpecError {
+    SpecError::WrongType { field: field.to_string(), expected: expected.to_string(), found: found.type_str() }
+}
+
+impl From<DeError> for SpecError {
+    fn from(e: DeError) -> SpecError {
+        match e.kind {
+            DeErrorKind::UnknownKey { key, expected } => SpecError::UnknownKey {
+                field: e.field,
+                suggestion: closest(&key, expected.iter().copied()),
+                expected: expected.iter().map(|k| k.to_string()).collect(),
+            },
+            DeErrorKind::WrongType { expected, found } => {
+                let expected = path_de::expected_words(&expected);
+                // A section is named as its header.
+                let field =
+                    if expected == "a table" && !e.field.contains('.') { format!("[{}]", e.field) } else { e.field };
+                SpecError::WrongType { field, expected, found }
+            }
+            DeErrorKind::Other(problem) => SpecError::Invalid { field: e.field, problem },
+        }
+    }
 }
 
 /// The closest of `candidates` to `name` (edit distance), when close enough to be a typo.
@@ -242,61 +273,42 @@ fn suggest<'a>(name: &str, candidates: impl IntoIterator<Item = &'a str>) -> Str
     did_you_mean(&closest(name, candidates))
 }
 
-fn expect_keys(table: &toml::Table, where_: &str, allowed: &[&str]) -> Result<(), SpecError> {
-    for k in table.keys() {
-        if !allowed.contains(&k.as_str()) {
-            let prefix = if where_.is_empty() { String::new() } else { format!("{where_}.") };
-            return Err(SpecError::UnknownKey {
-                field: format!("{prefix}{k}"),
-                suggestion: closest(k, allowed.iter().copied()),
-                expected: allowed.iter().map(|a| a.to_string()).collect(),
-            });
-        }
-    }
-    Ok(())
+fn number(v: &Scalar, field: &str) -> Result<f64, SpecError> {
+    let x = match v {
+        Scalar::Integer(i) => *i as f64,
+        Scalar::Float(f) => *f,
+        other => return Err(wrong_type(field, "a number", other)),
+    };
+    finite(x, field)
 }
 
-fn number(v: &toml::Value, field: &str) -> Result<f64, SpecError> {
-    let x = match v {
-        toml::Value::Integer(i) => *i as f64,
-        toml::Value::Float(f) => *f,
-        other => return Err(wrong_type(&field, "a number", other)),
-    };
+fn finite(x: f64, field: &str) -> Result<f64, SpecError> {
     if !x.is_finite() {
-        return Err(invalid(&field, format!("{x} is not a finite number")));
+        return Err(invalid(field, format!("{x} is not a finite number")));
     }
     Ok(x)
 }
 
-fn positive_int(v: &toml::Value, field: &str) -> Result<usize, SpecError> {
-    match v {
-        toml::Value::Integer(i) if *i >= 1 => Ok(*i as usize),
-        toml::Value::Integer(i) => Err(invalid(&field, format!("must be at least 1, found {i}"))),
-        other => Err(wrong_type(&field, "an integer", other)),
+fn positive_int(i: i64, field: &str) -> Result<usize, SpecError> {
+    if i >= 1 {
+        Ok(i as usize)
+    } else {
+        Err(invalid(field, format!("must be at least 1, found {i}")))
     }
 }
 
-fn pair(v: &toml::Value, field: &str) -> Result<(f64, f64), SpecError> {
-    match v {
-        toml::Value::Array(a) if a.len() == 2 => Ok((number(&a[0], field)?, number(&a[1], field)?)),
-        toml::Value::Array(a) => Err(invalid(&field, format!("expected [low, high], found {} numbers", a.len()))),
-        other => Err(wrong_type(&field, "[low, high]", other)),
+fn pair(b: &Bounds, field: &str) -> Result<(f64, f64), SpecError> {
+    match b.0[..] {
+        [lo, hi] => Ok((finite(lo, field)?, finite(hi, field)?)),
+        _ => Err(invalid(field, format!("expected [low, high], found {} numbers", b.0.len()))),
     }
-}
-
-fn string<'a>(v: &'a toml::Value, field: &str) -> Result<&'a str, SpecError> {
-    v.as_str().ok_or_else(|| wrong_type(&field, "a string", v))
-}
-
-fn table<'a>(v: &'a toml::Value, field: &str) -> Result<&'a toml::Table, SpecError> {
-    v.as_table().ok_or_else(|| wrong_type(&format!("[{field}]"), "a table", v))
 }
 
 /// The enumeration item named or numbered by `v`.
-fn item(v: &toml::Value, items: &[(String, i32)], field: &str) -> Result<AxisValue, SpecError> {
+fn item(v: &Scalar, items: &[(String, i32)], field: &str) -> Result<AxisValue, SpecError> {
     let names = || items.iter().map(|(n, v)| format!("\"{n}\" ({v})")).collect::<Vec<_>>().join(", ");
     match v {
-        toml::Value::String(s) => {
+        Scalar::String(s) => {
             items.iter().find(|(n, _)| n == s).map(|(n, v)| AxisValue::Item(n.clone(), *v)).ok_or_else(|| {
                 invalid(
                     field,
@@ -308,12 +320,12 @@ fn item(v: &toml::Value, items: &[(String, i32)], field: &str) -> Result<AxisVal
                 )
             })
         }
-        toml::Value::Integer(i) => items
+        Scalar::Integer(i) => items
             .iter()
             .find(|(_, v)| *v as i64 == *i)
             .map(|(n, v)| AxisValue::Item(n.clone(), *v))
-            .ok_or_else(|| invalid(&field, format!("{i} is not an item value (items: {})", names()))),
-        other => Err(wrong_type(&field, "an item name", other)),
+            .ok_or_else(|| invalid(field, format!("{i} is not an item value (items: {})", names()))),
+        other => Err(wrong_type(field, "an item name", other)),
     }
 }
 
@@ -322,20 +334,20 @@ fn boolean_item(b: bool) -> AxisValue {
 }
 
 /// A single value of an entry whose target has kind `kind`.
-fn scalar(v: &toml::Value, target: &Target, field: &str) -> Result<AxisValue, SpecError> {
+fn scalar(v: &Scalar, target: &Target, field: &str) -> Result<AxisValue, SpecError> {
     match target {
         Target::FrictionScale => Ok(AxisValue::Num(number(v, field)?)),
         Target::Var { var, .. } => match &var.kind {
             Kind::Real => Ok(AxisValue::Num(number(v, field)?)),
             Kind::Integer => match v {
-                toml::Value::Integer(i) if i32::try_from(*i).is_ok() => Ok(AxisValue::Num(*i as f64)),
-                other => Err(invalid(&field, format!("expected a 32-bit integer, found {other:?}"))),
+                Scalar::Integer(i) if i32::try_from(*i).is_ok() => Ok(AxisValue::Num(*i as f64)),
+                other => Err(invalid(field, format!("expected a 32-bit integer, found {other:?}"))),
             },
             Kind::Enumeration(items) => item(v, items, field),
             // A Boolean is an axis of two items, "false" (0) and "true" (1).
             Kind::Boolean => match v {
-                toml::Value::Boolean(b) => Ok(boolean_item(*b)),
-                other => Err(wrong_type(&field, "true or false", other)),
+                Scalar::Boolean(b) => Ok(boolean_item(*b)),
+                other => Err(wrong_type(field, "true or false", other)),
             },
             Kind::String => unreachable!("refused when the entry is made"),
         },
@@ -478,59 +490,64 @@ impl Models<'_> {
     }
 }
 
-/// Make the entry for `component.name` with the TOML value `v` (`field` as named in errors).
+/// The target of `component.name` (or of plant.friction_scale), and its unit as messages show it.
+fn target_of(
+    models: &Models,
+    component: Component,
+    name: &str,
+    field: &str,
+    scenario: Option<(f64, &str)>,
+) -> Result<(Target, Option<String>), SpecError> {
+    if component == Component::Plant && name == "friction_scale" && scenario.is_none() {
+        return Ok((Target::FrictionScale, None));
+    }
+    let model = models.of(component);
+    let var = model.var(name).ok_or_else(|| {
+        let mut names = model.parameter_names();
+        if component == Component::Plant {
+            names.push("friction_scale");
+        }
+        SpecError::UnknownParameter {
+            field: field.to_string(),
+            model: model.name.clone(),
+            name: name.to_string(),
+            suggestion: closest(name, names.iter().copied()),
+        }
+    })?;
+    if var.causality != "parameter" {
+        return Err(invalid(field, format!("{} is an {} of {}, not a parameter", name, var.causality, model.name)));
+    }
+    if component == Component::Controller && name == "algorithm" {
+        return Err(invalid(field, "the controller is chosen with [sweep] controllers = [\"SMC\", \"AFSMC\"]"));
+    }
+    if var.kind == Kind::String {
+        return Err(invalid(field, format!("{name} is a String parameter; the sweep cannot set it")));
+    }
+    let (factor, unit) = match scenario {
+        Some((f, u)) => (f, Some(u.to_string())),
+        None => (1.0, var.unit.clone().filter(|u| u != "1")),
+    };
+    Ok((Target::Var { component, var: var.clone(), factor }, unit))
+}
+
+/// Make the entry for `component.name` set to `v` (`field` as named in errors).
 fn make_entry(
     models: &Models,
     component: Component,
     name: &str,
     field: String,
-    v: &toml::Value,
+    v: &EntryValue,
     sampling: &Sampling,
     scenario: Option<(f64, &str)>,
 ) -> Result<Entry, SpecError> {
-    let (target, unit) = if component == Component::Plant && name == "friction_scale" && scenario.is_none() {
-        (Target::FrictionScale, None)
-    } else {
-        let model = models.of(component);
-        let var_name = name;
-        let var = model.var(var_name).ok_or_else(|| {
-            let mut names = model.parameter_names();
-            if component == Component::Plant {
-                names.push("friction_scale");
-            }
-            SpecError::UnknownParameter {
-                field: field.clone(),
-                model: model.name.clone(),
-                name: var_name.to_string(),
-                suggestion: closest(var_name, names.iter().copied()),
-            }
-        })?;
-        if var.causality != "parameter" {
-            return Err(invalid(
-                &field,
-                format!("{} is an {} of {}, not a parameter", var_name, var.causality, model.name),
-            ));
-        }
-        if component == Component::Controller && var_name == "algorithm" {
-            return Err(invalid(&field, "the controller is chosen with [sweep] controllers = [\"SMC\", \"AFSMC\"]"));
-        }
-        if var.kind == Kind::String {
-            return Err(invalid(&field, format!("{var_name} is a String parameter; the sweep cannot set it")));
-        }
-        let (factor, unit) = match scenario {
-            Some((f, u)) => (f, Some(u.to_string())),
-            None => (1.0, var.unit.clone().filter(|u| u != "1")),
-        };
-        (Target::Var { component, var: var.clone(), factor }, unit)
-    };
+    let (target, unit) = target_of(models, component, name, &field, scenario)?;
     let law = match (&target, component) {
         (Target::Var { var, .. }, Component::Controller) => law_of_parameter(&var.name),
         _ => None,
     };
     let mut entry = Entry { field: field.clone(), target, gen: Gen::Values(vec![]), unit, law };
-    let random = matches!(sampling, Sampling::Random { .. });
     entry.gen = match v {
-        toml::Value::Array(list) => {
+        EntryValue::List(list) => {
             if list.is_empty() {
                 return Err(invalid(&field, "empty list of values"));
             }
@@ -541,170 +558,23 @@ fn make_entry(
                 .collect::<Result<Vec<_>, _>>()?;
             Gen::Values(vals)
         }
-        toml::Value::Table(t) => {
-            expect_keys(
-                t,
-                &field,
-                &[
-                    "values",
-                    "range",
-                    "points",
-                    "spacing",
-                    "distribution",
-                    "mean",
-                    "std",
-                    "median",
-                    "sigma",
-                    "truncate",
-                    "same_as",
-                ],
-            )?;
-            let get = |k: &str| t.get(k);
-            let sub = |k: &str| format!("{field}.{k}");
-            if let Some(same) = get("same_as") {
-                if t.len() > 1 {
+        EntryValue::Table(t) => {
+            let keys = t.keys();
+            if let Some(same) = &t.same_as {
+                if keys.len() > 1 {
                     return Err(invalid(&field, "same_as takes no other keys"));
                 }
-                Gen::SameAs(string(same, &sub("same_as"))?.to_string())
-            } else if let Some(vals) = get("values") {
-                if t.len() > 1 {
+                Gen::SameAs(same.clone())
+            } else if let Some(vals) = &t.values {
+                if keys.len() > 1 {
                     return Err(invalid(&field, "values takes no other keys"));
                 }
                 return make_entry(models, component, name, field, vals, sampling, scenario);
             } else {
-                if !entry.is_real() && !entry.is_integer() {
-                    if matches!(&entry.target, Target::Var { var, .. } if var.kind == Kind::Boolean) {
-                        return Err(invalid(
-                            &field,
-                            "a Boolean takes true, false or [false, true], not a range or distribution",
-                        ));
-                    }
-                    return Err(invalid(&field, "an enumeration takes a list of items, not a range or distribution"));
-                }
-                let spacing = match get("spacing") {
-                    None => false,
-                    Some(s) => match string(s, &sub("spacing"))? {
-                        "linear" => false,
-                        "log" => true,
-                        other => {
-                            return Err(invalid(
-                                &sub("spacing"),
-                                format!("unknown spacing \"{other}\" (linear or log)"),
-                            ))
-                        }
-                    },
-                };
-                let dist = get("distribution").map(|d| string(d, &sub("distribution"))).transpose()?;
-                let forbid = |keys: &[&str], why: &str| -> Result<(), SpecError> {
-                    for k in keys {
-                        if t.contains_key(*k) {
-                            return Err(invalid(&sub(k), format!("not used {why}")));
-                        }
-                    }
-                    Ok(())
-                };
-                let range = || -> Result<(f64, f64), SpecError> {
-                    let r = get("range").ok_or_else(|| invalid(&field, "needs range = [low, high]"))?;
-                    let (lo, hi) = pair(r, &sub("range"))?;
-                    if lo >= hi {
-                        return Err(invalid(
-                            &sub("range"),
-                            format!("empty range [{lo}, {hi}]: the low bound must be below the high bound"),
-                        ));
-                    }
-                    if spacing && lo <= 0.0 {
-                        return Err(invalid(
-                            &sub("range"),
-                            format!("log spacing needs a positive range, found [{lo}, {hi}]"),
-                        ));
-                    }
-                    Ok((lo, hi))
-                };
-                match dist {
-                    None if !random => {
-                        forbid(&["mean", "std", "median", "sigma", "truncate"], "without a distribution")?;
-                        let (lo, hi) = range()?;
-                        let points = positive_int(
-                            get("points").ok_or_else(|| invalid(&field, "a grid range needs points = N"))?,
-                            &sub("points"),
-                        )?;
-                        if points < 2 {
-                            return Err(invalid(
-                                &sub("points"),
-                                "a range needs at least 2 points (use a single value instead)",
-                            ));
-                        }
-                        Gen::Range { lo, hi, points, log: spacing }
-                    }
-                    Some(d) if !random => {
-                        return Err(invalid(
-                            &sub("distribution"),
-                            format!("distribution \"{d}\" needs [sweep] sampling = \"random\""),
-                        ))
-                    }
-                    None | Some("uniform") | Some("loguniform") => {
-                        forbid(&["points"], "by random sampling (give samples = N in [sweep])")?;
-                        forbid(&["mean", "std", "median", "sigma", "truncate"], "by a uniform distribution")?;
-                        let log = spacing || dist == Some("loguniform");
-                        let (lo, hi) = range()?;
-                        if log && lo <= 0.0 {
-                            return Err(invalid(
-                                &sub("range"),
-                                format!("loguniform needs a positive range, found [{lo}, {hi}]"),
-                            ));
-                        }
-                        Gen::Uniform { lo, hi, log }
-                    }
-                    Some("normal") => {
-                        forbid(&["range", "points", "spacing", "median", "sigma"], "by a normal distribution")?;
-                        let mean =
-                            number(get("mean").ok_or_else(|| invalid(&field, "normal needs mean"))?, &sub("mean"))?;
-                        let std = number(get("std").ok_or_else(|| invalid(&field, "normal needs std"))?, &sub("std"))?;
-                        if std <= 0.0 {
-                            return Err(invalid(&sub("std"), format!("must be > 0, found {std}")));
-                        }
-                        let truncate = get("truncate").map(|t| pair(t, &sub("truncate"))).transpose()?;
-                        if let Some((lo, hi)) = truncate {
-                            if lo >= hi {
-                                return Err(invalid(&sub("truncate"), format!("empty range [{lo}, {hi}]")));
-                            }
-                        }
-                        Gen::Normal { mean, std, truncate }
-                    }
-                    Some("lognormal") => {
-                        forbid(
-                            &["range", "points", "spacing", "mean", "std", "truncate"],
-                            "by a lognormal distribution",
-                        )?;
-                        let median = number(
-                            get("median").ok_or_else(|| invalid(&field, "lognormal needs median"))?,
-                            &sub("median"),
-                        )?;
-                        let sigma = number(
-                            get("sigma").ok_or_else(|| invalid(&field, "lognormal needs sigma"))?,
-                            &sub("sigma"),
-                        )?;
-                        if median <= 0.0 {
-                            return Err(invalid(&sub("median"), format!("must be > 0, found {median}")));
-                        }
-                        if sigma <= 0.0 {
-                            return Err(invalid(&sub("sigma"), format!("must be > 0, found {sigma}")));
-                        }
-                        Gen::LogNormal { median, sigma }
-                    }
-                    Some(other) => {
-                        return Err(invalid(
-                            &sub("distribution"),
-                            format!(
-                                "unknown distribution \"{other}\"{} (uniform, loguniform, normal, lognormal)",
-                                suggest(other, ["uniform", "loguniform", "normal", "lognormal"])
-                            ),
-                        ))
-                    }
-                }
+                generator(&entry, t, sampling)?
             }
         }
-        scalar_value => Gen::Values(vec![scalar(scalar_value, &entry.target, &field)?]),
+        EntryValue::Single(s) => Gen::Values(vec![scalar(s, &entry.target, &field)?]),
     };
     // Every value a grid or a list can take is checked here; random samples after drawing.
     match &entry.gen {
@@ -725,6 +595,114 @@ fn make_entry(
         _ => {}
     }
     Ok(entry)
+}
+
+/// The grid range or distribution of an entry's table (neither `values` nor `same_as`): which
+/// keys go together under which sampling, and the bounds each needs.
+fn generator(entry: &Entry, t: &EntryTable, sampling: &Sampling) -> Result<Gen, SpecError> {
+    let field = &entry.field;
+    let sub = |k: &str| format!("{field}.{k}");
+    if !entry.is_real() && !entry.is_integer() {
+        if matches!(&entry.target, Target::Var { var, .. } if var.kind == Kind::Boolean) {
+            return Err(invalid(field, "a Boolean takes true, false or [false, true], not a range or distribution"));
+        }
+        return Err(invalid(field, "an enumeration takes a list of items, not a range or distribution"));
+    }
+    let random = matches!(sampling, Sampling::Random { .. });
+    let spacing = match t.spacing.as_deref() {
+        None | Some("linear") => false,
+        Some("log") => true,
+        Some(other) => return Err(invalid(&sub("spacing"), format!("unknown spacing \"{other}\" (linear or log)"))),
+    };
+    let dist = t.distribution.as_deref();
+    let keys = t.keys();
+    let forbid = |forbidden: &[&str], why: &str| -> Result<(), SpecError> {
+        match forbidden.iter().find(|k| keys.contains(k)) {
+            Some(k) => Err(invalid(&sub(k), format!("not used {why}"))),
+            None => Ok(()),
+        }
+    };
+    let given = |x: Option<f64>, k: &str, what: &str| -> Result<f64, SpecError> {
+        finite(x.ok_or_else(|| invalid(field, what.to_string()))?, &sub(k))
+    };
+    let range = || -> Result<(f64, f64), SpecError> {
+        let r = t.range.as_ref().ok_or_else(|| invalid(field, "needs range = [low, high]"))?;
+        let (lo, hi) = pair(r, &sub("range"))?;
+        if lo >= hi {
+            return Err(invalid(
+                &sub("range"),
+                format!("empty range [{lo}, {hi}]: the low bound must be below the high bound"),
+            ));
+        }
+        if spacing && lo <= 0.0 {
+            return Err(invalid(&sub("range"), format!("log spacing needs a positive range, found [{lo}, {hi}]")));
+        }
+        Ok((lo, hi))
+    };
+    Ok(match dist {
+        None if !random => {
+            forbid(&["mean", "std", "median", "sigma", "truncate"], "without a distribution")?;
+            let (lo, hi) = range()?;
+            let points =
+                positive_int(t.points.ok_or_else(|| invalid(field, "a grid range needs points = N"))?, &sub("points"))?;
+            if points < 2 {
+                return Err(invalid(&sub("points"), "a range needs at least 2 points (use a single value instead)"));
+            }
+            Gen::Range { lo, hi, points, log: spacing }
+        }
+        Some(d) if !random => {
+            return Err(invalid(
+                &sub("distribution"),
+                format!("distribution \"{d}\" needs [sweep] sampling = \"random\""),
+            ))
+        }
+        None | Some("uniform") | Some("loguniform") => {
+            forbid(&["points"], "by random sampling (give samples = N in [sweep])")?;
+            forbid(&["mean", "std", "median", "sigma", "truncate"], "by a uniform distribution")?;
+            let log = spacing || dist == Some("loguniform");
+            let (lo, hi) = range()?;
+            if log && lo <= 0.0 {
+                return Err(invalid(&sub("range"), format!("loguniform needs a positive range, found [{lo}, {hi}]")));
+            }
+            Gen::Uniform { lo, hi, log }
+        }
+        Some("normal") => {
+            forbid(&["range", "points", "spacing", "median", "sigma"], "by a normal distribution")?;
+            let mean = given(t.mean, "mean", "normal needs mean")?;
+            let std = given(t.std, "std", "normal needs std")?;
+            if std <= 0.0 {
+                return Err(invalid(&sub("std"), format!("must be > 0, found {std}")));
+            }
+            let truncate = t.truncate.as_ref().map(|b| pair(b, &sub("truncate"))).transpose()?;
+            if let Some((lo, hi)) = truncate {
+                if lo >= hi {
+                    return Err(invalid(&sub("truncate"), format!("empty range [{lo}, {hi}]")));
+                }
+            }
+            Gen::Normal { mean, std, truncate }
+        }
+        Some("lognormal") => {
+            forbid(&["range", "points", "spacing", "mean", "std", "truncate"], "by a lognormal distribution")?;
+            let median = given(t.median, "median", "lognormal needs median")?;
+            let sigma = given(t.sigma, "sigma", "lognormal needs sigma")?;
+            if median <= 0.0 {
+                return Err(invalid(&sub("median"), format!("must be > 0, found {median}")));
+            }
+            if sigma <= 0.0 {
+                return Err(invalid(&sub("sigma"), format!("must be > 0, found {sigma}")));
+            }
+            Gen::LogNormal { median, sigma }
+        }
+        Some(other) => {
+            return Err(invalid(
+                &sub("distribution"),
+                format!(
+                    "unknown distribution \"{other}\"{} (uniform, loguniform, normal, lognormal)",
+                    suggest(other, ["uniform", "loguniform", "normal", "lognormal"])
+                ),
+            ))
+        }
+    })
 }
 
 /// Where each key of `[section]` stands in the text: the entries keep the SPEC's order (the
@@ -748,306 +726,50 @@ fn key_positions(text: &str, section: &str) -> std::collections::HashMap<String,
 impl Spec {
     /// Parse and check `text` against the two model descriptions.
     pub fn parse(text: &str, plant: &Model, controller: &Model) -> Result<Spec, SpecError> {
-        let doc: toml::Table = text.parse()?;
-        expect_keys(&doc, "", &["sweep", "scenario", "plant", "controller", "metrics", "report"])?;
+        let doc = toml::Value::Table(text.parse::<toml::Table>()?);
+        let file: SpecFile = path_de::from_value(&doc, "")?;
         let models = Models { plant, controller };
-        let empty = toml::Table::new();
-        let section =
-            |k: &str| -> Result<&toml::Table, SpecError> { doc.get(k).map(|v| table(v, k)).unwrap_or(Ok(&empty)) };
 
-        // [sweep]
-        let sw = section("sweep")?;
-        expect_keys(sw, "sweep", &["name", "description", "controllers", "sampling", "samples", "seed"])?;
-        let name = sw.get("name").map(|v| string(v, "sweep.name")).transpose()?.unwrap_or("sweep").to_string();
-        let alg_items = match controller.var("algorithm").map(|v| &v.kind) {
-            Some(Kind::Enumeration(items)) => items.clone(),
-            _ => return Err(SpecError::NoAlgorithm { model: controller.name.clone() }),
-        };
-        let controllers = match sw.get("controllers") {
-            None => ipc_sim::ALGORITHMS.iter().map(|(n, v)| (n.to_string(), *v)).collect::<Vec<_>>(),
-            Some(toml::Value::Array(list)) if list.is_empty() => {
-                return Err(invalid("sweep.controllers", "empty list"))
-            }
-            Some(toml::Value::Array(list)) => {
-                let mut out = Vec::new();
-                for (i, c) in list.iter().enumerate() {
-                    match item(c, &alg_items, &format!("sweep.controllers[{i}]"))? {
-                        AxisValue::Item(n, v) => {
-                            if out.iter().any(|(m, _): &(String, i32)| *m == n) {
-                                return Err(invalid(
-                                    &format!("sweep.controllers[{i}]"),
-                                    format!("{n} is listed twice"),
-                                ));
-                            }
-                            out.push((n, v))
-                        }
-                        AxisValue::Num(_) => unreachable!(),
-                    }
-                }
-                out
-            }
-            Some(other) => return Err(wrong_type("sweep.controllers", "a list", other)),
-        };
-        let sampling = match sw.get("sampling").map(|v| string(v, "sweep.sampling")).transpose()? {
-            None | Some("grid") => {
-                for k in ["samples", "seed"] {
-                    if sw.contains_key(k) {
-                        return Err(invalid(&format!("sweep.{k}"), "only used with sampling = \"random\""));
-                    }
-                }
-                Sampling::Grid
-            }
-            Some("random") => {
-                let samples = positive_int(
-                    sw.get("samples").ok_or_else(|| invalid("sweep.samples", "random sampling needs samples = N"))?,
-                    "sweep.samples",
-                )?;
-                let seed = match sw.get("seed") {
-                    None => {
-                        return Err(invalid(
-                            "sweep.seed",
-                            "random sampling needs a seed (an integer), so that the sweep can be repeated",
-                        ))
-                    }
-                    Some(toml::Value::Integer(s)) => *s as u64,
-                    Some(other) => return Err(wrong_type("sweep.seed", "an integer", other)),
-                };
-                Sampling::Random { samples, seed }
-            }
-            Some(other) => {
-                return Err(invalid(
-                    "sweep.sampling",
-                    format!("unknown sampling \"{other}\"{} (grid or random)", suggest(other, ["grid", "random"])),
-                ))
-            }
-        };
+        let sw = &file.sweep;
+        let name = sw.name.clone().unwrap_or_else(|| "sweep".to_string());
+        let controllers = controllers(sw, controller)?;
+        let sampling = sampling(sw)?;
+        let (stop_time, step, steps) = timing(&file.scenario)?;
 
-        // [scenario]
-        let sc = section("scenario")?;
-        let mut scenario_keys: Vec<&str> = SCENARIO_STATE.iter().map(|s| s.0).collect();
-        scenario_keys.extend(["stop_time", "step"]);
-        expect_keys(sc, "scenario", &scenario_keys)?;
-        let stop_time = sc.get("stop_time").map(|v| number(v, "scenario.stop_time")).transpose()?.unwrap_or(PAPER_STOP);
-        let step = sc.get("step").map(|v| number(v, "scenario.step")).transpose()?.unwrap_or(PAPER_STEP);
-        if step <= 0.0 {
-            return Err(invalid("scenario.step", format!("must be > 0, found {step}")));
-        }
-        if stop_time <= LATE_WINDOW {
-            return Err(invalid("scenario.stop_time", format!("must be longer than {LATE_WINDOW} s (settling is judged on the last {LATE_WINDOW} s), found {stop_time}")));
-        }
-        let steps_f = stop_time / step;
-        let steps = steps_f.round() as usize;
-        if (steps_f - steps as f64).abs() > 1e-6 * steps_f.max(1.0) {
-            return Err(invalid(
-                "scenario.step",
-                format!("{step} s does not divide stop_time = {stop_time} s into whole steps"),
-            ));
-        }
-        if steps > 100_000_000 {
-            return Err(invalid("scenario.step", format!("{steps} steps per run is too many")));
-        }
-
-        // Entries: scenario state, plant, controller.
+        // Entries: scenario state, plant, controller; then the paper's initial state where the
+        // SPEC does not give one.
         let mut entries = Vec::new();
         for (key, var, factor, unit) in SCENARIO_STATE {
-            if let Some(v) = sc.get(key) {
-                let e = make_entry(
-                    &models,
-                    Component::Plant,
-                    var,
-                    format!("scenario.{key}"),
-                    v,
-                    &sampling,
-                    Some((factor, unit)),
-                )?;
-                entries.push(e);
+            if let Some(v) = file.scenario.state(key) {
+                let field = format!("scenario.{key}");
+                entries.push(make_entry(&models, Component::Plant, var, field, v, &sampling, Some((factor, unit)))?);
             }
         }
-        for (comp, key) in [(Component::Plant, "plant"), (Component::Controller, "controller")] {
+        for (comp, key, section) in
+            [(Component::Plant, "plant", &file.plant), (Component::Controller, "controller", &file.controller)]
+        {
             let order = key_positions(text, key);
-            let mut items: Vec<(&String, &toml::Value)> = section(key)?.iter().collect();
+            let mut items: Vec<&(String, EntryValue)> = section.0.iter().collect();
             items.sort_by_key(|(k, _)| order.get(k.as_str()).copied().unwrap_or(usize::MAX));
             for (name, v) in items {
                 entries.push(make_entry(&models, comp, name, format!("{key}.{name}"), v, &sampling, None)?);
             }
         }
-        // Two entries for one FMU variable.
-        for (i, a) in entries.iter().enumerate() {
-            for b in &entries[..i] {
-                if let (Target::Var { component: ca, var: va, .. }, Target::Var { component: cb, var: vb, .. }) =
-                    (&a.target, &b.target)
-                {
-                    if ca == cb && va.name == vb.name {
-                        return Err(invalid(
-                            &a.field,
-                            format!("sets {}.{} which {} sets already", component_word(*ca), va.name, b.field),
-                        ));
-                    }
-                }
-            }
-        }
-        // The paper's initial state where the SPEC does not give one.
+        check_one_entry_per_variable(&entries)?;
         for (i, (key, var, factor, unit)) in SCENARIO_STATE.iter().enumerate() {
             let given = entries.iter().any(
                 |e| matches!(&e.target, Target::Var { component: Component::Plant, var: v, .. } if v.name == *var),
             );
             if !given {
-                let v = toml::Value::Float(PAPER_STATE[i]);
-                entries.push(make_entry(
-                    &models,
-                    Component::Plant,
-                    var,
-                    format!("scenario.{key}"),
-                    &v,
-                    &sampling,
-                    Some((*factor, unit)),
-                )?);
+                let v = EntryValue::Single(Scalar::Float(PAPER_STATE[i]));
+                let field = format!("scenario.{key}");
+                entries.push(make_entry(&models, Component::Plant, var, field, &v, &sampling, Some((*factor, unit)))?);
             }
         }
-        // same_as references.
-        for i in 0..entries.len() {
-            if let Gen::SameAs(other) = &entries[i].gen {
-                let field = &entries[i].field;
-                let (comp, name) = other
-                    .split_once('.')
-                    .and_then(|(c, n)| match c {
-                        "plant" => Some((Component::Plant, n)),
-                        "controller" => Some((Component::Controller, n)),
-                        _ => None,
-                    })
-                    .ok_or_else(|| {
-                        invalid(
-                            &format!("{field}.same_as"),
-                            format!("\"{other}\" is not plant.NAME or controller.NAME"),
-                        )
-                    })?;
-                let var = models.of(comp).var(name).filter(|v| v.causality == "parameter").ok_or_else(|| {
-                    invalid(&format!("{field}.same_as"), format!("{} has no parameter {name}", models.of(comp).name))
-                })?;
-                let Target::Var { var: mine, .. } = &entries[i].target else {
-                    return Err(invalid(&field, "same_as applies to FMU parameters only"));
-                };
-                if mine.kind != var.kind {
-                    return Err(invalid(
-                        &format!("{field}.same_as"),
-                        format!("{other} is {}, {field} is {}", var.kind.word(), mine.kind.word()),
-                    ));
-                }
-                if entries[i].field == *other {
-                    return Err(invalid(&format!("{field}.same_as"), "refers to itself"));
-                }
-                if let Some(j) = entries.iter().position(|e| e.field == *other) {
-                    if matches!(entries[j].gen, Gen::SameAs(_)) {
-                        return Err(invalid(&format!("{field}.same_as"), format!("{other} is itself a same_as")));
-                    }
-                }
-            }
-        }
-        // friction_scale: the curve parameters it multiplies must be fixed.
-        let mut friction_base = [0.0; 3];
-        for (k, n) in FRICTION_CURVE.iter().enumerate() {
-            friction_base[k] = plant.var(n).and_then(|v| v.start_number()).unwrap_or(0.0);
-        }
-        if let Some(fs) = entries.iter().find(|e| matches!(e.target, Target::FrictionScale)) {
-            for e in &entries {
-                if let Target::Var { component: Component::Plant, var, .. } = &e.target {
-                    if let Some(k) = FRICTION_CURVE.iter().position(|n| *n == var.name) {
-                        match &e.gen {
-                            Gen::Values(v) if v.len() == 1 => friction_base[k] = v[0].number(),
-                            _ => {
-                                return Err(invalid(
-                                    &e.field,
-                                    format!(
-                                        "cannot vary together with {} (which multiplies it); give it a single value",
-                                        fs.field
-                                    ),
-                                ))
-                            }
-                        }
-                    }
-                    if var.name == "friction_model" {
-                        let none = match &e.gen {
-                            Gen::Values(v) => v.iter().any(|x| x.number() == 0.0),
-                            _ => false,
-                        };
-                        if none {
-                            return Err(invalid(
-                                &e.field,
-                                format!(
-                                    "{} needs the paper friction curve; remove {} or set it to \"paper\"",
-                                    fs.field, e.field
-                                ),
-                            ));
-                        }
-                    }
-                }
-            }
-        }
-
-        // [metrics]
-        let me = section("metrics")?;
-        expect_keys(me, "metrics", &["record", "x_limit"])?;
-        let record = match me.get("record") {
-            None => METRICS.to_vec(),
-            Some(toml::Value::Array(list)) => {
-                let mut out = Vec::new();
-                for (i, m) in list.iter().enumerate() {
-                    let f = format!("metrics.record[{i}]");
-                    let s = string(m, &f)?;
-                    let known = METRICS.iter().find(|k| **k == s).ok_or_else(|| {
-                        invalid(
-                            &f,
-                            format!("unknown metric \"{s}\"{} (known: {})", suggest(s, METRICS), METRICS.join(", ")),
-                        )
-                    })?;
-                    if !out.contains(known) {
-                        out.push(*known);
-                    }
-                }
-                // keep column order
-                METRICS.iter().copied().filter(|m| out.contains(m)).collect()
-            }
-            Some(other) => return Err(wrong_type("metrics.record", "a list of metric names", other)),
-        };
-        let x_limit = me.get("x_limit").map(|v| number(v, "metrics.x_limit")).transpose()?;
-        if let Some(x) = x_limit {
-            if x <= 0.0 {
-                return Err(invalid("metrics.x_limit", format!("must be > 0, found {x}")));
-            }
-        }
-
-        // [report]
-        let re = section("report")?;
-        expect_keys(re, "report", &["map"])?;
-        let map = match re.get("map") {
-            None => None,
-            Some(toml::Value::Array(a)) if a.len() == 2 => {
-                let x = string(&a[0], "report.map[0]")?.to_string();
-                let y = string(&a[1], "report.map[1]")?.to_string();
-                for (i, f) in [&x, &y].into_iter().enumerate() {
-                    match entries.iter().find(|e| e.field == *f) {
-                        Some(e) if e.varies() => {}
-                        Some(_) => {
-                            return Err(invalid(&format!("report.map[{i}]"), format!("{f} is not varied by the sweep")))
-                        }
-                        None => {
-                            return Err(invalid(
-                                &format!("report.map[{i}]"),
-                                format!(
-                                    "{f} is not a parameter of the sweep{}",
-                                    suggest(f, entries.iter().map(|e| e.field.as_str()))
-                                ),
-                            ))
-                        }
-                    }
-                }
-                if x == y {
-                    return Err(invalid("report.map", "the two axes are the same"));
-                }
-                Some((x, y))
-            }
-            Some(_) => return Err(invalid("report.map", "expected two parameter names, [\"plant.X\", \"plant.Y\"]")),
-        };
+        check_same_as(&entries, &models)?;
+        let friction_base = friction_base(&entries, plant)?;
+        let (record, x_limit) = metrics(&file.metrics)?;
+        let map = report_map(&file.report, &entries)?;
 
         let spec =
             Spec { name, controllers, sampling, stop_time, step, steps, entries, record, x_limit, map, friction_base };
@@ -1443,4 +1165,224 @@ impl Spec {
             .map(|e| e.field.clone())
             .collect()
     }
+}
+
+/// `[sweep] controllers`: law names (or `algorithm` values) of the controller FMU, each once;
+/// every law when not given.
+fn controllers(sw: &SweepTable, controller: &Model) -> Result<Vec<(String, i32)>, SpecError> {
+    let alg_items = match controller.var("algorithm").map(|v| &v.kind) {
+        Some(Kind::Enumeration(items)) => items.clone(),
+        _ => return Err(SpecError::NoAlgorithm { model: controller.name.clone() }),
+    };
+    let Some(list) = &sw.controllers else {
+        return Ok(ipc_sim::ALGORITHMS.iter().map(|(n, v)| (n.to_string(), *v)).collect());
+    };
+    if list.is_empty() {
+        return Err(invalid("sweep.controllers", "empty list"));
+    }
+    let mut out: Vec<(String, i32)> = Vec::new();
+    for (i, c) in list.iter().enumerate() {
+        let field = format!("sweep.controllers[{i}]");
+        let AxisValue::Item(n, v) = item(c, &alg_items, &field)? else { unreachable!("item() returns items") };
+        if out.iter().any(|(m, _)| *m == n) {
+            return Err(invalid(&field, format!("{n} is listed twice")));
+        }
+        out.push((n, v));
+    }
+    Ok(out)
+}
+
+/// `[sweep] sampling`, with `samples` and `seed` only (and both) for random sampling.
+fn sampling(sw: &SweepTable) -> Result<Sampling, SpecError> {
+    match sw.sampling.as_deref() {
+        None | Some("grid") => {
+            for (k, given) in [("samples", sw.samples.is_some()), ("seed", sw.seed.is_some())] {
+                if given {
+                    return Err(invalid(&format!("sweep.{k}"), "only used with sampling = \"random\""));
+                }
+            }
+            Ok(Sampling::Grid)
+        }
+        Some("random") => {
+            let samples = sw.samples.ok_or_else(|| invalid("sweep.samples", "random sampling needs samples = N"))?;
+            let samples = positive_int(samples, "sweep.samples")?;
+            let seed = sw.seed.ok_or_else(|| {
+                invalid("sweep.seed", "random sampling needs a seed (an integer), so that the sweep can be repeated")
+            })?;
+            Ok(Sampling::Random { samples, seed: seed as u64 })
+        }
+        Some(other) => Err(invalid(
+            "sweep.sampling",
+            format!("unknown sampling \"{other}\"{} (grid or random)", suggest(other, ["grid", "random"])),
+        )),
+    }
+}
+
+/// `[scenario] stop_time` and `step` (the paper's by default), and the steps per run.
+fn timing(sc: &ScenarioTable) -> Result<(f64, f64, usize), SpecError> {
+    let stop_time = finite(sc.stop_time.unwrap_or(PAPER_STOP), "scenario.stop_time")?;
+    let step = finite(sc.step.unwrap_or(PAPER_STEP), "scenario.step")?;
+    if step <= 0.0 {
+        return Err(invalid("scenario.step", format!("must be > 0, found {step}")));
+    }
+    if stop_time <= LATE_WINDOW {
+        return Err(invalid(
+            "scenario.stop_time",
+            format!(
+                "must be longer than {LATE_WINDOW} s (settling is judged on the last {LATE_WINDOW} s), found {stop_time}"
+            ),
+        ));
+    }
+    let steps_f = stop_time / step;
+    let steps = steps_f.round() as usize;
+    if (steps_f - steps as f64).abs() > 1e-6 * steps_f.max(1.0) {
+        return Err(invalid(
+            "scenario.step",
+            format!("{step} s does not divide stop_time = {stop_time} s into whole steps"),
+        ));
+    }
+    if steps > 100_000_000 {
+        return Err(invalid("scenario.step", format!("{steps} steps per run is too many")));
+    }
+    Ok((stop_time, step, steps))
+}
+
+/// Two entries for one FMU variable (a scenario start state and its plant parameter, say).
+fn check_one_entry_per_variable(entries: &[Entry]) -> Result<(), SpecError> {
+    for (i, a) in entries.iter().enumerate() {
+        for b in &entries[..i] {
+            if let (Target::Var { component: ca, var: va, .. }, Target::Var { component: cb, var: vb, .. }) =
+                (&a.target, &b.target)
+            {
+                if ca == cb && va.name == vb.name {
+                    return Err(invalid(
+                        &a.field,
+                        format!("sets {}.{} which {} sets already", component_word(*ca), va.name, b.field),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Each `same_as` names a parameter of the same kind that is not itself a `same_as`.
+fn check_same_as(entries: &[Entry], models: &Models) -> Result<(), SpecError> {
+    for entry in entries {
+        let Gen::SameAs(other) = &entry.gen else { continue };
+        let field = &entry.field;
+        let (comp, name) = other
+            .split_once('.')
+            .and_then(|(c, n)| match c {
+                "plant" => Some((Component::Plant, n)),
+                "controller" => Some((Component::Controller, n)),
+                _ => None,
+            })
+            .ok_or_else(|| {
+                invalid(&format!("{field}.same_as"), format!("\"{other}\" is not plant.NAME or controller.NAME"))
+            })?;
+        let var = models.of(comp).var(name).filter(|v| v.causality == "parameter").ok_or_else(|| {
+            invalid(&format!("{field}.same_as"), format!("{} has no parameter {name}", models.of(comp).name))
+        })?;
+        let Target::Var { var: mine, .. } = &entry.target else {
+            return Err(invalid(field, "same_as applies to FMU parameters only"));
+        };
+        if mine.kind != var.kind {
+            return Err(invalid(
+                &format!("{field}.same_as"),
+                format!("{other} is {}, {field} is {}", var.kind.word(), mine.kind.word()),
+            ));
+        }
+        if entry.field == *other {
+            return Err(invalid(&format!("{field}.same_as"), "refers to itself"));
+        }
+        if entries.iter().any(|e| e.field == *other && matches!(e.gen, Gen::SameAs(_))) {
+            return Err(invalid(&format!("{field}.same_as"), format!("{other} is itself a same_as")));
+        }
+    }
+    Ok(())
+}
+
+/// The friction curve (F0, a, b) that plant.friction_scale multiplies: the plant's start values
+/// or the SPEC's single values. With friction_scale the curve may not vary, nor be switched off.
+fn friction_base(entries: &[Entry], plant: &Model) -> Result<[f64; 3], SpecError> {
+    let mut base = [0.0; 3];
+    for (k, n) in FRICTION_CURVE.iter().enumerate() {
+        base[k] = plant.var(n).and_then(|v| v.start_number()).unwrap_or(0.0);
+    }
+    let Some(fs) = entries.iter().find(|e| matches!(e.target, Target::FrictionScale)) else { return Ok(base) };
+    for e in entries {
+        let Target::Var { component: Component::Plant, var, .. } = &e.target else { continue };
+        if let Some(k) = FRICTION_CURVE.iter().position(|n| *n == var.name) {
+            match &e.gen {
+                Gen::Values(v) if v.len() == 1 => base[k] = v[0].number(),
+                _ => {
+                    return Err(invalid(
+                        &e.field,
+                        format!("cannot vary together with {} (which multiplies it); give it a single value", fs.field),
+                    ))
+                }
+            }
+        }
+        let none = matches!(&e.gen, Gen::Values(v) if v.iter().any(|x| x.number() == 0.0));
+        if var.name == "friction_model" && none {
+            return Err(invalid(
+                &e.field,
+                format!("{} needs the paper friction curve; remove {} or set it to \"paper\"", fs.field, e.field),
+            ));
+        }
+    }
+    Ok(base)
+}
+
+/// `[metrics]`: the metrics recorded (in column order, each once) and the rail limit.
+fn metrics(me: &MetricsTable) -> Result<(Vec<&'static str>, Option<f64>), SpecError> {
+    let record = match &me.record {
+        None => METRICS.to_vec(),
+        Some(list) => {
+            let mut out = Vec::new();
+            for (i, s) in list.iter().enumerate() {
+                let known = METRICS.iter().find(|k| **k == s).ok_or_else(|| {
+                    invalid(
+                        &format!("metrics.record[{i}]"),
+                        format!("unknown metric \"{s}\"{} (known: {})", suggest(s, METRICS), METRICS.join(", ")),
+                    )
+                })?;
+                out.push(*known);
+            }
+            METRICS.iter().copied().filter(|m| out.contains(m)).collect()
+        }
+    };
+    let x_limit = me.x_limit.map(|x| finite(x, "metrics.x_limit")).transpose()?;
+    if let Some(x) = x_limit.filter(|x| *x <= 0.0) {
+        return Err(invalid("metrics.x_limit", format!("must be > 0, found {x}")));
+    }
+    Ok((record, x_limit))
+}
+
+/// `[report] map`: two different varied entries, the axes of the stability maps.
+fn report_map(re: &ReportTable, entries: &[Entry]) -> Result<Option<(String, String)>, SpecError> {
+    let Some(map) = &re.map else { return Ok(None) };
+    let [x, y] = &map[..] else {
+        return Err(invalid("report.map", "expected two parameter names, [\"plant.X\", \"plant.Y\"]"));
+    };
+    for (i, f) in [x, y].into_iter().enumerate() {
+        match entries.iter().find(|e| e.field == *f) {
+            Some(e) if e.varies() => {}
+            Some(_) => return Err(invalid(&format!("report.map[{i}]"), format!("{f} is not varied by the sweep"))),
+            None => {
+                return Err(invalid(
+                    &format!("report.map[{i}]"),
+                    format!(
+                        "{f} is not a parameter of the sweep{}",
+                        suggest(f, entries.iter().map(|e| e.field.as_str()))
+                    ),
+                ))
+            }
+        }
+    }
+    if x == y {
+        return Err(invalid("report.map", "the two axes are the same"));
+    }
+    Ok(Some((x.clone(), y.clone())))
 }

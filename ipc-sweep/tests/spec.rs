@@ -198,9 +198,11 @@ fn a_law_s_own_parameter_multiplies_only_that_law_s_runs() {
     assert_eq!(afsmc_line["values"][q], serde_json::Value::Null);
 
     // parameters of both laws: each multiplies its own runs only (2 x 3 grid points of gains)
-    let both = parse("[plant]\npendulum_length = [0.3, 0.5]\n[controller]\nsmc_lambda = [5.0, 6.0]\n\
-                      afsmc_width = [0.5, 1.0, 2.0]\ngamma = [10.0, 20.0]\n")
-        .unwrap();
+    let both = parse(
+        "[plant]\npendulum_length = [0.3, 0.5]\n[controller]\nsmc_lambda = [5.0, 6.0]\n\
+                      afsmc_width = [0.5, 1.0, 2.0]\ngamma = [10.0, 20.0]\n",
+    )
+    .unwrap();
     assert_eq!((both.runs_of("SMC"), both.runs_of("AFSMC")), (2 * 2 * 2, 2 * 3 * 2));
     assert_eq!(both.expand(&p, &c).unwrap().len(), 8 + 12);
 
@@ -229,4 +231,58 @@ fn the_law_of_a_parameter_comes_from_the_algorithm_names() {
     let e = parse("[sweep]\ncontrollers = [\"AFSMC\"]\n[controller]\nsmc_Q = [4.0, 8.0]\n").err().unwrap();
     assert_eq!(e.field(), Some("controller.smc_Q"));
     assert!(e.to_string().contains("only SMC uses it"), "{e}");
+}
+
+/// The shape of a SPEC (which keys, of which type) is serde's check: an unknown key in any
+/// table comes back typed, with the keys that table takes and the closest one; a value of the
+/// wrong type names its field down to the list index.
+#[test]
+fn unknown_keys_and_wrong_types_are_named_in_every_table() {
+    let unknown = [
+        ("[plnat]\ncart_mass = 2.0\n", "plnat", Some("plant"), "report"),
+        ("[sweep]\ncontrolers = [\"SMC\"]\n", "sweep.controlers", Some("controllers"), "seed"),
+        ("[scenario]\nthta0_deg = 3\n", "scenario.thta0_deg", Some("theta0_deg"), "step"),
+        (
+            "[plant]\ncart_mass = { rnage = [1.0, 2.0], points = 3 }\n",
+            "plant.cart_mass.rnage",
+            Some("range"),
+            "same_as",
+        ),
+        ("[metrics]\nx_limt = 1\n", "metrics.x_limt", Some("x_limit"), "record"),
+        ("[report]\nzzzzzz = 1\n", "report.zzzzzz", None, "map"),
+    ];
+    for (text, field, closest, takes) in unknown {
+        match parse(text).err() {
+            Some(SpecError::UnknownKey { field: f, suggestion, expected }) => {
+                assert_eq!((f.as_str(), suggestion.as_deref()), (field, closest), "{text}");
+                assert!(expected.iter().any(|k| k == takes), "{text}: {expected:?}");
+            }
+            other => panic!("{text}: {other:?}"),
+        }
+    }
+    let wrong = [
+        ("[sweep]\nseed = \"x\"\nsampling = \"random\"\nsamples = 2\n", "sweep.seed", "an integer", "string"),
+        ("[sweep]\ncontrollers = \"SMC\"\n", "sweep.controllers", "a list", "string"),
+        ("sweep = 1\n", "[sweep]", "a table", "integer"),
+        ("[scenario]\nstep = true\n", "scenario.step", "a number", "boolean"),
+        ("[plant]\ncart_mass = [1.0, \"a\"]\n", "plant.cart_mass[1]", "a number", "string"),
+        ("[plant]\ncart_mass = [1.0, [2.0]]\n", "plant.cart_mass[1]", "a number", "array"),
+        (
+            "[plant]\ncart_mass = { range = [1.0, \"b\"], points = 3 }\n",
+            "plant.cart_mass.range[1]",
+            "a number",
+            "string",
+        ),
+        ("[plant]\ncart_mass = { range = 1.0, points = 3 }\n", "plant.cart_mass.range", "[low, high]", "float"),
+        ("[metrics]\nrecord = [3]\n", "metrics.record[0]", "a string", "integer"),
+        ("[plant]\ncart_mass = 1979-05-27\n", "plant.cart_mass", "a value, a list of values or a table", "datetime"),
+    ];
+    for (text, field, expected, found) in wrong {
+        match parse(text).err() {
+            Some(SpecError::WrongType { field: f, expected: e, found: got }) => {
+                assert_eq!((f.as_str(), e.as_str(), got), (field, expected, found), "{text}");
+            }
+            other => panic!("{text}: {other:?}"),
+        }
+    }
 }
