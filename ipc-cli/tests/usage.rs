@@ -120,6 +120,36 @@ fn a_dry_run_needs_no_out() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// A SPEC's shape is checked before anything is written: an unknown key is named with its
+/// table's closest key, a wrong type down to the list item; both are the file's fault (exit 1).
+#[test]
+fn a_spec_s_unknown_key_or_wrong_type_is_named_before_anything_is_written() {
+    let dir = scratch("spec-shape");
+    let fmu_dir = description_only_fmus(&dir);
+    let out_dir = dir.join("sweep");
+    for (text, says) in [
+        ("[sweep]\nsampels = 5\n", "SPEC.toml: sweep.sampels: unknown key (did you mean samples?)"),
+        ("[plant]\nend_stops = [false, 1]\n", "SPEC.toml: plant.end_stops[1]: expected true or false, found integer"),
+    ] {
+        let spec = dir.join("SPEC.toml");
+        std::fs::write(&spec, text).unwrap();
+        let out = ipc(&[
+            "sweep",
+            spec.to_str().unwrap(),
+            "--out",
+            out_dir.to_str().unwrap(),
+            "--prepare",
+            "--fmu-dir",
+            fmu_dir.to_str().unwrap(),
+        ]);
+        let e = stderr(&out);
+        assert_eq!(out.status.code(), Some(1), "{text}: {e}");
+        assert!(e.contains(says), "{text}: {e}");
+        assert!(!out_dir.exists(), "the sweep folder was created");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn an_unreachable_scheduler_is_named_before_anything_is_written() {
     let dir = scratch("scheduler");
