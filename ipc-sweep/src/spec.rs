@@ -375,23 +375,23 @@ impl Entry {
         match &self.target {
             Target::FrictionScale => {
                 if x < 0.0 {
-                    return Err(invalid(&field, format!("{x}{at} is negative: a friction level cannot be below 0")));
+                    return Err(invalid(field, format!("{x}{at} is negative: a friction level cannot be below 0")));
                 }
             }
             Target::Var { var, factor, .. } => {
                 if matches!(v, AxisValue::Num(_)) && var.kind == Kind::Integer && x.fract() != 0.0 {
-                    return Err(invalid(&field, format!("{x}{at} is not an integer")));
+                    return Err(invalid(field, format!("{x}{at} is not an integer")));
                 }
                 let y = x * factor;
                 let positive =
                     STRICTLY_POSITIVE.contains(&var.name.as_str()) || var.description.contains("must be > 0");
                 if positive && y <= 0.0 {
-                    return Err(invalid(&field, format!("{x}{unit}{at} is not allowed: {} must be > 0", var.name)));
+                    return Err(invalid(field, format!("{x}{unit}{at} is not allowed: {} must be > 0", var.name)));
                 }
                 if let Some(min) = var.min {
                     if y < min {
                         return Err(invalid(
-                            &field,
+                            field,
                             format!("{x}{unit}{at} is below the minimum {}{unit} of {}", min / factor, var.name),
                         ));
                     }
@@ -399,7 +399,7 @@ impl Entry {
                 if let Some(max) = var.max {
                     if y > max {
                         return Err(invalid(
-                            &field,
+                            field,
                             format!("{x}{unit}{at} is above the maximum {}{unit} of {}", max / factor, var.name),
                         ));
                     }
