@@ -107,7 +107,6 @@ pub fn run(a: Args) -> Result<()> {
     let key =
         a.key_file.as_deref().map(ipc_rig::RigKey::from_file).transpose().map_err(|e| anyhow!("--key-file: {e}"))?;
     let verbose = !a.quiet;
-    let record = a.record;
     // The pty's other side (`_line`) stays open while the emulator runs.
     let RigEnd { transport, url, keep_open: _line } = match a.listen {
         Some(l) => {
@@ -127,7 +126,7 @@ pub fn run(a: Args) -> Result<()> {
     if let Some(k) = key {
         emu.set_key(k);
     }
-    if let Some(path) = &record {
+    if let Some(path) = &a.record {
         emu.record_to(path).map_err(|e| anyhow!("cannot write {}: {e}", path.display()))?;
     }
     if realtime {
