@@ -26,12 +26,7 @@ fn number(x: f64) -> String {
 fn start_text(v: &Variable, info: &ModelInfo) -> String {
     match (v.start, v.kind) {
         (Some(Start::Integer(x)), Kind::Enumeration(t)) => {
-            let item = info
-                .enumerations
-                .iter()
-                .find(|e| e.name == t)
-                .and_then(|e| e.items.iter().find(|i| i.value == x))
-                .map(|i| i.name);
+            let item = info.enum_item(t, x).map(|i| i.name);
             match item {
                 Some(name) => format!("`{name}` ({x})"),
                 None => format!("{x} (no item of {t})"),
@@ -52,16 +47,6 @@ fn type_text(kind: Kind) -> String {
     }
 }
 
-fn causality_text(c: Causality) -> &'static str {
-    match c {
-        Causality::Parameter => "parameter",
-        Causality::CalculatedParameter => "calculatedParameter",
-        Causality::Input => "input",
-        Causality::Output => "output",
-        Causality::Local => "local",
-    }
-}
-
 /// One FMU's section: its variables in declaration order (= value-reference order), then its
 /// enumeration types with their items.
 fn fmu_section(info: &ModelInfo) -> String {
@@ -78,7 +63,7 @@ fn fmu_section(info: &ModelInfo) -> String {
         s.push_str(&format!(
             "| `{}` | {} | {} | {} | {} | {} | {} | {} | {} |\n",
             v.name,
-            causality_text(v.causality),
+            v.causality.name(),
             variability,
             type_text(v.kind),
             v.unit.unwrap_or(""),

@@ -20,42 +20,15 @@ pub fn escape(s: &str) -> String {
     out
 }
 
-fn fmt_real(v: f64) -> String {
+pub(crate) fn fmt_real(v: f64) -> String {
     // Shortest representation that round-trips; valid xs:double.
     format!("{v:?}")
 }
 
-fn causality(c: Causality) -> &'static str {
-    match c {
-        Causality::Parameter => "parameter",
-        Causality::CalculatedParameter => "calculatedParameter",
-        Causality::Input => "input",
-        Causality::Output => "output",
-        Causality::Local => "local",
-    }
-}
-
-fn variability(v: Variability) -> &'static str {
-    match v {
-        Variability::Constant => "constant",
-        Variability::Fixed => "fixed",
-        Variability::Tunable => "tunable",
-        Variability::Discrete => "discrete",
-        Variability::Continuous => "continuous",
-    }
-}
-
-fn initial(i: Initial) -> &'static str {
-    match i {
-        Initial::Exact => "exact",
-        Initial::Approx => "approx",
-        Initial::Calculated => "calculated",
-    }
-}
 
 /// Render the model description; with `guid = None` the GUID attribute is a fixed placeholder
 /// (that form is what the GUID is hashed from).
-fn render(info: &ModelInfo, guid: Option<&str>) -> String {
+pub(crate) fn render(info: &ModelInfo, guid: Option<&str>) -> String {
     let mut x = String::new();
     let w = &mut x;
     let _ = writeln!(w, r#"<?xml version="1.0" encoding="UTF-8"?>"#);
@@ -147,11 +120,11 @@ fn render(info: &ModelInfo, guid: Option<&str>) -> String {
             escape(v.name),
             v.vr,
             escape(v.description),
-            causality(v.causality),
-            variability(v.variability)
+            v.causality.name(),
+            v.variability.name()
         );
         if let Some(i) = v.initial {
-            let _ = write!(w, r#" initial="{}""#, initial(i));
+            let _ = write!(w, r#" initial="{}""#, i.name());
         }
         let _ = write!(w, ">");
         let mut attrs = String::new();
@@ -254,15 +227,7 @@ fn render(info: &ModelInfo, guid: Option<&str>) -> String {
     x
 }
 
-/// FNV-1a, 64 bit.
-pub fn fnv1a(bytes: &[u8], seed: u64) -> u64 {
-    let mut h = 0xcbf2_9ce4_8422_2325u64 ^ seed;
-    for b in bytes {
-        h ^= *b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    h
-}
+pub use crate::core::state::fnv1a;
 
 /// GUID of a model: a hash of everything its model description declares, so an XML and a
 /// binary built from the same declarations always agree, and any change of interface changes it.
@@ -271,7 +236,11 @@ pub fn guid(info: &ModelInfo) -> String {
 }
 
 fn compute_guid(info: &ModelInfo) -> String {
-    let text = render(info, None);
+    guid_of_text(&render(info, None))
+}
+
+/// The GUID form of a hash of `text` (two FNV-1a runs with different seeds).
+pub(crate) fn guid_of_text(text: &str) -> String {
     let a = fnv1a(text.as_bytes(), 0);
     let b = fnv1a(text.as_bytes(), 0x5bd1_e995);
     format!(

@@ -1,4 +1,6 @@
-//! The FMI 2.0 C functions (Co-Simulation and Model Exchange), generic over the model. [`export_fmi2!`] instantiates
+//! The FMI 2.0 C functions (Co-Simulation and Model Exchange), generic over the model. The FMI
+//! 3.0 front-end ([`crate::fmi3::abi`]) calls the ones whose C signature is the same in both
+//! versions, and this file's call guard ([`with_instance_of`]). [`export_fmi2!`] instantiates
 //! them under the standard's symbol names in an FMU crate.
 //!
 //! Every function: rejects a null or foreign instance pointer, checks the state machine, checks
@@ -22,16 +24,7 @@ use std::sync::Once;
 const OK: fmi2Status = fmi2Status_fmi2OK;
 const ERROR: fmi2Status = fmi2Status_fmi2Error;
 
-fn status_name(s: fmi2Status) -> &'static str {
-    match s {
-        0 => "fmi2OK",
-        1 => "fmi2Warning",
-        2 => "fmi2Discard",
-        3 => "fmi2Error",
-        4 => "fmi2Fatal",
-        _ => "fmi2Pending",
-    }
-}
+use crate::core::status::name as status_name;
 
 fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
     if let Some(s) = p.downcast_ref::<&str>() {
@@ -75,10 +68,10 @@ fn install_panic_hook() {
 /// text; it goes into the master's log.
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
-struct PanicReport(String);
+pub(crate) struct PanicReport(String);
 
 /// Run `body` as an FMI call: panics caught, their report (from the hook) returned.
-fn guarded<T>(body: impl FnOnce() -> T) -> Result<T, PanicReport> {
+pub(crate) fn guarded<T>(body: impl FnOnce() -> T) -> Result<T, PanicReport> {
     install_panic_hook();
     IN_FMI_CALL.with(|d| d.set(d.get() + 1));
     let result = catch_unwind(AssertUnwindSafe(body));
@@ -92,7 +85,7 @@ fn guarded<T>(body: impl FnOnce() -> T) -> Result<T, PanicReport> {
 ///
 /// # Safety
 /// `c` must be null or a pointer returned by `instantiate::<M>` and not yet freed.
-unsafe fn with_instance<M: Model>(
+pub(crate) unsafe fn with_instance<M: Model>(
     c: fmi2Component,
     function: &'static str,
     allowed: u16,
@@ -106,7 +99,7 @@ unsafe fn with_instance<M: Model>(
 ///
 /// # Safety
 /// As [`with_instance`].
-unsafe fn with_instance_of<M: Model>(
+pub(crate) unsafe fn with_instance_of<M: Model>(
     c: fmi2Component,
     function: &'static str,
     interface: Option<Interface>,
@@ -162,7 +155,7 @@ unsafe fn with_instance_of<M: Model>(
 }
 
 /// Slice from a C array, rejecting a null pointer with a message.
-unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str, function: &str) -> Result<&'a [T], Failure> {
+pub(crate) unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str, function: &str) -> Result<&'a [T], Failure> {
     if n == 0 {
         return Ok(&[]);
     }
@@ -172,7 +165,7 @@ unsafe fn slice<'a, T>(p: *const T, n: usize, what: &str, function: &str) -> Res
     Ok(unsafe { std::slice::from_raw_parts(p, n) })
 }
 
-unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str, function: &str) -> Result<&'a mut [T], Failure> {
+pub(crate) unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str, function: &str) -> Result<&'a mut [T], Failure> {
     if n == 0 {
         return Ok(&mut []);
     }
@@ -182,7 +175,7 @@ unsafe fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str, function: &str) -> R
     Ok(unsafe { std::slice::from_raw_parts_mut(p, n) })
 }
 
-unsafe fn string_arg(p: fmi2String) -> Option<String> {
+pub(crate) unsafe fn string_arg(p: fmi2String) -> Option<String> {
     if p.is_null() {
         None
     } else {
@@ -452,7 +445,7 @@ pub unsafe fn set_string<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v
 }
 
 /// Check an FMU state pointer handed back by the master.
-unsafe fn state_ref<'a, M: Model>(state: fmi2FMUstate, function: &str) -> Result<&'a mut Snapshot<M>, Failure> {
+pub(crate) unsafe fn state_ref<'a, M: Model>(state: fmi2FMUstate, function: &str) -> Result<&'a mut Snapshot<M>, Failure> {
     if state.is_null() {
         return Err(Failure::error(format!("{function}: FMUstate is a null pointer")));
     }

@@ -1,6 +1,10 @@
-//! Logging through the master's `fmi2CallbackLogger`, honouring `loggingOn` and the categories.
+//! Logging through the master's callback (FMI 2.0's `fmi2CallbackLogger` or FMI 3.0's
+//! `fmi3LogMessageCallback`), honouring `loggingOn` and the categories.
 
-use crate::binding::*;
+use super::status::{ERROR, OK, WARNING};
+use super::Status;
+use crate::binding::{fmi2CallbackLogger, fmi2ComponentEnvironment};
+use crate::fmi3::binding::{fmi3InstanceEnvironment, fmi3LogMessageCallback};
 use crate::variables::LOG_CATEGORIES;
 use std::cell::Cell;
 use std::ffi::CString;
@@ -33,10 +37,18 @@ impl Category {
     }
 }
 
+/// Where messages go: the callback of the FMI version the instance was created through.
+enum Sink {
+    /// FMI 2.0: variadic, with the instance name; the message is passed as the argument of "%s".
+    Fmi2 { callback: fmi2CallbackLogger, environment: fmi2ComponentEnvironment },
+    /// FMI 3.0: no varargs, no instance name; the core's FMI 2.0 function and status names in
+    /// the text are renamed to FMI 3.0's ([`crate::fmi3::names::rename`]).
+    Fmi3 { callback: fmi3LogMessageCallback, environment: fmi3InstanceEnvironment },
+}
+
 /// The master's logger and what it wants to hear.
 pub struct Logger {
-    callback: fmi2CallbackLogger,
-    environment: fmi2ComponentEnvironment,
+    sink: Sink,
     instance_name: CString,
     enabled: [bool; 6],
     /// Categories the master switched off by name (fmi2SetDebugLogging with that category):
@@ -60,12 +72,25 @@ impl Logger {
         instance_name: &str,
         logging_on: bool,
     ) -> Logger {
+        Self::with_sink(Sink::Fmi2 { callback, environment }, instance_name, logging_on)
+    }
+
+    /// The logger of an FMI 3.0 instance (`fmi3Instantiate*`'s `logMessage`).
+    pub fn new_fmi3(
+        callback: fmi3LogMessageCallback,
+        environment: fmi3InstanceEnvironment,
+        instance_name: &str,
+        logging_on: bool,
+    ) -> Logger {
+        Self::with_sink(Sink::Fmi3 { callback, environment }, instance_name, logging_on)
+    }
+
+    fn with_sink(sink: Sink, instance_name: &str, logging_on: bool) -> Logger {
         let mut enabled = [logging_on; 6];
         enabled[Category::StatusError as usize] = true;
         enabled[Category::StatusFatal as usize] = true;
         Logger {
-            callback,
-            environment,
+            sink,
             instance_name: c_string(instance_name),
             enabled,
             silenced: [false; 6],
@@ -103,33 +128,41 @@ impl Logger {
     }
 
     /// Send `message` in `category` with `status`, if that category is on.
-    pub fn log(&self, status: fmi2Status, category: Category, message: &str) {
+    pub fn log(&self, status: Status, category: Category, message: &str) {
         if !self.is_enabled(category) {
             return;
         }
         self.send(status, category.name(), message);
     }
 
-    fn send(&self, status: fmi2Status, category: &str, message: &str) {
-        if let Some(cb) = self.callback {
-            let category = c_string(category);
-            let message = c_string(message);
-            // The message is passed as an argument of "%s" so that a '%' in it is not a format.
-            unsafe {
-                cb(
-                    self.environment,
-                    self.instance_name.as_ptr(),
-                    status,
-                    category.as_ptr(),
-                    c"%s".as_ptr(),
-                    message.as_ptr(),
-                );
+    fn send(&self, status: Status, category: &str, message: &str) {
+        match self.sink {
+            Sink::Fmi2 { callback: Some(cb), environment } => {
+                let category = c_string(category);
+                let message = c_string(message);
+                // The message is passed as an argument of "%s" so that a '%' in it is not a format.
+                unsafe {
+                    cb(
+                        environment,
+                        self.instance_name.as_ptr(),
+                        status,
+                        category.as_ptr(),
+                        c"%s".as_ptr(),
+                        message.as_ptr(),
+                    );
+                }
             }
+            Sink::Fmi3 { callback: Some(cb), environment } => {
+                let category = c_string(category);
+                let message = c_string(&crate::fmi3::names::rename(message));
+                unsafe { cb(environment, status, category.as_ptr(), message.as_ptr()) }
+            }
+            _ => {}
         }
     }
 
     pub fn error(&self, message: &str) {
-        self.log(fmi2Status_fmi2Error, Category::StatusError, message);
+        self.log(ERROR, Category::StatusError, message);
     }
     /// Something is not quite right but the computation goes on: logged under
     /// logStatusWarning, and the FMI call in progress returns fmi2Warning (the category's
@@ -137,14 +170,14 @@ impl Logger {
     /// limit reached, a contact event) is not a warning: log it with [`Logger::event`].
     pub fn warning(&self, message: &str) {
         self.warned.set(true);
-        self.log(fmi2Status_fmi2Warning, Category::StatusWarning, message);
+        self.log(WARNING, Category::StatusWarning, message);
     }
     /// An event inside the model that the user should notice but that the model has handled
     /// as specified (a hardware fault answered by the safe state): category logEvents, sent
     /// with status fmi2Warning so that masters show it prominently; the call returns fmi2OK,
     /// as its result is what the model promises.
     pub fn notice(&self, message: &str) {
-        self.log(fmi2Status_fmi2Warning, Category::Events, message);
+        self.log(WARNING, Category::Events, message);
     }
     /// A safety transition the user must hear of even with logging off (a hardware fault put
     /// the model in its safe state, or it left it): FMI 2.0 lets an FMU call the logger for
@@ -155,7 +188,7 @@ impl Logger {
         if self.silenced[Category::Events as usize] {
             return;
         }
-        self.send(fmi2Status_fmi2Warning, Category::Events.name(), message);
+        self.send(WARNING, Category::Events.name(), message);
     }
     /// Start of an FMI call: no warning yet.
     pub(crate) fn begin_call(&self) {
@@ -170,10 +203,10 @@ impl Logger {
         self.is_enabled(Category::Events)
     }
     pub fn event(&self, message: &str) {
-        self.log(fmi2Status_fmi2OK, Category::Events, message);
+        self.log(OK, Category::Events, message);
     }
     pub fn call(&self, message: &str) {
-        self.log(fmi2Status_fmi2OK, Category::All, message);
+        self.log(OK, Category::All, message);
     }
 }
 

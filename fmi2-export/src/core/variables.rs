@@ -4,7 +4,8 @@
 //! the value references, the get/set dispatch of the C ABI and `modelDescription.xml` are all
 //! derived from that list.
 
-/// FMI 2.0 causality.
+/// Causality (the same five values and names in FMI 2.0 and 3.0; FMI 3.0's `independent`
+/// is the front-end's own `time` variable, not a declaration).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Causality {
     Parameter,
@@ -14,7 +15,20 @@ pub enum Causality {
     Local,
 }
 
-/// FMI 2.0 variability.
+impl Causality {
+    /// The attribute value in the model description (both versions).
+    pub fn name(self) -> &'static str {
+        match self {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculatedParameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+            Causality::Local => "local",
+        }
+    }
+}
+
+/// Variability (same values and names in FMI 2.0 and 3.0).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Variability {
     Constant,
@@ -24,12 +38,36 @@ pub enum Variability {
     Continuous,
 }
 
-/// FMI 2.0 `initial` attribute.
+impl Variability {
+    /// The attribute value in the model description (both versions).
+    pub fn name(self) -> &'static str {
+        match self {
+            Variability::Constant => "constant",
+            Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
+            Variability::Discrete => "discrete",
+            Variability::Continuous => "continuous",
+        }
+    }
+}
+
+/// The `initial` attribute (same values and names in FMI 2.0 and 3.0).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Initial {
     Exact,
     Approx,
     Calculated,
+}
+
+impl Initial {
+    /// The attribute value in the model description (both versions).
+    pub fn name(self) -> &'static str {
+        match self {
+            Initial::Exact => "exact",
+            Initial::Approx => "approx",
+            Initial::Calculated => "calculated",
+        }
+    }
 }
 
 /// Base type of a variable.
@@ -44,11 +82,34 @@ pub enum Kind {
 }
 
 impl Kind {
-    /// The FMI C type through which the variable is accessed.
+    /// The FMI 2.0 C type through which the variable is accessed.
     pub fn access_type(self) -> &'static str {
         match self {
             Kind::Real => "Real",
             Kind::Integer | Kind::Enumeration(_) => "Integer",
+            Kind::Boolean => "Boolean",
+            Kind::String => "String",
+        }
+    }
+
+    /// The FMI 3.0 C type through which the variable is accessed: an Integer is an Int32,
+    /// an enumeration is read and set as Int64 (FMI 3.0 section 2.2.7).
+    pub fn fmi3_access_type(self) -> &'static str {
+        match self {
+            Kind::Real => "Float64",
+            Kind::Integer => "Int32",
+            Kind::Enumeration(_) => "Int64",
+            Kind::Boolean => "Boolean",
+            Kind::String => "String",
+        }
+    }
+
+    /// The element name of the variable in an FMI 3.0 description.
+    pub fn fmi3_element(self) -> &'static str {
+        match self {
+            Kind::Real => "Float64",
+            Kind::Integer => "Int32",
+            Kind::Enumeration(_) => "Enumeration",
             Kind::Boolean => "Boolean",
             Kind::String => "String",
         }
@@ -245,6 +306,10 @@ impl ModelInfo {
     /// Variable by name.
     pub fn by_name(&self, name: &str) -> Option<&'static Variable> {
         self.variables.iter().find(|v| v.name == name)
+    }
+    /// The item of enumeration type `type_name` with value `value` (`None`: no such type or item).
+    pub fn enum_item(&self, type_name: &str, value: i32) -> Option<&'static EnumItem> {
+        self.enumerations.iter().find(|e| e.name == type_name)?.items.iter().find(|i| i.value == value)
     }
     /// Value of an enumeration item by type and item name, for model code.
     pub fn enum_value(&self, type_name: &str, item: &str) -> Option<i32> {

@@ -8,13 +8,7 @@ fn start_text(v: &Variable, info: &ModelInfo) -> String {
     match (v.start, v.kind) {
         (Some(Start::Real(x)), _) => format!("{x}"),
         (Some(Start::Integer(x)), Kind::Enumeration(t)) => {
-            let item = info
-                .enumerations
-                .iter()
-                .find(|e| e.name == t)
-                .and_then(|e| e.items.iter().find(|i| i.value == x))
-                .map(|i| i.name)
-                .unwrap_or("?");
+            let item = info.enum_item(t, x).map_or("?", |i| i.name);
             format!("{x} ({item})")
         }
         (Some(Start::Integer(x)), _) => format!("{x}"),

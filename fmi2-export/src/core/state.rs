@@ -42,6 +42,16 @@ impl StateError {
     }
 }
 
+/// FNV-1a, 64 bit: the serialized state's checksum, and (twice, seeded) the GUID hash.
+pub fn fnv1a(bytes: &[u8], seed: u64) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64 ^ seed;
+    for b in bytes {
+        h ^= *b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
 /// Appends values to a state buffer.
 #[derive(Default)]
 pub struct StateWriter {

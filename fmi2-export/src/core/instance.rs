@@ -1,9 +1,10 @@
-//! One FMU instance: the FMI 2.0 state machines (co-simulation here, Model Exchange in
-//! [`crate::model_exchange`]) around a [`Model`], in safe Rust. The C ABI in [`crate::abi`] only
-//! converts pointers and delegates here.
+//! One FMU instance: the state machines (co-simulation here, Model Exchange in
+//! [`crate::model_exchange`]) around a [`Model`], in safe Rust. Both front-ends (FMI 2.0's
+//! [`crate::abi`], FMI 3.0's [`crate::fmi3::abi`]) only convert pointers and delegate here; the
+//! messages name the FMI 2.0 functions, which the FMI 3.0 logger renames.
 
-use crate::binding::*;
-use crate::description::{fnv1a, guid};
+use super::state::fnv1a;
+use super::{status, Api, Status};
 use crate::logger::Logger;
 use crate::state::{StateError, StateReader, StateWriter};
 use crate::values::{Value, Values};
@@ -151,16 +152,16 @@ pub struct StateAccessRefused(pub String);
 /// A failed call: the status to return and what to tell the master.
 #[derive(Debug)]
 pub struct Failure {
-    pub status: fmi2Status,
+    pub status: Status,
     pub message: String,
 }
 
 impl Failure {
     pub fn error(message: impl Into<String>) -> Failure {
-        Failure { status: fmi2Status_fmi2Error, message: message.into() }
+        Failure { status: status::ERROR, message: message.into() }
     }
     pub fn discard(message: impl Into<String>) -> Failure {
-        Failure { status: fmi2Status_fmi2Discard, message: message.into() }
+        Failure { status: status::DISCARD, message: message.into() }
     }
 }
 
@@ -305,6 +306,8 @@ const SERIAL_VERSION: u32 = 2;
 #[derive(Clone)]
 pub struct Snapshot<M: Model> {
     magic: u64,
+    /// The version whose instantiation token a serialized copy carries.
+    api: Api,
     pub(crate) phase: Phase,
     pub(crate) values: Values,
     pub(crate) model: M,
@@ -364,6 +367,11 @@ impl<M: Model> Instance<M> {
 
     /// An instance of `interface` (the caller has checked that the model provides it).
     pub fn new_for(logger: Logger, resource_location: Option<String>, interface: Interface) -> Instance<M> {
+        Self::new_with(Api::Fmi2, logger, resource_location, interface)
+    }
+
+    /// An instance of `interface` created through the C functions of `api`.
+    pub fn new_with(api: Api, logger: Logger, resource_location: Option<String>, interface: Interface) -> Instance<M> {
         Instance {
             magic: INSTANCE_MAGIC,
             phase: Phase::Instantiated,
@@ -372,7 +380,7 @@ impl<M: Model> Instance<M> {
             outputs_stale: false,
             states: M::info().variables.iter().filter(|v| v.derivative_of.is_some()).count(),
             event_indicators: M::info().model_exchange.map_or(0, |m| m.event_indicators),
-            snapshot: Self::fresh(),
+            snapshot: Self::fresh(api),
             resource_location,
             backup: None,
             real_outputs: M::info()
@@ -391,9 +399,10 @@ impl<M: Model> Instance<M> {
         }
     }
 
-    fn fresh() -> Snapshot<M> {
+    fn fresh(api: Api) -> Snapshot<M> {
         Snapshot {
             magic: STATE_MAGIC,
+            api,
             phase: Phase::Instantiated,
             values: Values::from_start(M::info()),
             model: M::new(),
@@ -551,12 +560,20 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn reset(&mut self) -> Result<(), Failure> {
-        self.snapshot = Self::fresh();
+        self.snapshot = Self::fresh(self.snapshot.api);
         self.phase = Phase::Instantiated;
         Ok(())
     }
 
-    fn variable(&self, vr: u32, access: &str, function: &str) -> Result<&'static Variable, Failure> {
+    /// The variable `vr`, which must be of type `access` as `type_of` names a variable's type
+    /// (FMI 2.0 and 3.0 name and group the types differently).
+    fn variable_typed(
+        &self,
+        vr: u32,
+        access: &str,
+        type_of: fn(Kind) -> &'static str,
+        function: &str,
+    ) -> Result<&'static Variable, Failure> {
         let info = M::info();
         let v = info.variable(vr).ok_or_else(|| {
             Failure::error(format!(
@@ -564,11 +581,11 @@ impl<M: Model> Instance<M> {
                 info.variables.len().saturating_sub(1)
             ))
         })?;
-        if v.kind.access_type() != access {
+        if type_of(v.kind) != access {
             return Err(Failure::error(format!(
                 "{function}: variable {} (value reference {vr}) is of type {}, not {access}",
                 v.name,
-                v.kind.access_type()
+                type_of(v.kind)
             )));
         }
         Ok(v)
@@ -599,8 +616,21 @@ impl<M: Model> Instance<M> {
         out: &mut [T],
         read: impl Fn(&Value) -> T,
     ) -> Result<(), Failure> {
+        self.get_typed(function, access, Kind::access_type, vrs, out, read)
+    }
+
+    /// [`Self::get`] with the version's naming of types (`type_of`): the front-ends' getters.
+    pub fn get_typed<T>(
+        &mut self,
+        function: &str,
+        access: &str,
+        type_of: fn(Kind) -> &'static str,
+        vrs: &[u32],
+        out: &mut [T],
+        read: impl Fn(&Value) -> T,
+    ) -> Result<(), Failure> {
         for vr in vrs {
-            self.variable(*vr, access, function)?;
+            self.variable_typed(*vr, access, type_of, function)?;
         }
         self.refresh_initial_outputs();
         self.refresh_continuous_outputs();
@@ -641,9 +671,22 @@ impl<M: Model> Instance<M> {
         values: &[T],
         convert: impl Fn(T) -> Value,
     ) -> Result<(), Failure> {
+        self.set_typed(function, access, Kind::access_type, vrs, values, convert)
+    }
+
+    /// [`Self::set`] with the version's naming of types (`type_of`): the front-ends' setters.
+    pub fn set_typed<T: Clone>(
+        &mut self,
+        function: &str,
+        access: &str,
+        type_of: fn(Kind) -> &'static str,
+        vrs: &[u32],
+        values: &[T],
+        convert: impl Fn(T) -> Value,
+    ) -> Result<(), Failure> {
         let info = M::info();
         for (vr, value) in vrs.iter().zip(values) {
-            let v = self.variable(*vr, access, function)?;
+            let v = self.variable_typed(*vr, access, type_of, function)?;
             if !v.settable_in(self.phase) {
                 return Err(Failure::error(format!(
                     "{function}: variable {} ({:?}, {:?}) cannot be set in state {}",
@@ -872,14 +915,21 @@ impl<M: Model> Instance<M> {
         let mut w = StateWriter::default();
         w.bytes.extend_from_slice(SERIAL_MAGIC);
         w.u32(SERIAL_VERSION);
-        w.str(&guid(M::info()));
+        w.str(&state.api.token(M::info()));
         w.bytes(&payload.bytes);
         let checksum = fnv1a(&w.bytes, 0);
         w.u64(checksum);
         w.bytes
     }
 
+    /// A state serialized by an FMI 2.0 instance of this model.
     pub fn deserialize(data: &[u8]) -> Result<Snapshot<M>, StateError> {
+        Self::deserialize_for(Api::Fmi2, data)
+    }
+
+    /// A state serialized by an instance of this model created through `api` (the token in
+    /// the buffer must be that version's).
+    pub fn deserialize_for(api: Api, data: &[u8]) -> Result<Snapshot<M>, StateError> {
         let info = M::info();
         if data.len() < SERIAL_MAGIC.len() + 4 + 8 || &data[..8] != SERIAL_MAGIC {
             return Err(StateError::NoHeader { len: data.len(), model: info.model_identifier });
@@ -891,7 +941,7 @@ impl<M: Model> Instance<M> {
             return Err(StateError::Version { found: version, expected: SERIAL_VERSION });
         }
         let their_guid = r.string()?;
-        let our_guid = guid(info);
+        let our_guid = api.token(info);
         if their_guid != our_guid {
             return Err(StateError::OtherFmu { theirs: their_guid, model: info.model_identifier, ours: our_guid });
         }
@@ -904,7 +954,7 @@ impl<M: Model> Instance<M> {
             return Err(StateError::TrailingBytes);
         }
         let mut p = StateReader::new(payload);
-        let mut s = Self::fresh();
+        let mut s = Self::fresh(api);
         let phase = p.u32()?;
         s.phase = Phase::from_bits(phase).ok_or(StateError::Phase(phase))?;
         s.time = p.f64()?;
