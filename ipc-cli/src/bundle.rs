@@ -1,4 +1,6 @@
-//! `ipc bundle`: build the FMU libraries in release mode and pack the FMU archives and the SSP.
+//! `ipc bundle`: build the FMU libraries in release mode and pack the FMU archives and the SSP:
+//! the FMI 2.0 FMUs and the SSP in the output folder, the FMI 3.0 FMUs (one library per version,
+//! built from the same models) in its `fmi3/` subfolder.
 //!
 //! On x86-64 Linux the libraries are built with `cargo zigbuild` for the glibc baseline
 //! [`GLIBC_BASELINE`], so that they load on old distributions (RHEL 8, Ubuntu 20.04, clusters),
@@ -11,7 +13,7 @@
 
 use crate::paths::{self, target_dir};
 use anyhow::{bail, Context, Result};
-use ipc_package::{cargo_library_file, extra_binaries, pack, platform_folder, ssp, PackOptions, FMUS};
+use ipc_package::{cargo_library_file, extra_binaries, pack, platform_folder, ssp, PackOptions, FMUS, FMUS_FMI3};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -21,11 +23,13 @@ const ZIG_TARGET: &str = "x86_64-unknown-linux-gnu";
 
 #[derive(clap::Args)]
 #[command(after_help = "Examples:
-  ipc bundle --out dist/    # dist/IPC_Plant.fmu, dist/IPC_Controller.fmu, dist/IPC_ClosedLoop.ssp
+  ipc bundle --out dist/    # dist/IPC_Plant.fmu, dist/IPC_Controller.fmu, dist/IPC_ClosedLoop.ssp (FMI 2.0),
+                            # dist/fmi3/IPC_Plant.fmu, dist/fmi3/IPC_Controller.fmu (FMI 3.0)
   ipc bundle --extra-binaries other/   # also other/win64/IPC_Plant.dll, other/darwin64/IPC_Controller.dylib, ...
 
 Builds the checkout containing the current folder (outside any: the one this ipc was built in).
-Each --extra-binaries file must be a library of its folder's platform (its header is read).")]
+Each --extra-binaries file must be a library of its folder's platform (its header is read); they are merged
+into the FMI 2.0 FMUs only.")]
 pub struct Args {
     /// Output folder, relative to the current folder [default: target/fmu of the checkout built, where the
     /// other commands look first]
@@ -122,7 +126,7 @@ fn build_libraries(root: &Path, build: &Build) -> Result<()> {
             cmd.args(["build", "--release", "--lib"]);
         }
     }
-    for f in FMUS {
+    for f in FMUS.iter().chain(FMUS_FMI3) {
         cmd.args(["-p", f.package]);
     }
     let status = cmd.status().context("could not run cargo")?;
@@ -161,5 +165,15 @@ pub fn run(args: Args) -> Result<()> {
     }
     let ssp = ssp::write_closed_loop(&out_dir, &out_dir)?;
     println!("wrote {}", ssp.display());
+    // FMI 3.0: same host note, no extra binaries (their folders have FMI 2.0 platform names).
+    let fmi3_options = PackOptions { host_note: options.host_note.clone(), extra: Vec::new() };
+    for spec in FMUS_FMI3 {
+        let lib = build.library_dir(&root).join(cargo_library_file(spec.library));
+        if !lib.is_file() {
+            bail!("{} does not exist: run `ipc bundle` without --no-build", lib.display());
+        }
+        let path = pack(spec, &lib, &out_dir.join("fmi3"), &fmi3_options)?;
+        println!("wrote {}", path.display());
+    }
     Ok(())
 }

@@ -5,7 +5,7 @@
 //! Everything but the prose is generated from the declarations (`ModelInfo`) and the case table
 //! of `ipc_sim::cases`, the same sources as the model description and the SSP.
 
-use crate::FmuSpec;
+use crate::{FmiVersion, FmuSpec};
 use fmi2_export::description::escape;
 use fmi2_export::variables::{Kind, ModelInfo};
 use ipc_sim::cases::{extra_cases, paper_cases, Case, Component, Value, ALGORITHMS, CONNECTIONS};
@@ -35,13 +35,7 @@ fn value_text(c: Component, name: &str, value: Value) -> String {
     let unit = var.and_then(|v| v.unit).unwrap_or("");
     let v = match (var.map(|v| v.kind), value) {
         (Some(Kind::Enumeration(t)), Value::Integer(i)) => {
-            let item = info(c)
-                .enumerations
-                .iter()
-                .find(|e| e.name == t)
-                .and_then(|e| e.items.iter().find(|it| it.value == i))
-                .map(|it| it.name)
-                .unwrap_or("?");
+            let item = info(c).enum_item(t, i).map_or("?", |it| it.name);
             format!("{i} ({item})")
         }
         (_, Value::Real(x)) if unit == "rad" => format!("{x} rad ({:.4} deg)", x.to_degrees()),
@@ -128,10 +122,16 @@ pub fn closed_loop_section(spec: &FmuSpec, platforms: &[(String, String)]) -> St
     for (folder, note) in platforms {
         let _ = writeln!(w, "<li><code>binaries/{}/</code>: {}</li>", escape(folder), escape(note));
     }
-    w.push_str(
-        "</ul>\n<p>FMI 2.0 co-simulation, 64-bit. A master on another platform cannot load this FMU unless a \
-         binary for it was merged in (<code>ipc bundle --extra-binaries DIR</code>, see the project README).</p>\n",
-    );
+    match spec.version {
+        FmiVersion::V2 => w.push_str(
+            "</ul>\n<p>FMI 2.0 co-simulation, 64-bit. A master on another platform cannot load this FMU unless a \
+             binary for it was merged in (<code>ipc bundle --extra-binaries DIR</code>, see the project README).</p>\n",
+        ),
+        FmiVersion::V3 => w.push_str(
+            "</ul>\n<p>FMI 3.0 Co-Simulation and Model Exchange, 64-bit. Binaries built elsewhere are merged into the \
+             FMI 2.0 archives only (<code>ipc bundle --extra-binaries DIR</code>); this archive has the ones listed.</p>\n",
+        ),
+    }
 
     if component_of(spec) == Some(Component::Controller) {
         let _ = writeln!(
@@ -170,7 +170,11 @@ code, pre {{ background: #f6f6f6; }}
 pub fn pages(spec: &FmuSpec, platforms: &[(String, String)]) -> Vec<(String, String)> {
     // The wiring and the cases first: what a user needs before the model's own description.
     let body = format!("{}\n{}", closed_loop_section(spec, platforms), spec.documentation);
-    let mut pages = vec![("index.html".to_string(), fmi2_export::documentation::documentation_html(spec.info, &body))];
+    let index = match spec.version {
+        FmiVersion::V2 => fmi2_export::documentation::documentation_html(spec.info, &body),
+        FmiVersion::V3 => fmi2_export::documentation::documentation_html_fmi3(spec.info, &body),
+    };
+    let mut pages = vec![("index.html".to_string(), index)];
     if component_of(spec) == Some(Component::Controller) {
         pages.push((PROTOCOL_PAGE.to_string(), protocol_html()));
     }

@@ -13,7 +13,7 @@ pub mod xml;
 /// Why an archive could not be written; the old archive, if any, is left as it was.
 #[derive(Debug, thiserror::Error)]
 pub enum PackageError {
-    #[error("no FMI 2.0 platform folder for {os}/{arch}")]
+    #[error("no FMI platform folder for {os}/{arch}")]
     Platform { os: &'static str, arch: &'static str },
     #[error("cannot read {}: {source}", .path.display())]
     Read { path: PathBuf, source: std::io::Error },
@@ -30,13 +30,39 @@ pub enum PackageError {
     ExtraBinaries(String),
 }
 
-use fmi2_export::description::model_description;
 use fmi2_export::variables::ModelInfo;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+/// The FMI version of an archive: each has its own library (one cdylib per version, so that a
+/// library exports one version's symbols only), description and platform folder names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FmiVersion {
+    V2,
+    V3,
+}
+
+impl FmiVersion {
+    /// `modelDescription.xml` of this version.
+    pub fn model_description(self, info: &'static ModelInfo) -> String {
+        match self {
+            FmiVersion::V2 => fmi2_export::description::model_description(info),
+            FmiVersion::V3 => fmi2_export::fmi3::description::model_description(info),
+        }
+    }
+
+    /// The `binaries/` folder of this host in this version's naming.
+    pub fn platform_folder(self) -> Result<&'static str, PackageError> {
+        match self {
+            FmiVersion::V2 => platform_folder(),
+            FmiVersion::V3 => fmi3_platform_folder(),
+        }
+    }
+}
+
 /// One FMU of the project: its crate and what goes into its archive.
 pub struct FmuSpec {
+    pub version: FmiVersion,
     pub package: &'static str,
     /// Library name of the crate (cargo writes lib<name>.so).
     pub library: &'static str,
@@ -44,20 +70,54 @@ pub struct FmuSpec {
     pub documentation: &'static str,
 }
 
+/// The FMI 2.0 FMUs (`target/fmu/`), which the SSP, the demo and the sweep use.
 pub const FMUS: &[FmuSpec] = &[
     FmuSpec {
+        version: FmiVersion::V2,
         package: "fmu-plant",
         library: "ipc_plant",
         info: &ipc_plant_fmu::INFO,
         documentation: ipc_plant_fmu::DOCUMENTATION,
     },
     FmuSpec {
+        version: FmiVersion::V2,
         package: "fmu-controller",
         library: "ipc_controller",
         info: &ipc_controller_fmu::INFO,
         documentation: ipc_controller_fmu::DOCUMENTATION,
     },
 ];
+
+/// The FMI 3.0 FMUs (`target/fmu/fmi3/`): the same models and declarations, each from its own
+/// cdylib crate (`fmu-plant/fmi3`, `fmu-controller/fmi3`).
+pub const FMUS_FMI3: &[FmuSpec] = &[
+    FmuSpec {
+        version: FmiVersion::V3,
+        package: "fmu-plant-fmi3",
+        library: "ipc_plant_fmi3",
+        info: &ipc_plant_fmu::INFO,
+        documentation: ipc_plant_fmu::DOCUMENTATION,
+    },
+    FmuSpec {
+        version: FmiVersion::V3,
+        package: "fmu-controller-fmi3",
+        library: "ipc_controller_fmi3",
+        info: &ipc_controller_fmu::INFO,
+        documentation: ipc_controller_fmu::DOCUMENTATION,
+    },
+];
+
+/// The FMI 3.0 platform folder of this host (`<arch>-<os>`, FMI 3.0 section 2.5.1.1).
+pub fn fmi3_platform_folder() -> Result<&'static str, PackageError> {
+    match (std::env::consts::OS, std::env::consts::ARCH) {
+        ("linux", "x86_64") => Ok("x86_64-linux"),
+        ("linux", "aarch64") => Ok("aarch64-linux"),
+        ("windows", "x86_64") => Ok("x86_64-windows"),
+        ("macos", "x86_64") => Ok("x86_64-darwin"),
+        ("macos", "aarch64") => Ok("aarch64-darwin"),
+        (os, arch) => Err(PackageError::Platform { os, arch }),
+    }
+}
 
 pub fn platform_folder() -> Result<&'static str, PackageError> {
     match (std::env::consts::OS, std::env::consts::ARCH) {
@@ -189,7 +249,14 @@ pub fn extra_binaries(dir: &Path, host_platform: &str) -> Result<Vec<ExtraBinary
 pub fn pack(spec: &FmuSpec, library: &Path, out_dir: &Path, options: &PackOptions) -> Result<PathBuf, PackageError> {
     let info = spec.info;
     let binary = std::fs::read(library).map_err(|source| PackageError::Read { path: library.to_path_buf(), source })?;
-    let platform = platform_folder()?;
+    let platform = spec.version.platform_folder()?;
+    if spec.version == FmiVersion::V3 && !options.extra.is_empty() {
+        // Their folders are FMI 2.0 platform names (win64, darwin64, ...).
+        return Err(PackageError::ExtraBinaries(format!(
+            "{}: binaries built elsewhere are merged into the FMI 2.0 archives only",
+            info.model_identifier
+        )));
+    }
     let extra: Vec<(&ExtraBinary, Vec<u8>)> = options
         .extra
         .iter()
@@ -204,7 +271,7 @@ pub fn pack(spec: &FmuSpec, library: &Path, out_dir: &Path, options: &PackOption
     for (b, _) in &extra {
         platforms.push((b.platform.clone(), "built elsewhere and merged in by ipc bundle --extra-binaries".into()));
     }
-    let xml = model_description(info);
+    let xml = spec.version.model_description(info);
     let pages = documentation::pages(spec, &platforms);
     let path = out_dir.join(format!("{}.fmu", info.model_identifier));
     write_archive(&path, |zip| {

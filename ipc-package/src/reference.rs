@@ -4,7 +4,7 @@
 //! this rendering and prints the command that rewrites it.
 
 use crate::FmuSpec;
-use fmi2_export::variables::{Causality, Kind, ModelInfo, Start, Variable};
+use fmi2_export::variables::{Kind, ModelInfo, Start, Variable};
 
 /// The command that rewrites the page, printed by the staleness test and named in the page.
 pub const REGENERATE: &str = "IPC_WRITE_FMU_REFERENCE=1 cargo test -p ipc-package --test fmu_reference";

@@ -27,8 +27,42 @@ fn range_text(v: &Variable) -> String {
     }
 }
 
-/// Complete HTML page; `body` is the model's own description (HTML fragment).
+/// Complete HTML page of the FMI 2.0 archive; `body` is the model's own description (HTML fragment).
 pub fn documentation_html(info: &ModelInfo, body: &str) -> String {
+    let interface = format!(
+        "FMI 2.0 co-simulation. Model identifier <code>{}</code>, GUID <code>{}</code>.",
+        escape(info.model_identifier),
+        guid(info)
+    );
+    page(info, body, &interface)
+}
+
+/// The same page for the FMI 3.0 archive: its token, and the variables FMI 3.0 adds.
+pub fn documentation_html_fmi3(info: &'static ModelInfo, body: &str) -> String {
+    let mut interface = format!(
+        "FMI 3.0 Co-Simulation{}. Model identifier <code>{}</code>, instantiationToken <code>{}</code>. \
+         The value references are those of the FMI 2.0 archive; FMI 3.0 adds the independent variable \
+         <code>time</code> (value reference {})",
+        if info.model_exchange.is_some() { " and Model Exchange" } else { "" },
+        escape(info.model_identifier),
+        crate::fmi3::description::instantiation_token(info),
+        crate::fmi3::time_vr(info),
+    );
+    let indicators = info.model_exchange.map_or(0, |m| m.event_indicators);
+    if indicators > 0 {
+        interface.push_str(&format!(
+            " and the event indicators <code>{}</code> to <code>{}</code> (value references {} to {})",
+            crate::fmi3::event_indicator_name(0),
+            crate::fmi3::event_indicator_name(indicators - 1),
+            crate::fmi3::event_indicator_vr(info, 0),
+            crate::fmi3::event_indicator_vr(info, indicators - 1),
+        ));
+    }
+    interface.push('.');
+    page(info, body, &interface)
+}
+
+fn page(info: &ModelInfo, body: &str, interface: &str) -> String {
     let mut rows = String::new();
     for (title, filter) in
         [("Inputs", Causality::Input), ("Outputs", Causality::Output), ("Parameters", Causality::Parameter)]
@@ -81,7 +115,7 @@ code, pre {{ background: #f6f6f6; }}
 </style></head><body>
 <h1>{name} {version}</h1>
 <p>{description}</p>
-<p>FMI 2.0 co-simulation. Model identifier <code>{id}</code>, GUID <code>{guid}</code>.</p>
+<p>{interface}</p>
 {body}
 <h2>Variables</h2>
 <p>Value references are fixed by the declaration order; all units are SI.</p>
@@ -95,8 +129,7 @@ code, pre {{ background: #f6f6f6; }}
         name = escape(info.model_name),
         version = escape(info.version),
         description = escape(info.description),
-        id = escape(info.model_identifier),
-        guid = guid(info),
+        interface = interface,
         body = body,
         rows = rows,
         enums_heading = if info.enumerations.is_empty() { "" } else { "<h2>Enumerations</h2>" },
