@@ -58,8 +58,7 @@ fn fmi2(xml: &str) -> Description {
     };
     let mut deps = BTreeMap::new();
     for u in unknowns("Outputs") {
-        let names: Vec<String> =
-            u.attr("dependencies").unwrap_or("").split_whitespace().map(|i| name_at(i)).collect();
+        let names: Vec<String> = u.attr("dependencies").unwrap_or("").split_whitespace().map(|i| name_at(i)).collect();
         deps.insert(name_at(u.attr("index").unwrap()), names);
     }
     let mut vars = BTreeMap::new();

@@ -89,13 +89,7 @@ impl Logger {
         let mut enabled = [logging_on; 6];
         enabled[Category::StatusError as usize] = true;
         enabled[Category::StatusFatal as usize] = true;
-        Logger {
-            sink,
-            instance_name: c_string(instance_name),
-            enabled,
-            silenced: [false; 6],
-            warned: Cell::new(false),
-        }
+        Logger { sink, instance_name: c_string(instance_name), enabled, silenced: [false; 6], warned: Cell::new(false) }
     }
 
     /// `fmi2SetDebugLogging`: with no categories, applies to all of them.

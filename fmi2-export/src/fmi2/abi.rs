@@ -445,7 +445,10 @@ pub unsafe fn set_string<M: Model>(c: fmi2Component, vr: *const u32, n: usize, v
 }
 
 /// Check an FMU state pointer handed back by the master.
-pub(crate) unsafe fn state_ref<'a, M: Model>(state: fmi2FMUstate, function: &str) -> Result<&'a mut Snapshot<M>, Failure> {
+pub(crate) unsafe fn state_ref<'a, M: Model>(
+    state: fmi2FMUstate,
+    function: &str,
+) -> Result<&'a mut Snapshot<M>, Failure> {
     if state.is_null() {
         return Err(Failure::error(format!("{function}: FMUstate is a null pointer")));
     }

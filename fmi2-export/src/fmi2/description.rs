@@ -25,7 +25,6 @@ pub(crate) fn fmt_real(v: f64) -> String {
     format!("{v:?}")
 }
 
-
 /// Render the model description; with `guid = None` the GUID attribute is a fixed placeholder
 /// (that form is what the GUID is hashed from).
 pub(crate) fn render(info: &ModelInfo, guid: Option<&str>) -> String {

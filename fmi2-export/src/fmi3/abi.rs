@@ -267,7 +267,9 @@ pub unsafe fn get_float64<M: Model>(
                     inst.get_typed(F, "Float64", Kind::fmi3_access_type, &[*vr], std::slice::from_mut(o), read)?;
                 } else if *vr == time_vr(M::info()) {
                     *o = inst.time();
-                } else if let Some(i) = (0..inst.event_indicator_count()).find(|i| event_indicator_vr(M::info(), *i) == *vr) {
+                } else if let Some(i) =
+                    (0..inst.event_indicator_count()).find(|i| event_indicator_vr(M::info(), *i) == *vr)
+                {
                     if inst.interface != Interface::ModelExchange {
                         return Err(Failure::error(format!(
                             "{F}: {} (value reference {vr}) is computed on a Model Exchange instance only",
@@ -530,7 +532,8 @@ pub unsafe fn set_string<M: Model>(
             let v = slice(value, n_vr, "values", F)?;
             let mut strings = Vec::with_capacity(n_vr);
             for (i, p) in v.iter().enumerate() {
-                strings.push(string_arg(*p).ok_or_else(|| Failure::error(format!("{F}: values[{i}] is a null pointer")))?);
+                strings
+                    .push(string_arg(*p).ok_or_else(|| Failure::error(format!("{F}: values[{i}] is a null pointer")))?);
             }
             inst.set_typed(F, "String", Kind::fmi3_access_type, vrs, &strings, |s: String| Value::string(&s))?;
             Ok(OK)
@@ -553,7 +556,8 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
                 return Err(Failure::error(format!("{F}: FMUState* is a null pointer")));
             }
             let bytes = slice(data, size, "serializedState", F)?;
-            let snapshot = Instance::<M>::deserialize_for(Api::Fmi3, bytes).map_err(|e| Failure::error(e.to_string()))?;
+            let snapshot =
+                Instance::<M>::deserialize_for(Api::Fmi3, bytes).map_err(|e| Failure::error(e.to_string()))?;
             if (*state).is_null() {
                 *state = Box::into_raw(Box::new(snapshot)) as fmi3FMUState;
             } else {
@@ -615,7 +619,13 @@ pub unsafe fn update_discrete_states<M: Model>(
     const F: &str = "fmi3UpdateDiscreteStates";
     unsafe {
         with_instance_of::<M>(c, F, ME, allowed::NEW_DISCRETE_STATES, |inst| {
-            let outs = [discrete_states_need_update, terminate_simulation, nominals_changed, values_changed, next_event_time_defined];
+            let outs = [
+                discrete_states_need_update,
+                terminate_simulation,
+                nominals_changed,
+                values_changed,
+                next_event_time_defined,
+            ];
             if outs.iter().any(|p| p.is_null()) || next_event_time.is_null() {
                 return Err(Failure::error(format!("{F}: an out-argument is a null pointer")));
             }
@@ -701,19 +711,71 @@ macro_rules! export_fmi3 {
                 abi::get_version()
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetDebugLogging(c: fmi3Instance, on: fmi3Boolean, n: usize, cats: *const fmi3String) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetDebugLogging(
+                c: fmi3Instance,
+                on: fmi3Boolean,
+                n: usize,
+                cats: *const fmi3String,
+            ) -> fmi3Status {
                 unsafe { abi::set_debug_logging::<M>(c, on, n, cats) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3InstantiateModelExchange(name: fmi3String, token: fmi3String, res: fmi3String, visible: fmi3Boolean, on: fmi3Boolean, env: fmi3InstanceEnvironment, log: fmi3LogMessageCallback) -> fmi3Instance {
+            pub unsafe extern "C" fn fmi3InstantiateModelExchange(
+                name: fmi3String,
+                token: fmi3String,
+                res: fmi3String,
+                visible: fmi3Boolean,
+                on: fmi3Boolean,
+                env: fmi3InstanceEnvironment,
+                log: fmi3LogMessageCallback,
+            ) -> fmi3Instance {
                 unsafe { abi::instantiate_model_exchange::<M>(name, token, res, visible, on, env, log) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3InstantiateCoSimulation(name: fmi3String, token: fmi3String, res: fmi3String, visible: fmi3Boolean, on: fmi3Boolean, event_mode_used: fmi3Boolean, early_return_allowed: fmi3Boolean, required: *const fmi3ValueReference, n_required: usize, env: fmi3InstanceEnvironment, log: fmi3LogMessageCallback, intermediate: fmi3IntermediateUpdateCallback) -> fmi3Instance {
-                unsafe { abi::instantiate_co_simulation::<M>(name, token, res, visible, on, event_mode_used, early_return_allowed, required, n_required, env, log, intermediate) }
+            pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
+                name: fmi3String,
+                token: fmi3String,
+                res: fmi3String,
+                visible: fmi3Boolean,
+                on: fmi3Boolean,
+                event_mode_used: fmi3Boolean,
+                early_return_allowed: fmi3Boolean,
+                required: *const fmi3ValueReference,
+                n_required: usize,
+                env: fmi3InstanceEnvironment,
+                log: fmi3LogMessageCallback,
+                intermediate: fmi3IntermediateUpdateCallback,
+            ) -> fmi3Instance {
+                unsafe {
+                    abi::instantiate_co_simulation::<M>(
+                        name,
+                        token,
+                        res,
+                        visible,
+                        on,
+                        event_mode_used,
+                        early_return_allowed,
+                        required,
+                        n_required,
+                        env,
+                        log,
+                        intermediate,
+                    )
+                }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(name: fmi3String, token: fmi3String, res: fmi3String, visible: fmi3Boolean, on: fmi3Boolean, env: fmi3InstanceEnvironment, log: fmi3LogMessageCallback, _clock_update: fmi3ClockUpdateCallback, _lock: fmi3LockPreemptionCallback, _unlock: fmi3UnlockPreemptionCallback) -> fmi3Instance {
+            pub unsafe extern "C" fn fmi3InstantiateScheduledExecution(
+                name: fmi3String,
+                token: fmi3String,
+                res: fmi3String,
+                visible: fmi3Boolean,
+                on: fmi3Boolean,
+                env: fmi3InstanceEnvironment,
+                log: fmi3LogMessageCallback,
+                _clock_update: fmi3ClockUpdateCallback,
+                _lock: fmi3LockPreemptionCallback,
+                _unlock: fmi3UnlockPreemptionCallback,
+            ) -> fmi3Instance {
                 unsafe { abi::instantiate_scheduled_execution::<M>(name, token, res, visible, on, env, log) }
             }
             #[no_mangle]
@@ -721,7 +783,14 @@ macro_rules! export_fmi3 {
                 unsafe { fmi2::free_instance::<M>(c) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3EnterInitializationMode(c: fmi3Instance, td: fmi3Boolean, tol: fmi3Float64, start: fmi3Float64, sd: fmi3Boolean, stop: fmi3Float64) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3EnterInitializationMode(
+                c: fmi3Instance,
+                td: fmi3Boolean,
+                tol: fmi3Float64,
+                start: fmi3Float64,
+                sd: fmi3Boolean,
+                stop: fmi3Float64,
+            ) -> fmi3Status {
                 unsafe { abi::enter_initialization_mode::<M>(c, td, tol, start, sd, stop) }
             }
             #[no_mangle]
@@ -741,124 +810,316 @@ macro_rules! export_fmi3 {
                 unsafe { fmi2::reset::<M>(c) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetFloat64(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3Float64, nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetFloat64(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                v: *mut fmi3Float64,
+                nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::get_float64::<M>(c, vr, n, v, nv) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetFloat64(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3Float64, nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetFloat64(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                v: *const fmi3Float64,
+                nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::set_float64::<M>(c, vr, n, v, nv) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetInt32(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3Int32, nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetInt32(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                v: *mut fmi3Int32,
+                nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::get_int32::<M>(c, vr, n, v, nv) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetInt32(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3Int32, nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetInt32(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                v: *const fmi3Int32,
+                nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::set_int32::<M>(c, vr, n, v, nv) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetInt64(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3Int64, nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetInt64(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                v: *mut fmi3Int64,
+                nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::get_int64::<M>(c, vr, n, v, nv) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetInt64(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3Int64, nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetInt64(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                v: *const fmi3Int64,
+                nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::set_int64::<M>(c, vr, n, v, nv) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetBoolean(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3Boolean, nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetBoolean(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                v: *mut fmi3Boolean,
+                nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::get_boolean::<M>(c, vr, n, v, nv) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetBoolean(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3Boolean, nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetBoolean(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                v: *const fmi3Boolean,
+                nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::set_boolean::<M>(c, vr, n, v, nv) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetString(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *mut fmi3String, nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetString(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                v: *mut fmi3String,
+                nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::get_string::<M>(c, vr, n, v, nv) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetString(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, v: *const fmi3String, nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetString(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                v: *const fmi3String,
+                nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::set_string::<M>(c, vr, n, v, nv) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetFloat32(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _v: *mut fmi3Float32, _nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetFloat32(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _v: *mut fmi3Float32,
+                _nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3GetFloat32", allowed::GET_VALUES, "Float32", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetFloat32(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _v: *const fmi3Float32, _nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetFloat32(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _v: *const fmi3Float32,
+                _nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3SetFloat32", allowed::SET_VALUES, "Float32", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetInt8(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _v: *mut fmi3Int8, _nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetInt8(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _v: *mut fmi3Int8,
+                _nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3GetInt8", allowed::GET_VALUES, "Int8", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetInt8(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _v: *const fmi3Int8, _nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetInt8(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _v: *const fmi3Int8,
+                _nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3SetInt8", allowed::SET_VALUES, "Int8", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetUInt8(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _v: *mut fmi3UInt8, _nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetUInt8(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _v: *mut fmi3UInt8,
+                _nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3GetUInt8", allowed::GET_VALUES, "UInt8", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetUInt8(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _v: *const fmi3UInt8, _nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetUInt8(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _v: *const fmi3UInt8,
+                _nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3SetUInt8", allowed::SET_VALUES, "UInt8", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetInt16(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _v: *mut fmi3Int16, _nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetInt16(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _v: *mut fmi3Int16,
+                _nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3GetInt16", allowed::GET_VALUES, "Int16", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetInt16(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _v: *const fmi3Int16, _nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetInt16(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _v: *const fmi3Int16,
+                _nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3SetInt16", allowed::SET_VALUES, "Int16", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetUInt16(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _v: *mut fmi3UInt16, _nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetUInt16(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _v: *mut fmi3UInt16,
+                _nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3GetUInt16", allowed::GET_VALUES, "UInt16", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetUInt16(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _v: *const fmi3UInt16, _nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetUInt16(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _v: *const fmi3UInt16,
+                _nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3SetUInt16", allowed::SET_VALUES, "UInt16", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetUInt32(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _v: *mut fmi3UInt32, _nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetUInt32(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _v: *mut fmi3UInt32,
+                _nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3GetUInt32", allowed::GET_VALUES, "UInt32", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetUInt32(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _v: *const fmi3UInt32, _nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetUInt32(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _v: *const fmi3UInt32,
+                _nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3SetUInt32", allowed::SET_VALUES, "UInt32", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetUInt64(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _v: *mut fmi3UInt64, _nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetUInt64(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _v: *mut fmi3UInt64,
+                _nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3GetUInt64", allowed::GET_VALUES, "UInt64", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetUInt64(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _v: *const fmi3UInt64, _nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetUInt64(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _v: *const fmi3UInt64,
+                _nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3SetUInt64", allowed::SET_VALUES, "UInt64", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetBinary(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _sizes: *mut usize, _v: *mut fmi3Binary, _nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetBinary(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _sizes: *mut usize,
+                _v: *mut fmi3Binary,
+                _nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3GetBinary", allowed::GET_VALUES, "Binary", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetBinary(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _sizes: *const usize, _v: *const fmi3Binary, _nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetBinary(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _sizes: *const usize,
+                _v: *const fmi3Binary,
+                _nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3SetBinary", allowed::SET_VALUES, "Binary", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetClock(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _v: *mut fmi3Clock) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetClock(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _v: *mut fmi3Clock,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3GetClock", allowed::GET_VALUES, "Clock", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetClock(c: fmi3Instance, vr: *const fmi3ValueReference, n: usize, _v: *const fmi3Clock) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetClock(
+                c: fmi3Instance,
+                vr: *const fmi3ValueReference,
+                n: usize,
+                _v: *const fmi3Clock,
+            ) -> fmi3Status {
                 unsafe { abi::no_variable_of_type::<M>(c, "fmi3SetClock", allowed::SET_VALUES, "Clock", vr, n) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(c: fmi3Instance, _vr: fmi3ValueReference, _n: *mut usize) -> fmi3Status {
-                unsafe { abi::unsupported::<M>(c, "fmi3GetNumberOfVariableDependencies", "the dependencies are declared in modelDescription.xml only") }
+            pub unsafe extern "C" fn fmi3GetNumberOfVariableDependencies(
+                c: fmi3Instance,
+                _vr: fmi3ValueReference,
+                _n: *mut usize,
+            ) -> fmi3Status {
+                unsafe {
+                    abi::unsupported::<M>(
+                        c,
+                        "fmi3GetNumberOfVariableDependencies",
+                        "the dependencies are declared in modelDescription.xml only",
+                    )
+                }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetVariableDependencies(c: fmi3Instance, _dependent: fmi3ValueReference, _ed: *mut usize, _independents: *mut fmi3ValueReference, _ei: *mut usize, _kinds: *mut fmi3DependencyKind, _n: usize) -> fmi3Status {
-                unsafe { abi::unsupported::<M>(c, "fmi3GetVariableDependencies", "the dependencies are declared in modelDescription.xml only") }
+            pub unsafe extern "C" fn fmi3GetVariableDependencies(
+                c: fmi3Instance,
+                _dependent: fmi3ValueReference,
+                _ed: *mut usize,
+                _independents: *mut fmi3ValueReference,
+                _ei: *mut usize,
+                _kinds: *mut fmi3DependencyKind,
+                _n: usize,
+            ) -> fmi3Status {
+                unsafe {
+                    abi::unsupported::<M>(
+                        c,
+                        "fmi3GetVariableDependencies",
+                        "the dependencies are declared in modelDescription.xml only",
+                    )
+                }
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3GetFMUState(c: fmi3Instance, s: *mut fmi3FMUState) -> fmi3Status {
@@ -873,71 +1134,167 @@ macro_rules! export_fmi3 {
                 unsafe { fmi2::free_fmu_state::<M>(c, s) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SerializedFMUStateSize(c: fmi3Instance, s: fmi3FMUState, size: *mut usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SerializedFMUStateSize(
+                c: fmi3Instance,
+                s: fmi3FMUState,
+                size: *mut usize,
+            ) -> fmi3Status {
                 unsafe { fmi2::serialized_fmu_state_size::<M>(c, s, size) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SerializeFMUState(c: fmi3Instance, s: fmi3FMUState, out: *mut fmi3Byte, size: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SerializeFMUState(
+                c: fmi3Instance,
+                s: fmi3FMUState,
+                out: *mut fmi3Byte,
+                size: usize,
+            ) -> fmi3Status {
                 unsafe { fmi2::serialize_fmu_state::<M>(c, s, out as *mut ::std::ffi::c_char, size) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3DeserializeFMUState(c: fmi3Instance, data: *const fmi3Byte, size: usize, s: *mut fmi3FMUState) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3DeserializeFMUState(
+                c: fmi3Instance,
+                data: *const fmi3Byte,
+                size: usize,
+                s: *mut fmi3FMUState,
+            ) -> fmi3Status {
                 unsafe { abi::deserialize_fmu_state::<M>(c, data, size, s) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetDirectionalDerivative(c: fmi3Instance, _u: *const fmi3ValueReference, _nu: usize, _k: *const fmi3ValueReference, _nk: usize, _seed: *const fmi3Float64, _ns: usize, _sens: *mut fmi3Float64, _nsens: usize) -> fmi3Status {
-                unsafe { abi::unsupported::<M>(c, "fmi3GetDirectionalDerivative", "providesDirectionalDerivatives is false") }
+            pub unsafe extern "C" fn fmi3GetDirectionalDerivative(
+                c: fmi3Instance,
+                _u: *const fmi3ValueReference,
+                _nu: usize,
+                _k: *const fmi3ValueReference,
+                _nk: usize,
+                _seed: *const fmi3Float64,
+                _ns: usize,
+                _sens: *mut fmi3Float64,
+                _nsens: usize,
+            ) -> fmi3Status {
+                unsafe {
+                    abi::unsupported::<M>(c, "fmi3GetDirectionalDerivative", "providesDirectionalDerivatives is false")
+                }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetAdjointDerivative(c: fmi3Instance, _u: *const fmi3ValueReference, _nu: usize, _k: *const fmi3ValueReference, _nk: usize, _seed: *const fmi3Float64, _ns: usize, _sens: *mut fmi3Float64, _nsens: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetAdjointDerivative(
+                c: fmi3Instance,
+                _u: *const fmi3ValueReference,
+                _nu: usize,
+                _k: *const fmi3ValueReference,
+                _nk: usize,
+                _seed: *const fmi3Float64,
+                _ns: usize,
+                _sens: *mut fmi3Float64,
+                _nsens: usize,
+            ) -> fmi3Status {
                 unsafe { abi::unsupported::<M>(c, "fmi3GetAdjointDerivative", "providesAdjointDerivatives is false") }
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3EnterConfigurationMode(c: fmi3Instance) -> fmi3Status {
-                unsafe { abi::unsupported::<M>(c, "fmi3EnterConfigurationMode", "this FMU has no structural parameters") }
+                unsafe {
+                    abi::unsupported::<M>(c, "fmi3EnterConfigurationMode", "this FMU has no structural parameters")
+                }
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3ExitConfigurationMode(c: fmi3Instance) -> fmi3Status {
-                unsafe { abi::unsupported::<M>(c, "fmi3ExitConfigurationMode", "this FMU has no structural parameters") }
+                unsafe {
+                    abi::unsupported::<M>(c, "fmi3ExitConfigurationMode", "this FMU has no structural parameters")
+                }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetIntervalDecimal(c: fmi3Instance, _vr: *const fmi3ValueReference, _n: usize, _i: *mut fmi3Float64, _q: *mut fmi3IntervalQualifier) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetIntervalDecimal(
+                c: fmi3Instance,
+                _vr: *const fmi3ValueReference,
+                _n: usize,
+                _i: *mut fmi3Float64,
+                _q: *mut fmi3IntervalQualifier,
+            ) -> fmi3Status {
                 unsafe { abi::unsupported::<M>(c, "fmi3GetIntervalDecimal", "this FMU has no clocks") }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetIntervalFraction(c: fmi3Instance, _vr: *const fmi3ValueReference, _n: usize, _c: *mut fmi3UInt64, _r: *mut fmi3UInt64, _q: *mut fmi3IntervalQualifier) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetIntervalFraction(
+                c: fmi3Instance,
+                _vr: *const fmi3ValueReference,
+                _n: usize,
+                _c: *mut fmi3UInt64,
+                _r: *mut fmi3UInt64,
+                _q: *mut fmi3IntervalQualifier,
+            ) -> fmi3Status {
                 unsafe { abi::unsupported::<M>(c, "fmi3GetIntervalFraction", "this FMU has no clocks") }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetShiftDecimal(c: fmi3Instance, _vr: *const fmi3ValueReference, _n: usize, _s: *mut fmi3Float64) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetShiftDecimal(
+                c: fmi3Instance,
+                _vr: *const fmi3ValueReference,
+                _n: usize,
+                _s: *mut fmi3Float64,
+            ) -> fmi3Status {
                 unsafe { abi::unsupported::<M>(c, "fmi3GetShiftDecimal", "this FMU has no clocks") }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetShiftFraction(c: fmi3Instance, _vr: *const fmi3ValueReference, _n: usize, _c: *mut fmi3UInt64, _r: *mut fmi3UInt64) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetShiftFraction(
+                c: fmi3Instance,
+                _vr: *const fmi3ValueReference,
+                _n: usize,
+                _c: *mut fmi3UInt64,
+                _r: *mut fmi3UInt64,
+            ) -> fmi3Status {
                 unsafe { abi::unsupported::<M>(c, "fmi3GetShiftFraction", "this FMU has no clocks") }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetIntervalDecimal(c: fmi3Instance, _vr: *const fmi3ValueReference, _n: usize, _i: *const fmi3Float64) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetIntervalDecimal(
+                c: fmi3Instance,
+                _vr: *const fmi3ValueReference,
+                _n: usize,
+                _i: *const fmi3Float64,
+            ) -> fmi3Status {
                 unsafe { abi::unsupported::<M>(c, "fmi3SetIntervalDecimal", "this FMU has no clocks") }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetIntervalFraction(c: fmi3Instance, _vr: *const fmi3ValueReference, _n: usize, _c: *const fmi3UInt64, _r: *const fmi3UInt64) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetIntervalFraction(
+                c: fmi3Instance,
+                _vr: *const fmi3ValueReference,
+                _n: usize,
+                _c: *const fmi3UInt64,
+                _r: *const fmi3UInt64,
+            ) -> fmi3Status {
                 unsafe { abi::unsupported::<M>(c, "fmi3SetIntervalFraction", "this FMU has no clocks") }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetShiftDecimal(c: fmi3Instance, _vr: *const fmi3ValueReference, _n: usize, _s: *const fmi3Float64) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetShiftDecimal(
+                c: fmi3Instance,
+                _vr: *const fmi3ValueReference,
+                _n: usize,
+                _s: *const fmi3Float64,
+            ) -> fmi3Status {
                 unsafe { abi::unsupported::<M>(c, "fmi3SetShiftDecimal", "this FMU has no clocks") }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetShiftFraction(c: fmi3Instance, _vr: *const fmi3ValueReference, _n: usize, _c: *const fmi3UInt64, _r: *const fmi3UInt64) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetShiftFraction(
+                c: fmi3Instance,
+                _vr: *const fmi3ValueReference,
+                _n: usize,
+                _c: *const fmi3UInt64,
+                _r: *const fmi3UInt64,
+            ) -> fmi3Status {
                 unsafe { abi::unsupported::<M>(c, "fmi3SetShiftFraction", "this FMU has no clocks") }
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3EvaluateDiscreteStates(c: fmi3Instance) -> fmi3Status {
-                unsafe { abi::unsupported::<M>(c, "fmi3EvaluateDiscreteStates", "providesEvaluateDiscreteStates is false") }
+                unsafe {
+                    abi::unsupported::<M>(c, "fmi3EvaluateDiscreteStates", "providesEvaluateDiscreteStates is false")
+                }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3UpdateDiscreteStates(c: fmi3Instance, need: *mut fmi3Boolean, term: *mut fmi3Boolean, nominals: *mut fmi3Boolean, values: *mut fmi3Boolean, defined: *mut fmi3Boolean, next: *mut fmi3Float64) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3UpdateDiscreteStates(
+                c: fmi3Instance,
+                need: *mut fmi3Boolean,
+                term: *mut fmi3Boolean,
+                nominals: *mut fmi3Boolean,
+                values: *mut fmi3Boolean,
+                defined: *mut fmi3Boolean,
+                next: *mut fmi3Float64,
+            ) -> fmi3Status {
                 unsafe { abi::update_discrete_states::<M>(c, need, term, nominals, values, defined, next) }
             }
             #[no_mangle]
@@ -945,7 +1302,12 @@ macro_rules! export_fmi3 {
                 unsafe { fmi2::enter_continuous_time_mode::<M>(c) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3CompletedIntegratorStep(c: fmi3Instance, no_prior: fmi3Boolean, enter: *mut fmi3Boolean, term: *mut fmi3Boolean) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3CompletedIntegratorStep(
+                c: fmi3Instance,
+                no_prior: fmi3Boolean,
+                enter: *mut fmi3Boolean,
+                term: *mut fmi3Boolean,
+            ) -> fmi3Status {
                 unsafe { abi::completed_integrator_step::<M>(c, no_prior, enter, term) }
             }
             #[no_mangle]
@@ -953,23 +1315,43 @@ macro_rules! export_fmi3 {
                 unsafe { fmi2::set_time::<M>(c, t) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3SetContinuousStates(c: fmi3Instance, x: *const fmi3Float64, nx: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3SetContinuousStates(
+                c: fmi3Instance,
+                x: *const fmi3Float64,
+                nx: usize,
+            ) -> fmi3Status {
                 unsafe { fmi2::set_continuous_states::<M>(c, x, nx) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(c: fmi3Instance, dx: *mut fmi3Float64, nx: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetContinuousStateDerivatives(
+                c: fmi3Instance,
+                dx: *mut fmi3Float64,
+                nx: usize,
+            ) -> fmi3Status {
                 unsafe { fmi2::get_derivatives::<M>(c, dx, nx) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetEventIndicators(c: fmi3Instance, z: *mut fmi3Float64, nz: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetEventIndicators(
+                c: fmi3Instance,
+                z: *mut fmi3Float64,
+                nz: usize,
+            ) -> fmi3Status {
                 unsafe { fmi2::get_event_indicators::<M>(c, z, nz) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetContinuousStates(c: fmi3Instance, x: *mut fmi3Float64, nx: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetContinuousStates(
+                c: fmi3Instance,
+                x: *mut fmi3Float64,
+                nx: usize,
+            ) -> fmi3Status {
                 unsafe { fmi2::get_continuous_states::<M>(c, x, nx) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(c: fmi3Instance, x: *mut fmi3Float64, nx: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetNominalsOfContinuousStates(
+                c: fmi3Instance,
+                x: *mut fmi3Float64,
+                nx: usize,
+            ) -> fmi3Status {
                 unsafe { fmi2::get_nominals_of_continuous_states::<M>(c, x, nx) }
             }
             #[no_mangle]
@@ -982,18 +1364,44 @@ macro_rules! export_fmi3 {
             }
             #[no_mangle]
             pub unsafe extern "C" fn fmi3EnterStepMode(c: fmi3Instance) -> fmi3Status {
-                unsafe { abi::unsupported::<M>(c, "fmi3EnterStepMode", "hasEventMode is false: the instance is in Step Mode after initialisation") }
+                unsafe {
+                    abi::unsupported::<M>(
+                        c,
+                        "fmi3EnterStepMode",
+                        "hasEventMode is false: the instance is in Step Mode after initialisation",
+                    )
+                }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3GetOutputDerivatives(c: fmi3Instance, _vr: *const fmi3ValueReference, _n: usize, _o: *const fmi3Int32, _v: *mut fmi3Float64, _nv: usize) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3GetOutputDerivatives(
+                c: fmi3Instance,
+                _vr: *const fmi3ValueReference,
+                _n: usize,
+                _o: *const fmi3Int32,
+                _v: *mut fmi3Float64,
+                _nv: usize,
+            ) -> fmi3Status {
                 unsafe { abi::unsupported::<M>(c, "fmi3GetOutputDerivatives", "maxOutputDerivativeOrder is 0") }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3DoStep(c: fmi3Instance, t: fmi3Float64, h: fmi3Float64, no_prior: fmi3Boolean, event: *mut fmi3Boolean, term: *mut fmi3Boolean, early: *mut fmi3Boolean, last: *mut fmi3Float64) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3DoStep(
+                c: fmi3Instance,
+                t: fmi3Float64,
+                h: fmi3Float64,
+                no_prior: fmi3Boolean,
+                event: *mut fmi3Boolean,
+                term: *mut fmi3Boolean,
+                early: *mut fmi3Boolean,
+                last: *mut fmi3Float64,
+            ) -> fmi3Status {
                 unsafe { abi::do_step::<M>(c, t, h, no_prior, event, term, early, last) }
             }
             #[no_mangle]
-            pub unsafe extern "C" fn fmi3ActivateModelPartition(c: fmi3Instance, _clock: fmi3ValueReference, _t: fmi3Float64) -> fmi3Status {
+            pub unsafe extern "C" fn fmi3ActivateModelPartition(
+                c: fmi3Instance,
+                _clock: fmi3ValueReference,
+                _t: fmi3Float64,
+            ) -> fmi3Status {
                 unsafe { abi::unsupported::<M>(c, "fmi3ActivateModelPartition", "Scheduled Execution is not provided") }
             }
         }

@@ -67,7 +67,12 @@ fn render(info: &ModelInfo, token: Option<&str>) -> String {
     if !info.enumerations.is_empty() {
         let _ = writeln!(w, "  <TypeDefinitions>");
         for e in info.enumerations {
-            let _ = writeln!(w, r#"    <EnumerationType name="{}" description="{}">"#, escape(e.name), escape(e.description));
+            let _ = writeln!(
+                w,
+                r#"    <EnumerationType name="{}" description="{}">"#,
+                escape(e.name),
+                escape(e.description)
+            );
             for i in e.items {
                 let _ = writeln!(
                     w,

@@ -60,7 +60,10 @@ mod tests {
             rename("fmi2Error: fmi2DoStep at t = 0 s: step to 2 s goes beyond the stopTime 1 s set in fmi2SetupExperiment"),
             "fmi3Error: fmi3DoStep at t = 0 s: step to 2 s goes beyond the stopTime 1 s set in fmi3EnterInitializationMode"
         );
-        assert_eq!(rename("fmi2GetDerivatives: 3 derivatives passed"), "fmi3GetContinuousStateDerivatives: 3 derivatives passed");
+        assert_eq!(
+            rename("fmi2GetDerivatives: 3 derivatives passed"),
+            "fmi3GetContinuousStateDerivatives: 3 derivatives passed"
+        );
         assert_eq!(rename("no name here"), "no name here");
         assert_eq!(rename("(fmi2DeSerializeFMUstate)"), "(fmi3DeserializeFMUState)");
     }

@@ -16,7 +16,12 @@ use ipc_plant_fmi3::c_abi as v3;
 /// What an instance logged: (status, category, message), through the environment pointer.
 type Log = Mutex<Vec<(fmi3Status, String, String)>>;
 
-unsafe extern "C" fn log_message(env: fmi3InstanceEnvironment, status: fmi3Status, category: fmi3String, message: fmi3String) {
+unsafe extern "C" fn log_message(
+    env: fmi3InstanceEnvironment,
+    status: fmi3Status,
+    category: fmi3String,
+    message: fmi3String,
+) {
     let log = unsafe { &*(env as *const Log) };
     let text = |p: *const c_char| unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned();
     log.lock().unwrap().push((status, text(category), text(message)));
@@ -35,7 +40,15 @@ impl Fmu3 {
         let token = CString::new(fmi2_export::fmi3::description::instantiation_token(&INFO)).unwrap();
         let c = unsafe {
             if model_exchange {
-                v3::fmi3InstantiateModelExchange(name.as_ptr(), token.as_ptr(), std::ptr::null(), false, false, env, Some(log_message))
+                v3::fmi3InstantiateModelExchange(
+                    name.as_ptr(),
+                    token.as_ptr(),
+                    std::ptr::null(),
+                    false,
+                    false,
+                    env,
+                    Some(log_message),
+                )
             } else {
                 v3::fmi3InstantiateCoSimulation(
                     name.as_ptr(),
@@ -109,7 +122,9 @@ impl Fmu2 {
         });
         let name = CString::new("plant2").unwrap();
         let guid = CString::new(fmi2_export::description::guid(&INFO)).unwrap();
-        let c = unsafe { v2::fmi2Instantiate(name.as_ptr(), interface, guid.as_ptr(), std::ptr::null(), &*callbacks, 0, 0) };
+        let c = unsafe {
+            v2::fmi2Instantiate(name.as_ptr(), interface, guid.as_ptr(), std::ptr::null(), &*callbacks, 0, 0)
+        };
         assert!(!c.is_null());
         unsafe {
             assert_eq!(v2::fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0), 0);
@@ -205,7 +220,15 @@ fn model_exchange_gives_the_fmi2_derivatives_and_event_updates_for_the_same_call
         unsafe {
             assert_eq!(v2::fmi2NewDiscreteStates(f2.c, &mut info), 0);
             assert_eq!(
-                v3::fmi3UpdateDiscreteStates(f3.c, &mut need, &mut term, &mut nominals, &mut values, &mut defined, &mut next),
+                v3::fmi3UpdateDiscreteStates(
+                    f3.c,
+                    &mut need,
+                    &mut term,
+                    &mut nominals,
+                    &mut values,
+                    &mut defined,
+                    &mut next
+                ),
                 fmi3OK,
                 "{:?}",
                 f3.errors()
@@ -273,7 +296,10 @@ fn model_exchange_gives_the_fmi2_derivatives_and_event_updates_for_the_same_call
         }
     }
     assert!(events > 4);
-    assert_eq!(f2.reals(&OUTPUTS).iter().map(|v| v.to_bits()).collect::<Vec<_>>(), f3.reals(&OUTPUTS).iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+    assert_eq!(
+        f2.reals(&OUTPUTS).iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        f3.reals(&OUTPUTS).iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
 }
 
 #[test]
@@ -281,7 +307,8 @@ fn the_fmu_state_is_taken_restored_and_serialised() {
     let f = Fmu3::new(false);
     assert_eq!(f.start(&[(vr::theta0, 0.2)]), fmi3OK);
     let (mut e, mut t, mut r, mut l) = (false, false, false, 0.0);
-    let mut step = |k: i32| unsafe { v3::fmi3DoStep(f.c, k as f64 * 1e-3, 1e-3, false, &mut e, &mut t, &mut r, &mut l) };
+    let mut step =
+        |k: i32| unsafe { v3::fmi3DoStep(f.c, k as f64 * 1e-3, 1e-3, false, &mut e, &mut t, &mut r, &mut l) };
     for k in 0..100 {
         assert_eq!(step(k), fmi3OK);
     }
