@@ -32,6 +32,7 @@ pub extern "C" fn get_version() -> *const c_char {
 }
 
 /// What an FMI 3.0 instantiation needs beyond the interface: the checks of name and token.
+#[allow(clippy::too_many_arguments)]
 unsafe fn instantiate<M: Model>(
     function: &str,
     interface: Interface,
@@ -47,7 +48,7 @@ unsafe fn instantiate<M: Model>(
         let name = unsafe { string_arg(instance_name) };
         let logger = Logger::new_fmi3(log_message, environment, name.as_deref().unwrap_or("?"), logging_on);
         let info = M::info();
-        if name.as_deref().map_or(true, str::is_empty) {
+        if matches!(name.as_deref(), None | Some("")) {
             logger.error(&format!("{function}: instanceName is null or empty"));
             return std::ptr::null_mut();
         }
@@ -1216,7 +1217,7 @@ macro_rules! export_fmi3 {
                 c: fmi3Instance,
                 _vr: *const fmi3ValueReference,
                 _n: usize,
-                _c: *mut fmi3UInt64,
+                _counters: *mut fmi3UInt64,
                 _r: *mut fmi3UInt64,
                 _q: *mut fmi3IntervalQualifier,
             ) -> fmi3Status {
@@ -1236,7 +1237,7 @@ macro_rules! export_fmi3 {
                 c: fmi3Instance,
                 _vr: *const fmi3ValueReference,
                 _n: usize,
-                _c: *mut fmi3UInt64,
+                _counters: *mut fmi3UInt64,
                 _r: *mut fmi3UInt64,
             ) -> fmi3Status {
                 unsafe { abi::unsupported::<M>(c, "fmi3GetShiftFraction", "this FMU has no clocks") }
@@ -1255,7 +1256,7 @@ macro_rules! export_fmi3 {
                 c: fmi3Instance,
                 _vr: *const fmi3ValueReference,
                 _n: usize,
-                _c: *const fmi3UInt64,
+                _counters: *const fmi3UInt64,
                 _r: *const fmi3UInt64,
             ) -> fmi3Status {
                 unsafe { abi::unsupported::<M>(c, "fmi3SetIntervalFraction", "this FMU has no clocks") }
@@ -1274,7 +1275,7 @@ macro_rules! export_fmi3 {
                 c: fmi3Instance,
                 _vr: *const fmi3ValueReference,
                 _n: usize,
-                _c: *const fmi3UInt64,
+                _counters: *const fmi3UInt64,
                 _r: *const fmi3UInt64,
             ) -> fmi3Status {
                 unsafe { abi::unsupported::<M>(c, "fmi3SetShiftFraction", "this FMU has no clocks") }
