@@ -36,7 +36,7 @@ trap 'rm -rf -- "$WORK"' EXIT
 if [ $# -gt 0 ]; then
     FILES=("$@")
 else
-    FILES=(README.md docs/identify.md docs/sweep.md docs/hardware.md docs/benchmarks.md)
+    FILES=(README.md docs/identify.md docs/sweep.md docs/hardware.md docs/benchmarks.md docs/platforms.md)
 fi
 
 # extract FILE OUTDIR: one numbered script per block (NNN.sh / NNN.py) and a line in
