@@ -16,7 +16,7 @@ fn main() {
             let vals = c.fit.as_ref().map(|f| format!("{:?} ci {:?}", f.values, f.ci95)).unwrap_or_default();
             println!(
                 "  {:24} gain {:7.3} p {:.1e} score {:9.2} sig {} {}",
-                c.effect.name, c.gain, c.p_value, c.score, c.significant, vals
+                c.effect, c.gain, c.p_value, c.score, c.significant, vals
             );
         }
     }

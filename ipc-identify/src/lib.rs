@@ -32,6 +32,7 @@ pub use data::{parse_csv, Dataset, ReadOptions, Segment};
 pub use describe::{long_replay, swing_peaks};
 pub use error::{IdentifyError, ReadError, UnknownParameter};
 pub use model::{Effect, ModelConfig, Needs, ParamSpec, CATALOGUE};
+pub use proposals::EffectSet;
 pub use shooting::Experiment;
 pub use stop::{Stop, StopReason};
 
@@ -66,7 +67,7 @@ impl Default for Options {
 /// One candidate effect tried in one round.
 #[derive(Clone, Debug)]
 pub struct Candidate {
-    pub effect: &'static Effect,
+    pub effect: EffectSet,
     /// Not fitted: no scanned value of its parameters lowered the training cost by
     /// [`SCREEN_DECREASE`]; the best lowered it by this fraction.
     pub screened: Option<f64>,
@@ -103,14 +104,15 @@ pub struct Accepted {
 }
 
 /// Where a long identification is (for a progress display).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Progress {
     /// Round (1 = the cause).
     pub round: usize,
     /// The candidate being fitted (1-based) of `candidates` in this round.
     pub candidate: usize,
     pub candidates: usize,
-    pub effect: &'static str,
+    /// The candidate's name ([`EffectSet`]'s).
+    pub effect: String,
 }
 
 /// Whether `fit`'s intervals say anything: all finite, and none of a quantity that must be
@@ -401,7 +403,7 @@ fn try_effect(
     exp: &Experiment,
     base: &ModelConfig,
     accepted: &[Accepted],
-    effect: &'static Effect,
+    effect: &EffectSet,
     train: &[usize],
     offsets: &[Vec<f64>],
     base_cost: f64,
@@ -410,10 +412,12 @@ fn try_effect(
     let mut specs: Vec<ParamSpec> = accepted.iter().flat_map(|a| a.effect.params.iter().copied()).collect();
     let mut start: Vec<f64> = specs.iter().map(|s| base.get(s.name).unwrap()).collect();
     let mut cfg = *base;
-    model::enable_effect(&mut cfg, effect);
+    for part in effect.parts() {
+        model::enable_effect(&mut cfg, part);
+    }
     // A parameter shared with an accepted effect (e.g. pendulum_length) is fitted once.
     let own: Vec<ParamSpec> =
-        effect.params.iter().copied().filter(|p| !specs.iter().any(|s| s.name == p.name)).collect();
+        effect.params().iter().copied().filter(|p| !specs.iter().any(|s| s.name == p.name)).collect();
     if own.is_empty() {
         return Tried::Fitted(None);
     }
@@ -464,7 +468,7 @@ fn try_episode_offsets(
     channels: usize,
 ) -> (Candidate, Option<(Vec<episodes::EpisodeOffset>, Experiment)>) {
     let untested = Candidate {
-        effect: &episodes::EFFECT,
+        effect: EffectSet::one(&episodes::EFFECT),
         screened: None,
         fit: None,
         rmse: f64::INFINITY,
@@ -568,7 +572,7 @@ fn why_none(round: &[Candidate], opts: &Options, alpha: f64, accepted: usize) ->
         return stop(StopReason::NoneFitted);
     };
     let c = best.comparison.unwrap();
-    let b = stop::Best { effect: best.effect.name, gain: best.gain, p_value: best.p_value, better: c.better, windows: c.windows };
+    let b = stop::Best { effect: best.effect.to_string(), gain: best.gain, p_value: best.p_value, better: c.better, windows: c.windows };
     if best.gain < opts.min_gain {
         return stop(StopReason::GainTooSmall { best: b, min_gain: opts.min_gain });
     }
@@ -680,9 +684,9 @@ pub fn identify_with_progress(
         let mut rest = Vec::new();
         if let Some(previous) = rounds.last() {
             let previous: &Vec<Candidate> = previous;
-            let (first, later): (Vec<&'static Effect>, Vec<&'static Effect>) = tried.into_iter().partition(|e| {
-                proposals::parts_of(e).iter().all(|p| proposed.effects.contains(&p.name))
-                    || previous.iter().any(|c| c.significant && c.effect.name == e.name)
+            let (first, later): (Vec<EffectSet>, Vec<EffectSet>) = tried.into_iter().partition(|e| {
+                e.parts().iter().all(|p| proposed.effects.contains(&p.name))
+                    || previous.iter().any(|c| c.significant && c.effect == *e)
             });
             tried = first;
             rest = later;
@@ -704,7 +708,7 @@ pub fn identify_with_progress(
         // of each episode, fitted with the physics held ([`episodes`]).
         let mut offsets_tried = None;
         if episode_offsets.is_empty() && episodes::applicable(&exp) {
-            progress(&Progress { round: rounds.len() + 1, candidate: 0, candidates: 0, effect: episodes::EFFECT.name });
+            progress(&Progress { round: rounds.len() + 1, candidate: 0, candidates: 0, effect: episodes::EFFECT.name.to_string() });
             let (candidate, offsets) = try_episode_offsets(
                 &exp,
                 &current,
@@ -724,24 +728,23 @@ pub fn identify_with_progress(
         while !queue.is_empty() {
             let todo = std::mem::take(&mut queue);
             let total = done + todo.len() + rest.len();
-            for &effect in todo.iter() {
+            for effect in todo {
                 done += 1;
                 progress(&Progress {
                     round: rounds.len() + 1,
                     candidate: done,
                     candidates: total,
-                    effect: effect.name,
+                    effect: effect.to_string(),
                 });
                 // What the residual proposes (and joint proposals) is fitted whatever the scan says.
                 // A one-parameter effect only: the coordinate scan of a joint effect (a spring's
                 // stiffness with its rest position at zero) can miss what only both together do.
-                let screen = (effect.params.len() == 1
-                    && proposals::parts_of(effect).len() == 1
-                    && !proposed_now.contains(&effect.name))
+                let screen = (effect.params().len() == 1
+                    && effect.single().is_some_and(|e| !proposed_now.contains(&e.name)))
                 .then_some(base_linearisation.as_ref())
                 .flatten();
                 let (fit, screened) =
-                    match try_effect(&exp, &current, &accepted, effect, &train, &train_offsets, base_train_cost, screen) {
+                    match try_effect(&exp, &current, &accepted, &effect, &train, &train_offsets, base_train_cost, screen) {
                         Tried::Fitted(fit) => (fit, None),
                         Tried::Screened(decrease) => (None, Some(decrease)),
                     };
@@ -751,14 +754,14 @@ pub fn identify_with_progress(
                 let (rmse_c, gain, p_value, score, comparison) = match held {
                     Some(r) => {
                         let c = decision::compare(&current_r, &r, channels);
-                        let k = base_params + effect.params.len();
+                        let k = base_params + effect.params().len();
                         let mse = mean_square(&r);
                         (mse.sqrt(), c.gain, c.p_value, score_of(mse, k), Some(c))
                     }
                     None => (f64::INFINITY, 0.0, 1.0, f64::INFINITY, None),
                 };
                 let mut specs: Vec<ParamSpec> = Vec::new();
-                for p in accepted.iter().flat_map(|a| a.effect.params.iter()).chain(effect.params.iter()) {
+                for p in accepted.iter().flat_map(|a| a.effect.params.iter()).chain(effect.params().iter()) {
                     if !specs.iter().any(|s| s.name == p.name) {
                         specs.push(*p);
                     }
@@ -814,14 +817,14 @@ pub fn identify_with_progress(
         }
         rounds.push(round);
         match best {
-            Some(c) if std::ptr::eq(c.effect, &episodes::EFFECT) => {
+            Some(c) if c.effect.is(&episodes::EFFECT) => {
                 let (offsets, corrected) = offsets_tried.take().expect("the episode zeros were fitted this round");
                 exp = corrected;
                 let (_, u) = exp.residuals_from(&current, &validation, &current_u).unwrap();
                 (current_r, current_u) = exp.residuals_from(&current, &validation, &u).unwrap();
                 // The physics of the joint fit so far, unchanged (the zeros are not its parameters).
                 let fit = accepted.last().map_or_else(|| fit::FitResult::unchanged(&current), |a| a.fit.clone());
-                accepted.push(Accepted { effect: c.effect, fit, gain: c.gain, identifiable: true });
+                accepted.push(Accepted { effect: &episodes::EFFECT, fit, gain: c.gain, identifiable: true });
                 episode_offsets = offsets;
             }
             Some(c) => {
@@ -830,7 +833,7 @@ pub fn identify_with_progress(
                 let (_, u) = exp.residuals_from(&current, &validation, &current_u).unwrap();
                 (current_r, current_u) = exp.residuals_from(&current, &validation, &u).unwrap();
                 // A joint proposal is accepted as its catalogue effects.
-                for effect in proposals::parts_of(c.effect) {
+                for &effect in c.effect.parts() {
                     accepted.push(Accepted { effect, fit: fit.clone(), gain: c.gain, identifiable: c.identifiable });
                 }
             }
@@ -849,7 +852,7 @@ pub fn identify_with_progress(
     let best_first = rounds
         .first()
         .and_then(|r| r.iter().filter(|c| c.gain.is_finite()).max_by(|a, b| a.gain.total_cmp(&b.gain)))
-        .map(|c| (c.effect.name, c.gain));
+        .map(|c| (c.effect.to_string(), c.gain));
     let level = noise_units(&exp, &current, &validation).unwrap();
     let unexplained = lack_of_fit::assess(&exp, &current, &validation, level);
     let mut confounded = accepted.last().map_or_else(Vec::new, |a| identifiability::assess(&a.fit, &current));
@@ -862,9 +865,9 @@ pub fn identify_with_progress(
     }
     for c in rounds.iter().flatten().filter(|c| !c.significant) {
         let richer = accepted.iter().any(|a| {
-            a.effect.name != c.effect.name
+            !c.effect.is(a.effect)
                 && !a.effect.params.is_empty()
-                && a.effect.params.iter().all(|p| c.effect.params.iter().any(|q| q.name == p.name))
+                && a.effect.params.iter().all(|p| c.effect.params().iter().any(|q| q.name == p.name))
         });
         if let (true, Some(fit)) = (richer, &c.fit) {
             for pair in identifiability::assess(fit, &fit.config) {
@@ -885,6 +888,7 @@ pub fn identify_with_progress(
         statement += &episodes::sentence(&episode_offsets);
     }
     statement += " ";
+    let best_first = best_first.as_ref().map(|(name, gain)| (name.as_str(), *gain));
     statement += &describe::describe(&exp, &nominal, &current, horizon, channel_rmse_nominal, best_first);
     if accepted.is_empty() {
         let mut why = stop.to_string();

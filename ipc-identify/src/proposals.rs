@@ -11,7 +11,7 @@
 //! mass matrix turns them into generalised forces (the fast changes of the drive act on both
 //! and cancel).
 
-use crate::model::{Effect, ModelConfig, CATALOGUE};
+use crate::model::{Effect, ModelConfig, ParamSpec};
 use crate::shooting::{local_fit, Experiment};
 use nalgebra::{DMatrix, DVector};
 
@@ -335,45 +335,74 @@ pub fn propose(implied: &Implied, applicable: &[&'static Effect]) -> Proposals {
     out
 }
 
-/// The catalogue effect of a name (proposals name catalogue effects only).
-pub fn effect(name: &str) -> Option<&'static Effect> {
-    CATALOGUE.iter().find(|e| e.name == name)
+/// What one candidate of a round adds to the model: one effect (of the catalogue, or the
+/// episodes' own sensor zeros), or several that the residual proposed together, fitted jointly
+/// (effects that are weak alone may only show together). It holds its parts, so a joint
+/// candidate is accepted as its catalogue effects without reading its name. Its
+/// [`Display`](std::fmt::Display) is the name result.json and the page give it: the parts'
+/// names joined by '+' ("cart_viscous_friction+actuator_gain").
+#[derive(Clone, Debug)]
+pub struct EffectSet {
+    parts: Vec<&'static Effect>,
+    /// The parts' parameters, each once (two effects may share one: the pendulum's length).
+    params: Vec<ParamSpec>,
 }
 
-/// The joint effect of several catalogue effects (their parameters fitted together), named
-/// "a+b+...". Built once per combination and kept for the program's life (a handful at most).
-pub fn joint_effect(parts: &[&'static Effect]) -> &'static Effect {
-    use std::sync::{Mutex, OnceLock};
-    static JOINT: OnceLock<Mutex<Vec<&'static Effect>>> = OnceLock::new();
-    let name = parts.iter().map(|e| e.name).collect::<Vec<_>>().join("+");
-    let mut cache = JOINT.get_or_init(|| Mutex::new(Vec::new())).lock().unwrap_or_else(|e| e.into_inner());
-    if let Some(e) = cache.iter().find(|e| e.name == name) {
-        return e;
+impl EffectSet {
+    /// One effect alone.
+    pub fn one(effect: &'static Effect) -> EffectSet {
+        EffectSet { parts: vec![effect], params: effect.params.to_vec() }
     }
-    let mut params: Vec<crate::model::ParamSpec> = Vec::new();
-    for p in parts.iter().flat_map(|e| e.params.iter().copied()) {
-        if !params.iter().any(|q| q.name == p.name) {
-            params.push(p);
+
+    /// Several effects fitted together, in the order given; `None` when `parts` is empty.
+    pub fn joint(parts: &[&'static Effect]) -> Option<EffectSet> {
+        if parts.is_empty() {
+            return None;
+        }
+        let mut params: Vec<ParamSpec> = Vec::new();
+        for p in parts.iter().flat_map(|e| e.params.iter()) {
+            if !params.iter().any(|q| q.name == p.name) {
+                params.push(*p);
+            }
+        }
+        Some(EffectSet { parts: parts.to_vec(), params })
+    }
+
+    /// The effects it is made of (one, or those of a joint proposal).
+    pub fn parts(&self) -> &[&'static Effect] {
+        &self.parts
+    }
+
+    /// The parameters it fits.
+    pub fn params(&self) -> &[ParamSpec] {
+        &self.params
+    }
+
+    /// The effect, when it is one alone.
+    pub fn single(&self) -> Option<&'static Effect> {
+        match self.parts[..] {
+            [e] => Some(e),
+            _ => None,
         }
     }
-    let needs = parts.iter().map(|e| e.needs).max().unwrap_or(crate::model::Needs::Angle);
-    let e: &'static Effect = Box::leak(Box::new(Effect {
-        name: Box::leak(name.into_boxed_str()),
-        description: "several effects proposed together by the residual's regression, fitted jointly",
-        params: Box::leak(params.into_boxed_slice()),
-        needs,
-    }));
-    cache.push(e);
-    e
+
+    /// Whether it is `effect` alone (effects are told apart by their names, which the catalogue
+    /// keeps unique).
+    pub fn is(&self, effect: &Effect) -> bool {
+        self.single().is_some_and(|e| e.name == effect.name)
+    }
 }
 
-/// The catalogue effects a (possibly joint) effect is made of.
-pub fn parts_of(effect: &'static Effect) -> Vec<&'static Effect> {
-    let parts: Vec<&'static Effect> = effect.name.split('+').filter_map(self::effect).collect();
-    if parts.is_empty() {
-        vec![effect]
-    } else {
-        parts
+impl PartialEq for EffectSet {
+    fn eq(&self, other: &EffectSet) -> bool {
+        self.parts.len() == other.parts.len() && self.parts.iter().zip(&other.parts).all(|(a, b)| a.name == b.name)
+    }
+}
+
+impl std::fmt::Display for EffectSet {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // Padded as a whole, so that a column width ({:24}) applies to the joined name.
+        f.pad(&self.parts.iter().map(|e| e.name).collect::<Vec<_>>().join("+"))
     }
 }
 
@@ -381,33 +410,35 @@ pub fn parts_of(effect: &'static Effect) -> Vec<&'static Effect> {
 pub const MAX_JOINT: usize = 4;
 
 /// The candidates of one round: the open catalogue effects, those the residual proposes first,
-/// and, when it proposes two or more, their joint effect (effects that are weak alone may only
-/// show together). What was proposed is returned for the report.
+/// and, when it proposes two or more, the first [`MAX_JOINT`] of them together. What was
+/// proposed is returned for the report.
 pub fn candidates_of_round(
     exp: &Experiment,
     current: &ModelConfig,
     train: &[usize],
     open: &[&'static Effect],
-) -> (Vec<&'static Effect>, Proposals) {
+) -> (Vec<EffectSet>, Proposals) {
     let proposed = implied_forces(exp, current, train).map(|i| propose(&i, open)).unwrap_or_default();
-    let mut tried: Vec<&'static Effect> = Vec::with_capacity(open.len() + 1);
-    for name in &proposed.effects {
-        if let Some(e) = open.iter().find(|e| e.name == *name) {
-            tried.push(e);
-        }
+    (candidates(&proposed, open), proposed)
+}
+
+/// The candidates for what was `proposed`, of the `open` effects: the proposed ones first
+/// (strongest first), then the rest, then the proposed ones jointly when there are two or more.
+fn candidates(proposed: &Proposals, open: &[&'static Effect]) -> Vec<EffectSet> {
+    let first: Vec<&'static Effect> =
+        proposed.effects.iter().filter_map(|name| open.iter().copied().find(|e| e.name == *name)).collect();
+    let rest = open.iter().copied().filter(|e| !first.iter().any(|t| t.name == e.name));
+    let mut tried: Vec<EffectSet> = first.iter().copied().chain(rest).map(EffectSet::one).collect();
+    if first.len() >= 2 {
+        tried.extend(EffectSet::joint(&first[..first.len().min(MAX_JOINT)]));
     }
-    let joint: Vec<&'static Effect> = tried.iter().copied().take(MAX_JOINT).collect();
-    let rest: Vec<&'static Effect> = open.iter().copied().filter(|e| !tried.iter().any(|t| t.name == e.name)).collect();
-    tried.extend(rest);
-    if joint.len() >= 2 {
-        tried.push(joint_effect(&joint));
-    }
-    (tried, proposed)
+    tried
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::CATALOGUE;
 
     /// y = 3 a - 2 c + noise over five columns: the regression keeps a and c with the right
     /// coefficients and drops the rest.
@@ -505,6 +536,40 @@ mod tests {
         assert_eq!(p.effects.first(), Some(&"actuator_time_constant"), "{p:?}");
         let c = p.terms.iter().find(|t| t.effect == "actuator_time_constant").unwrap().coefficient;
         assert!((c + tau).abs() < 1e-3, "coefficient {c} vs -tau = {}", -tau);
+    }
+
+    fn catalogue(name: &str) -> &'static Effect {
+        CATALOGUE.iter().find(|e| e.name == name).unwrap()
+    }
+
+    /// Two or more proposed effects give a joint candidate made of them (up to MAX_JOINT, in
+    /// the proposals' order), its parameters each once, and named as result.json names it.
+    #[test]
+    fn proposed_effects_are_also_tried_together() {
+        let names =
+            ["pendulum_inertia", "pendulum_length", "pivot_viscous_damping", "theta_sensor_offset", "cart_mass"];
+        let open: Vec<&'static Effect> = names.iter().rev().map(|n| catalogue(n)).collect();
+        let proposed = Proposals { terms: Vec::new(), effects: names.to_vec() };
+        let tried = candidates(&proposed, &open);
+        assert_eq!(tried.len(), names.len() + 1);
+        for (c, name) in tried.iter().zip(names) {
+            assert!(c.is(catalogue(name)), "{c} for {name}");
+        }
+        let joint = tried.last().unwrap();
+        assert_eq!(joint.single(), None);
+        let parts: Vec<&str> = joint.parts().iter().map(|e| e.name).collect();
+        assert_eq!(parts, names[..MAX_JOINT]);
+        assert_eq!(joint.to_string(), "pendulum_inertia+pendulum_length+pivot_viscous_damping+theta_sensor_offset");
+        // pendulum_length is a parameter of two of its parts: fitted once.
+        let params: Vec<&str> = joint.params().iter().map(|p| p.name).collect();
+        assert_eq!(params, ["pendulum_length", "pendulum_inertia", "pivot_damping", "theta_sensor_offset"]);
+        assert_eq!(format!("[{:>30}]", EffectSet::one(catalogue("cart_mass"))), format!("[{:>30}]", "cart_mass"));
+        // One proposed effect: no joint candidate; nothing proposed: the open effects in order.
+        let one = Proposals { terms: Vec::new(), effects: vec!["cart_mass"] };
+        assert!(candidates(&one, &open).iter().all(|c| c.single().is_some()));
+        let none = candidates(&Proposals::default(), &open);
+        assert!(none.iter().zip(&open).all(|(c, e)| c.is(e)) && none.len() == open.len());
+        assert_eq!(EffectSet::joint(&[]), None);
     }
 
     #[test]

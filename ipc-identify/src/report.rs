@@ -64,7 +64,7 @@ pub fn result_json(id: &Identification, fmu: Option<&FmuCheck>, elapsed: f64) ->
         .enumerate()
         .flat_map(|(r, round)| {
             round.iter().map(move |c| {
-                json!({ "round": r + 1, "name": c.effect.name, "gain": finite(c.gain), "p_value": c.p_value,
+                json!({ "round": r + 1, "name": c.effect.to_string(), "gain": finite(c.gain), "p_value": c.p_value,
                         "score": finite(c.score), "significant": c.significant, "identifiable": c.identifiable, "confounded": c.confounded,
                         "held_out_windows": c.comparison.map(|c| c.windows), "windows_better": c.comparison.map(|c| c.better),
                         "screened_decrease": c.screened })
@@ -382,7 +382,7 @@ pub fn report_html(
                 h,
                 "<tr><td class=\"wrap\">{}</td><td>{:.3}</td><td>{:.1e}</td><td>{:.1}</td><td>{}</td><td class=\"params\">{}</td></tr>",
                 // A joint effect's long name breaks after each '+', not the parameters' column.
-                c.effect.name.replace('+', "+<wbr>"),
+                c.effect.parts().iter().map(|e| e.name).collect::<Vec<_>>().join("+<wbr>"),
                 c.gain,
                 c.p_value,
                 c.score,

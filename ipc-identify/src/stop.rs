@@ -7,7 +7,8 @@ use std::fmt;
 /// The best candidate of the last round, as the held-out test saw it.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Best {
-    pub effect: &'static str,
+    /// The candidate's name ([`crate::EffectSet`]'s: a joint one's parts joined by '+').
+    pub effect: String,
     /// Geometric mean over the held-out windows of the base-to-candidate RMSE ratio.
     pub gain: f64,
     pub p_value: f64,

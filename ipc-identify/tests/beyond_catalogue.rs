@@ -61,7 +61,7 @@ fn run(data: Dataset) -> ipc_identify::Identification {
             for c in round {
                 println!(
                     "  round {r} {:40} gain {:.3} p {:.1e} score {:.1} sig {} {:?}",
-                    c.effect.name,
+                    c.effect,
                     c.gain,
                     c.p_value,
                     c.score,
