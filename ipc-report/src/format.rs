@@ -13,7 +13,37 @@ pub fn sig(x: f64, n: usize) -> String {
     }
     let mag = x.abs().log10().floor() as i32;
     let decimals = (n as i32 - 1 - mag).max(0) as usize;
-    format!("{x:.decimals$}")
+    let s = format!("{x:.decimals$}");
+    // Rounded up to the next power of ten (0.9996 to "1.000"): one decimal fewer, so that the
+    // digits shown stay `n` ("1.00").
+    match s.trim_start_matches('-').parse::<f64>() {
+        Ok(v) if decimals > 0 && v >= 10f64.powi(mag + 1) => format!("{x:.*}", decimals - 1),
+        _ => s,
+    }
+}
+
+/// [`sig`] with its sign always shown ("+0.412", "-0.0310"): a correlation, a z value, where
+/// the sign is the finding.
+pub fn signed(x: f64, n: usize) -> String {
+    let s = sig(x, n);
+    if x > 0.0 && x.is_finite() {
+        format!("+{s}")
+    } else {
+        s
+    }
+}
+
+/// `x` as exactly as f64 keeps it (the shortest form that reads back to the same number),
+/// exponent notation below 1e-4: a value meant to be copied, such as an FMU start value;
+/// "n/a" when not finite.
+pub fn exact(x: f64) -> String {
+    if !x.is_finite() {
+        "n/a".into()
+    } else if x != 0.0 && x.abs() < 1e-4 {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
 }
 
 /// `x` with at most `n` significant digits and no trailing zeros: a value someone typed or a
@@ -69,12 +99,10 @@ pub fn ratio(a: f64, b: f64) -> String {
 
 /// Shortest round-trip form, exponent notation below 1e-4; empty when not finite (a CSV cell).
 pub fn csv_number(x: f64) -> String {
-    if !x.is_finite() {
-        String::new()
-    } else if x != 0.0 && x.abs() < 1e-4 {
-        format!("{x:e}")
+    if x.is_finite() {
+        exact(x)
     } else {
-        format!("{x}")
+        String::new()
     }
 }
 
@@ -99,6 +127,11 @@ mod tests {
         assert_eq!(sig(0.0, 3), "0");
         assert_eq!(sig(1.5e-5, 3), "1.50e-5");
         assert_eq!(sig(f64::NAN, 3), "n/a");
+        // Rounding up to the next power of ten keeps n digits.
+        assert_eq!(sig(0.99996, 3), "1.00");
+        assert_eq!(sig(-9.9996, 3), "-10.0");
+        assert_eq!(sig(99.99, 3), "100");
+        assert_eq!(sig(0.9994, 3), "0.999");
     }
 
     #[test]
@@ -120,6 +153,18 @@ mod tests {
         assert_eq!(mm(1.39e-3), "1.39");
         assert_eq!(deg(0.0755_f64.to_radians()), "0.0755");
         assert_eq!(mm(f64::NAN), "n/a");
+    }
+
+    #[test]
+    fn signs_and_exact_values() {
+        assert_eq!(signed(0.41234, 3), "+0.412");
+        assert_eq!(signed(-0.031, 3), "-0.0310");
+        assert_eq!(signed(0.0, 3), "0");
+        assert_eq!(signed(f64::NAN, 3), "n/a");
+        assert_eq!(exact(0.1 + 0.2), "0.30000000000000004");
+        assert_eq!(exact(3.0), "3");
+        assert_eq!(exact(-2.5e-7), "-2.5e-7");
+        assert_eq!(exact(f64::NEG_INFINITY), "n/a");
     }
 
     #[test]
