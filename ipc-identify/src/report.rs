@@ -1,11 +1,13 @@
 //! What `ipc identify` writes: result.json (the contract fields and every candidate), the plant
-//! FMU's start values (start_values.json, parameters.ssv), and report.html with its plots.
+//! FMU's start values (start_values.json, parameters.ssv), and report.html with its plots. The
+//! page is an [`ipc_report::Doc`]: its layout, number formats and escaping are ipc-report's.
 
-use crate::{long_replay, Identification};
-use ipc_report::format::sig;
+use crate::{long_replay, Candidate, Identification};
+use ipc_report::doc::{Align, Cell, Table};
+use ipc_report::format::{exact, short, sig, signed};
 use ipc_report::plot::{line_svg, scatter_svg, BLACK, BLUE, RED};
+use ipc_report::Doc;
 use serde_json::json;
-use std::fmt::Write as _;
 use std::path::PathBuf;
 
 /// Extended model's parameters as plant-FMU start values.
@@ -127,36 +129,6 @@ pub fn unexplained_json(id: &Identification) -> serde_json::Value {
     }
 }
 
-/// The report's section on lack of fit, proposals and identifiability.
-fn beyond_catalogue_html(id: &Identification) -> String {
-    let mut h = String::from("<h2>Lack of fit</h2>");
-    let _ = write!(h, "<p><b>{}</b></p>", crate::lack_of_fit::sentence(id.unexplained.as_ref(), id.level));
-    if let Some(u) = &id.unexplained {
-        h.push_str(
-            "<table><tr><th>remaining residual follows</th><th>correlation</th><th>z (effective sample size)</th></tr>",
-        );
-        for f in &u.details {
-            let _ = write!(h, "<tr><td>{f}</td><td>{:+.3}</td><td>{:+.1}</td></tr>", f.correlation, f.z);
-        }
-        let _ = write!(h, "</table><p>A signal is named when |z| &gt; {}.</p>", crate::lack_of_fit::Z_LIMIT);
-    }
-    if !id.confounded.is_empty() {
-        let _ = write!(h, "<h2>Identifiability</h2><p>{}</p>", crate::identifiability::sentence(&id.confounded));
-    }
-    h.push_str("<h2>Proposals from the residual</h2><p>Sparse regression (thresholded least squares) of the force and torque the measured motion needs beyond each round's model, on named terms; proposed effects are tried first and jointly, then confirmed by the fit and the held-out test.</p><ul>");
-    for (r, p) in id.proposals.iter().enumerate() {
-        let terms: Vec<String> = p.terms.iter().map(|t| format!("{} ({}, t = {:.1})", t.term, t.effect, t.t)).collect();
-        let _ = write!(
-            h,
-            "<li>Round {}: {}</li>",
-            r + 1,
-            if terms.is_empty() { "nothing proposed".to_string() } else { terms.join("; ") }
-        );
-    }
-    h.push_str("</ul>");
-    h
-}
-
 fn finite(x: f64) -> serde_json::Value {
     if x.is_finite() {
         json!(x)
@@ -165,8 +137,9 @@ fn finite(x: f64) -> serde_json::Value {
     }
 }
 
-/// The whole page: findings, plots, rounds, the extended model, then the input's episodes
-/// (`scores` and the reader's `notes`) at the end.
+/// The whole page: the cause and the fitted parameters first, what is still unexplained, the
+/// plots, each round's candidates, the extended model, then the input's episodes (`scores` and
+/// the reader's `notes`) at the end.
 pub fn report_html(
     id: &Identification,
     fmu: Option<&FmuCheck>,
@@ -174,22 +147,10 @@ pub fn report_html(
     scores: &[EpisodeScore],
     notes: &[crate::data::Note],
 ) -> String {
-    let exp = &id.experiment;
-    let mut h = String::new();
-    let _ = write!(
-        h,
-        "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>ipc identify</title>\
-         <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto;line-height:1.4}}\
-         table{{border-collapse:collapse}}td,th{{border:1px solid #bbb;padding:.2em .5em;text-align:right}}\
-         th{{background:#eee}} td:first-child{{text-align:left}}td{{white-space:nowrap}}td.wrap{{white-space:normal}}\
-         td.params{{white-space:normal;text-align:left;min-width:24em}}\
-         .scroll{{overflow-x:auto;max-width:100%}}</style></head><body>"
-    );
-    let _ = write!(h, "<h1>Model identification</h1>");
-    let _ = write!(
-        h,
-        "<p><b>Cause: {}</b>. Held-out prediction RMSE {} (nominal) &rarr; {} (extended) times the measurement \
-         noise: gain {}. Angle: {}&deg; &rarr; {}&deg; RMS ({} &rarr; {} rad){}.</p>",
+    let mut d = Doc { title: "Model identification".into(), ..Default::default() };
+    d.p(format!(
+        "**Cause: {}**. Held-out prediction RMSE {} (nominal) → {} (extended) times the measurement noise: gain {}. \
+         Angle: {}° → {}° RMS ({} → {} rad){}.",
         id.cause(),
         sig(id.rmse_nominal, 4),
         sig(id.rmse_extended, 4),
@@ -199,54 +160,148 @@ pub fn report_html(
         sig(id.channel_rmse_nominal.0, 3),
         sig(id.channel_rmse_extended.0, 3),
         match (id.channel_rmse_nominal.1, id.channel_rmse_extended.1) {
-            (Some(a), Some(b)) => format!("; cart position {} &rarr; {} mm RMS", sig(a * 1e3, 3), sig(b * 1e3, 3)),
+            (Some(a), Some(b)) => format!("; cart position {} → {} mm RMS", sig(a * 1e3, 3), sig(b * 1e3, 3)),
             _ => String::new(),
         }
-    );
-    let fitted = fitted_parameters(id);
-    if !fitted.is_empty() {
-        h.push_str(
-            "<h2>Fitted parameters</h2><table><tr><th>effect</th><th>parameter</th><th>value</th>\
-             <th>95 % interval</th><th>unit</th></tr>",
-        );
-        for p in fitted {
-            let _ = write!(
-                h,
-                "<tr><td>{}</td><td>{}</td><td>{}</td><td>[{}, {}]</td><td>{}</td></tr>",
-                p.effect,
-                p.name,
-                sig(p.value, 4),
-                sig(p.ci95.0, 4),
-                sig(p.ci95.1, 4),
-                p.unit
-            );
-        }
-        h.push_str("</table>");
+    ));
+    fitted_section(&mut d, id);
+    lack_of_fit_section(&mut d, id);
+    d.h(2, "What the nominal model gets wrong");
+    d.p(&id.statement);
+    if id.experiment.cart_fixed {
+        d.note("No x column: the cart is taken as fixed.");
     }
-    h.push_str(&beyond_catalogue_html(id));
-    let _ = write!(h, "<h2>What the nominal model gets wrong</h2><p>{}</p>", id.statement);
-    let _ = write!(
-        h,
-        "<p>Error measure: multiple shooting. The record ({} samples, {:.1} s) is cut into {} windows of {} s; \
-         each is simulated from its start state with the measured force held between samples. The start state is \
-         a free unknown of each window, fitted for each model to the window's own samples, the start sample \
-         included (first guess: a local quadratic fit, or velocities from the velocity columns), jointly with \
-         the parameters on the training windows; the lack-of-fit level counts the start states' degrees of \
-         freedom. Residuals are in units of each channel's measurement noise (estimated from the data: theta \
-         {:.3e} rad, x {}). Effects are fitted on the training windows and judged on the held-out ones ({}): the \
-         gain is the geometric mean over the held-out windows of the RMSE ratio, tested window by window (one-sided \
-         t test of the log ratios, Bonferroni over the round's candidates). Intervals are 95 % (the larger of the \
-         classical and the window-jackknife variance, Student's t).{}</p>",
-        exp.data.time.len(),
-        exp.data.time.last().unwrap() - exp.data.time[0],
-        exp.windows.len(),
-        id.horizon,
-        exp.theta_scale,
-        if exp.data.x.is_some() { format!("{:.3e} m", exp.x_scale) } else { "not measured".to_string() },
-        held_out_text(id),
-        if exp.cart_fixed { " No x column: the cart is taken as fixed." } else { "" }
+    method_details(&mut d, id, elapsed);
+    plots_section(&mut d, id);
+    for r in 0..id.rounds.len() {
+        round_section(&mut d, id, r);
+    }
+    let mut stop = id.stop.to_string();
+    stop[..1].make_ascii_uppercase();
+    d.p(format!("**Why the search stopped:** {stop}."));
+    if !id.skipped.is_empty() {
+        d.h(2, "Not tried");
+        d.list(id.skipped.iter().map(|(n, why)| format!("`{n}`: {why}")).collect());
+    }
+    extended_model_section(&mut d, id);
+    if !id.episode_offsets.is_empty() {
+        sensor_zeros_section(&mut d, id);
+    }
+    if let Some(f) = fmu {
+        d.p(format!(
+            "Re-simulated with the plant FMU itself (`{}`) on the {} held-out windows: angle RMSE {} rad (the \
+             identification's own model: {} rad).",
+            f.path.display(),
+            f.windows,
+            sig(f.rmse_theta, 4),
+            sig(f.rmse_theta_internal, 4)
+        ));
+    }
+    episodes_section(&mut d, id, scores, notes);
+    d.html()
+}
+
+/// The accepted effects' parameters from the final joint fit.
+fn fitted_section(d: &mut Doc, id: &Identification) {
+    let fitted = fitted_parameters(id);
+    if fitted.is_empty() {
+        return;
+    }
+    d.h(2, "Fitted parameters");
+    let mut t = Table::new(&["effect", "parameter", "value", "95 % interval", "unit"]).align(3, Align::Right);
+    for p in fitted {
+        t.row(vec![p.effect.into(), p.name.into(), sig(p.value, 4).into(), interval(p.ci95).into(), p.unit.into()]);
+    }
+    d.push_table(t);
+}
+
+/// `[lo, hi]` in 4 significant digits.
+fn interval((lo, hi): (f64, f64)) -> String {
+    format!("[{}, {}]", sig(lo, 4), sig(hi, 4))
+}
+
+/// What the final model leaves unexplained, what the record does not separate, and what the
+/// residual proposed each round.
+fn lack_of_fit_section(d: &mut Doc, id: &Identification) {
+    d.h(2, "Lack of fit");
+    let sentence = crate::lack_of_fit::sentence(id.unexplained.as_ref(), id.level);
+    match &id.unexplained {
+        // A residual above the noise limits every number of the page: set apart.
+        Some(_) => d.warning(format!("**{sentence}**")),
+        None => d.p(format!("**{sentence}**")),
+    }
+    if let Some(u) = &id.unexplained {
+        let mut t = Table::new(&["remaining residual follows", "correlation", "z (effective sample size)"]);
+        for f in &u.details {
+            t.row(vec![f.to_string().into(), signed(f.correlation, 3).into(), signed(f.z, 3).into()]);
+        }
+        d.push_table(t);
+        d.p(format!("A signal is named when |z| > {}.", short(crate::lack_of_fit::Z_LIMIT, 3)));
+    }
+    if !id.confounded.is_empty() {
+        d.h(2, "Identifiability");
+        d.p(crate::identifiability::sentence(&id.confounded));
+    }
+    d.h(2, "Proposals from the residual");
+    d.p("Sparse regression (thresholded least squares) of the force and torque the measured motion needs beyond \
+         each round's model, on named terms; proposed effects are tried first and jointly, then confirmed by the fit \
+         and the held-out test.");
+    d.list(
+        id.proposals
+            .iter()
+            .enumerate()
+            .map(|(r, p)| {
+                let terms: Vec<String> =
+                    p.terms.iter().map(|t| format!("{} ({}, t = {})", t.term, t.effect, sig(t.t, 3))).collect();
+                let terms = if terms.is_empty() { "nothing proposed".to_string() } else { terms.join("; ") };
+                format!("Round {}: {terms}", r + 1)
+            })
+            .collect(),
     );
-    // Plot 1: a few held-out windows, measured vs nominal vs extended.
+}
+
+/// How the error is measured and how effects are chosen: the method, collapsed (the same for
+/// every record, with this record's numbers).
+fn method_details(d: &mut Doc, id: &Identification, elapsed: f64) {
+    let exp = &id.experiment;
+    d.details("How the error is measured and effects are chosen", |d| {
+        d.p(format!(
+            "Error measure: multiple shooting. The record ({} samples, {} s) is cut into {} windows of {} s; each is \
+             simulated from its start state with the measured force held between samples. The start state is a free \
+             unknown of each window, fitted for each model to the window's own samples, the start sample included \
+             (first guess: a local quadratic fit, or velocities from the velocity columns), jointly with the \
+             parameters on the training windows; the lack-of-fit level counts the start states' degrees of freedom. \
+             Residuals are in units of each channel's measurement noise (estimated from the data: theta {} rad, x \
+             {}). Effects are fitted on the training windows and judged on the held-out ones ({}): the gain is the \
+             geometric mean over the held-out windows of the RMSE ratio, tested window by window (one-sided t test of \
+             the log ratios, Bonferroni over the round's candidates). Intervals are 95 % (the larger of the classical \
+             and the window-jackknife variance, Student's t).",
+            exp.data.time.len(),
+            sig(exp.data.time.last().unwrap() - exp.data.time[0], 3),
+            exp.windows.len(),
+            id.horizon,
+            sig(exp.theta_scale, 4),
+            if exp.data.x.is_some() { format!("{} m", sig(exp.x_scale, 4)) } else { "not measured".to_string() },
+            held_out_text(id),
+        ));
+        d.p(format!(
+            "Selection rule: an effect is named only if its held-out RMSE gain is at least {}, it improves the \
+             held-out error significantly (one-sided Student t test over the held-out windows of the log ratio of the \
+             two models' mean squared errors, p < {} divided by the candidates of the round that reach the gain) and \
+             it lowers the penalised score n ln(MSE) + k ln(n), n the held-out samples' worth in independent ones. \
+             Confidence intervals: Student t with the larger of the classical variance and the window jackknife \
+             (windows as clusters), the start states profiled out. Identification took {} s.",
+            short(id.options.min_gain, 3),
+            short(id.options.alpha, 3),
+            sig(elapsed, 3),
+        ));
+    });
+}
+
+/// Measured against simulated angle, and the residuals over time and against the state.
+fn plots_section(d: &mut Doc, id: &Identification) {
+    let exp = &id.experiment;
+    // A few held-out windows, measured vs nominal vs extended.
     let mut measured = Vec::new();
     let mut nominal = Vec::new();
     let mut extended = Vec::new();
@@ -261,16 +316,18 @@ pub fn report_html(
             }
         }
     }
-    let _ = write!(
-        h,
-        "<h2>Measured and simulated</h2>{}",
+    d.h(2, "Measured and simulated");
+    d.figure(
         line_svg(
             "theta over the first held-out windows",
             "t [s]",
             "theta [deg]",
             // The measurement drawn first: the extended model that matches it stays visible on top.
-            &[("measured", BLACK, measured), ("nominal", RED, nominal), ("extended", BLUE, extended)]
-        )
+            &[("measured", BLACK, measured), ("nominal", RED, nominal), ("extended", BLUE, extended)],
+        ),
+        "The first three held-out windows, each simulated from its own fitted start state: the measurement \
+         (black), the nominal model (red) and the extended one (blue, drawn last: where it matches, it covers the \
+         measurement).",
     );
     if let Some(e) = crate::describe::free_swing_episode(exp).map(|k| exp.data.episodes()[k].clone()) {
         if let (Some((t, a)), Some((_, b))) = (long_replay(exp, &id.nominal), long_replay(exp, &id.extended)) {
@@ -280,9 +337,7 @@ pub fn report_html(
                 .step_by(10)
                 .map(|(a, b)| (*a, b.to_degrees()))
                 .collect();
-            let _ = write!(
-                h,
-                "{}",
+            d.figure(
                 line_svg(
                     "the free-swing episode replayed from its first state (stable hanging pendulum)",
                     "t [s]",
@@ -290,31 +345,34 @@ pub fn report_html(
                     &[
                         ("measured", BLACK, m),
                         ("nominal", RED, t.iter().copied().zip(a.iter().map(|v| v.to_degrees())).collect()),
-                        ("extended", BLUE, t.iter().copied().zip(b.iter().map(|v| v.to_degrees())).collect())
-                    ]
-                )
+                        ("extended", BLUE, t.iter().copied().zip(b.iter().map(|v| v.to_degrees())).collect()),
+                    ],
+                ),
+                "The whole free swing simulated from its first state with no correction on the way: how the swing's \
+                 decay and period drift away under each model.",
             );
         }
     }
-    // Plot 2: residual RMS per window over time.
+    // Residual RMS per window over time.
     let per_window = |cfg| exp.window_mse(cfg, &(0..exp.windows.len()).collect::<Vec<_>>());
     if let (Some(a), Some(b)) = (per_window(&id.nominal), per_window(&id.extended)) {
         let t: Vec<f64> = exp.windows.iter().map(|w| exp.data.time[w.start]).collect();
-        let _ = write!(
-            h,
-            "<h2>Residuals over time</h2>{}",
+        d.h(2, "Residuals over time");
+        d.figure(
             line_svg(
                 "RMS normalised residual per window",
                 "window start [s]",
                 "RMS residual",
                 &[
                     ("nominal", RED, t.iter().copied().zip(a.iter().map(|m| m.sqrt())).collect()),
-                    ("extended", BLUE, t.iter().copied().zip(b.iter().map(|m| m.sqrt())).collect())
-                ]
-            )
+                    ("extended", BLUE, t.iter().copied().zip(b.iter().map(|m| m.sqrt())).collect()),
+                ],
+            ),
+            "Each window's RMS residual in units of the measurement noise (1 is the noise level), training and \
+             held-out windows alike.",
         );
     }
-    // Plot 3: residual against the states (nominal model).
+    // Residual against the states (nominal model).
     let mut vs_rate = Vec::new();
     let mut vs_angle = Vec::new();
     for &wi in &id.validation {
@@ -330,128 +388,117 @@ pub fn report_html(
             }
         }
     }
-    let _ = write!(
-        h,
-        "<h2>Residuals against the state (nominal model, held-out windows)</h2>{}{}",
+    d.h(2, "Residuals against the state (nominal model, held-out windows)");
+    d.figure(
         scatter_svg("angle residual vs measured angular rate", "theta_dot [deg/s]", "residual [deg]", &vs_rate),
-        scatter_svg("angle residual vs measured angle", "theta [deg]", "residual [deg]", &vs_angle)
+        "Simulated minus measured angle against the measured angular rate: a pattern here is a rate-dependent \
+         effect (damping, friction) the nominal model lacks.",
     );
-    // Tables.
-    for (r, round) in id.rounds.iter().enumerate() {
-        let _ = write!(
-            h,
-            "<h2>Round {}: candidates {}</h2><div class=\"scroll\"><table><tr><th>effect</th><th>gain</th><th>p</th>\
-             <th>penalised score</th><th>significant</th><th>fitted parameters (95 % CI)</th></tr>",
-            r + 1,
-            if r == 0 {
-                "against the nominal model".to_string()
+    d.figure(
+        scatter_svg("angle residual vs measured angle", "theta [deg]", "residual [deg]", &vs_angle),
+        "The same residual against the measured angle (an angle zero, a length).",
+    );
+}
+
+/// One round's candidates, best score first.
+fn round_section(d: &mut Doc, id: &Identification, r: usize) {
+    let base = if r == 0 {
+        "against the nominal model".to_string()
+    } else {
+        // The round's base model: what each round before accepted (a joint proposal as a whole).
+        let accepted: Vec<String> = id.rounds[..r]
+            .iter()
+            .filter_map(|round| round.iter().find(|c| c.significant))
+            .map(|c| c.effect.to_string())
+            .collect();
+        format!("on top of {}", accepted.join(", "))
+    };
+    d.h(2, format!("Round {}: candidates {base}", r + 1));
+    let mut t = Table::new(&["effect", "gain", "p", "penalised score", "significant", "fitted parameters (95 % CI)"])
+        .align(0, Align::Left)
+        .align(5, Align::Left);
+    for c in &id.rounds[r] {
+        t.row(vec![
+            Cell::Joined {
+                parts: c.effect.parts().iter().map(|e| e.name.to_string()).collect(),
+                separator: "+".into(),
+            },
+            sig(c.gain, 3).into(),
+            sig(c.p_value, 2).into(),
+            sig(c.score, 4).into(),
+            (if c.significant {
+                "yes"
+            } else if c.confounded {
+                "no: confounded"
             } else {
-                format!("on top of {}", id.accepted[r - 1].effect.name)
-            }
-        );
-        for c in round {
-            let params = c
-                .fit
-                .as_ref()
-                .filter(|_| c.identifiable)
-                .map(|f| {
-                    (0..f.names.len())
-                        .map(|i| {
-                            format!(
-                                "{} = {} [{}, {}] {}",
-                                f.names[i],
-                                sig(f.values[i], 4),
-                                sig(f.ci95[i].0, 4),
-                                sig(f.ci95[i].1, 4),
-                                unit_of(f.names[i])
-                            )
-                        })
-                        .collect::<Vec<_>>()
-                        .join("<br>")
+                "no"
+            })
+            .into(),
+            candidate_parameters(c),
+        ]);
+    }
+    d.push_table(t);
+}
+
+/// A candidate's fitted values, one parameter a line, or why there are none.
+fn candidate_parameters(c: &Candidate) -> Cell {
+    match c.fit.as_ref().filter(|_| c.identifiable) {
+        Some(f) => Cell::Lines(
+            (0..f.names.len())
+                .map(|i| {
+                    format!("{} = {} {} {}", f.names[i], sig(f.values[i], 4), interval(f.ci95[i]), unit_of(f.names[i]))
                 })
-                .unwrap_or_else(|| {
-                    if let Some(decrease) = c.screened {
-                        format!("not fitted: its best scanned value lowers the training error by {:.2} %", 100.0 * decrease)
-                    } else if c.fit.is_some() {
-                        "not identifiable (an interval is unbounded or reaches zero for a positive quantity)".into()
-                    } else {
-                        "fit failed".into()
-                    }
-                });
-            let _ = write!(
-                h,
-                "<tr><td class=\"wrap\">{}</td><td>{:.3}</td><td>{:.1e}</td><td>{:.1}</td><td>{}</td><td class=\"params\">{}</td></tr>",
-                // A joint effect's long name breaks after each '+', not the parameters' column.
-                c.effect.parts().iter().map(|e| e.name).collect::<Vec<_>>().join("+<wbr>"),
-                c.gain,
-                c.p_value,
-                c.score,
-                if c.significant { "yes" } else { "no" },
-                params
-            );
+                .map(|line| line.trim_end().to_string())
+                .collect(),
+        ),
+        None if c.screened.is_some() => format!(
+            "not fitted: its best scanned value lowers the training error by {} %",
+            sig(100.0 * c.screened.unwrap_or(0.0), 2)
+        )
+        .into(),
+        None if c.fit.is_some() => {
+            "not identifiable (an interval is unbounded or reaches zero for a positive quantity)".into()
         }
-        h.push_str("</table></div>");
+        None => "fit failed".into(),
     }
-    if !id.skipped.is_empty() {
-        h.push_str("<h2>Not tried</h2><ul>");
-        for (n, why) in &id.skipped {
-            let _ = write!(h, "<li><code>{n}</code>: {why}</li>");
-        }
-        h.push_str("</ul>");
+}
+
+/// The extended model as plant-FMU start values: a table with units, and the file's content.
+fn extended_model_section(d: &mut Doc, id: &Identification) {
+    d.h(2, "Extended model");
+    d.p("Plant FMU start values (also in `start_values.json` and the SSP parameter set `parameters.ssv`):");
+    let mut t = Table::new(&["variable", "value", "unit"]);
+    for (name, value) in fmu_values(id) {
+        t.row(vec![name.as_str().into(), exact(value).into(), unit_of(&name).into()]);
     }
-    let _ = write!(
-        h,
-        "<h2>Extended model</h2><p>Plant FMU start values (also in <code>start_values.json</code> and the SSP \
-         parameter set <code>parameters.ssv</code>):</p><pre>{}</pre>",
-        serde_json::to_string_pretty(&start_values(id)).unwrap()
-    );
-    if !id.episode_offsets.is_empty() {
-        h.push_str(
-            "<h2>Sensor zeros per episode</h2><p>Nuisance parameters of each episode, fitted with the shared physics \
-             held; an FMU run of one episode takes its zero as <code>theta_sensor_offset</code>.</p><table><tr>\
-             <th>episode</th><th>angle zero [rad]</th><th>95 % interval</th><th>cart zero [mm]</th><th>windows</th></tr>",
-        );
-        for o in &id.episode_offsets {
-            let cart = o.x.map_or("-".to_string(), |(x, (lo, hi))| format!("{:.3} [{:.3}, {:.3}]", 1e3 * x, 1e3 * lo, 1e3 * hi));
-            let _ = write!(
-                h,
-                "<tr><td>{}</td><td>{:.5}</td><td>[{:.5}, {:.5}]</td><td>{cart}</td><td>{}{}</td></tr>",
-                ipc_report::doc::escape(&o.name),
-                o.theta,
-                o.theta_ci95.0,
-                o.theta_ci95.1,
-                o.windows,
-                if o.from_held_out { " (held out)" } else { "" }
-            );
-        }
-        h.push_str("</table>");
+    d.push_table(t);
+    d.details("start_values.json", |d| d.pre(serde_json::to_string_pretty(&start_values(id)).unwrap()));
+}
+
+/// Each episode's own sensor zeros, when they were accepted.
+fn sensor_zeros_section(d: &mut Doc, id: &Identification) {
+    d.h(2, "Sensor zeros per episode");
+    d.p("Nuisance parameters of each episode, fitted with the shared physics held; an FMU run of one episode takes \
+         its zero as `theta_sensor_offset`.");
+    let mut t =
+        Table::new(&["episode", "angle zero [rad]", "95 % interval", "cart zero [mm] (95 % interval)", "windows"])
+            .align(0, Align::Left)
+            .align(2, Align::Right)
+            .align(3, Align::Right)
+            .align(4, Align::Right);
+    for o in &id.episode_offsets {
+        let cart = o.x.map_or("–".to_string(), |(x, (lo, hi))| {
+            format!("{} {}", sig(1e3 * x, 4), interval((1e3 * lo, 1e3 * hi)))
+        });
+        t.row(vec![
+            o.name.as_str().into(),
+            sig(o.theta, 4).into(),
+            interval(o.theta_ci95).into(),
+            cart.into(),
+            format!("{}{}", o.windows, if o.from_held_out { " (held out)" } else { "" }).into(),
+        ]);
     }
-    if let Some(f) = fmu {
-        let _ = write!(
-            h,
-            "<p>Re-simulated with the plant FMU itself (<code>{}</code>) on the {} held-out windows: angle RMSE \
-             {:.5} rad (the identification's own model: {:.5} rad).</p>",
-            f.path.display(),
-            f.windows,
-            f.rmse_theta,
-            f.rmse_theta_internal
-        );
-    }
-    let _ = write!(
-        h,
-        "<p>Selection rule: an effect is named only if its held-out RMSE gain is at least 1.1, it improves \
-         the held-out error significantly (one-sided Student t test over the held-out windows of the log ratio of \
-         the two models' mean squared errors, p &lt; {alpha} divided by the candidates of the round that reach the \
-         gain) and it lowers the penalised score n ln(MSE) + k ln(n), n the held-out samples' worth in independent \
-         ones. {stop}. Confidence intervals: Student t with the larger of the classical variance and the \
-         window jackknife (windows as clusters), the start states profiled out. Identification took \
-         {elapsed:.2} s.</p>",
-        alpha = id.options.alpha,
-        stop = id.stop,
-    );
-    h.push_str(&episodes_html(id, scores, notes));
-    h.push_str("</body></html>");
-    h
+    d.push_table(t);
 }
 
 /// The unit of a model parameter (plant-FMU variable name), as `ipc_physics::parameters` or the
@@ -565,52 +612,118 @@ fn left_out_reason(horizon: f64) -> String {
     format!("shorter than one {horizon} s prediction window (plus the start-state fit): no window, not used")
 }
 
-/// The HTML section on the input: the episodes with their scores, the reader's notes, and the
-/// extended model's parameters with units.
-fn episodes_html(id: &Identification, scores: &[EpisodeScore], notes: &[crate::data::Note]) -> String {
-    let mut h = String::from(
-        "<h2>Episodes</h2><p>Parameters are shared; each episode has its own windows and start states. \
-         RMSE over all of an episode's windows.</p><table><tr><th>episode</th><th>samples</th><th>duration [s]</th>\
-         <th>windows (held out)</th><th>angle RMSE nominal &rarr; extended [deg]</th>\
-         <th>position RMSE nominal &rarr; extended [mm]</th></tr>",
-    );
-    let fmt_deg = |v: Option<f64>| v.map_or("&ndash;".to_string(), |v| sig(v.to_degrees(), 3));
-    let fmt_mm = |v: Option<f64>| v.map_or("&ndash;".to_string(), |v| sig(v * 1e3, 3));
+/// The section on the input: the episodes with their scores and the reader's notes.
+fn episodes_section(d: &mut Doc, id: &Identification, scores: &[EpisodeScore], notes: &[crate::data::Note]) {
+    d.h(2, "Episodes");
+    d.p("Parameters are shared; each episode has its own windows and start states. RMSE over all of an episode's \
+         windows.");
+    let mut t = Table::new(&[
+        "episode",
+        "samples",
+        "duration [s]",
+        "windows (held out)",
+        "angle RMSE nominal → extended [deg]",
+        "position RMSE nominal → extended [mm]",
+    ])
+    .align(0, Align::Left)
+    .align(3, Align::Right)
+    .align(4, Align::Right)
+    .align(5, Align::Right);
+    let fmt_deg = |v: Option<f64>| v.map_or("–".to_string(), |v| sig(v.to_degrees(), 3));
+    let fmt_mm = |v: Option<f64>| v.map_or("–".to_string(), |v| sig(v * 1e3, 3));
+    let mut left_out = Vec::new();
     for s in scores {
         let (theta, x) = if s.windows == 0 {
-            (left_out_reason(id.horizon), String::new())
+            left_out.push(format!("`{}`", s.name));
+            ("left out".to_string(), "left out".to_string())
         } else {
             (
-                format!("{} &rarr; {}", fmt_deg(s.nominal.map(|c| c.0)), fmt_deg(s.extended.map(|c| c.0))),
-                format!("{} &rarr; {}", fmt_mm(s.nominal.and_then(|c| c.1)), fmt_mm(s.extended.and_then(|c| c.1))),
+                format!("{} → {}", fmt_deg(s.nominal.map(|c| c.0)), fmt_deg(s.extended.map(|c| c.0))),
+                match (s.nominal.and_then(|c| c.1), s.extended.and_then(|c| c.1)) {
+                    (None, None) => "not measured".to_string(),
+                    (a, b) => format!("{} → {}", fmt_mm(a), fmt_mm(b)),
+                },
             )
         };
-        let _ = write!(
-            h,
-            "<tr><td>{}</td><td>{}</td><td>{:.2}</td><td>{} ({})</td><td>{theta}</td><td>{x}</td></tr>",
-            ipc_report::doc::escape(&s.name),
-            s.samples,
-            s.duration,
-            s.windows,
-            s.held_out
-        );
+        t.row(vec![
+            s.name.as_str().into(),
+            s.samples.to_string().into(),
+            sig(s.duration, 3).into(),
+            format!("{} ({})", s.windows, s.held_out).into(),
+            theta.into(),
+            x.into(),
+        ]);
     }
-    h.push_str("</table>");
+    d.push_table(t);
+    if !left_out.is_empty() {
+        d.warning(format!("Left out: {}: {}.", left_out.join(", "), left_out_reason(id.horizon)));
+    }
     if !notes.is_empty() {
-        h.push_str("<h3>What the reader did</h3><ul>");
-        for n in notes {
-            let _ = write!(h, "<li>{}</li>", ipc_report::doc::escape(&n.to_string()));
-        }
-        h.push_str("</ul>");
+        d.h(3, "What the reader did");
+        d.list(notes.iter().map(|n| n.to_string()).collect());
     }
-    h.push_str(
-        "<h3>Plant FMU start values of the extended model</h3><table><tr><th>variable</th><th>value</th>\
-         <th>unit</th></tr>",
-    );
-    for (name, value) in fmu_values(id) {
-        let _ = write!(h, "<tr><td>{name}</td><td>{value}</td><td>{}</td></tr>", unit_of(&name));
-    }
-    h.push_str("</table>");
-    h
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{identify, Dataset, EffectSet, Options, Segment, CATALOGUE};
+
+    fn catalogue(name: &str) -> &'static crate::Effect {
+        CATALOGUE.iter().find(|e| e.name == name).unwrap()
+    }
+
+    /// A hanging swing in two episodes, one named with characters HTML must escape; no effect
+    /// tried (the page's layout is the subject), then a joint candidate put into round 1.
+    fn identification() -> Identification {
+        let time: Vec<f64> = (0..3000).map(|i| i as f64 * 1e-3).collect();
+        let theta = time.iter().map(|t| std::f64::consts::PI - 0.3 * (5.0 * t).cos()).collect();
+        let segments = vec![
+            Segment { name: "swing <a> & b.csv".into(), start: 0, end: 1500 },
+            Segment { name: "second.csv".into(), start: 1500, end: 3000 },
+        ];
+        let data = Dataset { time, theta, segments, ..Default::default() };
+        let options = Options { horizon: Some(0.2), max_effects: 0, ..Options::default() };
+        let mut id = identify(data, crate::ModelConfig::nominal(), &options).unwrap();
+        let joint = EffectSet::joint(&[catalogue("pendulum_length"), catalogue("pivot_viscous_damping")]).unwrap();
+        id.rounds = vec![vec![Candidate {
+            effect: joint,
+            screened: None,
+            fit: None,
+            rmse: 1.0,
+            gain: 1.0,
+            p_value: 2.5e-7,
+            comparison: None,
+            score: -1234.56,
+            significant: false,
+            identifiable: false,
+            confounded: false,
+        }]];
+        id
+    }
+
+    #[test]
+    fn the_page_is_one_escaped_document_with_typed_joint_names() {
+        let id = identification();
+        let scores = episode_scores(&id);
+        let html = report_html(&id, None, 1.5, &scores, &[]);
+        // The episode's name escaped once, never raw.
+        assert!(html.contains("swing &lt;a&gt; &amp; b.csv"), "{html}");
+        assert!(!html.contains("swing <a>"));
+        // The joint candidate: its parts joined, breaking only after each '+'; its p value whole.
+        assert!(html.contains("<td class=\"text\">pendulum_length+<wbr>pivot_viscous_damping</td>"), "{html}");
+        let num = |n: &str| format!("<td><span class=\"num\">{n}</span></td>");
+        assert!(html.contains(&format!("{}{}", num("2.5e-7"), num("-1235"))), "{html}");
+        assert!(html.contains("<h2>Round 1: candidates against the nominal model</h2>"), "{html}");
+        // Tables scroll in their own box; the episodes' table is there, after the rounds.
+        assert!(html.contains("<div class=\"table\"><table>"), "{html}");
+        let (round, episodes) = (html.find("<h2>Round 1").unwrap(), html.find("<h2>Episodes</h2>").unwrap());
+        assert!(round < episodes);
+        // The stop said in words, and the method collapsed.
+        assert!(html.contains("<strong>Why the search stopped:</strong> Stopped at --max-effects 0"), "{html}");
+        assert!(html.contains("<details>\n<summary>How the error is measured and effects are chosen</summary>"));
+        // result.json names the joint candidate as before the names were typed.
+        let json = result_json(&id, None, 1.5);
+        assert_eq!(json["candidates"][0]["name"], "pendulum_length+pivot_viscous_damping");
+    }
+}

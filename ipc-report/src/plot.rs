@@ -6,6 +6,26 @@ use plotters::prelude::*;
 /// Colours for callers, so that they need not depend on plotters themselves.
 pub use plotters::style::{RGBColor, BLACK, BLUE, RED};
 
+/// An SVG document drawn here, for a page to show inline ([`crate::Doc::figure`]). Only this
+/// module makes one, so what a page inlines unescaped is always a plot, never text from a
+/// record or a user.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Svg(String);
+
+impl Svg {
+    pub fn as_str(&self) -> &str {
+        &self.0
+    }
+    /// Nothing was drawn (no finite point).
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+    /// The SVG document, to write as a file of its own.
+    pub fn into_string(self) -> String {
+        self.0
+    }
+}
+
 /// Largest number of points kept per plotted series.
 pub const MAX_POINTS: usize = 2000;
 
@@ -203,8 +223,8 @@ pub fn panels_svg(title: &str, t_end: f64, panels: &[Panel]) -> Result<String, P
 /// separate stretches (prediction windows) are not joined.
 pub type Line<'a> = (&'a str, RGBColor, Vec<(f64, f64)>);
 
-/// A line plot as an SVG string (empty when there is nothing finite to draw).
-pub fn line_svg(title: &str, x_label: &str, y_label: &str, lines: &[Line]) -> String {
+/// A line plot (empty when there is nothing finite to draw).
+pub fn line_svg(title: &str, x_label: &str, y_label: &str, lines: &[Line]) -> Svg {
     let mut buf = String::new();
     {
         let root = SVGBackend::with_string(&mut buf, (900, 320)).into_drawing_area();
@@ -220,7 +240,7 @@ pub fn line_svg(title: &str, x_label: &str, y_label: &str, lines: &[Line]) -> St
             }
         }
         if !x0.is_finite() || !y0.is_finite() {
-            return String::new();
+            return Svg::default();
         }
         if !(x0 < x1) {
             x1 = x0 + 1.0;
@@ -236,7 +256,7 @@ pub fn line_svg(title: &str, x_label: &str, y_label: &str, lines: &[Line]) -> St
             .y_label_area_size(60)
             .build_cartesian_2d(x0..x1, (y0 - pad)..(y1 + pad + legend_room))
         else {
-            return String::new();
+            return Svg::default();
         };
         let _ = chart
             .configure_mesh()
@@ -266,11 +286,11 @@ pub fn line_svg(title: &str, x_label: &str, y_label: &str, lines: &[Line]) -> St
             .draw();
         let _ = root.present();
     }
-    buf
+    Svg(buf)
 }
 
-/// A scatter plot as an SVG string (empty when the points span no area).
-pub fn scatter_svg(title: &str, x_label: &str, y_label: &str, pts: &[(f64, f64)]) -> String {
+/// A scatter plot (empty when the points span no area).
+pub fn scatter_svg(title: &str, x_label: &str, y_label: &str, pts: &[(f64, f64)]) -> Svg {
     let mut buf = String::new();
     {
         let root = SVGBackend::with_string(&mut buf, (600, 320)).into_drawing_area();
@@ -279,7 +299,7 @@ pub fn scatter_svg(title: &str, x_label: &str, y_label: &str, pts: &[(f64, f64)]
         let (x0, x1) = fin.clone().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
         let (y0, y1) = fin.clone().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
         if !(x0 < x1 && y0 < y1) {
-            return String::new();
+            return Svg::default();
         }
         let Ok(mut chart) = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 16))
@@ -288,7 +308,7 @@ pub fn scatter_svg(title: &str, x_label: &str, y_label: &str, pts: &[(f64, f64)]
             .y_label_area_size(60)
             .build_cartesian_2d(x0..x1, y0..y1)
         else {
-            return String::new();
+            return Svg::default();
         };
         let _ = chart
             .configure_mesh()
@@ -300,7 +320,7 @@ pub fn scatter_svg(title: &str, x_label: &str, y_label: &str, pts: &[(f64, f64)]
         let _ = chart.draw_series(fin.map(|p| Circle::new(*p, 1, BLUE.mix(0.4).filled())));
         let _ = root.present();
     }
-    buf
+    Svg(buf)
 }
 
 #[cfg(test)]
