@@ -712,8 +712,7 @@ mod tests {
         assert!(!html.contains("swing <a>"));
         // The joint candidate: its parts joined, breaking only after each '+'; its p value whole.
         assert!(html.contains("<td class=\"text\">pendulum_length+<wbr>pivot_viscous_damping</td>"), "{html}");
-        let num = |n: &str| format!("<td><span class=\"num\">{n}</span></td>");
-        assert!(html.contains(&format!("{}{}", num("2.5e-7"), num("-1235"))), "{html}");
+        assert!(html.contains("<td>2.5e-7</td><td>-1235</td>"), "{html}");
         assert!(html.contains("<h2>Round 1: candidates against the nominal model</h2>"), "{html}");
         // Tables scroll in their own box; the episodes' table is there, after the rounds.
         assert!(html.contains("<div class=\"table\"><table>"), "{html}");

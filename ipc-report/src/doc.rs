@@ -314,6 +314,8 @@ fn html_table(t: &Table, out: &mut String) {
                 Align::Auto => !c.is_number(),
             };
             match c {
+                // A cell that is a number does not wrap anyway (td), and has no markup.
+                Cell::Text(s) if is_number(s) => *out += &format!("<td{}>{}</td>", class(words), escape(s)),
                 Cell::Text(s) => *out += &format!("<td{}>{}</td>", class(words), inline(s)),
                 Cell::Lines(lines) => {
                     let align = if words { "text lines" } else { "lines" };
