@@ -45,7 +45,7 @@ fn a_severalfold_effect_is_named_on_a_7_s_record() {
         let data = record_with(&viscous(), 3.0, seed, 7.0, RATE_50HZ);
         let calls = RefCell::new(Vec::<Progress>::new());
         let opts = Options { max_effects: 1, ..Options::default() };
-        let id = identify_with_progress(data, ModelConfig::nominal(), &opts, &|p| calls.borrow_mut().push(*p)).unwrap();
+        let id = identify_with_progress(data, ModelConfig::nominal(), &opts, &|p| calls.borrow_mut().push(p.clone())).unwrap();
         assert_eq!(id.cause(), "cart_viscous_friction", "seed {seed}: {}", id.stop);
         let a = &id.accepted[0];
         assert!(a.gain >= 5.0 && a.identifiable, "seed {seed}: gain {} identifiable {}", a.gain, a.identifiable);
