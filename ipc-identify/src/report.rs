@@ -208,7 +208,10 @@ fn fitted_section(d: &mut Doc, id: &Identification) {
         return;
     }
     d.h(2, "Fitted parameters");
-    let mut t = Table::new(&["effect", "parameter", "value", "95 % interval", "unit"]).align(3, Align::Right);
+    // A unit is a word even when it is "1" (a gain).
+    let mut t = Table::new(&["effect", "parameter", "value", "95 % interval", "unit"])
+        .align(3, Align::Right)
+        .align(4, Align::Left);
     for p in fitted {
         t.row(vec![p.effect.into(), p.name.into(), sig(p.value, 4).into(), interval(p.ci95).into(), p.unit.into()]);
     }
@@ -467,7 +470,7 @@ fn candidate_parameters(c: &Candidate) -> Cell {
 fn extended_model_section(d: &mut Doc, id: &Identification) {
     d.h(2, "Extended model");
     d.p("Plant FMU start values (also in `start_values.json` and the SSP parameter set `parameters.ssv`):");
-    let mut t = Table::new(&["variable", "value", "unit"]);
+    let mut t = Table::new(&["variable", "value", "unit"]).align(2, Align::Left);
     for (name, value) in fmu_values(id) {
         t.row(vec![name.as_str().into(), exact(value).into(), unit_of(&name).into()]);
     }
