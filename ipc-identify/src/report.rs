@@ -213,7 +213,13 @@ fn fitted_section(d: &mut Doc, id: &Identification) {
         .align(3, Align::Right)
         .align(4, Align::Left);
     for p in fitted {
-        t.row(vec![p.effect.into(), p.name.into(), sig(p.value, 4).into(), interval(p.ci95).into(), p.unit.into()]);
+        t.row(vec![
+            Cell::Name(p.effect.into()),
+            Cell::Name(p.name.into()),
+            sig(p.value, 4).into(),
+            interval(p.ci95).into(),
+            p.unit.into(),
+        ]);
     }
     d.push_table(t);
 }
@@ -472,7 +478,7 @@ fn extended_model_section(d: &mut Doc, id: &Identification) {
     d.p("Plant FMU start values (also in `start_values.json` and the SSP parameter set `parameters.ssv`):");
     let mut t = Table::new(&["variable", "value", "unit"]).align(2, Align::Left);
     for (name, value) in fmu_values(id) {
-        t.row(vec![name.as_str().into(), exact(value).into(), unit_of(&name).into()]);
+        t.row(vec![Cell::Name(name.clone()), exact(value).into(), unit_of(&name).into()]);
     }
     d.push_table(t);
     d.details("start_values.json", |d| d.pre(serde_json::to_string_pretty(&start_values(id)).unwrap()));
@@ -494,7 +500,7 @@ fn sensor_zeros_section(d: &mut Doc, id: &Identification) {
             format!("{} {}", sig(1e3 * x, 4), interval((1e3 * lo, 1e3 * hi)))
         });
         t.row(vec![
-            o.name.as_str().into(),
+            Cell::Name(o.name.clone()),
             sig(o.theta, 4).into(),
             interval(o.theta_ci95).into(),
             cart.into(),
@@ -649,7 +655,7 @@ fn episodes_section(d: &mut Doc, id: &Identification, scores: &[EpisodeScore], n
             )
         };
         t.row(vec![
-            s.name.as_str().into(),
+            Cell::Name(s.name.clone()),
             s.samples.to_string().into(),
             sig(s.duration, 3).into(),
             format!("{} ({})", s.windows, s.held_out).into(),
@@ -662,8 +668,10 @@ fn episodes_section(d: &mut Doc, id: &Identification, scores: &[EpisodeScore], n
         d.warning(format!("Left out: {}: {}.", left_out.join(", "), left_out_reason(id.horizon)));
     }
     if !notes.is_empty() {
-        d.h(3, "What the reader did");
-        d.list(notes.iter().map(|n| n.to_string()).collect());
+        // One line per bridged gap or unwrapped angle: long for a record of many episodes.
+        d.details(format!("What the reader did ({} notes)", notes.len()), |d| {
+            d.list(notes.iter().map(|n| n.to_string()).collect());
+        });
     }
 }
 

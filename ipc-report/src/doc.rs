@@ -59,6 +59,8 @@ pub enum Cell {
     /// Several lines in one cell (HTML: each on a line of its own, wrapping at spaces when the
     /// column is narrow; Markdown: joined by "; ").
     Lines(Vec<String>),
+    /// A name (a file, a variable) shown as it is: no markup, never wrapped.
+    Name(String),
     /// A name made of parts joined by `separator` ("a+b+c"), that may wrap after each
     /// separator and nowhere else; the text copied from the page is the joined name.
     Joined { parts: Vec<String>, separator: String },
@@ -80,7 +82,7 @@ impl Cell {
     /// The cell as plain text (the Markdown form, before escaping).
     fn plain(&self) -> String {
         match self {
-            Cell::Text(t) => t.clone(),
+            Cell::Text(t) | Cell::Name(t) => t.clone(),
             Cell::Lines(lines) => lines.join("; "),
             Cell::Joined { parts, separator } => parts.join(separator),
         }
@@ -185,7 +187,7 @@ table { border-collapse: collapse; font-size: 0.9em; }\n\
 .table { overflow-x: auto; max-width: 100%; margin: 0.5em 0 1.2em; }\n\
 th, td { border: 1px solid #bbb; padding: 0.25em 0.55em; text-align: right; }\n\
 td { white-space: nowrap; } th { background: #eee; } .text { text-align: left; white-space: normal; }\n\
-td.lines { white-space: normal; min-width: 22em; } .num { white-space: nowrap; }\n\
+td.lines { white-space: normal; min-width: 22em; } td.name, .num { white-space: nowrap; }\n\
 img { max-width: 100%; border: 1px solid #ddd; }\n\
 figure { margin: 0.5em 0 1.2em; } figure svg { max-width: 100%; height: auto; display: block; }\n\
 figcaption { font-size: 0.9em; color: #444; }\n\
@@ -317,6 +319,10 @@ fn html_table(t: &Table, out: &mut String) {
                 // A cell that is a number does not wrap anyway (td), and has no markup.
                 Cell::Text(s) if is_number(s) => *out += &format!("<td{}>{}</td>", class(words), escape(s)),
                 Cell::Text(s) => *out += &format!("<td{}>{}</td>", class(words), inline(s)),
+                Cell::Name(s) => {
+                    let align = if words { "text name" } else { "name" };
+                    *out += &format!("<td class=\"{align}\">{}</td>", escape(s));
+                }
                 Cell::Lines(lines) => {
                     let align = if words { "text lines" } else { "lines" };
                     let body = lines.iter().map(|l| inline(l)).collect::<Vec<_>>().join("<br>");
@@ -452,15 +458,19 @@ mod tests {
     }
 
     #[test]
-    fn a_joined_name_breaks_only_after_its_separators() {
+    fn a_joined_name_breaks_only_after_its_separators_and_a_name_not_at_all() {
         let mut t = Table::new(&["effect", "lines"]);
         let joined = Cell::Joined { parts: vec!["a_b".into(), "c<d".into()], separator: "+".into() };
         t.row(vec![joined, Cell::Lines(vec!["x = 1".into(), "y = 2".into()])]);
+        t.row(vec![Cell::Name("Experiment-**1**.csv".into()), "z".into()]);
         let mut d = Doc::default();
         d.push_table(t);
         let html = d.html();
         assert!(html.contains("<td class=\"text\">a_b+<wbr>c&lt;d</td>"), "{html}");
         assert!(html.contains("<td class=\"text lines\">x = 1<br>y = 2</td>"), "{html}");
+        // A name: whole, and its characters are not markup.
+        assert!(html.contains("<td class=\"text name\">Experiment-**1**.csv</td>"), "{html}");
+        assert!(html.contains("td.name, .num { white-space: nowrap; }"), "{html}");
         let md = d.markdown();
         assert!(md.contains("| a_b+c<d | x = 1; y = 2 |"), "{md}");
     }
