@@ -97,7 +97,7 @@ pub fn run(a: Args) -> Result<()> {
         (
             "parameters.ssv".to_string(),
             ipc_package::ssv::fmu_parameter_set(
-                &ipc_plant_fmu::INFO,
+                &ipc_plant_model::INFO,
                 "identified",
                 format!("ipc identify {}", env!("CARGO_PKG_VERSION")),
                 &fmu_values(&id),

@@ -27,8 +27,8 @@ fn the_binary_does_not_depend_on_an_fmu_library_crate() {
         .expect("cargo tree runs");
     assert!(out.status.success(), "cargo tree failed: {}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("ipc-plant-fmu"), "the tree should hold the plant model: {text}");
-    for lib in ["fmu-plant ", "fmu-controller "] {
+    assert!(text.contains("ipc-plant-model"), "the tree should hold the plant model: {text}");
+    for lib in ["ipc-plant-fmi2 ", "ipc-controller-fmi2 "] {
         assert!(!text.lines().any(|l| l.starts_with(lib)), "ipc-cli depends on {lib}:\n{text}");
     }
 }

@@ -41,7 +41,7 @@ pub fn algorithm_with_value(value: i32) -> Option<&'static AlgorithmInfo> {
 }
 
 /// One gain of a law, as the controller FMU declares it (a Real parameter of this name, unit and
-/// start value; `ipc-controller-fmu`'s tests hold the declarations to this).
+/// start value; `ipc-controller-model`'s tests hold the declarations to this).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Gain {
     /// The FMU's parameter name: the law's name in lower case, `_`, the gain (the sweep tells

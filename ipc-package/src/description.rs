@@ -260,8 +260,8 @@ mod tests {
     #[test]
     fn the_generated_descriptions_read_back() {
         for fmu in crate::FMUS {
-            let m = parse(&fmi2_export::description::model_description(fmu.info)).unwrap();
-            assert_eq!(m.guid, fmi2_export::description::guid(fmu.info));
+            let m = parse(&fmi_export::description::model_description(fmu.info)).unwrap();
+            assert_eq!(m.guid, fmi_export::description::guid(fmu.info));
             assert_eq!(m.vars.len(), fmu.info.variables.len());
         }
     }

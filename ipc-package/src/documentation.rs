@@ -1,13 +1,13 @@
 //! What `documentation/` of an FMU tells a user who has only the .fmu: besides the model's own
-//! text and the variable table (`fmi2_export::documentation`), how to wire the closed loop, the
+//! text and the variable table (`fmi_export::documentation`), how to wire the closed loop, the
 //! paper's cases as parameter values, the recommended communication step, the platforms the
 //! archive has binaries for and, in the controller, the rig protocol as `protocol.html`.
 //! Everything but the prose is generated from the declarations (`ModelInfo`) and the case table
 //! of `ipc_sim::cases`, the same sources as the model description and the SSP.
 
 use crate::{FmiVersion, FmuSpec};
-use fmi2_export::description::escape;
-use fmi2_export::variables::{Kind, ModelInfo};
+use fmi_export::description::escape;
+use fmi_export::variables::{Kind, ModelInfo};
 use ipc_sim::cases::{extra_cases, paper_cases, Case, Component, Value, ALGORITHMS, CONNECTIONS};
 use std::fmt::Write as _;
 
@@ -18,8 +18,8 @@ pub const PROTOCOL_PAGE: &str = "protocol.html";
 
 fn info(c: Component) -> &'static ModelInfo {
     match c {
-        Component::Plant => &ipc_plant_fmu::INFO,
-        Component::Controller => &ipc_controller_fmu::INFO,
+        Component::Plant => &ipc_plant_model::INFO,
+        Component::Controller => &ipc_controller_model::INFO,
     }
 }
 
@@ -171,8 +171,8 @@ pub fn pages(spec: &FmuSpec, platforms: &[(String, String)]) -> Vec<(String, Str
     // The wiring and the cases first: what a user needs before the model's own description.
     let body = format!("{}\n{}", closed_loop_section(spec, platforms), spec.documentation);
     let index = match spec.version {
-        FmiVersion::V2 => fmi2_export::documentation::documentation_html(spec.info, &body),
-        FmiVersion::V3 => fmi2_export::documentation::documentation_html_fmi3(spec.info, &body),
+        FmiVersion::V2 => fmi_export::documentation::documentation_html(spec.info, &body),
+        FmiVersion::V3 => fmi_export::documentation::documentation_html_fmi3(spec.info, &body),
     };
     let mut pages = vec![("index.html".to_string(), index)];
     if component_of(spec) == Some(Component::Controller) {
@@ -203,7 +203,7 @@ mod tests {
             );
             assert!(index.contains("<code>plant.friction_model</code> = 1 (paper)"), "{index}");
             assert!(index.contains("<code>binaries/linux64/</code>: x86-64 Linux"));
-            let is_controller = spec.package == "fmu-controller";
+            let is_controller = spec.package == "ipc-controller-fmi2";
             assert_eq!(pages.len(), if is_controller { 2 } else { 1 });
             assert_eq!(index.contains("href=\"protocol.html\""), is_controller);
         }

@@ -31,7 +31,7 @@ pub enum PackageError {
     ExtraBinaries(String),
 }
 
-use fmi2_export::variables::ModelInfo;
+use fmi_export::variables::ModelInfo;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -47,8 +47,8 @@ impl FmiVersion {
     /// `modelDescription.xml` of this version.
     pub fn model_description(self, info: &'static ModelInfo) -> String {
         match self {
-            FmiVersion::V2 => fmi2_export::description::model_description(info),
-            FmiVersion::V3 => fmi2_export::fmi3::description::model_description(info),
+            FmiVersion::V2 => fmi_export::description::model_description(info),
+            FmiVersion::V3 => fmi_export::fmi3::description::model_description(info),
         }
     }
 
@@ -75,36 +75,36 @@ pub struct FmuSpec {
 pub const FMUS: &[FmuSpec] = &[
     FmuSpec {
         version: FmiVersion::V2,
-        package: "fmu-plant",
+        package: "ipc-plant-fmi2",
         library: "ipc_plant",
-        info: &ipc_plant_fmu::INFO,
-        documentation: ipc_plant_fmu::DOCUMENTATION,
+        info: &ipc_plant_model::INFO,
+        documentation: ipc_plant_model::DOCUMENTATION,
     },
     FmuSpec {
         version: FmiVersion::V2,
-        package: "fmu-controller",
+        package: "ipc-controller-fmi2",
         library: "ipc_controller",
-        info: &ipc_controller_fmu::INFO,
-        documentation: ipc_controller_fmu::DOCUMENTATION,
+        info: &ipc_controller_model::INFO,
+        documentation: ipc_controller_model::DOCUMENTATION,
     },
 ];
 
 /// The FMI 3.0 FMUs (`target/fmu/fmi3/`): the same models and declarations, each from its own
-/// cdylib crate (`fmu-plant/fmi3`, `fmu-controller/fmi3`).
+/// cdylib crate (`fmus/plant/fmi3`, `fmus/controller/fmi3`).
 pub const FMUS_FMI3: &[FmuSpec] = &[
     FmuSpec {
         version: FmiVersion::V3,
-        package: "fmu-plant-fmi3",
+        package: "ipc-plant-fmi3",
         library: "ipc_plant_fmi3",
-        info: &ipc_plant_fmu::INFO,
-        documentation: ipc_plant_fmu::DOCUMENTATION,
+        info: &ipc_plant_model::INFO,
+        documentation: ipc_plant_model::DOCUMENTATION,
     },
     FmuSpec {
         version: FmiVersion::V3,
-        package: "fmu-controller-fmi3",
+        package: "ipc-controller-fmi3",
         library: "ipc_controller_fmi3",
-        info: &ipc_controller_fmu::INFO,
-        documentation: ipc_controller_fmu::DOCUMENTATION,
+        info: &ipc_controller_model::INFO,
+        documentation: ipc_controller_model::DOCUMENTATION,
     },
 ];
 

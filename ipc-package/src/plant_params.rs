@@ -248,7 +248,7 @@ pub fn did_you_mean(name: &str) -> Option<Suggestion> {
 
 fn apply(values: &[(String, Value)]) -> Result<PlantParams, Problem> {
     let mut params = PlantParams { config: ModelConfig::nominal(), cart_fixed: None, ignored: Vec::new() };
-    let fmu = &ipc_plant_fmu::INFO;
+    let fmu = &ipc_plant_model::INFO;
     for (full, value) in values {
         let name = full.strip_prefix("plant.").unwrap_or(full);
         match name {
@@ -328,7 +328,7 @@ mod tests {
             ("friction_model".into(), 1.0),
             ("cart_fixed".into(), 1.0),
         ];
-        let ssv = crate::ssv::fmu_parameter_set(&ipc_plant_fmu::INFO, "identified", "test".into(), &values).unwrap();
+        let ssv = crate::ssv::fmu_parameter_set(&ipc_plant_model::INFO, "identified", "test".into(), &values).unwrap();
         let ssv = write("parameters.ssv", &ssv);
         let mut expected = ModelConfig::nominal();
         expected.set("cart_mass", 0.25).unwrap();

@@ -4,7 +4,7 @@
 //! this rendering and prints the command that rewrites it.
 
 use crate::FmuSpec;
-use fmi2_export::variables::{Kind, ModelInfo, Start, Variable};
+use fmi_export::variables::{Kind, ModelInfo, Start, Variable};
 
 /// The command that rewrites the page, printed by the staleness test and named in the page.
 pub const REGENERATE: &str = "IPC_WRITE_FMU_REFERENCE=1 cargo test -p ipc-package --test fmu_reference";
@@ -86,8 +86,8 @@ fn fmu_section(info: &ModelInfo) -> String {
 pub fn markdown(fmus: &[FmuSpec]) -> String {
     let mut s = String::from("# FMU reference\n\n");
     s.push_str(&format!(
-        "Generated from the variable declarations (`declare_variables!` in `ipc-plant-fmu` and \
-         `ipc-controller-fmu`), the same source as each FMU's `modelDescription.xml`; do not edit \
+        "Generated from the variable declarations (`declare_variables!` in `ipc-plant-model` and \
+         `ipc-controller-model`), the same source as each FMU's `modelDescription.xml`; do not edit \
          by hand. After changing a declaration, rewrite it with\n`{REGENERATE}`.\n\n"
     ));
     s.push_str(

@@ -73,8 +73,8 @@
 //! FMU from another build would not match the connectors). No signal dictionary (ssb) or
 //! parameter mapping (ssm) is needed, so those namespaces are not declared.
 
-use fmi2_export::description::{escape, guid};
-use fmi2_export::variables::{Causality, EnumType, Kind, ModelInfo, Start, Unit, Variable};
+use fmi_export::description::{escape, guid};
+use fmi_export::variables::{Causality, EnumType, Kind, ModelInfo, Start, Unit, Variable};
 use ipc_sim::cases::{extra_cases, paper_cases, Case, Component, Value, ALGORITHMS, CONNECTIONS};
 use std::fmt::Write as _;
 use std::io::Write;
@@ -144,8 +144,8 @@ const COMPONENTS: [Component; 2] = [Component::Plant, Component::Controller];
 
 fn info(c: Component) -> &'static ModelInfo {
     match c {
-        Component::Plant => &ipc_plant_fmu::INFO,
-        Component::Controller => &ipc_controller_fmu::INFO,
+        Component::Plant => &ipc_plant_model::INFO,
+        Component::Controller => &ipc_controller_model::INFO,
     }
 }
 
@@ -623,9 +623,9 @@ mod tests {
     fn an_fmu_of_another_build_is_refused_by_the_guid_its_description_declares() {
         let dir = std::env::temp_dir().join(format!("ipc-ssp-guid-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
-        let info = &ipc_plant_fmu::INFO;
+        let info = &ipc_plant_model::INFO;
         let ours = guid(info);
-        let xml = fmi2_export::description::model_description(info).replace(&ours, "{another-build}");
+        let xml = fmi_export::description::model_description(info).replace(&ours, "{another-build}");
         let mut zip = zip::ZipWriter::new(std::fs::File::create(dir.join("IPC_Plant.fmu")).unwrap());
         zip.start_file("modelDescription.xml", zip::write::SimpleFileOptions::default()).unwrap();
         zip.write_all(xml.as_bytes()).unwrap();

@@ -4,8 +4,8 @@
 
 use crate::ssp::{write_enumeration, write_unit, NS_SSC, NS_SSV};
 use crate::PackageError;
-use fmi2_export::description::escape;
-use fmi2_export::variables::{EnumType, Kind, ModelInfo, Unit};
+use fmi_export::description::escape;
+use fmi_export::variables::{EnumType, Kind, ModelInfo, Unit};
 use std::fmt::Write as _;
 
 /// A parameter's value, typed as the FMU declares the variable.
@@ -179,7 +179,7 @@ mod tests {
             ("cart_fixed".to_string(), 1.0),
             ("friction_model".to_string(), 1.0),
         ];
-        let text = fmu_parameter_set(&ipc_plant_fmu::INFO, "identified", "test".into(), &values).unwrap();
+        let text = fmu_parameter_set(&ipc_plant_model::INFO, "identified", "test".into(), &values).unwrap();
         assert!(text.contains(r#"<ssv:Parameter name="pendulum_length"><ssv:Real value="0.153" unit="m"/>"#), "{text}");
         assert!(text.contains(r#"<ssv:Parameter name="cart_fixed"><ssv:Boolean value="true"/>"#), "{text}");
         assert!(
@@ -187,9 +187,9 @@ mod tests {
             "{text}"
         );
         assert!(text.contains(r#"<ssc:Enumeration name="FrictionModel""#) && text.contains(r#"<ssc:Unit name="m">"#), "{text}");
-        let e = fmu_parameter_set(&ipc_plant_fmu::INFO, "x", "t".into(), &[("pendulum_lenght".into(), 1.0)]).unwrap_err();
+        let e = fmu_parameter_set(&ipc_plant_model::INFO, "x", "t".into(), &[("pendulum_lenght".into(), 1.0)]).unwrap_err();
         assert!(e.to_string().contains("pendulum_lenght"), "{e}");
-        let e = fmu_parameter_set(&ipc_plant_fmu::INFO, "x", "t".into(), &[("friction_model".into(), 7.0)]).unwrap_err();
+        let e = fmu_parameter_set(&ipc_plant_model::INFO, "x", "t".into(), &[("friction_model".into(), 7.0)]).unwrap_err();
         assert!(e.to_string().contains("not an item"), "{e}");
     }
 }

@@ -4,7 +4,7 @@
 //! initialisation. The XML is the one each FMU ships (rendered from the declarations); one
 //! check for every FMU of `ipc_package::FMUS`.
 
-use fmi2_export::description::model_description;
+use fmi_export::description::model_description;
 
 /// `(name, description, min, max)` of every ScalarVariable, read from the XML text.
 fn scalar_variables(xml: &str) -> Vec<(String, String, Option<f64>, Option<f64>)> {

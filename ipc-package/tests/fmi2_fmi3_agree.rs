@@ -170,8 +170,8 @@ fn fmi3(xml: &str) -> (Description, Vec<(String, Var)>) {
 fn fmi2_and_fmi3_descriptions_agree_one_to_one() {
     for spec in FMUS {
         let id = spec.info.model_identifier;
-        let two = fmi2(&fmi2_export::description::model_description(spec.info));
-        let (three, added) = fmi3(&fmi2_export::fmi3::description::model_description(spec.info));
+        let two = fmi2(&fmi_export::description::model_description(spec.info));
+        let (three, added) = fmi3(&fmi_export::fmi3::description::model_description(spec.info));
         assert_eq!(
             two.vars.keys().collect::<Vec<_>>(),
             three.vars.keys().collect::<Vec<_>>(),
@@ -204,8 +204,8 @@ fn fmi2_and_fmi3_descriptions_agree_one_to_one() {
 #[test]
 fn fmi3_names_enumeration_items_and_log_categories_as_fmi2_does() {
     for spec in FMUS {
-        let x2 = parse(&fmi2_export::description::model_description(spec.info)).unwrap();
-        let x3 = parse(&fmi2_export::fmi3::description::model_description(spec.info)).unwrap();
+        let x2 = parse(&fmi_export::description::model_description(spec.info)).unwrap();
+        let x3 = parse(&fmi_export::fmi3::description::model_description(spec.info)).unwrap();
         let items = |types: Vec<&Element>| -> Vec<(String, Vec<Vec<(String, String)>>)> {
             types
                 .iter()

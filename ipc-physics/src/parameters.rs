@@ -157,7 +157,7 @@ macro_rules! actuator {
     };
 }
 
-/// The table. Units and names are the plant FMU's (`ipc-plant-fmu`); a test there checks that
+/// The table. Units and names are the plant FMU's (`ipc-plant-model`); a test there checks that
 /// every row is an FMU parameter with this unit and that the FMU puts it into this field.
 pub static PARAMETERS: &[Parameter] = &[
     Parameter {

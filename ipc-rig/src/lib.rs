@@ -13,7 +13,7 @@
 //! The rig emulator (a rig made of the plant physics, for testing without hardware) is the crate
 //! `ipc-rig-emulator`, so that the controller FMU does not link the plant physics.
 //!
-//! Nothing here knows about FMI; `fmu-controller` glues it to the control law.
+//! Nothing here knows about FMI; `ipc-controller-fmi2` glues it to the control law.
 
 pub mod auth;
 pub mod backend;

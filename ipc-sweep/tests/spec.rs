@@ -10,9 +10,9 @@ use ipc_sweep::spec::{self, Spec, SpecError};
 fn models() -> (Model, Model) {
     let get = |package: &str| {
         let spec = ipc_package::FMUS.iter().find(|f| f.package == package).unwrap();
-        model::parse(&fmi2_export::description::model_description(spec.info)).unwrap()
+        model::parse(&fmi_export::description::model_description(spec.info)).unwrap()
     };
-    let (p, c) = (get("fmu-plant"), get("fmu-controller"));
+    let (p, c) = (get("ipc-plant-fmi2"), get("ipc-controller-fmi2"));
     assert_eq!((p.name.as_str(), c.name.as_str()), ("IPC_Plant", "IPC_Controller"));
     (p, c)
 }

@@ -184,7 +184,7 @@ class PlantInfo:
 
 @pytest.fixture(scope="session")
 def plant(plant_fmu, tmp_path_factory) -> PlantInfo:
-    unzipdir = str(tmp_path_factory.mktemp("ipc_plant_fmu"))
+    unzipdir = str(tmp_path_factory.mktemp("ipc_plant_model"))
     fmpy.extract(str(plant_fmu), unzipdir)
     # validate=False here: schema problems are reported by test_validate_fmu,
     # the other tests should still run.
@@ -506,7 +506,7 @@ def load_slave_info(fmu_path, tmp_path_factory, label) -> SlaveInfo:
 @pytest.fixture(scope="session")
 def controller(controller_fmu, tmp_path_factory) -> SlaveInfo:
     """IPC_Controller.fmu extracted once, with its model description."""
-    return load_slave_info(controller_fmu, tmp_path_factory, "ipc_controller_fmu")
+    return load_slave_info(controller_fmu, tmp_path_factory, "ipc_controller_model")
 
 
 @pytest.fixture(scope="session")
