@@ -149,12 +149,14 @@ pub fn report_html(
 ) -> String {
     let mut d = Doc { title: "Model identification".into(), ..Default::default() };
     d.p(format!(
-        "**Cause: {}**. Held-out prediction RMSE {} (nominal) → {} (extended) times the measurement noise: gain {}. \
+        "**Cause: {}**. Held-out prediction RMSE {} (nominal) → {} (extended) times the measurement noise: gain {} \
+         (the lack-of-fit level below, {}, is the same residual with the start states' degrees of freedom counted). \
          Angle: {}° → {}° RMS ({} → {} rad){}.",
         id.cause(),
         sig(id.rmse_nominal, 4),
         sig(id.rmse_extended, 4),
         sig(id.rmse_nominal / id.rmse_extended, 3),
+        sig(id.level, 4),
         sig(id.channel_rmse_nominal.0.to_degrees(), 3),
         sig(id.channel_rmse_extended.0.to_degrees(), 3),
         sig(id.channel_rmse_nominal.0, 3),
