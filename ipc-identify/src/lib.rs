@@ -200,14 +200,9 @@ fn channel_rms_of(exp: &Experiment, r: &[f64]) -> (f64, Option<f64>) {
 pub fn scan_values(spec: &ParamSpec, current: f64) -> Vec<f64> {
     let v: Vec<f64> = match spec.start {
         None => [0.25, 0.35, 0.5, 0.7, 0.85, 1.0, 1.2, 1.4, 2.0, 2.8, 4.0].iter().map(|f| current * f).collect(),
-        // From the lower bound up: for a level that cannot be negative the bound is the effect
-        // absent (a dry friction of 0), so the scan holds a value no worse than the base model. A
-        // position-dependent friction scanned from its start of 5 N up stuck a frictionless
-        // record's cart at every value, and its fit started 45 000 times above the base's cost.
-        Some(s) if spec.min >= 0.0 => std::iter::once(spec.min)
-            .filter(|m| *m < s)
-            .chain([0.0, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0].iter().map(|f| s + f * spec.scale))
-            .collect(),
+        Some(s) if spec.min >= 0.0 => {
+            [0.0, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0].iter().map(|f| s + f * spec.scale).collect()
+        }
         Some(s) => [-8.0, -4.0, -2.0, -1.0, 0.0, 1.0, 2.0, 4.0, 8.0].iter().map(|f| s + f * spec.scale).collect(),
     };
     v.into_iter().map(|x| x.clamp(spec.min, spec.max)).collect()
@@ -296,6 +291,9 @@ fn applicable(effect: &Effect, data: &Dataset) -> Result<(), NotApplicable> {
 /// model's) is not worth a fit. The screen is far below the test's bar on purpose: the scan
 /// holds the start states and the other parameters, so it understates what a fit can reach.
 pub const SCREEN_DECREASE: f64 = 0.01;
+/// How many times the base model's training cost the best scanned value of a candidate may cost
+/// for the candidate to be fitted at all ([`try_effect`]).
+pub const HOPELESS_START: f64 = 1e3;
 
 /// The base model linearised on the training windows, once per round, for the screen's score
 /// test: each window's residuals and their derivatives with respect to its start state.
@@ -458,6 +456,13 @@ fn try_effect(
         }
     }
     let mut decrease = 1.0 - best_overall / base_cost;
+    // Every scanned value far worse than the base model: a fit from there does not come back (a
+    // position-dependent friction scanned from 5 N up on a frictionless record stuck the cart at
+    // every value and spent its 20 iterations 45 000 times above the base's cost). Not fitted,
+    // whatever the screen; the effect is still tried from the next round's base.
+    if best_overall > HOPELESS_START * base_cost {
+        return Tried::Screened(0.0);
+    }
     if let Some(lin) = screen.filter(|_| !(decrease >= SCREEN_DECREASE)) {
         // The scan held the base model's start states; the score test lets them move.
         let linear = linearised_decrease(exp, &cfg, &own[0], train, offsets, lin, base_cost).unwrap_or(0.0);
