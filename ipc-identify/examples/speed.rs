@@ -36,11 +36,15 @@ fn cpu_seconds() -> Option<f64> {
     Some((fields.get(11)?.parse::<f64>().ok()? + fields.get(12)?.parse::<f64>().ok()?) / 100.0)
 }
 
+/// Whether the case `name` is to run (`--only`); a case not run is not generated either, so that
+/// a profile of one case shows that case.
+fn wanted(name: &str) -> bool {
+    ONLY.get().and_then(|o| o.as_deref()).is_none_or(|only| name.contains(only))
+}
+
 fn time(name: &str, data: &Dataset, nominal: &ModelConfig, opts: &Options, repeat: usize) {
-    if let Some(only) = ONLY.get().and_then(|o| o.as_deref()) {
-        if !name.contains(only) {
-            return;
-        }
+    if !wanted(name) {
+        return;
     }
     let mut best = f64::INFINITY;
     let mut cpu = f64::INFINITY;
@@ -76,15 +80,24 @@ fn main() {
     let opts = Options { threads, ..Options::default() };
     println!("threads: {}", threads.map_or("one per core".to_string(), |n: usize| n.to_string()));
     let nominal = ModelConfig::nominal();
-    let clean = common::lab_episodes(&nominal, 1, 30, 6.0, 0.02);
-    time("30 x 6 s at 50 Hz, clean", &clean, &nominal, &opts, repeat);
-    let mut truth = ModelConfig::nominal();
-    truth.set("cart_viscous_friction", 0.8).unwrap();
-    let friction = common::lab_episodes(&truth, 1, 30, 6.0, 0.02);
-    time("30 x 6 s at 50 Hz, viscous rail friction", &friction, &nominal, &opts, repeat);
+    let name = "30 x 6 s at 50 Hz, clean";
+    if wanted(name) {
+        let clean = common::lab_episodes(&nominal, 1, 30, 6.0, 0.02);
+        time(name, &clean, &nominal, &opts, repeat);
+    }
+    let name = "30 x 6 s at 50 Hz, viscous rail friction";
+    if wanted(name) {
+        let mut truth = ModelConfig::nominal();
+        truth.set("cart_viscous_friction", 0.8).unwrap();
+        let friction = common::lab_episodes(&truth, 1, 30, 6.0, 0.02);
+        time(name, &friction, &nominal, &opts, repeat);
+    }
     for seconds in [30.0, 120.0] {
-        let forced = common::lab_record(&nominal, 1, seconds, 1e-3);
-        time(&format!("{seconds} s forced at 1 kHz, clean"), &forced, &nominal, &opts, repeat);
+        let name = format!("{seconds} s forced at 1 kHz, clean");
+        if wanted(&name) {
+            let forced = common::lab_record(&nominal, 1, seconds, 1e-3);
+            time(&name, &forced, &nominal, &opts, repeat);
+        }
     }
     match real("single_pendulum_free_swing.csv") {
         Some(path) => {
