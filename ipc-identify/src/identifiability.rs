@@ -3,7 +3,8 @@
 //!
 //! From the final fit's reduced information matrix `H` (window start states profiled out):
 //! scaled to unit diagonal, its inverse is the parameters' correlation matrix. A pair with
-//! |correlation| above [`CORRELATION_LIMIT`] is not separated by the record; the direction the
+//! |correlation| above [`CORRELATION_LIMIT`] is not separated by the record unless both are
+//! determined to within [`DETERMINED_WITHIN`] of their values all the same; the direction the
 //! data do determine is the eigenvector of the pair's scaled information block with the larger
 //! eigenvalue.
 
@@ -11,8 +12,14 @@ use crate::fit::FitResult;
 use crate::model::ModelConfig;
 use nalgebra::{DMatrix, SymmetricEigen};
 
-/// |correlation| of two estimates above which the record does not separate them.
+/// |correlation| of two estimates above which the record may not separate them.
 pub const CORRELATION_LIMIT: f64 = 0.99;
+/// Half-width of a 95 % interval, relative to its value, within which a parameter is determined
+/// whatever its correlations: a correlation says how far the pair trades off relative to what
+/// each would be known to alone, not whether the record pins it. A rig's drive gain and cart
+/// mass correlated at 0.991 were each known to 0.2 % (the interval is the marginal one, the
+/// correlation counted), and calling them confounded rejected the model that was the truth.
+pub const DETERMINED_WITHIN: f64 = 0.1;
 
 /// Eigenvalue of the unit-diagonal information matrix below which its direction is not
 /// determined at all (a correlation of 1 - 1e-8 or closer).
@@ -152,7 +159,12 @@ pub fn assess(fit: &FitResult, cfg: &ModelConfig) -> Vec<Confounded> {
     for i in 0..n {
         for j in i + 1..n {
             let single = singular.contains(&(i, j));
-            if single || c[(i, j)].abs() > CORRELATION_LIMIT {
+            // Both known to within DETERMINED_WITHIN of their values: separated, correlated or not.
+            let determined = |k: usize| {
+                let (lo, hi) = fit.ci95.get(k).copied().unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+                0.5 * (hi - lo) <= DETERMINED_WITHIN * fit.values[k].abs()
+            };
+            if single || (c[(i, j)].abs() > CORRELATION_LIMIT && !(determined(i) && determined(j))) {
                 let correlation = if single { c[(i, j)].signum() } else { c[(i, j)] };
                 let (a, b) = (fit.names[i], fit.names[j]);
                 let (determined, separate_by) = explain(a, b, fit, cfg, h);
@@ -181,6 +193,17 @@ const DRIVE_AND_FRICTION: [&str; 7] = [
     "cart_stribeck_friction",
     "friction_F0",
 ];
+
+/// Whether `pairs` all lie within the drive-and-friction structure ([`DRIVE_AND_FRICTION`]): the
+/// drive's gain, the cart's mass and the rail's friction, fitted jointly. Such a candidate is
+/// named with the statement of what the record determines of them ([`drive_and_friction`], or
+/// the pair's combination) rather than left out for its correlations: the search would otherwise
+/// take one member alone and make up for the others with whatever else is open, and subsets of
+/// one rig's episodes would name different sets.
+pub fn one_drive_structure(pairs: &[Confounded]) -> bool {
+    !pairs.is_empty()
+        && pairs.iter().flat_map(|p| [p.parameters.0.as_str(), p.parameters.1.as_str()]).all(|n| DRIVE_AND_FRICTION.contains(&n))
+}
 
 /// What one drive-or-friction parameter contributes per unit of moving mass, in words.
 fn per_mass(name: &str, value: f64, mass: f64) -> Option<String> {

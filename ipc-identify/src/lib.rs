@@ -283,6 +283,86 @@ fn applicable(effect: &Effect, data: &Dataset) -> Result<(), NotApplicable> {
     }
 }
 
+/// Least relative decrease of the training cost for which [`refit_base`] replaces the accepted
+/// fit: a tenth of a percent, far below what a candidate must gain to be named (the held-out
+/// `min_gain`), far above the fit's own convergence tolerance.
+const BASE_REFIT_DECREASE: f64 = 1e-3;
+
+/// The parameters of the accepted effects refitted jointly from `current`, when that lowers the
+/// training cost by more than [`BASE_REFIT_DECREASE`]; `None` when the accepted fit had converged
+/// (or there is nothing to refit).
+fn refit_base(exp: &Experiment, current: &ModelConfig, accepted: &[Accepted], train: &[usize]) -> Option<FitResult> {
+    let mut specs: Vec<ParamSpec> = Vec::new();
+    for p in accepted.iter().flat_map(|a| a.effect.params.iter()) {
+        if !specs.iter().any(|s| s.name == p.name) {
+            specs.push(*p);
+        }
+    }
+    if specs.is_empty() {
+        return None;
+    }
+    let start: Vec<f64> = specs.iter().map(|s| current.get(s.name).unwrap()).collect();
+    let offsets = exp.refined_offsets_of(current, train)?;
+    let cost = exp.cost_at_offsets(current, train, &offsets)?;
+    let refit = levenberg_marquardt_from(exp, current, &specs, &start, train, Some(&offsets))?;
+    (refit.cost < (1.0 - BASE_REFIT_DECREASE) * cost).then_some(refit)
+}
+
+/// The accepted effects without those whose every parameter the last joint fit cannot tell from
+/// zero (each 95 % interval contains 0: no friction, no lag, no offset), with the others
+/// refitted jointly from `current` with those at zero; `None` when there is none such, when all
+/// are (nothing would be left to refit), or when the refit fails.
+fn without_absent_effects(
+    exp: &Experiment,
+    current: &ModelConfig,
+    accepted: &[Accepted],
+    train: &[usize],
+) -> Option<(Vec<Accepted>, ModelConfig)> {
+    let fit = &accepted.last()?.fit;
+    let absent = |a: &Accepted| {
+        !a.effect.params.is_empty()
+            && a.effect.params.iter().all(|p| {
+                fit.names.iter().position(|n| *n == p.name).is_some_and(|i| fit.ci95[i].0 <= 0.0 && 0.0 <= fit.ci95[i].1)
+            })
+    };
+    let (gone, kept): (Vec<Accepted>, Vec<Accepted>) = accepted.iter().cloned().partition(absent);
+    if gone.is_empty() || !kept.iter().any(|a| !a.effect.params.is_empty()) {
+        return None;
+    }
+    let mut cfg = *current;
+    for p in gone.iter().flat_map(|a| a.effect.params.iter()) {
+        cfg.set(p.name, 0.0).ok()?;
+    }
+    let mut specs: Vec<ParamSpec> = Vec::new();
+    for p in kept.iter().flat_map(|a| a.effect.params.iter()) {
+        if !specs.iter().any(|s| s.name == p.name) {
+            specs.push(*p);
+        }
+    }
+    let start: Vec<f64> = specs.iter().map(|s| cfg.get(s.name).unwrap()).collect();
+    let offsets = exp.refined_offsets_of(&cfg, train)?;
+    let refit = levenberg_marquardt_from(exp, &cfg, &specs, &start, train, Some(&offsets))?;
+    let kept = kept
+        .into_iter()
+        .map(|a| if a.fit.names == fit.names { Accepted { fit: refit.clone(), ..a } } else { a })
+        .collect();
+    Some((kept, refit.config))
+}
+
+/// The members of the cart's linear drive chain (see [`drive_chain`]).
+const DRIVE_CHAIN: [&str; 3] = ["actuator_gain", "cart_mass", "cart_viscous_friction"];
+
+/// The open effects of the cart's linear drive chain, [`DRIVE_CHAIN`], fitted jointly, when two or
+/// more are open; `None` otherwise (or when the catalogue offers fewer: a record without force).
+fn drive_chain(open: &[&'static Effect]) -> Option<EffectSet> {
+    let parts: Vec<&'static Effect> =
+        DRIVE_CHAIN.iter().filter_map(|name| open.iter().copied().find(|e| e.name == *name)).collect();
+    if parts.len() < 2 {
+        return None;
+    }
+    EffectSet::joint(&parts)
+}
+
 /// Least relative decrease of the training cost that some scanned value of a candidate's
 /// parameter, or the score test at the base model ([`linearised_decrease`]), must give before
 /// the candidate is fitted. A candidate that the held-out test could
@@ -672,6 +752,20 @@ pub fn identify_with_progress(
     let mut stop_reason = None;
     let mut episode_offsets: Vec<episodes::EpisodeOffset> = Vec::new();
     while accepted.len() < opts.max_effects {
+        // The accepted physics refitted jointly before the next round: a joint fit that stopped
+        // short (on a bound or a ridge) would lend every candidate of the round the gain of
+        // finishing it, since each candidate refits the accepted parameters with its own (on a
+        // rig with a wrong cart mass, every candidate of the third round gained 5.8x that way, a
+        // quadratic drag fitted to 0 among them).
+        if let Some(refit) = refit_base(&exp, &current, &accepted, &train) {
+            let before = accepted.last().map(|a| a.fit.names.clone());
+            for a in accepted.iter_mut().filter(|a| Some(&a.fit.names) == before.as_ref()) {
+                a.fit = refit.clone();
+            }
+            current = refit.config;
+            let (_, u) = exp.residuals_from(&current, &validation, &current_u).ok_or(IdentifyError::NominalNotSimulable)?;
+            (current_r, current_u) = exp.residuals_from(&current, &validation, &u).ok_or(IdentifyError::NominalNotSimulable)?;
+        }
         let base_mse = mean_square(&current_r);
         let base_params: usize = accepted.iter().map(|a| a.effect.params.len()).sum();
         // The score's sample count: the held-out residual samples' worth in independent ones
@@ -716,12 +810,28 @@ pub fn identify_with_progress(
         let mut rest = Vec::new();
         if let Some(previous) = rounds.last() {
             let previous: &Vec<Candidate> = previous;
+            let chain = drive_chain(&open);
             let (first, later): (Vec<EffectSet>, Vec<EffectSet>) = tried.into_iter().partition(|e| {
                 e.parts().iter().all(|p| proposed.effects.contains(&p.name))
                     || previous.iter().any(|c| c.significant && c.effect == *e)
+                    || chain.as_ref() == Some(e)
             });
             tried = first;
             rest = later;
+        }
+        // The cart's linear drive chain as one candidate, whatever the residual proposes: its
+        // open members among the drive's gain, the cart's mass and the viscous rail friction.
+        // They enter the cart's equation together, (M + m) x'' = gain u - c x' + ..., and one at a
+        // time the search takes whichever a subset of a rig's episodes favours first, then makes
+        // up for the others with whatever else is open (a pendulum's inertia, a drag): another
+        // subset of the same rig then names another set (issue 20 item 9).
+        if let Some(chain) = drive_chain(&open) {
+            let same = |e: &EffectSet| {
+                e.parts().len() == chain.parts().len() && e.parts().iter().all(|p| chain.parts().iter().any(|q| q.name == p.name))
+            };
+            if !tried.iter().any(same) {
+                tried.push(chain);
+            }
         }
         let proposed_now: Vec<&'static str> = proposed.effects.clone();
         round_proposals.push(proposed);
@@ -830,7 +940,7 @@ pub fn identify_with_progress(
                 c.confounded = false;
                 if let Some(f) = c.fit.as_ref().filter(|_| c.significant) {
                     let pairs = identifiability::assess(f, &f.config);
-                    if !pairs.is_empty() {
+                    if !pairs.is_empty() && !identifiability::one_drive_structure(&pairs) {
                         c.significant = false;
                         c.confounded = true;
                         round_pairs.extend(pairs);
@@ -877,6 +987,17 @@ pub fn identify_with_progress(
         accepted: accepted.len(),
         screened: 0,
     });
+    // Effects the final joint fit cannot tell from absent are not named: a joint proposal is
+    // accepted as a whole, and a member that only rode along (a drive lag fitted to 0.0000 s
+    // beside the friction that did the work), or that later effects made redundant, would be
+    // named with all its parameters zero within their intervals. The rest are refitted without
+    // it; the level and the statement are the refit's.
+    if let Some((kept, refit)) = without_absent_effects(&exp, &current, &accepted, &train) {
+        accepted = kept;
+        current = refit;
+        let (_, u) = exp.residuals_from(&current, &validation, &current_u).ok_or(IdentifyError::NominalNotSimulable)?;
+        (current_r, _) = exp.residuals_from(&current, &validation, &u).ok_or(IdentifyError::NominalNotSimulable)?;
+    }
     // The final model's held-out errors and level, from the residuals refined for it when it
     // was accepted (not simulated again).
     let rmse_extended = rms_of(&current_r);
@@ -892,8 +1013,12 @@ pub fn identify_with_progress(
     let mut confounded = accepted.last().map_or_else(Vec::new, |a| identifiability::assess(&a.fit, &current));
     // A richer effect that was tried but not accepted may not be separable from an accepted
     // one (the pendulum's inertia from its length on a fixed pivot): say what it would need.
+    let final_names: Vec<&str> = accepted.last().map_or_else(Vec::new, |a| a.fit.names.clone());
     for pair in unresolved {
-        if !confounded.iter().any(|p| p.parameters == pair.parameters) {
+        // A pair of the final model's own parameters is the final fit's to judge: an earlier
+        // round's fit of them may have been confounded where the final one is not.
+        let own = [&pair.parameters.0, &pair.parameters.1].iter().all(|n| final_names.contains(&n.as_str()));
+        if !own && !confounded.iter().any(|p| p.parameters == pair.parameters) {
             confounded.push(pair);
         }
     }
