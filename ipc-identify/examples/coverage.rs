@@ -5,7 +5,9 @@
 //! windows' start states free, the effect's catalogue start values, the training windows) and
 //! the interval of each parameter is compared with the hidden value.
 //!
-//! `cargo run --release -p ipc-identify --example coverage -- [--seeds N] [--effect NAME] [--rate 50|1000] [--episodes N]`
+//! `cargo run --release -p ipc-identify --example coverage -- [--seeds N] [--effect NAME] [--rate 50|1000] [--episodes N] [--identify]`
+//! (`--identify`: the whole search on each record instead of the effect's fit alone: is the
+//! effect named, is a second one named besides it, do the final intervals cover the truth)
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -46,6 +48,9 @@ fn main() {
         Some(r) => vec![r.parse().expect("--rate HZ")],
         None => vec![50.0, 1000.0],
     };
+    if args.iter().any(|a| a == "--identify") {
+        return whole_search(seeds, episodes, only.as_deref(), &rates);
+    }
     println!("| effect | hidden | rate | seeds | intervals covering the truth | z mean, sd |");
     println!("|---|---|---|---|---|---|");
     for (name, hidden) in HIDDEN {
@@ -96,6 +101,52 @@ fn main() {
             println!(
                 "| {name} | {hidden:?} | {rate} Hz | {total} | {} | {mean:+.2}, {sd:.2} |",
                 covered.iter().map(|c| format!("{c} of {total}")).collect::<Vec<_>>().join(", ")
+            );
+        }
+    }
+}
+
+/// `--identify`: the whole search on each record, every catalogue effect a candidate, the nominal
+/// model the start: is the hidden effect named, is any other effect named besides it (a second,
+/// spurious one), and does the final fit's interval of each hidden parameter cover the truth?
+fn whole_search(seeds: u64, episodes: usize, only: Option<&str>, rates: &[f64]) {
+    use ipc_identify::{identify, Options};
+    println!("| effect | hidden | rate | seeds | named | a second effect named | intervals covering the truth | s per record |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for (name, hidden) in HIDDEN {
+        if only.is_some_and(|o| o != *name) {
+            continue;
+        }
+        let effect = CATALOGUE.iter().find(|e| e.name == *name).expect("a catalogue effect");
+        let mut truth = ModelConfig::nominal();
+        enable_effect(&mut truth, effect);
+        for (spec, v) in effect.params.iter().zip(hidden.iter()) {
+            truth.set(spec.name, *v).unwrap();
+        }
+        for &rate in rates {
+            let (mut named, mut second, mut covered) = (0, 0, vec![0; hidden.len()]);
+            let t0 = std::time::Instant::now();
+            for seed in 1..=seeds {
+                let data = common::lab_episodes(&truth, seed, episodes, 6.0, 1.0 / rate);
+                let id = identify(data, ModelConfig::nominal(), &Options::default()).expect("identify runs");
+                let names: Vec<&str> = id.accepted.iter().map(|a| a.effect.name).collect();
+                let others: Vec<&str> = names.iter().copied().filter(|n| n != name).collect();
+                if names.contains(name) {
+                    named += 1;
+                    let fit = &id.accepted.last().unwrap().fit;
+                    for (i, (spec, t)) in effect.params.iter().zip(hidden.iter()).enumerate() {
+                        if let Some(k) = fit.names.iter().position(|n| *n == spec.name) {
+                            covered[i] += (fit.ci95[k].0..=fit.ci95[k].1).contains(t) as usize;
+                        }
+                    }
+                }
+                second += !others.is_empty() as usize;
+                eprintln!("{name} {rate} Hz seed {seed}: named {names:?}, level {:.3}", id.level);
+            }
+            println!(
+                "| {name} | {hidden:?} | {rate} Hz | {seeds} | {named} of {seeds} | {second} of {seeds} | {} | {:.1} |",
+                covered.iter().map(|c| format!("{c} of {seeds}")).collect::<Vec<_>>().join(", "),
+                t0.elapsed().as_secs_f64() / seeds as f64
             );
         }
     }

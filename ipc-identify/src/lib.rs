@@ -167,8 +167,17 @@ pub struct Identification {
 }
 
 impl Identification {
-    pub fn cause(&self) -> &str {
-        self.accepted.first().map_or("none", |a| a.effect.name)
+    /// What the first round named: one effect, or the parts of a joint candidate joined by '+'
+    /// (the drive chain, "cart_mass+actuator_gain+cart_viscous_friction"); "none".
+    pub fn cause(&self) -> String {
+        let Some(first) = self.accepted.first() else { return "none".to_string() };
+        let parts: Vec<&str> = self
+            .accepted
+            .iter()
+            .take_while(|a| a.gain == first.gain && a.fit.names == first.fit.names)
+            .map(|a| a.effect.name)
+            .collect();
+        parts.join("+")
     }
 }
 
@@ -309,20 +318,33 @@ fn refit_base(exp: &Experiment, current: &ModelConfig, accepted: &[Accepted], tr
 }
 
 /// The accepted effects without those whose every parameter the last joint fit cannot tell from
-/// zero (each 95 % interval contains 0: no friction, no lag, no offset), with the others
-/// refitted jointly from `current` with those at zero; `None` when there is none such, when all
-/// are (nothing would be left to refit), or when the refit fails.
+/// its `nominal` value (each 95 % interval contains it: no friction, no lag, the nominal mass),
+/// with the others refitted jointly from `current` with those at their nominal values; `None`
+/// when there is none such, when all are (nothing would be left to refit), or when the refit
+/// fails.
 fn without_absent_effects(
     exp: &Experiment,
+    nominal: &ModelConfig,
     current: &ModelConfig,
     accepted: &[Accepted],
     train: &[usize],
 ) -> Option<(Vec<Accepted>, ModelConfig)> {
     let fit = &accepted.last()?.fit;
+    // The nominal value of a parameter; the rail-friction curve's is 0 where the nominal model
+    // has none (its numbers are then the paper's, switched off, and the effect switches it on).
+    let off = |name: &str| {
+        let curve = ["friction_F0", "friction_a", "friction_b"].contains(&name);
+        if curve && !nominal.plant.rail_friction.position_dependent {
+            Some(0.0)
+        } else {
+            nominal.get(name)
+        }
+    };
     let absent = |a: &Accepted| {
         !a.effect.params.is_empty()
             && a.effect.params.iter().all(|p| {
-                fit.names.iter().position(|n| *n == p.name).is_some_and(|i| fit.ci95[i].0 <= 0.0 && 0.0 <= fit.ci95[i].1)
+                let Some(at) = off(p.name) else { return false };
+                fit.names.iter().position(|n| *n == p.name).is_some_and(|i| fit.ci95[i].0 <= at && at <= fit.ci95[i].1)
             })
     };
     let (gone, kept): (Vec<Accepted>, Vec<Accepted>) = accepted.iter().cloned().partition(absent);
@@ -331,7 +353,7 @@ fn without_absent_effects(
     }
     let mut cfg = *current;
     for p in gone.iter().flat_map(|a| a.effect.params.iter()) {
-        cfg.set(p.name, 0.0).ok()?;
+        cfg.set(p.name, off(p.name)?).ok()?;
     }
     let mut specs: Vec<ParamSpec> = Vec::new();
     for p in kept.iter().flat_map(|a| a.effect.params.iter()) {
@@ -987,12 +1009,12 @@ pub fn identify_with_progress(
         accepted: accepted.len(),
         screened: 0,
     });
-    // Effects the final joint fit cannot tell from absent are not named: a joint proposal is
-    // accepted as a whole, and a member that only rode along (a drive lag fitted to 0.0000 s
-    // beside the friction that did the work), or that later effects made redundant, would be
-    // named with all its parameters zero within their intervals. The rest are refitted without
-    // it; the level and the statement are the refit's.
-    if let Some((kept, refit)) = without_absent_effects(&exp, &current, &accepted, &train) {
+    // Effects the final joint fit cannot tell from the nominal model are not named: a joint
+    // proposal is accepted as a whole, and a member that only rode along (a drive lag fitted to
+    // 0.0000 s beside the friction that did the work), or that later effects made redundant,
+    // would be named with every parameter at its nominal value within its interval. The rest are
+    // refitted without it; the level and the statement are the refit's.
+    if let Some((kept, refit)) = without_absent_effects(&exp, &nominal, &current, &accepted, &train) {
         accepted = kept;
         current = refit;
         let (_, u) = exp.residuals_from(&current, &validation, &current_u).ok_or(IdentifyError::NominalNotSimulable)?;
