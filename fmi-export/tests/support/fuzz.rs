@@ -41,7 +41,20 @@ use std::sync::{Mutex, Once};
 
 #[path = "fuzz_common.rs"]
 mod common;
+use common::{Array, ArrayOutcome, ArrayRead, ErrorLog, Ledger, Trajectory, Version};
 pub use common::{settings, Rng};
+
+/// FMI 2.0's statuses for the oracle's shared part.
+pub struct Fmi2;
+
+impl Version for Fmi2 {
+    type Status = fmi2Status;
+    const WARNING: fmi2Status = fmi2Status_fmi2Warning;
+    const ERROR: fmi2Status = fmi2Status_fmi2Error;
+    const ERROR_NAME: &'static str = "fmi2Error";
+    const FATAL_NAME: &'static str = "fmi2Fatal";
+    const FUZZER: &'static str = "fuzz";
+}
 
 /// The exported C functions of one FMU.
 pub struct Api {
@@ -147,8 +160,8 @@ macro_rules! fmi2_api {
 
 struct Capture;
 static CAPTURE: Capture = Capture;
-/// (errors, panics reported, the last error message) by instance name.
-static COUNTS: Mutex<BTreeMap<String, (u64, Vec<String>, String)>> = Mutex::new(BTreeMap::new());
+/// The error messages by instance name.
+static COUNTS: Mutex<BTreeMap<String, ErrorLog>> = Mutex::new(BTreeMap::new());
 
 impl log::Log for Capture {
     fn enabled(&self, _: &log::Metadata) -> bool {
@@ -159,18 +172,12 @@ impl log::Log for Capture {
             return;
         }
         let mut c = COUNTS.lock().unwrap_or_else(|e| e.into_inner());
-        let e = c.entry(r.target().to_string()).or_default();
-        e.0 += 1;
-        let text = r.args().to_string();
-        if text.contains("panic caught") {
-            e.1.push(text.clone());
-        }
-        e.2 = text;
+        c.entry(r.target().to_string()).or_default().record(r.args().to_string());
     }
     fn flush(&self) {}
 }
 
-fn error_count(name: &str) -> (u64, Vec<String>, String) {
+fn error_log(name: &str) -> ErrorLog {
     COUNTS.lock().unwrap_or_else(|e| e.into_inner()).get(name).cloned().unwrap_or_default()
 }
 
@@ -330,15 +337,12 @@ struct Fuzz<'a> {
     /// Largest h the run uses for ordinary steps (absurd ones come on top).
     max_h: f64,
     report: Report,
-    trace: Vec<String>,
-    seed: u64,
+    ledger: Ledger<Fmi2>,
     /// Model Exchange instances (else Co-Simulation).
     me: bool,
-    /// Last continuous states and event indicators read in Continuous-Time or Event Mode.
-    x: Vec<f64>,
-    z: Vec<f64>,
-    /// Last derivatives read, for the explicit Euler steps of [`Fuzz::integrator_step`].
-    dx: Vec<f64>,
+    /// The states, derivatives (for the explicit Euler steps of [`Fuzz::integrator_step`]) and
+    /// event indicators last read.
+    seen: Trajectory,
     /// Within an integrator step: declared array sizes and valid pointers only.
     careful: bool,
     /// The next time event the FMU announced, and whether the master has since set a time
@@ -349,18 +353,12 @@ struct Fuzz<'a> {
 
 impl<'a> Fuzz<'a> {
     fn fail(&self, what: String) -> ! {
-        let tail: Vec<&String> = self.trace.iter().rev().take(12).collect();
-        panic!(
-            "fuzz seed {} call {}: {what}\nlast calls (newest first):\n  {}",
-            self.seed,
-            self.report.calls,
-            tail.iter().map(|s| s.as_str()).collect::<Vec<_>>().join("\n  ")
-        );
+        self.ledger.fail(what)
     }
 
     fn instantiate(&mut self) {
         self.report.instances += 1;
-        self.name = format!("fuzz-{}-{}", self.seed, self.report.instances);
+        self.name = format!("fuzz-{}-{}", self.ledger.seed, self.report.instances);
         let n = CString::new(self.name.clone()).unwrap();
         let logging = self.rng.chance(0.5) as fmi2Boolean;
         let c = unsafe {
@@ -380,9 +378,7 @@ impl<'a> Fuzz<'a> {
         self.c = c;
         self.state = Instantiated;
         self.time = 0.0;
-        self.x.clear();
-        self.z.clear();
-        self.dx.clear();
+        self.seen.clear();
         self.next_event = None;
         self.skipped_event = false;
     }
@@ -396,45 +392,22 @@ impl<'a> Fuzz<'a> {
     }
 
     fn free(&mut self) {
-        for (mut s, _, _) in std::mem::take(&mut self.saved) {
-            unsafe { (self.api.free_fmu_state)(self.c, &mut s) };
-        }
-        unsafe { (self.api.free_instance)(self.c) };
+        let saved = std::mem::take(&mut self.saved);
+        unsafe { common::free_instance(self.c, saved, self.api.free_fmu_state, self.api.free_instance) };
         self.c = null_mut();
     }
 
-    /// Judge the status of a call of kind `call` (`valid`: its arguments were all valid).
+    /// Judge the status of a call of kind `call` (the shared rules, [`Ledger::judge`]).
     fn judge(&mut self, call: Call, label: &str, status: fmi2Status, errors_before: u64) -> fmi2Status {
-        self.report.calls += 1;
-        let f = self.report.by_function.entry(label.split('(').next().unwrap_or(label).to_string()).or_default();
-        f.0 += 1;
-        f.1 += (status == fmi2Status_fmi2Error) as u64;
-        self.trace.push(format!("{label} in {:?} -> {status}", self.state));
-        if self.trace.len() > 64 {
-            self.trace.drain(..32);
-        }
-        let (errors, panics, _) = error_count(&self.name);
-        if !panics.is_empty() {
-            self.fail(format!("a panic was caught at the boundary: {}", panics[0]));
-        }
-        if status > fmi2Status_fmi2Error {
-            self.fail(format!("{label} returned status {status} (never fmi2Fatal or beyond)"));
-        }
-        if allowed(call, self.state, self.me) == Some(false) && status != fmi2Status_fmi2Error {
-            self.fail(format!("{label} is not allowed in {:?} but returned {status}", self.state));
-        }
-        if status == fmi2Status_fmi2Error {
-            self.report.errors += 1;
-            if errors == errors_before {
-                self.fail(format!("{label} returned fmi2Error without an error message"));
-            }
+        let allowed = allowed(call, self.state, self.me);
+        if self.ledger.judge(label, self.state, status, allowed, &error_log(&self.name), errors_before) {
             self.state = Error;
         }
         status
     }
 
     fn errors_now(&self) -> u64 {
-        error_count(&self.name).0
+        error_log(&self.name).errors
     }
 
     fn pick_vrs(&mut self, want: Option<&'static str>) -> Vec<u32> {
@@ -594,7 +567,7 @@ impl<'a> Fuzz<'a> {
         let s = self.judge(Call::Get, &label, s, e0);
         // Model Exchange outputs follow what the master set and may be beyond what the
         // model represents: refused then, saying so.
-        let beyond = self.me && kind == "Real" && error_count(&self.name).2.contains("is not finite");
+        let beyond = self.me && kind == "Real" && error_log(&self.name).not_finite();
         if valid && allowed(Call::Get, state, self.me) == Some(true) && s > 1 && !beyond {
             self.fail(format!("{label} of valid value references failed in {state:?}"));
         }
@@ -743,18 +716,12 @@ impl<'a> Fuzz<'a> {
         }
     }
 
-    /// An array length as a fuzzer picks it: mostly the declared `n`, sometimes one off, zero
-    /// or absurd (the FMU must refuse those before it writes anything).
+    /// The declared `n` within an integrator step, else as [`Rng::array_len`] picks it.
     fn array_len(&mut self, n: usize) -> usize {
         if self.careful {
-            return n;
-        }
-        match self.rng.below(20) {
-            0 => 0,
-            1 => n + 1,
-            2 => n.saturating_sub(1),
-            3 => n + 1000,
-            _ => n,
+            n
+        } else {
+            self.rng.array_len(n)
         }
     }
 
@@ -782,15 +749,15 @@ impl<'a> Fuzz<'a> {
             Call::SetStates => {
                 // An explicit Euler step from the last states read (time and states together,
                 // as an integrator sets them), or anything.
-                let polite = self.x.len() == nx && (self.careful || self.rng.chance(0.8));
+                let polite = self.seen.x.len() == nx && (self.careful || self.rng.chance(0.8));
                 let (x, h) = if polite {
                     // Not beyond the announced time event, as an integrator stops there.
                     let h = self.rng.log_uniform(-5.0, -2.0);
                     let h = self.next_event.map_or(h, |te| h.min((te - self.time).max(0.0)));
-                    let x: Vec<f64> = if self.dx.len() == nx {
-                        self.x.iter().zip(&self.dx).map(|(x, dx)| x + h * dx).collect()
+                    let x: Vec<f64> = if self.seen.dx.len() == nx {
+                        self.seen.x.iter().zip(&self.seen.dx).map(|(x, dx)| x + h * dx).collect()
                     } else {
-                        self.x.iter().map(|x| x * (1.0 + 1e-4 * (self.rng.unit() - 0.5))).collect()
+                        self.seen.x.iter().map(|x| x * (1.0 + 1e-4 * (self.rng.unit() - 0.5))).collect()
                     };
                     (x, h)
                 } else {
@@ -818,7 +785,7 @@ impl<'a> Fuzz<'a> {
                             "{label} with a wrong size, a null pointer or a non-finite value returned {s}"
                         ));
                     }
-                    self.x = x;
+                    self.seen.x = x;
                 } else if valid && polite && allowed_here == Some(true) {
                     self.fail(format!("{label} of finite states near the last ones failed in {state:?}"));
                 }
@@ -869,7 +836,7 @@ impl<'a> Fuzz<'a> {
                     self.report.events_with_new_states += (info.valuesOfContinuousStatesChanged == 1) as u64;
                     self.report.time_events += (info.nextEventTimeDefined == 1) as u64;
                     // New states: the integrator restarts from the FMU's values.
-                    self.x.clear();
+                    self.seen.x.clear();
                 }
             }
             Call::EnterCt => {
@@ -877,7 +844,7 @@ impl<'a> Fuzz<'a> {
                 if self.judge(call, "fmi2EnterContinuousTimeMode", s, e0) <= 1 {
                     self.state = ContinuousTime;
                     self.report.continuous_time_entered += 1;
-                    self.z.clear();
+                    self.seen.z.clear();
                 }
             }
             Call::Completed => {
@@ -914,60 +881,39 @@ impl<'a> Fuzz<'a> {
     fn model_exchange_array(&mut self, call: Call, nx: usize, nz: usize, e0: u64) {
         let (c, api) = (self.c, self.api);
         let state = self.state;
-        let (name, declared, f) = match call {
-            Call::GetDerivatives => ("fmi2GetDerivatives", nx, api.get_derivatives),
-            Call::GetIndicators => ("fmi2GetEventIndicators", nz, api.get_event_indicators),
-            Call::GetStates => ("fmi2GetContinuousStates", nx, api.get_continuous_states),
-            _ => ("fmi2GetNominalsOfContinuousStates", nx, api.get_nominals),
+        let (name, array, declared, f) = match call {
+            Call::GetDerivatives => ("fmi2GetDerivatives", Array::Derivatives, nx, api.get_derivatives),
+            Call::GetIndicators => ("fmi2GetEventIndicators", Array::EventIndicators, nz, api.get_event_indicators),
+            Call::GetStates => ("fmi2GetContinuousStates", Array::ContinuousStates, nx, api.get_continuous_states),
+            _ => ("fmi2GetNominalsOfContinuousStates", Array::Nominals, nx, api.get_nominals),
         };
         let n = self.array_len(declared);
         let mut out = vec![f64::NAN; n];
-        let null_arg = n > 0 && !self.careful && self.rng.chance(0.02);
-        let ptr = if null_arg { null_mut() } else { out.as_mut_ptr() };
-        let s = unsafe { f(c, ptr, n) };
+        let null = n > 0 && !self.careful && self.rng.chance(0.02);
+        let ptr = if null { null_mut() } else { out.as_mut_ptr() };
+        let status = unsafe { f(c, ptr, n) };
         let label = format!("{name}({n} of {declared}) at t = {}", self.time);
-        let s = self.judge(call, &label, s, e0);
-        let valid = n == declared && !null_arg;
-        if s <= 1 {
-            if !valid {
-                self.fail(format!("{label} with a wrong size or a null pointer returned {s}"));
-            }
-            if let Some(v) = out.iter().find(|v| !v.is_finite()) {
-                self.fail(format!("{label} returned {v}, not finite (in {state:?})"));
-            }
-            match call {
-                Call::GetNominals if out.iter().any(|v| *v <= 0.0) => {
-                    self.fail(format!("{label} returned a nominal <= 0: {out:?}"))
+        let status = self.judge(call, &label, status, e0);
+        let read = ArrayRead { array, label: &label, status, n, declared, null, out };
+        let required = allowed(call, state, self.me) == Some(true) && state != Error;
+        let between_events = matches!(state, Event | ContinuousTime);
+        let name = &self.name;
+        let outcome = self.seen.judge_array::<Fmi2>(read, state, between_events, state == ContinuousTime, required, || {
+            error_log(name).not_finite()
+        });
+        match outcome {
+            Err(breach) => self.fail(breach),
+            Ok(ArrayOutcome::Derivatives) => self.report.derivatives_ok += 1,
+            Ok(ArrayOutcome::StateEvent) => {
+                // A state event: handle it as a master does, in Event Mode.
+                self.report.state_events += 1;
+                let e0 = self.errors_now();
+                let s = unsafe { (api.enter_event_mode)(c) };
+                if self.judge(Call::EnterEvent, "fmi2EnterEventMode", s, e0) <= 1 {
+                    self.state = Event;
                 }
-                Call::GetDerivatives => {
-                    self.report.derivatives_ok += 1;
-                    self.dx = out;
-                }
-                Call::GetStates if matches!(state, Event | ContinuousTime) => self.x = out,
-                Call::GetIndicators if state == ContinuousTime => {
-                    let crossed =
-                        self.z.len() == out.len() && self.z.iter().zip(&out).any(|(a, b)| (*a > 0.0) != (*b > 0.0));
-                    self.z = out;
-                    if crossed {
-                        // A state event: handle it as a master does, in Event Mode.
-                        self.report.state_events += 1;
-                        let e0 = self.errors_now();
-                        let s = unsafe { (api.enter_event_mode)(c) };
-                        if self.judge(Call::EnterEvent, "fmi2EnterEventMode", s, e0) <= 1 {
-                            self.state = Event;
-                        }
-                    }
-                }
-                _ => {}
             }
-        } else if valid
-            && allowed(call, state, self.me) == Some(true)
-            && state != Error
-            && !error_count(&self.name).2.contains("is not finite")
-        {
-            // Derivatives and indicators may fail for parameters, inputs or states beyond what
-            // the model represents (logged, saying so); the others only read.
-            self.fail(format!("{label} with the declared size failed in {state:?}"));
+            Ok(ArrayOutcome::Nothing) => {}
         }
     }
 
@@ -979,7 +925,7 @@ impl<'a> Fuzz<'a> {
         let nx = self.info.continuous_states().len();
         let nz = self.info.model_exchange.map_or(0, |m| m.event_indicators);
         let mut calls = vec![Call::GetDerivatives, Call::SetStates, Call::GetIndicators, Call::Completed];
-        if self.x.len() != nx {
+        if self.seen.x.len() != nx {
             calls.insert(0, Call::GetStates);
         }
         for call in calls {
@@ -1077,18 +1023,15 @@ fn run_on(api: &Api, info: &'static ModelInfo, seed: u64, calls: u64, max_h: f64
         saved: Vec::new(),
         max_h,
         report: Report::default(),
-        trace: Vec::new(),
-        seed,
+        ledger: Ledger::new(seed),
         me,
-        x: Vec::new(),
-        z: Vec::new(),
-        dx: Vec::new(),
+        seen: Trajectory::default(),
         careful: false,
         next_event: None,
         skipped_event: false,
     };
     f.instantiate();
-    while f.report.calls < calls {
+    while f.ledger.calls < calls {
         // A fresh instance now and then, and more often once in the Error state.
         if f.rng.chance(if f.state == Error { 0.2 } else { 0.002 }) {
             f.free();
@@ -1111,5 +1054,8 @@ fn run_on(api: &Api, info: &'static ModelInfo, seed: u64, calls: u64, max_h: f64
         f.one_call();
     }
     f.free();
+    f.report.calls = f.ledger.calls;
+    f.report.errors = f.ledger.errors;
+    f.report.by_function = std::mem::take(&mut f.ledger.by_function);
     f.report
 }

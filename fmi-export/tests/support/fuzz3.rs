@@ -37,6 +37,7 @@
 
 #[path = "fuzz_common.rs"]
 mod common;
+use common::{Array, ArrayOutcome, ArrayRead, ErrorLog, Ledger, Trajectory, Version};
 pub use common::{settings, Rng};
 
 use fmi_export::fmi3::binding::*;
@@ -48,7 +49,7 @@ use std::sync::Mutex;
 
 type Get<T> = unsafe extern "C" fn(fmi3Instance, *const u32, usize, *mut T, usize) -> fmi3Status;
 type Set<T> = unsafe extern "C" fn(fmi3Instance, *const u32, usize, *const T, usize) -> fmi3Status;
-type Array = unsafe extern "C" fn(fmi3Instance, *mut f64, usize) -> fmi3Status;
+type GetArray = unsafe extern "C" fn(fmi3Instance, *mut f64, usize) -> fmi3Status;
 
 /// The exported FMI 3.0 C functions of one FMU.
 pub struct Api {
@@ -123,10 +124,10 @@ pub struct Api {
         unsafe extern "C" fn(fmi3Instance, fmi3Boolean, *mut fmi3Boolean, *mut fmi3Boolean) -> fmi3Status,
     pub set_time: unsafe extern "C" fn(fmi3Instance, f64) -> fmi3Status,
     pub set_continuous_states: unsafe extern "C" fn(fmi3Instance, *const f64, usize) -> fmi3Status,
-    pub get_derivatives: Array,
-    pub get_event_indicators: Array,
-    pub get_continuous_states: Array,
-    pub get_nominals: Array,
+    pub get_derivatives: GetArray,
+    pub get_event_indicators: GetArray,
+    pub get_continuous_states: GetArray,
+    pub get_nominals: GetArray,
     pub get_number_of_event_indicators: unsafe extern "C" fn(fmi3Instance, *mut usize) -> fmi3Status,
     pub get_number_of_continuous_states: unsafe extern "C" fn(fmi3Instance, *mut usize) -> fmi3Status,
 }
@@ -178,13 +179,24 @@ macro_rules! fmi3_api {
     }};
 }
 
+/// FMI 3.0's statuses for the oracle's shared part.
+pub struct Fmi3;
+
+impl Version for Fmi3 {
+    type Status = fmi3Status;
+    const WARNING: fmi3Status = fmi3Warning;
+    const ERROR: fmi3Status = fmi3Error;
+    const ERROR_NAME: &'static str = "fmi3Error";
+    const FATAL_NAME: &'static str = "fmi3Fatal";
+    const FUZZER: &'static str = "fuzz3";
+}
+
 // ------------------------------------------------------------------------------------------
 // Log capture: FMI 3.0's logger is an ordinary C function (no varargs), so it is written here.
 // ------------------------------------------------------------------------------------------
 
-/// (error messages, panics reported, the last error message) of one instance, behind its
-/// environment pointer.
-type Log = Mutex<(u64, Vec<String>, String)>;
+/// The error messages of one instance, behind its environment pointer.
+type Log = Mutex<ErrorLog>;
 
 unsafe extern "C" fn log_message(env: fmi3InstanceEnvironment, status: fmi3Status, _: fmi3String, message: fmi3String) {
     if env.is_null() || status < fmi3Error {
@@ -196,12 +208,7 @@ unsafe extern "C" fn log_message(env: fmi3InstanceEnvironment, status: fmi3Statu
     } else {
         unsafe { CStr::from_ptr(message) }.to_string_lossy().into_owned()
     };
-    let mut l = log.lock().unwrap_or_else(|e| e.into_inner());
-    l.0 += 1;
-    if text.contains("panic caught") {
-        l.1.push(text.clone());
-    }
-    l.2 = text;
+    log.lock().unwrap_or_else(|e| e.into_inner()).record(text);
 }
 
 // ------------------------------------------------------------------------------------------
@@ -363,13 +370,10 @@ struct Fuzz<'a> {
     time: f64,
     saved: Vec<(fmi3FMUState, St, f64)>,
     report: Report,
-    trace: Vec<String>,
-    seed: u64,
+    ledger: Ledger<Fmi3>,
     nx: usize,
     nz: usize,
-    x: Vec<f64>,
-    dx: Vec<f64>,
-    z: Vec<f64>,
+    seen: Trajectory,
     careful: bool,
     next_event: Option<f64>,
     skipped_event: bool,
@@ -377,23 +381,21 @@ struct Fuzz<'a> {
 
 impl<'a> Fuzz<'a> {
     fn fail(&self, what: String) -> ! {
-        let tail: Vec<&String> = self.trace.iter().rev().take(12).collect();
-        panic!(
-            "fuzz3 seed {} call {}: {what}\nlast calls (newest first):\n  {}",
-            self.seed,
-            self.report.calls,
-            tail.iter().map(|s| s.as_str()).collect::<Vec<_>>().join("\n  ")
-        );
+        self.ledger.fail(what)
+    }
+
+    fn error_log(&self) -> ErrorLog {
+        self.log.lock().unwrap_or_else(|e| e.into_inner()).clone()
     }
 
     fn errors_now(&self) -> u64 {
-        self.log.lock().unwrap_or_else(|e| e.into_inner()).0
+        self.log.lock().unwrap_or_else(|e| e.into_inner()).errors
     }
 
     fn instantiate(&mut self) {
         self.report.instances += 1;
-        *self.log.lock().unwrap() = (0, Vec::new(), String::new());
-        let name = CString::new(format!("fuzz3-{}-{}", self.seed, self.report.instances)).unwrap();
+        *self.log.lock().unwrap() = ErrorLog::default();
+        let name = CString::new(format!("fuzz3-{}-{}", self.ledger.seed, self.report.instances)).unwrap();
         let env = &*self.log as *const Log as fmi3InstanceEnvironment;
         let logging = self.rng.chance(0.5);
         let c = unsafe {
@@ -434,60 +436,32 @@ impl<'a> Fuzz<'a> {
     }
 
     fn forget_trajectory(&mut self) {
-        self.x.clear();
-        self.dx.clear();
-        self.z.clear();
+        self.seen.clear();
         self.next_event = None;
         self.skipped_event = false;
     }
 
     fn free(&mut self) {
-        for (mut s, _, _) in std::mem::take(&mut self.saved) {
-            unsafe { (self.api.free_fmu_state)(self.c, &mut s) };
-        }
-        unsafe { (self.api.free_instance)(self.c) };
+        let saved = std::mem::take(&mut self.saved);
+        unsafe { common::free_instance(self.c, saved, self.api.free_fmu_state, self.api.free_instance) };
         self.c = null_mut();
     }
 
+    /// Judge the status of a call of kind `call` (the shared rules, [`Ledger::judge`]).
     fn judge(&mut self, call: Call, label: &str, status: fmi3Status, errors_before: u64) -> fmi3Status {
-        self.report.calls += 1;
-        let f = self.report.by_function.entry(label.split('(').next().unwrap_or(label).to_string()).or_default();
-        f.0 += 1;
-        f.1 += (status == fmi3Error) as u64;
-        self.trace.push(format!("{label} in {:?} -> {status}", self.state));
-        if self.trace.len() > 64 {
-            self.trace.drain(..32);
-        }
-        let (errors, panics, _) = self.log.lock().unwrap_or_else(|e| e.into_inner()).clone();
-        if !panics.is_empty() {
-            self.fail(format!("a panic was caught at the boundary: {}", panics[0]));
-        }
-        if status > fmi3Error {
-            self.fail(format!("{label} returned status {status} (never fmi3Fatal or beyond)"));
-        }
-        if allowed(call, self.state, self.me) == Some(false) && status != fmi3Error {
-            self.fail(format!("{label} is not allowed in {:?} but returned {status}", self.state));
-        }
-        if status == fmi3Error {
-            self.report.errors += 1;
-            if errors == errors_before {
-                self.fail(format!("{label} returned fmi3Error without an error message"));
-            }
+        let allowed = allowed(call, self.state, self.me);
+        if self.ledger.judge(label, self.state, status, allowed, &self.error_log(), errors_before) {
             self.state = Error;
         }
         status
     }
 
+    /// The declared `n` within an integrator step, else as [`Rng::array_len`] picks it.
     fn array_len(&mut self, n: usize) -> usize {
         if self.careful {
-            return n;
-        }
-        match self.rng.below(20) {
-            0 => 0,
-            1 => n + 1,
-            2 => n.saturating_sub(1),
-            3 => n + 1000,
-            _ => n,
+            n
+        } else {
+            self.rng.array_len(n)
         }
     }
 
@@ -656,9 +630,7 @@ impl<'a> Fuzz<'a> {
         }
         // Model Exchange outputs follow what the master set and may be beyond what the
         // model represents: refused then, saying so.
-        let beyond = self.me
-            && kind == "Float64"
-            && self.log.lock().unwrap_or_else(|e| e.into_inner()).2.contains("is not finite");
+        let beyond = self.me && kind == "Float64" && self.error_log().not_finite();
         if valid && nv == n && allowed(Call::Get, state, self.me) == Some(true) && s > 1 && !beyond {
             self.fail(format!("{label} of valid value references failed in {state:?}"));
         }
@@ -884,7 +856,7 @@ impl<'a> Fuzz<'a> {
                 }
             }
             Call::SetStates => {
-                let polite = self.x.len() == self.nx && (self.careful || self.rng.chance(0.8));
+                let polite = self.seen.x.len() == self.nx && (self.careful || self.rng.chance(0.8));
                 let x: Vec<f64> = if polite {
                     let h = self.rng.log_uniform(-5.0, -2.0);
                     let h = self.next_event.map_or(h, |te| h.min((te - self.time).max(0.0)));
@@ -895,10 +867,10 @@ impl<'a> Fuzz<'a> {
                         return;
                     }
                     self.time_set(t);
-                    if self.dx.len() == self.nx {
-                        self.x.iter().zip(&self.dx).map(|(x, dx)| x + h * dx).collect()
+                    if self.seen.dx.len() == self.nx {
+                        self.seen.x.iter().zip(&self.seen.dx).map(|(x, dx)| x + h * dx).collect()
                     } else {
-                        self.x.clone()
+                        self.seen.x.clone()
                     }
                 } else {
                     let n = self.array_len(self.nx);
@@ -913,7 +885,7 @@ impl<'a> Fuzz<'a> {
                     if !valid {
                         self.fail(format!("{label} with a wrong size or a non-finite value returned {s}"));
                     }
-                    self.x = x;
+                    self.seen.x = x;
                 } else if valid && polite && allowed_here == Some(true) {
                     self.fail(format!("{label} of finite states near the last ones failed in {state:?}"));
                 }
@@ -945,7 +917,7 @@ impl<'a> Fuzz<'a> {
                     self.next_event = defined.then_some(te);
                     self.skipped_event = self.skipped_event && defined && te < self.time;
                     if values_changed {
-                        self.x.clear();
+                        self.seen.x.clear();
                     }
                 }
             }
@@ -954,7 +926,7 @@ impl<'a> Fuzz<'a> {
                 if self.judge(call, "fmi3EnterContinuousTimeMode", s, e0) <= 1 {
                     self.state = ContinuousTime;
                     self.report.continuous_time_entered += 1;
-                    self.z.clear();
+                    self.seen.z.clear();
                 }
             }
             Call::Completed => {
@@ -979,51 +951,37 @@ impl<'a> Fuzz<'a> {
     fn array(&mut self, call: Call, e0: u64) {
         let (c, api) = (self.c, self.api);
         let state = self.state;
-        let (name, declared, f) = match call {
-            Call::GetDerivatives => ("fmi3GetContinuousStateDerivatives", self.nx, api.get_derivatives),
-            Call::GetIndicators => ("fmi3GetEventIndicators", self.nz, api.get_event_indicators),
-            Call::GetStates => ("fmi3GetContinuousStates", self.nx, api.get_continuous_states),
-            _ => ("fmi3GetNominalsOfContinuousStates", self.nx, api.get_nominals),
+        let (name, array, declared, f) = match call {
+            Call::GetDerivatives => {
+                ("fmi3GetContinuousStateDerivatives", Array::Derivatives, self.nx, api.get_derivatives)
+            }
+            Call::GetIndicators => ("fmi3GetEventIndicators", Array::EventIndicators, self.nz, api.get_event_indicators),
+            Call::GetStates => ("fmi3GetContinuousStates", Array::ContinuousStates, self.nx, api.get_continuous_states),
+            _ => ("fmi3GetNominalsOfContinuousStates", Array::Nominals, self.nx, api.get_nominals),
         };
         let n = self.array_len(declared);
         let mut out = vec![f64::NAN; n];
-        let null_arg = n > 0 && !self.careful && self.rng.chance(0.02);
-        let ptr = if null_arg { null_mut() } else { out.as_mut_ptr() };
-        let s = unsafe { f(c, ptr, n) };
+        let null = n > 0 && !self.careful && self.rng.chance(0.02);
+        let ptr = if null { null_mut() } else { out.as_mut_ptr() };
+        let status = unsafe { f(c, ptr, n) };
         let label = format!("{name}({n} of {declared}) at t = {}", self.time);
-        let s = self.judge(call, &label, s, e0);
-        let valid = n == declared && !null_arg;
-        if s <= 1 {
-            if !valid {
-                self.fail(format!("{label} with a wrong size or a null pointer returned {s}"));
+        let status = self.judge(call, &label, status, e0);
+        let read = ArrayRead { array, label: &label, status, n, declared, null, out };
+        // The table leaves the error state open (`allowed`), so nothing is required there.
+        let required = allowed(call, state, self.me) == Some(true) && state != Error;
+        let between_events = matches!(state, Event | ContinuousTime);
+        let log = &self.log;
+        let outcome = self.seen.judge_array::<Fmi3>(read, state, between_events, state == ContinuousTime, required, || {
+            log.lock().unwrap_or_else(|e| e.into_inner()).not_finite()
+        });
+        match outcome {
+            Err(breach) => self.fail(breach),
+            Ok(ArrayOutcome::Derivatives) => self.report.derivatives_ok += 1,
+            Ok(ArrayOutcome::StateEvent) => {
+                self.report.state_events += 1;
+                self.enter_event_mode();
             }
-            if let Some(v) = out.iter().find(|v| !v.is_finite()) {
-                self.fail(format!("{label} returned {v}, not finite (in {state:?})"));
-            }
-            match call {
-                Call::GetNominals if out.iter().any(|v| *v <= 0.0) => {
-                    self.fail(format!("{label}: a nominal <= 0: {out:?}"))
-                }
-                Call::GetDerivatives => {
-                    self.report.derivatives_ok += 1;
-                    self.dx = out;
-                }
-                Call::GetStates if matches!(state, Event | ContinuousTime) => self.x = out,
-                Call::GetIndicators if state == ContinuousTime => {
-                    let crossed =
-                        self.z.len() == out.len() && self.z.iter().zip(&out).any(|(a, b)| (*a > 0.0) != (*b > 0.0));
-                    self.z = out;
-                    if crossed {
-                        self.report.state_events += 1;
-                        self.enter_event_mode();
-                    }
-                }
-                _ => {}
-            }
-        } else if valid && allowed(call, state, self.me) == Some(true) && !self.log.lock().unwrap_or_else(|e| e.into_inner()).2.contains("is not finite") {
-            // Derivatives and indicators may fail for parameters, inputs or states beyond what
-            // the model represents (logged, saying so).
-            self.fail(format!("{label} with the declared size failed in {state:?}"));
+            Ok(ArrayOutcome::Nothing) => {}
         }
     }
 
@@ -1031,7 +989,7 @@ impl<'a> Fuzz<'a> {
     fn integrator_step(&mut self) {
         self.careful = true;
         let mut calls = vec![Call::GetDerivatives, Call::SetStates, Call::GetIndicators, Call::Completed];
-        if self.x.len() != self.nx {
+        if self.seen.x.len() != self.nx {
             calls.insert(0, Call::GetStates);
         }
         for call in calls {
@@ -1076,19 +1034,16 @@ pub fn run(api: &Api, info: &'static ModelInfo, seed: u64, calls: u64, model_exc
         time: 0.0,
         saved: Vec::new(),
         report: Report::default(),
-        trace: Vec::new(),
-        seed,
+        ledger: Ledger::new(seed),
         nx: info.continuous_states().len(),
         nz: info.model_exchange.map_or(0, |m| m.event_indicators),
-        x: Vec::new(),
-        dx: Vec::new(),
-        z: Vec::new(),
+        seen: Trajectory::default(),
         careful: false,
         next_event: None,
         skipped_event: false,
     };
     f.instantiate();
-    while f.report.calls < calls {
+    while f.ledger.calls < calls {
         if f.rng.chance(if f.state == Error { 0.2 } else { 0.002 }) {
             f.free();
             f.instantiate();
@@ -1108,5 +1063,8 @@ pub fn run(api: &Api, info: &'static ModelInfo, seed: u64, calls: u64, model_exc
         f.one_call();
     }
     f.free();
+    f.report.calls = f.ledger.calls;
+    f.report.errors = f.ledger.errors;
+    f.report.by_function = std::mem::take(&mut f.ledger.by_function);
     f.report
 }
