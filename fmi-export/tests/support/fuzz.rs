@@ -29,7 +29,8 @@
 //! Initialization Mode (the standard's table leaves it open, the Reference FMUs refuse it,
 //! this FMU answers it), so the oracle accepts either answer there.
 //!
-//! The random numbers and arguments are `fuzz_common.rs`'s, shared with the FMI 3.0 fuzzer.
+//! The random numbers and arguments, the rules every call's status is judged by and the judging
+//! of the array getters are `fuzz_common.rs`'s, shared with the FMI 3.0 fuzzer.
 #![allow(dead_code, non_upper_case_globals)]
 
 use fmi_export::binding::*;
@@ -41,8 +42,8 @@ use std::sync::{Mutex, Once};
 
 #[path = "fuzz_common.rs"]
 mod common;
-use common::{Array, ArrayOutcome, ArrayRead, ErrorLog, Ledger, Trajectory, Version};
 pub use common::{settings, Rng};
+use common::{Array, ArrayGetter, ArrayOutcome, ArrayRead, ErrorLog, Ledger, Trajectory, Version};
 
 /// FMI 2.0's statuses for the oracle's shared part.
 pub struct Fmi2;
@@ -51,9 +52,7 @@ impl Version for Fmi2 {
     type Status = fmi2Status;
     const WARNING: fmi2Status = fmi2Status_fmi2Warning;
     const ERROR: fmi2Status = fmi2Status_fmi2Error;
-    const ERROR_NAME: &'static str = "fmi2Error";
-    const FATAL_NAME: &'static str = "fmi2Fatal";
-    const FUZZER: &'static str = "fuzz";
+    const PREFIX: &'static str = "fmi2";
 }
 
 /// The exported C functions of one FMU.
@@ -881,27 +880,26 @@ impl<'a> Fuzz<'a> {
     fn model_exchange_array(&mut self, call: Call, nx: usize, nz: usize, e0: u64) {
         let (c, api) = (self.c, self.api);
         let state = self.state;
-        let (name, array, declared, f) = match call {
+        let (name, array, declared, get) = match call {
             Call::GetDerivatives => ("fmi2GetDerivatives", Array::Derivatives, nx, api.get_derivatives),
             Call::GetIndicators => ("fmi2GetEventIndicators", Array::EventIndicators, nz, api.get_event_indicators),
             Call::GetStates => ("fmi2GetContinuousStates", Array::ContinuousStates, nx, api.get_continuous_states),
             _ => ("fmi2GetNominalsOfContinuousStates", Array::Nominals, nx, api.get_nominals),
         };
-        let n = self.array_len(declared);
-        let mut out = vec![f64::NAN; n];
-        let null = n > 0 && !self.careful && self.rng.chance(0.02);
-        let ptr = if null { null_mut() } else { out.as_mut_ptr() };
-        let status = unsafe { f(c, ptr, n) };
-        let label = format!("{name}({n} of {declared}) at t = {}", self.time);
-        let status = self.judge(call, &label, status, e0);
-        let read = ArrayRead { array, label: &label, status, n, declared, null, out };
+        let getter = ArrayGetter { name, array, declared, get };
+        let read = unsafe { ArrayRead::call(&mut self.rng, self.careful, c, getter, self.time) };
+        self.judge(call, &read.label, read.status, e0);
         let required = allowed(call, state, self.me) == Some(true) && state != Error;
-        let between_events = matches!(state, Event | ContinuousTime);
         let name = &self.name;
-        let outcome = self.seen.judge_array::<Fmi2>(read, state, between_events, state == ContinuousTime, required, || {
-            error_log(name).not_finite()
-        });
-        match outcome {
+        let not_finite = || error_log(name).not_finite();
+        match self.seen.judge_array::<Fmi2>(
+            read,
+            state,
+            matches!(state, Event | ContinuousTime),
+            state == ContinuousTime,
+            required,
+            not_finite,
+        ) {
             Err(breach) => self.fail(breach),
             Ok(ArrayOutcome::Derivatives) => self.report.derivatives_ok += 1,
             Ok(ArrayOutcome::StateEvent) => {
@@ -1023,7 +1021,7 @@ fn run_on(api: &Api, info: &'static ModelInfo, seed: u64, calls: u64, max_h: f64
         saved: Vec::new(),
         max_h,
         report: Report::default(),
-        ledger: Ledger::new(seed),
+        ledger: Ledger::new("fuzz", seed),
         me,
         seen: Trajectory::default(),
         careful: false,

@@ -1,8 +1,9 @@
 //! A fuzzer of FMI 3.0 FMUs (Co-Simulation and Model Exchange instances) on their C functions:
 //! random call sequences with random (valid, invalid and absurd) arguments, judged against the
 //! standard's state machines. The sibling of the FMI 2.0 fuzzer (`fuzz.rs`), with which it
-//! shares the random numbers and arguments (`fuzz_common.rs`); included by the FMI 3.0 FMU
-//! crates' `tests/fuzz.rs`, which hand their exported functions over in an [`Api`].
+//! shares the random numbers and arguments, the rules every call's status is judged by and the
+//! judging of the array getters (`fuzz_common.rs`); included by the FMI 3.0 FMU crates'
+//! `tests/fuzz.rs`, which hand their exported functions over in an [`Api`].
 //!
 //! The oracle, written from the FMI 3.0 standard (section 2.3 common states, 3.x Model
 //! Exchange, 4.x Co-Simulation; this FMU declares hasEventMode="false" for CS, so a CS instance
@@ -37,8 +38,8 @@
 
 #[path = "fuzz_common.rs"]
 mod common;
-use common::{Array, ArrayOutcome, ArrayRead, ErrorLog, Ledger, Trajectory, Version};
 pub use common::{settings, Rng};
+use common::{Array, ArrayGetter, ArrayOutcome, ArrayRead, ErrorLog, Ledger, Trajectory, Version};
 
 use fmi_export::fmi3::binding::*;
 use fmi_export::variables::{Causality, Initial, ModelInfo, Start, Variability, Variable};
@@ -186,9 +187,7 @@ impl Version for Fmi3 {
     type Status = fmi3Status;
     const WARNING: fmi3Status = fmi3Warning;
     const ERROR: fmi3Status = fmi3Error;
-    const ERROR_NAME: &'static str = "fmi3Error";
-    const FATAL_NAME: &'static str = "fmi3Fatal";
-    const FUZZER: &'static str = "fuzz3";
+    const PREFIX: &'static str = "fmi3";
 }
 
 // ------------------------------------------------------------------------------------------
@@ -951,29 +950,31 @@ impl<'a> Fuzz<'a> {
     fn array(&mut self, call: Call, e0: u64) {
         let (c, api) = (self.c, self.api);
         let state = self.state;
-        let (name, array, declared, f) = match call {
+        let (name, array, declared, get) = match call {
             Call::GetDerivatives => {
                 ("fmi3GetContinuousStateDerivatives", Array::Derivatives, self.nx, api.get_derivatives)
             }
-            Call::GetIndicators => ("fmi3GetEventIndicators", Array::EventIndicators, self.nz, api.get_event_indicators),
+            Call::GetIndicators => {
+                ("fmi3GetEventIndicators", Array::EventIndicators, self.nz, api.get_event_indicators)
+            }
             Call::GetStates => ("fmi3GetContinuousStates", Array::ContinuousStates, self.nx, api.get_continuous_states),
             _ => ("fmi3GetNominalsOfContinuousStates", Array::Nominals, self.nx, api.get_nominals),
         };
-        let n = self.array_len(declared);
-        let mut out = vec![f64::NAN; n];
-        let null = n > 0 && !self.careful && self.rng.chance(0.02);
-        let ptr = if null { null_mut() } else { out.as_mut_ptr() };
-        let status = unsafe { f(c, ptr, n) };
-        let label = format!("{name}({n} of {declared}) at t = {}", self.time);
-        let status = self.judge(call, &label, status, e0);
-        let read = ArrayRead { array, label: &label, status, n, declared, null, out };
-        // The table leaves the error state open (`allowed`), so nothing is required there.
-        let required = allowed(call, state, self.me) == Some(true) && state != Error;
-        let between_events = matches!(state, Event | ContinuousTime);
+        let read = unsafe {
+            ArrayRead::call(&mut self.rng, self.careful, c, ArrayGetter { name, array, declared, get }, self.time)
+        };
+        self.judge(call, &read.label, read.status, e0);
+        // `allowed` leaves the error state open: nothing is required there.
+        let required = allowed(call, state, self.me) == Some(true);
         let log = &self.log;
-        let outcome = self.seen.judge_array::<Fmi3>(read, state, between_events, state == ContinuousTime, required, || {
-            log.lock().unwrap_or_else(|e| e.into_inner()).not_finite()
-        });
+        let outcome = self.seen.judge_array::<Fmi3>(
+            read,
+            state,
+            matches!(state, Event | ContinuousTime),
+            state == ContinuousTime,
+            required,
+            || log.lock().unwrap_or_else(|e| e.into_inner()).not_finite(),
+        );
         match outcome {
             Err(breach) => self.fail(breach),
             Ok(ArrayOutcome::Derivatives) => self.report.derivatives_ok += 1,
@@ -1034,7 +1035,7 @@ pub fn run(api: &Api, info: &'static ModelInfo, seed: u64, calls: u64, model_exc
         time: 0.0,
         saved: Vec::new(),
         report: Report::default(),
-        ledger: Ledger::new(seed),
+        ledger: Ledger::new("fuzz3", seed),
         nx: info.continuous_states().len(),
         nz: info.model_exchange.map_or(0, |m| m.event_indicators),
         seen: Trajectory::default(),

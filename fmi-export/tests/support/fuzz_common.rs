@@ -112,19 +112,16 @@ pub fn text(p: *const c_char) -> String {
     unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned()
 }
 
-/// What the shared oracle needs of one FMI version: its status type and the names its
-/// messages give the statuses. Both versions number the statuses alike (OK 0, Warning 1,
-/// Discard 2, Error 3, Fatal 4) and name them each its own way.
+/// What the shared oracle needs of one FMI version: its status type and how its messages name
+/// the statuses. Both versions number the statuses alike (OK 0, Warning 1, Discard 2, Error 3,
+/// Fatal 4), so an order of the status type is the order of the enumeration.
 pub trait Version {
     /// `fmi2Status`, `fmi3Status`.
     type Status: Copy + PartialOrd + Display;
     const WARNING: Self::Status;
     const ERROR: Self::Status;
-    /// `fmi2Error`, `fmi3Error`; `fmi2Fatal`, `fmi3Fatal`.
-    const ERROR_NAME: &'static str;
-    const FATAL_NAME: &'static str;
-    /// The fuzzer's name at the head of a breach's message.
-    const FUZZER: &'static str;
+    /// `fmi2`, `fmi3`: the statuses are `fmi2Error`, `fmi3Fatal` ...
+    const PREFIX: &'static str;
 
     /// OK or Warning: the call did what it was asked.
     fn is_ok(s: Self::Status) -> bool {
@@ -162,6 +159,8 @@ impl ErrorLog {
 /// A run's bookkeeping: the calls made and the errors returned, by function, and the last calls,
 /// which a breach's message shows with the seed to replay it.
 pub struct Ledger<V> {
+    /// The fuzzer's name at the head of a breach's message.
+    fuzzer: &'static str,
     pub seed: u64,
     pub calls: u64,
     pub errors: u64,
@@ -172,15 +171,23 @@ pub struct Ledger<V> {
 }
 
 impl<V: Version> Ledger<V> {
-    pub fn new(seed: u64) -> Ledger<V> {
-        Ledger { seed, calls: 0, errors: 0, by_function: BTreeMap::new(), trace: Vec::new(), version: PhantomData }
+    pub fn new(fuzzer: &'static str, seed: u64) -> Ledger<V> {
+        Ledger {
+            fuzzer,
+            seed,
+            calls: 0,
+            errors: 0,
+            by_function: BTreeMap::new(),
+            trace: Vec::new(),
+            version: PhantomData,
+        }
     }
 
     pub fn fail(&self, what: String) -> ! {
         let tail: Vec<&String> = self.trace.iter().rev().take(12).collect();
         panic!(
             "{} seed {} call {}: {what}\nlast calls (newest first):\n  {}",
-            V::FUZZER,
+            self.fuzzer,
             self.seed,
             self.calls,
             tail.iter().map(|s| s.as_str()).collect::<Vec<_>>().join("\n  ")
@@ -214,7 +221,7 @@ impl<V: Version> Ledger<V> {
             self.fail(format!("a panic was caught at the boundary: {}", log.panics[0]));
         }
         if status > V::ERROR {
-            self.fail(format!("{label} returned status {status} (never {} or beyond)", V::FATAL_NAME));
+            self.fail(format!("{label} returned status {status} (never {}Fatal or beyond)", V::PREFIX));
         }
         if allowed == Some(false) && !error {
             self.fail(format!("{label} is not allowed in {state:?} but returned {status}"));
@@ -222,7 +229,7 @@ impl<V: Version> Ledger<V> {
         if error {
             self.errors += 1;
             if log.errors == errors_before {
-                self.fail(format!("{label} returned {} without an error message", V::ERROR_NAME));
+                self.fail(format!("{label} returned {}Error without an error message", V::PREFIX));
             }
         }
         error
@@ -254,16 +261,43 @@ pub enum Array {
     Nominals,
 }
 
+/// A Model Exchange array getter of one instance `C`: its C function, what it gets and the
+/// number of values declared.
+pub struct ArrayGetter<C, S> {
+    pub name: &'static str,
+    pub array: Array,
+    pub declared: usize,
+    pub get: unsafe extern "C" fn(C, *mut f64, usize) -> S,
+}
+
 /// One call of a Model Exchange array getter: `n` values asked of the `declared` ones, into a
 /// null pointer if `null`, returning `status` with `out` (NaN where nothing was written).
-pub struct ArrayRead<'a, S> {
+pub struct ArrayRead<S> {
     pub array: Array,
-    pub label: &'a str,
+    pub label: String,
     pub status: S,
     pub n: usize,
     pub declared: usize,
     pub null: bool,
     pub out: Vec<f64>,
+}
+
+impl<S> ArrayRead<S> {
+    /// Call `getter` on `c` at `time` as a fuzzer does: the declared number of values if
+    /// `careful` (within an integrator step), else as [`Rng::array_len`] picks it, and now and
+    /// then into a null pointer.
+    ///
+    /// # Safety
+    /// `c` is a live instance of the FMU whose function `getter.get` is.
+    pub unsafe fn call<C>(rng: &mut Rng, careful: bool, c: C, getter: ArrayGetter<C, S>, time: f64) -> ArrayRead<S> {
+        let ArrayGetter { name, array, declared, get } = getter;
+        let n = if careful { declared } else { rng.array_len(declared) };
+        let mut out = vec![f64::NAN; n];
+        let null = n > 0 && !careful && rng.chance(0.02);
+        let ptr = if null { std::ptr::null_mut() } else { out.as_mut_ptr() };
+        let status = unsafe { get(c, ptr, n) };
+        ArrayRead { array, label: format!("{name}({n} of {declared}) at t = {time}"), status, n, declared, null, out }
+    }
 }
 
 /// What follows from an array read for the master.
@@ -302,7 +336,7 @@ impl Trajectory {
     /// `continuous_time`: Continuous-Time Mode. Err: the breach.
     pub fn judge_array<V: Version>(
         &mut self,
-        read: ArrayRead<'_, V::Status>,
+        read: ArrayRead<V::Status>,
         state: impl Debug,
         between_events: bool,
         continuous_time: bool,
