@@ -760,3 +760,41 @@ fn fmi2_refusals_name_the_fmi2_states() {
     assert_eq!(c.step(0.0, 0.1), ERROR);
     assert!(c.has_error_with(&["fmi2DoStep", "the instance is now in state Error"]), "{}", c.log_text());
 }
+
+/// `Instance::get` and `Instance::set`, for Rust callers, typed by a version's `Access` type:
+/// they read and store as the C getters and setters of that type do, and refuse what those
+/// refuse, with the same messages.
+#[test]
+fn typed_instance_access_refuses_what_the_c_functions_refuse() {
+    use fmi_export::fmi2::abi::{Boolean, Integer, Real};
+    use fmi_export::fmi3::abi::Float64;
+    let mut inst = Instance::<Toy>::new(Logger::new(None, null_mut(), "typed", false), None);
+    inst.set::<Real>(&[vr::u, vr::gain], &[1.5, 2.5]).unwrap();
+    inst.set::<Integer>(&[vr::method], &[METHOD_HEUN]).unwrap();
+    inst.set::<Boolean>(&[vr::hold], &[1]).unwrap();
+    let (mut reals, mut integers, mut booleans) = ([0.0; 2], [0; 1], [0; 1]);
+    inst.get::<Real>(&[vr::u, vr::gain], &mut reals).unwrap();
+    inst.get::<Integer>(&[vr::method], &mut integers).unwrap();
+    inst.get::<Boolean>(&[vr::hold], &mut booleans).unwrap();
+    assert_eq!((reals, integers, booleans), ([1.5, 2.5], [METHOD_HEUN], [1]));
+
+    let refused = |r: Result<(), fmi_export::instance::Failure>| r.expect_err("accepted").message;
+    let text = refused(inst.get::<Real>(&[vr::u, 9999], &mut [0.0; 2]));
+    assert!(text.starts_with("fmi2GetReal: unknown value reference 9999"), "{text}");
+    let text = refused(inst.set::<Integer>(&[vr::u], &[1]));
+    assert!(text.starts_with("fmi2SetInteger: variable u") && text.ends_with("is of type Real, not Integer"), "{text}");
+    let text = refused(inst.set::<Integer>(&[vr::method], &[7]));
+    assert!(text.starts_with("fmi2SetInteger: method = 7 is not an item of Method"), "{text}");
+    let text = refused(inst.set::<Real>(&[vr::u], &[f64::NAN]));
+    assert!(text.starts_with("fmi2SetReal: u = NaN is not a finite number"), "{text}");
+    // FMI 3.0's types are named as FMI 3.0 names them.
+    let text = refused(inst.get::<Float64>(&[9999], &mut [0.0]));
+    assert!(text.starts_with("fmi3GetFloat64: unknown value reference 9999"), "{text}");
+    // A fixed parameter after initialisation, and a refused call changed nothing.
+    inst.enter_initialization_mode().unwrap();
+    inst.exit_initialization_mode().unwrap();
+    let text = refused(inst.set::<Real>(&[vr::gain, vr::tau], &[3.0, 2.0]));
+    assert!(text.starts_with("fmi2SetReal: variable tau") && text.contains("cannot be set in state"), "{text}");
+    inst.get::<Real>(&[vr::u, vr::gain], &mut reals).unwrap();
+    assert_eq!(reals, [1.5, 2.5]);
+}

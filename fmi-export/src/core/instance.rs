@@ -7,7 +7,7 @@ use super::state::fnv1a;
 use super::{status, Api, Status};
 use crate::logger::Logger;
 use crate::state::{StateError, StateReader, StateWriter};
-use crate::values::{Value, Values};
+use crate::values::{Access, Value, Values};
 use crate::variables::{Causality, Kind, ModelInfo, Variable};
 use std::ffi::c_char;
 
@@ -622,31 +622,15 @@ impl<M: Model> Instance<M> {
         }
     }
 
-    /// Read `vrs` of C type `access` into `out` with `read`.
-    fn get<T>(
-        &mut self,
-        function: &str,
-        access: &str,
-        vrs: &[u32],
-        out: &mut [T],
-        read: impl Fn(&Value) -> T,
-    ) -> Result<(), Failure> {
-        self.get_typed(function, access, Kind::access_type, vrs, out, read)
+    /// Read the declared variables `vrs` into `out` as the getter of `T` does, with its checks
+    /// and messages (`T`: a version's type, `fmi2::abi::Real`, `fmi3::abi::Float64`, ...): for
+    /// the front-ends' getters and for Rust callers (the models' tests) alike.
+    pub fn get<T: Access + ?Sized>(&mut self, vrs: &[u32], out: &mut [T::Out]) -> Result<(), Failure> {
+        self.get_typed(T::GET, T::NAME, T::TYPE_OF, vrs, out, T::read)
     }
 
-    /// Typed access for Rust callers (the models' own code and tests), named as FMI 2.0 names
-    /// the types; the C front-ends go through [`crate::values::Access`].
-    pub fn get_real(&mut self, vrs: &[u32], out: &mut [f64]) -> Result<(), Failure> {
-        self.get("fmi2GetReal", "Real", vrs, out, |v| if let Value::Real(x) = v { *x } else { f64::NAN })
-    }
-    pub fn get_integer(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<(), Failure> {
-        self.get("fmi2GetInteger", "Integer", vrs, out, |v| if let Value::Integer(x) = v { *x } else { 0 })
-    }
-    pub fn get_boolean(&mut self, vrs: &[u32], out: &mut [i32]) -> Result<(), Failure> {
-        self.get("fmi2GetBoolean", "Boolean", vrs, out, |v| matches!(v, Value::Boolean(true)) as i32)
-    }
-
-    /// [`Self::get`] with the version's naming of types (`type_of`): the front-ends' getters.
+    /// Read `vrs`, all of C type `access` as `type_of` names a variable's type, into `out` with
+    /// `read`: [`Self::get`], and the String getters.
     pub fn get_typed<T>(
         &mut self,
         function: &str,
@@ -681,39 +665,26 @@ impl<M: Model> Instance<M> {
     /// variable changes or the instance is freed, longer than the standard asks (until the next
     /// call on the instance).
     pub fn get_string(&mut self, vrs: &[u32], out: &mut [*const c_char]) -> Result<(), Failure> {
-        self.get(
-            "fmi2GetString",
-            "String",
-            vrs,
-            out,
-            |v| if let Value::String(s) = v { s.as_ptr() } else { c"".as_ptr() },
-        )
+        self.get_typed("fmi2GetString", "String", Kind::access_type, vrs, out, |v| {
+            if let Value::String(s) = v {
+                s.as_ptr()
+            } else {
+                c"".as_ptr()
+            }
+        })
     }
 
-    /// Validate all values first, then store them all: a refused call changes nothing.
-    fn set<T: Clone>(
-        &mut self,
-        function: &str,
-        access: &str,
-        vrs: &[u32],
-        values: &[T],
-        convert: impl Fn(T) -> Value,
-    ) -> Result<(), Failure> {
-        self.set_typed(function, access, Kind::access_type, vrs, values, convert)
+    /// Set the declared variables `vrs` to `values` as the setter of `T` does (see
+    /// [`Self::get`]): each variable settable in the current state, in its range, finite, an
+    /// item of its enumeration. Whether the setter may be called in this state at all
+    /// ([`Access::SET_ALLOWED`]) the front-ends check before.
+    pub fn set<T: Access + ?Sized>(&mut self, vrs: &[u32], values: &[T::In]) -> Result<(), Failure> {
+        self.set_typed(T::SET, T::NAME, T::TYPE_OF, vrs, values, T::write)
     }
 
-    /// Typed access for Rust callers, as [`Self::get_real`].
-    pub fn set_real(&mut self, vrs: &[u32], v: &[f64]) -> Result<(), Failure> {
-        self.set("fmi2SetReal", "Real", vrs, v, Value::Real)
-    }
-    pub fn set_integer(&mut self, vrs: &[u32], v: &[i32]) -> Result<(), Failure> {
-        self.set("fmi2SetInteger", "Integer", vrs, v, Value::Integer)
-    }
-    pub fn set_boolean(&mut self, vrs: &[u32], v: &[i32]) -> Result<(), Failure> {
-        self.set("fmi2SetBoolean", "Boolean", vrs, v, |x| Value::Boolean(x != 0))
-    }
-
-    /// [`Self::set`] with the version's naming of types (`type_of`): the front-ends' setters.
+    /// Validate all values first, then store them all: a refused call changes nothing. `vrs`
+    /// are all of C type `access` as `type_of` names a variable's type: [`Self::set`], and the
+    /// String setters.
     pub fn set_typed<T: Clone>(
         &mut self,
         function: &str,
@@ -818,7 +789,7 @@ impl<M: Model> Instance<M> {
     }
 
     pub fn set_string(&mut self, vrs: &[u32], v: Vec<String>) -> Result<(), Failure> {
-        self.set("fmi2SetString", "String", vrs, &v, |s: String| Value::string(&s))
+        self.set_typed("fmi2SetString", "String", Kind::access_type, vrs, &v, |s: String| Value::string(&s))
     }
 
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), Failure> {

@@ -414,7 +414,7 @@ pub unsafe fn get<M: Model, T: Access>(c: fmi2Component, vr: *const u32, n: usiz
         with_instance::<M>(c, T::GET, allowed::GET_VALUES, |inst| {
             let vrs = slice(vr, n, "vr", T::GET)?;
             let out = slice_mut(value, n, "value", T::GET)?;
-            inst.get_typed(T::GET, T::NAME, T::TYPE_OF, vrs, out, T::read).map(|_| OK)
+            inst.get::<T>(vrs, out).map(|_| OK)
         })
     }
 }
@@ -440,7 +440,7 @@ pub unsafe fn set<M: Model, T: Access>(c: fmi2Component, vr: *const u32, n: usiz
         with_instance::<M>(c, T::SET, T::SET_ALLOWED, |inst| {
             let vrs = slice(vr, n, "vr", T::SET)?;
             let v = slice(value, n, "value", T::SET)?;
-            inst.set_typed(T::SET, T::NAME, T::TYPE_OF, vrs, v, T::write).map(|_| OK)
+            inst.set::<T>(vrs, v).map(|_| OK)
         })
     }
 }

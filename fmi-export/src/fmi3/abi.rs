@@ -254,7 +254,7 @@ pub trait Fmi3Access: Access {
     /// Read `vrs`, of which some lie after the declared variables: for a type with no such
     /// variables, the same refusal of an unknown value reference as for any other.
     fn get_after_declared<M: Model>(inst: &mut Instance<M>, vrs: &[u32], out: &mut [Self::Out]) -> Result<(), Failure> {
-        inst.get_typed(Self::GET, Self::NAME, Self::TYPE_OF, vrs, out, Self::read)
+        inst.get::<Self>(vrs, out)
     }
     /// Refuse a value to be set that [`Access::write`] cannot store.
     fn check_value<M: Model>(_vr: u32, _x: Self::In) -> Result<(), Failure> {
@@ -290,7 +290,7 @@ impl Fmi3Access for Float64 {
         let mut indicators: Option<Vec<f64>> = None;
         for (vr, o) in vrs.iter().zip(out.iter_mut()) {
             if *vr < declared {
-                inst.get_typed(F, Self::NAME, Self::TYPE_OF, &[*vr], std::slice::from_mut(o), Self::read)?;
+                inst.get::<Self>(&[*vr], std::slice::from_mut(o))?;
             } else if *vr == time_vr(M::info()) {
                 *o = inst.time();
             } else if let Some(i) = (0..inst.event_indicator_count()).find(|i| event_indicator_vr(M::info(), *i) == *vr)
@@ -404,7 +404,7 @@ pub unsafe fn get<M: Model, T: Fmi3Access>(
             let out = slice_mut(value, n_vr, "values", T::GET)?;
             let declared = M::info().variables.len() as u32;
             if vrs.iter().all(|vr| *vr < declared) {
-                inst.get_typed(T::GET, T::NAME, T::TYPE_OF, vrs, out, T::read)?;
+                inst.get::<T>(vrs, out)?;
             } else {
                 T::get_after_declared(inst, vrs, out)?;
             }
@@ -478,7 +478,7 @@ pub unsafe fn set<M: Model, T: Fmi3Access>(
             for (vr, x) in vrs.iter().zip(v) {
                 T::check_value::<M>(*vr, *x)?;
             }
-            inst.set_typed(T::SET, T::NAME, T::TYPE_OF, vrs, v, T::write)?;
+            inst.set::<T>(vrs, v)?;
             Ok(OK)
         })
     }

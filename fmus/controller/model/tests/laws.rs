@@ -3,6 +3,7 @@
 //! every other Real parameter is accounted for, and each law's state shows on its outputs
 //! exactly as the law computes it (the law run here by itself, outside the FMU).
 
+use fmi_export::fmi2::abi::{Integer, Real};
 use fmi_export::instance::Instance;
 use fmi_export::variables::{Causality, Kind, Start};
 use fmi_export::Logger;
@@ -84,7 +85,7 @@ fn instance() -> Instance<ControllerFmu> {
 
 fn real(inst: &mut Instance<ControllerFmu>, name: &str) -> f64 {
     let mut y = [0.0];
-    inst.get_real(&[INFO.by_name(name).unwrap().vr], &mut y).unwrap();
+    inst.get::<Real>(&[INFO.by_name(name).unwrap().vr], &mut y).unwrap();
     y[0]
 }
 
@@ -101,10 +102,10 @@ fn each_law_state_shows_on_its_outputs_as_the_law_computes_it() {
     const H: f64 = 1e-3;
     for law in ALGORITHMS {
         let mut inst = instance();
-        inst.set_integer(&[vr::algorithm], &[law.value]).unwrap();
+        inst.set::<Integer>(&[vr::algorithm], &[law.value]).unwrap();
         let gains: Vec<f64> = law.gains.iter().map(|g| g.paper * 1.25 + if g.positive { 0.0 } else { 0.1 }).collect();
         let vrs: Vec<u32> = law.gains.iter().map(|g| INFO.by_name(g.name).unwrap().vr).collect();
-        inst.set_real(&vrs, &gains).unwrap();
+        inst.set::<Real>(&vrs, &gains).unwrap();
         inst.exit_initialization_mode().unwrap();
         let mut reference = Controller::new(ControllerConfig::PAPER, law, &gains).unwrap();
         let others: Vec<_> = ALGORITHMS.iter().filter(|o| o.name != law.name).collect();
@@ -112,7 +113,7 @@ fn each_law_state_shows_on_its_outputs_as_the_law_computes_it() {
             others.iter().map(|o| Controller::paper(ControllerConfig::PAPER, o).state().to_vec()).collect();
         for k in 0..400 {
             let x = state_at(k);
-            inst.set_real(&[vr::x, vr::x_dot, vr::theta, vr::theta_dot], &x).unwrap();
+            inst.set::<Real>(&[vr::x, vr::x_dot, vr::theta, vr::theta_dot], &x).unwrap();
             let cmd = reference.evaluate(x);
             assert_eq!(real(&mut inst, "F"), cmd.force, "{} step {k}: F", law.name);
             inst.do_step(k as f64 * H, H).unwrap();
@@ -149,7 +150,7 @@ fn a_serialized_state_continues_identically_for_every_law() {
         inst_algorithm(&mut a, law.value);
         a.exit_initialization_mode().unwrap();
         let step = |inst: &mut Instance<ControllerFmu>, k: usize| {
-            inst.set_real(&[vr::x, vr::x_dot, vr::theta, vr::theta_dot], &state_at(k)).unwrap();
+            inst.set::<Real>(&[vr::x, vr::x_dot, vr::theta, vr::theta_dot], &state_at(k)).unwrap();
             inst.do_step(k as f64 * H, H).unwrap();
             let names = ["F", "s"].into_iter().chain(law.state.iter().map(|s| s.name));
             names.map(|n| real(inst, n)).collect::<Vec<f64>>()
@@ -168,5 +169,5 @@ fn a_serialized_state_continues_identically_for_every_law() {
 }
 
 fn inst_algorithm(inst: &mut Instance<ControllerFmu>, value: i32) {
-    inst.set_integer(&[vr::algorithm], &[value]).unwrap();
+    inst.set::<Integer>(&[vr::algorithm], &[value]).unwrap();
 }

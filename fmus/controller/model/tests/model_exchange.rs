@@ -3,6 +3,7 @@
 //! point, bit for bit, for every law, with and without the velocity estimator (AFSMC's
 //! adaptation advances at the events). Between samples F is held, whatever the inputs do.
 
+use fmi_export::fmi2::abi::{Integer, Real};
 use fmi_export::instance::Instance;
 use fmi_export::{Interface, Logger, Phase};
 use ipc_controller_model::{vr, ControllerFmu};
@@ -23,17 +24,17 @@ fn started(interface: Interface, algorithm: i32, estimator: i32) -> Instance<Con
     let mut inst: Instance<ControllerFmu> = Instance::new_for(logger, None, interface);
     inst.setup_experiment(None, 0.0, None).unwrap();
     inst.enter_initialization_mode().unwrap();
-    inst.set_integer(&[vr::algorithm], &[algorithm]).unwrap();
-    inst.set_integer(&[vr::velocity_estimator], &[estimator]).unwrap();
-    inst.set_real(&[vr::sample_period], &[T]).unwrap();
-    inst.set_real(&INPUTS, &measured(0.0)).unwrap();
+    inst.set::<Integer>(&[vr::algorithm], &[algorithm]).unwrap();
+    inst.set::<Integer>(&[vr::velocity_estimator], &[estimator]).unwrap();
+    inst.set::<Real>(&[vr::sample_period], &[T]).unwrap();
+    inst.set::<Real>(&INPUTS, &measured(0.0)).unwrap();
     inst.exit_initialization_mode().unwrap();
     inst
 }
 
 fn force(inst: &mut Instance<ControllerFmu>) -> f64 {
     let mut f = [0.0];
-    inst.get_real(&[vr::F], &mut f).unwrap();
+    inst.get::<Real>(&[vr::F], &mut f).unwrap();
     f[0]
 }
 
@@ -43,7 +44,7 @@ fn co_simulation(algorithm: i32, estimator: i32) -> Vec<f64> {
     (0..SAMPLES)
         .map(|k| {
             let t = k as f64 * T;
-            inst.set_real(&INPUTS, &measured(t)).unwrap();
+            inst.set::<Real>(&INPUTS, &measured(t)).unwrap();
             let f = force(&mut inst);
             inst.do_step(t, T).unwrap();
             f
@@ -61,7 +62,7 @@ fn model_exchange(algorithm: i32, estimator: i32) -> Vec<f64> {
     for k in 0..SAMPLES {
         let t = k as f64 * T;
         assert!((next - t).abs() < 1e-12, "sample {k}: next time event {next} s, expected {t} s");
-        inst.set_real(&INPUTS, &measured(t)).unwrap();
+        inst.set::<Real>(&INPUTS, &measured(t)).unwrap();
         let info = inst.new_discrete_states().unwrap();
         assert!(!info.new_discrete_states_needed && !info.values_of_continuous_states_changed);
         let f = force(&mut inst);
@@ -74,7 +75,7 @@ fn model_exchange(algorithm: i32, estimator: i32) -> Vec<f64> {
         // Between samples: time and inputs move, the held force does not.
         let mid = t + 0.5 * T;
         inst.set_time(mid).unwrap();
-        inst.set_real(&INPUTS, &measured(mid)).unwrap();
+        inst.set::<Real>(&INPUTS, &measured(mid)).unwrap();
         assert_eq!(force(&mut inst).to_bits(), f.to_bits(), "sample {k}: F changed between events");
         inst.set_time(next).unwrap();
         inst.enter_event_mode().unwrap();
@@ -106,7 +107,7 @@ fn model_exchange_refuses_a_non_positive_sample_period_and_a_rig() {
     let mut inst: Instance<ControllerFmu> = Instance::new_for(logger, None, Interface::ModelExchange);
     inst.setup_experiment(None, 0.0, None).unwrap();
     inst.enter_initialization_mode().unwrap();
-    inst.set_real(&[vr::sample_period], &[0.0]).unwrap();
+    inst.set::<Real>(&[vr::sample_period], &[0.0]).unwrap();
     let e = inst.exit_initialization_mode().unwrap_err();
     assert!(e.message.contains("sample_period"), "{}", e.message);
 

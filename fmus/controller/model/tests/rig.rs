@@ -4,6 +4,7 @@
 //! log captured through fmi-sys's C logger helper into the `log` crate (Rust cannot define the
 //! C-variadic logger callback). Every loop is bounded in steps, every emulator in run time.
 
+use fmi_export::fmi2::abi::{Boolean, Integer, Real};
 use fmi_export::instance::Instance;
 use fmi_export::Logger;
 use ipc_controller_model::{vr, ControllerFmu};
@@ -70,19 +71,19 @@ impl Controller {
         inst.enter_initialization_mode().unwrap();
         inst.set_string(&[vr::io_backend], vec![url.to_string()]).unwrap();
         // generous: a loaded machine must not produce spurious time-outs here
-        inst.set_real(&[vr::io_timeout], &[0.5]).unwrap();
+        inst.set::<Real>(&[vr::io_timeout], &[0.5]).unwrap();
         Controller { inst, name }
     }
 
     fn real(&mut self, vr: u32) -> f64 {
         let mut y = [0.0];
-        self.inst.get_real(&[vr], &mut y).unwrap();
+        self.inst.get::<Real>(&[vr], &mut y).unwrap();
         y[0]
     }
 
     fn integer(&mut self, vr: u32) -> i32 {
         let mut y = [0];
-        self.inst.get_integer(&[vr], &mut y).unwrap();
+        self.inst.get::<Integer>(&[vr], &mut y).unwrap();
         y[0]
     }
 
@@ -143,13 +144,13 @@ fn rig_with_defaults_uses_the_filtered_derivative_and_balances() {
 fn explicit_estimator_settings_keep_their_meaning() {
     let rig = udp_rig(paper_start());
     let mut c = Controller::new(&rig.url, true);
-    c.inst.set_integer(&[vr::velocity_estimator], &[0]).unwrap();
+    c.inst.set::<Integer>(&[vr::velocity_estimator], &[0]).unwrap();
     let text = c.inst.exit_initialization_mode().unwrap_err().message;
     assert!(text.contains("velocity_estimator = none") && text.contains("auto (2, the default)"), "{text}");
 
     let mut c = Controller::new(&rig.url, true);
-    c.inst.set_integer(&[vr::velocity_estimator], &[1]).unwrap();
-    c.inst.set_real(&[vr::estimator_cutoff], &[15.0]).unwrap();
+    c.inst.set::<Integer>(&[vr::velocity_estimator], &[1]).unwrap();
+    c.inst.set::<Real>(&[vr::estimator_cutoff], &[15.0]).unwrap();
     c.inst.exit_initialization_mode().unwrap_or_else(|e| panic!("{e:?}\n{}", c.log()));
     let text = c.log();
     assert!(text.contains("(velocity_estimator = filtered_derivative), cut-off estimator_cutoff = 15 Hz"), "{text}");
@@ -160,7 +161,7 @@ fn explicit_estimator_settings_keep_their_meaning() {
 fn auto_in_fmi_mode_uses_the_velocity_inputs() {
     let mut c = Controller::new("fmi", true);
     c.inst.exit_initialization_mode().unwrap();
-    c.inst.set_real(&[vr::x_dot, vr::theta_dot], &[0.25, -0.5]).unwrap();
+    c.inst.set::<Real>(&[vr::x_dot, vr::theta_dot], &[0.25, -0.5]).unwrap();
     assert_eq!((c.real(vr::x_dot_used), c.real(vr::theta_dot_used)), (0.25, -0.5));
     assert!(!c.log().contains("filtered derivative"), "{}", c.log());
 }
@@ -239,7 +240,7 @@ fn key_mismatch_fails_initialisation_and_names_it() {
         let rig = LocalRig::spawn_keyed(paper_start(), LocalLink::Udp, Duration::from_secs(60), false, rig_key.map(key_of)).unwrap();
         let mut c = Controller::new(&rig.url, true);
         // a time-out would take 5 s and say "does not answer"
-        c.inst.set_real(&[vr::io_timeout], &[5.0]).unwrap();
+        c.inst.set::<Real>(&[vr::io_timeout], &[5.0]).unwrap();
         if let Some(k) = fmu_key {
             c.inst.set_string(&[vr::io_key_file], vec![key_file("mismatch", k).display().to_string()]).unwrap();
         }
@@ -270,7 +271,7 @@ fn forged_sensor_frame_is_rejected_logged_and_leads_to_the_safe_state() {
     assert_eq!(c.integer(vr::status), 3);
     assert_eq!(c.integer(vr::io_corrupt_frames), 0, "a forged frame is not a corrupt one");
     let mut armed = [0];
-    c.inst.get_boolean(&[vr::armed], &mut armed).unwrap();
+    c.inst.get::<Boolean>(&[vr::armed], &mut armed).unwrap();
     assert_eq!(armed[0], 0);
     let faults: Vec<String> = logs_of(&c.name).into_iter().map(|(_, m)| m).filter(|m| m.contains("fault:")).collect();
     assert_eq!(faults.len(), 1, "logged once, with logging off: {}", c.log());

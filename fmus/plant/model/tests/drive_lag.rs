@@ -2,6 +2,7 @@
 //! and the lag's state travels with the FMU state (get/set and serialise/deserialise), so a
 //! run restored in the middle of the transient continues bit for bit.
 
+use fmi_export::fmi2::abi::Real;
 use fmi_export::instance::Instance;
 use fmi_export::Logger;
 use ipc_plant_model::{PlantFmu, VARIABLES};
@@ -27,10 +28,10 @@ fn started(set: &[(&str, f64)]) -> Instance<PlantFmu> {
     let mut inst: Instance<PlantFmu> = Instance::new(logger, None);
     inst.setup_experiment(None, 0.0, None).unwrap();
     inst.enter_initialization_mode().unwrap();
-    inst.set_real(&[vr("theta0")], &[0.2]).unwrap();
-    inst.set_real(&[vr("F")], &[command(0)]).unwrap();
+    inst.set::<Real>(&[vr("theta0")], &[0.2]).unwrap();
+    inst.set::<Real>(&[vr("F")], &[command(0)]).unwrap();
     for (name, value) in set {
-        inst.set_real(&[vr(name)], &[*value]).unwrap();
+        inst.set::<Real>(&[vr(name)], &[*value]).unwrap();
     }
     inst.exit_initialization_mode().unwrap();
     inst
@@ -41,10 +42,10 @@ fn run(inst: &mut Instance<PlantFmu>, range: std::ops::Range<usize>) -> Vec<[f64
     let outputs = [vr("x"), vr("x_dot"), vr("theta"), vr("theta_dot"), vr("F_drive")];
     range
         .map(|k| {
-            inst.set_real(&[vr("F")], &[command(k)]).unwrap();
+            inst.set::<Real>(&[vr("F")], &[command(k)]).unwrap();
             inst.do_step(k as f64 * H, H).unwrap();
             let mut y = [0.0; 5];
-            inst.get_real(&outputs, &mut y).unwrap();
+            inst.get::<Real>(&outputs, &mut y).unwrap();
             y
         })
         .collect()
@@ -54,7 +55,7 @@ fn run(inst: &mut Instance<PlantFmu>, range: std::ops::Range<usize>) -> Vec<[f64
 fn f_drive_follows_the_step_with_the_time_constant() {
     let mut inst = started(&[("actuator_time_constant", TAU)]);
     let mut f0 = [0.0];
-    inst.get_real(&[vr("F_drive")], &mut f0).unwrap();
+    inst.get::<Real>(&[vr("F_drive")], &mut f0).unwrap();
     assert_eq!(f0[0], -2.0, "the lag starts at rest at the initial command");
     let out = run(&mut inst, 0..40);
     for (k, y) in out.iter().enumerate() {
@@ -106,7 +107,7 @@ fn a_step_below_the_time_resolution_moves_nothing_and_succeeds() {
     b.do_step(t, 1e-18).expect("a step of 1e-18 s at 0.2 s is accepted");
     let outputs = [vr("x"), vr("x_dot"), vr("theta"), vr("theta_dot"), vr("F_drive")];
     let mut y = [0.0; 5];
-    b.get_real(&outputs, &mut y).unwrap();
+    b.get::<Real>(&outputs, &mut y).unwrap();
     assert_eq!(y, first[19], "the tiny step moved the plant");
     assert_eq!(run(&mut a, 20..40), run(&mut b, 20..40));
 }

@@ -3,6 +3,7 @@
 //! with the same value: the FMU's outputs equal, bit for bit, an `ipc_physics` plant and drive
 //! stepped here with the parameter set by name.
 
+use fmi_export::fmi2::abi::{Integer, Real};
 use fmi_export::instance::Instance;
 use fmi_export::Logger;
 use ipc_physics::{Actuator, ActuatorParams, PhysicalParams, Plant, PlantParams, RailFriction, State};
@@ -28,19 +29,19 @@ fn through_fmu(set: &[(&str, f64)]) -> Vec<[f64; 5]> {
     let mut inst: Instance<PlantFmu> = Instance::new(logger, None);
     inst.setup_experiment(None, 0.0, None).unwrap();
     inst.enter_initialization_mode().unwrap();
-    inst.set_real(&[vr("theta0")], &[THETA0]).unwrap();
+    inst.set::<Real>(&[vr("theta0")], &[THETA0]).unwrap();
     for (name, value) in set {
-        inst.set_real(&[vr(name)], &[*value]).unwrap();
+        inst.set::<Real>(&[vr(name)], &[*value]).unwrap();
     }
-    inst.set_integer(&[vr("friction_model")], &[1]).unwrap();
+    inst.set::<Integer>(&[vr("friction_model")], &[1]).unwrap();
     inst.exit_initialization_mode().unwrap();
     let outputs = [vr("x"), vr("x_dot"), vr("theta"), vr("theta_dot"), vr("F_drive")];
     (0..STEPS)
         .map(|k| {
-            inst.set_real(&[vr("F")], &[command(k)]).unwrap();
+            inst.set::<Real>(&[vr("F")], &[command(k)]).unwrap();
             inst.do_step(k as f64 * H, H).unwrap();
             let mut y = [0.0; 5];
-            inst.get_real(&outputs, &mut y).unwrap();
+            inst.get::<Real>(&outputs, &mut y).unwrap();
             y
         })
         .collect()
