@@ -114,7 +114,7 @@ pub fn text(p: *const c_char) -> String {
 
 /// What the shared oracle needs of one FMI version: its status type and how its messages name
 /// the statuses. Both versions number the statuses alike (OK 0, Warning 1, Discard 2, Error 3,
-/// Fatal 4), so an order of the status type is the order of the enumeration.
+/// Fatal 4): the status type's order is the enumeration's.
 pub trait Version {
     /// `fmi2Status`, `fmi3Status`.
     type Status: Copy + PartialOrd + Display;
