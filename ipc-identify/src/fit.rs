@@ -9,7 +9,7 @@ use nalgebra::{DMatrix, DVector};
 /// Damping of the first Levenberg-Marquardt step (relative to the diagonal).
 const INITIAL_DAMPING: f64 = 1e-3;
 /// Levenberg-Marquardt iterations at most.
-const MAX_ITERATIONS: usize = 40;
+pub const MAX_ITERATIONS: usize = 40;
 /// Relative decrease of the cost below which the fit has converged (a change of 1e-6 of the
 /// cost is far below what the noise lets one tell apart).
 const MIN_IMPROVEMENT: f64 = 1e-6;

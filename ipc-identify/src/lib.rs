@@ -297,9 +297,9 @@ fn applicable(effect: &Effect, data: &Dataset) -> Result<(), NotApplicable> {
 /// `min_gain`), far above the fit's own convergence tolerance.
 const BASE_REFIT_DECREASE: f64 = 1e-3;
 
-/// The parameters of the accepted effects refitted jointly from `current`, when that lowers the
-/// training cost by more than [`BASE_REFIT_DECREASE`]; `None` when the accepted fit had converged
-/// (or there is nothing to refit).
+/// The parameters of the accepted effects refitted jointly from `current`, when the accepted fit
+/// ended at a bound or the iteration limit and the refit lowers the training cost by more than
+/// [`BASE_REFIT_DECREASE`]; `None` otherwise (or when there is nothing to refit).
 fn refit_base(exp: &Experiment, current: &ModelConfig, accepted: &[Accepted], train: &[usize]) -> Option<FitResult> {
     let mut specs: Vec<ParamSpec> = Vec::new();
     for p in accepted.iter().flat_map(|a| a.effect.params.iter()) {
@@ -311,6 +311,14 @@ fn refit_base(exp: &Experiment, current: &ModelConfig, accepted: &[Accepted], tr
         return None;
     }
     let start: Vec<f64> = specs.iter().map(|s| current.get(s.name).unwrap()).collect();
+    // Only a fit that ended at a parameter's bound or at the iteration limit can have stopped
+    // short; one that converged inside its bounds is not refitted (it would cost a round's worth
+    // of linearisations for nothing).
+    let last = &accepted.last()?.fit;
+    let at_bound = specs.iter().zip(&start).any(|(s, v)| *v <= s.min || *v >= s.max);
+    if last.iterations < fit::MAX_ITERATIONS && !at_bound {
+        return None;
+    }
     let offsets = exp.refined_offsets_of(current, train)?;
     let cost = exp.cost_at_offsets(current, train, &offsets)?;
     let refit = levenberg_marquardt_from(exp, current, &specs, &start, train, Some(&offsets))?;
