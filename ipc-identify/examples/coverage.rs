@@ -57,12 +57,7 @@ fn main() {
         if only.as_ref().is_some_and(|o| o != name) {
             continue;
         }
-        let effect = CATALOGUE.iter().find(|e| e.name == *name).expect("a catalogue effect");
-        let mut truth = ModelConfig::nominal();
-        enable_effect(&mut truth, effect);
-        for (spec, v) in effect.params.iter().zip(hidden.iter()) {
-            truth.set(spec.name, *v).unwrap();
-        }
+        let (effect, truth) = hidden_truth(name, hidden);
         let mut base = ModelConfig::nominal();
         enable_effect(&mut base, effect);
         let start: Vec<f64> =
@@ -117,12 +112,7 @@ fn whole_search(seeds: u64, episodes: usize, only: Option<&str>, rates: &[f64]) 
         if only.is_some_and(|o| o != *name) {
             continue;
         }
-        let effect = CATALOGUE.iter().find(|e| e.name == *name).expect("a catalogue effect");
-        let mut truth = ModelConfig::nominal();
-        enable_effect(&mut truth, effect);
-        for (spec, v) in effect.params.iter().zip(hidden.iter()) {
-            truth.set(spec.name, *v).unwrap();
-        }
+        let (effect, truth) = hidden_truth(name, hidden);
         for &rate in rates {
             let (mut named, mut second, mut covered) = (0, 0, vec![0; hidden.len()]);
             let t0 = std::time::Instant::now();
@@ -150,4 +140,15 @@ fn whole_search(seeds: u64, episodes: usize, only: Option<&str>, rates: &[f64]) 
             );
         }
     }
+}
+
+/// The catalogue effect `name` and the nominal model with it switched on at the `hidden` values.
+fn hidden_truth(name: &str, hidden: &[f64]) -> (&'static ipc_identify::model::Effect, ModelConfig) {
+    let effect = CATALOGUE.iter().find(|e| e.name == name).expect("a catalogue effect");
+    let mut truth = ModelConfig::nominal();
+    enable_effect(&mut truth, effect);
+    for (spec, v) in effect.params.iter().zip(hidden.iter()) {
+        truth.set(spec.name, *v).unwrap();
+    }
+    (effect, truth)
 }

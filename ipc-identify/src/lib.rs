@@ -292,6 +292,17 @@ fn applicable(effect: &Effect, data: &Dataset) -> Result<(), NotApplicable> {
     }
 }
 
+/// The parameters of the accepted effects, each once (two effects may share one).
+fn accepted_params(accepted: &[Accepted]) -> Vec<ParamSpec> {
+    let mut specs: Vec<ParamSpec> = Vec::new();
+    for p in accepted.iter().flat_map(|a| a.effect.params.iter()) {
+        if !specs.iter().any(|s| s.name == p.name) {
+            specs.push(*p);
+        }
+    }
+    specs
+}
+
 /// Least relative decrease of the training cost for which [`refit_base`] replaces the accepted
 /// fit: a tenth of a percent, far below what a candidate must gain to be named (the held-out
 /// `min_gain`), far above the fit's own convergence tolerance.
@@ -301,12 +312,7 @@ const BASE_REFIT_DECREASE: f64 = 1e-3;
 /// ended at a bound or the iteration limit and the refit lowers the training cost by more than
 /// [`BASE_REFIT_DECREASE`]; `None` otherwise (or when there is nothing to refit).
 fn refit_base(exp: &Experiment, current: &ModelConfig, accepted: &[Accepted], train: &[usize]) -> Option<FitResult> {
-    let mut specs: Vec<ParamSpec> = Vec::new();
-    for p in accepted.iter().flat_map(|a| a.effect.params.iter()) {
-        if !specs.iter().any(|s| s.name == p.name) {
-            specs.push(*p);
-        }
-    }
+    let specs = accepted_params(accepted);
     if specs.is_empty() {
         return None;
     }
@@ -363,12 +369,7 @@ fn without_absent_effects(
     for p in gone.iter().flat_map(|a| a.effect.params.iter()) {
         cfg.set(p.name, off(p.name)?).ok()?;
     }
-    let mut specs: Vec<ParamSpec> = Vec::new();
-    for p in kept.iter().flat_map(|a| a.effect.params.iter()) {
-        if !specs.iter().any(|s| s.name == p.name) {
-            specs.push(*p);
-        }
-    }
+    let specs = accepted_params(&kept);
     let start: Vec<f64> = specs.iter().map(|s| cfg.get(s.name).unwrap()).collect();
     let offsets = exp.refined_offsets_of(&cfg, train)?;
     let refit = levenberg_marquardt_from(exp, &cfg, &specs, &start, train, Some(&offsets))?;
