@@ -28,6 +28,34 @@ pub struct FitResult {
     /// Reduced (Schur) information matrix of the parameters, window start states profiled out,
     /// in the parameters' units (for identifiability: its near-singular directions).
     pub information: DMatrix<f64>,
+    /// The estimates' covariance behind `ci95` (`None` where those are unbounded): for the
+    /// interval of a quantity derived from several parameters ([`Covariance::half_width`]).
+    pub covariance: Option<Covariance>,
+}
+
+/// The two covariance estimates of the parameters that [`covariance`] takes the larger
+/// of, with Student's t quantile: the interval of any smooth function of the parameters follows
+/// from its gradient by the same rule as each parameter's own (delta method).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Covariance {
+    jackknife: DMatrix<f64>,
+    classical: Option<DMatrix<f64>>,
+    t: f64,
+}
+
+impl Covariance {
+    /// Half-width of the 95 % interval of a quantity whose gradient with respect to the fitted
+    /// parameters (in their order) is `gradient`: t times the square root of the larger of the
+    /// two variances `g' C g`. For a unit vector it is the parameter's own interval.
+    pub fn half_width(&self, gradient: &[f64]) -> f64 {
+        let g = DVector::from_column_slice(gradient);
+        if g.len() != self.jackknife.nrows() {
+            return f64::INFINITY;
+        }
+        let jackknife = g.dot(&(&self.jackknife * &g));
+        let classical = self.classical.as_ref().map_or(f64::INFINITY, |c| g.dot(&(c * &g)));
+        self.t * jackknife.max(classical).max(0.0).sqrt()
+    }
 }
 
 impl FitResult {
@@ -42,6 +70,7 @@ impl FitResult {
             cost: f64::NAN,
             iterations: 0,
             information: DMatrix::zeros(0, 0),
+            covariance: None,
         }
     }
 }
@@ -242,7 +271,19 @@ pub fn levenberg_marquardt_from(
     }
     let blocks: Vec<Block> =
         linearise_all(&p, &u, &r)?.iter().zip(&u).map(|(lin, uk)| without_held(lin, uk, prior).0).collect();
-    let ci95 = confidence_intervals(&blocks, &p, prior);
+    let covariance = covariance(&blocks, p.len(), prior);
+    let ci95 = p
+        .iter()
+        .enumerate()
+        .map(|(i, v)| {
+            let half = covariance.as_ref().map_or(f64::INFINITY, |c| {
+                let mut unit = vec![0.0; p.len()];
+                unit[i] = 1.0;
+                c.half_width(&unit)
+            });
+            (v - half, v + half)
+        })
+        .collect();
     let information = reduced_information(&blocks, n, prior);
     Some(FitResult {
         config: configured(base, specs, &p),
@@ -252,6 +293,7 @@ pub fn levenberg_marquardt_from(
         cost,
         iterations,
         information,
+        covariance,
     })
 }
 
@@ -290,8 +332,9 @@ fn reduced_information(blocks: &[Block], n: usize, prior: f64) -> DMatrix<f64> {
     h
 }
 
-/// 95 % intervals of the parameters, the window start states profiled out, with Student's t
-/// quantile for `windows - parameters` degrees of freedom. The variance is the larger of two
+/// The covariance behind the 95 % intervals of the parameters, the window start states profiled
+/// out, with Student's t quantile for `windows - parameters` degrees of freedom; `None` where it
+/// cannot be estimated (the intervals are then unbounded). The variance is the larger of two
 /// estimates:
 /// - the cluster jackknife (CR3), robust to a model that does not fit (correlated residuals
 ///   inside a window): leaving window `w` out moves the linearised optimum by
@@ -303,41 +346,61 @@ fn reduced_information(blocks: &[Block], n: usize, prior: f64) -> DMatrix<f64> {
 /// The jackknife alone gave intervals too narrow for some records in the coverage study
 /// (tests/calibration.rs: one z of 3.2 in 20 for viscous friction); the classical one alone
 /// assumes the model fits.
-fn confidence_intervals(blocks: &[Block], p: &[f64], prior: f64) -> Vec<(f64, f64)> {
-    let n = p.len();
-    let unbounded = || p.iter().map(|_| (f64::NEG_INFINITY, f64::INFINITY)).collect();
+fn covariance(blocks: &[Block], n: usize, prior: f64) -> Option<Covariance> {
     let mut h = DMatrix::zeros(n, n);
     let mut shares = Vec::with_capacity(blocks.len());
     for block in blocks {
-        let Some(reduced) = block.reduce(prior, 0.0) else { return unbounded() };
+        let reduced = block.reduce(prior, 0.0)?;
         let hw = reduced.information();
         h += &hw;
         shares.push((hw, reduced.score()));
     }
     let g = shares.len();
     if g <= n + 1 {
-        return unbounded();
+        return None;
     }
     let mut moves = Vec::with_capacity(g);
     for (hw, score) in &shares {
-        let Some(d) = solve_spd(&h - hw, score) else { return unbounded() };
-        moves.push(d);
+        moves.push(solve_spd(&h - hw, score)?);
     }
     let mean: DVector<f64> = moves.iter().sum::<DVector<f64>>() / g as f64;
+    let mut jackknife = DMatrix::zeros(n, n);
+    for d in &moves {
+        let e = d - &mean;
+        jackknife += &e * e.transpose();
+    }
+    jackknife *= (g as f64 - 1.0) / g as f64;
     // Classical covariance s^2 H^-1 (residuals in noise units, white once the start states are
     // estimated): stable from record to record where the jackknife is noisy with few windows.
     let residuals: usize = blocks.iter().map(|b| b.r.len()).sum();
     let unknowns = n + blocks.iter().map(|b| b.u.len()).sum::<usize>();
     let sse: f64 = blocks.iter().map(|b| b.r.norm_squared()).sum();
     let s2 = sse / (residuals.saturating_sub(unknowns)).max(1) as f64;
-    let h_inv = h.cholesky().map(|c| c.inverse());
-    let t = student_t_975((g - n) as f64);
-    (0..n)
-        .map(|i| {
-            let jackknife = (g as f64 - 1.0) / g as f64 * moves.iter().map(|d| (d[i] - mean[i]).powi(2)).sum::<f64>();
-            let classical = h_inv.as_ref().map_or(f64::INFINITY, |c| s2 * c[(i, i)]);
-            let half = t * jackknife.max(classical).sqrt();
-            (p[i] - half, p[i] + half)
-        })
-        .collect()
+    let classical = h.cholesky().map(|c| c.inverse() * s2);
+    Some(Covariance { jackknife, classical, t: student_t_975((g - n) as f64) })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A derived quantity's variance is g' C g, the larger of the two estimates' (worked by hand).
+    #[test]
+    fn the_interval_of_a_combination_follows_its_gradient() {
+        let jackknife = DMatrix::from_row_slice(2, 2, &[4.0, 1.0, 1.0, 9.0]);
+        let classical = DMatrix::from_row_slice(2, 2, &[5.0, -1.0, -1.0, 2.0]);
+        let c = Covariance { jackknife, classical: Some(classical), t: 2.0 };
+        // Each parameter alone: the larger diagonal, 5 and 9.
+        assert_eq!(c.half_width(&[1.0, 0.0]), 2.0 * 5f64.sqrt());
+        assert_eq!(c.half_width(&[0.0, 1.0]), 2.0 * 3.0);
+        // p0 - p1: jackknife 4 + 9 - 2 = 11, classical 5 + 2 + 2 = 9.
+        assert!((c.half_width(&[1.0, -1.0]) - 2.0 * 11f64.sqrt()).abs() < 1e-15);
+        // p0 + 2 p1: jackknife 4 + 36 + 4 = 44, classical 5 + 8 - 4 = 9.
+        assert!((c.half_width(&[1.0, 2.0]) - 2.0 * 44f64.sqrt()).abs() < 1e-14);
+        // A gradient of the wrong length has no interval.
+        assert_eq!(c.half_width(&[1.0]), f64::INFINITY);
+        // Without the classical estimate (H not invertible) the interval is unbounded.
+        let c = Covariance { classical: None, ..c };
+        assert_eq!(c.half_width(&[1.0, 0.0]), f64::INFINITY);
+    }
 }

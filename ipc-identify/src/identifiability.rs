@@ -8,7 +8,7 @@
 //! data do determine is the eigenvector of the pair's scaled information block with the larger
 //! eigenvalue.
 
-use crate::fit::FitResult;
+use crate::fit::{Covariance, FitResult};
 use crate::model::ModelConfig;
 use nalgebra::{DMatrix, SymmetricEigen};
 
@@ -60,6 +60,9 @@ pub struct Confounded {
     pub separate_by: String,
     /// The fitted model the pair comes from (its values for a joint statement).
     pub config: ModelConfig,
+    /// That fit's parameters and their covariance (the intervals of a joint statement's ratios).
+    pub names: Vec<&'static str>,
+    pub covariance: Option<Covariance>,
 }
 
 /// The parameters' correlation matrix from the information matrix (`None` when a parameter has
@@ -174,6 +177,8 @@ pub fn assess(fit: &FitResult, cfg: &ModelConfig) -> Vec<Confounded> {
                     determined,
                     separate_by,
                     config: fit.config,
+                    names: fit.names.clone(),
+                    covariance: fit.covariance.clone(),
                 });
             }
         }
@@ -205,9 +210,29 @@ pub fn one_drive_structure(pairs: &[Confounded]) -> bool {
         && pairs.iter().flat_map(|p| [p.parameters.0.as_str(), p.parameters.1.as_str()]).all(|n| DRIVE_AND_FRICTION.contains(&n))
 }
 
-/// What one drive-or-friction parameter contributes per unit of moving mass, in words.
-fn per_mass(name: &str, value: f64, mass: f64) -> Option<String> {
-    let r = ipc_report::format::short(value / mass, 4);
+/// What one drive-or-friction parameter contributes per unit of moving mass, in words, with the
+/// ratio's 95 % interval where the fit's covariance gives one (`pair`'s fit, delta method: the
+/// ratio's gradient is 1/(M + m) in the parameter and -value/(M + m)^2 in the cart's mass when
+/// that is fitted too).
+fn per_mass(name: &str, value: f64, mass: f64, pair: &Confounded) -> Option<String> {
+    let ratio = value / mass;
+    let mut r = ipc_report::format::short(ratio, 4);
+    let position = |n: &str| pair.names.iter().position(|x| *x == n);
+    if let (Some(c), Some(i)) = (&pair.covariance, position(name)) {
+        let mut gradient = vec![0.0; pair.names.len()];
+        gradient[i] = 1.0 / mass;
+        if let Some(k) = position("cart_mass") {
+            gradient[k] = -value / (mass * mass);
+        }
+        let half = c.half_width(&gradient);
+        if half.is_finite() {
+            r = format!(
+                "{r} [{}, {}]",
+                ipc_report::format::short(ratio - half, 4),
+                ipc_report::format::short(ratio + half, 4)
+            );
+        }
+    }
     Some(match name {
         "actuator_gain" => format!("the drive delivers {r} m/s² per newton commanded"),
         "cart_viscous_friction" => format!("viscous friction decelerates the cart by {r} (m/s²) per m/s"),
@@ -279,7 +304,7 @@ pub fn drive_and_friction(pairs: &[&Confounded]) -> Option<String> {
     let strongest = pairs.iter().max_by(|a, b| a.correlation.abs().total_cmp(&b.correlation.abs())).unwrap();
     let cfg = &strongest.config;
     let mass = cfg.plant.cart_mass + cfg.plant.pendulum_mass;
-    let determined: Vec<String> = names.iter().filter_map(|n| per_mass(n, cfg.get(n)?, mass)).collect();
+    let determined: Vec<String> = names.iter().filter_map(|n| per_mass(n, cfg.get(n)?, mass, strongest)).collect();
     let listed = match names.len() {
         2 => format!("{} and {}", names[0], names[1]),
         k => format!("{} and {}", names[..k - 1].join(", "), names[k - 1]),
@@ -293,9 +318,10 @@ pub fn drive_and_friction(pairs: &[&Confounded]) -> Option<String> {
     Some(format!(
         "The record does not separate {listed} (largest correlation {:+.4}): the cart's motion shows the drive and \
          the friction only per unit of moving mass (M + m = {} kg in this fit), so they are fitted jointly and what is \
-         determined is: {}. To separate them, {separate}.",
+         determined is{}: {}. To separate them, {separate}.",
         strongest.correlation,
         ipc_report::format::short(mass, 4),
+        if determined.iter().any(|d| d.contains('[')) { " (with 95 % intervals)" } else { "" },
         determined.join("; ")
     ))
 }
@@ -331,6 +357,8 @@ mod tests {
             determined: format!("pairwise {a} {b}"),
             separate_by: "x".into(),
             config,
+            names: Vec::new(),
+            covariance: None,
         }
     }
 

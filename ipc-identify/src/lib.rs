@@ -263,6 +263,24 @@ pub fn scan_values_for(exp: &Experiment, cfg: &ModelConfig, spec: &ParamSpec, cu
     values
 }
 
+/// Where a candidate's parameter `spec` starts: its catalogue start, else its value in `cfg`;
+/// a spring's rest position starts at the record's mean cart position. From any other start,
+/// at the stiffness's start of zero, the stiffness scan meets the spring's whole pull
+/// k (x_mean - x_rest) as a constant force the record does not have and keeps k = 0, and the
+/// fit cannot leave it (at k = 0 the rest position has no slope): a hidden 6 N/m spring was never
+/// found alone, only beside a constant force that it cannot be told from.
+pub fn start_of(exp: &Experiment, cfg: &ModelConfig, spec: &ParamSpec) -> f64 {
+    if spec.name == "cart_spring_rest_position" {
+        if let Some(x) = exp.data.x.as_ref().filter(|x| !x.is_empty()) {
+            let mean = x.iter().sum::<f64>() / x.len() as f64;
+            if mean.is_finite() {
+                return mean.clamp(spec.min, spec.max);
+            }
+        }
+    }
+    spec.start.unwrap_or_else(|| cfg.get(spec.name).unwrap())
+}
+
 /// Why a catalogue effect is not tried on a record.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum NotApplicable {
@@ -500,7 +518,12 @@ pub fn scan_parameter(
     first_guess: &[Vec<f64>],
 ) -> (f64, f64) {
     let mut best = (f64::INFINITY, current);
-    for v in scan_values_for(exp, cfg, spec, current) {
+    // Nearest to `current` first, so that of equal costs the nearest is kept: where the
+    // parameter has no effect at all (a spring's rest position at zero stiffness) the scan
+    // leaves it where it started instead of moving it to the grid's first value.
+    let mut values = scan_values_for(exp, cfg, spec, current);
+    values.sort_by(|a, b| (a - current).abs().total_cmp(&(b - current).abs()));
+    for v in values {
         let mut c = *cfg;
         if c.set(spec.name, v).is_err() {
             continue;
@@ -549,7 +572,7 @@ fn try_effect(
     if own.is_empty() {
         return Tried::Fitted(None);
     }
-    let mut own_start: Vec<f64> = own.iter().map(|s| s.start.unwrap_or_else(|| cfg.get(s.name).unwrap())).collect();
+    let mut own_start: Vec<f64> = own.iter().map(|s| start_of(exp, &cfg, s)).collect();
     // Coarse scan of each own parameter, the others at their start, the window start states held
     // at those refined for the base model (cheap: one simulation per window and value).
     let mut best_overall = f64::INFINITY;
