@@ -87,9 +87,13 @@ pub fn dopri5_step<F: Fn(f64, &Vec4) -> Vec4>(f: &F, y0: &Vec4, k1: &Vec4, h: f6
 /// non-finite trial) gives the strongest reduction, 0.2.
 #[inline]
 pub fn step_factor(error: f64) -> f64 {
-    if error == 0.0 {
+    // Outside (1e-4, 2500) the clamp decides whatever pow returns (0.9 * 1e-4^-0.2 = 5.68,
+    // 0.9 * 2500^-0.2 = 0.188), so pow is not called there: a record sampled faster than its
+    // steps need (1 kHz samples end every step) has errors far below 1e-4, and pow was 8 % of
+    // an identification's time. The factor is the same bit for bit.
+    if error < 1e-4 {
         5.0
-    } else if !error.is_finite() {
+    } else if !error.is_finite() || error > 2500.0 {
         0.2
     } else {
         (0.9 * error.powf(-0.2)).clamp(0.2, 5.0)
@@ -136,9 +140,11 @@ impl Method {
         match self {
             Method::DormandPrince54 => step_factor(error),
             Method::BogackiShampine32 => {
-                if error == 0.0 {
+                // As for Dormand-Prince: outside (5e-3, 100) the clamp decides (0.9 / cbrt(5e-3)
+                // = 5.26, 0.9 / cbrt(100) = 0.194).
+                if error < 5e-3 {
                     5.0
-                } else if !error.is_finite() {
+                } else if !error.is_finite() || error > 100.0 {
                     0.2
                 } else {
                     (0.9 * error.cbrt().recip()).clamp(0.2, 5.0)
@@ -225,6 +231,20 @@ mod tests {
         let f = |_: f64, _: &Vec4| [f64::MAX, 0.0, 0.0, 0.0];
         let t = dopri5_step(&f, &y0, &f(0.0, &y0), 1e10, 1e-10);
         assert_eq!(t.error, f64::INFINITY);
+    }
+
+    /// The factors' shortcuts past the clamp give what the formulas give, bit for bit, over
+    /// errors from 1e-12 to 1e6 (and at the shortcuts' edges).
+    #[test]
+    fn the_step_factor_shortcuts_change_no_bit() {
+        let mut errors: Vec<f64> = (0..=1800).map(|k| 10f64.powf(-12.0 + k as f64 / 100.0)).collect();
+        errors.extend([1e-4, 2500.0, 5e-3, 100.0, 0.0]);
+        for e in errors {
+            let dp = if e == 0.0 { 5.0 } else { (0.9 * e.powf(-0.2)).clamp(0.2, 5.0) };
+            let bs = if e == 0.0 { 5.0 } else { (0.9 * e.cbrt().recip()).clamp(0.2, 5.0) };
+            assert_eq!(step_factor(e).to_bits(), dp.to_bits(), "Dormand-Prince at {e:e}");
+            assert_eq!(Method::BogackiShampine32.step_factor(e).to_bits(), bs.to_bits(), "Bogacki-Shampine at {e:e}");
+        }
     }
 
     /// Bogacki-Shampine: local error ~ h^4 (third order), its estimate ~ h^3 (the embedded
