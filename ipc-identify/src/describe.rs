@@ -112,7 +112,9 @@ pub fn describe(
         rmse.0
     );
     if let Some(x) = rmse.1 {
-        s += &format!(" and its cart position error {:.3} m RMS", x);
+        // Under a centimetre in millimetres: a lab's 0.2 mm would read "0.000 m".
+        let error = if x < 0.01 { format!("{:.2} mm", 1e3 * x) } else { format!("{x:.3} m") };
+        s += &format!(" and its cart position error {error} RMS");
     }
     s += ".";
     if let Some(e) = swing {

@@ -119,12 +119,28 @@ fn explain(a: &str, b: &str, fit: &FitResult, cfg: &ModelConfig, information: &D
                 .into(),
         );
     }
-    if [a, b].iter().all(|n| ["cart_constant_force", "cart_spring_rest_position", "friction_F0"].contains(n))
-        || pair_is(a, b, "cart_constant_force", "cart_spring_rest_position")
-    {
+    if pair_is(a, b, "cart_constant_force", "cart_spring_rest_position") {
+        // -k (x - x_rest) + F = -k x + (k x_rest + F): one constant force on every record.
+        let (k, rest, force) = (
+            value("cart_spring_stiffness").unwrap_or(cfg.plant.cart_spring_stiffness),
+            value("cart_spring_rest_position").unwrap(),
+            value("cart_constant_force").unwrap(),
+        );
+        return (
+            format!(
+                "only their combined constant force k x_rest + F = {} N is determined (k = cart_spring_stiffness, the \
+                 spring pulls with -k (x - x_rest) + F = -k x + (k x_rest + F))",
+                ipc_report::format::short(k * rest + force, 4)
+            ),
+            "fix one of them (e.g. cart_constant_force = 0 with --params) and the other is determined; no record \
+             can, since they are the same force at every cart position"
+                .into(),
+        );
+    }
+    if [a, b].iter().all(|n| ["cart_constant_force", "cart_spring_rest_position", "friction_F0"].contains(n)) {
         return (
             format!("only their combined constant force is determined ({a} and {b} act alike)"),
-            "a record at different mean cart positions with the spring's stiffness known, or fix one of them".into(),
+            "a record at other mean cart positions or speeds, or fix one of them".into(),
         );
     }
     // Generic: the direction the pair's scaled information determines.

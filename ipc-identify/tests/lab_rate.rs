@@ -175,3 +175,30 @@ fn an_encoder_zero_per_episode_is_named_per_episode() {
     assert!(id.level <= LIMIT, "level {:.3} after the zeros: {}", id.level, id.statement);
     assert!(id.statement.contains("differs from episode to episode"), "{}", id.statement);
 }
+
+/// A cable pulling the cart towards 2 cm off the rail's zero (a 6 N/m spring) at 50 Hz: the
+/// search names the spring itself, alone, with intervals around both values. Its fit once
+/// started at zero stiffness with the rest position at 0; the stiffness scan then met the
+/// spring's whole pull as a constant force the record does not have, kept k = 0, and the search
+/// named a constant force and the cart's mass instead. A constant force and the rest position
+/// are one force, and the statement says no record separates them.
+#[test]
+fn a_cart_spring_is_named_as_itself_at_50_hz() {
+    let mut truth = ModelConfig::nominal();
+    truth.set("cart_spring_stiffness", 6.0).unwrap();
+    truth.set("cart_spring_rest_position", 0.02).unwrap();
+    let id = identify(lab_episodes(&truth, 5, 10, 6.0, 0.02), ModelConfig::nominal(), &Options::default()).unwrap();
+    let named: Vec<&str> = id.accepted.iter().map(|a| a.effect.name).collect();
+    println!("named {named:?}, level {:.3}; {}", id.level, id.statement);
+    assert_eq!(named, ["cart_spring"], "{}", id.statement);
+    assert!(id.unexplained.is_none(), "{}", id.statement);
+    let fit = &id.accepted[0].fit;
+    for (parameter, value) in [("cart_spring_stiffness", 6.0), ("cart_spring_rest_position", 0.02)] {
+        let i = fit.names.iter().position(|n| *n == parameter).unwrap();
+        let (lo, hi) = fit.ci95[i];
+        assert!((lo..=hi).contains(&value), "{parameter}: {} [{lo}, {hi}] for {value}", fit.values[i]);
+    }
+    if id.statement.contains("cart_constant_force") {
+        assert!(id.statement.contains("no record can"), "{}", id.statement);
+    }
+}
