@@ -1,5 +1,6 @@
 //! How far the measurement-noise estimate (the lack-of-fit level's yardstick) is from the truth
-//! on lab records, against how fast the cart responds to its drive. The records are those of
+//! on lab records, against how fast the cart responds to its drive: from the samples alone, and
+//! from the samples less the true model's simulation ([`Experiment::model_noise`]). The records are those of
 //! `tests/common::lab_episodes` (10 episodes of 6 s, encoders only, the command held between
 //! samples), whose only noise is the encoders' rounding: q / sqrt(12), q one count. The cart's
 //! drive time constant M / c falls from the nominal's to a light cart's under heavy viscous
@@ -21,8 +22,8 @@ fn main() {
     }
     let x_rounding = common::LAB_X_RESOLUTION / 12f64.sqrt();
     let theta_rounding = common::LAB_THETA_RESOLUTION / 12f64.sqrt();
-    println!("| cart | M / c | rate | theta noise estimate / truth | x noise estimate / truth |");
-    println!("|---|---|---|---|---|");
+    println!("| cart | M / c | rate | theta: samples | theta: less the model | x: samples | x: less the model |");
+    println!("|---|---|---|---|---|---|---|");
     let mut cases = vec![("the nominal model", ModelConfig::nominal())];
     for mass in [4.21, 1.0, 0.5] {
         let mut t = lab;
@@ -40,11 +41,14 @@ fn main() {
         };
         for rate in [50.0, 200.0] {
             let exp = Experiment::new(common::lab_episodes(&truth, 1, 10, 6.0, 1.0 / rate), 1.0).unwrap();
+            let (theta, x) = exp.model_noise(&truth).expect("the truth simulates");
             println!(
-                "| {label}, {} kg | {tau} | {rate} Hz | {:.2} | {:.2} |",
+                "| {label}, {} kg | {tau} | {rate} Hz | {:.2} | {:.2} | {:.2} | {:.2} |",
                 p.cart_mass,
                 exp.theta_scale / theta_rounding,
-                exp.x_scale / x_rounding
+                theta / theta_rounding,
+                exp.x_scale / x_rounding,
+                x.unwrap() / x_rounding
             );
         }
     }

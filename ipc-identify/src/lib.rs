@@ -778,6 +778,9 @@ pub fn identify_with_progress(
     if let Some(n) = opts.threads {
         exp.threads = n.max(1);
     }
+    // The noise yardstick less the motion the nominal model follows, where that motion reached
+    // the samples' own estimate (a cart faster than the sampling).
+    exp = exp.with_model_noise(&nominal, horizon)?;
     exp.choose_method(&nominal);
     let (train, validation, held_out_episodes) = split(&exp);
     let channels = if exp.data.x.is_some() { 2 } else { 1 };

@@ -44,6 +44,13 @@ pub const METHOD_RESIDUAL_LIMIT: f64 = 0.01;
 /// Finite-difference step of the start-state derivatives, in standard deviations.
 pub const OFFSET_STEP: f64 = 0.1;
 
+/// Fraction of the samples' own noise estimate below which the estimate from the samples less a
+/// model's simulation replaces it ([`Experiment::with_model_noise`]). On the same samples the
+/// two differ only by the motion that reached the plain fourth differences (0.96 against 0.96 of
+/// the true noise, 1.00 against 0.97, on clean lab records at 50 Hz); a tenth lower is that
+/// motion, not chance.
+pub const MODEL_NOISE_BELOW: f64 = 0.9;
+
 /// The sum of the squares of `v` (a window's cost from its residuals, or its offsets' prior).
 pub fn sum_of_squares(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum()
@@ -312,6 +319,11 @@ pub fn window_count(data: &Dataset, horizon: f64) -> usize {
 impl Experiment {
     /// Cut `data` into windows of `horizon` seconds.
     pub fn new(data: Dataset, horizon: f64) -> Result<Experiment, IdentifyError> {
+        Self::with_scales(data, horizon, None)
+    }
+
+    /// [`Experiment::new`] with the channels' noise `(theta, x)` given instead of estimated.
+    fn with_scales(data: Dataset, horizon: f64, scales: Option<(f64, f64)>) -> Result<Experiment, IdentifyError> {
         data.check()?;
         if !(horizon > 0.0) {
             return Err(IdentifyError::Horizon { horizon });
@@ -322,8 +334,9 @@ impl Experiment {
             return Err(IdentifyError::TooFewWindows { windows: ranges.len(), horizon });
         }
         // Residuals are measured in units of each channel's measurement noise.
-        let theta_scale = noise_level(&data.theta, &ranges);
-        let x_scale = data.x.as_ref().map_or(1.0, |x| noise_level(x, &ranges));
+        let (theta_scale, x_scale) = scales.unwrap_or_else(|| {
+            (noise_level(&data.theta, &ranges), data.x.as_ref().map_or(1.0, |x| noise_level(x, &ranges)))
+        });
         let mut windows = Vec::with_capacity(ranges.len());
         let episodes = data.episodes();
         for (&(start, end), &segment) in ranges.iter().zip(&segment_of) {
@@ -380,6 +393,67 @@ impl Experiment {
             held_out_nuisance: Vec::new(),
             method: Method::default(),
         })
+    }
+
+    /// Each channel's measurement noise from the fourth differences of its samples less the
+    /// simulation of `cfg` from each window's measured start, consecutive samples, as
+    /// [`noise_level`] takes them from the samples alone: `(theta, x)`. A motion the model
+    /// follows (a cart that takes up each held command within a sample) leaves the differences;
+    /// `None` when a window cannot be simulated.
+    pub fn model_noise(&self, cfg: &ModelConfig) -> Option<(f64, Option<f64>)> {
+        let per = if self.data.x.is_some() { 2 } else { 1 };
+        let idx: Vec<usize> = (0..self.windows.len()).collect();
+        let rms: Vec<Option<Vec<f64>>> = par_map(self.threads, &idx, |k| {
+            let w = &self.windows[k];
+            let dense = Window { samples: (w.start..=w.end).collect(), ..w.clone() };
+            let mut r = Vec::new();
+            self.simulate(cfg, &dense, w.state, &mut r)?;
+            Some(
+                (0..per)
+                    .map(|c| {
+                        let y: Vec<f64> = r.iter().skip(c).step_by(per).copied().collect();
+                        let d4: Vec<f64> = (0..y.len().saturating_sub(4))
+                            .map(|i| y[i + 4] - 4.0 * y[i + 3] + 6.0 * y[i + 2] - 4.0 * y[i + 1] + y[i])
+                            .collect();
+                        (d4.iter().map(|d| d * d).sum::<f64>() / d4.len().max(1) as f64 / 70.0).sqrt()
+                    })
+                    .collect(),
+            )
+        });
+        let rms: Vec<Vec<f64>> = rms.into_iter().collect::<Option<_>>()?;
+        let median = |c: usize| {
+            let mut v: Vec<f64> = rms.iter().map(|w| w[c]).filter(|v| v.is_finite()).collect();
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 2).copied()
+        };
+        let scales = [self.theta_scale, self.x_scale];
+        let theta = median(0)? * scales[0];
+        let x = if per == 2 { Some(median(1)? * scales[1]) } else { None };
+        Some((theta, x))
+    }
+
+    /// The experiment with a channel's noise taken from the samples less `cfg`'s simulation
+    /// ([`Experiment::model_noise`]) where that is below [`MODEL_NOISE_BELOW`] of the samples'
+    /// own estimate, the windows' start states and the tolerance made again with it; `self` as
+    /// it is otherwise. At 50 Hz the fourth differences of a cart whose drive time constant is
+    /// below the sampling interval (it follows each held command within a sample) carry the
+    /// kinks at every sample: a 1 kg cart under 71.5 N·s/m had its position noise overstated
+    /// 2.25 times (1.01 less the true model), and the true model's lack-of-fit level was 0.73.
+    pub fn with_model_noise(self, cfg: &ModelConfig, horizon: f64) -> Result<Experiment, IdentifyError> {
+        let Some((theta, x)) = self.model_noise(cfg) else { return Ok(self) };
+        let lower = |model: f64, own: f64| model.is_finite() && model > 0.0 && model < MODEL_NOISE_BELOW * own;
+        let theta_scale = if lower(theta, self.theta_scale) { theta } else { self.theta_scale };
+        let x_scale = match x {
+            Some(v) if lower(v, self.x_scale) => v,
+            _ => self.x_scale,
+        };
+        if theta_scale == self.theta_scale && x_scale == self.x_scale {
+            return Ok(self);
+        }
+        let (threads, method) = (self.threads, self.method);
+        let mut exp = Self::with_scales(self.data, horizon, Some((theta_scale, x_scale)))?;
+        (exp.threads, exp.method) = (threads, method);
+        Ok(exp)
     }
 
     /// Normalised residuals of one window: `(theta_model - theta_meas)/theta_scale` and, with a

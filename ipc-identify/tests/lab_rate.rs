@@ -202,3 +202,26 @@ fn a_cart_spring_is_named_as_itself_at_50_hz() {
         assert!(id.statement.contains("no record can"), "{}", id.statement);
     }
 }
+
+/// A cart faster than the sampling: 0.5 kg under 71.5 N·s/m of viscous friction (drive time
+/// constant 8 ms) at 50 Hz takes up each held command within a sample, and the fourth
+/// differences of its samples carried those kinks: the position noise was overstated 5 times,
+/// the angle's twice, and the true model's level was 0.39, where a missing effect of up to that
+/// factor would go unflagged. With the noise taken from the samples less the nominal model's
+/// simulation the true model sits at 1 again (and the clean records above are unchanged: there
+/// the two estimates agree).
+#[test]
+fn the_noise_yardstick_holds_for_a_cart_faster_than_the_sampling() {
+    let mut truth = ModelConfig::nominal();
+    for (name, value) in [("cart_mass", 0.5), ("actuator_gain", 6.43), ("cart_viscous_friction", 71.5)] {
+        truth.set(name, value).unwrap();
+    }
+    let data = lab_episodes(&truth, 3, 10, 6.0, 0.02);
+    let own = ipc_identify::Experiment::new(data.clone(), 1.0).unwrap();
+    let (theta, x) = own.model_noise(&truth).unwrap();
+    println!("noise: theta {:.3e} from the samples, {theta:.3e} less the model; x {:.3e}, {:.3e}", own.theta_scale, own.x_scale, x.unwrap());
+    let id = identify(data, truth, &Options::default()).unwrap();
+    println!("level {:.3}: {}", id.level, id.statement);
+    assert!(id.level >= 0.85, "the true model at {:.3} noise units: the yardstick is too wide", id.level);
+    assert_clean("0.5 kg cart at 50 Hz", &id);
+}
