@@ -29,12 +29,14 @@
 //! Initialization Mode (the standard's table leaves it open, the Reference FMUs refuse it,
 //! this FMU answers it), so the oracle accepts either answer there.
 //!
-//! The random numbers and arguments, the rules every call's status is judged by and the judging
-//! of the array getters are `fuzz_common.rs`'s, shared with the FMI 3.0 fuzzer.
+//! The random numbers and arguments, the rules every call's status is judged by, the judging
+//! of the array getters, the variables a master may set and the drive of a run (with its
+//! integrator steps and event iterations) are `fuzz_common.rs`'s, shared with the FMI 3.0
+//! fuzzer.
 #![allow(dead_code, non_upper_case_globals)]
 
 use fmi_export::binding::*;
-use fmi_export::variables::{Causality, Initial, ModelInfo, Start, Variability, Variable};
+use fmi_export::variables::{Causality, ModelInfo, Variable};
 use std::collections::BTreeMap;
 use std::ffi::{CStr, CString};
 use std::ptr::{null, null_mut};
@@ -43,7 +45,7 @@ use std::sync::{Mutex, Once};
 #[path = "fuzz_common.rs"]
 mod common;
 pub use common::{settings, Rng};
-use common::{Array, ArrayGetter, ArrayOutcome, ArrayRead, ErrorLog, Ledger, Trajectory, Version};
+use common::{Array, ArrayGetter, ArrayOutcome, ArrayRead, ErrorLog, Ledger, Master, SetPhase, Trajectory, Version};
 
 /// FMI 2.0's statuses for the oracle's shared part.
 pub struct Fmi2;
@@ -241,7 +243,7 @@ fn allowed(call: Call, s: St, me: bool) -> Option<bool> {
     })
 }
 
-/// The kind of call `one_call` makes for its random number `r` (0..140).
+/// The kind of call `one_call` makes for the random number `r` (0..140).
 fn kind_of(r: usize) -> Call {
     match r {
         0..=2 => Call::SetDebugLogging,
@@ -355,45 +357,12 @@ impl<'a> Fuzz<'a> {
         self.ledger.fail(what)
     }
 
-    fn instantiate(&mut self) {
-        self.report.instances += 1;
-        self.name = format!("fuzz-{}-{}", self.ledger.seed, self.report.instances);
-        let n = CString::new(self.name.clone()).unwrap();
-        let logging = self.rng.chance(0.5) as fmi2Boolean;
-        let c = unsafe {
-            (self.api.instantiate)(
-                n.as_ptr(),
-                if self.me { fmi2Type_fmi2ModelExchange } else { fmi2Type_fmi2CoSimulation },
-                self.guid.as_ptr(),
-                null(),
-                &*self.cb,
-                0,
-                logging,
-            )
-        };
-        if c.is_null() {
-            self.fail("fmi2Instantiate with valid arguments returned NULL".into());
-        }
-        self.c = c;
-        self.state = Instantiated;
-        self.time = 0.0;
-        self.seen.clear();
-        self.next_event = None;
-        self.skipped_event = false;
-    }
-
     /// The time is now `t`: note whether that is beyond the announced time event.
     fn time_set(&mut self, t: f64) {
         self.time = t;
         if self.next_event.is_some_and(|te| t > te) {
             self.skipped_event = true;
         }
-    }
-
-    fn free(&mut self) {
-        let saved = std::mem::take(&mut self.saved);
-        unsafe { common::free_instance(self.c, saved, self.api.free_fmu_state, self.api.free_instance) };
-        self.c = null_mut();
     }
 
     /// Judge the status of a call of kind `call` (the shared rules, [`Ledger::judge`]).
@@ -407,6 +376,14 @@ impl<'a> Fuzz<'a> {
 
     fn errors_now(&self) -> u64 {
         error_log(&self.name).errors
+    }
+
+    fn enter_event_mode(&mut self) {
+        let e0 = self.errors_now();
+        let s = unsafe { (self.api.enter_event_mode)(self.c) };
+        if self.judge(Call::EnterEvent, "fmi2EnterEventMode", s, e0) <= 1 {
+            self.state = Event;
+        }
     }
 
     fn pick_vrs(&mut self, want: Option<&'static str>) -> Vec<u32> {
@@ -439,17 +416,10 @@ impl<'a> Fuzz<'a> {
         let e0 = self.errors_now();
         let c = self.c;
         let api = self.api;
-        // Mostly calls the current state allows (deep sequences), the rest anything.
-        let polite = self.rng.chance(0.85);
-        let mut r = self.rng.below(140);
-        for _ in 0..20 {
-            if !polite || allowed(kind_of(r), self.state, self.me) == Some(true) {
-                break;
-            }
-            r = self.rng.below(140);
-        }
-        match r {
-            0..=2 => {
+        let (state, me) = (self.state, self.me);
+        let call = self.rng.call(140, kind_of, |call| allowed(call, state, me) == Some(true));
+        match call {
+            Call::SetDebugLogging => {
                 let cats = ["logEvents", "logStatusWarning", "logStatusDiscard", "logStatusError", "logAll", "bogus"];
                 let chosen: Vec<&CStr> = (0..self.rng.below(3))
                     .map(|_| match cats[self.rng.below(cats.len())] {
@@ -468,7 +438,7 @@ impl<'a> Fuzz<'a> {
                 let s = unsafe { (api.set_debug_logging)(c, on, ptrs.len(), ptrs.as_ptr()) };
                 self.judge(Call::SetDebugLogging, "fmi2SetDebugLogging", s, e0);
             }
-            3..=4 => {
+            Call::Setup => {
                 let start = if self.rng.chance(0.9) { 0.0 } else { self.rng.real() };
                 let (td, tol) = (self.rng.chance(0.5) as fmi2Boolean, self.rng.real());
                 let (sd, stop) = (self.rng.chance(0.3) as fmi2Boolean, start + self.rng.log_uniform(-3.0, 3.0));
@@ -477,25 +447,20 @@ impl<'a> Fuzz<'a> {
                     self.time = start;
                 }
             }
-            5..=7 => {
-                let s = unsafe { (api.enter_initialization_mode)(c) };
-                if self.judge(Call::Enter, "fmi2EnterInitializationMode", s, e0) <= 1 {
-                    self.state = Init;
-                }
-            }
-            8..=11 => {
+            Call::Enter => self.enter_initialization_mode(),
+            Call::Exit => {
                 let s = unsafe { (api.exit_initialization_mode)(c) };
                 if self.judge(Call::Exit, "fmi2ExitInitializationMode", s, e0) <= 1 {
                     self.state = if self.me { Event } else { Complete };
                 }
             }
-            12 => {
+            Call::Terminate => {
                 let s = unsafe { (api.terminate)(c) };
                 if self.judge(Call::Terminate, "fmi2Terminate", s, e0) <= 1 {
                     self.state = Terminated;
                 }
             }
-            13 => {
+            Call::Reset => {
                 let s = unsafe { (api.reset)(c) };
                 if self.judge(Call::Reset, "fmi2Reset", s, e0) <= 1 {
                     self.state = Instantiated;
@@ -504,15 +469,15 @@ impl<'a> Fuzz<'a> {
                     self.skipped_event = false;
                 }
             }
-            14..=21 => self.get_values(e0),
-            22..=28 => self.set_values(e0, false),
-            29..=41 => self.set_values(e0, true),
-            42..=47 => self.fmu_state(e0),
-            48..=49 => {
+            Call::Get => self.get_values(e0),
+            Call::Set => self.set_values(e0, false),
+            Call::SetReal => self.set_values(e0, true),
+            Call::FmuState => self.fmu_state(e0),
+            Call::CancelStep => {
                 let s = unsafe { (api.cancel_step)(c) };
                 self.judge(Call::CancelStep, "fmi2CancelStep", s, e0);
             }
-            50..=52 => {
+            Call::Status => {
                 let mut v = f64::NAN;
                 let s = unsafe { (api.get_real_status)(c, fmi2StatusKind_fmi2LastSuccessfulTime, &mut v) };
                 if self.judge(Call::Status, "fmi2GetRealStatus", s, e0) == 0 && !v.is_finite() {
@@ -527,8 +492,8 @@ impl<'a> Fuzz<'a> {
                 let s = unsafe { (api.get_status)(c, self.rng.below(5) as fmi2StatusKind, &mut st) };
                 self.judge(Call::Status, "fmi2GetStatus", s, e0);
             }
-            53..=99 => self.do_step(e0),
-            _ => self.model_exchange_call(kind_of(r), e0),
+            Call::DoStep => self.do_step(e0),
+            _ => self.model_exchange_call(call, e0),
         }
     }
 
@@ -581,21 +546,14 @@ impl<'a> Fuzz<'a> {
     /// Variables the standard lets the master set in the current state (footnotes of the
     /// fmi2SetXXX row), of access type `t`.
     fn settable(&self, t: &str) -> Vec<&'static Variable> {
-        self.info
-            .variables
-            .iter()
-            .filter(|v| v.kind.access_type() == t && v.start.is_some())
-            .filter(|v| match self.state {
-                Instantiated => v.variability != Variability::Constant,
-                Init => v.causality == Causality::Input || matches!(v.initial, None | Some(Initial::Exact)),
-                Complete | Event => {
-                    v.causality == Causality::Input
-                        || (v.causality == Causality::Parameter && v.variability == Variability::Tunable)
-                }
-                ContinuousTime => v.causality == Causality::Input && v.variability == Variability::Continuous,
-                _ => false,
-            })
-            .collect()
+        let phase = match self.state {
+            Instantiated => SetPhase::Instantiated,
+            Init => SetPhase::Initialization,
+            Complete | Event => SetPhase::BetweenSteps,
+            ContinuousTime => SetPhase::ContinuousTime,
+            _ => SetPhase::Nowhere,
+        };
+        common::settable(self.info, |v| v.kind.access_type() == t, phase)
     }
 
     fn set_values(&mut self, e0: u64, real: bool) {
@@ -607,7 +565,7 @@ impl<'a> Fuzz<'a> {
         let polite = self.rng.chance(0.7);
         let candidates = self.settable(kind);
         let mut vrs = if polite && !candidates.is_empty() {
-            (0..1 + self.rng.below(2)).map(|_| candidates[self.rng.below(candidates.len())].vr).collect()
+            self.rng.one_or_two(&candidates)
         } else {
             self.pick_vrs(Some(kind))
         };
@@ -620,15 +578,7 @@ impl<'a> Fuzz<'a> {
         let label;
         let s = match kind {
             "Real" => {
-                let v: Vec<f64> = vrs
-                    .iter()
-                    .map(|vr| match (polite, self.info.variable(*vr).and_then(|v| v.start)) {
-                        (true, Some(Start::Real(x))) if self.rng.chance(0.8) => {
-                            x * (1.0 + 0.2 * (self.rng.unit() - 0.5)) + 0.01 * (self.rng.unit() - 0.5)
-                        }
-                        _ => self.rng.real(),
-                    })
-                    .collect();
+                let v = self.rng.reals_for(self.info, &vrs, polite);
                 label = format!("fmi2SetReal({vrs:?}, {v:?})");
                 unsafe { (api.set_real)(c, vrs.as_ptr(), n, v.as_ptr()) }
             }
@@ -733,11 +683,7 @@ impl<'a> Fuzz<'a> {
         let allowed_here = allowed(call, state, self.me);
         match call {
             Call::SetTime => {
-                let t = match self.rng.below(20) {
-                    0 => self.rng.real(),
-                    1 => self.time - self.rng.log_uniform(-9.0, 0.0), // back inside a rejected step
-                    _ => self.time + self.rng.log_uniform(-9.0, -1.0),
-                };
+                let t = self.rng.time_after(self.time);
                 let s = unsafe { (api.set_time)(c, t) };
                 if self.judge(call, &format!("fmi2SetTime({t})"), s, e0) <= 1 {
                     self.time_set(t);
@@ -863,11 +809,7 @@ impl<'a> Fuzz<'a> {
                     self.report.integrator_steps += 1;
                     // At the announced time event a master enters Event Mode.
                     if enter == 1 || (self.careful && self.next_event.is_some_and(|te| self.time >= te)) {
-                        let e0 = self.errors_now();
-                        let s = unsafe { (api.enter_event_mode)(c) };
-                        if self.judge(Call::EnterEvent, "fmi2EnterEventMode", s, e0) <= 1 {
-                            self.state = Event;
-                        }
+                        self.enter_event_mode();
                     }
                 }
             }
@@ -905,61 +847,15 @@ impl<'a> Fuzz<'a> {
             Ok(ArrayOutcome::StateEvent) => {
                 // A state event: handle it as a master does, in Event Mode.
                 self.report.state_events += 1;
-                let e0 = self.errors_now();
-                let s = unsafe { (api.enter_event_mode)(c) };
-                if self.judge(Call::EnterEvent, "fmi2EnterEventMode", s, e0) <= 1 {
-                    self.state = Event;
-                }
+                self.enter_event_mode();
             }
             Ok(ArrayOutcome::Nothing) => {}
         }
     }
 
-    /// What a master's integrator does between events: read the states (once), the
-    /// derivatives, set time and states one explicit Euler step on, read the event indicators
-    /// (a sign change: a state event, handled in Event Mode), complete the step.
-    fn integrator_step(&mut self) {
-        self.careful = true;
-        let nx = self.info.continuous_states().len();
-        let nz = self.info.model_exchange.map_or(0, |m| m.event_indicators);
-        let mut calls = vec![Call::GetDerivatives, Call::SetStates, Call::GetIndicators, Call::Completed];
-        if self.seen.x.len() != nx {
-            calls.insert(0, Call::GetStates);
-        }
-        for call in calls {
-            if self.state != ContinuousTime {
-                break;
-            }
-            let e0 = self.errors_now();
-            match call {
-                Call::SetStates | Call::Completed => self.model_exchange_call(call, e0),
-                _ => self.model_exchange_array(call, nx, nz, e0),
-            }
-        }
-        self.careful = false;
-    }
-
-    /// The event iteration a master runs in Event Mode, then back to Continuous-Time Mode.
-    fn event_iteration(&mut self) {
-        self.careful = true;
-        for call in [Call::NewDiscrete, Call::EnterCt] {
-            if self.state != Event {
-                break;
-            }
-            let e0 = self.errors_now();
-            self.model_exchange_call(call, e0);
-        }
-        self.careful = false;
-    }
-
     fn do_step(&mut self, e0: u64) {
         let (c, api) = (self.c, self.api);
-        let h = match self.rng.below(40) {
-            0 => self.rng.real(),
-            1 => [f64::MAX, 1e3, 1e6, 0.0, -1e-3][self.rng.below(5)],
-            _ => self.rng.log_uniform(-6.0, self.max_h.log10()),
-        };
-        let t = if self.rng.chance(0.97) { self.time } else { self.rng.real() };
+        let (t, h) = self.rng.communication_step(self.time, self.max_h);
         let state = self.state;
         let s = unsafe { (api.do_step)(c, t, h, 1) };
         let s = self.judge(Call::DoStep, &format!("fmi2DoStep(t {t}, h {h})"), s, e0);
@@ -992,6 +888,82 @@ impl<'a> Fuzz<'a> {
             }
             _ => self.report.steps_failed += 1,
         }
+    }
+}
+
+impl Master for Fuzz<'_> {
+    type State = St;
+    type Call = Call;
+    const INSTANTIATED: St = Instantiated;
+    const EVENT: St = Event;
+    const CONTINUOUS_TIME: St = ContinuousTime;
+    const ERROR: St = Error;
+    const GET_STATES: Call = Call::GetStates;
+    const INTEGRATOR_STEP: [Call; 4] = [Call::GetDerivatives, Call::SetStates, Call::GetIndicators, Call::Completed];
+    const EVENT_ITERATION: [Call; 2] = [Call::NewDiscrete, Call::EnterCt];
+
+    fn state(&self) -> St {
+        self.state
+    }
+    fn model_exchange(&self) -> bool {
+        self.me
+    }
+    fn rng(&mut self) -> &mut Rng {
+        &mut self.rng
+    }
+    fn calls_made(&self) -> u64 {
+        self.ledger.calls
+    }
+    fn states_known(&self) -> bool {
+        self.seen.x.len() == self.info.continuous_states().len()
+    }
+    fn set_careful(&mut self, careful: bool) {
+        self.careful = careful;
+    }
+    fn instantiate(&mut self) {
+        self.report.instances += 1;
+        self.name = format!("fuzz-{}-{}", self.ledger.seed, self.report.instances);
+        let n = CString::new(self.name.clone()).unwrap();
+        let logging = self.rng.chance(0.5) as fmi2Boolean;
+        let c = unsafe {
+            (self.api.instantiate)(
+                n.as_ptr(),
+                if self.me { fmi2Type_fmi2ModelExchange } else { fmi2Type_fmi2CoSimulation },
+                self.guid.as_ptr(),
+                null(),
+                &*self.cb,
+                0,
+                logging,
+            )
+        };
+        if c.is_null() {
+            self.fail("fmi2Instantiate with valid arguments returned NULL".into());
+        }
+        self.c = c;
+        self.state = Instantiated;
+        self.time = 0.0;
+        self.seen.clear();
+        self.next_event = None;
+        self.skipped_event = false;
+    }
+    fn free(&mut self) {
+        let saved = std::mem::take(&mut self.saved);
+        unsafe { common::free_instance(self.c, saved, self.api.free_fmu_state, self.api.free_instance) };
+        self.c = null_mut();
+    }
+    fn enter_initialization_mode(&mut self) {
+        let e0 = self.errors_now();
+        let s = unsafe { (self.api.enter_initialization_mode)(self.c) };
+        if self.judge(Call::Enter, "fmi2EnterInitializationMode", s, e0) <= 1 {
+            self.state = Init;
+        }
+    }
+    fn random_call(&mut self) {
+        self.one_call()
+    }
+    fn master_call(&mut self, call: Call) {
+        let e0 = self.errors_now();
+        self.model_exchange_call(call, e0);
     }
 }
 
@@ -1028,30 +1000,7 @@ fn run_on(api: &Api, info: &'static ModelInfo, seed: u64, calls: u64, max_h: f64
         next_event: None,
         skipped_event: false,
     };
-    f.instantiate();
-    while f.ledger.calls < calls {
-        // A fresh instance now and then, and more often once in the Error state.
-        if f.rng.chance(if f.state == Error { 0.2 } else { 0.002 }) {
-            f.free();
-            f.instantiate();
-        }
-        // Drive towards stepping: most sequences initialise before they wander off.
-        if f.state == Instantiated && f.rng.chance(0.3) {
-            let e0 = f.errors_now();
-            let s = unsafe { (api.enter_initialization_mode)(f.c) };
-            if f.judge(Call::Enter, "fmi2EnterInitializationMode", s, e0) <= 1 {
-                f.state = Init;
-            }
-        }
-        // Model Exchange: integrate and iterate events as a master does, between random calls.
-        if me && f.state == ContinuousTime && f.rng.chance(0.5) {
-            f.integrator_step();
-        } else if me && f.state == Event && f.rng.chance(0.3) {
-            f.event_iteration();
-        }
-        f.one_call();
-    }
-    f.free();
+    common::drive(&mut f, calls);
     f.report.calls = f.ledger.calls;
     f.report.errors = f.ledger.errors;
     f.report.by_function = std::mem::take(&mut f.ledger.by_function);

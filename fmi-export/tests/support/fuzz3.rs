@@ -1,8 +1,9 @@
 //! A fuzzer of FMI 3.0 FMUs (Co-Simulation and Model Exchange instances) on their C functions:
 //! random call sequences with random (valid, invalid and absurd) arguments, judged against the
 //! standard's state machines. The sibling of the FMI 2.0 fuzzer (`fuzz.rs`), with which it
-//! shares the random numbers and arguments, the rules every call's status is judged by and the
-//! judging of the array getters (`fuzz_common.rs`); included by the FMI 3.0 FMU crates'
+//! shares the random numbers and arguments, the rules every call's status is judged by, the
+//! judging of the array getters, the variables a master may set and the drive of a run with its
+//! integrator steps and event iterations (`fuzz_common.rs`); included by the FMI 3.0 FMU crates'
 //! `tests/fuzz.rs`, which hand their exported functions over in an [`Api`].
 //!
 //! The oracle, written from the FMI 3.0 standard (section 2.3 common states, 3.x Model
@@ -39,10 +40,10 @@
 #[path = "fuzz_common.rs"]
 mod common;
 pub use common::{settings, Rng};
-use common::{Array, ArrayGetter, ArrayOutcome, ArrayRead, ErrorLog, Ledger, Trajectory, Version};
+use common::{Array, ArrayGetter, ArrayOutcome, ArrayRead, ErrorLog, Ledger, Master, SetPhase, Trajectory, Version};
 
 use fmi_export::fmi3::binding::*;
-use fmi_export::variables::{Causality, Initial, ModelInfo, Start, Variability, Variable};
+use fmi_export::variables::{ModelInfo, Variable};
 use std::collections::BTreeMap;
 use std::ffi::{CStr, CString};
 use std::ptr::{null, null_mut};
@@ -391,59 +392,10 @@ impl<'a> Fuzz<'a> {
         self.log.lock().unwrap_or_else(|e| e.into_inner()).errors
     }
 
-    fn instantiate(&mut self) {
-        self.report.instances += 1;
-        *self.log.lock().unwrap() = ErrorLog::default();
-        let name = CString::new(format!("fuzz3-{}-{}", self.ledger.seed, self.report.instances)).unwrap();
-        let env = &*self.log as *const Log as fmi3InstanceEnvironment;
-        let logging = self.rng.chance(0.5);
-        let c = unsafe {
-            if self.me {
-                (self.api.instantiate_model_exchange)(
-                    name.as_ptr(),
-                    self.token.as_ptr(),
-                    null(),
-                    false,
-                    logging,
-                    env,
-                    Some(log_message),
-                )
-            } else {
-                (self.api.instantiate_co_simulation)(
-                    name.as_ptr(),
-                    self.token.as_ptr(),
-                    null(),
-                    false,
-                    logging,
-                    false,
-                    self.rng.chance(0.5),
-                    null(),
-                    0,
-                    env,
-                    Some(log_message),
-                    None,
-                )
-            }
-        };
-        if c.is_null() {
-            self.fail("instantiation with valid arguments returned NULL".into());
-        }
-        self.c = c;
-        self.state = Instantiated;
-        self.time = 0.0;
-        self.forget_trajectory();
-    }
-
     fn forget_trajectory(&mut self) {
         self.seen.clear();
         self.next_event = None;
         self.skipped_event = false;
-    }
-
-    fn free(&mut self) {
-        let saved = std::mem::take(&mut self.saved);
-        unsafe { common::free_instance(self.c, saved, self.api.free_fmu_state, self.api.free_instance) };
-        self.c = null_mut();
     }
 
     /// Judge the status of a call of kind `call` (the shared rules, [`Ledger::judge`]).
@@ -501,33 +453,19 @@ impl<'a> Fuzz<'a> {
 
     /// Variables the standard lets the master set in the current state, of FMI 3.0 type `t`.
     fn settable(&self, t: &str) -> Vec<&'static Variable> {
-        self.info
-            .variables
-            .iter()
-            .filter(|v| v.kind.fmi3_access_type() == t && v.start.is_some())
-            .filter(|v| match self.state {
-                Instantiated => v.variability != Variability::Constant,
-                Init => v.causality == Causality::Input || matches!(v.initial, None | Some(Initial::Exact)),
-                Event | Step => {
-                    v.causality == Causality::Input
-                        || (v.causality == Causality::Parameter && v.variability == Variability::Tunable)
-                }
-                ContinuousTime => v.causality == Causality::Input && v.variability == Variability::Continuous,
-                _ => false,
-            })
-            .collect()
+        let phase = match self.state {
+            Instantiated => SetPhase::Instantiated,
+            Init => SetPhase::Initialization,
+            Event | Step => SetPhase::BetweenSteps,
+            ContinuousTime => SetPhase::ContinuousTime,
+            _ => SetPhase::Nowhere,
+        };
+        common::settable(self.info, |v| v.kind.fmi3_access_type() == t, phase)
     }
 
     fn one_call(&mut self) {
-        let polite = self.rng.chance(0.85);
-        let mut r = self.rng.below(100);
-        for _ in 0..20 {
-            if !polite || allowed(kind_of(r), self.state, self.me) == Some(true) {
-                break;
-            }
-            r = self.rng.below(100);
-        }
-        let call = kind_of(r);
+        let (state, me) = (self.state, self.me);
+        let call = self.rng.call(100, kind_of, |call| allowed(call, state, me) == Some(true));
         let e0 = self.errors_now();
         let (c, api) = (self.c, self.api);
         match call {
@@ -647,7 +585,7 @@ impl<'a> Fuzz<'a> {
         let polite = self.rng.chance(0.7);
         let candidates = self.settable(kind);
         let vrs: Vec<u32> = if polite && !candidates.is_empty() {
-            (0..1 + self.rng.below(2)).map(|_| candidates[self.rng.below(candidates.len())].vr).collect()
+            self.rng.one_or_two(&candidates)
         } else {
             self.pick_vrs(kind)
         };
@@ -656,15 +594,7 @@ impl<'a> Fuzz<'a> {
         let s = unsafe {
             match kind {
                 "Float64" => {
-                    let v: Vec<f64> = vrs
-                        .iter()
-                        .map(|vr| match (polite, self.info.variable(*vr).and_then(|v| v.start)) {
-                            (true, Some(Start::Real(x))) if self.rng.chance(0.8) => {
-                                x * (1.0 + 0.2 * (self.rng.unit() - 0.5)) + 0.01 * (self.rng.unit() - 0.5)
-                            }
-                            _ => self.rng.real(),
-                        })
-                        .collect();
+                    let v = self.rng.reals_for(self.info, &vrs, polite);
                     label = format!("fmi3SetFloat64({vrs:?}, {v:?})");
                     (api.set_float64)(c, vrs.as_ptr(), n, v.as_ptr(), n)
                 }
@@ -780,12 +710,7 @@ impl<'a> Fuzz<'a> {
 
     fn do_step(&mut self, e0: u64) {
         let (c, api) = (self.c, self.api);
-        let h = match self.rng.below(40) {
-            0 => self.rng.real(),
-            1 => [f64::MAX, 1e3, 1e6, 0.0, -1e-3][self.rng.below(5)],
-            _ => self.rng.log_uniform(-6.0, 1.0),
-        };
-        let t = if self.rng.chance(0.97) { self.time } else { self.rng.real() };
+        let (t, h) = self.rng.communication_step(self.time, 10.0);
         let state = self.state;
         let (mut event, mut terminate, mut early, mut last) = (true, true, true, f64::NAN);
         let null_arg = self.rng.chance(0.01);
@@ -842,11 +767,7 @@ impl<'a> Fuzz<'a> {
         let allowed_here = allowed(call, state, self.me);
         match call {
             Call::SetTime => {
-                let t = match self.rng.below(20) {
-                    0 => self.rng.real(),
-                    1 => self.time - self.rng.log_uniform(-9.0, 0.0),
-                    _ => self.time + self.rng.log_uniform(-9.0, -1.0),
-                };
+                let t = self.rng.time_after(self.time);
                 let s = unsafe { (api.set_time)(c, t) };
                 if self.judge(call, &format!("fmi3SetTime({t})"), s, e0) <= 1 {
                     self.time_set(t);
@@ -985,37 +906,100 @@ impl<'a> Fuzz<'a> {
             Ok(ArrayOutcome::Nothing) => {}
         }
     }
+}
 
-    /// An integrator step as a master makes it (see the FMI 2.0 fuzzer's).
-    fn integrator_step(&mut self) {
-        self.careful = true;
-        let mut calls = vec![Call::GetDerivatives, Call::SetStates, Call::GetIndicators, Call::Completed];
-        if self.seen.x.len() != self.nx {
-            calls.insert(0, Call::GetStates);
-        }
-        for call in calls {
-            if self.state != ContinuousTime {
-                break;
-            }
-            let e0 = self.errors_now();
-            match call {
-                Call::SetStates | Call::Completed => self.model_exchange_call(call, e0),
-                _ => self.array(call, e0),
-            }
-        }
-        self.careful = false;
+impl Master for Fuzz<'_> {
+    type State = St;
+    type Call = Call;
+    const INSTANTIATED: St = Instantiated;
+    const EVENT: St = Event;
+    const CONTINUOUS_TIME: St = ContinuousTime;
+    const ERROR: St = Error;
+    const GET_STATES: Call = Call::GetStates;
+    const INTEGRATOR_STEP: [Call; 4] = [Call::GetDerivatives, Call::SetStates, Call::GetIndicators, Call::Completed];
+    const EVENT_ITERATION: [Call; 2] = [Call::Update, Call::EnterCt];
+
+    fn state(&self) -> St {
+        self.state
     }
-
-    fn event_iteration(&mut self) {
-        self.careful = true;
-        for call in [Call::Update, Call::EnterCt] {
-            if self.state != Event {
-                break;
+    fn model_exchange(&self) -> bool {
+        self.me
+    }
+    fn rng(&mut self) -> &mut Rng {
+        &mut self.rng
+    }
+    fn calls_made(&self) -> u64 {
+        self.ledger.calls
+    }
+    fn states_known(&self) -> bool {
+        self.seen.x.len() == self.nx
+    }
+    fn set_careful(&mut self, careful: bool) {
+        self.careful = careful;
+    }
+    fn instantiate(&mut self) {
+        self.report.instances += 1;
+        *self.log.lock().unwrap() = ErrorLog::default();
+        let name = CString::new(format!("fuzz3-{}-{}", self.ledger.seed, self.report.instances)).unwrap();
+        let env = &*self.log as *const Log as fmi3InstanceEnvironment;
+        let logging = self.rng.chance(0.5);
+        let c = unsafe {
+            if self.me {
+                (self.api.instantiate_model_exchange)(
+                    name.as_ptr(),
+                    self.token.as_ptr(),
+                    null(),
+                    false,
+                    logging,
+                    env,
+                    Some(log_message),
+                )
+            } else {
+                (self.api.instantiate_co_simulation)(
+                    name.as_ptr(),
+                    self.token.as_ptr(),
+                    null(),
+                    false,
+                    logging,
+                    false,
+                    self.rng.chance(0.5),
+                    null(),
+                    0,
+                    env,
+                    Some(log_message),
+                    None,
+                )
             }
-            let e0 = self.errors_now();
-            self.model_exchange_call(call, e0);
+        };
+        if c.is_null() {
+            self.fail("instantiation with valid arguments returned NULL".into());
         }
-        self.careful = false;
+        self.c = c;
+        self.state = Instantiated;
+        self.time = 0.0;
+        self.forget_trajectory();
+    }
+    fn free(&mut self) {
+        let saved = std::mem::take(&mut self.saved);
+        unsafe { common::free_instance(self.c, saved, self.api.free_fmu_state, self.api.free_instance) };
+        self.c = null_mut();
+    }
+    fn enter_initialization_mode(&mut self) {
+        let e0 = self.errors_now();
+        let s = unsafe { (self.api.enter_initialization_mode)(self.c, false, 0.0, 0.0, false, 0.0) };
+        if self.judge(Call::Enter, "fmi3EnterInitializationMode", s, e0) <= 1 {
+            self.state = Init;
+        }
+    }
+    fn random_call(&mut self) {
+        self.one_call()
+    }
+    fn master_call(&mut self, call: Call) {
+        let e0 = self.errors_now();
+        match call {
+            Call::GetDerivatives | Call::GetIndicators | Call::GetStates | Call::GetNominals => self.array(call, e0),
+            _ => self.model_exchange_call(call, e0),
+        }
     }
 }
 
@@ -1043,27 +1027,7 @@ pub fn run(api: &Api, info: &'static ModelInfo, seed: u64, calls: u64, model_exc
         next_event: None,
         skipped_event: false,
     };
-    f.instantiate();
-    while f.ledger.calls < calls {
-        if f.rng.chance(if f.state == Error { 0.2 } else { 0.002 }) {
-            f.free();
-            f.instantiate();
-        }
-        if f.state == Instantiated && f.rng.chance(0.3) {
-            let e0 = f.errors_now();
-            let s = unsafe { (api.enter_initialization_mode)(f.c, false, 0.0, 0.0, false, 0.0) };
-            if f.judge(Call::Enter, "fmi3EnterInitializationMode", s, e0) <= 1 {
-                f.state = Init;
-            }
-        }
-        if f.me && f.state == ContinuousTime && f.rng.chance(0.5) {
-            f.integrator_step();
-        } else if f.me && f.state == Event && f.rng.chance(0.3) {
-            f.event_iteration();
-        }
-        f.one_call();
-    }
-    f.free();
+    common::drive(&mut f, calls);
     f.report.calls = f.ledger.calls;
     f.report.errors = f.ledger.errors;
     f.report.by_function = std::mem::take(&mut f.ledger.by_function);

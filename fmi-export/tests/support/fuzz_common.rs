@@ -4,9 +4,12 @@
 //! random arguments drawn from them, the run settings from the environment, and the parts of the
 //! oracle that do not depend on the version: the judging of every call's status with its
 //! bookkeeping ([`Ledger`]) and the judging of the Model Exchange array getters
-//! ([`Trajectory::judge_array`]), generic over the version's statuses ([`Version`]).
+//! ([`Trajectory::judge_array`]), generic over the version's statuses ([`Version`]); and how a
+//! run is driven ([`drive`]: fresh instances, initialisation, a master's integrator steps and
+//! event iterations between the random calls), generic over the version's fuzzer ([`Master`]).
 #![allow(dead_code)]
 
+use fmi_export::variables::{Causality, Initial, ModelInfo, Start, Variability, Variable};
 use std::collections::BTreeMap;
 use std::ffi::{c_char, CStr};
 use std::fmt::{Debug, Display};
@@ -89,6 +92,60 @@ impl Rng {
             _ => n,
         }
     }
+    /// A kind of call out of the `n` that `kind_of` numbers: mostly (0.85) one the current state
+    /// allows, tried up to 21 times (deep sequences), the rest anything.
+    pub fn call<C: Copy>(&mut self, n: usize, kind_of: fn(usize) -> C, allowed: impl Fn(C) -> bool) -> C {
+        let polite = self.chance(0.85);
+        let mut r = self.below(n);
+        for _ in 0..20 {
+            if !polite || allowed(kind_of(r)) {
+                break;
+            }
+            r = self.below(n);
+        }
+        kind_of(r)
+    }
+
+    /// The start time and step size of a fmi2DoStep or fmi3DoStep: mostly from `time` and
+    /// below `max_h` seconds, now and then absurd. (t, h).
+    pub fn communication_step(&mut self, time: f64, max_h: f64) -> (f64, f64) {
+        let h = match self.below(40) {
+            0 => self.real(),
+            1 => [f64::MAX, 1e3, 1e6, 0.0, -1e-3][self.below(5)],
+            _ => self.log_uniform(-6.0, max_h.log10()),
+        };
+        let t = if self.chance(0.97) { time } else { self.real() };
+        (t, h)
+    }
+
+    /// A time a Model Exchange master sets after `time`: mostly a little later, now and then
+    /// back inside a rejected step, or anything.
+    pub fn time_after(&mut self, time: f64) -> f64 {
+        match self.below(20) {
+            0 => self.real(),
+            1 => time - self.log_uniform(-9.0, 0.0),
+            _ => time + self.log_uniform(-9.0, -1.0),
+        }
+    }
+
+    /// The value references of one or two of `candidates`.
+    pub fn one_or_two(&mut self, candidates: &[&Variable]) -> Vec<u32> {
+        (0..1 + self.below(2)).map(|_| candidates[self.below(candidates.len())].vr).collect()
+    }
+
+    /// Reals to set the variables `vrs` of `info` to: if `polite`, mostly near a variable's
+    /// start value (keeps runs going), else as [`Rng::real`] picks them.
+    pub fn reals_for(&mut self, info: &ModelInfo, vrs: &[u32], polite: bool) -> Vec<f64> {
+        vrs.iter()
+            .map(|vr| match (polite, info.variable(*vr).and_then(|v| v.start)) {
+                (true, Some(Start::Real(x))) if self.chance(0.8) => {
+                    x * (1.0 + 0.2 * (self.unit() - 0.5)) + 0.01 * (self.unit() - 0.5)
+                }
+                _ => self.real(),
+            })
+            .collect()
+    }
+
     pub fn string(&mut self) -> String {
         match self.below(5) {
             0 => "fmi".into(),
@@ -234,6 +291,132 @@ impl<V: Version> Ledger<V> {
         }
         error
     }
+}
+
+/// Where in the state machine a master sets which variables (the footnotes of FMI 2.0's
+/// fmi2SetXXX row; FMI 3.0's setters say the same of each variable).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SetPhase {
+    Instantiated,
+    Initialization,
+    /// Between communication steps (Co-Simulation) or in Event Mode (Model Exchange).
+    BetweenSteps,
+    ContinuousTime,
+    /// Nothing is set here.
+    Nowhere,
+}
+
+/// The variables of `info` with a start value and of the type `of_type` accepts that the
+/// standard lets a master set in `phase`.
+pub fn settable(info: &'static ModelInfo, of_type: impl Fn(&Variable) -> bool, phase: SetPhase) -> Vec<&'static Variable> {
+    info.variables
+        .iter()
+        .filter(|v| of_type(v) && v.start.is_some())
+        .filter(|v| match phase {
+            SetPhase::Instantiated => v.variability != Variability::Constant,
+            SetPhase::Initialization => {
+                v.causality == Causality::Input || matches!(v.initial, None | Some(Initial::Exact))
+            }
+            SetPhase::BetweenSteps => {
+                v.causality == Causality::Input
+                    || (v.causality == Causality::Parameter && v.variability == Variability::Tunable)
+            }
+            SetPhase::ContinuousTime => v.causality == Causality::Input && v.variability == Variability::Continuous,
+            SetPhase::Nowhere => false,
+        })
+        .collect()
+}
+
+/// What [`drive`] needs of one version's fuzzer: the states and kinds of call of its oracle
+/// that the drive names, and the calls it makes.
+pub trait Master {
+    type State: Copy + PartialEq;
+    type Call: Copy;
+    const INSTANTIATED: Self::State;
+    const EVENT: Self::State;
+    const CONTINUOUS_TIME: Self::State;
+    const ERROR: Self::State;
+    /// A master's integrator step: the derivatives read, time and states set one explicit
+    /// Euler step on, the event indicators read, the step completed; the states read first
+    /// when the master does not know them.
+    const GET_STATES: Self::Call;
+    const INTEGRATOR_STEP: [Self::Call; 4];
+    /// The event iteration: the discrete states updated, Continuous-Time Mode entered.
+    const EVENT_ITERATION: [Self::Call; 2];
+
+    fn state(&self) -> Self::State;
+    /// Model Exchange instances (else Co-Simulation).
+    fn model_exchange(&self) -> bool;
+    fn rng(&mut self) -> &mut Rng;
+    /// Calls judged so far.
+    fn calls_made(&self) -> u64;
+    /// The master knows the continuous states (has read or set them since they last changed).
+    fn states_known(&self) -> bool;
+    /// Within an integrator step or event iteration: declared array sizes and valid pointers
+    /// only.
+    fn set_careful(&mut self, careful: bool);
+    fn instantiate(&mut self);
+    /// Free the instance and its FMU states.
+    fn free(&mut self);
+    fn enter_initialization_mode(&mut self);
+    /// One random call.
+    fn random_call(&mut self);
+    /// One call of the integrator step or event iteration, of kind `call`.
+    fn master_call(&mut self, call: Self::Call);
+}
+
+/// Make `calls` calls on instances of `f`'s FMU: random calls, between which the run makes
+/// fresh instances now and then (more often once in the error state), mostly initialises
+/// them, and on Model Exchange instances integrates and iterates events as a master does.
+pub fn drive<F: Master>(f: &mut F, calls: u64) {
+    f.instantiate();
+    while f.calls_made() < calls {
+        let renewal = if f.state() == F::ERROR { 0.2 } else { 0.002 };
+        if f.rng().chance(renewal) {
+            f.free();
+            f.instantiate();
+        }
+        // Drive towards stepping: most sequences initialise before they wander off.
+        if f.state() == F::INSTANTIATED && f.rng().chance(0.3) {
+            f.enter_initialization_mode();
+        }
+        if f.model_exchange() && f.state() == F::CONTINUOUS_TIME && f.rng().chance(0.5) {
+            integrator_step(f);
+        } else if f.model_exchange() && f.state() == F::EVENT && f.rng().chance(0.3) {
+            event_iteration(f);
+        }
+        f.random_call();
+    }
+    f.free();
+}
+
+/// What a master's integrator does between events ([`Master::INTEGRATOR_STEP`]), as long as
+/// the instance stays in Continuous-Time Mode.
+fn integrator_step<F: Master>(f: &mut F) {
+    f.set_careful(true);
+    let mut calls = F::INTEGRATOR_STEP.to_vec();
+    if !f.states_known() {
+        calls.insert(0, F::GET_STATES);
+    }
+    for call in calls {
+        if f.state() != F::CONTINUOUS_TIME {
+            break;
+        }
+        f.master_call(call);
+    }
+    f.set_careful(false);
+}
+
+/// The event iteration a master runs in Event Mode, then back to Continuous-Time Mode.
+fn event_iteration<F: Master>(f: &mut F) {
+    f.set_careful(true);
+    for call in F::EVENT_ITERATION {
+        if f.state() != F::EVENT {
+            break;
+        }
+        f.master_call(call);
+    }
+    f.set_careful(false);
 }
 
 /// Free the FMU states still held, then the instance.
