@@ -45,7 +45,9 @@ use std::sync::{Mutex, Once};
 #[path = "fuzz_common.rs"]
 mod common;
 pub use common::{settings, Rng};
-use common::{Array, ArrayGetter, ArrayOutcome, ArrayRead, ErrorLog, Ledger, Master, SetPhase, Trajectory, Version};
+use common::{
+    Array, ArrayGetter, ArrayOutcome, ArrayRead, ErrorLog, Ledger, Master, SetPhase, TimeEvents, Trajectory, Version,
+};
 
 /// FMI 2.0's statuses for the oracle's shared part.
 pub struct Fmi2;
@@ -341,28 +343,18 @@ struct Fuzz<'a> {
     ledger: Ledger<Fmi2>,
     /// Model Exchange instances (else Co-Simulation).
     me: bool,
-    /// The states, derivatives (for the explicit Euler steps of [`Fuzz::integrator_step`]) and
-    /// event indicators last read.
+    /// The states, derivatives (for the explicit Euler steps of the integrator step,
+    /// `fuzz_common.rs`) and event indicators last read.
     seen: Trajectory,
-    /// Within an integrator step: declared array sizes and valid pointers only.
+    /// Within an integrator step or event iteration: declared array sizes and valid pointers
+    /// only.
     careful: bool,
-    /// The next time event the FMU announced, and whether the master has since set a time
-    /// beyond it (the standard forbids that; the FMU's next announcement is then not judged).
-    next_event: Option<f64>,
-    skipped_event: bool,
+    events: TimeEvents,
 }
 
 impl<'a> Fuzz<'a> {
     fn fail(&self, what: String) -> ! {
         self.ledger.fail(what)
-    }
-
-    /// The time is now `t`: note whether that is beyond the announced time event.
-    fn time_set(&mut self, t: f64) {
-        self.time = t;
-        if self.next_event.is_some_and(|te| t > te) {
-            self.skipped_event = true;
-        }
     }
 
     /// Judge the status of a call of kind `call` (the shared rules, [`Ledger::judge`]).
@@ -465,8 +457,7 @@ impl<'a> Fuzz<'a> {
                 if self.judge(Call::Reset, "fmi2Reset", s, e0) <= 1 {
                     self.state = Instantiated;
                     self.time = 0.0;
-                    self.next_event = None;
-                    self.skipped_event = false;
+                    self.events = TimeEvents::default();
                 }
             }
             Call::Get => self.get_values(e0),
@@ -564,11 +555,8 @@ impl<'a> Fuzz<'a> {
         // enough to reach deep states; the others try anything.
         let polite = self.rng.chance(0.7);
         let candidates = self.settable(kind);
-        let mut vrs = if polite && !candidates.is_empty() {
-            self.rng.one_or_two(&candidates)
-        } else {
-            self.pick_vrs(Some(kind))
-        };
+        let mut vrs =
+            if polite && !candidates.is_empty() { self.rng.one_or_two(&candidates) } else { self.pick_vrs(Some(kind)) };
         if !polite && self.rng.chance(0.8) {
             vrs.retain(|vr| {
                 self.info.variable(*vr).is_none_or(|v| matches!(v.causality, Causality::Parameter | Causality::Input))
@@ -620,8 +608,7 @@ impl<'a> Fuzz<'a> {
                     self.state = state;
                     self.time = time;
                     // The announcement that belongs to the restored state is not kept here.
-                    self.next_event = None;
-                    self.skipped_event = true;
+                    self.events = TimeEvents { next: None, skipped: true };
                 }
             }
             2 if !self.saved.is_empty() => {
@@ -686,7 +673,8 @@ impl<'a> Fuzz<'a> {
                 let t = self.rng.time_after(self.time);
                 let s = unsafe { (api.set_time)(c, t) };
                 if self.judge(call, &format!("fmi2SetTime({t})"), s, e0) <= 1 {
-                    self.time_set(t);
+                    self.time = t;
+                    self.events.time_set(t);
                 } else if allowed_here == Some(true) && t.is_finite() {
                     self.fail(format!("fmi2SetTime({t}) of a finite time failed in {state:?}"));
                 }
@@ -696,9 +684,7 @@ impl<'a> Fuzz<'a> {
                 // as an integrator sets them), or anything.
                 let polite = self.seen.x.len() == nx && (self.careful || self.rng.chance(0.8));
                 let (x, h) = if polite {
-                    // Not beyond the announced time event, as an integrator stops there.
-                    let h = self.rng.log_uniform(-5.0, -2.0);
-                    let h = self.next_event.map_or(h, |te| h.min((te - self.time).max(0.0)));
+                    let h = self.events.step_from(self.time, self.rng.log_uniform(-5.0, -2.0));
                     let x: Vec<f64> = if self.seen.dx.len() == nx {
                         self.seen.x.iter().zip(&self.seen.dx).map(|(x, dx)| x + h * dx).collect()
                     } else {
@@ -716,7 +702,8 @@ impl<'a> Fuzz<'a> {
                     if self.judge(Call::SetTime, &format!("fmi2SetTime({t})"), s, e0) > 1 {
                         return;
                     }
-                    self.time_set(t);
+                    self.time = t;
+                    self.events.time_set(t);
                 }
                 let e0 = if polite { self.errors_now() } else { e0 };
                 let ptr = if !self.careful && self.rng.chance(0.02) { null() } else { x.as_ptr() };
@@ -770,16 +757,13 @@ impl<'a> Fuzz<'a> {
                             "{label}: an fmi2EventInfo flag is neither fmi2True nor fmi2False: {flags:?}"
                         ));
                     }
-                    let te = info.nextEventTime;
-                    if info.nextEventTimeDefined == 1 && !(te.is_finite() && (te >= self.time || self.skipped_event)) {
-                        self.fail(format!("{label}: next event time {te} is not a finite time from now on"));
+                    let defined = info.nextEventTimeDefined == 1;
+                    if let Err(breach) = self.events.announced(defined, info.nextEventTime, self.time) {
+                        self.fail(format!("{label}: {breach}"));
                     }
-                    self.next_event = (info.nextEventTimeDefined == 1).then_some(te);
-                    // After a skip the FMU may catch up one announcement at a time.
-                    self.skipped_event = self.skipped_event && info.nextEventTimeDefined == 1 && te < self.time;
                     self.report.event_iterations += 1;
                     self.report.events_with_new_states += (info.valuesOfContinuousStatesChanged == 1) as u64;
-                    self.report.time_events += (info.nextEventTimeDefined == 1) as u64;
+                    self.report.time_events += defined as u64;
                     // New states: the integrator restarts from the FMU's values.
                     self.seen.x.clear();
                 }
@@ -808,7 +792,7 @@ impl<'a> Fuzz<'a> {
                     }
                     self.report.integrator_steps += 1;
                     // At the announced time event a master enters Event Mode.
-                    if enter == 1 || (self.careful && self.next_event.is_some_and(|te| self.time >= te)) {
+                    if enter == 1 || (self.careful && self.events.due(self.time)) {
                         self.enter_event_mode();
                     }
                 }
@@ -943,8 +927,7 @@ impl Master for Fuzz<'_> {
         self.state = Instantiated;
         self.time = 0.0;
         self.seen.clear();
-        self.next_event = None;
-        self.skipped_event = false;
+        self.events = TimeEvents::default();
     }
     fn free(&mut self) {
         let saved = std::mem::take(&mut self.saved);
@@ -997,8 +980,7 @@ fn run_on(api: &Api, info: &'static ModelInfo, seed: u64, calls: u64, max_h: f64
         me,
         seen: Trajectory::default(),
         careful: false,
-        next_event: None,
-        skipped_event: false,
+        events: TimeEvents::default(),
     };
     common::drive(&mut f, calls);
     f.report.calls = f.ledger.calls;

@@ -40,7 +40,9 @@
 #[path = "fuzz_common.rs"]
 mod common;
 pub use common::{settings, Rng};
-use common::{Array, ArrayGetter, ArrayOutcome, ArrayRead, ErrorLog, Ledger, Master, SetPhase, Trajectory, Version};
+use common::{
+    Array, ArrayGetter, ArrayOutcome, ArrayRead, ErrorLog, Ledger, Master, SetPhase, TimeEvents, Trajectory, Version,
+};
 
 use fmi_export::fmi3::binding::*;
 use fmi_export::variables::{ModelInfo, Variable};
@@ -375,8 +377,7 @@ struct Fuzz<'a> {
     nz: usize,
     seen: Trajectory,
     careful: bool,
-    next_event: Option<f64>,
-    skipped_event: bool,
+    events: TimeEvents,
 }
 
 impl<'a> Fuzz<'a> {
@@ -394,8 +395,7 @@ impl<'a> Fuzz<'a> {
 
     fn forget_trajectory(&mut self) {
         self.seen.clear();
-        self.next_event = None;
-        self.skipped_event = false;
+        self.events = TimeEvents::default();
     }
 
     /// Judge the status of a call of kind `call` (the shared rules, [`Ledger::judge`]).
@@ -584,11 +584,8 @@ impl<'a> Fuzz<'a> {
             if call == Call::SetFloat { "Float64" } else { ["Int32", "Int64", "Boolean", "String"][self.rng.below(4)] };
         let polite = self.rng.chance(0.7);
         let candidates = self.settable(kind);
-        let vrs: Vec<u32> = if polite && !candidates.is_empty() {
-            self.rng.one_or_two(&candidates)
-        } else {
-            self.pick_vrs(kind)
-        };
+        let vrs: Vec<u32> =
+            if polite && !candidates.is_empty() { self.rng.one_or_two(&candidates) } else { self.pick_vrs(kind) };
         let n = vrs.len();
         let label;
         let s = unsafe {
@@ -660,7 +657,7 @@ impl<'a> Fuzz<'a> {
                     self.state = state;
                     self.time = time;
                     self.forget_trajectory();
-                    self.skipped_event = true;
+                    self.events.skipped = true;
                 }
             }
             Call::OtherFmuState if !self.saved.is_empty() && self.rng.chance(0.3) => {
@@ -746,13 +743,6 @@ impl<'a> Fuzz<'a> {
         }
     }
 
-    fn time_set(&mut self, t: f64) {
-        self.time = t;
-        if self.next_event.is_some_and(|te| t > te) {
-            self.skipped_event = true;
-        }
-    }
-
     fn enter_event_mode(&mut self) {
         let e0 = self.errors_now();
         let s = unsafe { (self.api.enter_event_mode)(self.c) };
@@ -770,7 +760,8 @@ impl<'a> Fuzz<'a> {
                 let t = self.rng.time_after(self.time);
                 let s = unsafe { (api.set_time)(c, t) };
                 if self.judge(call, &format!("fmi3SetTime({t})"), s, e0) <= 1 {
-                    self.time_set(t);
+                    self.time = t;
+                    self.events.time_set(t);
                 } else if allowed_here == Some(true) && t.is_finite() {
                     self.fail(format!("fmi3SetTime({t}) of a finite time failed in {state:?}"));
                 }
@@ -778,15 +769,15 @@ impl<'a> Fuzz<'a> {
             Call::SetStates => {
                 let polite = self.seen.x.len() == self.nx && (self.careful || self.rng.chance(0.8));
                 let x: Vec<f64> = if polite {
-                    let h = self.rng.log_uniform(-5.0, -2.0);
-                    let h = self.next_event.map_or(h, |te| h.min((te - self.time).max(0.0)));
+                    let h = self.events.step_from(self.time, self.rng.log_uniform(-5.0, -2.0));
                     let t = self.time + h;
                     let e0 = self.errors_now();
                     let s = unsafe { (api.set_time)(c, t) };
                     if self.judge(Call::SetTime, &format!("fmi3SetTime({t})"), s, e0) > 1 {
                         return;
                     }
-                    self.time_set(t);
+                    self.time = t;
+                    self.events.time_set(t);
                     if self.seen.dx.len() == self.nx {
                         self.seen.x.iter().zip(&self.seen.dx).map(|(x, dx)| x + h * dx).collect()
                     } else {
@@ -829,13 +820,11 @@ impl<'a> Fuzz<'a> {
                         self.fail(format!("{label} with a null out-argument returned {s}"));
                     }
                     let [_, _, _, values_changed, defined] = flags;
-                    if defined && !(te.is_finite() && (te >= self.time || self.skipped_event)) {
-                        self.fail(format!("{label}: next event time {te} is not a finite time from now on"));
+                    if let Err(breach) = self.events.announced(defined, te, self.time) {
+                        self.fail(format!("{label}: {breach}"));
                     }
                     self.report.event_iterations += 1;
                     self.report.time_events += defined as u64;
-                    self.next_event = defined.then_some(te);
-                    self.skipped_event = self.skipped_event && defined && te < self.time;
                     if values_changed {
                         self.seen.x.clear();
                     }
@@ -859,7 +848,7 @@ impl<'a> Fuzz<'a> {
                         self.fail(format!("fmi3CompletedIntegratorStep with a null enterEventMode returned {s}"));
                     }
                     self.report.integrator_steps += 1;
-                    if enter || (self.careful && self.next_event.is_some_and(|te| self.time >= te)) {
+                    if enter || (self.careful && self.events.due(self.time)) {
                         self.enter_event_mode();
                     }
                 }
@@ -1024,8 +1013,7 @@ pub fn run(api: &Api, info: &'static ModelInfo, seed: u64, calls: u64, model_exc
         nz: info.model_exchange.map_or(0, |m| m.event_indicators),
         seen: Trajectory::default(),
         careful: false,
-        next_event: None,
-        skipped_event: false,
+        events: TimeEvents::default(),
     };
     common::drive(&mut f, calls);
     f.report.calls = f.ledger.calls;

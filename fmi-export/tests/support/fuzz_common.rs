@@ -308,7 +308,11 @@ pub enum SetPhase {
 
 /// The variables of `info` with a start value and of the type `of_type` accepts that the
 /// standard lets a master set in `phase`.
-pub fn settable(info: &'static ModelInfo, of_type: impl Fn(&Variable) -> bool, phase: SetPhase) -> Vec<&'static Variable> {
+pub fn settable(
+    info: &'static ModelInfo,
+    of_type: impl Fn(&Variable) -> bool,
+    phase: SetPhase,
+) -> Vec<&'static Variable> {
     info.variables
         .iter()
         .filter(|v| of_type(v) && v.start.is_some())
@@ -417,6 +421,47 @@ fn event_iteration<F: Master>(f: &mut F) {
         f.master_call(call);
     }
     f.set_careful(false);
+}
+
+/// The time events a Model Exchange master follows: the next one the FMU announced, and whether
+/// the master has since set a time beyond it (the standard forbids that; the FMU's next
+/// announcement is then not judged).
+#[derive(Debug, Default)]
+pub struct TimeEvents {
+    pub next: Option<f64>,
+    pub skipped: bool,
+}
+
+impl TimeEvents {
+    /// The master set the time `t`: note whether that is beyond the announced event.
+    pub fn time_set(&mut self, t: f64) {
+        if self.next.is_some_and(|te| t > te) {
+            self.skipped = true;
+        }
+    }
+
+    /// A step of `h` from `time`, not beyond the announced event, as an integrator stops there.
+    pub fn step_from(&self, time: f64, h: f64) -> f64 {
+        self.next.map_or(h, |te| h.min((te - time).max(0.0)))
+    }
+
+    /// The announced event is due at `time`.
+    pub fn due(&self, time: f64) -> bool {
+        self.next.is_some_and(|te| time >= te)
+    }
+
+    /// Judge and keep what an event iteration at `time` announced (`defined`, the next event
+    /// time `te`): a finite time not before `time`, unless the master skipped an event. Err:
+    /// the breach.
+    pub fn announced(&mut self, defined: bool, te: f64, time: f64) -> Result<(), String> {
+        if defined && !(te.is_finite() && (te >= time || self.skipped)) {
+            return Err(format!("next event time {te} is not a finite time from now on"));
+        }
+        self.next = defined.then_some(te);
+        // After a skip the FMU may catch up one announcement at a time.
+        self.skipped = self.skipped && defined && te < time;
+        Ok(())
+    }
 }
 
 /// Free the FMU states still held, then the instance.
