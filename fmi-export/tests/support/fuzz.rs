@@ -245,7 +245,7 @@ fn allowed(call: Call, s: St, me: bool) -> Option<bool> {
     })
 }
 
-/// The kind of call `one_call` makes for the random number `r` (0..140).
+/// The kind of call `one_call` makes for its random number `r` (0..140).
 fn kind_of(r: usize) -> Call {
     match r {
         0..=2 => Call::SetDebugLogging,
