@@ -707,6 +707,7 @@ impl<'a> Fuzz<'a> {
 
     fn do_step(&mut self, e0: u64) {
         let (c, api) = (self.c, self.api);
+        // Ordinary steps up to 10 s (absurd ones on top).
         let (t, h) = self.rng.communication_step(self.time, 10.0);
         let state = self.state;
         let (mut event, mut terminate, mut early, mut last) = (true, true, true, f64::NAN);
