@@ -257,19 +257,23 @@ fn local_fit_in(t: &[f64], y: &[f64], i: usize, k: usize, noise: f64, seg: &crat
 /// local polynomial fit no longer separates motion from noise). Floored for noise-free data at
 /// 1e-6 of the signal's variation.
 fn noise_level(y: &[f64], ranges: &[(usize, usize)]) -> f64 {
-    let mut v: Vec<f64> = ranges
-        .iter()
-        .filter_map(|&(lo, hi)| {
-            let d4: Vec<f64> = (lo..hi.saturating_sub(3))
-                .map(|i| y[i + 4] - 4.0 * y[i + 3] + 6.0 * y[i + 2] - 4.0 * y[i + 1] + y[i])
-                .collect();
-            (!d4.is_empty()).then(|| (d4.iter().map(|d| d * d).sum::<f64>() / d4.len() as f64 / 70.0).sqrt())
-        })
-        .filter(|v| v.is_finite())
-        .collect();
+    let per_range = ranges.iter().filter_map(|&(lo, hi)| fourth_difference_noise(&y[lo..=hi]));
+    median_of(per_range).unwrap_or(0.0).max(1e-6 * std_dev(y)).max(1e-300)
+}
+
+/// The noise of consecutive samples `y` from their fourth differences: RMS / sqrt(70) (see
+/// [`noise_level`]); `None` for fewer than 5 samples.
+fn fourth_difference_noise(y: &[f64]) -> Option<f64> {
+    let d4: Vec<f64> =
+        y.windows(5).map(|w| w[4] - 4.0 * w[3] + 6.0 * w[2] - 4.0 * w[1] + w[0]).collect();
+    (!d4.is_empty()).then(|| (d4.iter().map(|d| d * d).sum::<f64>() / d4.len() as f64 / 70.0).sqrt())
+}
+
+/// The median of the finite values (the upper one of an even count); `None` when there is none.
+fn median_of(values: impl Iterator<Item = f64>) -> Option<f64> {
+    let mut v: Vec<f64> = values.filter(|v| v.is_finite()).collect();
     v.sort_by(f64::total_cmp);
-    let median = v.get(v.len() / 2).copied().unwrap_or(0.0);
-    median.max(1e-6 * std_dev(y)).max(1e-300)
+    v.get(v.len() / 2).copied()
 }
 
 fn std_dev(v: &[f64]) -> f64 {
@@ -403,29 +407,20 @@ impl Experiment {
     pub fn model_noise(&self, cfg: &ModelConfig) -> Option<(f64, Option<f64>)> {
         let per = if self.data.x.is_some() { 2 } else { 1 };
         let idx: Vec<usize> = (0..self.windows.len()).collect();
-        let rms: Vec<Option<Vec<f64>>> = par_map(self.threads, &idx, |k| {
+        // Per window and channel: the noise of the residuals (in noise units), `None` when too short.
+        let per_window: Vec<Option<Vec<Option<f64>>>> = par_map(self.threads, &idx, |k| {
             let w = &self.windows[k];
             let dense = Window { samples: (w.start..=w.end).collect(), ..w.clone() };
             let mut r = Vec::new();
             self.simulate(cfg, &dense, w.state, &mut r)?;
             Some(
                 (0..per)
-                    .map(|c| {
-                        let y: Vec<f64> = r.iter().skip(c).step_by(per).copied().collect();
-                        let d4: Vec<f64> = (0..y.len().saturating_sub(4))
-                            .map(|i| y[i + 4] - 4.0 * y[i + 3] + 6.0 * y[i + 2] - 4.0 * y[i + 1] + y[i])
-                            .collect();
-                        (d4.iter().map(|d| d * d).sum::<f64>() / d4.len().max(1) as f64 / 70.0).sqrt()
-                    })
+                    .map(|c| fourth_difference_noise(&r.iter().skip(c).step_by(per).copied().collect::<Vec<f64>>()))
                     .collect(),
             )
         });
-        let rms: Vec<Vec<f64>> = rms.into_iter().collect::<Option<_>>()?;
-        let median = |c: usize| {
-            let mut v: Vec<f64> = rms.iter().map(|w| w[c]).filter(|v| v.is_finite()).collect();
-            v.sort_by(f64::total_cmp);
-            v.get(v.len() / 2).copied()
-        };
+        let per_window: Vec<Vec<Option<f64>>> = per_window.into_iter().collect::<Option<_>>()?;
+        let median = |c: usize| median_of(per_window.iter().filter_map(|w| w[c]));
         let scales = [self.theta_scale, self.x_scale];
         let theta = median(0)? * scales[0];
         let x = if per == 2 { Some(median(1)? * scales[1]) } else { None };
