@@ -264,7 +264,8 @@ pub fn scan_values_for(exp: &Experiment, cfg: &ModelConfig, spec: &ParamSpec, cu
 }
 
 /// Where a candidate's parameter `spec` starts: its catalogue start, else its value in `cfg`;
-/// a spring's rest position starts at the record's mean cart position. From any other start,
+/// a spring's rest position starts at the record's mean cart position (in the model's frame: less
+/// the cart sensor's offset, as the windows' start states are). From any other start,
 /// at the stiffness's start of zero, the stiffness scan meets the spring's whole pull
 /// k (x_mean - x_rest) as a constant force the record does not have and keeps k = 0, and the
 /// fit cannot leave it (at k = 0 the rest position has no slope): a hidden 6 N/m spring was never
@@ -272,7 +273,7 @@ pub fn scan_values_for(exp: &Experiment, cfg: &ModelConfig, spec: &ParamSpec, cu
 pub fn start_of(exp: &Experiment, cfg: &ModelConfig, spec: &ParamSpec) -> f64 {
     if spec.name == "cart_spring_rest_position" {
         if let Some(x) = exp.data.x.as_ref().filter(|x| !x.is_empty()) {
-            let mean = x.iter().sum::<f64>() / x.len() as f64;
+            let mean = x.iter().sum::<f64>() / x.len() as f64 - cfg.x_offset;
             if mean.is_finite() {
                 return mean.clamp(spec.min, spec.max);
             }
