@@ -26,6 +26,9 @@ pub struct Trial {
     pub dy: Vec4,
     /// Error estimate, normalised: accept the step when `error <= 1`.
     pub error: f64,
+    /// Dormand-Prince: the stages `k3, k4, k5, k6` of the step, for its continuous solution
+    /// ([`Method::interpolate`]); unused by Bogacki-Shampine.
+    pub stages: [Vec4; 4],
 }
 
 /// One Dormand-Prince step of size `h` from `y0` with derivative `k1 = f(0, y0)`; `f(s, y)` is
@@ -79,7 +82,7 @@ pub fn dopri5_step<F: Fn(f64, &Vec4) -> Vec4>(f: &F, y0: &Vec4, k1: &Vec4, h: f6
         }
         error = error.max(ratio);
     }
-    Trial { y, dy: k7, error }
+    Trial { y, dy: k7, error, stages: [k3, k4, k5, k6] }
 }
 
 /// Step-size factor from a normalised error (safety 0.9, growth limited to [0.2, 5]) for
@@ -122,6 +125,43 @@ impl Method {
             Method::DormandPrince54 => dopri5_step(f, y0, k1, h, tol),
             Method::BogackiShampine32 => bs23_step(f, y0, k1, h, tol),
         }
+    }
+
+    /// The solution `theta h` into an accepted step of size `h` from `y0` (derivative `k1`),
+    /// `0 <= theta <= 1`, from the step's own stages and no new derivative (dense output): the
+    /// state between the ends of a step without ending a step there. Dormand-Prince: its
+    /// continuous extension of order 4 (Dormand and Prince 1986; the coefficients of Hairer,
+    /// Norsett and Wanner, Solving ODEs I, II.6). Bogacki-Shampine: the cubic Hermite
+    /// interpolant of both ends' values and derivatives, of order 3 like the pair itself.
+    pub fn interpolate(self, y0: &Vec4, k1: &Vec4, trial: &Trial, h: f64, theta: f64) -> Vec4 {
+        let one_minus = 1.0 - theta;
+        let mut out = [0.0; 4];
+        match self {
+            Method::DormandPrince54 => {
+                let [k3, k4, k5, k6] = &trial.stages;
+                let k7 = &trial.dy;
+                let (d1, d3, d4) =
+                    (-12715105075.0 / 11282082432.0, 87487479700.0 / 32700410799.0, -10690763975.0 / 1880347072.0);
+                let (d5, d6, d7) =
+                    (701980252875.0 / 199316789632.0, -1453857185.0 / 822651844.0, 69997945.0 / 29380423.0);
+                for i in 0..4 {
+                    let difference = trial.y[i] - y0[i];
+                    let b = h * k1[i] - difference;
+                    let c = difference - h * k7[i] - b;
+                    let d = h * (d1 * k1[i] + d3 * k3[i] + d4 * k4[i] + d5 * k5[i] + d6 * k6[i] + d7 * k7[i]);
+                    out[i] = y0[i] + theta * (difference + one_minus * (b + theta * (c + one_minus * d)));
+                }
+            }
+            Method::BogackiShampine32 => {
+                // Hermite basis on [0, 1].
+                let (t2, t3) = (theta * theta, theta * theta * theta);
+                let (h00, h10, h01, h11) = (2.0 * t3 - 3.0 * t2 + 1.0, t3 - 2.0 * t2 + theta, 3.0 * t2 - 2.0 * t3, t3 - t2);
+                for i in 0..4 {
+                    out[i] = h00 * y0[i] + h * h10 * k1[i] + h01 * trial.y[i] + h * h11 * trial.dy[i];
+                }
+            }
+        }
+        out
     }
 
     /// New derivatives one trial step costs (the first stage is the last one of the step
@@ -176,7 +216,7 @@ pub fn bs23_step<F: Fn(f64, &Vec4) -> Vec4>(f: &F, y0: &Vec4, k1: &Vec4, h: f64,
         }
         error = error.max(ratio);
     }
-    Trial { y, dy: k4, error }
+    Trial { y, dy: k4, error, stages: [[0.0; 4]; 4] }
 }
 
 #[cfg(test)]
@@ -244,6 +284,42 @@ mod tests {
             let bs = if e == 0.0 { 5.0 } else { (0.9 * e.cbrt().recip()).clamp(0.2, 5.0) };
             assert_eq!(step_factor(e).to_bits(), dp.to_bits(), "Dormand-Prince at {e:e}");
             assert_eq!(Method::BogackiShampine32.step_factor(e).to_bits(), bs.to_bits(), "Bogacki-Shampine at {e:e}");
+        }
+    }
+
+    /// The continuous solutions reproduce both ends of the step and have the orders they are
+    /// said to have: halving the step divides Dormand-Prince's error at theta = 0.3 and 0.5 and
+    /// 0.8 by about 2^5 (local order 5, global 4) and the Hermite cubic's by about 2^4.
+    #[test]
+    fn dense_output_meets_the_ends_and_has_its_order() {
+        let f = |s: f64, y: &Vec4| [y[1], -y[0], (3.0 * s).cos(), -4.0 * y[2]];
+        let y0 = [1.0, 0.0, 0.0, 0.0];
+        let k1 = f(0.0, &y0);
+        for method in [Method::DormandPrince54, Method::BogackiShampine32] {
+            let trial = method.step(&f, &y0, &k1, 0.1, 1.0);
+            let start = method.interpolate(&y0, &k1, &trial, 0.1, 0.0);
+            let end = method.interpolate(&y0, &k1, &trial, 0.1, 1.0);
+            for i in 0..4 {
+                assert!((start[i] - y0[i]).abs() < 1e-15, "{method:?} start");
+                assert!((end[i] - trial.y[i]).abs() < 1e-15, "{method:?} end");
+            }
+        }
+        // Components 0, 1: the oscillator (cos, -sin); 2: sin(3 s)/3.
+        let exact = |s: f64| [s.cos(), -s.sin(), (3.0 * s).sin() / 3.0];
+        for (method, expected) in [(Method::DormandPrince54, 32.0), (Method::BogackiShampine32, 16.0)] {
+            for theta in [0.3, 0.5, 0.8] {
+                let err = |h: f64| {
+                    let trial = method.step(&f, &y0, &k1, h, 1.0);
+                    let y = method.interpolate(&y0, &k1, &trial, h, theta);
+                    let e = exact(theta * h);
+                    (0..3).map(|i| (y[i] - e[i]).abs()).fold(0.0, f64::max)
+                };
+                let ratio = err(0.04) / err(0.02);
+                assert!(
+                    ratio > 0.75 * expected && ratio < 1.3 * expected,
+                    "{method:?} at theta {theta}: error ratio {ratio} (expected about {expected})"
+                );
+            }
         }
     }
 

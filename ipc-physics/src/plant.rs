@@ -91,6 +91,9 @@ pub enum StepError {
     InvalidTimeConstant(f64),
     /// The integrator could not meet its tolerance (step size underflow) or hit the event limit.
     Stalled(String),
+    /// A sample time of [`Plant::step_sampled`] that is not inside the step, or not after the
+    /// one before it: (the time, the step).
+    InvalidSampleTime(f64, f64),
     /// The step would need more internal steps than its work bound ([`work_bound`]): a shorter
     /// step would be accepted. Nothing was changed.
     WorkLimit {
@@ -107,6 +110,10 @@ impl std::fmt::Display for StepError {
             StepError::InvalidForce(v) => write!(f, "force {v} N must be finite"),
             StepError::InvalidTimeConstant(v) => write!(f, "drive time constant {v} s must be finite and >= 0"),
             StepError::Stalled(m) => write!(f, "integration stalled: {m}"),
+            StepError::InvalidSampleTime(t, h) => write!(
+                f,
+                "sample time {t} s must be after the one before it and within the step (0, {h}] s"
+            ),
             StepError::WorkLimit { h, projected, bound } => write!(
                 f,
                 "a step of {h} s needs about {projected:.3e} internal integration steps, more than its work bound \
@@ -147,6 +154,24 @@ pub fn work_bound(h: f64) -> u32 {
         b as u32
     } else {
         WORK_MAX_STEPS
+    }
+}
+
+/// Times inside a step at which [`Plant::step_sampled`] reads the state, and where it goes.
+struct Samples<'a> {
+    at: &'a [f64],
+    /// The first time not yet read.
+    next: usize,
+    out: &'a mut Vec<State>,
+}
+
+impl Samples<'_> {
+    /// Read the state at each time before `end` (seconds into the step) with `state_at`.
+    fn take_before(&mut self, end: f64, state_at: impl Fn(f64) -> Vec4) {
+        while let Some(&at) = self.at.get(self.next).filter(|&&at| at < end) {
+            self.out.push(State::from_array(state_at(at)));
+            self.next += 1;
+        }
     }
 }
 
@@ -392,14 +417,44 @@ impl Plant {
     /// at its own time. On an error the plant is left as it was before the call.
     pub fn step_with(&mut self, drive: DriveForce, h: f64) -> Result<StepStats, StepError> {
         let before = (self.y, self.mode, self.h_next, self.last_force);
-        let result = self.advance(drive, h);
+        let result = self.advance(drive, h, None);
         if result.is_err() {
             (self.y, self.mode, self.h_next, self.last_force) = before;
         }
         result
     }
 
-    fn advance(&mut self, drive: DriveForce, h: f64) -> Result<StepStats, StepError> {
+    /// Advance by `h` seconds with `force` held constant, and append to `out` the state at each
+    /// of the times `at` (seconds into the step, increasing, in `(0, h]`). The states inside the
+    /// step are read from the internal steps' continuous solutions ([`Method::interpolate`]),
+    /// so samples closer together than the steps the tolerance allows cost no extra steps (a
+    /// free swing sampled every 10 ms takes steps of about 50 ms); a time at `h` gets the end
+    /// state. On an error the plant and `out` are left as they were before the call.
+    pub fn step_sampled(&mut self, force: f64, h: f64, at: &[f64], out: &mut Vec<State>) -> Result<StepStats, StepError> {
+        let mut previous = 0.0;
+        for &t in at {
+            // Written so that a NaN fails too.
+            if !(t > previous && t <= h) {
+                return Err(StepError::InvalidSampleTime(t, h));
+            }
+            previous = t;
+        }
+        let before = (self.y, self.mode, self.h_next, self.last_force);
+        let length = out.len();
+        let mut samples = Samples { at, next: 0, out };
+        let result = self.advance(DriveForce::constant(force), h, Some(&mut samples));
+        let read = samples.next;
+        if result.is_err() {
+            out.truncate(length);
+            (self.y, self.mode, self.h_next, self.last_force) = before;
+        } else {
+            // The times at the step's end.
+            out.extend(at[read..].iter().map(|_| State::from_array(self.y)));
+        }
+        result
+    }
+
+    fn advance(&mut self, drive: DriveForce, h: f64, mut samples: Option<&mut Samples>) -> Result<StepStats, StepError> {
         if !(h.is_finite() && h > 0.0) {
             return Err(StepError::InvalidStepSize(h));
         }
@@ -491,6 +546,11 @@ impl Plant {
                         first = Some((te, event, ye));
                     }
                 }
+            }
+            // The samples this internal step covers: up to its end, or up to the event.
+            if let Some(samples) = samples.as_deref_mut() {
+                let end = t + first.as_ref().map_or(hs, |(te, _, _)| *te);
+                samples.take_before(end, |at| self.method.interpolate(&self.y, &dy, &trial, hs, (at - t) / hs));
             }
             match first {
                 None => {
@@ -933,5 +993,81 @@ mod tests {
         let stats = plant.step(0.0, 20.0).expect("a 20 s step of a falling pendulum is feasible");
         assert!(stats.internal_steps + stats.rejected_steps <= work_bound(20.0));
         assert!(plant.state().to_array().iter().all(|x| x.is_finite()));
+    }
+
+    /// States read between internal steps ([`Plant::step_sampled`]) agree with a reference
+    /// stepped to each sample at a tolerance 1e4 times tighter, over 3 s sampled every 10 ms:
+    /// within 10 tolerances, or 1.5 times the error of stepping to each sample at the same
+    /// tolerance where that is larger. (The tolerance bounds each internal step's local error;
+    /// the longer steps the samples no longer cut add up to a larger global error: measured,
+    /// Dormand-Prince 5.6 tolerances against 0.8, Bogacki-Shampine 26 against 25.) Cases: a free
+    /// swing on a fixed cart (no events), and a cart sliding on the paper's rail until it
+    /// sticks while the pendulum swings (an event inside the step), with both pairs.
+    #[test]
+    fn sampled_states_match_a_tight_reference() {
+        use crate::RailFriction;
+        let fixed = PlantParams { cart_fixed: true, pivot_damping: 1e-3, ..PlantParams::PAPER };
+        let rail = PlantParams { rail_friction: RailFriction::PAPER, ..PlantParams::PAPER };
+        let cases = [
+            (fixed, State { theta: 2.5, ..State::default() }, "fixed cart"),
+            (rail, State { x: 0.0, x_dot: 0.8, theta: 2.8, theta_dot: 1.0 }, "rail"),
+        ];
+        let times: Vec<f64> = (1..=300).map(|k| k as f64 * 0.01).collect();
+        for (params, start, name) in cases {
+            for method in [Method::DormandPrince54, Method::BogackiShampine32] {
+                let per_sample = |tol: f64| {
+                    let mut plant = Plant::new(params, None, tol, start, 0.0).unwrap();
+                    plant.set_method(method);
+                    let mut events = 0;
+                    let states: Vec<State> = (0..times.len())
+                        .map(|_| {
+                            events += plant.step(0.0, 0.01).unwrap().events;
+                            plant.state()
+                        })
+                        .collect();
+                    (states, events)
+                };
+                let (reference, events) = per_sample(1e-13);
+                let (stepped, _) = per_sample(1e-9);
+                let mut plant = Plant::new(params, None, 1e-9, start, 0.0).unwrap();
+                plant.set_method(method);
+                let mut sampled = Vec::new();
+                let stats = plant.step_sampled(0.0, 3.0, &times, &mut sampled).unwrap();
+                assert_eq!(sampled.len(), times.len());
+                let worst = |states: &[State]| {
+                    states
+                        .iter()
+                        .zip(&reference)
+                        .map(|(a, b)| (a.theta - b.theta).abs().max((a.x - b.x).abs()))
+                        .fold(0.0, f64::max)
+                };
+                let (e_sampled, e_stepped) = (worst(&sampled), worst(&stepped));
+                assert!(
+                    e_sampled <= (10.0 * 1e-9f64).max(1.5 * e_stepped),
+                    "{name}, {method:?}: sampled {e_sampled:e} against stepped {e_stepped:e} ({} internal steps)",
+                    stats.internal_steps
+                );
+                if name == "rail" {
+                    assert!(events >= 1 && stats.events >= 1, "{name}: the cart must stick inside the step");
+                }
+                // The last sample is the step's end state, bit for bit.
+                assert_eq!(sampled.last().unwrap().to_array().map(f64::to_bits), plant.state().to_array().map(f64::to_bits));
+            }
+        }
+    }
+
+    /// Sample times out of order, outside the step or NaN are refused, naming the time, and
+    /// change neither the plant nor the output.
+    #[test]
+    fn bad_sample_times_are_refused_and_change_nothing() {
+        for at in [vec![0.02, 0.01], vec![0.0, 0.01], vec![0.01, 0.2], vec![f64::NAN], vec![0.01, 0.01]] {
+            let mut plant = paper_plant();
+            let before = plant.clone();
+            let mut out = vec![State::default()];
+            let e = plant.step_sampled(0.0, 0.1, &at, &mut out).unwrap_err();
+            assert!(matches!(e, StepError::InvalidSampleTime(..)), "{at:?}: {e}");
+            assert!(e.to_string().contains("sample time"), "{e}");
+            assert_eq!((plant, out.len()), (before, 1), "{at:?}");
+        }
     }
 }
