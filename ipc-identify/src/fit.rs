@@ -1,6 +1,6 @@
 //! Levenberg-Marquardt least squares with bounds, and cluster-robust confidence intervals.
 
-use crate::lsq::{damped_step, solve_spd, Block};
+use crate::lsq::{damped_step, predicted_reduction, solve_spd, Block};
 use crate::model::{ModelConfig, ParamSpec};
 use crate::shooting::{par_map, par_map_below, sum_of_squares, Experiment, MAX_OFFSET};
 use crate::stats::student_t_975;
@@ -225,6 +225,10 @@ pub fn levenberg_marquardt_from(
                 lambda *= 10.0;
                 continue;
             };
+            // Converged: no step this damped can make progress (see [`predicted_reduction`]).
+            if predicted_reduction(&blocks, &dp_moving, &du, prior) <= MIN_IMPROVEMENT * cost {
+                break;
+            }
             let mut dp = vec![0.0; n];
             for (k, &i) in moving.iter().enumerate() {
                 dp[i] = dp_moving[k];

@@ -121,6 +121,30 @@ pub fn damped_step(blocks: &[Block], n: usize, prior: f64, lambda: f64) -> Optio
     Some((dp, du))
 }
 
+/// The decrease of the cost that the linearised blocks predict for the step `(dp, du)` (one
+/// `du` per block): `sum_k |r_k|^2 + prior |u_k|^2 - |r_k + Jp_k dp + Ju_k du_k|^2 - prior
+/// |u_k + du_k|^2`. A damped step's prediction falls as the damping grows, so once it is below
+/// what would count as progress, no trial at this or a larger damping can be expected to make
+/// any: the fits stop there rather than simulate trials that are rejected one after another
+/// (a fit already at its optimum spent 12 trials, each simulating every window).
+pub fn predicted_reduction(blocks: &[Block], dp: &DVector<f64>, du: &[DVector<f64>], prior: f64) -> f64 {
+    blocks
+        .iter()
+        .zip(du)
+        .map(|(b, du)| {
+            let mut linear = b.r.clone();
+            if b.jp.ncols() > 0 {
+                linear += &b.jp * dp;
+            }
+            if b.ju.ncols() > 0 {
+                linear += &b.ju * du;
+            }
+            let moved = &b.u + du;
+            b.r.norm_squared() + prior * b.u.norm_squared() - linear.norm_squared() - prior * moved.norm_squared()
+        })
+        .sum()
+}
+
 /// Solve the symmetric positive definite system `a x = b` (Cholesky); `None` if `a` is not
 /// positive definite.
 pub fn solve_spd(a: DMatrix<f64>, b: &DVector<f64>) -> Option<DVector<f64>> {
@@ -184,6 +208,31 @@ mod tests {
         let g = -(ju.transpose() * &r + &u * prior);
         let expected = a.lu().solve(&g).unwrap();
         assert!((&du[0] - &expected).norm() < 1e-14, "{} vs {expected}", du[0]);
+    }
+
+    /// On a linear problem the prediction is the true decrease, and the undamped step's
+    /// prediction is at least any damped one's.
+    #[test]
+    fn the_predicted_reduction_is_the_decrease_of_a_linear_problem() {
+        let jp = DMatrix::from_row_slice(4, 1, &[1.0, 2.0, -1.0, 0.5]);
+        let ju = DMatrix::from_row_slice(4, 1, &[0.3, 0.0, 1.0, 1.0]);
+        let r = DVector::from_row_slice(&[0.4, -0.3, 0.8, 0.1]);
+        let u = DVector::from_row_slice(&[0.2]);
+        let prior = 0.5;
+        let block = Block { r: r.clone(), jp: jp.clone(), ju: ju.clone(), u: u.clone() };
+        let cost = |dp: &DVector<f64>, du: &DVector<f64>| {
+            (&r + &jp * dp + &ju * du).norm_squared() + prior * (&u + du).norm_squared()
+        };
+        let zero = (DVector::zeros(1), DVector::zeros(1));
+        let mut last = f64::INFINITY;
+        for lambda in [0.0, 1e-2, 1.0, 1e2] {
+            let (dp, du) = damped_step(std::slice::from_ref(&block), 1, prior, lambda).unwrap();
+            let predicted = predicted_reduction(std::slice::from_ref(&block), &dp, &du, prior);
+            let actual = cost(&zero.0, &zero.1) - cost(&dp, &du[0]);
+            assert!((predicted - actual).abs() < 1e-12, "lambda {lambda}: {predicted} vs {actual}");
+            assert!(predicted > 0.0 && predicted <= last + 1e-15, "lambda {lambda}: {predicted} after {last}");
+            last = predicted;
+        }
     }
 
     #[test]

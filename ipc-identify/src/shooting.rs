@@ -4,7 +4,7 @@
 
 use crate::data::Dataset;
 use crate::error::IdentifyError;
-use crate::lsq::{damped_step, Block};
+use crate::lsq::{damped_step, predicted_reduction, Block};
 use crate::model::ModelConfig;
 use ipc_physics::{Actuator, Method, Plant, State};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
@@ -510,7 +510,11 @@ impl Experiment {
             };
             let mut improved = false;
             for _ in 0..8 {
-                let Some((_, du)) = damped_step(std::slice::from_ref(&block), 0, prior, lambda) else { break };
+                let Some((dp, du)) = damped_step(std::slice::from_ref(&block), 0, prior, lambda) else { break };
+                // Converged: no step this damped can make progress (see [`predicted_reduction`]).
+                if predicted_reduction(std::slice::from_ref(&block), &dp, &du, prior) <= 1e-6 * (cost + prior * sum_of_squares(&u)) {
+                    break;
+                }
                 let trial: Vec<f64> =
                     u.iter().zip(du[0].iter()).map(|(a, d)| (a + d).clamp(-MAX_OFFSET, MAX_OFFSET)).collect();
                 let mut rt = Vec::new();
