@@ -619,8 +619,8 @@ impl Experiment {
             // No force: the drive's force is zero throughout (its static map gives 0 for a
             // command of 0, and its lag starts at 0), so the window is one step of the plant
             // with the samples read from the integrator's continuous solution: steps as long as
-            // the tolerance allows rather than one ending at each sample (a free swing sampled
-            // every 10 ms: steps of about 50 ms, a fifth of the derivatives).
+            // the tolerance allows rather than one ending at each sample (the real free swing,
+            // sampled every 10 ms: steps of 26 ms on average, 0.38 of the derivatives).
             let t0 = d.time[w.start];
             let at: Vec<f64> = w.samples.iter().filter(|&&k| k > w.start).map(|&k| d.time[k] - t0).collect();
             let mut states = Vec::with_capacity(at.len());

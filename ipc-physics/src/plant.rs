@@ -427,9 +427,9 @@ impl Plant {
     /// Advance by `h` seconds with `force` held constant, and append to `out` the state at each
     /// of the times `at` (seconds into the step, increasing, in `(0, h]`). The states inside the
     /// step are read from the internal steps' continuous solutions ([`Method::interpolate`]),
-    /// so samples closer together than the steps the tolerance allows cost no extra steps (a
-    /// free swing sampled every 10 ms takes steps of about 50 ms); a time at `h` gets the end
-    /// state. On an error the plant and `out` are left as they were before the call.
+    /// so samples closer together than the steps the tolerance allows cost no extra steps
+    /// (identification's windows of the real free swing, sampled every 10 ms, take steps of
+    /// 26 ms on average); a time at `h` gets the end state. On an error the plant and `out` are left as they were before the call.
     pub fn step_sampled(&mut self, force: f64, h: f64, at: &[f64], out: &mut Vec<State>) -> Result<StepStats, StepError> {
         let mut previous = 0.0;
         for &t in at {
