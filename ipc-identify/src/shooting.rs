@@ -604,8 +604,26 @@ impl Experiment {
         }
         let mut plant = Plant::new(params, None, self.tolerance, s0, actuator.applied_force()).ok()?;
         plant.set_method(method);
-        let plant_start = plant.state();
-        let mut push = |k: usize, s: State| -> Option<()> {
+        let has_force = d.force.is_some();
+        let mut i = w.start;
+        for &k in &w.samples {
+            if has_force {
+                // Zero-order hold of each measured force sample.
+                while i < k {
+                    spend(actuator.drive_or_discard(&mut plant, d.time[i], d.time[i + 1] - d.time[i], force_at(i)).ok()?);
+                    i += 1;
+                }
+            } else if k > i {
+                // Without force too a step ends at each residual sample, not for accuracy (the
+                // plant's dense output, `Plant::step_sampled`, would read the samples from longer
+                // steps) but for the finite-difference Jacobians: steps pinned at the samples are
+                // the same for a model and its perturbed copies, where free steps change with the
+                // parameters and put their own noise into the differences (a hidden dry pivot
+                // friction of 0.01 N m was fitted 4 % low, 12 half-widths off, with free steps).
+                spend(actuator.drive_or_discard(&mut plant, d.time[i], d.time[k] - d.time[i], 0.0).ok()?);
+                i = k;
+            }
+            let s = plant.state();
             if !s.theta.is_finite() {
                 return None;
             }
@@ -613,34 +631,6 @@ impl Experiment {
             if let Some(x) = &d.x {
                 out.push((s.x + cfg.x_offset - x[k]) / self.x_scale);
             }
-            Some(())
-        };
-        if d.force.is_none() {
-            // No force: the drive's force is zero throughout (its static map gives 0 for a
-            // command of 0, and its lag starts at 0), so the window is one step of the plant
-            // with the samples read from the integrator's continuous solution: steps as long as
-            // the tolerance allows rather than one ending at each sample (the real free swing,
-            // sampled every 10 ms: steps of 26 ms on average, 0.38 of the derivatives).
-            let t0 = d.time[w.start];
-            let at: Vec<f64> = w.samples.iter().filter(|&&k| k > w.start).map(|&k| d.time[k] - t0).collect();
-            let mut states = Vec::with_capacity(at.len());
-            if let Some(&h) = at.last() {
-                spend(plant.step_sampled(0.0, h, &at, &mut states).ok()?);
-            }
-            let mut states = states.into_iter();
-            for &k in &w.samples {
-                push(k, if k > w.start { states.next()? } else { plant_start })?;
-            }
-            return Some(derivatives);
-        }
-        let mut i = w.start;
-        for &k in &w.samples {
-            // Zero-order hold of each measured force sample.
-            while i < k {
-                spend(actuator.drive_or_discard(&mut plant, d.time[i], d.time[i + 1] - d.time[i], force_at(i)).ok()?);
-                i += 1;
-            }
-            push(k, plant.state())?;
         }
         Some(derivatives)
     }

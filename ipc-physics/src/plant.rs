@@ -427,9 +427,12 @@ impl Plant {
     /// Advance by `h` seconds with `force` held constant, and append to `out` the state at each
     /// of the times `at` (seconds into the step, increasing, in `(0, h]`). The states inside the
     /// step are read from the internal steps' continuous solutions ([`Method::interpolate`]),
-    /// so samples closer together than the steps the tolerance allows cost no extra steps
-    /// (identification's windows of the real free swing, sampled every 10 ms, take steps of
-    /// 26 ms on average); a time at `h` gets the end state. On an error the plant and `out` are left as they were before the call.
+    /// so samples closer together than the steps the tolerance allows cost no extra steps (the
+    /// real free swing's windows, sampled every 10 ms, take steps of 26 ms on average); a time at
+    /// `h` gets the end state. The internal steps then follow the tolerance alone, so they change
+    /// with the parameters: finite differences between two such runs carry that change too (why
+    /// identification, whose Jacobians are finite differences, still ends a step at every
+    /// sample). On an error the plant and `out` are left as they were before the call.
     pub fn step_sampled(&mut self, force: f64, h: f64, at: &[f64], out: &mut Vec<State>) -> Result<StepStats, StepError> {
         let mut previous = 0.0;
         for &t in at {
@@ -996,20 +999,25 @@ mod tests {
     }
 
     /// States read between internal steps ([`Plant::step_sampled`]) agree with a reference
-    /// stepped to each sample at a tolerance 1e4 times tighter, over 3 s sampled every 10 ms:
-    /// within 10 tolerances, or 1.5 times the error of stepping to each sample at the same
-    /// tolerance where that is larger. (The tolerance bounds each internal step's local error;
-    /// the longer steps the samples no longer cut add up to a larger global error: measured,
-    /// Dormand-Prince 5.6 tolerances against 0.8, Bogacki-Shampine 26 against 25.) Cases: a free
-    /// swing on a fixed cart (no events), and a cart sliding on the paper's rail until it
+    /// stepped to each sample at the tolerance 1e-13, over 3 s sampled every 10 ms, at the
+    /// loosest tolerance identification uses (1e-7): within 10 tolerances, or 1.5 times the error
+    /// of stepping to each sample at the same tolerance where that is larger. (The tolerance
+    /// bounds each internal step's local error; the longer steps the samples no longer cut add up
+    /// to a larger global error. Measured, in tolerances: the free swing with Dormand-Prince 6.4
+    /// against 0.01, with Bogacki-Shampine 26 against 22; the dry pivot 113 against 106, its
+    /// smoothed torque turning within 0.1 ms at each reversal.) Cases: a free swing on a fixed
+    /// cart, the same with a dry pivot friction, and a cart sliding on the paper's rail until it
     /// sticks while the pendulum swings (an event inside the step), with both pairs.
     #[test]
     fn sampled_states_match_a_tight_reference() {
+        const TOL: f64 = 1e-7;
         use crate::RailFriction;
         let fixed = PlantParams { cart_fixed: true, pivot_damping: 1e-3, ..PlantParams::PAPER };
         let rail = PlantParams { rail_friction: RailFriction::PAPER, ..PlantParams::PAPER };
+        let dry_pivot = PlantParams { cart_fixed: true, pivot_coulomb_friction: 0.01, ..PlantParams::PAPER };
         let cases = [
             (fixed, State { theta: 2.5, ..State::default() }, "fixed cart"),
+            (dry_pivot, State { theta: 2.5, ..State::default() }, "dry pivot"),
             (rail, State { x: 0.0, x_dot: 0.8, theta: 2.8, theta_dot: 1.0 }, "rail"),
         ];
         let times: Vec<f64> = (1..=300).map(|k| k as f64 * 0.01).collect();
@@ -1028,8 +1036,8 @@ mod tests {
                     (states, events)
                 };
                 let (reference, events) = per_sample(1e-13);
-                let (stepped, _) = per_sample(1e-9);
-                let mut plant = Plant::new(params, None, 1e-9, start, 0.0).unwrap();
+                let (stepped, _) = per_sample(TOL);
+                let mut plant = Plant::new(params, None, TOL, start, 0.0).unwrap();
                 plant.set_method(method);
                 let mut sampled = Vec::new();
                 let stats = plant.step_sampled(0.0, 3.0, &times, &mut sampled).unwrap();
@@ -1043,7 +1051,7 @@ mod tests {
                 };
                 let (e_sampled, e_stepped) = (worst(&sampled), worst(&stepped));
                 assert!(
-                    e_sampled <= (10.0 * 1e-9f64).max(1.5 * e_stepped),
+                    e_sampled <= (10.0 * TOL).max(1.5 * e_stepped),
                     "{name}, {method:?}: sampled {e_sampled:e} against stepped {e_stepped:e} ({} internal steps)",
                     stats.internal_steps
                 );
