@@ -4,6 +4,7 @@ use crate::lsq::{damped_step, predicted_reduction, solve_spd, Block};
 use crate::model::{ModelConfig, ParamSpec};
 use crate::shooting::{par_map, par_map_below, sum_of_squares, Experiment, MAX_OFFSET};
 use crate::stats::student_t_975;
+use ipc_physics::{StepGrid, Steps};
 use nalgebra::{DMatrix, DVector};
 
 /// Damping of the first Levenberg-Marquardt step (relative to the diagonal).
@@ -151,31 +152,34 @@ pub fn levenberg_marquardt_from(
     })
     .into_iter()
     .collect::<Option<_>>()?;
-    let simulate_all = |cfg: &ModelConfig, u: &[Vec<f64>]| -> Option<Vec<Vec<f64>>> {
-        par_map(exp.threads, &windows, |k| {
-            let mut r = Vec::new();
-            exp.simulate_offsets(cfg, window(k), &u[k], &mut r).map(|_| r)
+    // Each window's residuals with the integrator's steps, which its finite differences replay.
+    type Residuals = (Vec<Vec<f64>>, Vec<StepGrid>);
+    let simulate_all = |cfg: &ModelConfig, u: &[Vec<f64>]| -> Option<Residuals> {
+        let per: Vec<(Vec<f64>, StepGrid)> = par_map(exp.threads, &windows, |k| {
+            let (mut r, mut grid) = (Vec::new(), StepGrid::default());
+            exp.simulate_offsets_on(cfg, window(k), &u[k], Steps::Record(&mut grid), &mut r).map(|_| (r, grid))
         })
         .into_iter()
-        .collect()
+        .collect::<Option<_>>()?;
+        Some(per.into_iter().unzip())
     };
     // A trial step's residuals, unless their cost reaches `bound` (the step is then rejected;
     // the windows past the bound are not simulated).
-    let simulate_below = |cfg: &ModelConfig, u: &[Vec<f64>], bound: f64| -> Option<Vec<Vec<f64>>> {
+    let simulate_below = |cfg: &ModelConfig, u: &[Vec<f64>], bound: f64| -> Option<Residuals> {
         let per = par_map_below(exp.threads, &windows, bound, |k| {
-            let mut r = Vec::new();
-            exp.simulate_offsets(cfg, window(k), &u[k], &mut r)?;
+            let (mut r, mut grid) = (Vec::new(), StepGrid::default());
+            exp.simulate_offsets_on(cfg, window(k), &u[k], Steps::Record(&mut grid), &mut r)?;
             let cost = sum_of_squares(&r);
-            Some((r, cost))
+            Some(((r, grid), cost))
         })?;
-        Some(per.into_iter().map(|(r, _)| r).collect())
+        Some(per.into_iter().map(|(r, _)| r).unzip())
     };
     let total = |r: &[Vec<f64>], u: &[Vec<f64>]| -> f64 {
         r.iter().map(|x| sum_of_squares(x)).sum::<f64>() + prior * u.iter().map(|x| sum_of_squares(x)).sum::<f64>()
     };
-    let mut r = simulate_all(&cfg0, &u)?;
+    let (mut r, mut grids) = simulate_all(&cfg0, &u)?;
     let mut cost = total(&r, &u);
-    let linearise_all = |p: &[f64], u: &[Vec<f64>], r: &[Vec<f64>]| -> Option<Vec<Linearised>> {
+    let linearise_all = |p: &[f64], u: &[Vec<f64>], r: &[Vec<f64>], grids: &[StepGrid]| -> Option<Vec<Linearised>> {
         let cfg = configured(base, specs, p);
         // Forward-difference steps, inwards at an upper bound.
         let steps: Vec<(ModelConfig, f64)> = (0..n)
@@ -193,12 +197,12 @@ pub fn levenberg_marquardt_from(
             let mut jp = DMatrix::zeros(len, n);
             for (i, (c, h)) in steps.iter().enumerate() {
                 let mut rq = Vec::with_capacity(len);
-                exp.simulate_offsets(c, w, &u[k], &mut rq)?;
+                exp.simulate_offsets_on(c, w, &u[k], Steps::Replay(&grids[k]), &mut rq)?;
                 for (j, (a, b)) in rq.iter().zip(&r[k]).enumerate() {
                     jp[(j, i)] = (a - b) / h;
                 }
             }
-            let ju = exp.offset_jacobian(&cfg, w, &u[k], &r[k])?;
+            let ju = exp.offset_jacobian(&cfg, w, &u[k], &r[k], &grids[k])?;
             Some(Linearised { r: DVector::from_column_slice(&r[k]), jp, ju })
         })
         .into_iter()
@@ -210,7 +214,7 @@ pub fn levenberg_marquardt_from(
     for it in 0..MAX_ITERATIONS {
         iterations = it + 1;
         let (blocks, free): (Vec<Block>, Vec<Vec<usize>>) =
-            linearise_all(&p, &u, &r)?.iter().zip(&u).map(|(lin, uk)| without_held(lin, uk, prior)).unzip();
+            linearise_all(&p, &u, &r, &grids)?.iter().zip(&u).map(|(lin, uk)| without_held(lin, uk, prior)).unzip();
         // Parameters held at their bound for this step (projected Levenberg-Marquardt): the
         // step is solved for the others only.
         let moving = parameters_free_to_move(&blocks, &p, specs, prior);
@@ -247,12 +251,13 @@ pub fn levenberg_marquardt_from(
                 })
                 .collect();
             match simulate_below(&configured(base, specs, &q), &uq, cost - prior * uq.iter().map(|x| sum_of_squares(x)).sum::<f64>()) {
-                Some(rq) if total(&rq, &uq) < cost => {
+                Some((rq, gq)) if total(&rq, &uq) < cost => {
                     let new_cost = total(&rq, &uq);
                     improved = (cost - new_cost) / cost.max(1e-300) > MIN_IMPROVEMENT;
                     p = q;
                     u = uq;
                     r = rq;
+                    grids = gq;
                     cost = new_cost;
                     lambda = (lambda * 0.3).max(1e-9);
                     break;
@@ -274,7 +279,7 @@ pub fn levenberg_marquardt_from(
         }
     }
     let blocks: Vec<Block> =
-        linearise_all(&p, &u, &r)?.iter().zip(&u).map(|(lin, uk)| without_held(lin, uk, prior).0).collect();
+        linearise_all(&p, &u, &r, &grids)?.iter().zip(&u).map(|(lin, uk)| without_held(lin, uk, prior).0).collect();
     let covariance = covariance(&blocks, p.len(), prior);
     let ci95 = p
         .iter()

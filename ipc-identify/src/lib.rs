@@ -429,22 +429,25 @@ pub const HOPELESS_START: f64 = 1e3;
 /// test: each window's residuals and their derivatives with respect to its start state.
 struct BaseLinearisation {
     residuals: Vec<Vec<f64>>,
+    /// The integrator's steps of each window, replayed by the perturbed models.
+    grids: Vec<ipc_physics::StepGrid>,
     offset_jacobians: Vec<nalgebra::DMatrix<f64>>,
 }
 
 fn linearise_base(exp: &Experiment, base: &ModelConfig, train: &[usize], offsets: &[Vec<f64>]) -> Option<BaseLinearisation> {
     let idx: Vec<usize> = (0..train.len()).collect();
-    let per: Vec<(Vec<f64>, nalgebra::DMatrix<f64>)> = shooting::par_map(exp.threads, &idx, |k| {
+    let per: Vec<((Vec<f64>, ipc_physics::StepGrid), nalgebra::DMatrix<f64>)> = shooting::par_map(exp.threads, &idx, |k| {
         let w = &exp.windows[train[k]];
-        let mut r = Vec::new();
-        exp.simulate_offsets(base, w, &offsets[k], &mut r)?;
-        let ju = exp.offset_jacobian(base, w, &offsets[k], &r)?;
-        Some((r, ju))
+        let (mut r, mut grid) = (Vec::new(), ipc_physics::StepGrid::default());
+        exp.simulate_offsets_on(base, w, &offsets[k], ipc_physics::Steps::Record(&mut grid), &mut r)?;
+        let ju = exp.offset_jacobian(base, w, &offsets[k], &r, &grid)?;
+        Some(((r, grid), ju))
     })
     .into_iter()
     .collect::<Option<_>>()?;
-    let (residuals, offset_jacobians) = per.into_iter().unzip();
-    Some(BaseLinearisation { residuals, offset_jacobians })
+    let (runs, offset_jacobians): (Vec<_>, _) = per.into_iter().unzip();
+    let (residuals, grids) = runs.into_iter().unzip();
+    Some(BaseLinearisation { residuals, grids, offset_jacobians })
 }
 
 /// The score test of one parameter at the base model: the decrease of the training cost that
@@ -471,7 +474,7 @@ fn linearised_decrease(
         let w = &exp.windows[train[k]];
         let r = &lin.residuals[k];
         let mut rq = Vec::with_capacity(r.len());
-        exp.simulate_offsets(&stepped, w, &offsets[k], &mut rq)?;
+        exp.simulate_offsets_on(&stepped, w, &offsets[k], ipc_physics::Steps::Replay(&lin.grids[k]), &mut rq)?;
         let jp = nalgebra::DMatrix::from_iterator(r.len(), 1, rq.iter().zip(r).map(|(a, b)| (a - b) / h));
         let block = lsq::Block {
             r: nalgebra::DVector::from_column_slice(r),

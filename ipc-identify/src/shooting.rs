@@ -6,7 +6,7 @@ use crate::data::Dataset;
 use crate::error::IdentifyError;
 use crate::lsq::{damped_step, predicted_reduction, Block};
 use crate::model::ModelConfig;
-use ipc_physics::{Actuator, Method, Plant, State};
+use ipc_physics::{Actuator, Method, Plant, State, StepGrid, Steps};
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 /// Half-width [s] of the local quadratic fit that estimates the state at a window start, and
@@ -37,6 +37,9 @@ const PRIOR_WEIGHT: f64 = 0.0;
 pub const MAX_OFFSET: f64 = 1e4;
 /// Gauss-Newton iterations of the start-state refinement at most.
 const REFINE_ITERATIONS: usize = 20;
+/// Least progress, as a share of the window's cost, that keeps the start-state refinement going
+/// (made, or predicted by the linearised step).
+const REFINE_PROGRESS: f64 = 1e-6;
 /// Largest change of a residual [noise units] that the choice of the cheaper Runge-Kutta pair
 /// may make ([`Experiment::choose_method`]): a hundredth of the noise changes a lack-of-fit
 /// level of 1 by 5e-5.
@@ -412,7 +415,7 @@ impl Experiment {
             let w = &self.windows[k];
             let dense = Window { samples: (w.start..=w.end).collect(), ..w.clone() };
             let mut r = Vec::new();
-            self.simulate(cfg, &dense, w.state, &mut r)?;
+            self.simulate_with(cfg, &dense, w.state, self.method, Steps::Free, &mut r)?;
             Some(
                 (0..per)
                     .map(|c| fourth_difference_noise(&r.iter().skip(c).step_by(per).copied().collect::<Vec<f64>>()))
@@ -469,7 +472,22 @@ impl Experiment {
 
     /// Residuals of window `w` simulated from its start state moved by `offsets`.
     pub fn simulate_offsets(&self, cfg: &ModelConfig, w: &Window, offsets: &[f64], out: &mut Vec<f64>) -> Option<()> {
-        self.simulate(cfg, w, w.offset_state(offsets), out)
+        self.simulate_offsets_on(cfg, w, offsets, Steps::Free, out)
+    }
+
+    /// [`Experiment::simulate_offsets`] with the integrator's internal steps chosen by `steps`:
+    /// recorded for a model whose finite differences follow, or replayed from it by its
+    /// perturbed copies (a window without force is one plant step, whose grid this is; with
+    /// force every sample ends a step, the grid stays empty and a replay steps freely).
+    pub fn simulate_offsets_on(
+        &self,
+        cfg: &ModelConfig,
+        w: &Window,
+        offsets: &[f64],
+        steps: Steps,
+        out: &mut Vec<f64>,
+    ) -> Option<()> {
+        self.simulate_with(cfg, w, w.offset_state(offsets), self.method, steps, out).map(|_| ())
     }
 
     /// The window's start state refined for this model (see [`Experiment::refined_offsets`]).
@@ -497,13 +515,14 @@ impl Experiment {
         }
         let prior = self.prior_weight();
         let mut r = Vec::new();
-        self.simulate_offsets(cfg, w, &u, &mut r)?;
+        let mut grid = StepGrid::default();
+        self.simulate_offsets_on(cfg, w, &u, Steps::Record(&mut grid), &mut r)?;
         let mut cost = sum_of_squares(&r);
         let mut lambda = 1e-6;
         for _ in 0..REFINE_ITERATIONS {
             // The window alone as a damped least-squares problem (no common parameters).
             let block = Block {
-                ju: self.offset_jacobian(cfg, w, &u, &r)?,
+                ju: self.offset_jacobian(cfg, w, &u, &r, &grid)?,
                 jp: DMatrix::zeros(r.len(), 0),
                 r: DVector::from_column_slice(&r),
                 u: DVector::from_column_slice(&u),
@@ -512,19 +531,23 @@ impl Experiment {
             for _ in 0..8 {
                 let Some((dp, du)) = damped_step(std::slice::from_ref(&block), 0, prior, lambda) else { break };
                 // Converged: no step this damped can make progress (see [`predicted_reduction`]).
-                if predicted_reduction(std::slice::from_ref(&block), &dp, &du, prior) <= 1e-6 * (cost + prior * sum_of_squares(&u)) {
+                if predicted_reduction(std::slice::from_ref(&block), &dp, &du, prior)
+                    <= REFINE_PROGRESS * (cost + prior * sum_of_squares(&u))
+                {
                     break;
                 }
                 let trial: Vec<f64> =
                     u.iter().zip(du[0].iter()).map(|(a, d)| (a + d).clamp(-MAX_OFFSET, MAX_OFFSET)).collect();
                 let mut rt = Vec::new();
-                if self.simulate_offsets(cfg, w, &trial, &mut rt).is_some() {
+                let mut trial_grid = StepGrid::default();
+                if self.simulate_offsets_on(cfg, w, &trial, Steps::Record(&mut trial_grid), &mut rt).is_some() {
                     let c = sum_of_squares(&rt) + prior * sum_of_squares(&trial);
                     let before = cost + prior * sum_of_squares(&u);
                     if c < before {
-                        improved = (before - c) > 1e-6 * before;
+                        improved = (before - c) > REFINE_PROGRESS * before;
                         u = trial;
                         r = rt;
+                        grid = trial_grid;
                         cost = sum_of_squares(&r);
                         lambda = (lambda * 0.1).max(1e-9);
                         break;
@@ -540,14 +563,22 @@ impl Experiment {
     }
 
     /// Forward-difference derivatives of the window's residuals `r` (at `offsets`) with respect
-    /// to each start-state offset: one column per free component.
-    pub fn offset_jacobian(&self, cfg: &ModelConfig, w: &Window, offsets: &[f64], r: &[f64]) -> Option<DMatrix<f64>> {
+    /// to each start-state offset: one column per free component, each simulated on `grid`, the
+    /// steps of the run that gave `r` ([`Steps::Replay`]).
+    pub fn offset_jacobian(
+        &self,
+        cfg: &ModelConfig,
+        w: &Window,
+        offsets: &[f64],
+        r: &[f64],
+        grid: &StepGrid,
+    ) -> Option<DMatrix<f64>> {
         let mut jacobian = DMatrix::zeros(r.len(), offsets.len());
         for k in 0..offsets.len() {
             let mut q = offsets.to_vec();
             q[k] += OFFSET_STEP;
             let mut rq = Vec::with_capacity(r.len());
-            self.simulate_offsets(cfg, w, &q, &mut rq)?;
+            self.simulate_offsets_on(cfg, w, &q, Steps::Replay(grid), &mut rq)?;
             for (j, (a, b)) in rq.iter().zip(r).enumerate() {
                 jacobian[(j, k)] = (a - b) / OFFSET_STEP;
             }
@@ -555,12 +586,17 @@ impl Experiment {
         Some(jacobian)
     }
 
-    fn simulate(&self, cfg: &ModelConfig, w: &Window, start: State, out: &mut Vec<f64>) -> Option<()> {
-        self.simulate_with(cfg, w, start, self.method, out).map(|_| ())
-    }
-
-    /// [`Experiment::simulate`] with the Runge-Kutta pair `method`: the derivatives it spent.
-    fn simulate_with(&self, cfg: &ModelConfig, w: &Window, start: State, method: Method, out: &mut Vec<f64>) -> Option<u64> {
+    /// A window's residuals simulated from `start` with the Runge-Kutta pair `method` and the
+    /// internal steps `steps` ([`Experiment::simulate_offsets_on`]): the derivatives it spent.
+    fn simulate_with(
+        &self,
+        cfg: &ModelConfig,
+        w: &Window,
+        start: State,
+        method: Method,
+        steps: Steps,
+        out: &mut Vec<f64>,
+    ) -> Option<u64> {
         let mut derivatives = 0;
         let mut spend = |stats: ipc_physics::plant::StepStats| {
             derivatives += method.derivatives_per_step() * u64::from(stats.internal_steps + stats.rejected_steps)
@@ -604,26 +640,7 @@ impl Experiment {
         }
         let mut plant = Plant::new(params, None, self.tolerance, s0, actuator.applied_force()).ok()?;
         plant.set_method(method);
-        let has_force = d.force.is_some();
-        let mut i = w.start;
-        for &k in &w.samples {
-            if has_force {
-                // Zero-order hold of each measured force sample.
-                while i < k {
-                    spend(actuator.drive_or_discard(&mut plant, d.time[i], d.time[i + 1] - d.time[i], force_at(i)).ok()?);
-                    i += 1;
-                }
-            } else if k > i {
-                // Without force too a step ends at each residual sample, not for accuracy (the
-                // plant's dense output, `Plant::step_sampled`, would read the samples from longer
-                // steps) but for the finite-difference Jacobians: steps pinned at the samples are
-                // the same for a model and its perturbed copies, where free steps change with the
-                // parameters and put their own noise into the differences (a hidden dry pivot
-                // friction of 0.01 N m was fitted 4 % low, 12 half-widths off, with free steps).
-                spend(actuator.drive_or_discard(&mut plant, d.time[i], d.time[k] - d.time[i], 0.0).ok()?);
-                i = k;
-            }
-            let s = plant.state();
+        let mut push = |k: usize, s: State| -> Option<()> {
             if !s.theta.is_finite() {
                 return None;
             }
@@ -631,6 +648,36 @@ impl Experiment {
             if let Some(x) = &d.x {
                 out.push((s.x + cfg.x_offset - x[k]) / self.x_scale);
             }
+            Some(())
+        };
+        if d.force.is_none() {
+            // No force: the drive's force is zero throughout (its static map gives 0 for a
+            // command of 0, and its lag starts at 0), so the window is one step of the plant with
+            // the samples read from the integrator's continuous solution: steps as long as the
+            // tolerance allows rather than one ending at each sample (the real free swing,
+            // sampled every 10 ms: steps of 26 ms, 0.38 of the derivatives). The finite
+            // differences replay the model's steps (`steps`): with free steps a hidden dry pivot
+            // friction of 0.01 N m was fitted 4 % low, 12 half-widths off.
+            let plant_start = plant.state();
+            let at: Vec<f64> = w.samples.iter().filter(|&&k| k > w.start).map(|&k| d.time[k] - t0).collect();
+            let mut states = Vec::with_capacity(at.len());
+            if let Some(&h) = at.last() {
+                spend(plant.step_sampled(0.0, h, &at, steps, &mut states).ok()?);
+            }
+            let mut states = states.into_iter();
+            for &k in &w.samples {
+                push(k, if k > w.start { states.next()? } else { plant_start })?;
+            }
+            return Some(derivatives);
+        }
+        let mut i = w.start;
+        for &k in &w.samples {
+            // Zero-order hold of each measured force sample.
+            while i < k {
+                spend(actuator.drive_or_discard(&mut plant, d.time[i], d.time[i + 1] - d.time[i], force_at(i)).ok()?);
+                i += 1;
+            }
+            push(k, plant.state())?;
         }
         Some(derivatives)
     }
@@ -652,7 +699,7 @@ impl Experiment {
             let mut spent = 0;
             for &wi in &probe {
                 let w = &self.windows[wi];
-                spent += self.simulate_with(cfg, w, w.state, method, &mut residuals)?;
+                spent += self.simulate_with(cfg, w, w.state, method, Steps::Free, &mut residuals)?;
             }
             Some((spent, residuals))
         };

@@ -22,5 +22,5 @@ pub use dynamics::{PlantParams, State};
 pub use friction::RailFriction;
 pub use integrator::Method;
 pub use parameters::{check_range, ParameterError, PhysicalParams, PARAMETERS};
-pub use plant::{EndStops, Mode, ModeUpdate, Plant, StepError, StepStats};
+pub use plant::{EndStops, Mode, ModeUpdate, Plant, StepError, StepGrid, StepStats, Steps};
 pub use sensor::SensorModel;

@@ -175,6 +175,40 @@ impl Samples<'_> {
     }
 }
 
+/// The ends of the internal steps of one [`Plant::step_sampled`] call (seconds into the step),
+/// written by one run and followed by others ([`Steps`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StepGrid {
+    ends: Vec<f64>,
+}
+
+impl StepGrid {
+    /// The internal steps recorded (accepted steps, and the part of a step up to an event).
+    pub fn len(&self) -> usize {
+        self.ends.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.ends.is_empty()
+    }
+}
+
+/// How [`Plant::step_sampled`] chooses its internal steps.
+pub enum Steps<'a> {
+    /// By the error control alone, as [`Plant::step`].
+    Free,
+    /// As `Free`, writing each internal step's end into the grid (cleared first).
+    Record(&'a mut StepGrid),
+    /// One internal step to each end of the grid in turn, taken whatever its error estimate,
+    /// with events still located inside it. A copy of a model whose parameters or start differ
+    /// by a finite-difference step then takes the steps the model took, so the difference of
+    /// the two runs carries no change of the step sequence (free steps change with the
+    /// parameters, and that change, of the order of the tolerance, is divided by the small
+    /// difference step: internal numerical differentiation). The grid comes from a nearby
+    /// model, whose error control it met.
+    Replay(&'a StepGrid),
+}
+
 /// The cart-pendulum with its rail, advanced in time under a force held over each step.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Plant {
@@ -417,7 +451,7 @@ impl Plant {
     /// at its own time. On an error the plant is left as it was before the call.
     pub fn step_with(&mut self, drive: DriveForce, h: f64) -> Result<StepStats, StepError> {
         let before = (self.y, self.mode, self.h_next, self.last_force);
-        let result = self.advance(drive, h, None);
+        let result = self.advance(drive, h, None, Steps::Free);
         if result.is_err() {
             (self.y, self.mode, self.h_next, self.last_force) = before;
         }
@@ -433,7 +467,14 @@ impl Plant {
     /// with the parameters: finite differences between two such runs carry that change too (why
     /// identification, whose Jacobians are finite differences, still ends a step at every
     /// sample). On an error the plant and `out` are left as they were before the call.
-    pub fn step_sampled(&mut self, force: f64, h: f64, at: &[f64], out: &mut Vec<State>) -> Result<StepStats, StepError> {
+    pub fn step_sampled(
+        &mut self,
+        force: f64,
+        h: f64,
+        at: &[f64],
+        steps: Steps,
+        out: &mut Vec<State>,
+    ) -> Result<StepStats, StepError> {
         let mut previous = 0.0;
         for &t in at {
             // Written so that a NaN fails too.
@@ -445,7 +486,7 @@ impl Plant {
         let before = (self.y, self.mode, self.h_next, self.last_force);
         let length = out.len();
         let mut samples = Samples { at, next: 0, out };
-        let result = self.advance(DriveForce::constant(force), h, Some(&mut samples));
+        let result = self.advance(DriveForce::constant(force), h, Some(&mut samples), steps);
         let read = samples.next;
         if result.is_err() {
             out.truncate(length);
@@ -457,7 +498,13 @@ impl Plant {
         result
     }
 
-    fn advance(&mut self, drive: DriveForce, h: f64, mut samples: Option<&mut Samples>) -> Result<StepStats, StepError> {
+    fn advance(
+        &mut self,
+        drive: DriveForce,
+        h: f64,
+        mut samples: Option<&mut Samples>,
+        mut steps: Steps,
+    ) -> Result<StepStats, StepError> {
         if !(h.is_finite() && h > 0.0) {
             return Err(StepError::InvalidStepSize(h));
         }
@@ -499,6 +546,11 @@ impl Plant {
         let mut ev1 = [(Event::Breakaway, 0.0); 3];
         let bound = work_bound(h);
         let mut next_check = WORK_CHECK_EVERY;
+        if let Steps::Record(grid) = &mut steps {
+            grid.ends.clear();
+        }
+        // The grid's next end to step to (replay).
+        let mut next_end = 0;
         while t < h {
             let work = stats.internal_steps + stats.rejected_steps;
             if work >= next_check {
@@ -513,13 +565,31 @@ impl Plant {
             let remaining = h - t;
             // Take the rest in one go rather than leaving a sliver below 1e-3 of a step.
             let mut hs = if self.h_next * 1.001 >= remaining { remaining } else { self.h_next };
+            let replay = if let Steps::Replay(grid) = &steps {
+                // Ends at or before now were passed by an event earlier than the grid's.
+                while grid.ends.get(next_end).is_some_and(|&end| end <= t) {
+                    next_end += 1;
+                }
+                hs = grid.ends.get(next_end).map_or(remaining, |&end| (end - t).min(remaining));
+                true
+            } else {
+                false
+            };
             let mode = self.mode;
             let t0 = t;
             let f = |s: f64, y: &Vec4| self.derivative(mode, y, force_at(t0, s));
             let trial = loop {
                 let trial = self.method.step(&f, &self.y, &dy, hs, self.tolerance);
-                if trial.error <= 1.0 {
+                if trial.error <= 1.0 || (replay && trial.error.is_finite()) {
                     break trial;
+                }
+                if replay {
+                    return Err(StepError::Stalled(format!(
+                        "the solution turns NaN or infinite at t+{t} s on the replayed step grid (force {} N, \
+                         state {:?})",
+                        force_at(t0, 0.0),
+                        self.y
+                    )));
                 }
                 stats.rejected_steps += 1;
                 hs *= self.method.step_factor(trial.error);
@@ -583,6 +653,9 @@ impl Plant {
                     // Restart the error control gently after a discontinuity.
                     self.h_next = proposal.min(1e-3);
                 }
+            }
+            if let Steps::Record(grid) = &mut steps {
+                grid.ends.push(t);
             }
         }
         self.last_derivative = LastDerivative(Some((self.y, self.mode, dy_force, dy)));
@@ -1040,7 +1113,7 @@ mod tests {
                 let mut plant = Plant::new(params, None, TOL, start, 0.0).unwrap();
                 plant.set_method(method);
                 let mut sampled = Vec::new();
-                let stats = plant.step_sampled(0.0, 3.0, &times, &mut sampled).unwrap();
+                let stats = plant.step_sampled(0.0, 3.0, &times, Steps::Free, &mut sampled).unwrap();
                 assert_eq!(sampled.len(), times.len());
                 let worst = |states: &[State]| {
                     states
@@ -1072,10 +1145,70 @@ mod tests {
             let mut plant = paper_plant();
             let before = plant.clone();
             let mut out = vec![State::default()];
-            let e = plant.step_sampled(0.0, 0.1, &at, &mut out).unwrap_err();
+            let e = plant.step_sampled(0.0, 0.1, &at, Steps::Free, &mut out).unwrap_err();
             assert!(matches!(e, StepError::InvalidSampleTime(..)), "{at:?}: {e}");
             assert!(e.to_string().contains("sample time"), "{e}");
             assert_eq!((plant, out.len()), (before, 1), "{at:?}");
+        }
+    }
+
+    /// Finite differences along a replayed step grid ([`Steps::Replay`]) are those of a smooth
+    /// function: at identification's loosest tolerance they match a tight-tolerance reference
+    /// derivative for a large and a small difference step alike, where free steps put the
+    /// tolerance's noise, divided by the difference step, into the small one (the replayed error
+    /// left, 2e-3 of the derivative, is the scheme's own at that tolerance). Cases: a dry pivot
+    /// friction on a fixed cart (the parameter: the friction torque) and a cart that sticks on
+    /// the paper's rail inside the step (an event, located in the replayed step; the parameter:
+    /// the start angle).
+    #[test]
+    fn replayed_steps_give_the_derivative_of_a_smooth_function() {
+        use crate::RailFriction;
+        const TOL: f64 = 1e-7;
+        let dry_pivot = PlantParams { cart_fixed: true, pivot_coulomb_friction: 0.01, ..PlantParams::PAPER };
+        let rail = PlantParams { rail_friction: RailFriction::PAPER, ..PlantParams::PAPER };
+        type Perturb = fn(&mut PlantParams, &mut State, f64);
+        let cases: [(PlantParams, State, Perturb, &str); 2] = [
+            (dry_pivot, State { theta: 2.5, ..State::default() }, |p, _, d| p.pivot_coulomb_friction += d, "dry pivot"),
+            (rail, State { x: 0.0, x_dot: 0.8, theta: 2.8, theta_dot: 1.0 }, |_, s, d| s.theta += d, "rail"),
+        ];
+        let times: Vec<f64> = (1..=300).map(|k| k as f64 * 0.01).collect();
+        for (params, start, perturb, name) in cases {
+            let run = |tol: f64, d: f64, steps: Steps| {
+                let (mut p, mut s) = (params, start);
+                perturb(&mut p, &mut s, d);
+                let mut plant = Plant::new(p, None, tol, s, 0.0).unwrap();
+                let mut out = Vec::new();
+                let stats = plant.step_sampled(0.0, 3.0, &times, steps, &mut out).unwrap();
+                (out.iter().map(|s| s.theta).collect::<Vec<f64>>(), stats)
+            };
+            // Reference: central differences at a tight tolerance.
+            let d_ref = 1e-5;
+            let (up, _) = run(1e-13, d_ref, Steps::Free);
+            let (down, _) = run(1e-13, -d_ref, Steps::Free);
+            let reference: Vec<f64> = up.iter().zip(&down).map(|(a, b)| (a - b) / (2.0 * d_ref)).collect();
+            let scale = reference.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+            let mut grid = StepGrid::default();
+            let (base, stats) = run(TOL, 0.0, Steps::Record(&mut grid));
+            assert!(grid.len() >= stats.internal_steps as usize && grid.len() > 10, "{name}: {} ends", grid.len());
+            if name == "rail" {
+                assert!(stats.events >= 1, "{name}: the cart must stick inside the step");
+            }
+            let worst = |d: f64, steps: Steps| {
+                let (moved, _) = run(TOL, d, steps);
+                moved.iter().zip(&base).zip(&reference).map(|((a, b), r)| ((a - b) / d - r).abs()).fold(0.0, f64::max) / scale
+            };
+            for d in [1e-4, 1e-7] {
+                let replayed = worst(d, Steps::Replay(&grid));
+                assert!(replayed < 5e-3, "{name}, difference step {d:e}: replayed derivative off by {replayed:e}");
+            }
+            if name != "dry pivot" {
+                continue;
+            }
+            // The case shows the noise the replay removes (measured: 3.0 against 2.3e-3; the
+            // rail's steps, with no rejected steps to flip, change smoothly, 7e-6 against 1e-6).
+            let free = worst(1e-7, Steps::Free);
+            let replayed = worst(1e-7, Steps::Replay(&grid));
+            assert!(free > 10.0 * replayed, "{name}: free steps {free:e} against replayed {replayed:e}");
         }
     }
 }
