@@ -463,10 +463,11 @@ impl Plant {
     /// step are read from the internal steps' continuous solutions ([`Method::interpolate`]),
     /// so samples closer together than the steps the tolerance allows cost no extra steps (the
     /// real free swing's windows, sampled every 10 ms, take steps of 26 ms on average); a time at
-    /// `h` gets the end state. The internal steps then follow the tolerance alone, so they change
-    /// with the parameters: finite differences between two such runs carry that change too (why
-    /// identification, whose Jacobians are finite differences, still ends a step at every
-    /// sample). On an error the plant and `out` are left as they were before the call.
+    /// `h` gets the end state. Free internal steps follow the tolerance alone, so they change
+    /// with the parameters, and finite differences between two such runs carry that change too:
+    /// `steps` records the steps of one run and replays them in others ([`Steps`]), as
+    /// identification's finite-difference Jacobians do. On an error the plant and `out` are
+    /// left as they were before the call.
     pub fn step_sampled(
         &mut self,
         force: f64,
