@@ -115,6 +115,30 @@ def _on_sigterm(signum, frame):
     raise KeyboardInterrupt
 
 
+class SyncCancelRace(logging.Filter):
+    """Drops the one record of a race in distributed's ``utils.sync`` on Ctrl-C.
+
+    ``sync`` runs a coroutine on the client's loop thread and, when the waiting thread gets a
+    KeyboardInterrupt, schedules a ``cancel`` callback that reads the coroutine's future. An
+    interrupt that comes before the coroutine has made that future (its first ``gen.moment``)
+    makes ``cancel`` raise a NameError on the loop thread, which tornado logs with its traceback
+    (distributed 2026.8.0; ``tests/python/test_sweep.py`` reproduces it). The interrupt itself
+    goes on as usual and the driver closes the client and cluster, so nothing is lost but a
+    traceback printed over the interruption's message; every other record passes.
+    """
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        exc = record.exc_info[1] if record.exc_info else None
+        if not isinstance(exc, NameError) or exc.name != "future":
+            return True
+        tb = exc.__traceback__
+        while tb is not None and tb.tb_next is not None:
+            tb = tb.tb_next
+        code = tb.tb_frame.f_code if tb is not None else None
+        return not (code is not None and code.co_name == "cancel"
+                    and code.co_filename.replace(os.sep, "/").endswith("distributed/utils.py"))
+
+
 class Batcher:
     """Cuts the pending runs into batches of about ``seconds`` of work each."""
 
@@ -294,6 +318,8 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
         bar.update(len(rows))
 
     old_term = signal.signal(signal.SIGTERM, _on_sigterm)
+    sync_race = SyncCancelRace()
+    logging.getLogger("tornado.application").addFilter(sync_race)
     client = cluster = None
     mode = "in-process" if in_process else ("scheduler" if scheduler else "local")
     t_start = time.monotonic()
@@ -443,6 +469,7 @@ def run(directory: str, ipc: str, scheduler: str | None = None, workers: int | N
                 cluster.close(timeout=10)
             except Exception:
                 pass
+        logging.getLogger("tornado.application").removeFilter(sync_race)
 
     if interrupted:
         bar.finish()

@@ -436,6 +436,52 @@ def test_sigint_stops_the_sweep_cleanly(ipc_bin, tmp_path):
     by_id(read_rows(out))
 
 
+SYNC_RACE = """
+import io, logging, os, signal, sys, threading, time
+sys.path.insert(0, sys.argv[1])
+from distributed.utils import LoopRunner, sync
+from ipc_sweep.driver import SyncCancelRace
+log = io.StringIO()
+tornado_log = logging.getLogger("tornado.application")
+tornado_log.addHandler(logging.StreamHandler(log))
+if sys.argv[2] == "filtered":
+    tornado_log.addFilter(SyncCancelRace())
+runner = LoopRunner(asynchronous=False)
+runner.start()
+async def forever():
+    import asyncio
+    await asyncio.sleep(60)
+# The loop is kept busy, so the interrupt comes before sync's coroutine has made its future.
+runner.loop.add_callback(time.sleep, 0.5)
+threading.Timer(0.1, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+try:
+    sync(runner.loop, forever)
+except KeyboardInterrupt:
+    pass
+time.sleep(1.0)
+try:
+    raise RuntimeError("another error")
+except RuntimeError:
+    tornado_log.exception("another callback failed")
+runner.stop()
+print(log.getvalue())
+"""
+
+
+@pytest.mark.parametrize("filtered", [False, True])
+def test_a_ctrl_c_at_the_start_of_a_dask_call_prints_no_traceback_but_others_do(filtered):
+    """The race behind an intermittent traceback on Ctrl-C (distributed's ``sync`` cancelling a
+    future its coroutine has not made yet, logged by tornado), made certain: the loop is busy
+    when the interrupt comes. Without the driver's filter the NameError's traceback is printed
+    (the race is real with the pinned distributed); with it that record is dropped and another
+    error of the same logger still printed."""
+    p = subprocess.run([sys.executable, "-c", SYNC_RACE, str(REPO_ROOT / "python"),
+                        "filtered" if filtered else "plain"], capture_output=True, text=True, timeout=60)
+    assert p.returncode == 0, p.stderr
+    assert ("NameError" in p.stdout) != filtered, p.stdout
+    assert "another callback failed" in p.stdout and "RuntimeError: another error" in p.stdout, p.stdout
+
+
 # --------------------------------------------------------------------------
 # Bad SPECs
 # --------------------------------------------------------------------------
