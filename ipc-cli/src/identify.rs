@@ -24,6 +24,7 @@ pub fn run(a: Args) -> Result<()> {
     let options = Options {
         horizon: a.horizon,
         max_effects: a.max_effects,
+        min_gain: a.min_gain,
         threads: a.threads.map(|n| n as usize),
         ..Options::default()
     };

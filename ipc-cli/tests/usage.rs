@@ -50,8 +50,9 @@ fn free_swing(dir: &Path) -> String {
 
 #[test]
 fn usage_errors_exit_2_and_name_the_argument() {
-    let cases: [(&[&str], &str); 5] = [
+    let cases: [(&[&str], &str); 6] = [
         (&["rig", "--listen", "127.0.0.1:5005"], "only udp://IP:PORT"),
+        (&["identify", "data.csv", "--out", "x", "--min-gain", "0.9"], "--min-gain <G>': must be a number of at least 1"),
         (&["rig", "--listen", "udp://127.0.0.1:0", "--set", "pendulum_lenght=0.3"], "pendulum_lenght"),
         (&["rig", "--listen", "udp://127.0.0.1:0", "--fault", "boom:5"], "--fault boom:5: unknown fault"),
         (&["identify", "data.csv", "--out", "x", "--column", "angle=theta"], "'angle' is no signal"),
@@ -63,6 +64,28 @@ fn usage_errors_exit_2_and_name_the_argument() {
         assert_eq!(out.status.code(), Some(2), "{args:?}: {e}");
         assert!(e.contains(says), "{args:?}: {e}");
     }
+}
+
+/// `--min-gain` reaches the search: the swing's length, named at the default, is not named when
+/// the gain asked for is beyond any, and the stop says which gain it asked for.
+#[test]
+fn min_gain_decides_what_is_named() {
+    let dir = scratch("min-gain");
+    let swing = free_swing(&dir);
+    let result = |out: &str, extra: &[&str]| -> serde_json::Value {
+        let out_dir = dir.join(out);
+        let mut args = vec!["identify", &swing, "--out", out_dir.to_str().unwrap()];
+        args.extend(extra);
+        let run = ipc(&args);
+        assert!(run.status.success(), "{extra:?}: {}", stderr(&run));
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("result.json")).unwrap()).unwrap()
+    };
+    let default = result("default", &[]);
+    assert_ne!(default["cause"], "none", "{default}");
+    let strict = result("strict", &["--min-gain", "1000000"]);
+    assert_eq!(strict["cause"], "none", "{strict}");
+    assert_eq!(strict["stop"]["kind"], "gain_too_small", "{strict}");
+    assert!(strict["stop"]["text"].as_str().unwrap().contains("at least 1000000 counts, `--min-gain`"), "{strict}");
 }
 
 #[test]

@@ -5,16 +5,17 @@
 //! windows' start states free, the effect's catalogue start values, the training windows) and
 //! the interval of each parameter is compared with the hidden value.
 //!
-//! `cargo run --release -p ipc-identify --example coverage -- [--seeds N] [--effect NAME] [--rate 50|1000] [--episodes N] [--identify]`
+//! `cargo run --release -p ipc-identify --example coverage -- [--seeds N] [--effect NAME] [--rate 50|1000] [--episodes N] [--identify [--min-gain G]]`
 //! (`--identify`: the whole search on each record instead of the effect's fit alone: is the
-//! effect named, is a second one named besides it, do the final intervals cover the truth)
+//! effect named, is a second one named besides it, do the final intervals cover the truth;
+//! `--min-gain`: the search's `Options::min_gain`, as `ipc identify --min-gain`)
 
 #[path = "../tests/common/mod.rs"]
 mod common;
 
 use ipc_identify::fit::levenberg_marquardt;
 use ipc_identify::model::enable_effect;
-use ipc_identify::{Experiment, ModelConfig, CATALOGUE};
+use ipc_identify::{Experiment, ModelConfig, Options, CATALOGUE};
 
 /// Each effect's hidden values, in the order of its catalogue parameters.
 pub const HIDDEN: &[(&str, &[f64])] = &[
@@ -49,7 +50,8 @@ fn main() {
         None => vec![50.0, 1000.0],
     };
     if args.iter().any(|a| a == "--identify") {
-        return whole_search(seeds, episodes, only.as_deref(), &rates);
+        let min_gain = flag("--min-gain").map_or(Options::default().min_gain, |g| g.parse().expect("--min-gain G"));
+        return whole_search(seeds, episodes, only.as_deref(), &rates, min_gain);
     }
     println!("| effect | hidden | rate | seeds | intervals covering the truth | z mean, sd |");
     println!("|---|---|---|---|---|---|");
@@ -104,8 +106,8 @@ fn main() {
 /// `--identify`: the whole search on each record, every catalogue effect a candidate, the nominal
 /// model the start: is the hidden effect named, is any other effect named besides it (a second,
 /// spurious one), and does the final fit's interval of each hidden parameter cover the truth?
-fn whole_search(seeds: u64, episodes: usize, only: Option<&str>, rates: &[f64]) {
-    use ipc_identify::{identify, Options};
+fn whole_search(seeds: u64, episodes: usize, only: Option<&str>, rates: &[f64], min_gain: f64) {
+    use ipc_identify::identify;
     println!("| effect | hidden | rate | seeds | named | a second effect named | intervals covering the truth | s per record |");
     println!("|---|---|---|---|---|---|---|---|");
     for (name, hidden) in HIDDEN {
@@ -118,7 +120,8 @@ fn whole_search(seeds: u64, episodes: usize, only: Option<&str>, rates: &[f64]) 
             let t0 = std::time::Instant::now();
             for seed in 1..=seeds {
                 let data = common::lab_episodes(&truth, seed, episodes, 6.0, 1.0 / rate);
-                let id = identify(data, ModelConfig::nominal(), &Options::default()).expect("identify runs");
+                let id = identify(data, ModelConfig::nominal(), &Options { min_gain, ..Options::default() })
+                    .expect("identify runs");
                 let names: Vec<&str> = id.accepted.iter().map(|a| a.effect.name).collect();
                 let others: Vec<&str> = names.iter().copied().filter(|n| n != name).collect();
                 if names.contains(name) {

@@ -1,5 +1,6 @@
 //! Lab-rate calibration (issue 20): clean records as labs log them, the nominal model exact.
-//! `cargo run --release -p ipc-identify --example lab_rate -- [--seeds N] [--case TEXT]`
+//! `cargo run --release -p ipc-identify --example lab_rate -- [--seeds N] [--case TEXT] [--min-gain G]`
+//! (`--min-gain`: the search's `Options::min_gain`, as `ipc identify --min-gain`)
 #[path = "../tests/common/mod.rs"]
 mod common;
 
@@ -11,6 +12,10 @@ fn main() {
     let flag = |name: &str| args.iter().position(|a| a == name).and_then(|i| args.get(i + 1)).cloned();
     let seeds: u64 = flag("--seeds").map_or(20, |s| s.parse().expect("--seeds N"));
     let only = flag("--case");
+    let options = Options {
+        min_gain: flag("--min-gain").map_or(Options::default().min_gain, |g| g.parse().expect("--min-gain G")),
+        ..Options::default()
+    };
     println!("| record | rate | runs | level median [max] | level <= 1.15 | named | s per run |");
     println!("|---|---|---|---|---|---|---|");
     for (rate, dt) in [("50 Hz", 0.02), ("100 Hz", 0.01), ("200 Hz", 0.005), ("1 kHz", 0.001)] {
@@ -25,7 +30,7 @@ fn main() {
             let t0 = Instant::now();
             let (mut levels, mut named, mut ok) = (Vec::new(), Vec::new(), 0);
             for seed in 1..=seeds {
-                let id = identify(make(seed, dt), ModelConfig::nominal(), &Options::default()).expect("identify runs");
+                let id = identify(make(seed, dt), ModelConfig::nominal(), &options).expect("identify runs");
                 levels.push(id.level);
                 ok += (id.unexplained.is_none() && id.level <= 1.15) as usize;
                 if !id.accepted.is_empty() {

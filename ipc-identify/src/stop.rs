@@ -153,8 +153,8 @@ impl fmt::Display for Stop {
             }
             StopReason::GainTooSmall { best, min_gain } => write!(
                 f,
-                "{what}: the best candidate, {}, improves the held-out error only {:.3}x {} (at least {min_gain} counts); \
-                 more data would not raise a gain that small",
+                "{what}: the best candidate, {}, improves the held-out error only {:.3}x {} (at least {min_gain} counts, \
+                 `--min-gain`); more data would not raise a gain that small",
                 best.effect,
                 best.gain,
                 on(best)

@@ -50,6 +50,12 @@ pub struct Args {
     /// Effects accepted at most (the first is the cause)
     #[arg(long, value_name = "N", default_value_t = Options::default().max_effects)]
     pub(super) max_effects: usize,
+    /// Held-out gain an effect needs to be named (the ratio of held-out prediction errors, nominal
+    /// over extended; at least 1). The default asks for 10 % better predictions; a lower value names
+    /// smaller effects that are significant on a long record, with the false-discovery calibration
+    /// measured only at the default
+    #[arg(long, value_name = "G", default_value_t = Options::default().min_gain, value_parser = min_gain)]
+    pub(super) min_gain: f64,
     /// Threads that simulate prediction windows (default: one per core; results do not depend on it)
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
     pub(super) threads: Option<u32>,
@@ -104,6 +110,8 @@ pub(super) enum ArgError {
     NotANumber(String, String),
     #[error("must be 1 or -1, got {0}")]
     Sign(String),
+    #[error("must be a number of at least 1 (a gain below 1 would name an effect that predicts worse), got {0}")]
+    MinGain(String),
 }
 
 fn pair(v: &str) -> Result<(String, String), ArgError> {
@@ -126,6 +134,13 @@ fn scale(v: &str) -> Result<(String, f64), ArgError> {
     }
     let x = f.parse().map_err(|_| ArgError::NotANumber(k.clone(), f.clone()))?;
     Ok((k, x))
+}
+
+fn min_gain(v: &str) -> Result<f64, ArgError> {
+    match v.parse::<f64>() {
+        Ok(g) if g >= 1.0 && g.is_finite() => Ok(g),
+        _ => Err(ArgError::MinGain(v.to_string())),
+    }
 }
 
 fn sign(v: &str) -> Result<f64, ArgError> {
