@@ -7,7 +7,8 @@
 //!
 //! `cargo run --release -p ipc-identify --example coverage -- [--seeds N] [--effect NAME] [--rate 50|1000] [--episodes N] [--identify [--min-gain G]]`
 //! (`--identify`: the whole search on each record instead of the effect's fit alone: is the
-//! effect named, is a second one named besides it, do the final intervals cover the truth;
+//! effect named, is a second one named besides it, do the final intervals cover the truth, and
+//! each record's level and stop on standard error;
 //! `--min-gain`: the search's `Options::min_gain`, as `ipc identify --min-gain`)
 
 #[path = "../tests/common/mod.rs"]
@@ -134,7 +135,7 @@ fn whole_search(seeds: u64, episodes: usize, only: Option<&str>, rates: &[f64], 
                     }
                 }
                 second += !others.is_empty() as usize;
-                eprintln!("{name} {rate} Hz seed {seed}: named {names:?}, level {:.3}", id.level);
+                eprintln!("{name} {rate} Hz seed {seed}: named {names:?}, level {:.3}, stop {} {:?}", id.level, id.stop.reason.kind(), id.stop.reason.best().map(|b| (b.effect.clone(), b.gain)));
             }
             println!(
                 "| {name} | {hidden:?} | {rate} Hz | {seeds} | {named} of {seeds} | {second} of {seeds} | {} | {:.1} |",
