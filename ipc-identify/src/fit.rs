@@ -155,20 +155,16 @@ pub fn levenberg_marquardt_from(
     // Each window's residuals with the integrator's steps, which its finite differences replay.
     type Residuals = (Vec<Vec<f64>>, Vec<StepGrid>);
     let simulate_all = |cfg: &ModelConfig, u: &[Vec<f64>]| -> Option<Residuals> {
-        let per: Vec<(Vec<f64>, StepGrid)> = par_map(exp.threads, &windows, |k| {
-            let (mut r, mut grid) = (Vec::new(), StepGrid::default());
-            exp.simulate_offsets_on(cfg, window(k), &u[k], Steps::Record(&mut grid), &mut r).map(|_| (r, grid))
-        })
-        .into_iter()
-        .collect::<Option<_>>()?;
+        let per: Vec<(Vec<f64>, StepGrid)> = par_map(exp.threads, &windows, |k| exp.simulate_recorded(cfg, window(k), &u[k]))
+            .into_iter()
+            .collect::<Option<_>>()?;
         Some(per.into_iter().unzip())
     };
     // A trial step's residuals, unless their cost reaches `bound` (the step is then rejected;
     // the windows past the bound are not simulated).
     let simulate_below = |cfg: &ModelConfig, u: &[Vec<f64>], bound: f64| -> Option<Residuals> {
         let per = par_map_below(exp.threads, &windows, bound, |k| {
-            let (mut r, mut grid) = (Vec::new(), StepGrid::default());
-            exp.simulate_offsets_on(cfg, window(k), &u[k], Steps::Record(&mut grid), &mut r)?;
+            let (r, grid) = exp.simulate_recorded(cfg, window(k), &u[k])?;
             let cost = sum_of_squares(&r);
             Some(((r, grid), cost))
         })?;

@@ -438,8 +438,7 @@ fn linearise_base(exp: &Experiment, base: &ModelConfig, train: &[usize], offsets
     let idx: Vec<usize> = (0..train.len()).collect();
     let per: Vec<((Vec<f64>, ipc_physics::StepGrid), nalgebra::DMatrix<f64>)> = shooting::par_map(exp.threads, &idx, |k| {
         let w = &exp.windows[train[k]];
-        let (mut r, mut grid) = (Vec::new(), ipc_physics::StepGrid::default());
-        exp.simulate_offsets_on(base, w, &offsets[k], ipc_physics::Steps::Record(&mut grid), &mut r)?;
+        let (r, grid) = exp.simulate_recorded(base, w, &offsets[k])?;
         let ju = exp.offset_jacobian(base, w, &offsets[k], &r, &grid)?;
         Some(((r, grid), ju))
     })

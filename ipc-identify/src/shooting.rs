@@ -475,6 +475,14 @@ impl Experiment {
         self.simulate_offsets_on(cfg, w, offsets, Steps::Free, out)
     }
 
+    /// [`Experiment::simulate_offsets`] with the internal steps it took: the residuals, and the
+    /// grid that the finite differences about them replay ([`Steps::Replay`]).
+    pub fn simulate_recorded(&self, cfg: &ModelConfig, w: &Window, offsets: &[f64]) -> Option<(Vec<f64>, StepGrid)> {
+        let (mut r, mut grid) = (Vec::new(), StepGrid::default());
+        self.simulate_offsets_on(cfg, w, offsets, Steps::Record(&mut grid), &mut r)?;
+        Some((r, grid))
+    }
+
     /// [`Experiment::simulate_offsets`] with the integrator's internal steps chosen by `steps`:
     /// recorded for a model whose finite differences follow, or replayed from it by its
     /// perturbed copies (a window without force is one plant step, whose grid this is; with
@@ -514,9 +522,7 @@ impl Experiment {
             return Some(u);
         }
         let prior = self.prior_weight();
-        let mut r = Vec::new();
-        let mut grid = StepGrid::default();
-        self.simulate_offsets_on(cfg, w, &u, Steps::Record(&mut grid), &mut r)?;
+        let (mut r, mut grid) = self.simulate_recorded(cfg, w, &u)?;
         let mut cost = sum_of_squares(&r);
         let mut lambda = 1e-6;
         for _ in 0..REFINE_ITERATIONS {
@@ -538,9 +544,7 @@ impl Experiment {
                 }
                 let trial: Vec<f64> =
                     u.iter().zip(du[0].iter()).map(|(a, d)| (a + d).clamp(-MAX_OFFSET, MAX_OFFSET)).collect();
-                let mut rt = Vec::new();
-                let mut trial_grid = StepGrid::default();
-                if self.simulate_offsets_on(cfg, w, &trial, Steps::Record(&mut trial_grid), &mut rt).is_some() {
+                if let Some((rt, trial_grid)) = self.simulate_recorded(cfg, w, &trial) {
                     let c = sum_of_squares(&rt) + prior * sum_of_squares(&trial);
                     let before = cost + prior * sum_of_squares(&u);
                     if c < before {
